@@ -1,0 +1,10 @@
+//! Geometry: meshes, footprint polygons and the generators that turn a terminal
+//! shape's description into triangles. Everything here is plain functions over plain
+//! data; it knows nothing of rules or the shape tree.
+
+pub mod mesh;
+pub mod polygon;
+pub mod texture;
+
+pub use mesh::Mesh;
+pub use polygon::Polygon;

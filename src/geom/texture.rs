@@ -1,0 +1,1 @@
+//! Procedural, seamless, deterministic textures (stone, marble, wood, lead, bronze).

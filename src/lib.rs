@@ -1,0 +1,16 @@
+//! fnt: a shape-grammar compiler. `.fnt` rule files (a CGA-style language) are parsed,
+//! checked, derived into a shape tree, meshed and written as glTF 2.0.
+//!
+//! The public API reads in pipeline order: [`syntax::parse`] → [`check::check`] →
+//! [`eval::derive`] → [`mesher::mesh`] → [`export::write`].
+#![warn(missing_docs)]
+
+pub mod ast;
+pub mod check;
+pub mod diag;
+pub mod eval;
+pub mod export;
+pub mod geom;
+pub mod scene;
+pub mod span;
+pub mod syntax;
