@@ -8,9 +8,12 @@
 pub mod ast;
 pub mod check;
 pub mod diag;
+pub mod driver;
 pub mod eval;
 pub mod export;
 pub mod geom;
+pub mod mesher;
 pub mod scene;
 pub mod span;
 pub mod syntax;
+pub mod testing;

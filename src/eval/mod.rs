@@ -1,1 +1,22 @@
-//! placeholder
+//! The interpreter: a checked program is compiled into a [`Ruleset`]
+//! ([`compile`]), attribute values are fixed ([`params`]), and [`derive`] expands
+//! the rules into a [`ShapeTree`]. Semantics follow CityEngine's CGA where the
+//! language brief is silent; `docs/language.md` writes every choice down.
+
+pub mod comp;
+pub mod compile;
+pub mod exec;
+pub mod expr;
+pub mod ir;
+pub mod layout;
+pub mod ops;
+pub mod params;
+pub mod report;
+pub mod tree;
+pub mod value;
+
+pub use compile::{compile, Ruleset};
+pub use exec::{derive, Budget, DeriveOptions, Derivation};
+pub use params::{resolve, Overrides, Params};
+pub use tree::{Geom, Node, Scope, ShapeTree};
+pub use value::Value;

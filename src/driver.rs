@@ -1,0 +1,70 @@
+//! The whole pipeline in one place, for the command line and for tests:
+//! load → check → compile → fix attr values → derive → mesh → export. Each step
+//! returns diagnostics instead of printing them.
+
+use crate::diag::Diagnostic;
+use crate::eval::{self, DeriveOptions, Derivation, Overrides, Params, Ruleset};
+use crate::syntax::{self, Program};
+use std::path::Path;
+
+/// A checked, compiled rule file.
+pub struct Compiled {
+    /// The loaded program (sources and ASTs).
+    pub program: Program,
+    /// The compiled ruleset.
+    pub ruleset: Ruleset,
+    /// Warnings from loading and checking.
+    pub warnings: Vec<Diagnostic>,
+}
+
+/// Diagnostics together with the sources they point into.
+pub struct Failure {
+    /// The sources (for rendering).
+    pub sources: crate::span::SourceMap,
+    /// Errors first, then warnings.
+    pub diagnostics: Vec<Diagnostic>,
+}
+
+/// Loads, checks and compiles a rule file.
+pub fn compile_file(path: &Path) -> Result<Compiled, Failure> {
+    let (program, diags) = syntax::load(path);
+    finish(program, diags)
+}
+
+/// Loads, checks and compiles rule text (imports resolve relative to `base_dir`).
+pub fn compile_str(name: &str, text: &str, base_dir: &Path) -> Result<Compiled, Failure> {
+    let (program, diags) = syntax::load_str(name, text, base_dir);
+    finish(program, diags)
+}
+
+fn finish(program: Program, mut diags: Vec<Diagnostic>) -> Result<Compiled, Failure> {
+    if !diags.iter().any(|d| d.is_error()) {
+        diags.extend(crate::check::check(&program));
+    }
+    if diags.iter().any(|d| d.is_error()) {
+        diags.sort_by_key(|d| std::cmp::Reverse(d.is_error()));
+        return Err(Failure { sources: program.sources, diagnostics: diags });
+    }
+    match eval::compile(&program) {
+        Ok(ruleset) => Ok(Compiled { program, ruleset, warnings: diags }),
+        Err(mut errs) => {
+            errs.extend(diags);
+            Err(Failure { sources: program.sources, diagnostics: errs })
+        }
+    }
+}
+
+impl Compiled {
+    /// Attr values for a preset and `--set` overrides.
+    pub fn params(&self, ov: &Overrides) -> Result<Params, Failure> {
+        eval::resolve(&self.ruleset, ov).map_err(|d| self.fail(d))
+    }
+    /// Derives the tree.
+    pub fn derive(&self, params: &Params, opts: &DeriveOptions) -> Result<Derivation, Failure> {
+        eval::derive(&self.ruleset, params, opts).map_err(|d| self.fail(d))
+    }
+    /// Wraps diagnostics with this program's sources.
+    pub fn fail(&self, diagnostics: Vec<Diagnostic>) -> Failure {
+        Failure { sources: self.program.sources.clone(), diagnostics }
+    }
+}

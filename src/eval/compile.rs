@@ -1,0 +1,835 @@
+//! Resolves a loaded program's AST into the interpreter's IR ([`super::ir`]):
+//! binds every name to a slot and every call to an operation, a built-in or a user
+//! function, and reports what cannot be bound. The checker ([`crate::check`]) reports
+//! the same problems with more help; this pass keeps the interpreter safe on its own.
+
+use super::ir::*;
+use super::Value;
+use crate::ast;
+use crate::diag::{nearest, Diagnostic};
+use crate::span::{SourceMap, Span};
+use crate::syntax::Program;
+use std::collections::HashMap;
+use std::sync::Arc;
+
+/// Interned names of rules, terminals and labels; symbol 0 is the empty name.
+#[derive(Debug, Clone)]
+pub struct Symbols {
+    map: HashMap<String, u32>,
+    names: Vec<String>,
+}
+
+impl Default for Symbols {
+    fn default() -> Symbols {
+        Symbols { map: HashMap::from([(String::new(), 0)]), names: vec![String::new()] }
+    }
+}
+
+impl Symbols {
+    /// The symbol of a name, adding it if new.
+    pub fn intern(&mut self, name: &str) -> u32 {
+        if let Some(&id) = self.map.get(name) {
+            return id;
+        }
+        let id = self.names.len() as u32;
+        self.names.push(name.to_string());
+        self.map.insert(name.to_string(), id);
+        id
+    }
+    /// The symbol of a name, if known.
+    pub fn get(&self, name: &str) -> Option<u32> {
+        self.map.get(name).copied()
+    }
+    /// The name of a symbol.
+    pub fn name(&self, id: u32) -> &str {
+        &self.names[id as usize]
+    }
+}
+
+/// A compiled ruleset, ready to derive.
+#[derive(Debug, Clone)]
+pub struct Ruleset {
+    /// The sources, for diagnostics.
+    pub sources: SourceMap,
+    /// Rules.
+    pub rules: Vec<Rule>,
+    /// Attributes (all modules).
+    pub attrs: Vec<Attr>,
+    /// Constants (all modules).
+    pub consts: Vec<Const>,
+    /// User functions (all modules).
+    pub funcs: Vec<Func>,
+    /// Presets of the root module.
+    pub presets: Vec<Preset>,
+    /// Test blocks of the root module.
+    pub tests: Vec<Test>,
+    /// The `@StartRule` of the root module.
+    pub start: Option<u32>,
+    /// Interned names.
+    pub symbols: Symbols,
+    /// Directory of the root file, for asset paths.
+    pub base_dir: std::path::PathBuf,
+}
+
+impl Ruleset {
+    /// Index of the attribute named `name` (as written in the root module, or `alias.name`).
+    pub fn attr_index(&self, name: &str) -> Option<usize> {
+        self.attrs.iter().position(|a| a.name == name)
+    }
+    /// Index of the rule named `name`.
+    pub fn rule_index(&self, name: &str) -> Option<usize> {
+        self.rules.iter().position(|r| r.name == name)
+    }
+}
+
+#[derive(Default)]
+struct ModNames {
+    rules: HashMap<String, (u32, usize)>,
+    attrs: HashMap<String, u32>,
+    consts: HashMap<String, u32>,
+    funcs: HashMap<String, (u32, usize)>,
+    imports: HashMap<String, usize>,
+}
+
+struct Cx<'a> {
+    program: &'a Program,
+    mods: Vec<ModNames>,
+    out: Ruleset,
+    diags: Vec<Diagnostic>,
+}
+
+#[derive(Clone, Copy)]
+struct Where<'a> {
+    module: usize,
+    params: &'a [ast::Ident],
+    in_block: bool,
+    in_test: bool,
+    in_pred: bool,
+}
+
+/// Compiles a loaded program. Errors are returned as diagnostics; the ruleset is
+/// returned only when there are none.
+pub fn compile(program: &Program) -> Result<Ruleset, Vec<Diagnostic>> {
+    let base_dir = program
+        .modules
+        .first()
+        .and_then(|m| program.sources.get(m.file))
+        .and_then(|f| f.path.as_ref())
+        .and_then(|p| p.parent().map(|d| d.to_path_buf()))
+        .unwrap_or_else(|| std::path::PathBuf::from("."));
+    let mut cx = Cx {
+        program,
+        mods: Vec::new(),
+        out: Ruleset {
+            sources: program.sources.clone(),
+            rules: Vec::new(),
+            attrs: Vec::new(),
+            consts: Vec::new(),
+            funcs: Vec::new(),
+            presets: Vec::new(),
+            tests: Vec::new(),
+            start: None,
+            symbols: Symbols::default(),
+            base_dir,
+        },
+        diags: Vec::new(),
+    };
+    cx.declare();
+    cx.resolve();
+    if cx.diags.iter().any(|d| d.is_error()) {
+        return Err(cx.diags);
+    }
+    Ok(cx.out)
+}
+
+fn prefix(program: &Program, module: usize) -> String {
+    if module == 0 {
+        return String::new();
+    }
+    for m in &program.modules {
+        for (alias, idx) in &m.imports {
+            if *idx == module {
+                return format!("{alias}.");
+            }
+        }
+    }
+    format!("m{module}.")
+}
+
+impl Cx<'_> {
+    fn err(&mut self, code: &'static str, span: Span, msg: impl Into<String>) -> Diagnostic {
+        Diagnostic::error(code, span, msg)
+    }
+
+    fn declare(&mut self) {
+        let program = self.program;
+        for (mi, unit) in program.modules.iter().enumerate() {
+            let pre = prefix(program, mi);
+            let mut names = ModNames::default();
+            for (alias, idx) in &unit.imports {
+                names.imports.insert(alias.clone(), *idx);
+            }
+            for item in &unit.ast.items {
+                match item {
+                    ast::Item::Rule(r) => {
+                        if names.rules.contains_key(&r.name.name) {
+                            continue;
+                        }
+                        let full = format!("{pre}{}", r.name.name);
+                        let sym = self.out.symbols.intern(&full);
+                        let id = self.out.rules.len() as u32;
+                        self.out.rules.push(Rule {
+                            name: full,
+                            sym,
+                            params: r.params.len(),
+                            body: Body::Seq(Vec::new()),
+                            span: r.span,
+                        });
+                        names.rules.insert(r.name.name.clone(), (id, r.params.len()));
+                        if mi == 0 && r.is_start() && self.out.start.is_none() {
+                            self.out.start = Some(id);
+                        }
+                    }
+                    ast::Item::Attr(a) => {
+                        if names.attrs.contains_key(&a.name.name) {
+                            continue;
+                        }
+                        let id = self.out.attrs.len() as u32;
+                        let (range, enum_values, description, group) = annotations(&a.annotations);
+                        self.out.attrs.push(Attr {
+                            name: format!("{pre}{}", a.name.name),
+                            default: placeholder(a.span),
+                            range,
+                            enum_values,
+                            description,
+                            group,
+                            span: a.span,
+                            module: mi,
+                        });
+                        names.attrs.insert(a.name.name.clone(), id);
+                    }
+                    ast::Item::Const(c) => {
+                        if names.consts.contains_key(&c.name.name) {
+                            continue;
+                        }
+                        let id = self.out.consts.len() as u32;
+                        self.out.consts.push(Const {
+                            name: format!("{pre}{}", c.name.name),
+                            value: placeholder(c.span),
+                            span: c.span,
+                        });
+                        names.consts.insert(c.name.name.clone(), id);
+                    }
+                    ast::Item::Func(f) => {
+                        if names.funcs.contains_key(&f.name.name) {
+                            continue;
+                        }
+                        let id = self.out.funcs.len() as u32;
+                        self.out.funcs.push(Func {
+                            name: format!("{pre}{}", f.name.name),
+                            params: f.params.len(),
+                            body: placeholder(f.span),
+                        });
+                        names.funcs.insert(f.name.name.clone(), (id, f.params.len()));
+                    }
+                    _ => {}
+                }
+            }
+            self.mods.push(names);
+        }
+    }
+
+    fn resolve(&mut self) {
+        let program = self.program;
+        for (mi, unit) in program.modules.iter().enumerate() {
+            for item in &unit.ast.items {
+                let top = Where { module: mi, params: &[], in_block: false, in_test: false, in_pred: false };
+                match item {
+                    ast::Item::Rule(r) => {
+                        let Some(&(id, _)) = self.mods[mi].rules.get(&r.name.name) else { continue };
+                        if !self.out.rules[id as usize].span.same_place(&r.span) {
+                            continue;
+                        }
+                        let w = Where { params: &r.params, ..top };
+                        let body = self.body(&r.body, w);
+                        self.out.rules[id as usize].body = body;
+                    }
+                    ast::Item::Attr(a) => {
+                        let id = self.mods[mi].attrs[&a.name.name];
+                        if self.out.attrs[id as usize].span.same_place(&a.span) {
+                            self.out.attrs[id as usize].default = self.expr(&a.value, top);
+                        }
+                    }
+                    ast::Item::Const(c) => {
+                        let id = self.mods[mi].consts[&c.name.name];
+                        if self.out.consts[id as usize].span.same_place(&c.span) {
+                            self.out.consts[id as usize].value = self.expr(&c.value, top);
+                        }
+                    }
+                    ast::Item::Func(f) => {
+                        let (id, _) = self.mods[mi].funcs[&f.name.name];
+                        let w = Where { params: &f.params, ..top };
+                        let body = self.expr(&f.body, w);
+                        self.out.funcs[id as usize].body = body;
+                    }
+                    ast::Item::Preset(p) if mi == 0 => {
+                        let mut assigns = Vec::new();
+                        for a in &p.assigns {
+                            if let Some(id) = self.attr_ref(&a.name, 0) {
+                                assigns.push((id, self.expr(&a.value, top)));
+                            }
+                        }
+                        self.out.presets.push(Preset { name: p.name.name.clone(), assigns, span: p.span });
+                    }
+                    ast::Item::Test(t) if mi == 0 => {
+                        let test = self.test(t);
+                        self.out.tests.push(test);
+                    }
+                    _ => {}
+                }
+            }
+        }
+    }
+
+    fn attr_ref(&mut self, name: &ast::Ident, module: usize) -> Option<u32> {
+        if let Some(&id) = self.mods[module].attrs.get(&name.name) {
+            return Some(id);
+        }
+        let help = nearest(&name.name, self.mods[module].attrs.keys().map(|s| s.as_str()), 2)
+            .map(|n| format!("did you mean `{n}`?"));
+        let d = self
+            .err("fnt::unknown_attr", name.span, format!("unknown attr `{}`", name.name))
+            .with_label("no attr of this name")
+            .with_help_opt(help);
+        self.diags.push(d);
+        None
+    }
+
+    fn test(&mut self, t: &ast::TestDecl) -> Test {
+        let w = Where { module: 0, params: &[], in_block: false, in_test: true, in_pred: false };
+        let mut test = Test {
+            name: t.name.clone(),
+            sets: Vec::new(),
+            seed: None,
+            start: None,
+            expects: Vec::new(),
+            span: t.span,
+        };
+        for s in &t.stmts {
+            match s {
+                ast::TestStmt::Set(a) => {
+                    let plain = Where { in_test: false, ..w };
+                    if let Some(id) = self.attr_ref(&a.name, 0) {
+                        test.sets.push((id, self.expr(&a.value, plain)));
+                    }
+                }
+                ast::TestStmt::Seed(e, _) => test.seed = Some(self.expr(e, w)),
+                ast::TestStmt::Start(st) => {
+                    let plain = Where { in_test: false, ..w };
+                    if let Some(Target::Rule(id)) = self.rule_ref(&st.rule, 0, true) {
+                        let args: Vec<Expr> =
+                            st.args.iter().flatten().map(|a| self.expr(a, plain)).collect();
+                        self.check_rule_arity(id, args.len(), st.span);
+                        let on = st.on.as_ref().map(|e| self.start_shape(e));
+                        test.start = Some((id, args, on.flatten()));
+                    }
+                }
+                ast::TestStmt::Expect(e) => match &e.kind {
+                    ast::ExpectKind::Cond(c) => test.expects.push(TestExpect::Cond(self.expr(c, w), e.span)),
+                    ast::ExpectKind::Approx { left, right, tol } => {
+                        let (l, r, t) = (self.expr(left, w), self.expr(right, w), self.expr(tol, w));
+                        test.expects.push(TestExpect::Approx(l, r, t, e.span))
+                    }
+                    ast::ExpectKind::Error(text, _) => test.expects.push(TestExpect::Error(text.clone(), e.span)),
+                },
+            }
+        }
+        test
+    }
+
+    /// `box(w, h, d)`, `rect(w, d)`, `ngon(n, r)`, `circle(r)` as a test's start shape:
+    /// kept as a call of the matching operation name in a `Word`-tagged call.
+    fn start_shape(&mut self, e: &ast::Expr) -> Option<Expr> {
+        let plain = Where { module: 0, params: &[], in_block: false, in_test: false, in_pred: false };
+        if let ast::ExprKind::Call { module: None, name, args } = &e.kind {
+            if matches!(name.name.as_str(), "box" | "rect" | "ngon" | "circle") {
+                let args: Vec<Expr> = args.iter().map(|a| self.expr(a, plain)).collect();
+                let want = match name.name.as_str() {
+                    "box" => 3,
+                    "rect" | "ngon" => 2,
+                    _ => 1,
+                };
+                if args.len() != want {
+                    let d = self.err(
+                        "fnt::arity",
+                        e.span,
+                        format!("`{}` as a start shape takes {want} arguments, not {}", name.name, args.len()),
+                    );
+                    self.diags.push(d);
+                    return None;
+                }
+                let mut all = vec![Expr { kind: ExprKind::Word(Arc::from(name.name.as_str())), span: name.span }];
+                all.extend(args);
+                return Some(Expr { kind: ExprKind::Call(Builtin::Min, all), span: e.span });
+            }
+        }
+        let d = self
+            .err("fnt::start_shape", e.span, "expected a start shape")
+            .with_help("write `on box(w, h, d)`, `on rect(w, d)`, `on ngon(n, r)` or `on circle(r)`");
+        self.diags.push(d);
+        None
+    }
+
+    fn rule_ref(&mut self, r: &ast::RuleRef, module: usize, must_exist: bool) -> Option<Target> {
+        let target_mod = match &r.module {
+            None => module,
+            Some(alias) => match self.mods[module].imports.get(&alias.name) {
+                Some(&m) => m,
+                None => {
+                    let d = self
+                        .err("fnt::unknown_import", alias.span, format!("unknown import alias `{}`", alias.name))
+                        .with_help("import a module with `import \"file.fnt\" as name`");
+                    self.diags.push(d);
+                    return None;
+                }
+            },
+        };
+        if let Some(&(id, _)) = self.mods[target_mod].rules.get(&r.name.name) {
+            return Some(Target::Rule(id));
+        }
+        if must_exist || r.module.is_some() {
+            let help = nearest(&r.name.name, self.mods[target_mod].rules.keys().map(|s| s.as_str()), 2)
+                .map(|n| format!("did you mean `{n}`?"));
+            let d = self
+                .err("fnt::unknown_rule", r.span, format!("unknown rule `{}`", r.display()))
+                .with_help_opt(help);
+            self.diags.push(d);
+            return None;
+        }
+        Some(Target::Terminal(self.out.symbols.intern(&r.name.name)))
+    }
+
+    fn check_rule_arity(&mut self, id: u32, n: usize, span: Span) {
+        let rule = &self.out.rules[id as usize];
+        if rule.params != n {
+            let msg = format!("rule `{}` takes {} arguments, but {} were given", rule.name, rule.params, n);
+            let d = self.err("fnt::arity", span, msg);
+            self.diags.push(d);
+        }
+    }
+
+    fn body(&mut self, b: &ast::Body, w: Where) -> Body {
+        match b {
+            ast::Body::Seq(s) => Body::Seq(self.stmts(&s.stmts, w)),
+            ast::Body::Case(c) => {
+                let branches = c.branches.iter().map(|br| (self.expr(&br.cond, w), self.body(&br.body, w))).collect();
+                let otherwise = c.otherwise.as_ref().map(|o| Box::new(self.body(o, w)));
+                Body::Case(branches, otherwise)
+            }
+            ast::Body::Stochastic(s) => {
+                let branches =
+                    s.branches.iter().map(|br| (self.expr(&br.weight, w), self.body(&br.body, w))).collect();
+                let otherwise = s.otherwise.as_ref().map(|o| Box::new(self.body(o, w)));
+                Body::Stoch(branches, otherwise, s.span)
+            }
+        }
+    }
+
+    fn stmts(&mut self, stmts: &[ast::Stmt], w: Where) -> Vec<Stmt> {
+        stmts.iter().filter_map(|s| self.stmt(s, w)).collect()
+    }
+
+    fn stmt(&mut self, s: &ast::Stmt, w: Where) -> Option<Stmt> {
+        Some(match s {
+            ast::Stmt::Nil(span) => Stmt::Nil(*span),
+            ast::Stmt::Push(seq) => Stmt::Push(self.stmts(&seq.stmts, w)),
+            ast::Stmt::Successor(succ) => {
+                let target = self.rule_ref(&succ.rule, w.module, false)?;
+                let args: Vec<Expr> = succ.args.iter().flatten().map(|a| self.expr(a, w)).collect();
+                match target {
+                    Target::Rule(id) => self.check_rule_arity(id, args.len(), succ.span),
+                    Target::Terminal(_) if succ.args.is_some() => {
+                        let name = &succ.rule.name.name;
+                        let ops = super::ir::OP_NAMES;
+                        let help = nearest(name, ops.iter().copied(), 2)
+                            .map(|n| format!("did you mean the operation `{n}`?"))
+                            .or_else(|| {
+                                let m = &self.mods[w.module];
+                                nearest(name, m.rules.keys().map(|s| s.as_str()), 2)
+                                    .map(|n| format!("did you mean the rule `{n}`?"))
+                            });
+                        let d = self
+                            .err(
+                                "fnt::unknown_operation",
+                                succ.rule.span,
+                                format!("unknown operation or rule `{name}`"),
+                            )
+                            .with_label("called here with arguments, but nothing has this name")
+                            .with_help_opt(help);
+                        self.diags.push(d);
+                        return None;
+                    }
+                    Target::Terminal(_) => {}
+                }
+                Stmt::Succ { target, args, span: succ.span }
+            }
+            ast::Stmt::Op(op) => Stmt::Op(self.op(op, w)?),
+        })
+    }
+
+    fn op(&mut self, op: &ast::OpCall, w: Where) -> Option<Op> {
+        let Some(kind) = OpKind::from_name(&op.name.name) else {
+            let d = self.err("fnt::unknown_operation", op.name.span, format!("unknown operation `{}`", op.name.name));
+            self.diags.push(d);
+            return None;
+        };
+        let (lo, hi) = kind.arity();
+        if op.args.len() < lo || op.args.len() > hi {
+            let want = if lo == hi {
+                format!("{lo}")
+            } else if hi == usize::MAX {
+                format!("at least {lo}")
+            } else {
+                format!("{lo} to {hi}")
+            };
+            let d = self.err(
+                "fnt::arity",
+                op.span,
+                format!("`{}` takes {want} arguments, but {} were given", op.name.name, op.args.len()),
+            );
+            self.diags.push(d);
+            return None;
+        }
+        let mut args = Vec::with_capacity(op.args.len());
+        for (i, a) in op.args.iter().enumerate() {
+            if i == 0 {
+                if let (Some(words), ast::ExprKind::Name(id)) = (kind.words(), &a.kind) {
+                    if words.contains(&id.name.as_str()) {
+                        args.push(Expr { kind: ExprKind::Word(Arc::from(id.name.as_str())), span: a.span });
+                        continue;
+                    }
+                    let d = self
+                        .err("fnt::bad_word", a.span, format!("`{}` is not allowed here", id.name))
+                        .with_help(format!("`{}` takes one of: {}", op.name.name, words.join(", ")));
+                    self.diags.push(d);
+                    return None;
+                }
+            }
+            args.push(self.expr(a, w));
+        }
+        let block = match (&op.block, kind.block()) {
+            (Some(_), Some(false)) => {
+                let d = self.err("fnt::block", op.span, format!("`{}` takes no block", op.name.name));
+                self.diags.push(d);
+                return None;
+            }
+            (None, Some(true)) => {
+                let d = self
+                    .err("fnt::block", op.span, format!("`{}` needs a block", op.name.name))
+                    .with_help(format!("write `{}(…) {{ … }}`", op.name.name));
+                self.diags.push(d);
+                return None;
+            }
+            (Some(b), _) => {
+                let inner = Where { in_block: true, ..w };
+                Some(self.entries(&b.entries, inner))
+            }
+            (None, _) => None,
+        };
+        Some(Op { kind, args, block, span: op.span })
+    }
+
+    fn entries(&mut self, entries: &[ast::Entry], w: Where) -> Vec<Entry> {
+        entries
+            .iter()
+            .map(|e| match e {
+                ast::Entry::Repeat(r) => Entry::Repeat(self.entries(&r.entries, w), r.span),
+                ast::Entry::Item(item) => {
+                    let head = match &item.head {
+                        None => Head::None,
+                        Some(ast::Head::Selector(id)) => Head::Selector(Arc::from(id.name.as_str()), id.span),
+                        Some(ast::Head::Size(k, e)) => Head::Size(*k, self.expr(e, w)),
+                    };
+                    Entry::Item { head, body: self.body(&item.body, w), span: item.span }
+                }
+            })
+            .collect()
+    }
+
+    fn unknown_name(&mut self, id: &ast::Ident, w: Where) -> Expr {
+        let m = &self.mods[w.module];
+        let mut cands: Vec<&str> = m.attrs.keys().chain(m.consts.keys()).map(|s| s.as_str()).collect();
+        cands.extend(w.params.iter().map(|p| p.name.as_str()));
+        cands.extend(["index", "count", "angle"]);
+        let help = nearest(&id.name, cands, 2).map(|n| format!("did you mean `{n}`?"));
+        let d = self
+            .err("fnt::unknown_name", id.span, format!("unknown name `{}`", id.name))
+            .with_label("not an attr, const or parameter")
+            .with_help_opt(help);
+        self.diags.push(d);
+        placeholder(id.span)
+    }
+
+    fn expr(&mut self, e: &ast::Expr, w: Where) -> Expr {
+        let span = e.span;
+        let kind = match &e.kind {
+            ast::ExprKind::Num(n) => ExprKind::Const(Value::Num(*n)),
+            ast::ExprKind::Str(s) => ExprKind::Const(Value::Str(Arc::from(s.as_str()))),
+            ast::ExprKind::Bool(b) => ExprKind::Const(Value::Bool(*b)),
+            ast::ExprKind::Name(id) => {
+                if let Some(i) = w.params.iter().position(|p| p.name == id.name) {
+                    ExprKind::Param(i as u16)
+                } else if let Some(&c) = self.mods[w.module].consts.get(&id.name) {
+                    ExprKind::ConstRef(c)
+                } else if let Some(&a) = self.mods[w.module].attrs.get(&id.name) {
+                    ExprKind::Attr(a)
+                } else if w.in_pred && id.name == "label" {
+                    ExprKind::ShapeLabel
+                } else if w.in_pred && id.name == "material" {
+                    ExprKind::ShapeMaterial
+                } else if w.in_pred && id.name == "depth" {
+                    ExprKind::ShapeDepth
+                } else if matches!(id.name.as_str(), "index" | "count" | "angle") {
+                    if !w.in_block {
+                        let d = self
+                            .err("fnt::no_index", id.span, format!("`{}` is only defined inside a block", id.name))
+                            .with_help("use it inside `split`, `repeat`, `radial` or `comp` entries");
+                        self.diags.push(d);
+                    }
+                    match id.name.as_str() {
+                        "index" => ExprKind::Index,
+                        "count" => ExprKind::Count,
+                        _ => ExprKind::Angle,
+                    }
+                } else {
+                    return self.unknown_name(id, w);
+                }
+            }
+            ast::ExprKind::Field(base, field) => return self.field(base, field, span, w),
+            ast::ExprKind::Call { module, name, args } => return self.call(module.as_ref(), name, args, span, w),
+            ast::ExprKind::Unary(op, x) => {
+                let x = Box::new(self.expr(x, w));
+                match op {
+                    ast::UnOp::Neg => ExprKind::Neg(x),
+                    ast::UnOp::Not => ExprKind::Not(x),
+                }
+            }
+            ast::ExprKind::Binary(op, a, b) => {
+                ExprKind::Bin(*op, Box::new(self.expr(a, w)), Box::new(self.expr(b, w)))
+            }
+            ast::ExprKind::Relative(x) => ExprKind::Rel(Box::new(self.expr(x, w))),
+            ast::ExprKind::Case(branches, otherwise) => ExprKind::Case(
+                branches.iter().map(|(c, v)| (self.expr(c, w), self.expr(v, w))).collect(),
+                Box::new(self.expr(otherwise, w)),
+            ),
+        };
+        Expr { kind, span }
+    }
+
+    fn field(&mut self, base: &ast::Expr, field: &ast::Ident, span: Span, w: Where) -> Expr {
+        if let ast::ExprKind::Name(id) = &base.kind {
+            if id.name == "scope" && !w.params.iter().any(|p| p.name == "scope") {
+                let f = match field.name.as_str() {
+                    "sx" => ScopeField::Sx,
+                    "sy" => ScopeField::Sy,
+                    "sz" => ScopeField::Sz,
+                    "tx" => ScopeField::Tx,
+                    "ty" => ScopeField::Ty,
+                    "tz" => ScopeField::Tz,
+                    _ => {
+                        let help = nearest(&field.name, ["sx", "sy", "sz", "tx", "ty", "tz"], 2)
+                            .map(|n| format!("did you mean `scope.{n}`?"))
+                            .unwrap_or_else(|| "scope has sx, sy, sz (size) and tx, ty, tz (position)".into());
+                        let d = self
+                            .err("fnt::unknown_field", field.span, format!("scope has no field `{}`", field.name))
+                            .with_help(help);
+                        self.diags.push(d);
+                        return placeholder(span);
+                    }
+                };
+                return Expr { kind: ExprKind::Scope(f), span };
+            }
+            if let Some(&m) = self.mods[w.module].imports.get(&id.name) {
+                let inner = Where { module: m, params: &[], ..w };
+                let e = ast::Expr { kind: ast::ExprKind::Name(field.clone()), span };
+                return self.expr(&e, inner);
+            }
+        }
+        // bbox(X).part.axis
+        let (call, part, axis) = match &base.kind {
+            ast::ExprKind::Field(inner, p) => (inner.as_ref(), Some(p), Some(field)),
+            _ => (base, Some(field), None),
+        };
+        if let ast::ExprKind::Call { module: None, name, args } = &call.kind {
+            if name.name == "bbox" && w.in_test {
+                let part = match part.map(|p| p.name.as_str()) {
+                    Some("min") => Some(BoxPart::Min),
+                    Some("max") => Some(BoxPart::Max),
+                    Some("size") => Some(BoxPart::Size),
+                    Some("center") => Some(BoxPart::Center),
+                    _ => None,
+                };
+                let axis = match axis.map(|a| a.name.as_str()) {
+                    Some("x") => Some(0),
+                    Some("y") => Some(1),
+                    Some("z") => Some(2),
+                    _ => None,
+                };
+                if let (Some(part), Some(axis), Some(sym)) = (part, axis, self.query_name(args, span)) {
+                    return Expr { kind: ExprKind::Query(Query::BBox(sym, part, axis)), span };
+                }
+                let d = self
+                    .err("fnt::bbox", span, "a bounding box is read one number at a time")
+                    .with_help("write e.g. `bbox(Dome).min.y`; parts are min, max, size, center and axes x, y, z");
+                self.diags.push(d);
+                return placeholder(span);
+            }
+        }
+        let d = self.err("fnt::unknown_field", field.span, format!("no field `{}` here", field.name)).with_help(
+            "fields exist on `scope` (scope.sx), import aliases (alias.attr) and bbox queries (bbox(X).min.y)",
+        );
+        self.diags.push(d);
+        placeholder(span)
+    }
+
+    fn query_name(&mut self, args: &[ast::Expr], span: Span) -> Option<u32> {
+        match args.first().map(|a| &a.kind) {
+            Some(ast::ExprKind::Name(id)) => Some(self.out.symbols.intern(&id.name)),
+            Some(ast::ExprKind::Field(b, f)) => {
+                if let ast::ExprKind::Name(m) = &b.kind {
+                    Some(self.out.symbols.intern(&format!("{}.{}", m.name, f.name)))
+                } else {
+                    None
+                }
+            }
+            _ => {
+                let d = self.err("fnt::query", span, "a query names a rule or label, e.g. `count(Column)`");
+                self.diags.push(d);
+                None
+            }
+        }
+    }
+
+    fn call(&mut self, module: Option<&ast::Ident>, name: &ast::Ident, args: &[ast::Expr], span: Span, w: Where) -> Expr {
+        let fmod = match module {
+            None => w.module,
+            Some(alias) => match self.mods[w.module].imports.get(&alias.name) {
+                Some(&m) => m,
+                None => {
+                    let d = self.err("fnt::unknown_import", alias.span, format!("unknown import alias `{}`", alias.name));
+                    self.diags.push(d);
+                    return placeholder(span);
+                }
+            },
+        };
+        if module.is_none() {
+            let q = matches!(name.name.as_str(), "count" | "exists" | "all" | "any");
+            if q || name.name == "bbox" {
+                if !w.in_test {
+                    let d = self
+                        .err("fnt::query_outside_test", span, format!("`{}` is a test query", name.name))
+                        .with_help("queries over the derived tree are only available inside `test` blocks");
+                    self.diags.push(d);
+                    return placeholder(span);
+                }
+                let want = if matches!(name.name.as_str(), "all" | "any") { 2 } else { 1 };
+                if args.len() != want {
+                    let d = self.err("fnt::arity", span, format!("`{}` takes {want} arguments", name.name));
+                    self.diags.push(d);
+                    return placeholder(span);
+                }
+                let Some(sym) = self.query_name(args, span) else { return placeholder(span) };
+                let kind = match name.name.as_str() {
+                    "count" => ExprKind::Query(Query::Count(sym)),
+                    "exists" => ExprKind::Query(Query::Exists(sym)),
+                    "bbox" => {
+                        let d = self
+                            .err("fnt::bbox", span, "a bounding box is read one number at a time")
+                            .with_help("write e.g. `bbox(Dome).min.y`");
+                        self.diags.push(d);
+                        return placeholder(span);
+                    }
+                    other => {
+                        let pw = Where { in_pred: true, in_block: true, ..w };
+                        let pred = Box::new(self.expr(&args[1], pw));
+                        if other == "all" {
+                            ExprKind::Query(Query::All(sym, pred))
+                        } else {
+                            ExprKind::Query(Query::Any(sym, pred))
+                        }
+                    }
+                };
+                return Expr { kind, span };
+            }
+        }
+        let cargs: Vec<Expr> = args.iter().map(|a| self.expr(a, w)).collect();
+        if let Some(&(id, n)) = self.mods[fmod].funcs.get(&name.name) {
+            if n != cargs.len() {
+                let d = self.err(
+                    "fnt::arity",
+                    span,
+                    format!("function `{}` takes {n} arguments, but {} were given", name.name, cargs.len()),
+                );
+                self.diags.push(d);
+            }
+            return Expr { kind: ExprKind::User(id, cargs), span };
+        }
+        if module.is_none() {
+            if let Some((b, lo, hi)) = Builtin::from_name(&name.name) {
+                if cargs.len() < lo || cargs.len() > hi {
+                    let d = self.err("fnt::arity", span, format!("`{}` takes {lo}–{hi} arguments", name.name));
+                    self.diags.push(d);
+                }
+                return Expr { kind: ExprKind::Call(b, cargs), span };
+            }
+        }
+        let builtins = [
+            "sin", "cos", "tan", "asin", "acos", "atan", "atan2", "sqrt", "abs", "min", "max", "floor", "ceil",
+            "round", "clamp", "rand", "pow", "exp", "ln",
+        ];
+        let m = &self.mods[fmod];
+        let help = nearest(&name.name, m.funcs.keys().map(|s| s.as_str()).chain(builtins), 2)
+            .map(|n| format!("did you mean `{n}`?"));
+        let d = self
+            .err("fnt::unknown_function", name.span, format!("unknown function `{}`", name.name))
+            .with_help_opt(help);
+        self.diags.push(d);
+        placeholder(span)
+    }
+}
+
+fn placeholder(span: Span) -> Expr {
+    Expr { kind: ExprKind::Const(Value::Num(0.0)), span }
+}
+
+/// Reads `@Range`, `@Enum`, `@Description`, `@Group` (constant arguments only).
+#[allow(clippy::type_complexity)]
+fn annotations(anns: &[ast::Annotation]) -> (Option<(f64, f64)>, Option<Vec<Value>>, Option<String>, Option<String>) {
+    let lit = |e: &ast::Expr| -> Option<Value> {
+        match &e.kind {
+            ast::ExprKind::Num(n) => Some(Value::Num(*n)),
+            ast::ExprKind::Str(s) => Some(Value::Str(Arc::from(s.as_str()))),
+            ast::ExprKind::Bool(b) => Some(Value::Bool(*b)),
+            ast::ExprKind::Unary(ast::UnOp::Neg, x) => match &x.kind {
+                ast::ExprKind::Num(n) => Some(Value::Num(-*n)),
+                _ => None,
+            },
+            _ => None,
+        }
+    };
+    let (mut range, mut en, mut desc, mut group) = (None, None, None, None);
+    for a in anns {
+        match a.name.name.as_str() {
+            "Range" if a.args.len() == 2 => {
+                if let (Some(Value::Num(lo)), Some(Value::Num(hi))) = (lit(&a.args[0]), lit(&a.args[1])) {
+                    range = Some((lo, hi));
+                }
+            }
+            "Enum" => en = Some(a.args.iter().filter_map(lit).collect()),
+            "Description" => desc = a.args.first().and_then(lit).and_then(|v| v.as_str().map(String::from)),
+            "Group" => group = a.args.first().and_then(lit).and_then(|v| v.as_str().map(String::from)),
+            _ => {}
+        }
+    }
+    (range, en, desc, group)
+}

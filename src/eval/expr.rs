@@ -1,0 +1,230 @@
+//! Expression evaluation, shared by global values (attrs, consts), rule bodies and
+//! test queries. What a name means is asked of an [`Env`]; arithmetic, built-ins and
+//! user functions are the same everywhere. Errors carry the span that caused them.
+
+use super::compile::Ruleset;
+use super::ir::{Builtin, Expr, ExprKind};
+use super::Value;
+use crate::ast::BinOp;
+use crate::diag::Diagnostic;
+use std::sync::Arc;
+
+/// Deepest user-function recursion before it is reported as a runaway.
+pub const MAX_CALL_DEPTH: u32 = 200;
+
+/// Where an expression's names get their values.
+pub trait Env<'r> {
+    /// The ruleset (for user functions).
+    fn ruleset(&self) -> &'r Ruleset;
+    /// The value of an attr, const, index/count/angle, scope field, `rand`, or query.
+    fn lookup(&mut self, e: &Expr) -> Result<Value, Diagnostic>;
+}
+
+fn type_err(e: &Expr, want: &str, got: &Value) -> Diagnostic {
+    Diagnostic::error("fnt::type", e.span, format!("expected a {want}, found a {}", got.type_name()))
+        .with_label(format!("this is {got}"))
+}
+
+/// Evaluates to a number or reports a type error at the expression.
+pub fn num<'r, E: Env<'r> + ?Sized>(e: &Expr, env: &mut E, params: &[Value], depth: u32) -> Result<f64, Diagnostic> {
+    match eval(e, env, params, depth)? {
+        Value::Num(n) => Ok(n),
+        other => Err(type_err(e, "number", &other)),
+    }
+}
+
+fn boolean<'r, E: Env<'r> + ?Sized>(e: &Expr, env: &mut E, params: &[Value], depth: u32) -> Result<bool, Diagnostic> {
+    match eval(e, env, params, depth)? {
+        Value::Bool(b) => Ok(b),
+        other => Err(type_err(e, "boolean", &other)),
+    }
+}
+
+/// Evaluates an expression.
+pub fn eval<'r, E: Env<'r> + ?Sized>(e: &Expr, env: &mut E, params: &[Value], depth: u32) -> Result<Value, Diagnostic> {
+    Ok(match &e.kind {
+        ExprKind::Const(v) => v.clone(),
+        ExprKind::Param(i) => params.get(*i as usize).cloned().unwrap_or(Value::Num(0.0)),
+        ExprKind::Word(w) => Value::Str(w.clone()),
+        ExprKind::Neg(x) => Value::Num(-num(x, env, params, depth)?),
+        ExprKind::Not(x) => Value::Bool(!boolean(x, env, params, depth)?),
+        ExprKind::Rel(x) => eval(x, env, params, depth)?,
+        ExprKind::Case(branches, otherwise) => {
+            for (c, v) in branches {
+                if boolean(c, env, params, depth)? {
+                    return eval(v, env, params, depth);
+                }
+            }
+            eval(otherwise, env, params, depth)?
+        }
+        ExprKind::Bin(op, a, b) => binary(*op, a, b, e, env, params, depth)?,
+        ExprKind::Call(Builtin::Rand, _) => env.lookup(e)?,
+        ExprKind::Call(f, args) => builtin(*f, args, e, env, params, depth)?,
+        ExprKind::User(id, args) => {
+            if depth >= MAX_CALL_DEPTH {
+                let name = &env.ruleset().funcs[*id as usize].name;
+                return Err(Diagnostic::error(
+                    "fnt::recursion",
+                    e.span,
+                    format!("function `{name}` recursed more than {MAX_CALL_DEPTH} calls deep"),
+                )
+                .with_help("give the recursion a case that stops it"));
+            }
+            let mut vals = Vec::with_capacity(args.len());
+            for a in args {
+                vals.push(eval(a, env, params, depth)?);
+            }
+            let body = &env.ruleset().funcs[*id as usize].body;
+            eval(body, env, &vals, depth + 1)?
+        }
+        _ => env.lookup(e)?,
+    })
+}
+
+#[allow(clippy::too_many_arguments)]
+fn binary<'r, E: Env<'r> + ?Sized>(
+    op: BinOp,
+    a: &Expr,
+    b: &Expr,
+    whole: &Expr,
+    env: &mut E,
+    params: &[Value],
+    depth: u32,
+) -> Result<Value, Diagnostic> {
+    match op {
+        BinOp::And => return Ok(Value::Bool(boolean(a, env, params, depth)? && boolean(b, env, params, depth)?)),
+        BinOp::Or => return Ok(Value::Bool(boolean(a, env, params, depth)? || boolean(b, env, params, depth)?)),
+        _ => {}
+    }
+    let x = eval(a, env, params, depth)?;
+    let y = eval(b, env, params, depth)?;
+    Ok(match (op, &x, &y) {
+        (BinOp::Eq, _, _) => Value::Bool(values_eq(&x, &y)),
+        (BinOp::Ne, _, _) => Value::Bool(!values_eq(&x, &y)),
+        (BinOp::Add, Value::Str(s), other) | (BinOp::Add, other @ Value::Num(_), Value::Str(s)) => {
+            let (l, r) = if matches!(x, Value::Str(_)) {
+                (s.to_string(), plain(other))
+            } else {
+                (plain(other), s.to_string())
+            };
+            Value::Str(Arc::from(format!("{l}{r}").as_str()))
+        }
+        (_, Value::Num(p), Value::Num(q)) => {
+            let (p, q) = (*p, *q);
+            match op {
+                BinOp::Add => Value::Num(p + q),
+                BinOp::Sub => Value::Num(p - q),
+                BinOp::Mul => Value::Num(p * q),
+                BinOp::Div | BinOp::Rem if q == 0.0 => {
+                    return Err(Diagnostic::error("fnt::div_zero", whole.span, "division by zero")
+                        .with_secondary(b.span, "this is 0"))
+                }
+                BinOp::Div => Value::Num(p / q),
+                BinOp::Rem => Value::Num(p.rem_euclid(q)),
+                BinOp::Pow => Value::Num(p.powf(q)),
+                BinOp::Lt => Value::Bool(p < q),
+                BinOp::Le => Value::Bool(p <= q),
+                BinOp::Gt => Value::Bool(p > q),
+                BinOp::Ge => Value::Bool(p >= q),
+                _ => unreachable!("handled above"),
+            }
+        }
+        (BinOp::Lt | BinOp::Le | BinOp::Gt | BinOp::Ge, Value::Str(p), Value::Str(q)) => Value::Bool(match op {
+            BinOp::Lt => p < q,
+            BinOp::Le => p <= q,
+            BinOp::Gt => p > q,
+            _ => p >= q,
+        }),
+        _ => {
+            let bad = if matches!(x, Value::Num(_)) { (b, &y) } else { (a, &x) };
+            return Err(Diagnostic::error(
+                "fnt::type",
+                bad.0.span,
+                format!("`{}` needs numbers, found a {}", op.symbol(), bad.1.type_name()),
+            )
+            .with_label(format!("this is {}", bad.1)));
+        }
+    })
+}
+
+fn plain(v: &Value) -> String {
+    match v {
+        Value::Str(s) => s.to_string(),
+        other => other.to_string(),
+    }
+}
+
+fn values_eq(x: &Value, y: &Value) -> bool {
+    match (x, y) {
+        (Value::Num(a), Value::Num(b)) => a == b,
+        _ => x == y,
+    }
+}
+
+fn builtin<'r, E: Env<'r> + ?Sized>(
+    f: Builtin,
+    args: &[Expr],
+    whole: &Expr,
+    env: &mut E,
+    params: &[Value],
+    depth: u32,
+) -> Result<Value, Diagnostic> {
+    use Builtin::*;
+    let mut n = [0.0f64; 3];
+    let fixed = match f {
+        Min | Max => 0,
+        _ => args.len().min(3),
+    };
+    for i in 0..fixed {
+        n[i] = num(&args[i], env, params, depth)?;
+    }
+    let domain = |ok: bool, what: &str| -> Result<(), Diagnostic> {
+        if ok {
+            Ok(())
+        } else {
+            Err(Diagnostic::error("fnt::domain", whole.span, format!("{what} is not defined here"))
+                .with_label(format!("argument {}", super::value::fmt_num(n[0]))))
+        }
+    };
+    let r = match f {
+        Sin => n[0].to_radians().sin(),
+        Cos => n[0].to_radians().cos(),
+        Tan => n[0].to_radians().tan(),
+        Asin => {
+            domain((-1.0..=1.0).contains(&n[0]), "asin")?;
+            n[0].asin().to_degrees()
+        }
+        Acos => {
+            domain((-1.0..=1.0).contains(&n[0]), "acos")?;
+            n[0].acos().to_degrees()
+        }
+        Atan => n[0].atan().to_degrees(),
+        Atan2 => n[0].atan2(n[1]).to_degrees(),
+        Sqrt => {
+            domain(n[0] >= 0.0, "the square root of a negative number")?;
+            n[0].sqrt()
+        }
+        Abs => n[0].abs(),
+        Floor => n[0].floor(),
+        Ceil => n[0].ceil(),
+        Round => n[0].round(),
+        Clamp => n[0].max(n[1]).min(n[2]),
+        Pow => n[0].powf(n[1]),
+        Exp => n[0].exp(),
+        Ln => {
+            domain(n[0] > 0.0, "the logarithm of a number ≤ 0")?;
+            n[0].ln()
+        }
+        Approx => return Ok(Value::Bool((n[0] - n[1]).abs() <= n[2])),
+        Min | Max => {
+            let mut acc = num(&args[0], env, params, depth)?;
+            for a in &args[1..] {
+                let v = num(a, env, params, depth)?;
+                acc = if f == Min { acc.min(v) } else { acc.max(v) };
+            }
+            acc
+        }
+        Rand => unreachable!("rand is looked up in the environment"),
+    };
+    Ok(Value::Num(r))
+}

@@ -1,0 +1,430 @@
+//! The resolved form of a ruleset that the interpreter runs: names are bound to
+//! slots (attr, const, parameter, rule, function), operations to an [`OpKind`].
+//! Made from the AST by [`super::compile`]; knows nothing of pest.
+
+use crate::ast::{BinOp, SizeKind};
+use crate::span::Span;
+use std::sync::Arc;
+
+/// A built-in operation.
+#[derive(Debug, Clone, Copy, PartialEq, Eq)]
+#[allow(missing_docs)]
+pub enum OpKind {
+    Rect,
+    Ngon,
+    Circle,
+    Insert,
+    Translate,
+    Scale,
+    Rotate,
+    Center,
+    Extrude,
+    Taper,
+    RoofPyramid,
+    Dome,
+    Revolve,
+    Arch,
+    Split,
+    Repeat,
+    Radial,
+    Comp,
+    Offset,
+    Subtract,
+    Color,
+    Material,
+    Uv,
+    Label,
+    Print,
+}
+
+impl OpKind {
+    /// Looks an operation up by the name written in a rule file.
+    pub fn from_name(name: &str) -> Option<OpKind> {
+        Some(match name {
+            "rect" => OpKind::Rect,
+            "ngon" => OpKind::Ngon,
+            "circle" => OpKind::Circle,
+            "i" | "insert" => OpKind::Insert,
+            "t" | "translate" => OpKind::Translate,
+            "s" => OpKind::Scale,
+            "r" | "rotate" => OpKind::Rotate,
+            "center" => OpKind::Center,
+            "extrude" => OpKind::Extrude,
+            "taper" => OpKind::Taper,
+            "roof_pyramid" => OpKind::RoofPyramid,
+            "dome" => OpKind::Dome,
+            "revolve" => OpKind::Revolve,
+            "arch" => OpKind::Arch,
+            "split" => OpKind::Split,
+            "repeat" => OpKind::Repeat,
+            "radial" => OpKind::Radial,
+            "comp" => OpKind::Comp,
+            "offset" => OpKind::Offset,
+            "subtract" => OpKind::Subtract,
+            "color" => OpKind::Color,
+            "material" => OpKind::Material,
+            "uv" => OpKind::Uv,
+            "label" => OpKind::Label,
+            "print" => OpKind::Print,
+            _ => return None,
+        })
+    }
+    /// Allowed argument counts (min, max) — the first argument of split, repeat,
+    /// comp and center is a bare word and counts.
+    pub fn arity(self) -> (usize, usize) {
+        match self {
+            OpKind::Rect => (2, 2),
+            OpKind::Ngon => (2, 2),
+            OpKind::Circle => (1, 2),
+            OpKind::Insert => (1, 1),
+            OpKind::Translate | OpKind::Scale | OpKind::Rotate => (3, 3),
+            OpKind::Center => (1, 1),
+            OpKind::Extrude => (1, 1),
+            OpKind::Taper => (2, 2),
+            OpKind::RoofPyramid => (1, 1),
+            OpKind::Dome => (1, 2),
+            OpKind::Revolve => (4, usize::MAX),
+            OpKind::Arch => (2, 2),
+            OpKind::Split => (1, 1),
+            OpKind::Repeat => (2, 2),
+            OpKind::Radial => (1, 2),
+            OpKind::Comp => (1, 1),
+            OpKind::Offset => (1, 1),
+            OpKind::Subtract => (2, 3),
+            OpKind::Color => (1, 3),
+            OpKind::Material => (1, 2),
+            OpKind::Uv | OpKind::Label | OpKind::Print => (1, 1),
+        }
+    }
+    /// Whether a `{ … }` block is required (Some(true)), optional (None) or forbidden (Some(false)).
+    pub fn block(self) -> Option<bool> {
+        match self {
+            OpKind::Split | OpKind::Repeat | OpKind::Radial | OpKind::Comp => Some(true),
+            OpKind::Offset => None,
+            _ => Some(false),
+        }
+    }
+    /// Bare words allowed as the first argument.
+    pub fn words(self) -> Option<&'static [&'static str]> {
+        match self {
+            OpKind::Split | OpKind::Repeat => Some(&["x", "y", "z", "angle"]),
+            OpKind::Comp => Some(&["f", "e", "v"]),
+            OpKind::Center => Some(&["x", "y", "z", "xy", "xz", "yz", "xyz"]),
+            _ => None,
+        }
+    }
+}
+
+/// Fields of `scope.*`.
+#[derive(Debug, Clone, Copy, PartialEq, Eq)]
+#[allow(missing_docs)]
+pub enum ScopeField {
+    Sx,
+    Sy,
+    Sz,
+    Tx,
+    Ty,
+    Tz,
+}
+
+/// Built-in functions.
+#[derive(Debug, Clone, Copy, PartialEq, Eq)]
+#[allow(missing_docs)]
+pub enum Builtin {
+    Sin,
+    Cos,
+    Tan,
+    Asin,
+    Acos,
+    Atan,
+    Atan2,
+    Sqrt,
+    Abs,
+    Min,
+    Max,
+    Floor,
+    Ceil,
+    Round,
+    Clamp,
+    Rand,
+    Pow,
+    Exp,
+    Ln,
+    Approx,
+}
+
+impl Builtin {
+    /// Looks a built-in function up by name, with its (min, max) arity.
+    pub fn from_name(name: &str) -> Option<(Builtin, usize, usize)> {
+        use Builtin::*;
+        Some(match name {
+            "sin" => (Sin, 1, 1),
+            "cos" => (Cos, 1, 1),
+            "tan" => (Tan, 1, 1),
+            "asin" => (Asin, 1, 1),
+            "acos" => (Acos, 1, 1),
+            "atan" => (Atan, 1, 1),
+            "atan2" => (Atan2, 2, 2),
+            "sqrt" => (Sqrt, 1, 1),
+            "abs" => (Abs, 1, 1),
+            "min" => (Min, 2, usize::MAX),
+            "max" => (Max, 2, usize::MAX),
+            "floor" => (Floor, 1, 1),
+            "ceil" => (Ceil, 1, 1),
+            "round" => (Round, 1, 1),
+            "clamp" => (Clamp, 3, 3),
+            "rand" => (Rand, 0, 2),
+            "pow" => (Pow, 2, 2),
+            "exp" => (Exp, 1, 1),
+            "ln" | "log" => (Ln, 1, 1),
+            "approx" => (Approx, 3, 3),
+            _ => return None,
+        })
+    }
+}
+
+/// Which part of a bounding box a test query reads.
+#[derive(Debug, Clone, Copy, PartialEq, Eq)]
+#[allow(missing_docs)]
+pub enum BoxPart {
+    Min,
+    Max,
+    Size,
+    Center,
+}
+
+/// Test-only queries over the derived tree.
+#[derive(Debug, Clone, PartialEq)]
+pub enum Query {
+    /// `count(Name)`
+    Count(u32),
+    /// `exists(Name)`
+    Exists(u32),
+    /// `bbox(Name).part.axis`
+    BBox(u32, BoxPart, usize),
+    /// `all(Name, pred)`
+    All(u32, Box<Expr>),
+    /// `any(Name, pred)`
+    Any(u32, Box<Expr>),
+}
+
+/// A resolved expression.
+#[derive(Debug, Clone, PartialEq)]
+pub struct Expr {
+    /// What it computes.
+    pub kind: ExprKind,
+    /// Where it is written.
+    pub span: Span,
+}
+
+/// Resolved expression forms.
+#[derive(Debug, Clone, PartialEq)]
+#[allow(missing_docs)]
+pub enum ExprKind {
+    Const(super::Value),
+    Attr(u32),
+    ConstRef(u32),
+    Param(u16),
+    Index,
+    Count,
+    Angle,
+    Scope(ScopeField),
+    /// A bare word such as an axis (`x`, `xz`) or selector.
+    Word(Arc<str>),
+    Call(Builtin, Vec<Expr>),
+    User(u32, Vec<Expr>),
+    Neg(Box<Expr>),
+    Not(Box<Expr>),
+    Bin(BinOp, Box<Expr>, Box<Expr>),
+    Rel(Box<Expr>),
+    Case(Vec<(Expr, Expr)>, Box<Expr>),
+    Query(Query),
+    /// In a test predicate: the shape's label, material name, depth.
+    ShapeLabel,
+    ShapeMaterial,
+    ShapeDepth,
+}
+
+/// A rule body.
+#[derive(Debug, Clone, PartialEq)]
+pub enum Body {
+    /// Statements in order.
+    Seq(Vec<Stmt>),
+    /// Conditions tried in order, then the else body.
+    Case(Vec<(Expr, Body)>, Option<Box<Body>>),
+    /// Weighted (percent) choices, then the else body.
+    Stoch(Vec<(Expr, Body)>, Option<Box<Body>>, Span),
+}
+
+/// What a successor names.
+#[derive(Debug, Clone, Copy, PartialEq, Eq)]
+pub enum Target {
+    /// A rule (index into `Ruleset::rules`).
+    Rule(u32),
+    /// No rule has this name: a terminal, named by the symbol.
+    Terminal(u32),
+}
+
+/// A resolved statement.
+#[derive(Debug, Clone, PartialEq)]
+pub enum Stmt {
+    /// A built-in operation.
+    Op(Op),
+    /// A successor.
+    Succ {
+        /// The rule or terminal name.
+        target: Target,
+        /// Arguments for a parameterised rule.
+        args: Vec<Expr>,
+        /// The statement's span.
+        span: Span,
+    },
+    /// `[ … ]`
+    Push(Vec<Stmt>),
+    /// `NIL`
+    Nil(Span),
+}
+
+/// An operation call.
+#[derive(Debug, Clone, PartialEq)]
+pub struct Op {
+    /// Which operation.
+    pub kind: OpKind,
+    /// Its arguments.
+    pub args: Vec<Expr>,
+    /// Its block entries.
+    pub block: Option<Vec<Entry>>,
+    /// The call's span.
+    pub span: Span,
+}
+
+/// A block entry.
+#[derive(Debug, Clone, PartialEq)]
+pub enum Entry {
+    /// `head: body`
+    Item {
+        /// Size or selector.
+        head: Head,
+        /// What the piece becomes.
+        body: Body,
+        /// The entry's span.
+        span: Span,
+    },
+    /// `{ … }*`
+    Repeat(Vec<Entry>, Span),
+}
+
+/// A block entry's head.
+#[derive(Debug, Clone, PartialEq)]
+pub enum Head {
+    /// No head (`radial(n) { A }`).
+    None,
+    /// A split size or component index.
+    Size(SizeKind, Expr),
+    /// A selector word.
+    Selector(Arc<str>, Span),
+}
+
+/// A resolved rule.
+#[derive(Debug, Clone)]
+pub struct Rule {
+    /// The rule's name (qualified with its module alias for imported modules).
+    pub name: String,
+    /// Interned symbol of the name (shared with terminals and labels).
+    pub sym: u32,
+    /// Number of parameters.
+    pub params: usize,
+    /// The body.
+    pub body: Body,
+    /// The whole rule declaration.
+    pub span: Span,
+}
+
+/// A resolved attribute with its annotations.
+#[derive(Debug, Clone)]
+pub struct Attr {
+    /// Name (qualified for imported modules).
+    pub name: String,
+    /// Default expression.
+    pub default: Expr,
+    /// `@Range(lo, hi)`
+    pub range: Option<(f64, f64)>,
+    /// `@Enum(…)`
+    pub enum_values: Option<Vec<super::Value>>,
+    /// `@Description`
+    pub description: Option<String>,
+    /// `@Group`
+    pub group: Option<String>,
+    /// Declaration span.
+    pub span: Span,
+    /// Module index.
+    pub module: usize,
+}
+
+/// A resolved constant.
+#[derive(Debug, Clone)]
+pub struct Const {
+    /// Name.
+    pub name: String,
+    /// Value expression.
+    pub value: Expr,
+    /// Declaration span.
+    pub span: Span,
+}
+
+/// A resolved user function.
+#[derive(Debug, Clone)]
+pub struct Func {
+    /// Name.
+    pub name: String,
+    /// Number of parameters.
+    pub params: usize,
+    /// Body.
+    pub body: Expr,
+}
+
+/// A preset: attribute index → value expression.
+#[derive(Debug, Clone)]
+pub struct Preset {
+    /// Name.
+    pub name: String,
+    /// Assignments.
+    pub assigns: Vec<(u32, Expr)>,
+    /// Span.
+    pub span: Span,
+}
+
+/// A resolved test block.
+#[derive(Debug, Clone)]
+pub struct Test {
+    /// Name as written.
+    pub name: String,
+    /// `set` assignments.
+    pub sets: Vec<(u32, Expr)>,
+    /// `seed`
+    pub seed: Option<Expr>,
+    /// `start Rule(args) on shape`
+    pub start: Option<(u32, Vec<Expr>, Option<Expr>)>,
+    /// The expects, in order.
+    pub expects: Vec<TestExpect>,
+    /// The whole test.
+    pub span: Span,
+}
+
+/// One `expect`.
+#[derive(Debug, Clone)]
+pub enum TestExpect {
+    /// `expect cond`
+    Cond(Expr, Span),
+    /// `expect a ≈ b within tol`
+    Approx(Expr, Expr, Expr, Span),
+    /// `expect error "text"`
+    Error(String, Span),
+}
+
+/// Every operation name a rule file may call.
+pub const OP_NAMES: &[&str] = &[
+    "rect", "ngon", "circle", "i", "insert", "t", "translate", "s", "r", "rotate", "center", "extrude", "taper",
+    "roof_pyramid", "dome", "revolve", "arch", "split", "repeat", "radial", "comp", "offset", "subtract", "color",
+    "material", "uv", "label", "print",
+];

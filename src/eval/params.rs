@@ -1,0 +1,255 @@
+//! Attribute values for one derivation: defaults, then a preset, then `--set`
+//! overrides, each checked against the attr's type, `@Range` and `@Enum`; then
+//! constants. All are global (they cannot read the shape).
+
+use super::compile::Ruleset;
+use super::ir::{Expr, ExprKind};
+use super::Value;
+use crate::diag::{nearest, Diagnostic};
+use std::sync::Arc;
+
+/// The values of every attr and const for one derivation.
+#[derive(Debug, Clone, Default)]
+pub struct Params {
+    /// One value per attr of the ruleset.
+    pub attrs: Vec<Value>,
+    /// One value per const.
+    pub consts: Vec<Value>,
+}
+
+/// What the user asked for on the command line (or a test's `set`).
+#[derive(Debug, Clone, Default)]
+pub struct Overrides {
+    /// `--preset NAME`
+    pub preset: Option<String>,
+    /// `--set name=value`, as written.
+    pub sets: Vec<(String, String)>,
+    /// Already-typed overrides (from test blocks): attr index and value.
+    pub values: Vec<(u32, Value)>,
+}
+
+#[derive(Clone)]
+enum Slot {
+    Todo,
+    Busy,
+    Done(Value),
+}
+
+/// Evaluates attr and const values in dependency order.
+pub fn resolve(rs: &Ruleset, ov: &Overrides) -> Result<Params, Vec<Diagnostic>> {
+    let mut errors = Vec::new();
+    let mut fixed: Vec<Option<Value>> = vec![None; rs.attrs.len()];
+    let mut pending: Vec<(u32, &Expr)> = Vec::new();
+    if let Some(name) = &ov.preset {
+        match rs.presets.iter().find(|p| &p.name == name) {
+            Some(p) => pending.extend(p.assigns.iter().map(|(i, e)| (*i, e))),
+            None => {
+                let names: Vec<&str> = rs.presets.iter().map(|p| p.name.as_str()).collect();
+                let help = match nearest(name, names.iter().copied(), 3) {
+                    Some(n) => format!("did you mean `{n}`?"),
+                    None if names.is_empty() => "this file defines no presets".into(),
+                    None => format!("presets: {}", names.join(", ")),
+                };
+                errors.push(Diagnostic::global("fnt::unknown_preset", format!("unknown preset `{name}`")).with_help(help));
+            }
+        }
+    }
+    let mut ev = Globals { rs, attrs: vec![Slot::Todo; rs.attrs.len()], consts: vec![Slot::Todo; rs.consts.len()], fixed: &fixed };
+    // Preset values are expressions over defaults.
+    let mut preset_vals = Vec::new();
+    for (i, e) in pending {
+        match ev.expr(e) {
+            Ok(v) => preset_vals.push((i, v, e.span)),
+            Err(d) => errors.push(d),
+        }
+    }
+    for (i, v, span) in preset_vals {
+        match check_value(rs, i as usize, v) {
+            Ok(v) => fixed[i as usize] = Some(v),
+            Err(msg) => {
+                let a = &rs.attrs[i as usize];
+                errors.push(Diagnostic::error("fnt::bad_value", span, format!("preset sets `{}` {msg}", a.name)))
+            }
+        }
+    }
+    for (name, text) in &ov.sets {
+        let Some(i) = rs.attr_index(name) else {
+            let help = nearest(name, rs.attrs.iter().map(|a| a.name.as_str()), 3)
+                .map(|n| format!("did you mean `{n}`?"))
+                .unwrap_or_else(|| "run `fnt params FILE` to list the attrs".into());
+            errors.push(Diagnostic::global("fnt::unknown_attr", format!("--set: unknown attr `{name}`")).with_help(help));
+            continue;
+        };
+        let v = match parse_as(&default_type(rs, i, &fixed), text) {
+            Ok(v) => v,
+            Err(msg) => {
+                errors.push(Diagnostic::global("fnt::bad_value", format!("--set {name}={text}: {msg}")));
+                continue;
+            }
+        };
+        match check_value(rs, i, v) {
+            Ok(v) => fixed[i] = Some(v),
+            Err(msg) => errors.push(
+                Diagnostic::global("fnt::bad_value", format!("--set {name}={text}: `{name}` {msg}"))
+                    .with_help_opt(allowed(rs, i)),
+            ),
+        }
+    }
+    for (i, v) in &ov.values {
+        match check_value(rs, *i as usize, v.clone()) {
+            Ok(v) => fixed[*i as usize] = Some(v),
+            Err(msg) => errors.push(Diagnostic::global(
+                "fnt::bad_value",
+                format!("`{}` {msg}", rs.attrs[*i as usize].name),
+            )),
+        }
+    }
+    if !errors.is_empty() {
+        return Err(errors);
+    }
+    let mut ev = Globals { rs, attrs: vec![Slot::Todo; rs.attrs.len()], consts: vec![Slot::Todo; rs.consts.len()], fixed: &fixed };
+    let mut attrs = Vec::with_capacity(rs.attrs.len());
+    for i in 0..rs.attrs.len() {
+        match ev.attr(i) {
+            Ok(v) => attrs.push(v),
+            Err(d) => errors.push(d),
+        }
+    }
+    let mut consts = Vec::with_capacity(rs.consts.len());
+    for i in 0..rs.consts.len() {
+        match ev.konst(i) {
+            Ok(v) => consts.push(v),
+            Err(d) => errors.push(d),
+        }
+    }
+    if errors.is_empty() {
+        Ok(Params { attrs, consts })
+    } else {
+        Err(errors)
+    }
+}
+
+fn default_type(rs: &Ruleset, i: usize, fixed: &[Option<Value>]) -> Value {
+    let mut ev = Globals { rs, attrs: vec![Slot::Todo; rs.attrs.len()], consts: vec![Slot::Todo; rs.consts.len()], fixed };
+    ev.attr(i).unwrap_or(Value::Num(0.0))
+}
+
+fn allowed(rs: &Ruleset, i: usize) -> Option<String> {
+    let a = &rs.attrs[i];
+    if let Some(vals) = &a.enum_values {
+        let list: Vec<String> = vals.iter().map(|v| v.to_string()).collect();
+        return Some(format!("allowed values: {}", list.join(", ")));
+    }
+    a.range.map(|(lo, hi)| format!("allowed range: {} to {}", super::value::fmt_num(lo), super::value::fmt_num(hi)))
+}
+
+/// Parses a `--set` value as the same type as the attr's default.
+fn parse_as(like: &Value, text: &str) -> Result<Value, String> {
+    match like {
+        Value::Num(_) => text
+            .trim()
+            .parse::<f64>()
+            .ok()
+            .filter(|n| n.is_finite())
+            .map(Value::Num)
+            .ok_or_else(|| format!("expected a number, got `{text}`")),
+        Value::Bool(_) => match text.trim() {
+            "true" => Ok(Value::Bool(true)),
+            "false" => Ok(Value::Bool(false)),
+            _ => Err(format!("expected true or false, got `{text}`")),
+        },
+        Value::Str(_) => {
+            let t = text.trim();
+            let t = t.strip_prefix('"').and_then(|t| t.strip_suffix('"')).unwrap_or(t);
+            Ok(Value::Str(Arc::from(t)))
+        }
+    }
+}
+
+/// Checks a value against an attr's `@Range` / `@Enum`.
+fn check_value(rs: &Ruleset, i: usize, v: Value) -> Result<Value, String> {
+    let a = &rs.attrs[i];
+    if let Some((lo, hi)) = a.range {
+        match v.as_num() {
+            Some(n) if n >= lo && n <= hi => {}
+            Some(n) => {
+                return Err(format!(
+                    "must be within {} to {}, got {}",
+                    super::value::fmt_num(lo),
+                    super::value::fmt_num(hi),
+                    super::value::fmt_num(n)
+                ))
+            }
+            None => return Err(format!("must be a number, got {}", v.type_name())),
+        }
+    }
+    if let Some(vals) = &a.enum_values {
+        if !vals.contains(&v) {
+            let list: Vec<String> = vals.iter().map(|v| v.to_string()).collect();
+            return Err(format!("must be one of {}, got {v}", list.join(", ")));
+        }
+    }
+    Ok(v)
+}
+
+struct Globals<'a> {
+    rs: &'a Ruleset,
+    attrs: Vec<Slot>,
+    consts: Vec<Slot>,
+    fixed: &'a [Option<Value>],
+}
+
+impl Globals<'_> {
+    fn attr(&mut self, i: usize) -> Result<Value, Diagnostic> {
+        if let Some(v) = &self.fixed[i] {
+            return Ok(v.clone());
+        }
+        match &self.attrs[i] {
+            Slot::Done(v) => return Ok(v.clone()),
+            Slot::Busy => {
+                let a = &self.rs.attrs[i];
+                return Err(Diagnostic::error("fnt::cycle", a.span, format!("attr `{}` depends on itself", a.name)));
+            }
+            Slot::Todo => {}
+        }
+        self.attrs[i] = Slot::Busy;
+        let v = self.expr(&self.rs.attrs[i].default)?;
+        self.attrs[i] = Slot::Done(v.clone());
+        Ok(v)
+    }
+    fn konst(&mut self, i: usize) -> Result<Value, Diagnostic> {
+        match &self.consts[i] {
+            Slot::Done(v) => return Ok(v.clone()),
+            Slot::Busy => {
+                let c = &self.rs.consts[i];
+                return Err(Diagnostic::error("fnt::cycle", c.span, format!("const `{}` depends on itself", c.name)));
+            }
+            Slot::Todo => {}
+        }
+        self.consts[i] = Slot::Busy;
+        let v = self.expr(&self.rs.consts[i].value)?;
+        self.consts[i] = Slot::Done(v.clone());
+        Ok(v)
+    }
+    fn expr(&mut self, e: &Expr) -> Result<Value, Diagnostic> {
+        super::expr::eval(e, self, &[], 0)
+    }
+}
+
+impl<'a> super::expr::Env<'a> for Globals<'a> {
+    fn ruleset(&self) -> &'a Ruleset {
+        self.rs
+    }
+    fn lookup(&mut self, e: &Expr) -> Result<Value, Diagnostic> {
+        match &e.kind {
+            ExprKind::Attr(i) => self.attr(*i as usize),
+            ExprKind::ConstRef(i) => self.konst(*i as usize),
+            _ => Err(Diagnostic::error(
+                "fnt::not_global",
+                e.span,
+                "attrs and consts cannot read the shape (scope, index, rand, …)",
+            )
+            .with_help("compute it in a rule, a rule parameter or a function instead")),
+        }
+    }
+}

@@ -1,0 +1,309 @@
+//! The derived shape tree: an arena of compact nodes with `u32` ids, the
+//! interpreter's output and the mesher's input. Children of a node are contiguous
+//! (they are created together when the node's rule runs).
+
+use glam::{Quat, Vec3};
+
+/// An oriented box: origin (a corner), rotation (local → world), size.
+#[derive(Debug, Clone, Copy, PartialEq)]
+pub struct Scope {
+    /// World position of the local origin corner.
+    pub origin: Vec3,
+    /// Rotation from local axes to world axes.
+    pub rot: Quat,
+    /// Extent along the local x, y, z axes (metres).
+    pub size: Vec3,
+}
+
+impl Default for Scope {
+    fn default() -> Scope {
+        Scope { origin: Vec3::ZERO, rot: Quat::IDENTITY, size: Vec3::ZERO }
+    }
+}
+
+impl Scope {
+    /// The world point of a local point.
+    pub fn to_world(&self, local: Vec3) -> Vec3 {
+        self.origin + self.rot * local
+    }
+    /// The world centre of the box.
+    pub fn center(&self) -> Vec3 {
+        self.to_world(self.size * 0.5)
+    }
+    /// The three world axes.
+    pub fn axes(&self) -> [Vec3; 3] {
+        [self.rot * Vec3::X, self.rot * Vec3::Y, self.rot * Vec3::Z]
+    }
+    /// World axis-aligned bounds of the box.
+    pub fn world_bounds(&self) -> (Vec3, Vec3) {
+        let mut lo = Vec3::splat(f32::INFINITY);
+        let mut hi = Vec3::splat(f32::NEG_INFINITY);
+        for i in 0..8 {
+            let c = Vec3::new(
+                if i & 1 == 0 { 0.0 } else { self.size.x },
+                if i & 2 == 0 { 0.0 } else { self.size.y },
+                if i & 4 == 0 { 0.0 } else { self.size.z },
+            );
+            let p = self.to_world(c);
+            lo = lo.min(p);
+            hi = hi.max(p);
+        }
+        (lo, hi)
+    }
+}
+
+/// The plane a flat polygon lies in, in its scope's frame.
+#[derive(Debug, Clone, Copy, PartialEq, Eq, Hash)]
+pub enum Plane {
+    /// Horizontal footprint: coordinates are local (x, z), normal +y.
+    Xz,
+    /// Façade face: coordinates are local (x, y), normal +z.
+    Xy,
+}
+
+/// Id of a polygon in [`ShapeTree::polys`]; [`FULL`] means "the whole rectangle of the scope".
+pub type PolyId = u32;
+/// The polygon that fills its scope's rectangle exactly (no storage needed).
+pub const FULL: PolyId = u32::MAX;
+
+/// What geometry a shape holds. Polygons are stored normalized to the unit square of
+/// their plane, so scaling the scope scales the geometry.
+#[derive(Debug, Clone, Copy, PartialEq)]
+pub enum Geom {
+    /// An empty scope (no geometry yet).
+    None,
+    /// A flat polygon.
+    Poly {
+        /// The polygon (normalized).
+        poly: PolyId,
+        /// Its plane.
+        plane: Plane,
+        /// Drawn with smooth sides when extruded (made by `circle`).
+        round: bool,
+    },
+    /// A footprint or face extruded along its normal (y for Xz, z for Xy), with a taper.
+    Prism {
+        /// The polygon (normalized).
+        poly: PolyId,
+        /// The plane of the base polygon.
+        plane: Plane,
+        /// Scale of the top ring relative to the base (1 = straight prism).
+        top: f32,
+        /// Smooth sides.
+        round: bool,
+    },
+    /// A box filling the scope (`i("box")`, or a split of one).
+    Cuboid,
+    /// A cylinder fitted to the scope.
+    Cylinder,
+    /// A sphere fitted to the scope.
+    Sphere,
+    /// A pyramid roof over a footprint; angle in degrees.
+    Roof {
+        /// The footprint (normalized).
+        poly: PolyId,
+        /// Roof angle.
+        angle: f32,
+    },
+    /// A dome over a footprint.
+    Dome {
+        /// The footprint (normalized).
+        poly: PolyId,
+        /// Profile (index of `geom::dome::DomeProfile` by name order).
+        profile: u8,
+    },
+    /// A surface of revolution; profile in [`ShapeTree::profiles`], normalized to the scope.
+    Revolve {
+        /// Index into `profiles`.
+        profile: u32,
+    },
+    /// An arch panel; rise as a fraction of the scope height.
+    Arch {
+        /// 0 round, 1 pointed, 2 ogee, 3 horseshoe.
+        kind: u8,
+        /// Rise / sy.
+        rise: f32,
+    },
+    /// An inserted asset (index into `assets`), fitted to the scope.
+    Asset(u32),
+}
+
+/// Node flags.
+pub mod flags {
+    /// No rule applied: the node becomes geometry.
+    pub const TERMINAL: u16 = 1;
+    /// Removed by `NIL`.
+    pub const DELETED: u16 = 2;
+    /// The node is named by a rule (otherwise by a terminal successor name).
+    pub const RULE: u16 = 4;
+}
+
+/// One node of the shape tree.
+#[derive(Debug, Clone, Copy)]
+pub struct Node {
+    /// Symbol of the rule (or terminal successor) name.
+    pub name: u32,
+    /// Symbol of the label (0 = none).
+    pub label: u32,
+    /// Index into [`ShapeTree::looks`].
+    pub look: u32,
+    /// Parent id (`u32::MAX` for the root).
+    pub parent: u32,
+    /// First child id.
+    pub first_child: u32,
+    /// Number of children.
+    pub child_count: u32,
+    /// Span of the statement that created the node (the successor, or the rule for the root).
+    pub span: crate::span::Span,
+    /// Depth in the tree (root = 0).
+    pub depth: u16,
+    /// [`flags`].
+    pub flags: u16,
+    /// The scope once the node's own operations ran.
+    pub scope: Scope,
+    /// The geometry it holds.
+    pub geom: Geom,
+}
+
+impl Node {
+    /// True for terminals (leaves that become geometry).
+    pub fn is_terminal(&self) -> bool {
+        self.flags & flags::TERMINAL != 0
+    }
+    /// The ids of its children.
+    pub fn children(&self) -> std::ops::Range<u32> {
+        self.first_child..self.first_child + self.child_count
+    }
+}
+
+/// A material look: colour, texture and UV scale.
+#[derive(Debug, Clone, PartialEq)]
+pub struct Look {
+    /// sRGB colour 0..1.
+    pub color: [f32; 3],
+    /// Texture kind and variant.
+    pub texture: Option<(crate::scene::TextureKind, u32)>,
+    /// Metres per texture tile.
+    pub uv_scale: f32,
+}
+
+impl Default for Look {
+    fn default() -> Look {
+        Look { color: [0.8, 0.8, 0.8], texture: None, uv_scale: 1.0 }
+    }
+}
+
+/// The derived tree.
+#[derive(Debug, Clone, Default)]
+pub struct ShapeTree {
+    /// All nodes; node 0 is the root.
+    pub nodes: Vec<Node>,
+    /// Polygons referenced by geometry (normalized to the unit square).
+    pub polys: Vec<crate::geom::Polygon>,
+    /// Revolve profiles (normalized (r, y) pairs: r in [0, 0.5] of sx, y in [0, 1] of sy).
+    pub profiles: Vec<Vec<(f32, f32)>>,
+    /// Asset paths for `i("file.glb")`.
+    pub assets: Vec<std::path::PathBuf>,
+    /// Distinct looks.
+    pub looks: Vec<Look>,
+    /// Names (rules, terminals, labels).
+    pub symbols: super::compile::Symbols,
+    /// What `print(…)` printed, in derivation order.
+    pub printed: Vec<String>,
+    /// The sources, for `file:line` of nodes.
+    pub sources: Option<std::sync::Arc<crate::span::SourceMap>>,
+}
+
+impl ShapeTree {
+    /// The name of a node (its rule or terminal successor).
+    pub fn name(&self, id: u32) -> &str {
+        self.symbols.name(self.nodes[id as usize].name)
+    }
+    /// The label of a node, if any.
+    pub fn label(&self, id: u32) -> Option<&str> {
+        let l = self.nodes[id as usize].label;
+        (l != 0).then(|| self.symbols.name(l))
+    }
+    /// Ids of all terminal nodes, in depth-first order.
+    pub fn terminals(&self) -> Vec<u32> {
+        let mut out = Vec::new();
+        self.walk(|id, n| {
+            if n.is_terminal() {
+                out.push(id)
+            }
+        });
+        out
+    }
+    /// Visits every node depth-first in child order (without recursion).
+    pub fn walk(&self, mut f: impl FnMut(u32, &Node)) {
+        if self.nodes.is_empty() {
+            return;
+        }
+        let mut stack = vec![0u32];
+        while let Some(id) = stack.pop() {
+            let n = &self.nodes[id as usize];
+            f(id, n);
+            stack.extend(n.children().rev());
+        }
+    }
+    /// The polygon a geometry refers to (the unit square for [`FULL`]).
+    pub fn poly(&self, id: PolyId) -> std::borrow::Cow<'_, crate::geom::Polygon> {
+        if id == FULL {
+            std::borrow::Cow::Owned(unit_square())
+        } else {
+            std::borrow::Cow::Borrowed(&self.polys[id as usize])
+        }
+    }
+    /// The chain of names from the root to a node, repeats folded (`A → B → C ×40`).
+    pub fn chain(&self, mut id: u32) -> String {
+        let mut names = Vec::new();
+        loop {
+            let n = &self.nodes[id as usize];
+            names.push(self.symbols.name(n.name).to_string());
+            if n.parent == u32::MAX {
+                break;
+            }
+            id = n.parent;
+        }
+        names.reverse();
+        fold_chain(&names)
+    }
+}
+
+/// The unit square as a polygon.
+pub fn unit_square() -> crate::geom::Polygon {
+    use glam::Vec2;
+    crate::geom::Polygon {
+        outer: vec![Vec2::new(0.0, 0.0), Vec2::new(1.0, 0.0), Vec2::new(1.0, 1.0), Vec2::new(0.0, 1.0)],
+        holes: Vec::new(),
+    }
+}
+
+/// Folds repeated names: `[A, B, B, B]` → `A → B ×3`.
+pub fn fold_chain(names: &[String]) -> String {
+    let mut parts: Vec<String> = Vec::new();
+    let mut i = 0;
+    while i < names.len() {
+        let mut j = i;
+        while j < names.len() && names[j] == names[i] {
+            j += 1;
+        }
+        if j - i > 1 {
+            parts.push(format!("{} ×{}", names[i], j - i));
+        } else {
+            parts.push(names[i].clone());
+        }
+        i = j;
+    }
+    parts.join(" → ")
+}
+
+impl ShapeTree {
+    /// `file:line` of the statement that made a node, when the sources are known.
+    pub fn source_of(&self, id: u32) -> Option<String> {
+        let span = self.nodes[id as usize].span;
+        let f = self.sources.as_ref()?.get(span.file)?;
+        let (line, _) = f.line_col(span.start);
+        Some(format!("{}:{line}", f.name))
+    }
+}

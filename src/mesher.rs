@@ -1,0 +1,289 @@
+//! The mesher: walks a [`ShapeTree`] (without copying it) and makes the [`Scene`]:
+//! one scene node per shape, in a hierarchy that mirrors the tree, a mesh for every
+//! terminal built in the terminal's scope frame, and identical meshes shared between
+//! nodes (instancing by node transforms). Interior nodes only group; terminal nodes
+//! carry their scope's world transform.
+
+use crate::diag::Diagnostic;
+use crate::eval::ops::{denormalize, ARCH_KINDS, DOME_PROFILES};
+use crate::eval::tree::{flags, Geom, Plane, ShapeTree};
+use crate::geom::{self, Mesh};
+use crate::scene::{MaterialDef, Scene, SceneNode};
+use glam::{Vec2, Vec3};
+use std::collections::HashMap;
+
+/// Mesher settings.
+#[derive(Debug, Clone, Copy)]
+pub struct MeshOptions {
+    /// Segments around a cylinder, sphere, dome or revolve.
+    pub segments: u32,
+    /// Rings up a dome.
+    pub rings: u32,
+    /// Most vertices the scene may hold (counting every instance).
+    pub max_vertices: usize,
+    /// Normals are smooth across edges flatter than this (degrees).
+    pub crease_deg: f32,
+}
+
+impl Default for MeshOptions {
+    fn default() -> MeshOptions {
+        MeshOptions { segments: 32, rings: 12, max_vertices: 50_000_000, crease_deg: 35.0 }
+    }
+}
+
+/// Counts of what the mesher made.
+#[derive(Debug, Clone, Copy, Default)]
+pub struct MeshStats {
+    /// Terminals that became geometry.
+    pub terminals: usize,
+    /// Distinct meshes built.
+    pub unique_meshes: usize,
+    /// Triangles counting every instance.
+    pub triangles: usize,
+    /// Vertices counting every instance.
+    pub vertices: usize,
+}
+
+fn srgb_to_linear(c: f32) -> f32 {
+    if c <= 0.04045 {
+        c / 12.92
+    } else {
+        ((c + 0.055) / 1.055).powf(2.4)
+    }
+}
+
+/// Builds the mesh of one terminal's geometry in its scope frame (metres).
+pub fn geometry_mesh(tree: &ShapeTree, geom: &Geom, size: Vec3, opts: &MeshOptions) -> Result<Mesh, String> {
+    let seg = opts.segments.max(3);
+    Ok(match *geom {
+        Geom::None => Mesh::new(),
+        Geom::Poly { poly, plane, .. } => {
+            let p = tree.poly(poly);
+            match plane {
+                Plane::Xz => geom::prism::flat(&denormalize(&p, size.x, size.z), true),
+                Plane::Xy => geom::prism::face_xy(&denormalize(&p, size.x, size.y)),
+            }
+        }
+        Geom::Prism { poly, plane, top, round } => {
+            let p = tree.poly(poly);
+            let mut m = match plane {
+                Plane::Xz => geom::prism::prism(&denormalize(&p, size.x, size.z), size.y, top),
+                Plane::Xy => geom::prism::slab_xy(&denormalize(&p, size.x, size.y), size.z),
+            };
+            if round {
+                m.weld_smooth(opts.crease_deg);
+            }
+            m
+        }
+        Geom::Cuboid => geom::prims::cuboid(size),
+        Geom::Cylinder => geom::prims::cylinder(size, seg),
+        Geom::Sphere => geom::prims::sphere(size, seg),
+        Geom::Roof { poly, angle } => {
+            let p = denormalize(&tree.poly(poly), size.x, size.z);
+            geom::roof::roof_pyramid(&p, angle)
+        }
+        Geom::Dome { poly, profile } => {
+            let p = denormalize(&tree.poly(poly), size.x, size.z);
+            let prof = geom::dome::DomeProfile::from_name(DOME_PROFILES[profile as usize]).unwrap_or(geom::dome::DomeProfile::Hemisphere);
+            geom::dome::dome(&p.outer, size.y, prof, opts.rings.max(2))
+        }
+        Geom::Revolve { profile } => {
+            let pts: Vec<(f32, f32)> = tree.profiles[profile as usize].iter().map(|(r, y)| (r * size.x, y * size.y)).collect();
+            geom::revolve::revolve(&pts, Vec2::new(size.x * 0.5, size.z * 0.5), seg)
+        }
+        Geom::Arch { kind, rise } => {
+            let k = geom::arch::ArchKind::from_name(ARCH_KINDS[kind as usize]).unwrap_or(geom::arch::ArchKind::Round);
+            geom::arch::arch_panel(k, rise * size.y, size)
+        }
+        Geom::Asset(i) => {
+            let m = geom::asset::load_glb(&tree.assets[i as usize])?;
+            geom::asset::fit_to_scope(&m, size)
+        }
+    })
+}
+
+fn key(tree: &ShapeTree, geom: &Geom, size: Vec3, uv: f32) -> Vec<u32> {
+    let mut k = Vec::with_capacity(8);
+    let poly_bits = |k: &mut Vec<u32>, id: u32| {
+        if id == crate::eval::tree::FULL {
+            k.push(u32::MAX);
+        } else {
+            let p = &tree.polys[id as usize];
+            k.push(p.outer.len() as u32);
+            for v in &p.outer {
+                k.extend([v.x.to_bits(), v.y.to_bits()]);
+            }
+            for h in &p.holes {
+                k.push(h.len() as u32);
+                for v in h {
+                    k.extend([v.x.to_bits(), v.y.to_bits()]);
+                }
+            }
+        }
+    };
+    match *geom {
+        Geom::None => k.push(0),
+        Geom::Poly { poly, plane, .. } => {
+            k.extend([1, plane as u32]);
+            poly_bits(&mut k, poly);
+        }
+        Geom::Prism { poly, plane, top, round } => {
+            k.extend([2, plane as u32, top.to_bits(), round as u32]);
+            poly_bits(&mut k, poly);
+        }
+        Geom::Cuboid => k.push(3),
+        Geom::Cylinder => k.push(4),
+        Geom::Sphere => k.push(5),
+        Geom::Roof { poly, angle } => {
+            k.extend([6, angle.to_bits()]);
+            poly_bits(&mut k, poly);
+        }
+        Geom::Dome { poly, profile } => {
+            k.extend([7, profile as u32]);
+            poly_bits(&mut k, poly);
+        }
+        Geom::Revolve { profile } => {
+            k.push(8);
+            for (r, y) in &tree.profiles[profile as usize] {
+                k.extend([r.to_bits(), y.to_bits()]);
+            }
+        }
+        Geom::Arch { kind, rise } => k.extend([9, kind as u32, rise.to_bits()]),
+        Geom::Asset(i) => k.extend([10, i]),
+    }
+    k.extend([size.x.to_bits(), size.y.to_bits(), size.z.to_bits(), uv.to_bits()]);
+    k
+}
+
+fn material(tree: &ShapeTree, look: u32) -> MaterialDef {
+    let l = &tree.looks[look as usize];
+    let lin = [srgb_to_linear(l.color[0]), srgb_to_linear(l.color[1]), srgb_to_linear(l.color[2]), 1.0];
+    match l.texture {
+        Some((kind, variant)) => {
+            let pbr = geom::texture::pbr(kind, variant);
+            let mut name = format!("{}{variant}", kind.name());
+            if l.color != [1.0, 1.0, 1.0] {
+                let c = l.color.map(|c| (c * 255.0).round() as u8);
+                name.push_str(&format!("_{:02x}{:02x}{:02x}", c[0], c[1], c[2]));
+            }
+            MaterialDef { name, base_color: lin, metallic: pbr.metallic, roughness: pbr.roughness, texture: Some((kind, variant)) }
+        }
+        None => {
+            let c = l.color.map(|c| (c * 255.0).round() as u8);
+            MaterialDef {
+                name: format!("color_{:02x}{:02x}{:02x}", c[0], c[1], c[2]),
+                base_color: lin,
+                metallic: 0.0,
+                roughness: 0.8,
+                texture: None,
+            }
+        }
+    }
+}
+
+/// Makes the scene of a derived tree.
+pub fn mesh(tree: &ShapeTree, opts: &MeshOptions) -> Result<(Scene, MeshStats), Diagnostic> {
+    let mut scene = Scene::default();
+    let mut stats = MeshStats::default();
+    if tree.nodes.is_empty() {
+        return Ok((scene, stats));
+    }
+    let mut mesh_ids: HashMap<Vec<u32>, u32> = HashMap::new();
+    let mut mat_ids: HashMap<u32, u32> = HashMap::new();
+    // Which nodes have any geometry below them (children come after parents in the arena).
+    let mut has_geom = vec![false; tree.nodes.len()];
+    let mut mesh_of: Vec<Option<(u32, u32)>> = vec![None; tree.nodes.len()];
+    let order = {
+        let mut v = Vec::with_capacity(tree.nodes.len());
+        tree.walk(|id, _| v.push(id));
+        v
+    };
+    for &id in &order {
+        let n = &tree.nodes[id as usize];
+        if !n.is_terminal() || n.flags & flags::DELETED != 0 || matches!(n.geom, Geom::None) {
+            continue;
+        }
+        let uv = tree.looks[n.look as usize].uv_scale;
+        let k = key(tree, &n.geom, n.scope.size, uv);
+        let mi = match mesh_ids.get(&k) {
+            Some(&m) => m,
+            None => {
+                let mut m = geometry_mesh(tree, &n.geom, n.scope.size, opts).map_err(|e| {
+                    Diagnostic::error("fnt::asset", n.span, format!("cannot read the asset: {e}"))
+                })?;
+                if uv != 1.0 {
+                    m.scale_uvs(1.0 / uv);
+                }
+                let idx = scene.meshes.len() as u32;
+                scene.meshes.push(m);
+                mesh_ids.insert(k, idx);
+                idx
+            }
+        };
+        let mesh = &scene.meshes[mi as usize];
+        if mesh.is_empty() {
+            continue;
+        }
+        stats.terminals += 1;
+        stats.triangles += mesh.triangle_count();
+        stats.vertices += mesh.vertex_count();
+        if stats.vertices > opts.max_vertices {
+            return Err(Diagnostic::error(
+                "fnt::budget_vertices",
+                n.span,
+                format!("the model has more than {} vertices", opts.max_vertices),
+            )
+            .with_help(format!("rule chain: {}; raise the limit with --max-vertices if this is intended", tree.chain(id))));
+        }
+        let mat = *mat_ids.entry(n.look).or_insert_with(|| {
+            scene.materials.push(material(tree, n.look));
+            (scene.materials.len() - 1) as u32
+        });
+        mesh_of[id as usize] = Some((mi, mat));
+        let mut up = id;
+        loop {
+            if has_geom[up as usize] {
+                break;
+            }
+            has_geom[up as usize] = true;
+            let p = tree.nodes[up as usize].parent;
+            if p == u32::MAX {
+                break;
+            }
+            up = p;
+        }
+    }
+    stats.unique_meshes = scene.meshes.len();
+    // Scene nodes in depth-first order, mirroring the tree.
+    let mut scene_id = vec![u32::MAX; tree.nodes.len()];
+    for &id in &order {
+        if !has_geom[id as usize] {
+            continue;
+        }
+        let n = &tree.nodes[id as usize];
+        let name = tree.label(id).unwrap_or_else(|| tree.name(id)).to_string();
+        let (translation, rotation) = match mesh_of[id as usize] {
+            Some(_) => (n.scope.origin, n.scope.rot),
+            None => (Vec3::ZERO, glam::Quat::IDENTITY),
+        };
+        let source = tree.source_of(id);
+        let sid = scene.nodes.len() as u32;
+        scene.nodes.push(SceneNode {
+            name,
+            translation,
+            rotation,
+            scale: Vec3::ONE,
+            mesh: mesh_of[id as usize],
+            children: Vec::new(),
+            source,
+        });
+        scene_id[id as usize] = sid;
+        if n.parent == u32::MAX {
+            scene.roots.push(sid);
+        } else {
+            let ps = scene_id[n.parent as usize];
+            scene.nodes[ps as usize].children.push(sid);
+        }
+    }
+    Ok((scene, stats))
+}

@@ -1,0 +1,306 @@
+//! Rule-snippet tests: runs the `test "…" { … }` blocks of a ruleset and answers
+//! their queries (`count`, `exists`, `bbox`, `all`, `any`) over the derived tree.
+//! Also the Rust API for users who test rules from `cargo test` ([`derive_snippet`]).
+
+use crate::diag::Diagnostic;
+use crate::eval::exec::{subtree_bounds, DeriveOptions, StartShape};
+use crate::eval::expr::{self, Env};
+use crate::eval::ir::{BoxPart, Expr, ExprKind, Query, TestExpect};
+use crate::eval::tree::{flags, ShapeTree};
+use crate::eval::{self, Overrides, Params, Ruleset, Value};
+use crate::span::Span;
+use glam::Vec3;
+
+/// The outcome of one test block.
+#[derive(Debug, Clone)]
+pub struct TestResult {
+    /// The test's name.
+    pub name: String,
+    /// Failures: a diagnostic per failed expect (empty when the test passed).
+    pub failures: Vec<Diagnostic>,
+}
+
+impl TestResult {
+    /// True when every expect held.
+    pub fn passed(&self) -> bool {
+        self.failures.is_empty()
+    }
+}
+
+/// Ids of the nodes a query name selects: nodes made by the rule (or terminal) of
+/// that name, and the top node of every subtree labelled with it.
+pub fn select(tree: &ShapeTree, name: &str) -> Vec<u32> {
+    let Some(sym) = tree.symbols.get(name) else { return Vec::new() };
+    let mut out = Vec::new();
+    tree.walk(|id, n| {
+        if n.flags & flags::DELETED != 0 {
+            return;
+        }
+        let parent_label = if n.parent == u32::MAX { 0 } else { tree.nodes[n.parent as usize].label };
+        if n.name == sym || (n.label == sym && parent_label != sym) {
+            out.push(id);
+        }
+    });
+    out
+}
+
+/// World bounds of everything a query name selects.
+pub fn bbox(tree: &ShapeTree, name: &str) -> Option<(Vec3, Vec3)> {
+    let ids = select(tree, name);
+    if ids.is_empty() {
+        return None;
+    }
+    let mut lo = Vec3::splat(f32::INFINITY);
+    let mut hi = Vec3::splat(f32::NEG_INFINITY);
+    for id in ids {
+        let (a, b) = subtree_bounds(tree, id);
+        lo = lo.min(a);
+        hi = hi.max(b);
+    }
+    Some((lo, hi))
+}
+
+struct QueryEnv<'a> {
+    rs: &'a Ruleset,
+    params: &'a Params,
+    tree: &'a ShapeTree,
+    node: Option<u32>,
+}
+
+impl<'a> Env<'a> for QueryEnv<'a> {
+    fn ruleset(&self) -> &'a Ruleset {
+        self.rs
+    }
+    fn lookup(&mut self, e: &Expr) -> Result<Value, Diagnostic> {
+        let tree = self.tree;
+        Ok(match &e.kind {
+            ExprKind::Attr(i) => self.params.attrs[*i as usize].clone(),
+            ExprKind::ConstRef(i) => self.params.consts[*i as usize].clone(),
+            ExprKind::Query(q) => match q {
+                Query::Count(s) => Value::Num(select(tree, tree.symbols.name(*s)).len() as f64),
+                Query::Exists(s) => Value::Bool(!select(tree, tree.symbols.name(*s)).is_empty()),
+                Query::BBox(s, part, axis) => {
+                    let name = tree.symbols.name(*s);
+                    let Some((lo, hi)) = bbox(tree, name) else {
+                        return Err(Diagnostic::error("fnt::empty_query", e.span, format!("no shape `{name}` was derived, so it has no bounding box")));
+                    };
+                    let v = match part {
+                        BoxPart::Min => lo,
+                        BoxPart::Max => hi,
+                        BoxPart::Size => hi - lo,
+                        BoxPart::Center => (lo + hi) * 0.5,
+                    };
+                    Value::Num(v[*axis] as f64)
+                }
+                Query::All(s, pred) | Query::Any(s, pred) => {
+                    let all = matches!(q, Query::All(..));
+                    let ids = select(tree, tree.symbols.name(*s));
+                    let mut result = all;
+                    for id in ids {
+                        let mut env = QueryEnv { node: Some(id), ..*self };
+                        let ok = match expr::eval(pred, &mut env, &[], 0)? {
+                            Value::Bool(b) => b,
+                            other => return Err(Diagnostic::error("fnt::type", pred.span, format!("a predicate must be true or false, found {other}"))),
+                        };
+                        if ok != all {
+                            result = !all;
+                            break;
+                        }
+                    }
+                    Value::Bool(result)
+                }
+            },
+            ExprKind::Scope(f) if self.node.is_some() => {
+                let n = &tree.nodes[self.node.unwrap_or(0) as usize];
+                let s = n.scope;
+                use crate::eval::ir::ScopeField::*;
+                Value::Num(match f {
+                    Sx => s.size.x,
+                    Sy => s.size.y,
+                    Sz => s.size.z,
+                    Tx => s.origin.x,
+                    Ty => s.origin.y,
+                    Tz => s.origin.z,
+                } as f64)
+            }
+            ExprKind::ShapeLabel | ExprKind::ShapeMaterial | ExprKind::ShapeDepth if self.node.is_some() => {
+                let id = self.node.unwrap_or(0);
+                let n = &tree.nodes[id as usize];
+                match e.kind {
+                    ExprKind::ShapeLabel => Value::Str(tree.label(id).unwrap_or("").into()),
+                    ExprKind::ShapeDepth => Value::Num(n.depth as f64),
+                    _ => {
+                        let l = &tree.looks[n.look as usize];
+                        let name = l.texture.map(|(k, _)| k.name()).unwrap_or("");
+                        Value::Str(name.into())
+                    }
+                }
+            }
+            _ => return Err(Diagnostic::error("fnt::not_here", e.span, "this name has no value in a test outside a predicate")),
+        })
+    }
+}
+
+/// The start shape of a test's `on …` clause.
+fn start_shape(rs: &Ruleset, params: &Params, e: &Expr) -> Result<StartShape, Diagnostic> {
+    let ExprKind::Call(_, args) = &e.kind else {
+        return Err(Diagnostic::error("fnt::start_shape", e.span, "expected a start shape"));
+    };
+    let kind = match &args[0].kind {
+        ExprKind::Word(w) => w.to_string(),
+        _ => String::new(),
+    };
+    let mut env = QueryEnv { rs, params, tree: &ShapeTree::default(), node: None };
+    let mut nums = Vec::new();
+    for a in &args[1..] {
+        let v = expr::num(a, &mut env, &[], 0)?;
+        if !(v.is_finite() && v >= 0.0) {
+            return Err(Diagnostic::error("fnt::negative_size", a.span, "a start shape's sizes must be numbers ≥ 0"));
+        }
+        nums.push(v as f32);
+    }
+    Ok(match kind.as_str() {
+        "box" => StartShape::Box(Vec3::new(nums[0], nums[1], nums[2])),
+        "rect" => StartShape::Rect(nums[0], nums[1]),
+        "ngon" => {
+            if nums[0] < 3.0 || nums[0].fract() != 0.0 {
+                return Err(Diagnostic::error("fnt::start_shape", args[1].span, "an ngon needs a whole number of sides ≥ 3"));
+            }
+            StartShape::Ngon(nums[0] as usize, nums[1])
+        }
+        _ => StartShape::Circle(nums[0]),
+    })
+}
+
+fn failure(span: Span, msg: String) -> Diagnostic {
+    Diagnostic::error("fnt::test_failed", span, msg)
+}
+
+/// Runs every test block of a ruleset whose name contains `filter`.
+pub fn run_tests(rs: &Ruleset, filter: Option<&str>) -> Vec<TestResult> {
+    let mut out = Vec::new();
+    for t in &rs.tests {
+        if let Some(f) = filter {
+            if !t.name.contains(f) {
+                continue;
+            }
+        }
+        out.push(TestResult { name: t.name.clone(), failures: run_one(rs, t) });
+    }
+    out
+}
+
+fn run_one(rs: &Ruleset, t: &eval::ir::Test) -> Vec<Diagnostic> {
+    let defaults = match eval::resolve(rs, &Overrides::default()) {
+        Ok(p) => p,
+        Err(d) => return d,
+    };
+    let mut env = QueryEnv { rs, params: &defaults, tree: &ShapeTree::default(), node: None };
+    let mut values = Vec::new();
+    for (i, e) in &t.sets {
+        match expr::eval(e, &mut env, &[], 0) {
+            Ok(v) => values.push((*i, v)),
+            Err(d) => return vec![d],
+        }
+    }
+    let params = match eval::resolve(rs, &Overrides { values, ..Overrides::default() }) {
+        Ok(p) => p,
+        Err(mut d) => {
+            for x in d.iter_mut() {
+                x.span = x.span.or(Some(t.span));
+            }
+            return d;
+        }
+    };
+    let mut opts = DeriveOptions::default();
+    let mut env = QueryEnv { rs, params: &params, tree: &ShapeTree::default(), node: None };
+    if let Some(s) = &t.seed {
+        match expr::num(s, &mut env, &[], 0) {
+            Ok(v) => opts.seed = v as u64,
+            Err(d) => return vec![d],
+        }
+    }
+    if let Some((rule, args, on)) = &t.start {
+        let mut vals = Vec::new();
+        for a in args {
+            match expr::eval(a, &mut env, &[], 0) {
+                Ok(v) => vals.push(v),
+                Err(d) => return vec![d],
+            }
+        }
+        opts.start = Some((*rule, vals));
+        if let Some(on) = on {
+            match start_shape(rs, &params, on) {
+                Ok(s) => opts.start_shape = Some(s),
+                Err(d) => return vec![d],
+            }
+        }
+    }
+    let expects_error: Vec<&TestExpect> = t.expects.iter().filter(|e| matches!(e, TestExpect::Error(..))).collect();
+    let derived = eval::derive(rs, &params, &opts);
+    let tree = match derived {
+        Ok(d) => {
+            if let Some(TestExpect::Error(text, span)) = expects_error.first() {
+                return vec![failure(*span, format!("expected the derivation to fail with \"{text}\", but it succeeded"))];
+            }
+            d.tree
+        }
+        Err(errs) => {
+            if let Some(TestExpect::Error(text, span)) = expects_error.first() {
+                if errs.iter().any(|e| e.message.contains(text.as_str()) || e.help.as_deref().unwrap_or("").contains(text.as_str())) {
+                    return Vec::new();
+                }
+                let got: Vec<&str> = errs.iter().map(|e| e.message.as_str()).collect();
+                return vec![failure(*span, format!("expected an error containing \"{text}\", got: {}", got.join("; ")))];
+            }
+            return errs;
+        }
+    };
+    let mut failures = Vec::new();
+    let mut env = QueryEnv { rs, params: &params, tree: &tree, node: None };
+    for e in &t.expects {
+        match e {
+            TestExpect::Error(..) => {}
+            TestExpect::Cond(c, span) => match expr::eval(c, &mut env, &[], 0) {
+                Ok(Value::Bool(true)) => {}
+                Ok(Value::Bool(false)) => {
+                    let detail = explain(c, &mut env);
+                    failures.push(failure(*span, format!("expectation failed{detail}")).with_label("this is false"));
+                }
+                Ok(other) => failures.push(failure(*span, format!("an expect needs true or false, found {other}"))),
+                Err(d) => failures.push(d),
+            },
+            TestExpect::Approx(a, b, tol, span) => {
+                let r = (|| {
+                    Ok::<_, Diagnostic>((expr::num(a, &mut env, &[], 0)?, expr::num(b, &mut env, &[], 0)?, expr::num(tol, &mut env, &[], 0)?))
+                })();
+                match r {
+                    Ok((x, y, t)) if (x - y).abs() <= t => {}
+                    Ok((x, y, t)) => failures.push(
+                        failure(*span, format!("expected {} ≈ {} within {}, but they differ by {}", fmt(x), fmt(y), fmt(t), fmt((x - y).abs())))
+                            .with_label(format!("left: {}, right: {}", fmt(x), fmt(y))),
+                    ),
+                    Err(d) => failures.push(d),
+                }
+            }
+        }
+    }
+    failures
+}
+
+fn fmt(v: f64) -> String {
+    eval::value::fmt_num(v)
+}
+
+/// For a failed comparison, the values on both sides.
+fn explain(c: &Expr, env: &mut QueryEnv) -> String {
+    if let ExprKind::Bin(op, a, b) = &c.kind {
+        use crate::ast::BinOp::*;
+        if matches!(op, Eq | Ne | Lt | Le | Gt | Ge) {
+            if let (Ok(x), Ok(y)) = (expr::eval(a, env, &[], 0), expr::eval(b, env, &[], 0)) {
+                return format!(": left side is {x}, right side is {y} (`{}`)", op.symbol());
+            }
+        }
+    }
+    String::new()
+}
