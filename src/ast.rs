@@ -529,6 +529,7 @@ pub struct Expect {
 
 /// The forms of `expect`.
 #[derive(Debug, Clone, PartialEq)]
+#[allow(clippy::large_enum_variant)] // built once per test statement; boxing buys nothing
 pub enum ExpectKind {
     /// `expect cond`
     Cond(Expr),
