@@ -304,3 +304,18 @@ fn explain(c: &Expr, env: &mut QueryEnv) -> String {
     }
     String::new()
 }
+
+/// Compiles rule text, applies `--set`-style overrides (`("size", "12")`) and derives
+/// it with seed 0 — the one-call API for testing rules from `cargo test`. Errors come
+/// back rendered as plain text.
+pub fn derive_snippet(source: &str, sets: &[(&str, &str)]) -> Result<ShapeTree, String> {
+    let render = |sources: &crate::span::SourceMap, diags: &[Diagnostic]| -> String {
+        diags.iter().map(|d| crate::diag::render(d, sources, crate::diag::Style::Plain)).collect()
+    };
+    let c = crate::driver::compile_str("<snippet>", source, std::path::Path::new("."))
+        .map_err(|f| render(&f.sources, &f.diagnostics))?;
+    let ov = Overrides { sets: sets.iter().map(|(k, v)| (k.to_string(), v.to_string())).collect(), ..Overrides::default() };
+    let params = c.params(&ov).map_err(|f| render(&f.sources, &f.diagnostics))?;
+    let d = c.derive(&params, &DeriveOptions::default()).map_err(|f| render(&f.sources, &f.diagnostics))?;
+    Ok(d.tree)
+}
