@@ -1,1 +1,125 @@
-//! placeholder
+//! The language front end: text → [`crate::ast`]. It owns the grammar
+//! (`grammar/fnt.pest`), the lowering of pest pairs to AST values, syntax diagnostics, file
+//! loading with `import`, and the pretty-printer. Name resolution, arity and types are the
+//! checker's business ([`crate::check`]); this module only knows what is well-formed.
+//!
+//! In pipeline order: [`load`] (or [`load_str`]) reads a file and everything it imports,
+//! calling [`parse`] on each; [`print`] writes a module back as canonical source.
+//!
+//! Parsing never panics and never overflows the stack: nesting deeper than
+//! [`MAX_DEPTH`] brackets, and expression trees deeper than that, are refused with a
+//! `fnt::too_deep` diagnostic before anything recurses that far.
+
+mod errors;
+mod grammar;
+mod load;
+mod lower;
+mod prescan;
+mod print;
+mod synth;
+
+pub use load::{load, load_str, ModuleUnit, Program};
+pub use prescan::MAX_DEPTH;
+pub use print::print;
+#[doc(hidden)]
+pub use synth::synthetic_source;
+
+use crate::ast;
+use crate::diag::Diagnostic;
+use crate::span::Span;
+use grammar::{FntParser, Rule};
+use pest::Parser;
+
+/// The names that the lowering treats as operations; any other name called in a sequence
+/// is a successor (a rule, or a terminal of that name). The checker and the interpreter
+/// use this list too, so that there is one place to add an operation.
+///
+/// | group | operations |
+/// |---|---|
+/// | create | `rect`, `ngon`, `circle`, `i` (= `insert`) |
+/// | transform | `t` (= `translate`), `s`, `r` (= `rotate`), `center` |
+/// | grow | `extrude`, `taper`, `roof_pyramid`, `dome`, `revolve`, `arch` |
+/// | divide (take a block) | `split`, `repeat`, `radial`, `comp`, `offset` |
+/// | footprint | `subtract` |
+/// | look | `color`, `material`, `uv`, `label` |
+/// | misc | `print` |
+///
+/// In a `comp` or `offset` block a bare word before `:` is a selector (`top:`, `inside:`);
+/// in any other block it is a size expression.
+pub const OPERATIONS: &[&str] = &[
+    "rect",
+    "ngon",
+    "circle",
+    "i",
+    "insert",
+    "t",
+    "translate",
+    "s",
+    "r",
+    "rotate",
+    "center",
+    "extrude",
+    "taper",
+    "roof_pyramid",
+    "dome",
+    "revolve",
+    "arch",
+    "split",
+    "repeat",
+    "radial",
+    "comp",
+    "offset",
+    "subtract",
+    "color",
+    "material",
+    "uv",
+    "label",
+    "print",
+];
+
+/// Parses one file's text. `file` is its index in the [`crate::span::SourceMap`]; it goes
+/// into every [`Span`]. On failure the diagnostics say why: the first syntax error (pest
+/// stops there), or every problem the lowering found (a block after a successor, a function
+/// without parameters, an unknown string escape, a tree nested too deeply, …).
+pub fn parse(file: u32, text: &str) -> Result<ast::Module, Vec<Diagnostic>> {
+    if text.len() > u32::MAX as usize {
+        return Err(vec![Diagnostic::error(
+            "fnt::io",
+            Span::new(file, 0, 0),
+            "the file is larger than 4 GiB",
+        )]);
+    }
+    let brackets = prescan::scan(file, text).map_err(|d| vec![*d])?;
+    // Deep nesting is parsed recursively; give it room (256 levels of nested expressions
+    // take a few megabytes in a debug build). Shallow text, nearly all of it, stays here.
+    if brackets.max_depth > SHALLOW || brackets.unbracketed > SHALLOW {
+        let run = || parse_scanned(file, text, &brackets);
+        let outcome = std::thread::scope(|s| {
+            std::thread::Builder::new()
+                .stack_size(DEEP_STACK)
+                .spawn_scoped(s, run)
+                .map(|h| h.join())
+        });
+        return match outcome {
+            Ok(Ok(result)) => result,
+            Ok(Err(panic)) => std::panic::resume_unwind(panic),
+            Err(_) => parse_scanned(file, text, &brackets),
+        };
+    }
+    parse_scanned(file, text, &brackets)
+}
+
+/// Nesting up to this depth is parsed on the caller's stack.
+const SHALLOW: usize = 24;
+/// The stack for parsing deeper text.
+const DEEP_STACK: usize = 256 << 20;
+
+fn parse_scanned(
+    file: u32,
+    text: &str,
+    brackets: &prescan::Brackets,
+) -> Result<ast::Module, Vec<Diagnostic>> {
+    let pairs = FntParser::parse(Rule::file, text)
+        .map_err(|e| vec![errors::syntax_error(file, text, brackets, e)])?;
+    lower::lower_file(file, text, pairs)
+}

@@ -1,0 +1,224 @@
+//! Loading a program: the root file and, transitively, every file it imports. Import paths
+//! are relative to the importing file's folder. A file imported twice (a diamond) is loaded
+//! once; an import that leads back to a file still being loaded is a cycle and is refused.
+
+use super::parse;
+use super::prescan::MAX_DEPTH;
+use crate::ast::{self, Item};
+use crate::diag::Diagnostic;
+use crate::span::{SourceMap, Span};
+use std::collections::HashMap;
+use std::path::{Path, PathBuf};
+
+/// A loaded program: the root file and everything it imports, transitively.
+#[derive(Debug, Clone, Default)]
+pub struct Program {
+    /// Every file read, including those that failed to parse; spans index into it.
+    pub sources: SourceMap,
+    /// The modules that parsed, in load order (depth first, imports after their importer).
+    /// `modules[0]` is the root; the list is empty when the root could not be read or parsed.
+    pub modules: Vec<ModuleUnit>,
+}
+
+/// One parsed file of a [`Program`].
+#[derive(Debug, Clone)]
+pub struct ModuleUnit {
+    /// Its index in [`Program::sources`].
+    pub file: u32,
+    /// Its syntax tree.
+    pub ast: ast::Module,
+    /// `(alias, index into Program::modules)` for each import that loaded, in source order.
+    /// Imports that failed (missing file, syntax error in it, cycle) are left out; their
+    /// diagnostics say why.
+    pub imports: Vec<(String, usize)>,
+}
+
+/// Loads a file and its imports (paths relative to the importing file). Returns the program
+/// (with every module that parsed) and all diagnostics: syntax errors, unreadable files
+/// (`fnt::io`), imports that don't resolve (`fnt::import`, on the path string), import cycles
+/// (`fnt::import_cycle`, naming the chain `a.fnt → b.fnt → a.fnt`) and aliases used twice
+/// in one file (`fnt::duplicate_alias`).
+pub fn load(path: &Path) -> (Program, Vec<Diagnostic>) {
+    let mut l = Loader::default();
+    match std::fs::read_to_string(path) {
+        Ok(text) => {
+            let canonical = std::fs::canonicalize(path).ok();
+            let file = l.sources.add(path.display().to_string(), canonical, text);
+            let dir = path.parent().map(Path::to_path_buf).unwrap_or_default();
+            l.load_file(file, &dir);
+        }
+        Err(e) => l.diags.push(Diagnostic::global(
+            "fnt::io",
+            format!("cannot read `{}`: {e}", path.display()),
+        )),
+    }
+    l.finish()
+}
+
+/// Same as [`load`] for a text not on disk (tests, snippets); imports resolve relative to
+/// `base_dir`.
+pub fn load_str(name: &str, text: &str, base_dir: &Path) -> (Program, Vec<Diagnostic>) {
+    let mut l = Loader::default();
+    let file = l.sources.add(name, None, text);
+    l.load_file(file, base_dir);
+    l.finish()
+}
+
+#[derive(Default)]
+struct Loader {
+    sources: SourceMap,
+    modules: Vec<ModuleUnit>,
+    diags: Vec<Diagnostic>,
+    /// File index → its module, or `None` if it did not parse.
+    done: HashMap<u32, Option<usize>>,
+    /// Files being loaded, outermost first.
+    stack: Vec<u32>,
+}
+
+impl Loader {
+    fn finish(self) -> (Program, Vec<Diagnostic>) {
+        (
+            Program {
+                sources: self.sources,
+                modules: self.modules,
+            },
+            self.diags,
+        )
+    }
+
+    /// Parses `file` and loads its imports; returns its module index.
+    fn load_file(&mut self, file: u32, dir: &Path) -> Option<usize> {
+        let text = self.sources.file(file).text.clone();
+        let ast = match parse(file, &text) {
+            Ok(m) => m,
+            Err(ds) => {
+                self.diags.extend(ds);
+                self.done.insert(file, None);
+                return None;
+            }
+        };
+        let imports: Vec<ast::Import> = ast
+            .items
+            .iter()
+            .filter_map(|i| match i {
+                Item::Import(imp) => Some(imp.clone()),
+                _ => None,
+            })
+            .collect();
+        let index = self.modules.len();
+        self.modules.push(ModuleUnit {
+            file,
+            ast,
+            imports: Vec::new(),
+        });
+        self.done.insert(file, Some(index));
+        self.stack.push(file);
+        let mut seen: HashMap<String, Span> = HashMap::new();
+        let mut resolved = Vec::new();
+        for imp in imports {
+            if let Some(first) = seen.get(&imp.alias.name) {
+                self.diags.push(
+                    Diagnostic::error(
+                        "fnt::duplicate_alias",
+                        imp.alias.span,
+                        format!("the alias `{}` is used by two imports", imp.alias.name),
+                    )
+                    .with_label("used again here")
+                    .with_secondary(*first, "first used here")
+                    .with_help("give each import its own name after `as`"),
+                );
+                continue;
+            }
+            seen.insert(imp.alias.name.clone(), imp.alias.span);
+            if let Some(m) = self.import(&imp, dir) {
+                resolved.push((imp.alias.name.clone(), m));
+            }
+        }
+        self.stack.pop();
+        self.modules[index].imports = resolved;
+        Some(index)
+    }
+
+    fn import(&mut self, imp: &ast::Import, dir: &Path) -> Option<usize> {
+        let joined = dir.join(&imp.path);
+        let canonical = match std::fs::canonicalize(&joined) {
+            Ok(c) => c,
+            Err(e) if e.kind() == std::io::ErrorKind::NotFound => {
+                let shown = if dir.as_os_str().is_empty() {
+                    ".".into()
+                } else {
+                    dir.display().to_string()
+                };
+                self.diags.push(
+                    Diagnostic::error(
+                        "fnt::import",
+                        imp.path_span,
+                        format!("cannot find the imported file `{}`", imp.path),
+                    )
+                    .with_label(format!("no file at `{}`", joined.display()))
+                    .with_help(format!(
+                        "import paths are relative to the importing file's folder (`{shown}`)"
+                    )),
+                );
+                return None;
+            }
+            Err(e) => {
+                self.diags.push(
+                    Diagnostic::error(
+                        "fnt::io",
+                        imp.path_span,
+                        format!("cannot read `{}`: {e}", joined.display()),
+                    )
+                    .with_label("imported here"),
+                );
+                return None;
+            }
+        };
+        if let Some(file) = self.sources.find_path(&canonical) {
+            if let Some(pos) = self.stack.iter().position(|&f| f == file) {
+                let mut chain: Vec<String> = self.stack[pos..]
+                    .iter()
+                    .map(|&f| self.sources.file(f).name.clone())
+                    .collect();
+                chain.push(self.sources.file(file).name.clone());
+                self.diags.push(
+                    Diagnostic::error("fnt::import_cycle", imp.path_span, format!("import cycle: {}", chain.join(" → ")))
+                        .with_label("this import leads back to a file that is still being loaded")
+                        .with_help("move what the files share into a file of its own that each of them imports"),
+                );
+                return None;
+            }
+            return self.done.get(&file).copied().flatten();
+        }
+        if self.stack.len() >= MAX_DEPTH {
+            self.diags.push(
+                Diagnostic::error(
+                    "fnt::too_deep",
+                    imp.path_span,
+                    format!("imports nested deeper than {MAX_DEPTH} files"),
+                )
+                .with_label("one import too many"),
+            );
+            return None;
+        }
+        let text = match std::fs::read_to_string(&canonical) {
+            Ok(t) => t,
+            Err(e) => {
+                self.diags.push(
+                    Diagnostic::error(
+                        "fnt::io",
+                        imp.path_span,
+                        format!("cannot read `{}`: {e}", joined.display()),
+                    )
+                    .with_label("imported here"),
+                );
+                return None;
+            }
+        };
+        let file = self
+            .sources
+            .add(joined.display().to_string(), Some(canonical.clone()), text);
+        let sub_dir: PathBuf = joined.parent().map(Path::to_path_buf).unwrap_or_default();
+        self.load_file(file, &sub_dir)
+    }
+}

@@ -1,0 +1,197 @@
+//! A byte scan run before pest: it finds what a recursive-descent parser handles badly or
+//! reports vaguely. Nesting deeper than [`MAX_DEPTH`] brackets is refused here, so pest and
+//! the lowering never recurse further than that on brackets; an unterminated string or block
+//! comment gets its own message; unbalanced brackets are remembered so that a later syntax
+//! error can say which bracket was left open.
+//!
+//! The scan lexes strings and comments exactly as the grammar does: `#` and `//` to the end
+//! of the line, `/* … */` without nesting, `"…"` on one line with `\` escapes.
+
+use crate::diag::Diagnostic;
+use crate::span::Span;
+
+/// The deepest bracket nesting, and the deepest expression tree, that is accepted.
+pub const MAX_DEPTH: usize = 256;
+
+/// A bracket: its byte offset and the bracket byte.
+pub(crate) type Bracket = (usize, u8);
+
+/// What the scan learnt about brackets, for the help line of a later syntax error.
+#[derive(Debug, Default, Clone)]
+pub(crate) struct Brackets {
+    /// The first closing bracket that does not match the open one: (its offset, the byte,
+    /// the offset and byte of the bracket it should have closed, if any).
+    pub mismatch: Option<(usize, u8, Option<Bracket>)>,
+    /// The outermost bracket still open at the end of the file (offset, byte).
+    pub unclosed: Option<Bracket>,
+    /// The deepest bracket nesting seen.
+    pub max_depth: usize,
+    /// How many `case` words and `%` signs there are: nesting that brackets do not show.
+    pub unbracketed: usize,
+}
+
+/// Scans `text`; an error is a diagnostic that makes parsing pointless.
+pub(crate) fn scan(file: u32, text: &str) -> Result<Brackets, Box<Diagnostic>> {
+    let b = text.as_bytes();
+    let mut stack: Vec<(usize, u8)> = Vec::new();
+    let mut out = Brackets::default();
+    let mut i = 0;
+    while i < b.len() {
+        match b[i] {
+            b'#' => i = line_end(b, i),
+            b'/' if b.get(i + 1) == Some(&b'/') => i = line_end(b, i),
+            b'/' if b.get(i + 1) == Some(&b'*') => match find(b, i + 2, b"*/") {
+                Some(end) => i = end + 2,
+                None => {
+                    return Err(Box::new(
+                        Diagnostic::error(
+                            "fnt::parse",
+                            Span::new(file, i, i + 2),
+                            "unterminated block comment",
+                        )
+                        .with_label("this comment is never closed")
+                        .with_help("close it with `*/` (block comments do not nest)"),
+                    ));
+                }
+            },
+            b'"' => {
+                let start = i;
+                i += 1;
+                loop {
+                    match b.get(i) {
+                        Some(b'"') => {
+                            i += 1;
+                            break;
+                        }
+                        Some(b'\\') if !matches!(b.get(i + 1), None | Some(b'\n')) => i += 2,
+                        None | Some(b'\n') | Some(b'\\') => {
+                            let mut end = i.min(b.len());
+                            if end > start + 1 && b[end - 1] == b'\r' {
+                                end -= 1;
+                            }
+                            let end = floor_boundary(text, end).max(start + 1);
+                            return Err(Box::new(Diagnostic::error("fnt::parse", Span::new(file, start, end), "unterminated string")
+                                .with_label("this string is never closed")
+                                .with_help(
+                                    "end it with `\"` on the same line; a string cannot span lines (write `\\n` for a line break)",
+                                )));
+                        }
+                        Some(_) => i += 1,
+                    }
+                }
+            }
+            open @ (b'(' | b'[' | b'{') => {
+                stack.push((i, open));
+                out.max_depth = out.max_depth.max(stack.len());
+                if stack.len() > MAX_DEPTH {
+                    return Err(Box::new(
+                        Diagnostic::error(
+                            "fnt::too_deep",
+                            Span::new(file, i, i + 1),
+                            format!("nesting deeper than {MAX_DEPTH} levels"),
+                        )
+                        .with_label(format!("this bracket is {} levels deep", stack.len()))
+                        .with_help(
+                            "give parts of it a name of their own: a `const`, a function or a rule",
+                        ),
+                    ));
+                }
+                i += 1;
+            }
+            close @ (b')' | b']' | b'}') => {
+                let want = match close {
+                    b')' => b'(',
+                    b']' => b'[',
+                    _ => b'{',
+                };
+                match stack.last() {
+                    Some(&(_, open)) if open == want => {
+                        stack.pop();
+                    }
+                    top => {
+                        if out.mismatch.is_none() {
+                            out.mismatch = Some((i, close, top.copied()));
+                        }
+                        // Resynchronise on a matching bracket further down, if there is one.
+                        if let Some(k) = stack.iter().rposition(|&(_, o)| o == want) {
+                            stack.truncate(k);
+                        }
+                    }
+                }
+                i += 1;
+            }
+            b'%' => {
+                out.unbracketed += 1;
+                i += 1;
+            }
+            b'c' if b[i..].starts_with(b"case") && (i == 0 || !is_word(b[i - 1])) => {
+                out.unbracketed += 1;
+                i += 4;
+            }
+            _ => i += 1,
+        }
+    }
+    out.unclosed = stack.first().copied();
+    Ok(out)
+}
+
+fn is_word(c: u8) -> bool {
+    c.is_ascii_alphanumeric() || c == b'_'
+}
+
+fn line_end(b: &[u8], from: usize) -> usize {
+    b[from..]
+        .iter()
+        .position(|&c| c == b'\n')
+        .map_or(b.len(), |k| from + k)
+}
+
+fn find(b: &[u8], from: usize, pat: &[u8]) -> Option<usize> {
+    if from > b.len() {
+        return None;
+    }
+    b[from..]
+        .windows(pat.len())
+        .position(|w| w == pat)
+        .map(|k| from + k)
+}
+
+fn floor_boundary(s: &str, mut i: usize) -> usize {
+    while i > 0 && !s.is_char_boundary(i) {
+        i -= 1;
+    }
+    i
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    #[test]
+    fn brackets_in_strings_and_comments_do_not_count() {
+        let s = scan(0, "A --> B(\"(\") # (\n /* [ */ C").unwrap();
+        assert!(s.mismatch.is_none() && s.unclosed.is_none());
+    }
+
+    #[test]
+    fn finds_unclosed_and_mismatched() {
+        let s = scan(0, "A --> split(x) { 2: B ").unwrap();
+        assert_eq!(s.unclosed, Some((15, b'{')));
+        let s = scan(0, "A --> f(]").unwrap();
+        assert_eq!(s.mismatch, Some((8, b']', Some((7, b'(')))));
+    }
+
+    #[test]
+    fn refuses_deep_nesting_and_open_strings() {
+        let deep = "(".repeat(MAX_DEPTH + 1);
+        assert_eq!(scan(0, &deep).unwrap_err().code, "fnt::too_deep");
+        assert!(scan(0, &"(".repeat(MAX_DEPTH)).is_ok());
+        let e = scan(0, "A --> color(\"red) B\n").unwrap_err();
+        assert_eq!(
+            (e.message.as_str(), e.span.unwrap().start),
+            ("unterminated string", 12)
+        );
+        assert!(scan(0, "/* x").is_err());
+        assert!(scan(0, "\"a\\").is_err());
+    }
+}

@@ -1,0 +1,681 @@
+//! The pretty-printer: an AST back to canonical `.fnt` source. Parsing its output gives an
+//! equal AST (spans aside); comments are not kept.
+//!
+//! Layout: one item per line group, two-space indents, a rule or block on one line when it
+//! fits in [`WIDTH`] columns, otherwise one case branch or block entry per line:
+//!
+//! ```text
+//! Lot --> split(x) {
+//!     2: NIL
+//!   | 8: extrude(3) House
+//!   | ~1: Yard
+//! }
+//! ```
+//!
+//! Expressions get the parentheses their precedence needs and no others (a nested `case`
+//! expression is always parenthesised). A nested case or choice without `else` that would
+//! swallow the branches after it is wrapped in `( … )`.
+
+use crate::ast::*;
+use std::fmt::Write;
+
+/// The line width the printer aims for.
+pub const WIDTH: usize = 100;
+
+/// Pretty-prints a module back to `.fnt` source (canonical formatting).
+pub fn print(module: &Module) -> String {
+    let mut out = String::new();
+    let mut prev: Option<(u8, bool)> = None;
+    for item in &module.items {
+        let mut p = Printer {
+            out: String::new(),
+            line_start: 0,
+            line_indent: 0,
+        };
+        p.item(item);
+        let single = !p.out.trim_end().contains('\n') && !has_annotations(item);
+        let group = group_of(item);
+        if let Some((g, s)) = prev {
+            if g != group || !s || !single {
+                out.push('\n');
+            }
+        }
+        out.push_str(&p.out);
+        prev = Some((group, single));
+    }
+    out
+}
+
+fn group_of(item: &Item) -> u8 {
+    match item {
+        Item::Import(_) => 0,
+        Item::Attr(_) | Item::Const(_) | Item::Func(_) => 1,
+        Item::Preset(_) => 2,
+        Item::Rule(_) => 3,
+        Item::Test(_) => 4,
+    }
+}
+
+fn has_annotations(item: &Item) -> bool {
+    match item {
+        Item::Attr(a) => !a.annotations.is_empty(),
+        Item::Const(c) => !c.annotations.is_empty(),
+        Item::Func(f) => !f.annotations.is_empty(),
+        Item::Rule(r) => !r.annotations.is_empty(),
+        _ => false,
+    }
+}
+
+/// What may follow a body in its place; a body that would swallow it needs `( … )`.
+#[derive(Clone, Copy, PartialEq, Eq)]
+enum Follow {
+    Nothing,
+    Case,
+    Weight,
+    Else,
+}
+
+/// Which following tokens a body would take as its own.
+fn absorbs(body: &Body, follow: Follow) -> bool {
+    match body {
+        Body::Seq(_) => false,
+        Body::Case(c) => match &c.otherwise {
+            Some(e) => absorbs(e, follow),
+            None => {
+                matches!(follow, Follow::Case | Follow::Else)
+                    || c.branches.last().is_some_and(|b| absorbs(&b.body, follow))
+            }
+        },
+        Body::Stochastic(s) => match &s.otherwise {
+            Some(e) => absorbs(e, follow),
+            None => {
+                matches!(follow, Follow::Weight | Follow::Else)
+                    || s.branches.last().is_some_and(|b| absorbs(&b.body, follow))
+            }
+        },
+    }
+}
+
+struct Printer {
+    out: String,
+    /// Byte offset where the current line starts.
+    line_start: usize,
+    /// Column at which the current line's content starts: blocks broken on this line
+    /// close at this column.
+    line_indent: usize,
+}
+
+impl Printer {
+    fn col(&self) -> usize {
+        self.out[self.line_start..].chars().count()
+    }
+
+    fn newline(&mut self, indent: usize) {
+        while self.out.ends_with(' ') {
+            self.out.pop();
+        }
+        self.out.push('\n');
+        self.line_start = self.out.len();
+        for _ in 0..indent {
+            self.out.push(' ');
+        }
+        self.line_indent = indent;
+    }
+
+    fn fits(&self, flat: &str) -> bool {
+        self.col() + flat.chars().count() <= WIDTH && !flat.contains('\n')
+    }
+
+    // ------------------------------------------------------------ items
+
+    fn item(&mut self, item: &Item) {
+        match item {
+            Item::Import(i) => {
+                let _ = write!(self.out, "import {} as {}", string(&i.path), i.alias.name);
+            }
+            Item::Attr(a) => {
+                self.annotations(&a.annotations);
+                let _ = write!(self.out, "attr {} = {}", a.name.name, expr(&a.value));
+            }
+            Item::Const(c) => {
+                self.annotations(&c.annotations);
+                let _ = write!(self.out, "const {} = {}", c.name.name, expr(&c.value));
+            }
+            Item::Func(f) => {
+                self.annotations(&f.annotations);
+                let _ = write!(
+                    self.out,
+                    "{}{} = {}",
+                    f.name.name,
+                    params(&f.params),
+                    expr(&f.body)
+                );
+            }
+            Item::Preset(p) => self.preset(p),
+            Item::Rule(r) => self.rule(r),
+            Item::Test(t) => self.test(t),
+        }
+        self.newline(0);
+    }
+
+    fn annotations(&mut self, anns: &[Annotation]) {
+        for a in anns {
+            self.out.push('@');
+            self.out.push_str(&a.name.name);
+            if !a.args.is_empty() {
+                self.out.push_str(&args(&a.args));
+            }
+            self.newline(0);
+        }
+    }
+
+    fn preset(&mut self, p: &Preset) {
+        let assigns: Vec<String> = p
+            .assigns
+            .iter()
+            .map(|a| format!("{} = {}", a.name.name, expr(&a.value)))
+            .collect();
+        let flat = if assigns.is_empty() {
+            format!("preset {} {{}}", p.name.name)
+        } else {
+            format!("preset {} {{ {} }}", p.name.name, assigns.join("  "))
+        };
+        if self.fits(&flat) {
+            self.out.push_str(&flat);
+            return;
+        }
+        let _ = write!(self.out, "preset {} {{", p.name.name);
+        for a in &assigns {
+            self.newline(2);
+            self.out.push_str(a);
+        }
+        self.newline(0);
+        self.out.push('}');
+    }
+
+    fn test(&mut self, t: &TestDecl) {
+        let _ = write!(self.out, "test {} {{", string(&t.name));
+        for s in &t.stmts {
+            self.newline(2);
+            match s {
+                TestStmt::Set(a) => {
+                    let _ = write!(self.out, "set {} = {}", a.name.name, expr(&a.value));
+                }
+                TestStmt::Seed(e, _) => {
+                    let _ = write!(self.out, "seed {}", expr(e));
+                }
+                TestStmt::Start(st) => {
+                    let _ = write!(self.out, "start {}", st.rule.display());
+                    if let Some(a) = &st.args {
+                        self.out.push_str(&args(a));
+                    }
+                    if let Some(on) = &st.on {
+                        let _ = write!(self.out, " on {}", expr(on));
+                    }
+                }
+                TestStmt::Expect(e) => match &e.kind {
+                    ExpectKind::Cond(c) => {
+                        let _ = write!(self.out, "expect {}", expr(c));
+                    }
+                    ExpectKind::Approx { left, right, tol } => {
+                        let _ = write!(
+                            self.out,
+                            "expect {} ≈ {} within {}",
+                            expr(left),
+                            expr(right),
+                            expr(tol)
+                        );
+                    }
+                    ExpectKind::Error(text, _) => {
+                        let _ = write!(self.out, "expect error {}", string(text));
+                    }
+                },
+            }
+        }
+        self.newline(0);
+        self.out.push('}');
+    }
+
+    fn rule(&mut self, r: &RuleDecl) {
+        self.annotations(&r.annotations);
+        let head = if r.params.is_empty() {
+            r.name.name.clone()
+        } else {
+            format!("{}{}", r.name.name, params(&r.params))
+        };
+        let flat = format!("{head} --> {}", flat_body(&r.body, Follow::Nothing));
+        if self.fits(&flat) {
+            self.out.push_str(&flat);
+            return;
+        }
+        let _ = write!(self.out, "{head} -->");
+        match &r.body {
+            Body::Seq(s) => {
+                self.out.push(' ');
+                self.seq(&s.stmts, 2);
+            }
+            body => {
+                self.newline(2);
+                self.body(body, 2, Follow::Nothing);
+            }
+        }
+    }
+
+    // ------------------------------------------------------------ bodies
+
+    /// Writes a body at the current position; continuation lines are indented by `indent`.
+    fn body(&mut self, body: &Body, indent: usize, follow: Follow) {
+        let grouped = absorbs(body, follow);
+        let flat = flat_body(body, follow);
+        if self.fits(&flat) {
+            self.out.push_str(&flat);
+            return;
+        }
+        if grouped {
+            self.out.push('(');
+        }
+        let inner_follow = if grouped { Follow::Nothing } else { follow };
+        match body {
+            Body::Seq(s) => self.seq(&s.stmts, indent),
+            Body::Case(c) => {
+                for (i, b) in c.branches.iter().enumerate() {
+                    if i > 0 {
+                        self.newline(indent);
+                    }
+                    let _ = write!(self.out, "case {}: ", expr_min(&b.cond, 1));
+                    let f = branch_follow(
+                        i,
+                        c.branches.len(),
+                        Follow::Case,
+                        c.otherwise.is_some(),
+                        inner_follow,
+                    );
+                    self.branch_body(&b.body, indent, f);
+                }
+                if let Some(e) = &c.otherwise {
+                    self.newline(indent);
+                    self.out.push_str("else: ");
+                    self.branch_body(e, indent, inner_follow);
+                }
+            }
+            Body::Stochastic(s) => {
+                for (i, b) in s.branches.iter().enumerate() {
+                    if i > 0 {
+                        self.newline(indent);
+                    }
+                    let _ = write!(self.out, "{}%: ", weight(&b.weight));
+                    let f = branch_follow(
+                        i,
+                        s.branches.len(),
+                        Follow::Weight,
+                        s.otherwise.is_some(),
+                        inner_follow,
+                    );
+                    self.branch_body(&b.body, indent, f);
+                }
+                if let Some(e) = &s.otherwise {
+                    self.newline(indent);
+                    self.out.push_str("else: ");
+                    self.branch_body(e, indent, inner_follow);
+                }
+            }
+        }
+        if grouped {
+            self.out.push(')');
+        }
+    }
+
+    /// A branch's body: on the branch's line if it fits, else on the lines below it.
+    fn branch_body(&mut self, body: &Body, indent: usize, follow: Follow) {
+        let flat = flat_body(body, follow);
+        if self.fits(&flat) || matches!(body, Body::Seq(_)) {
+            self.body(body, indent + 2, follow);
+        } else {
+            self.newline(indent + 2);
+            self.body(body, indent + 2, follow);
+        }
+    }
+
+    fn seq(&mut self, stmts: &[Stmt], indent: usize) {
+        let line_indent = self.line_indent;
+        for (i, s) in stmts.iter().enumerate() {
+            let flat = flat_stmt(s);
+            if i > 0 {
+                if self.col() + 1 + flat.chars().count() > WIDTH && self.col() > indent {
+                    self.newline(indent.max(line_indent));
+                } else {
+                    self.out.push(' ');
+                }
+            }
+            self.stmt(s, indent);
+        }
+    }
+
+    fn stmt(&mut self, s: &Stmt, indent: usize) {
+        let flat = flat_stmt(s);
+        if self.fits(&flat) {
+            self.out.push_str(&flat);
+            return;
+        }
+        match s {
+            Stmt::Op(op) => {
+                self.out.push_str(&op.name.name);
+                self.out.push_str(&args(&op.args));
+                if let Some(b) = &op.block {
+                    self.out.push(' ');
+                    self.block(&b.entries, false);
+                }
+            }
+            Stmt::Push(seq) => {
+                self.out.push_str("[ ");
+                let base = self.line_indent;
+                self.seq(&seq.stmts, indent + 2);
+                if self.line_indent != base || self.out[self.line_start..].contains('\n') {
+                    self.newline(base);
+                    self.out.push(']');
+                } else {
+                    self.out.push_str(" ]");
+                }
+            }
+            other => self.out.push_str(&flat_stmt(other)),
+        }
+    }
+
+    /// Writes `{ entries }` (or `{ entries }*`), broken one entry per line.
+    fn block(&mut self, entries: &[Entry], repeat: bool) {
+        let base = self.line_indent;
+        self.out.push('{');
+        for (i, e) in entries.iter().enumerate() {
+            self.newline(base + 2);
+            self.out.push_str(if i == 0 { "  " } else { "| " });
+            self.line_indent = base + 4;
+            self.entry(e);
+        }
+        self.newline(base);
+        self.out.push_str(if repeat { "}*" } else { "}" });
+    }
+
+    fn entry(&mut self, e: &Entry) {
+        let flat = flat_entry(e);
+        if self.fits(&flat) {
+            self.out.push_str(&flat);
+            return;
+        }
+        match e {
+            Entry::Repeat(r) => self.block(&r.entries, true),
+            Entry::Item(item) => {
+                if let Some(h) = &item.head {
+                    self.out.push_str(&head(h));
+                    self.out.push_str(": ");
+                }
+                let indent = self.line_indent + 2;
+                self.body(&item.body, indent, Follow::Nothing);
+            }
+        }
+    }
+}
+
+fn branch_follow(i: usize, n: usize, next: Follow, has_else: bool, outer: Follow) -> Follow {
+    if i + 1 < n {
+        next
+    } else if has_else {
+        Follow::Else
+    } else {
+        outer
+    }
+}
+
+// ---------------------------------------------------------------- flat forms
+
+fn flat_body(body: &Body, follow: Follow) -> String {
+    let grouped = absorbs(body, follow);
+    let inner_follow = if grouped { Follow::Nothing } else { follow };
+    let mut s = String::new();
+    match body {
+        Body::Seq(seq) => s = flat_stmts(&seq.stmts),
+        Body::Case(c) => {
+            for (i, b) in c.branches.iter().enumerate() {
+                if i > 0 {
+                    s.push(' ');
+                }
+                let f = branch_follow(
+                    i,
+                    c.branches.len(),
+                    Follow::Case,
+                    c.otherwise.is_some(),
+                    inner_follow,
+                );
+                let _ = write!(
+                    s,
+                    "case {}: {}",
+                    expr_min(&b.cond, 1),
+                    flat_body(&b.body, f)
+                );
+            }
+            if let Some(e) = &c.otherwise {
+                let _ = write!(s, " else: {}", flat_body(e, inner_follow));
+            }
+        }
+        Body::Stochastic(st) => {
+            for (i, b) in st.branches.iter().enumerate() {
+                if i > 0 {
+                    s.push(' ');
+                }
+                let f = branch_follow(
+                    i,
+                    st.branches.len(),
+                    Follow::Weight,
+                    st.otherwise.is_some(),
+                    inner_follow,
+                );
+                let _ = write!(s, "{}%: {}", weight(&b.weight), flat_body(&b.body, f));
+            }
+            if let Some(e) = &st.otherwise {
+                let _ = write!(s, " else: {}", flat_body(e, inner_follow));
+            }
+        }
+    }
+    if grouped {
+        format!("({s})")
+    } else {
+        s
+    }
+}
+
+fn flat_stmts(stmts: &[Stmt]) -> String {
+    let parts: Vec<String> = stmts.iter().map(flat_stmt).collect();
+    parts.join(" ")
+}
+
+fn flat_stmt(s: &Stmt) -> String {
+    match s {
+        Stmt::Nil(_) => "NIL".into(),
+        Stmt::Push(seq) => {
+            if seq.stmts.is_empty() {
+                "[ ]".into()
+            } else {
+                format!("[ {} ]", flat_stmts(&seq.stmts))
+            }
+        }
+        Stmt::Successor(succ) => {
+            let mut s = succ.rule.display();
+            if let Some(a) = &succ.args {
+                s.push_str(&args(a));
+            }
+            s
+        }
+        Stmt::Op(op) => {
+            let mut s = format!("{}{}", op.name.name, args(&op.args));
+            if let Some(b) = &op.block {
+                s.push(' ');
+                s.push_str(&flat_entries(&b.entries));
+            }
+            s
+        }
+    }
+}
+
+fn flat_entries(entries: &[Entry]) -> String {
+    let parts: Vec<String> = entries.iter().map(flat_entry).collect();
+    format!("{{ {} }}", parts.join(" | "))
+}
+
+fn flat_entry(e: &Entry) -> String {
+    match e {
+        Entry::Repeat(r) => format!("{}*", flat_entries(&r.entries)),
+        Entry::Item(item) => match &item.head {
+            Some(h) => format!("{}: {}", head(h), flat_body(&item.body, Follow::Nothing)),
+            None => flat_body(&item.body, Follow::Nothing),
+        },
+    }
+}
+
+fn head(h: &Head) -> String {
+    match h {
+        Head::Selector(id) => id.name.clone(),
+        Head::Size(SizeKind::Floating, e) => format!("~{}", expr_min(e, 7)),
+        Head::Size(SizeKind::Relative, e) => format!("'{}", expr_min(e, 7)),
+        Head::Size(SizeKind::Absolute, e) => match &e.kind {
+            // Written bare, these would read back as a relative size or a selector.
+            ExprKind::Relative(_) | ExprKind::Name(_) => format!("({})", expr(e)),
+            _ => expr_min(e, 1),
+        },
+    }
+}
+
+fn weight(e: &Expr) -> String {
+    match e.kind {
+        ExprKind::Num(v) => num(v),
+        _ => format!("({})", expr(e)),
+    }
+}
+
+fn params(ps: &[Ident]) -> String {
+    let names: Vec<&str> = ps.iter().map(|p| p.name.as_str()).collect();
+    format!("({})", names.join(", "))
+}
+
+fn args(a: &[Expr]) -> String {
+    let parts: Vec<String> = a.iter().map(expr).collect();
+    format!("({})", parts.join(", "))
+}
+
+// ---------------------------------------------------------------- expressions
+
+/// Binding level of an expression: an operand printed where a level of at least `min`
+/// is needed gets parentheses.
+fn level(e: &Expr) -> u8 {
+    match &e.kind {
+        ExprKind::Case(..) => 0,
+        ExprKind::Binary(op, ..) => op.precedence(),
+        ExprKind::Unary(..) | ExprKind::Relative(_) => 6,
+        ExprKind::Field(..) => 8,
+        _ => 9,
+    }
+}
+
+fn expr(e: &Expr) -> String {
+    expr_min(e, 0)
+}
+
+fn expr_min(e: &Expr, min: u8) -> String {
+    let mut s = String::new();
+    write_expr(&mut s, e, min);
+    s
+}
+
+fn write_expr(s: &mut String, e: &Expr, min: u8) {
+    if level(e) < min {
+        s.push('(');
+        write_expr(s, e, 0);
+        s.push(')');
+        return;
+    }
+    match &e.kind {
+        ExprKind::Num(v) => s.push_str(&num(*v)),
+        ExprKind::Str(v) => s.push_str(&string(v)),
+        ExprKind::Bool(b) => s.push_str(if *b { "true" } else { "false" }),
+        ExprKind::Name(id) => s.push_str(&id.name),
+        ExprKind::Field(inner, f) => {
+            let min = if matches!(inner.kind, ExprKind::Num(_)) {
+                10
+            } else {
+                8
+            };
+            write_expr(s, inner, min);
+            s.push('.');
+            s.push_str(&f.name);
+        }
+        ExprKind::Call {
+            module,
+            name,
+            args: a,
+        } => {
+            if let Some(m) = module {
+                s.push_str(&m.name);
+                s.push('.');
+            }
+            s.push_str(&name.name);
+            s.push_str(&args(a));
+        }
+        ExprKind::Unary(op, inner) => {
+            s.push(if *op == UnOp::Neg { '-' } else { '!' });
+            write_expr(s, inner, 6);
+        }
+        ExprKind::Relative(inner) => {
+            s.push('\'');
+            write_expr(s, inner, 6);
+        }
+        ExprKind::Binary(op, l, r) => {
+            let p = op.precedence();
+            let (lmin, rmin) = if *op == BinOp::Pow {
+                (8, 6)
+            } else {
+                (p, p + 1)
+            };
+            write_expr(s, l, lmin);
+            s.push(' ');
+            s.push_str(op.symbol());
+            s.push(' ');
+            write_expr(s, r, rmin);
+        }
+        ExprKind::Case(branches, otherwise) => {
+            for (c, v) in branches {
+                s.push_str("case ");
+                write_expr(s, c, 1);
+                s.push_str(": ");
+                write_expr(s, v, 1);
+                s.push(' ');
+            }
+            s.push_str("else: ");
+            write_expr(s, otherwise, 1);
+        }
+    }
+}
+
+/// A number that reads back as the same `f64`.
+fn num(v: f64) -> String {
+    let a = v.abs();
+    if a != 0.0 && !(1e-5..1e16).contains(&a) {
+        format!("{v:e}")
+    } else {
+        format!("{v}")
+    }
+}
+
+/// A string literal with `"`, `\`, newline and tab escaped.
+fn string(v: &str) -> String {
+    let mut s = String::with_capacity(v.len() + 2);
+    s.push('"');
+    for c in v.chars() {
+        match c {
+            '"' => s.push_str("\\\""),
+            '\\' => s.push_str("\\\\"),
+            '\n' => s.push_str("\\n"),
+            '\t' => s.push_str("\\t"),
+            c => s.push(c),
+        }
+    }
+    s.push('"');
+    s
+}
