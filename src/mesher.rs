@@ -27,7 +27,7 @@ pub struct MeshOptions {
 
 impl Default for MeshOptions {
     fn default() -> MeshOptions {
-        MeshOptions { segments: 32, rings: 12, max_vertices: 50_000_000, crease_deg: 35.0 }
+        MeshOptions { segments: 32, rings: 12, max_vertices: 50_000_000, crease_deg: 20.0 }
     }
 }
 

@@ -92,6 +92,9 @@ pub struct Frame<'a> {
     pub prev: Scope,
     /// The enclosing rule's name, for pieces left without a successor.
     pub rule_sym: u32,
+    /// True while the rule's own shape is the current shape (not a block piece or a
+    /// `[ ]` copy), so `NIL` deletes the node itself.
+    pub own: bool,
 }
 
 struct Work {
@@ -220,7 +223,8 @@ impl<'r> Deriver<'r> {
         self.tree.nodes[w.node as usize].first_child = self.tree.nodes.len() as u32;
         let rule = &self.rs.rules[w.rule as usize];
         let mut st = State { scope: node.scope, geom: node.geom, look: node.look, label: node.label };
-        let frame = Frame { args: &w.args, index: 0.0, count: 0.0, angle: 0.0, prev: node.scope, rule_sym: rule.sym };
+        let frame =
+            Frame { args: &w.args, index: 0.0, count: 0.0, angle: 0.0, prev: node.scope, rule_sym: rule.sym, own: true };
         let consumed = self.body(&rule.body, &mut st, frame)?;
         let n = &mut self.tree.nodes[w.node as usize];
         n.scope = st.scope;
@@ -291,11 +295,13 @@ impl<'r> Deriver<'r> {
             match s {
                 Stmt::Nil(_) => {
                     consumed = true;
-                    self.tree.nodes[self.current as usize].flags |= flags::DELETED;
+                    if fr.own {
+                        self.tree.nodes[self.current as usize].flags |= flags::DELETED;
+                    }
                 }
                 Stmt::Push(inner) => {
                     let mut copy = *st;
-                    let fr2 = Frame { prev: st.scope, ..fr };
+                    let fr2 = Frame { prev: st.scope, own: false, ..fr };
                     self.seq(inner, &mut copy, fr2)?;
                 }
                 Stmt::Succ { target, args, span } => {

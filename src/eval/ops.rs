@@ -115,7 +115,10 @@ impl<'r> Deriver<'r> {
             OpKind::Rect => {
                 let w = non_negative(self.num(&a[0], st, &fr)?, a[0].span, "the width")?;
                 let d = non_negative(self.num(&a[1], st, &fr)?, a[1].span, "the depth")?;
-                self.create(st, Polygon::rect(w, d), false);
+                let c = Vec3::new(st.scope.size.x * 0.5, 0.0, st.scope.size.z * 0.5);
+                st.scope.origin = st.scope.to_world(c - Vec3::new(w * 0.5, 0.0, d * 0.5));
+                st.scope.size = Vec3::new(w, 0.0, d);
+                st.geom = Geom::Poly { poly: FULL, plane: Plane::Xz, round: false };
             }
             OpKind::Ngon | OpKind::Circle => {
                 let (n, r, round) = if op.kind == OpKind::Ngon {
@@ -366,12 +369,16 @@ impl<'r> Deriver<'r> {
                 st.look = self.look_id(look);
             }
             OpKind::Material => {
-                let name = self.string(&a[0], st, &fr)?;
-                let kind = crate::scene::TextureKind::from_name(&name).ok_or_else(|| {
-                    Diagnostic::error("fnt::material", a[0].span, format!("unknown material `{name}`"))
-                        .with_help("materials: stone, marble, wood, lead, bronze")
+                let full = self.string(&a[0], st, &fr)?;
+                // "marble2" is material("marble", 2).
+                let digits = full.len() - full.trim_end_matches(|c: char| c.is_ascii_digit()).len();
+                let (name, suffix) = full.split_at(full.len() - digits);
+                let kind = crate::scene::TextureKind::from_name(name).ok_or_else(|| {
+                    Diagnostic::error("fnt::material", a[0].span, format!("unknown material `{full}`"))
+                        .with_help("materials: stone, marble, wood, lead, bronze, with an optional variant (\"marble2\")")
                 })?;
                 let variant = match a.get(1) {
+                    None if !suffix.is_empty() => suffix.parse::<u32>().unwrap_or(1).max(1),
                     Some(e) => {
                         let v = self.num(e, st, &fr)?;
                         if v < 1.0 || v.fract() != 0.0 || v > 64.0 {
@@ -422,6 +429,25 @@ impl<'r> Deriver<'r> {
         Ok(false)
     }
 
+    /// A state whose scope is the bounding box of a metric polygon lying in the
+    /// current scope's plane, holding that polygon.
+    pub(super) fn fit_flat(&mut self, st: &State, poly: &Polygon, plane: Plane, round: bool) -> State {
+        let (lo, hi) = poly.bounds();
+        let size2 = (hi - lo).max(Vec2::ZERO);
+        let (shift, size) = match plane {
+            Plane::Xz => (Vec3::new(lo.x, 0.0, lo.y), Vec3::new(size2.x, 0.0, size2.y)),
+            Plane::Xy => (Vec3::new(lo.x, lo.y, 0.0), Vec3::new(size2.x, size2.y, 0.0)),
+        };
+        let rect = poly.outer.len() == 4
+            && poly.holes.is_empty()
+            && (poly.area() - size2.x * size2.y).abs() <= 1e-5 * (size2.x * size2.y).max(1e-12);
+        let id = if rect { FULL } else { self.add_poly(normalize(poly, lo, size2.x, size2.y)) };
+        let mut scope = st.scope;
+        scope.origin = st.scope.to_world(shift);
+        scope.size = size;
+        State { scope, geom: Geom::Poly { poly: id, plane, round }, ..*st }
+    }
+
     /// The current flat geometry's polygon id (FULL for an empty flat scope).
     fn flat_poly_id(&self, st: &State) -> PolyId {
         match st.geom {
@@ -449,7 +475,7 @@ impl<'r> Deriver<'r> {
     /// Runs a block entry's body on a piece; a piece no successor took becomes a
     /// terminal named after the enclosing rule.
     pub(super) fn piece(&mut self, body: &'r Body, mut st: State, fr: Frame, span: Span) -> Result<(), Diagnostic> {
-        let fr2 = Frame { prev: st.scope, ..fr };
+        let fr2 = Frame { prev: st.scope, own: false, ..fr };
         if !self.body(body, &mut st, fr2)? {
             self.emit(&st, Target::Terminal(fr.rule_sym), Vec::new(), span)?;
         }
@@ -621,8 +647,7 @@ impl<'r> Deriver<'r> {
             let (body, span) = flat[p.entry];
             let frame = Frame { index: i as f64, count, angle: p.start, ..fr };
             for wedge in poly.clip_wedge(c, p.start as f32, (p.start + p.len) as f32) {
-                let id = self.add_poly(normalize(&wedge, Vec2::ZERO, s.x, s.z));
-                let piece = State { geom: Geom::Poly { poly: id, plane, round }, ..*st };
+                let piece = self.fit_flat(st, &wedge, plane, round);
                 self.piece(body, piece, frame, span)?;
             }
         }
@@ -671,8 +696,7 @@ impl<'r> Deriver<'r> {
             let Some(first) = inside.into_iter().max_by(|a, b| a.area().total_cmp(&b.area())) else {
                 return Err(bad(op.span, format!("offset({d}) leaves nothing of this footprint")));
             };
-            let id = self.add_poly(normalize(&first, Vec2::ZERO, w, h));
-            st.geom = Geom::Poly { poly: id, plane, round };
+            *st = self.fit_flat(st, &first, plane, round);
             return Ok(false);
         };
         for e in entries {
@@ -692,8 +716,7 @@ impl<'r> Deriver<'r> {
             };
             let count = pieces.len() as f64;
             for (i, p) in pieces.into_iter().enumerate() {
-                let id = self.add_poly(normalize(&p, Vec2::ZERO, w, h));
-                let piece = State { geom: Geom::Poly { poly: id, plane, round }, ..*st };
+                let piece = self.fit_flat(st, &p, plane, round);
                 self.piece(body, piece, Frame { index: i as f64, count, ..fr }, *span)?;
             }
         }
