@@ -69,6 +69,9 @@ enum Command {
         /// Most vertices the model may have.
         #[arg(long, default_value_t = 50_000_000)]
         max_vertices: usize,
+        /// Print how long each stage took.
+        #[arg(long)]
+        timings: bool,
     },
     /// List the attrs (the parameter panel) and presets of a rule file.
     Params {
@@ -229,11 +232,14 @@ fn run(out: &Out, cmd: Command) -> Result<(), ExitCode> {
                 print!("{}", fnt::eval::report::to_text(&d.tree));
             }
         }
-        Command::Build { run, output, textures, texture_size, merge, max_vertices } => {
+        Command::Build { run, output, textures, texture_size, merge, max_vertices, timings } => {
             let t0 = Instant::now();
-            let (c, d, _) = derive(out, &run)?;
+            let (c, d, t_derive) = derive(out, &run)?;
+            let t1 = Instant::now();
             let opts = fnt::mesher::MeshOptions { max_vertices, ..Default::default() };
             let (scene, stats) = fnt::mesher::mesh(&d.tree, &opts).map_err(|e| out.failure(&c.fail(vec![e])))?;
+            let t_mesh = t1.elapsed().as_secs_f64();
+            let t2 = Instant::now();
             let path = output.unwrap_or_else(|| {
                 PathBuf::from(run.file.file_stem().unwrap_or_default()).with_extension("glb")
             });
@@ -261,6 +267,15 @@ fn run(out: &Out, cmd: Command) -> Result<(), ExitCode> {
                 generator: format!("fnt {}", env!("CARGO_PKG_VERSION")),
             };
             let ws = fnt::export::write(&scene, &path, &eopts).map_err(|e| out.failure(&c.fail(vec![e])))?;
+            if timings {
+                eprintln!(
+                    "timings: load+check+compile {:.1} ms, derive {:.1} ms, mesh {:.1} ms, export {:.1} ms",
+                    (t1.duration_since(t0).as_secs_f64() - t_derive) * 1e3,
+                    t_derive * 1e3,
+                    t_mesh * 1e3,
+                    t2.elapsed().as_secs_f64() * 1e3
+                );
+            }
             eprintln!(
                 "wrote {} ({} nodes, {} meshes, {} triangles, {} bytes) in {:.0} ms",
                 path.display(),

@@ -102,8 +102,10 @@ pub fn geometry_mesh(tree: &ShapeTree, geom: &Geom, size: Vec3, opts: &MeshOptio
     })
 }
 
-fn key(tree: &ShapeTree, geom: &Geom, size: Vec3, uv: f32) -> Vec<u32> {
-    let mut k = Vec::with_capacity(8);
+/// Writes the identity of a terminal's mesh into `k` (cleared first): two terminals
+/// with equal keys get the same mesh.
+fn key(k: &mut Vec<u32>, tree: &ShapeTree, geom: &Geom, size: Vec3, uv: f32) {
+    k.clear();
     let poly_bits = |k: &mut Vec<u32>, id: u32| {
         if id == crate::eval::tree::FULL {
             k.push(u32::MAX);
@@ -125,22 +127,22 @@ fn key(tree: &ShapeTree, geom: &Geom, size: Vec3, uv: f32) -> Vec<u32> {
         Geom::None => k.push(0),
         Geom::Poly { poly, plane, .. } => {
             k.extend([1, plane as u32]);
-            poly_bits(&mut k, poly);
+            poly_bits(k, poly);
         }
         Geom::Prism { poly, plane, top, round } => {
             k.extend([2, plane as u32, top.to_bits(), round as u32]);
-            poly_bits(&mut k, poly);
+            poly_bits(k, poly);
         }
         Geom::Cuboid => k.push(3),
         Geom::Cylinder => k.push(4),
         Geom::Sphere => k.push(5),
         Geom::Roof { poly, angle } => {
             k.extend([6, angle.to_bits()]);
-            poly_bits(&mut k, poly);
+            poly_bits(k, poly);
         }
         Geom::Dome { poly, profile } => {
             k.extend([7, profile as u32]);
-            poly_bits(&mut k, poly);
+            poly_bits(k, poly);
         }
         Geom::Revolve { profile } => {
             k.push(8);
@@ -152,7 +154,6 @@ fn key(tree: &ShapeTree, geom: &Geom, size: Vec3, uv: f32) -> Vec<u32> {
         Geom::Asset(i) => k.extend([10, i]),
     }
     k.extend([size.x.to_bits(), size.y.to_bits(), size.z.to_bits(), uv.to_bits()]);
-    k
 }
 
 fn material(tree: &ShapeTree, look: u32) -> MaterialDef {
@@ -190,6 +191,8 @@ pub fn mesh(tree: &ShapeTree, opts: &MeshOptions) -> Result<(Scene, MeshStats), 
     }
     let mut mesh_ids: HashMap<Vec<u32>, u32> = HashMap::new();
     let mut mat_ids: HashMap<u32, u32> = HashMap::new();
+    let mut k = Vec::with_capacity(16);
+    let mut sources: HashMap<(u32, u32), Option<String>> = HashMap::new();
     // Which nodes have any geometry below them (children come after parents in the arena).
     let mut has_geom = vec![false; tree.nodes.len()];
     let mut mesh_of: Vec<Option<(u32, u32)>> = vec![None; tree.nodes.len()];
@@ -204,8 +207,8 @@ pub fn mesh(tree: &ShapeTree, opts: &MeshOptions) -> Result<(Scene, MeshStats), 
             continue;
         }
         let uv = tree.looks[n.look as usize].uv_scale;
-        let k = key(tree, &n.geom, n.scope.size, uv);
-        let mi = match mesh_ids.get(&k) {
+        key(&mut k, tree, &n.geom, n.scope.size, uv);
+        let mi = match mesh_ids.get(k.as_slice()) {
             Some(&m) => m,
             None => {
                 let mut m = geometry_mesh(tree, &n.geom, n.scope.size, opts).map_err(|e| {
@@ -216,7 +219,7 @@ pub fn mesh(tree: &ShapeTree, opts: &MeshOptions) -> Result<(Scene, MeshStats), 
                 }
                 let idx = scene.meshes.len() as u32;
                 scene.meshes.push(m);
-                mesh_ids.insert(k, idx);
+                mesh_ids.insert(k.clone(), idx);
                 idx
             }
         };
@@ -266,7 +269,7 @@ pub fn mesh(tree: &ShapeTree, opts: &MeshOptions) -> Result<(Scene, MeshStats), 
             Some(_) => (n.scope.origin, n.scope.rot),
             None => (Vec3::ZERO, glam::Quat::IDENTITY),
         };
-        let source = tree.source_of(id);
+        let source = sources.entry((n.span.file, n.span.start)).or_insert_with(|| tree.source_of(id)).clone();
         let sid = scene.nodes.len() as u32;
         scene.nodes.push(SceneNode {
             name,
