@@ -265,20 +265,24 @@ pub fn mesh(tree: &ShapeTree, opts: &MeshOptions) -> Result<(Scene, MeshStats), 
         }
         let n = &tree.nodes[id as usize];
         let name = tree.label(id).unwrap_or_else(|| tree.name(id)).to_string();
-        let (translation, rotation) = match mesh_of[id as usize] {
-            Some(_) => (n.scope.origin, n.scope.rot),
-            None => (Vec3::ZERO, glam::Quat::IDENTITY),
+        // A shape that is drawn and also has drawn children (`A --> [ … B ]` leaves A
+        // as geometry) becomes a group at the identity with its own mesh as the first
+        // child, so the children's world transforms are not composed with A's.
+        let grouped = n.children().any(|c| has_geom[c as usize]);
+        let (translation, rotation, mesh) = match mesh_of[id as usize] {
+            Some(m) if !grouped => (n.scope.origin, n.scope.rot, Some(m)),
+            _ => (Vec3::ZERO, glam::Quat::IDENTITY, None),
         };
         let source = sources.entry((n.span.file, n.span.start)).or_insert_with(|| tree.source_of(id)).clone();
         let sid = scene.nodes.len() as u32;
         scene.nodes.push(SceneNode {
-            name,
+            name: name.clone(),
             translation,
             rotation,
             scale: Vec3::ONE,
-            mesh: mesh_of[id as usize],
+            mesh,
             children: Vec::new(),
-            source,
+            source: source.clone(),
         });
         scene_id[id as usize] = sid;
         if n.parent == u32::MAX {
@@ -286,6 +290,19 @@ pub fn mesh(tree: &ShapeTree, opts: &MeshOptions) -> Result<(Scene, MeshStats), 
         } else {
             let ps = scene_id[n.parent as usize];
             scene.nodes[ps as usize].children.push(sid);
+        }
+        if let (true, Some(m)) = (grouped, mesh_of[id as usize]) {
+            let own = scene.nodes.len() as u32;
+            scene.nodes.push(SceneNode {
+                name,
+                translation: n.scope.origin,
+                rotation: n.scope.rot,
+                scale: Vec3::ONE,
+                mesh: Some(m),
+                children: Vec::new(),
+                source,
+            });
+            scene.nodes[sid as usize].children.push(own);
         }
     }
     Ok((scene, stats))

@@ -33,6 +33,34 @@ fn glb(tree: &ShapeTree, textures: TextureMode) -> Vec<u8> {
     fnt::export::to_glb_bytes(&scene, &ExportOptions::default().with_textures(textures)).expect("exports")
 }
 
+/// World bounds of a glTF scene: every node's mesh POSITION min/max box, through the
+/// node's composed transform.
+fn scene_bounds(g: &gltf::Gltf) -> (Vec3, Vec3) {
+    let mut lo = Vec3::INFINITY;
+    let mut hi = Vec3::NEG_INFINITY;
+    let mut stack: Vec<(gltf::Node, glam::Mat4)> = g.scenes().next().unwrap().nodes().map(|n| (n, glam::Mat4::IDENTITY)).collect();
+    while let Some((n, parent)) = stack.pop() {
+        let m = parent * glam::Mat4::from_cols_array_2d(&n.transform().matrix());
+        if let Some(mesh) = n.mesh() {
+            for p in mesh.primitives() {
+                let b = p.bounding_box();
+                for i in 0..8 {
+                    let c = Vec3::new(
+                        if i & 1 == 0 { b.min[0] } else { b.max[0] },
+                        if i & 2 == 0 { b.min[1] } else { b.max[1] },
+                        if i & 4 == 0 { b.min[2] } else { b.max[2] },
+                    );
+                    let w = m.transform_point3(c);
+                    lo = lo.min(w);
+                    hi = hi.max(w);
+                }
+            }
+        }
+        stack.extend(n.children().map(|c| (c, m)));
+    }
+    (lo, hi)
+}
+
 /// Re-imports a .glb and checks finite positions, unit normals, indices in range,
 /// no degenerate triangles, and that every embedded PNG decodes.
 fn check_glb(bytes: &[u8], what: &str) -> usize {
@@ -112,8 +140,13 @@ fn every_ruleset_example_and_preset_builds_valid_geometry() {
             let what = format!("{f} {}", ov.preset.as_deref().unwrap_or("(defaults)"));
             let tree = derive(&c, &ov);
             let textures = if f.contains("city") { TextureMode::None } else { TextureMode::Embedded };
-            let t = check_glb(&glb(&tree, textures), &what);
+            let bytes = glb(&tree, textures);
+            let t = check_glb(&bytes, &what);
             assert!(t > 0, "{what}: no triangles");
+            // The model stands where the shape tree says it does.
+            let (lo, hi) = scene_bounds(&gltf::Gltf::from_slice(&bytes).unwrap());
+            let (tlo, thi) = fnt::eval::exec::subtree_bounds(&tree, 0);
+            assert!((lo - tlo).abs().max_element() < 0.02 && (hi - thi).abs().max_element() < 0.02, "{what}: model bounds {lo}..{hi}, tree bounds {tlo}..{thi}");
             check_watertight(&tree, &what);
         }
     }
