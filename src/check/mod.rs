@@ -1,1 +1,353 @@
-//! placeholder
+//! The semantic checker: everything that can be known about a loaded program without
+//! deriving it. Names (rules, attrs, consts, functions, parameters, imports, operations,
+//! selectors, annotations), arity, the types of constant and literal values, `@Range` and
+//! `@Enum` constraints, start rules, tests; and warnings for unused definitions, probable
+//! typos in terminal names and unreachable case branches.
+//!
+//! It owns the table of built-in operations and functions ([`ops`]), shared with the
+//! interpreter, and the resolved names of each module ([`symbols`]). Parse errors and
+//! import problems (unresolved files, cycles) are reported by [`crate::syntax::load`];
+//! the checker never repeats them. What only a derivation can tell (split sizes that
+//! overflow a scope, recursion budgets) is left to the interpreter.
+//!
+//! Every problem is collected; the checker never stops at the first one.
+
+pub mod ops;
+mod symbols;
+
+mod bodies;
+mod exprs;
+mod items;
+mod program;
+mod usage;
+
+pub use symbols::{symbols, FuncSym, ModuleSymbols, RuleSym};
+
+use crate::ast::{Ident, Item};
+use crate::diag::{self, Diagnostic};
+use crate::span::Span;
+use program::Program;
+use std::collections::{HashMap, HashSet};
+
+/// Checks a loaded program; returns every problem found (errors and warnings), sorted by
+/// file and position. `program.modules[0]` is the root: only it needs a `@StartRule`, and
+/// only its definitions get "unused" warnings (an imported module is a library).
+pub fn check(program: &Program) -> Vec<Diagnostic> {
+    let syms = symbols(program);
+    let mut c = Checker::new(program, &syms);
+    c.run();
+    let mut diags = c.diags;
+    diags.sort_by_key(|d| {
+        d.span
+            .map(|s| (1, s.file, s.start, s.end))
+            .unwrap_or((0, 0, 0, 0))
+    });
+    diags
+}
+
+/// A value's type, as far as the checker can tell.
+#[derive(Debug, Clone, Copy, PartialEq, Eq)]
+pub(crate) enum Ty {
+    Num,
+    Str,
+    Bool,
+    /// `bbox(Rule)`: fields `min`, `max`, `size`, `center`.
+    Bbox,
+    /// `bbox(Rule).min`: fields `x`, `y`, `z`.
+    Vec3,
+}
+
+impl Ty {
+    fn noun(self) -> &'static str {
+        match self {
+            Ty::Num => "a number",
+            Ty::Str => "a string",
+            Ty::Bool => "a boolean",
+            Ty::Bbox => "a bounding box",
+            Ty::Vec3 => "a vector",
+        }
+    }
+}
+
+/// A constant value.
+#[derive(Debug, Clone, PartialEq)]
+pub(crate) enum Value {
+    Num(f64),
+    Str(String),
+    Bool(bool),
+}
+
+impl Value {
+    fn ty(&self) -> Ty {
+        match self {
+            Value::Num(_) => Ty::Num,
+            Value::Str(_) => Ty::Str,
+            Value::Bool(_) => Ty::Bool,
+        }
+    }
+    fn show(&self) -> String {
+        match self {
+            Value::Num(n) => fmt_num(*n),
+            Value::Str(s) => format!("{s:?}"),
+            Value::Bool(b) => b.to_string(),
+        }
+    }
+    fn same(&self, other: &Value) -> bool {
+        match (self, other) {
+            (Value::Num(a), Value::Num(b)) => (a - b).abs() <= 1e-9 * a.abs().max(b.abs()).max(1.0),
+            _ => self == other,
+        }
+    }
+}
+
+fn fmt_num(n: f64) -> String {
+    if n.fract() == 0.0 && n.abs() < 1e15 {
+        format!("{}", n as i64)
+    } else {
+        let s = format!("{n:.6}");
+        s.trim_end_matches('0').trim_end_matches('.').to_string()
+    }
+}
+
+/// Where an expression is written, which decides the names it may use.
+#[derive(Debug, Clone, Copy, PartialEq, Eq)]
+pub(crate) enum Place {
+    /// A rule body: `scope`, parameters, block names.
+    Rule,
+    /// A function body: `scope`, parameters.
+    Function,
+    /// An attr or const value, an annotation, a preset: only attrs, consts and functions.
+    Global,
+    /// A test: queries allowed; `scope` only inside predicates.
+    Test,
+}
+
+/// The context of one expression.
+#[derive(Debug, Clone, Copy)]
+pub(crate) struct Cx<'a> {
+    module: usize,
+    params: &'a [Ident],
+    place: Place,
+    /// Inside the entries of split/repeat/radial/comp: `index`, `count`, `angle` bound.
+    in_block: bool,
+    /// Inside the predicate of `all`/`any`.
+    in_pred: bool,
+    /// In an argument of `t`/`s`, where `'x` is allowed.
+    relative_ok: bool,
+    /// The item being checked, so that a definition using itself does not count as a use.
+    item: usize,
+}
+
+impl<'a> Cx<'a> {
+    fn new(module: usize, item: usize, place: Place, params: &'a [Ident]) -> Cx<'a> {
+        Cx {
+            module,
+            params,
+            place,
+            in_block: false,
+            in_pred: false,
+            relative_ok: false,
+            item,
+        }
+    }
+    fn has_param(&self, name: &str) -> bool {
+        self.params.iter().any(|p| p.name == name)
+    }
+    fn scope_ok(&self) -> bool {
+        matches!(self.place, Place::Rule | Place::Function) || self.in_pred
+    }
+}
+
+/// A memo slot for values computed on demand (types of declarations, constant values).
+#[derive(Debug, Clone)]
+enum Memo<T> {
+    InProgress,
+    Done(T),
+}
+
+/// What an attr's annotations allow.
+#[derive(Debug, Clone, Default)]
+struct AttrRules {
+    range: Option<(f64, f64)>,
+    enumeration: Option<Vec<Value>>,
+}
+
+struct Checker<'p> {
+    program: &'p Program,
+    syms: &'p [ModuleSymbols],
+    diags: Vec<Diagnostic>,
+    /// While > 0, diagnostics are dropped (computing a declaration's type on demand).
+    silent: u32,
+    /// Aliases written in `import` items per module, loaded or not: references through an
+    /// alias whose file failed to load are not reported again.
+    declared_aliases: Vec<HashSet<&'p str>>,
+    /// Per module, per item: read by some other item.
+    used: Vec<Vec<bool>>,
+    decl_ty: Vec<HashMap<usize, Memo<Option<Ty>>>>,
+    const_val: Vec<HashMap<usize, Memo<Option<Value>>>>,
+    attr_rules: Vec<HashMap<usize, AttrRules>>,
+    cycles_reported: HashSet<(usize, usize)>,
+    /// Per module, per rule item: the rules its successors name (module, item).
+    edges: Vec<Vec<Vec<(usize, usize)>>>,
+    /// Rules a derivation or a test starts from.
+    roots: Vec<(usize, usize)>,
+    /// Successor names that match no rule: (module, name, span).
+    terminals: Vec<(usize, &'p str, Span)>,
+    /// Every shape name a query may find: rule names, terminals, labels.
+    shape_names: HashSet<String>,
+}
+
+impl<'p> Checker<'p> {
+    fn new(program: &'p Program, syms: &'p [ModuleSymbols]) -> Checker<'p> {
+        let n = program.modules.len();
+        let declared_aliases = program
+            .modules
+            .iter()
+            .map(|m| {
+                m.ast
+                    .items
+                    .iter()
+                    .filter_map(|i| match i {
+                        Item::Import(imp) => Some(imp.alias.name.as_str()),
+                        _ => None,
+                    })
+                    .collect()
+            })
+            .collect();
+        let per_item = |v: bool| {
+            program
+                .modules
+                .iter()
+                .map(|m| vec![v; m.ast.items.len()])
+                .collect::<Vec<_>>()
+        };
+        Checker {
+            program,
+            syms,
+            diags: Vec::new(),
+            silent: 0,
+            declared_aliases,
+            used: per_item(false),
+            decl_ty: vec![HashMap::new(); n],
+            const_val: vec![HashMap::new(); n],
+            attr_rules: vec![HashMap::new(); n],
+            cycles_reported: HashSet::new(),
+            edges: program
+                .modules
+                .iter()
+                .map(|m| vec![Vec::new(); m.ast.items.len()])
+                .collect(),
+            roots: Vec::new(),
+            terminals: Vec::new(),
+            shape_names: HashSet::new(),
+        }
+    }
+
+    fn run(&mut self) {
+        for m in 0..self.program.modules.len() {
+            self.duplicates(m);
+            self.all_annotations(m);
+        }
+        for m in 0..self.program.modules.len() {
+            self.items(m);
+        }
+        // Tests last: their queries may name any terminal found in the rules.
+        for m in 0..self.program.modules.len() {
+            self.tests(m);
+        }
+        self.start_rules();
+        self.unused();
+        self.near_rules();
+    }
+
+    fn report(&mut self, d: Diagnostic) {
+        if self.silent == 0 {
+            self.diags.push(d);
+        }
+    }
+
+    fn items_of(&self, m: usize) -> &'p [Item] {
+        &self.program.modules[m].ast.items
+    }
+}
+
+/// "did you mean `x`?" for the candidate nearest to `name`, if there is a plausible one.
+fn did_you_mean<'a>(name: &str, candidates: impl IntoIterator<Item = &'a str>) -> Option<String> {
+    diag::nearest(name, candidates, 3).map(|n| format!("did you mean `{n}`?"))
+}
+
+/// "1 argument", "2 arguments".
+fn plural(n: usize, what: &str) -> String {
+    if n == 1 {
+        format!("1 {what}")
+    } else {
+        format!("{n} {what}s")
+    }
+}
+
+/// "x, y, z or angle".
+fn or_list(words: &[&str], quote: bool) -> String {
+    let w: Vec<String> = words
+        .iter()
+        .map(|w| {
+            if quote {
+                format!("{w:?}")
+            } else {
+                (*w).to_string()
+            }
+        })
+        .collect();
+    match w.len() {
+        0 => String::new(),
+        1 => w[0].clone(),
+        n => format!("{} or {}", w[..n - 1].join(", "), w[n - 1]),
+    }
+}
+
+/// "1 was given", "2 were given", "none were given".
+fn given(n: usize) -> String {
+    match n {
+        0 => "none were given".into(),
+        1 => "1 was given".into(),
+        n => format!("{n} were given"),
+    }
+}
+
+/// How many arguments a call takes, for messages: "1 argument", "1 to 2 arguments",
+/// "at least 2 arguments".
+fn takes(min: usize, max: Option<usize>) -> String {
+    match max {
+        Some(max) if max == min => {
+            if min == 0 {
+                "no arguments".into()
+            } else {
+                plural(min, "argument")
+            }
+        }
+        Some(max) => format!("{min} to {max} arguments"),
+        None => format!("at least {}", plural(min, "argument")),
+    }
+}
+
+fn is_lower_initial(name: &str) -> bool {
+    name.chars().next().is_some_and(|c| c.is_lowercase())
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    #[test]
+    fn message_helpers() {
+        assert_eq!(
+            or_list(&["x", "y", "z", "angle"], false),
+            "x, y, z or angle"
+        );
+        assert_eq!(or_list(&["a"], true), "\"a\"");
+        assert_eq!(takes(1, Some(1)), "1 argument");
+        assert_eq!(takes(0, Some(2)), "0 to 2 arguments");
+        assert_eq!(takes(2, None), "at least 2 arguments");
+        assert_eq!(fmt_num(3.0), "3");
+        assert_eq!(fmt_num(0.25), "0.25");
+    }
+}

@@ -1,0 +1,118 @@
+//! The names each module defines, resolved once so that the checker and the interpreter
+//! look things up the same way.
+
+use super::program::Program;
+use crate::ast::{Item, Module};
+use std::collections::HashMap;
+
+/// A rule as seen from its name.
+#[derive(Debug, Clone, Copy, PartialEq, Eq)]
+pub struct RuleSym {
+    /// Index of the [`Item::Rule`] in the module's items.
+    pub item: usize,
+    /// How many parameters it takes.
+    pub params: usize,
+}
+
+/// A user function as seen from its name.
+#[derive(Debug, Clone, Copy, PartialEq, Eq)]
+pub struct FuncSym {
+    /// Index of the [`Item::Func`] in the module's items.
+    pub item: usize,
+    /// How many arguments it takes.
+    pub arity: usize,
+}
+
+/// The resolved names of one module: every map goes from a name to the index of its
+/// defining item in `program.modules[i].ast.items`.
+///
+/// Namespaces: rules; values (attrs and consts share one, so a name is either); user
+/// functions; presets; import aliases. When a name is defined twice the FIRST definition
+/// wins here (the checker reports the second as `fnt::duplicate`).
+///
+/// How a name in an expression resolves, innermost first (the interpreter must agree):
+/// rule or function parameters; in the predicate of `all`/`any` the names `label`,
+/// `material`, `depth`; inside the block entries of `split`, `repeat`, `radial`, `comp`
+/// the names `index`, `count`, `angle`; then the module's attrs and consts. `scope.sx`
+/// etc. are available in rules, functions and test predicates (not in attr or const
+/// values, which are computed once, without a shape). A call `f(…)` resolves to a user
+/// function of the module first, then to a built-in ([`super::ops::FUNCTIONS`]).
+/// `alias.name` and `alias.f(…)` look in the module imported as `alias`.
+#[derive(Debug, Clone, Default, PartialEq)]
+pub struct ModuleSymbols {
+    /// Rules by name.
+    pub rules: HashMap<String, RuleSym>,
+    /// Attributes by name (item index).
+    pub attrs: HashMap<String, usize>,
+    /// Constants by name (item index).
+    pub consts: HashMap<String, usize>,
+    /// User functions by name.
+    pub functions: HashMap<String, FuncSym>,
+    /// Presets by name (item index).
+    pub presets: HashMap<String, usize>,
+    /// Imported modules by alias: index into `program.modules`. Only imports that loaded.
+    pub imports: HashMap<String, usize>,
+    /// The item index of the first rule marked `@StartRule`, if any.
+    pub start: Option<usize>,
+    /// Item indices of the `test` blocks, in source order.
+    pub tests: Vec<usize>,
+}
+
+impl ModuleSymbols {
+    /// Collects the names of one parsed module; `imports` maps aliases to module indices.
+    pub fn of(module: &Module, imports: &[(String, usize)]) -> ModuleSymbols {
+        let mut s = ModuleSymbols::default();
+        for (i, item) in module.items.iter().enumerate() {
+            match item {
+                Item::Import(_) => {}
+                Item::Attr(a) => {
+                    if !s.consts.contains_key(&a.name.name) {
+                        s.attrs.entry(a.name.name.clone()).or_insert(i);
+                    }
+                }
+                Item::Const(c) => {
+                    if !s.attrs.contains_key(&c.name.name) {
+                        s.consts.entry(c.name.name.clone()).or_insert(i);
+                    }
+                }
+                Item::Func(f) => {
+                    s.functions.entry(f.name.name.clone()).or_insert(FuncSym {
+                        item: i,
+                        arity: f.params.len(),
+                    });
+                }
+                Item::Preset(p) => {
+                    s.presets.entry(p.name.name.clone()).or_insert(i);
+                }
+                Item::Rule(r) => {
+                    s.rules.entry(r.name.name.clone()).or_insert(RuleSym {
+                        item: i,
+                        params: r.params.len(),
+                    });
+                    if s.start.is_none() && r.is_start() {
+                        s.start = Some(i);
+                    }
+                }
+                Item::Test(_) => s.tests.push(i),
+            }
+        }
+        for (alias, m) in imports {
+            s.imports.entry(alias.clone()).or_insert(*m);
+        }
+        s
+    }
+
+    /// True if `name` is an attr or a const.
+    pub fn has_value(&self, name: &str) -> bool {
+        self.attrs.contains_key(name) || self.consts.contains_key(name)
+    }
+}
+
+/// The symbols of every module of the program, indexed like `program.modules`.
+pub fn symbols(program: &Program) -> Vec<ModuleSymbols> {
+    program
+        .modules
+        .iter()
+        .map(|m| ModuleSymbols::of(&m.ast, &m.imports))
+        .collect()
+}

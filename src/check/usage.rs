@@ -1,0 +1,138 @@
+//! Warnings about use: rules the derivation never reaches, attrs, consts and functions
+//! nothing reads, and terminals whose names are one or two edits from a rule's.
+
+use super::Checker;
+use crate::ast::Item;
+use crate::diag::{self, Diagnostic};
+use std::collections::HashMap;
+
+impl Checker<'_> {
+    /// Unused definitions of the root module. Imported modules are libraries: their
+    /// definitions are exports and are never reported.
+    pub(crate) fn unused(&mut self) {
+        if self.program.modules.is_empty() {
+            return;
+        }
+        let mut reached: Vec<Vec<bool>> = self.edges.iter().map(|m| vec![false; m.len()]).collect();
+        let mut stack = self.roots.clone();
+        while let Some((m, i)) = stack.pop() {
+            if std::mem::replace(&mut reached[m][i], true) {
+                continue;
+            }
+            stack.extend(
+                self.edges[m][i]
+                    .iter()
+                    .copied()
+                    .filter(|&(m2, i2)| !reached[m2][i2]),
+            );
+        }
+        // Without a start rule everything would be unused; the missing start rule is
+        // reported instead.
+        let rules_known = !self.roots.is_empty();
+        let start_name = self.syms[0].start.and_then(|i| match &self.items_of(0)[i] {
+            Item::Rule(r) => Some(r.name.name.clone()),
+            _ => None,
+        });
+        let syms = &self.syms[0];
+        let mut warnings = Vec::new();
+        for (i, item) in self.items_of(0).iter().enumerate() {
+            let d = match item {
+                Item::Rule(r)
+                    if rules_known
+                        && !reached[0][i]
+                        && syms.rules.get(&r.name.name).is_some_and(|s| s.item == i) =>
+                {
+                    let label = match &start_name {
+                        Some(s) => {
+                            format!("not reachable from the start rule `{s}` or from any test")
+                        }
+                        None => "not reachable from any test".to_string(),
+                    };
+                    Diagnostic::warning(
+                        "fnt::unused_rule",
+                        r.name.span,
+                        format!("rule `{}` is never used", r.name.name),
+                    )
+                    .with_label(label)
+                    .with_help("name it as a successor of a rule that is used, or remove it")
+                }
+                Item::Attr(a) if !self.used[0][i] && syms.attrs.get(&a.name.name) == Some(&i) => {
+                    Diagnostic::warning(
+                        "fnt::unused_attr",
+                        a.name.span,
+                        format!("attr `{}` is never read", a.name.name),
+                    )
+                    .with_label("no rule, function, const or test reads it")
+                    .with_help("use it in an expression, or remove it")
+                }
+                Item::Const(c) if !self.used[0][i] && syms.consts.get(&c.name.name) == Some(&i) => {
+                    Diagnostic::warning(
+                        "fnt::unused_const",
+                        c.name.span,
+                        format!("const `{}` is never used", c.name.name),
+                    )
+                    .with_label("nothing reads it")
+                    .with_help("use it in an expression, or remove it")
+                }
+                Item::Func(f)
+                    if !self.used[0][i]
+                        && syms
+                            .functions
+                            .get(&f.name.name)
+                            .is_some_and(|s| s.item == i) =>
+                {
+                    Diagnostic::warning(
+                        "fnt::unused_function",
+                        f.name.span,
+                        format!("function `{}` is never called", f.name.name),
+                    )
+                    .with_label("nothing calls it")
+                    .with_help("call it in an expression, or remove it")
+                }
+                _ => continue,
+            };
+            warnings.push(d);
+        }
+        for d in warnings {
+            self.report(d);
+        }
+    }
+
+    /// A successor that matches no rule is a terminal; if its name is one or two edits
+    /// from a rule's, it is probably a typo.
+    pub(crate) fn near_rules(&mut self) {
+        let mut by_len: HashMap<usize, HashMap<usize, Vec<&str>>> = HashMap::new();
+        let mut cache: HashMap<(usize, &str), Option<&str>> = HashMap::new();
+        let mut warnings = Vec::new();
+        for &(m, name, span) in &self.terminals {
+            let found = *cache.entry((m, name)).or_insert_with(|| {
+                let buckets = by_len.entry(m).or_insert_with(|| {
+                    let mut b: HashMap<usize, Vec<&str>> = HashMap::new();
+                    for r in self.syms[m].rules.keys() {
+                        b.entry(r.chars().count()).or_default().push(r.as_str());
+                    }
+                    b
+                });
+                let len = name.chars().count();
+                let limit = 2.min((len / 3).max(1));
+                let candidates = (len.saturating_sub(limit)..=len + limit)
+                    .flat_map(|l| buckets.get(&l).into_iter().flatten().copied());
+                diag::nearest(name, candidates, 2)
+            });
+            if let Some(rule) = found {
+                warnings.push(
+                    Diagnostic::warning(
+                        "fnt::near_rule",
+                        span,
+                        format!("`{name}` matches no rule, so it stays a terminal"),
+                    )
+                    .with_label("no rule of this name")
+                    .with_help(format!("did you mean `{rule}`?")),
+                );
+            }
+        }
+        for d in warnings {
+            self.report(d);
+        }
+    }
+}
