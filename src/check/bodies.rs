@@ -242,7 +242,7 @@ impl<'p> Checker<'p> {
             }
             return;
         };
-        self.op_arity(sig, o);
+        self.op_arity(sig, o, cx);
         let mut word = None;
         for (i, a) in o.args.iter().enumerate() {
             match sig.arg(i) {
@@ -263,7 +263,7 @@ impl<'p> Checker<'p> {
                     if let Some(want) = want {
                         self.expect_ty(t, want, a.span, &format!("`{name}` expects"));
                     }
-                    self.op_value(sig, i, a, cx);
+                    self.op_value(sig, i, o.args.len(), a, cx);
                 }
             }
         }
@@ -323,11 +323,12 @@ impl<'p> Checker<'p> {
         t
     }
 
-    fn op_arity(&mut self, sig: &OpSig, o: &OpCall) {
+    fn op_arity(&mut self, sig: &OpSig, o: &'p OpCall, cx: Cx<'p>) {
         let n = o.args.len();
         if sig.name == "subtract" && sig.accepts(n) {
-            if let Some(ExprKind::Str(kind)) = o.args.first().map(|a| &a.kind) {
-                if let Some((want, form)) = ops::subtract_arity(kind) {
+            let kind = o.args.first().and_then(|a| self.eval(a, cx));
+            if let Some(Value::Str(kind)) = kind {
+                if let Some((want, form)) = ops::subtract_arity(&kind) {
                     if want != n {
                         let span = if n > want {
                             args_span(&o.args[want..], o.span)
@@ -418,15 +419,17 @@ impl<'p> Checker<'p> {
     }
 
     /// Checks constant string arguments against the choices an operation knows.
-    fn op_value(&mut self, sig: &OpSig, i: usize, a: &'p Expr, cx: Cx<'p>) {
-        let needs = sig.choices(i).is_some() || matches!(sig.name, "i" | "insert" | "color");
+    fn op_value(&mut self, sig: &OpSig, i: usize, n: usize, a: &'p Expr, cx: Cx<'p>) {
+        let needs = sig.choices(i).is_some() || matches!(sig.name, "i" | "insert" | "color" | "label");
         if !needs {
             return;
         }
         let Some(Value::Str(s)) = self.eval(a, cx) else {
             return;
         };
-        if let Some(choices) = sig.choices(i) {
+        if sig.name == "label" {
+            self.shape_names.insert(s);
+        } else if let Some(choices) = sig.choices(i) {
             if !choices.contains(&s.as_str()) {
                 let help = did_you_mean(&s, choices.iter().copied()).map(|h| h.replace('`', "\""));
                 self.report(
@@ -449,7 +452,7 @@ impl<'p> Checker<'p> {
                         .with_help_opt(help),
                 );
             }
-        } else if sig.name == "color" && i == 0 && !hex_color_ok(&s) {
+        } else if sig.name == "color" && n == 1 && !hex_color_ok(&s) {
             self.report(
                 Diagnostic::error("fnt::bad_value", a.span, format!("{s:?} is not a colour"))
                     .with_label("expected a hex colour such as \"#eeeeee\"")
@@ -466,11 +469,7 @@ impl<'p> Checker<'p> {
         cx: Cx<'p>,
         from: RuleKey,
     ) {
-        let inner = Cx {
-            in_block: cx.in_block || ops::binds_block_names(sig),
-            ..cx
-        };
-        self.entries(Some(sig), word, &b.entries, inner, from);
+        self.entries(Some(sig), word, &b.entries, cx, from);
     }
 
     /// The entries of a block; `sig` is `None` for a block that should not be there.
@@ -482,9 +481,11 @@ impl<'p> Checker<'p> {
         cx: Cx<'p>,
         from: RuleKey,
     ) {
-        // Sizes and selectors are evaluated outside the pieces they make.
-        let outer = Cx {
-            in_block: cx.in_block,
+        // Sizes and selectors are evaluated outside the pieces they make; the pieces
+        // see `index`, `count` and `angle`.
+        let outer = cx;
+        let inner = Cx {
+            in_block: cx.in_block || sig.is_some_and(ops::binds_block_names),
             ..cx
         };
         for entry in entries {
@@ -501,13 +502,13 @@ impl<'p> Checker<'p> {
                             .with_help("only `split` fills its scope by repeating entries"),
                         );
                     }
-                    self.entries(sig, word, &group.entries, cx, from);
+                    self.entries(sig, word, &group.entries, outer, from);
                 }
                 Entry::Item(item) => {
                     if let Some(sig) = sig {
                         self.head(sig, word, item.head.as_ref(), item.span, outer);
                     }
-                    self.body(&item.body, cx, from);
+                    self.body(&item.body, inner, from);
                 }
             }
         }

@@ -376,6 +376,19 @@ impl<'p> Checker<'p> {
                 );
                 return None;
             }
+            let bound = (cx.in_block && BLOCK_NAMES.contains(&bn)) || (cx.in_pred && PREDICATE_NAMES.contains(&bn));
+            if !shadowed && !bound {
+                // `arhces.rise`: more likely a misspelt import than an unknown value.
+                let aliases = self.declared_aliases[cx.module].iter().copied();
+                if let Some(help) = did_you_mean(bn, aliases) {
+                    self.report(
+                        Diagnostic::error("fnt::unknown_import", b.span, format!("unknown import `{bn}`"))
+                            .with_label("no import has this alias")
+                            .with_help(help),
+                    );
+                    return None;
+                }
+            }
         }
         let t = self.expr(base, cx)?;
         let (fields, result): (&[&str], Ty) = match t {
