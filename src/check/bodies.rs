@@ -133,7 +133,7 @@ impl<'p> Checker<'p> {
                     format!("operation `{name}` needs its arguments"),
                 )
                 .with_label("written without arguments")
-                .with_help(format!("write it as `{}`", sig.summary)),
+                .with_help(write_as(sig.summary)),
             );
         } else if is_lower_initial(name) && s.args.is_some() {
             self.unknown_operation(id, cx);
@@ -362,9 +362,7 @@ impl<'p> Checker<'p> {
         }
         let expected = match sig.name {
             "color" => "a hex string or three numbers".to_string(),
-            "revolve" => {
-                "(radius, height) pairs: an even number of at least 4 arguments".to_string()
-            }
+            "revolve" => "(radius, height) pairs, at least two".to_string(),
             _ => takes(sig.min_args, sig.max_args),
         };
         let span = match sig.max_args {
@@ -384,7 +382,7 @@ impl<'p> Checker<'p> {
                 format!("`{}` takes {expected}, but {}", sig.name, given(n)),
             )
             .with_label(label)
-            .with_help(format!("write it as `{}`", sig.summary)),
+            .with_help(write_as(sig.summary)),
         );
     }
 
@@ -405,7 +403,7 @@ impl<'p> Checker<'p> {
         let help = found
             .filter(|w| w.chars().count() >= 3)
             .and_then(|w| did_you_mean(w, words.iter().copied()));
-        let help = help.or_else(|| Some(format!("write it as `{}`", sig.summary)));
+        let help = help.or_else(|| Some(write_as(sig.summary)));
         self.report(
             Diagnostic::error(
                 "fnt::bad_word",
@@ -420,7 +418,8 @@ impl<'p> Checker<'p> {
 
     /// Checks constant string arguments against the choices an operation knows.
     fn op_value(&mut self, sig: &OpSig, i: usize, n: usize, a: &'p Expr, cx: Cx<'p>) {
-        let needs = sig.choices(i).is_some() || matches!(sig.name, "i" | "insert" | "color" | "label");
+        let needs =
+            sig.choices(i).is_some() || matches!(sig.name, "i" | "insert" | "color" | "label");
         if !needs {
             return;
         }
@@ -612,7 +611,10 @@ impl<'p> Checker<'p> {
             Diagnostic::error(
                 "fnt::entry",
                 span,
-                format!("a `{call}` entry needs a selector"),
+                format!(
+                    "{} `{call}` entry needs a selector",
+                    if call.starts_with('o') { "an" } else { "a" }
+                ),
             )
             .with_label(format!("expected {}", selector_list(sig, allowed)))
             .with_help(format!("for example `{}`", block_example(sig.name))),
@@ -653,4 +655,27 @@ fn hex_color_ok(s: &str) -> bool {
         return false;
     };
     matches!(hex.len(), 3 | 6) && hex.chars().all(|c| c.is_ascii_hexdigit())
+}
+
+/// "write it as `extrude(h)`"; a summary with alternatives at the top level
+/// (`color("#rrggbb") | color(r, g, b)`) becomes "write it as `…` or `…`".
+fn write_as(summary: &str) -> String {
+    let mut forms = Vec::new();
+    let (mut depth, mut start) = (0i32, 0);
+    let bytes = summary.as_bytes();
+    for (i, &b) in bytes.iter().enumerate() {
+        match b {
+            b'(' | b'{' => depth += 1,
+            b')' | b'}' => depth -= 1,
+            b'|' if depth == 0 => {
+                forms.push(summary[start..i].trim());
+                start = i + 1;
+            }
+            _ => {}
+        }
+    }
+    forms.push(summary[start..].trim());
+    let quoted: Vec<String> = forms.iter().map(|f| format!("`{f}`")).collect();
+    let refs: Vec<&str> = quoted.iter().map(String::as_str).collect();
+    format!("write it as {}", or_list(&refs, false))
 }

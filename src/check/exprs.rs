@@ -54,8 +54,8 @@ impl<'p> Checker<'p> {
                             e.span,
                             "a relative value `'x` is only allowed in the arguments of `t` and `s`",
                         )
-                        .with_label("relative to what?")
-                        .with_help("`'0.5` means half the current scope size; write an absolute value here"),
+                        .with_label("not an argument of `t` or `s`")
+                        .with_help("`'0.5` means half of the scope's size along that axis, which only `t` and `s` have; write an absolute value"),
                     );
                 }
                 let t = self.expr(
@@ -376,15 +376,20 @@ impl<'p> Checker<'p> {
                 );
                 return None;
             }
-            let bound = (cx.in_block && BLOCK_NAMES.contains(&bn)) || (cx.in_pred && PREDICATE_NAMES.contains(&bn));
+            let bound = (cx.in_block && BLOCK_NAMES.contains(&bn))
+                || (cx.in_pred && PREDICATE_NAMES.contains(&bn));
             if !shadowed && !bound {
                 // `arhces.rise`: more likely a misspelt import than an unknown value.
                 let aliases = self.declared_aliases[cx.module].iter().copied();
                 if let Some(help) = did_you_mean(bn, aliases) {
                     self.report(
-                        Diagnostic::error("fnt::unknown_import", b.span, format!("unknown import `{bn}`"))
-                            .with_label("no import has this alias")
-                            .with_help(help),
+                        Diagnostic::error(
+                            "fnt::unknown_import",
+                            b.span,
+                            format!("unknown import `{bn}`"),
+                        )
+                        .with_label("no import has this alias")
+                        .with_help(help),
                     );
                     return None;
                 }
@@ -628,7 +633,7 @@ impl<'p> Checker<'p> {
             }
             return Some(Ty::Bool);
         }
-        if let Some(target) = args.first() {
+        if let Some(target) = args.first().filter(|_| cx.place == Place::Test) {
             self.query_target(n, target, cx);
         }
         if let Some(pred) = args.get(1) {

@@ -54,31 +54,51 @@ const ANNOTATIONS: &[AnnotationSig] = &[
 impl<'p> Checker<'p> {
     /// Reports every name defined twice in module `m`, pointing back at the first.
     pub(crate) fn duplicates(&mut self, m: usize) {
-        let mut seen: HashMap<(&str, &'p str), Span> = HashMap::new();
+        let mut seen: HashMap<(&str, &'p str), (Span, &str)> = HashMap::new();
         for item in self.items_of(m) {
-            let (space, kind, id) = match item {
-                Item::Import(i) => ("import", "import alias", &i.alias),
-                Item::Attr(a) => ("value", "attr", &a.name),
-                Item::Const(c) => ("value", "const", &c.name),
-                Item::Func(f) => ("function", "function", &f.name),
-                Item::Preset(p) => ("preset", "preset", &p.name),
-                Item::Rule(r) => ("rule", "rule", &r.name),
-                Item::Test(t) => {
-                    if let Some(first) = seen.insert(("test", t.name.as_str()), t.name_span) {
-                        self.duplicate(&format!("test {:?}", t.name), t.name_span, first);
-                    }
-                    continue;
-                }
+            let (space, kind, name, span) = match item {
+                Item::Import(i) => (
+                    "import",
+                    "import alias",
+                    i.alias.name.as_str(),
+                    i.alias.span,
+                ),
+                Item::Attr(a) => ("value", "attr", a.name.name.as_str(), a.name.span),
+                Item::Const(c) => ("value", "const", c.name.name.as_str(), c.name.span),
+                Item::Func(f) => ("function", "function", f.name.name.as_str(), f.name.span),
+                Item::Preset(p) => ("preset", "preset", p.name.name.as_str(), p.name.span),
+                Item::Rule(r) => ("rule", "rule", r.name.name.as_str(), r.name.span),
+                Item::Test(t) => ("test", "test", t.name.as_str(), t.name_span),
             };
-            if let Some(first) = seen.get(&(space, id.name.as_str())).copied() {
-                let what = if space == "value" {
-                    format!("`{}`", id.name)
-                } else {
-                    format!("{kind} `{}`", id.name)
-                };
-                self.duplicate(&what, id.span, first);
-            } else {
-                seen.insert((space, id.name.as_str()), id.span);
+            match seen.get(&(space, name)).copied() {
+                Some((first, first_kind)) => {
+                    let what = if space == "test" {
+                        format!("test {name:?}")
+                    } else if first_kind != kind {
+                        format!(
+                            "`{name}` is defined twice, as {} {first_kind} and as {} {kind}",
+                            article(first_kind),
+                            article(kind)
+                        )
+                    } else {
+                        format!("{kind} `{name}`")
+                    };
+                    if first_kind != kind {
+                        self.report(
+                            Diagnostic::error("fnt::duplicate", span, what)
+                                .with_label("defined again here")
+                                .with_secondary(first, "first defined here")
+                                .with_help(
+                                    "attrs and consts share one set of names; rename one of them",
+                                ),
+                        );
+                    } else {
+                        self.duplicate(&what, span, first);
+                    }
+                }
+                None => {
+                    seen.insert((space, name), (span, kind));
+                }
             }
         }
     }
@@ -187,7 +207,7 @@ impl<'p> Checker<'p> {
             }) = ANNOTATIONS.iter().find(|x| x.name == n)
             else {
                 let help = did_you_mean(n, ANNOTATIONS.iter().map(|x| x.name))
-                    .map(|h| h.replace('`', "`@"))
+                    .map(|h| h.replacen('`', "`@", 1))
                     .unwrap_or_else(|| {
                         format!(
                             "the annotations are {}",
@@ -682,15 +702,21 @@ impl<'p> Checker<'p> {
                     args,
                 } => match shapes.iter().find(|x| x.0 == name.name) {
                     Some(&(n, count, form)) => {
-                        self.arity_check(
-                            n,
-                            count,
-                            Some(count),
-                            Some(form),
-                            name.span,
-                            args,
-                            on.span,
-                        );
+                        if args.len() != count {
+                            self.report(
+                                Diagnostic::error(
+                                    "fnt::arity",
+                                    on.span,
+                                    format!(
+                                        "`{n}` takes {}, but {}",
+                                        takes(count, Some(count)),
+                                        given(args.len())
+                                    ),
+                                )
+                                .with_label("wrong number of arguments")
+                                .with_help(format!("write it as `{form}`")),
+                            );
+                        }
                         for a in args {
                             let t = self.expr(a, cx);
                             self.expect_ty(t, Ty::Num, a.span, &format!("`{n}` expects"));
@@ -733,6 +759,17 @@ impl<'p> Checker<'p> {
             }
         }
         let Some(first_rule) = first_rule else { return };
+        // `@Startrule` was already reported as an unknown annotation, with the right name.
+        let misspelt = root.ast.items.iter().any(|i| match i {
+            Item::Rule(r) => r.annotations.iter().any(|a| {
+                a.name.name != "StartRule"
+                    && crate::diag::nearest(&a.name.name, ["StartRule"], 3).is_some()
+            }),
+            _ => false,
+        });
+        if starts.is_empty() && misspelt {
+            return;
+        }
         match starts.as_slice() {
             [] => self.report(
                 Diagnostic::error(
@@ -770,5 +807,13 @@ fn ty_word(t: Ty) -> &'static str {
         Ty::Bool => "boolean",
         Ty::Bbox => "bounding box",
         Ty::Vec3 => "vector",
+    }
+}
+
+fn article(kind: &str) -> &'static str {
+    if kind.starts_with(['a', 'e', 'i', 'o', 'u']) {
+        "an"
+    } else {
+        "a"
     }
 }

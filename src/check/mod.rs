@@ -18,7 +18,6 @@ mod symbols;
 mod bodies;
 mod exprs;
 mod items;
-mod program;
 mod usage;
 
 pub use symbols::{symbols, FuncSym, ModuleSymbols, RuleSym};
@@ -26,7 +25,7 @@ pub use symbols::{symbols, FuncSym, ModuleSymbols, RuleSym};
 use crate::ast::{Ident, Item};
 use crate::diag::{self, Diagnostic};
 use crate::span::Span;
-use program::Program;
+use crate::syntax::Program;
 use std::collections::{HashMap, HashSet};
 
 /// Checks a loaded program; returns every problem found (errors and warnings), sorted by

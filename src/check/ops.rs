@@ -183,8 +183,8 @@ pub const OPS: &[OpSig] = &[
     relative(sig("t", 3, Some(3), &[Num], "t(x, y, z)")),
     relative(sig("translate", 3, Some(3), &[Num], "translate(x, y, z)")),
     relative(sig("s", 3, Some(3), &[Num], "s(x, y, z)")),
-    sig("r", 3, Some(3), &[Num], "r(x, y, z) (degrees)"),
-    sig("rotate", 3, Some(3), &[Num], "rotate(x, y, z) (degrees)"),
+    sig("r", 3, Some(3), &[Num], "r(x, y, z)"),
+    sig("rotate", 3, Some(3), &[Num], "rotate(x, y, z)"),
     with_words(
         sig(
             "center",
@@ -289,7 +289,7 @@ pub const OPS: &[OpSig] = &[
         1,
         Some(3),
         &[Any, Num],
-        "color(\"#rrggbb\") or color(r, g, b)",
+        "color(\"#rrggbb\") | color(r, g, b)",
     ),
     with_choices(
         sig(

@@ -1,8 +1,8 @@
 //! The names each module defines, resolved once so that the checker and the interpreter
 //! look things up the same way.
 
-use super::program::Program;
 use crate::ast::{Item, Module};
+use crate::syntax::Program;
 use std::collections::HashMap;
 
 /// A rule as seen from its name.

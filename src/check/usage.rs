@@ -114,7 +114,11 @@ impl Checker<'_> {
                     b
                 });
                 let len = name.chars().count();
-                let limit = 2.min((len / 3).max(1));
+                // Names under three letters (`A`, `B`) are too short to call anything a typo.
+                let limit = 2.min(len / 3);
+                if limit == 0 {
+                    return None;
+                }
                 let candidates = (len.saturating_sub(limit)..=len + limit)
                     .flat_map(|l| buckets.get(&l).into_iter().flatten().copied());
                 diag::nearest(name, candidates, 2)
