@@ -154,9 +154,10 @@ pub enum Style {
 
 /// Renders one diagnostic as miette would print it.
 pub fn render(diag: &Diagnostic, sources: &SourceMap, style: Style) -> String {
-    let source = diag.span.and_then(|s| sources.get(s.file)).map(|f| {
-        NamedSource::new(f.name.clone(), f.text.to_string()).with_language("fnt")
-    });
+    let source = diag
+        .span
+        .and_then(|s| sources.get(s.file))
+        .map(|f| NamedSource::new(f.name.clone(), f.text.to_string()).with_language("fnt"));
     let bound = Bound { diag, source };
     let theme = match style {
         Style::Colour => GraphicalTheme::unicode(),

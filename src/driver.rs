@@ -3,7 +3,7 @@
 //! returns diagnostics instead of printing them.
 
 use crate::diag::Diagnostic;
-use crate::eval::{self, DeriveOptions, Derivation, Overrides, Params, Ruleset};
+use crate::eval::{self, Derivation, DeriveOptions, Overrides, Params, Ruleset};
 use crate::syntax::{self, Program};
 use std::path::Path;
 

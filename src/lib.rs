@@ -4,6 +4,8 @@
 //! The public API reads in pipeline order: [`syntax::parse`] → [`check::check`] →
 //! [`eval::derive`] → [`mesher::mesh`] → [`export::write`].
 #![warn(missing_docs)]
+// Diagnostics are large (spans, labels, help) but travel only on the cold error path.
+#![allow(clippy::result_large_err)]
 
 pub mod ast;
 pub mod check;

@@ -1,5 +1,7 @@
 //! The `fnt` command line: check, tree, build, params and test.
 
+#![allow(clippy::result_large_err)] // diagnostics travel only on the error path
+
 use clap::{Args, Parser, Subcommand, ValueEnum};
 use fnt::diag::{self, Diagnostic, Style};
 use fnt::driver::{self, Compiled, Failure};
@@ -240,9 +242,8 @@ fn run(out: &Out, cmd: Command) -> Result<(), ExitCode> {
             let (scene, stats) = fnt::mesher::mesh(&d.tree, &opts).map_err(|e| out.failure(&c.fail(vec![e])))?;
             let t_mesh = t1.elapsed().as_secs_f64();
             let t2 = Instant::now();
-            let path = output.unwrap_or_else(|| {
-                PathBuf::from(run.file.file_stem().unwrap_or_default()).with_extension("glb")
-            });
+            let path =
+                output.unwrap_or_else(|| PathBuf::from(run.file.file_stem().unwrap_or_default()).with_extension("glb"));
             let ext = path.extension().and_then(|e| e.to_str()).unwrap_or("");
             if ext != "glb" && ext != "gltf" {
                 return Err(out.failure(&c.fail(vec![Diagnostic::global(
@@ -342,7 +343,10 @@ fn print_params(c: &Compiled, params: &fnt::eval::Params, json: bool) {
                 serde_json::json!({"name": p.name, "set": sets})
             })
             .collect();
-        println!("{}", serde_json::to_string_pretty(&serde_json::json!({"attrs": attrs, "presets": presets})).unwrap_or_default());
+        println!(
+            "{}",
+            serde_json::to_string_pretty(&serde_json::json!({"attrs": attrs, "presets": presets})).unwrap_or_default()
+        );
         return;
     }
     let mut groups: Vec<(String, Vec<usize>)> = Vec::new();
@@ -360,7 +364,9 @@ fn print_params(c: &Compiled, params: &fnt::eval::Params, json: bool) {
             let v = &params.attrs[i];
             let allowed = match (&a.enum_values, a.range) {
                 (Some(e), _) => e.iter().map(|x| x.to_string()).collect::<Vec<_>>().join(" | "),
-                (None, Some((lo, hi))) => format!("{} … {}", fnt::eval::value::fmt_num(lo), fnt::eval::value::fmt_num(hi)),
+                (None, Some((lo, hi))) => {
+                    format!("{} … {}", fnt::eval::value::fmt_num(lo), fnt::eval::value::fmt_num(hi))
+                }
                 _ => String::new(),
             };
             println!("  {:<22} {:<8} {:<14} {}", a.name, v.type_name(), v.to_string(), allowed);

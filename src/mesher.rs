@@ -84,11 +84,13 @@ pub fn geometry_mesh(tree: &ShapeTree, geom: &Geom, size: Vec3, opts: &MeshOptio
         }
         Geom::Dome { poly, profile } => {
             let p = denormalize(&tree.poly(poly), size.x, size.z);
-            let prof = geom::dome::DomeProfile::from_name(DOME_PROFILES[profile as usize]).unwrap_or(geom::dome::DomeProfile::Hemisphere);
+            let prof = geom::dome::DomeProfile::from_name(DOME_PROFILES[profile as usize])
+                .unwrap_or(geom::dome::DomeProfile::Hemisphere);
             geom::dome::dome(&p.outer, size.y, prof, opts.rings.max(2))
         }
         Geom::Revolve { profile } => {
-            let pts: Vec<(f32, f32)> = tree.profiles[profile as usize].iter().map(|(r, y)| (r * size.x, y * size.y)).collect();
+            let pts: Vec<(f32, f32)> =
+                tree.profiles[profile as usize].iter().map(|(r, y)| (r * size.x, y * size.y)).collect();
             geom::revolve::revolve(&pts, Vec2::new(size.x * 0.5, size.z * 0.5), seg)
         }
         Geom::Arch { kind, rise } => {
@@ -167,7 +169,13 @@ fn material(tree: &ShapeTree, look: u32) -> MaterialDef {
                 let c = l.color.map(|c| (c * 255.0).round() as u8);
                 name.push_str(&format!("_{:02x}{:02x}{:02x}", c[0], c[1], c[2]));
             }
-            MaterialDef { name, base_color: lin, metallic: pbr.metallic, roughness: pbr.roughness, texture: Some((kind, variant)) }
+            MaterialDef {
+                name,
+                base_color: lin,
+                metallic: pbr.metallic,
+                roughness: pbr.roughness,
+                texture: Some((kind, variant)),
+            }
         }
         None => {
             let c = l.color.map(|c| (c * 255.0).round() as u8);
@@ -211,9 +219,8 @@ pub fn mesh(tree: &ShapeTree, opts: &MeshOptions) -> Result<(Scene, MeshStats), 
         let mi = match mesh_ids.get(k.as_slice()) {
             Some(&m) => m,
             None => {
-                let mut m = geometry_mesh(tree, &n.geom, n.scope.size, opts).map_err(|e| {
-                    Diagnostic::error("fnt::asset", n.span, format!("cannot read the asset: {e}"))
-                })?;
+                let mut m = geometry_mesh(tree, &n.geom, n.scope.size, opts)
+                    .map_err(|e| Diagnostic::error("fnt::asset", n.span, format!("cannot read the asset: {e}")))?;
                 if uv != 1.0 {
                     m.scale_uvs(1.0 / uv);
                 }
@@ -236,7 +243,10 @@ pub fn mesh(tree: &ShapeTree, opts: &MeshOptions) -> Result<(Scene, MeshStats), 
                 n.span,
                 format!("the model has more than {} vertices", opts.max_vertices),
             )
-            .with_help(format!("rule chain: {}; raise the limit with --max-vertices if this is intended", tree.chain(id))));
+            .with_help(format!(
+                "rule chain: {}; raise the limit with --max-vertices if this is intended",
+                tree.chain(id)
+            )));
         }
         let mat = *mat_ids.entry(n.look).or_insert_with(|| {
             scene.materials.push(material(tree, n.look));

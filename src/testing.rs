@@ -82,7 +82,11 @@ impl<'a> Env<'a> for QueryEnv<'a> {
                 Query::BBox(s, part, axis) => {
                     let name = tree.symbols.name(*s);
                     let Some((lo, hi)) = bbox(tree, name) else {
-                        return Err(Diagnostic::error("fnt::empty_query", e.span, format!("no shape `{name}` was derived, so it has no bounding box")));
+                        return Err(Diagnostic::error(
+                            "fnt::empty_query",
+                            e.span,
+                            format!("no shape `{name}` was derived, so it has no bounding box"),
+                        ));
                     };
                     let v = match part {
                         BoxPart::Min => lo,
@@ -100,7 +104,13 @@ impl<'a> Env<'a> for QueryEnv<'a> {
                         let mut env = QueryEnv { node: Some(id), ..*self };
                         let ok = match expr::eval(pred, &mut env, &[], 0)? {
                             Value::Bool(b) => b,
-                            other => return Err(Diagnostic::error("fnt::type", pred.span, format!("a predicate must be true or false, found {other}"))),
+                            other => {
+                                return Err(Diagnostic::error(
+                                    "fnt::type",
+                                    pred.span,
+                                    format!("a predicate must be true or false, found {other}"),
+                                ))
+                            }
                         };
                         if ok != all {
                             result = !all;
@@ -136,7 +146,13 @@ impl<'a> Env<'a> for QueryEnv<'a> {
                     }
                 }
             }
-            _ => return Err(Diagnostic::error("fnt::not_here", e.span, "this name has no value in a test outside a predicate")),
+            _ => {
+                return Err(Diagnostic::error(
+                    "fnt::not_here",
+                    e.span,
+                    "this name has no value in a test outside a predicate",
+                ))
+            }
         })
     }
 }
@@ -164,7 +180,11 @@ fn start_shape(rs: &Ruleset, params: &Params, e: &Expr) -> Result<StartShape, Di
         "rect" => StartShape::Rect(nums[0], nums[1]),
         "ngon" => {
             if nums[0] < 3.0 || nums[0].fract() != 0.0 {
-                return Err(Diagnostic::error("fnt::start_shape", args[1].span, "an ngon needs a whole number of sides ≥ 3"));
+                return Err(Diagnostic::error(
+                    "fnt::start_shape",
+                    args[1].span,
+                    "an ngon needs a whole number of sides ≥ 3",
+                ));
             }
             StartShape::Ngon(nums[0] as usize, nums[1])
         }
@@ -241,17 +261,25 @@ fn run_one(rs: &Ruleset, t: &eval::ir::Test) -> Vec<Diagnostic> {
     let tree = match derived {
         Ok(d) => {
             if let Some(TestExpect::Error(text, span)) = expects_error.first() {
-                return vec![failure(*span, format!("expected the derivation to fail with \"{text}\", but it succeeded"))];
+                return vec![failure(
+                    *span,
+                    format!("expected the derivation to fail with \"{text}\", but it succeeded"),
+                )];
             }
             d.tree
         }
         Err(errs) => {
             if let Some(TestExpect::Error(text, span)) = expects_error.first() {
-                if errs.iter().any(|e| e.message.contains(text.as_str()) || e.help.as_deref().unwrap_or("").contains(text.as_str())) {
+                if errs.iter().any(|e| {
+                    e.message.contains(text.as_str()) || e.help.as_deref().unwrap_or("").contains(text.as_str())
+                }) {
                     return Vec::new();
                 }
                 let got: Vec<&str> = errs.iter().map(|e| e.message.as_str()).collect();
-                return vec![failure(*span, format!("expected an error containing \"{text}\", got: {}", got.join("; ")))];
+                return vec![failure(
+                    *span,
+                    format!("expected an error containing \"{text}\", got: {}", got.join("; ")),
+                )];
             }
             return errs;
         }
@@ -272,13 +300,26 @@ fn run_one(rs: &Ruleset, t: &eval::ir::Test) -> Vec<Diagnostic> {
             },
             TestExpect::Approx(a, b, tol, span) => {
                 let r = (|| {
-                    Ok::<_, Diagnostic>((expr::num(a, &mut env, &[], 0)?, expr::num(b, &mut env, &[], 0)?, expr::num(tol, &mut env, &[], 0)?))
+                    Ok::<_, Diagnostic>((
+                        expr::num(a, &mut env, &[], 0)?,
+                        expr::num(b, &mut env, &[], 0)?,
+                        expr::num(tol, &mut env, &[], 0)?,
+                    ))
                 })();
                 match r {
                     Ok((x, y, t)) if (x - y).abs() <= t => {}
                     Ok((x, y, t)) => failures.push(
-                        failure(*span, format!("expected {} ≈ {} within {}, but they differ by {}", fmt(x), fmt(y), fmt(t), fmt((x - y).abs())))
-                            .with_label(format!("left: {}, right: {}", fmt(x), fmt(y))),
+                        failure(
+                            *span,
+                            format!(
+                                "expected {} ≈ {} within {}, but they differ by {}",
+                                fmt(x),
+                                fmt(y),
+                                fmt(t),
+                                fmt((x - y).abs())
+                            ),
+                        )
+                        .with_label(format!("left: {}, right: {}", fmt(x), fmt(y))),
                     ),
                     Err(d) => failures.push(d),
                 }
@@ -314,7 +355,8 @@ pub fn derive_snippet(source: &str, sets: &[(&str, &str)]) -> Result<ShapeTree, 
     };
     let c = crate::driver::compile_str("<snippet>", source, std::path::Path::new("."))
         .map_err(|f| render(&f.sources, &f.diagnostics))?;
-    let ov = Overrides { sets: sets.iter().map(|(k, v)| (k.to_string(), v.to_string())).collect(), ..Overrides::default() };
+    let ov =
+        Overrides { sets: sets.iter().map(|(k, v)| (k.to_string(), v.to_string())).collect(), ..Overrides::default() };
     let params = c.params(&ov).map_err(|f| render(&f.sources, &f.diagnostics))?;
     let d = c.derive(&params, &DeriveOptions::default()).map_err(|f| render(&f.sources, &f.diagnostics))?;
     Ok(d.tree)

@@ -34,7 +34,9 @@ fn derive_json(path: &Path) -> serde_json::Value {
     let text = std::fs::read_to_string(path).unwrap_or_default();
     let params = match c.params(&Default::default()) {
         Ok(p) => p,
-        Err(f) => return serde_json::json!({ "errors": f.diagnostics.iter().map(|d| d.message.clone()).collect::<Vec<_>>() }),
+        Err(f) => {
+            return serde_json::json!({ "errors": f.diagnostics.iter().map(|d| d.message.clone()).collect::<Vec<_>>() })
+        }
     };
     let mut out = serde_json::Map::new();
     for seed in seeds(&text) {
@@ -44,7 +46,9 @@ fn derive_json(path: &Path) -> serde_json::Value {
                 "warnings": d.warnings.iter().map(|w| w.message.clone()).collect::<Vec<_>>(),
                 "tree": fnt::eval::report::to_json(&d.tree),
             }),
-            Err(f) => serde_json::json!({ "errors": f.diagnostics.iter().map(|d| d.message.clone()).collect::<Vec<_>>() }),
+            Err(f) => {
+                serde_json::json!({ "errors": f.diagnostics.iter().map(|d| d.message.clone()).collect::<Vec<_>>() })
+            }
         };
         out.insert(format!("seed {seed}"), v);
     }
@@ -70,5 +74,9 @@ fn eval_snippets_match_their_trees() {
             Err(_) => failed.push(format!("{} has no expectation (run with FNT_BLESS=1)", path.display())),
         }
     }
-    assert!(failed.is_empty(), "{}\n(regenerate with FNT_BLESS=1 cargo test --test eval and review the diff)", failed.join("\n"));
+    assert!(
+        failed.is_empty(),
+        "{}\n(regenerate with FNT_BLESS=1 cargo test --test eval and review the diff)",
+        failed.join("\n")
+    );
 }

@@ -32,11 +32,9 @@ fn cuboid(s: Vec3) -> Mesh {
             let p = (origin + u * a + v * b) * s;
             m.positions.push(p);
             m.normals.push(n);
-            m.uvs
-                .push(Vec2::new(a * (u * s).length(), b * (v * s).length()));
+            m.uvs.push(Vec2::new(a * (u * s).length(), b * (v * s).length()));
         }
-        m.indices
-            .extend([base, base + 1, base + 2, base, base + 2, base + 3]);
+        m.indices.extend([base, base + 1, base + 2, base, base + 2, base + 3]);
     }
     m
 }
@@ -57,11 +55,7 @@ fn material(name: &str, texture: Option<(TextureKind, u32)>) -> MaterialDef {
     MaterialDef {
         name: name.to_string(),
         base_color: [1.0, 1.0, 1.0, 1.0],
-        metallic: if matches!(texture, Some((TextureKind::Lead | TextureKind::Bronze, _))) {
-            1.0
-        } else {
-            0.0
-        },
+        metallic: if matches!(texture, Some((TextureKind::Lead | TextureKind::Bronze, _))) { 1.0 } else { 0.0 },
         roughness: 0.7,
         texture,
     }
@@ -70,28 +64,18 @@ fn material(name: &str, texture: Option<(TextureKind, u32)>) -> MaterialDef {
 /// Two cube meshes shared between nodes, nesting, one empty mesh, a material per texture
 /// kind (two with the same texture) and an untextured one.
 fn sample() -> Scene {
-    let mut materials: Vec<MaterialDef> = TextureKind::ALL
-        .iter()
-        .map(|&k| material(&format!("{}1", k.name()), Some((k, 1))))
-        .collect();
-    materials.push(MaterialDef {
-        base_color: [0.8, 0.2, 0.2, 1.0],
-        ..material("color_cc3333", None)
-    });
+    let mut materials: Vec<MaterialDef> =
+        TextureKind::ALL.iter().map(|&k| material(&format!("{}1", k.name()), Some((k, 1)))).collect();
+    materials.push(MaterialDef { base_color: [0.8, 0.2, 0.2, 1.0], ..material("color_cc3333", None) });
     materials.push(material("stone1_again", Some((TextureKind::Stone, 1))));
     materials.push(material("unused", Some((TextureKind::Marble, 7))));
     let colour = 5;
     let mut nodes = vec![
         node("city", Vec3::ZERO, None, vec![1, 3, 4, 5, 6, 7, 8, 9]), // 0
         node("a", Vec3::new(0.0, 0.0, 0.0), Some((0, 0)), vec![2]),   // 1
-        node(
-            "a.door",
-            Vec3::new(0.25, 0.0, 1.0),
-            Some((1, colour)),
-            vec![],
-        ), // 2
+        node("a.door", Vec3::new(0.25, 0.0, 1.0), Some((1, colour)), vec![]), // 2
         node("b", Vec3::new(2.0, 0.0, 0.0), Some((0, 0)), vec![]),    // 3: shares a's mesh
-        node("c", Vec3::new(4.0, 0.0, 0.0), Some((0, 1)), vec![]), // 4: same mesh, other material
+        node("c", Vec3::new(4.0, 0.0, 0.0), Some((0, 1)), vec![]),    // 4: same mesh, other material
         node("d", Vec3::new(6.0, 0.0, 0.0), Some((0, 2)), vec![]),
         node("e", Vec3::new(8.0, 0.0, 0.0), Some((0, 3)), vec![]),
         node("f", Vec3::new(10.0, 0.0, 0.0), Some((0, 4)), vec![]),
@@ -105,11 +89,7 @@ fn sample() -> Scene {
     Scene {
         nodes,
         roots: vec![0],
-        meshes: vec![
-            cuboid(Vec3::ONE),
-            cuboid(Vec3::new(0.5, 0.8, 0.05)),
-            Mesh::new(),
-        ],
+        meshes: vec![cuboid(Vec3::ONE), cuboid(Vec3::new(0.5, 0.8, 0.05)), Mesh::new()],
         materials,
     }
 }
@@ -123,10 +103,8 @@ fn temp_dir(name: &str) -> PathBuf {
 }
 
 fn list(dir: &Path) -> Vec<String> {
-    let mut names: Vec<String> = std::fs::read_dir(dir)
-        .unwrap()
-        .map(|e| e.unwrap().file_name().to_string_lossy().into_owned())
-        .collect();
+    let mut names: Vec<String> =
+        std::fs::read_dir(dir).unwrap().map(|e| e.unwrap().file_name().to_string_lossy().into_owned()).collect();
     names.sort();
     names
 }
@@ -155,20 +133,9 @@ fn load(path: &Path) -> Loaded {
 fn check_document(l: &Loaded) {
     let doc = &l.gltf;
     assert_eq!(doc.as_json().asset.version, "2.0");
-    assert!(doc
-        .as_json()
-        .asset
-        .generator
-        .as_deref()
-        .unwrap()
-        .starts_with("fnt "));
+    assert!(doc.as_json().asset.generator.as_deref().unwrap().starts_with("fnt "));
     for view in doc.views() {
-        assert_eq!(
-            view.offset() % 4,
-            0,
-            "view {} is not 4-byte aligned",
-            view.index()
-        );
+        assert_eq!(view.offset() % 4, 0, "view {} is not 4-byte aligned", view.index());
         assert!(view.offset() + view.length() <= l.buffers[view.buffer().index()].len());
     }
     for mesh in doc.meshes() {
@@ -183,42 +150,23 @@ fn check_document(l: &Loaded) {
             let lo = positions.iter().fold(Vec3::INFINITY, |a, p| a.min(*p));
             let hi = positions.iter().fold(Vec3::NEG_INFINITY, |a, p| a.max(*p));
             let as_vec = |v: &serde_json::Value| {
-                let a: Vec<f32> = v
-                    .as_array()
-                    .unwrap()
-                    .iter()
-                    .map(|x| x.as_f64().unwrap() as f32)
-                    .collect();
+                let a: Vec<f32> = v.as_array().unwrap().iter().map(|x| x.as_f64().unwrap() as f32).collect();
                 Vec3::new(a[0], a[1], a[2])
             };
             assert_eq!(as_vec(&min), lo, "POSITION min of mesh {}", mesh.index());
             assert_eq!(as_vec(&max), hi, "POSITION max of mesh {}", mesh.index());
             for n in r.read_normals().unwrap() {
-                assert!(
-                    (Vec3::from(n).length() - 1.0).abs() < 1e-5,
-                    "non-unit normal {n:?}"
-                );
+                assert!((Vec3::from(n).length() - 1.0).abs() < 1e-5, "non-unit normal {n:?}");
             }
             let indices: Vec<u32> = r.read_indices().unwrap().into_u32().collect();
             assert_eq!(indices.len() % 3, 0);
             assert!(indices.iter().all(|&i| (i as usize) < positions.len()));
             let index_type = p.indices().unwrap().data_type();
-            let expected = if positions.len() < 65536 {
-                gltf::accessor::DataType::U16
-            } else {
-                gltf::accessor::DataType::U32
-            };
+            let expected =
+                if positions.len() < 65536 { gltf::accessor::DataType::U16 } else { gltf::accessor::DataType::U32 };
             assert_eq!(index_type, expected);
-            let textured = p
-                .material()
-                .pbr_metallic_roughness()
-                .base_color_texture()
-                .is_some();
-            assert_eq!(
-                r.read_tex_coords(0).is_some(),
-                textured,
-                "TEXCOORD_0 exactly when textured"
-            );
+            let textured = p.material().pbr_metallic_roughness().base_color_texture().is_some();
+            assert_eq!(r.read_tex_coords(0).is_some(), textured, "TEXCOORD_0 exactly when textured");
         }
     }
     for image in doc.images() {
@@ -237,10 +185,7 @@ fn check_document(l: &Loaded) {
         let s = t.sampler();
         assert_eq!(s.wrap_s(), gltf::texture::WrappingMode::Repeat);
         assert_eq!(s.wrap_t(), gltf::texture::WrappingMode::Repeat);
-        assert_eq!(
-            s.min_filter(),
-            Some(gltf::texture::MinFilter::LinearMipmapLinear)
-        );
+        assert_eq!(s.min_filter(), Some(gltf::texture::MinFilter::LinearMipmapLinear));
         assert_eq!(s.mag_filter(), Some(gltf::texture::MagFilter::Linear));
     }
 }
@@ -261,17 +206,11 @@ fn check_sample(l: &Loaded, scene: &Scene, stats: &WriteStats, textures: bool) {
         assert!(Quat::from_array(r).abs_diff_eq(s.rotation.normalize(), 1e-6));
         assert_eq!(Vec3::from(sc), s.scale);
         let extras = n.extras().as_ref().map(|e| e.get().to_string());
-        let expected = s
-            .source
-            .as_ref()
-            .map(|src| format!("{{\"source\":\"{src}\"}}"));
+        let expected = s.source.as_ref().map(|src| format!("{{\"source\":\"{src}\"}}"));
         assert_eq!(extras, expected);
     }
     let default_scene = doc.default_scene().unwrap();
-    assert_eq!(
-        default_scene.nodes().map(|n| n.index()).collect::<Vec<_>>(),
-        vec![0]
-    );
+    assert_eq!(default_scene.nodes().map(|n| n.index()).collect::<Vec<_>>(), vec![0]);
     // Instancing: a and b draw the same (mesh, material) pair, c the same mesh otherwise.
     let mesh_of = |i: usize| nodes[i].mesh().map(|m| m.index());
     assert_eq!(mesh_of(1), mesh_of(3));
@@ -284,65 +223,26 @@ fn check_sample(l: &Loaded, scene: &Scene, stats: &WriteStats, textures: bool) {
     assert_eq!(stats.unique_triangles, 7 * 12);
     assert_eq!(stats.triangles, 8 * 12);
     // Same scene mesh, other material: the accessors are shared.
-    let pos = |i: usize| {
-        nodes[i]
-            .mesh()
-            .unwrap()
-            .primitives()
-            .next()
-            .unwrap()
-            .get(&gltf::Semantic::Positions)
-    };
+    let pos = |i: usize| nodes[i].mesh().unwrap().primitives().next().unwrap().get(&gltf::Semantic::Positions);
     assert_eq!(pos(1).unwrap().index(), pos(4).unwrap().index());
     // Materials: only those in use, textures deduplicated by (kind, variant).
     let names: Vec<&str> = doc.materials().map(|m| m.name().unwrap()).collect();
-    assert_eq!(
-        names,
-        [
-            "stone1",
-            "marble1",
-            "wood1",
-            "lead1",
-            "bronze1",
-            "color_cc3333",
-            "stone1_again"
-        ]
-    );
+    assert_eq!(names, ["stone1", "marble1", "wood1", "lead1", "bronze1", "color_cc3333", "stone1_again"]);
     let images = if textures { 5 } else { 0 };
     assert_eq!(doc.images().len(), images);
     assert_eq!(doc.textures().len(), images);
     let colour = doc.materials().nth(5).unwrap();
-    assert_eq!(
-        colour.pbr_metallic_roughness().base_color_factor(),
-        [0.8, 0.2, 0.2, 1.0]
-    );
-    assert!(colour
-        .pbr_metallic_roughness()
-        .base_color_texture()
-        .is_none());
+    assert_eq!(colour.pbr_metallic_roughness().base_color_factor(), [0.8, 0.2, 0.2, 1.0]);
+    assert!(colour.pbr_metallic_roughness().base_color_texture().is_none());
     let lead = doc.materials().nth(3).unwrap();
     assert_eq!(lead.pbr_metallic_roughness().metallic_factor(), 1.0);
     assert_eq!(lead.pbr_metallic_roughness().roughness_factor(), 0.7);
-    let stone = |i: usize| {
-        doc.materials()
-            .nth(i)
-            .unwrap()
-            .pbr_metallic_roughness()
-            .base_color_texture()
-    };
+    let stone = |i: usize| doc.materials().nth(i).unwrap().pbr_metallic_roughness().base_color_texture();
     if textures {
-        assert_eq!(
-            stone(0).unwrap().texture().index(),
-            stone(6).unwrap().texture().index()
-        );
+        assert_eq!(stone(0).unwrap().texture().index(), stone(6).unwrap().texture().index());
     } else {
         // The tint stands in for the texture: not white, not black.
-        let f = doc
-            .materials()
-            .next()
-            .unwrap()
-            .pbr_metallic_roughness()
-            .base_color_factor();
+        let f = doc.materials().next().unwrap().pbr_metallic_roughness().base_color_factor();
         assert!(f[..3].iter().all(|&c| c > 0.01 && c < 0.99), "{f:?}");
         assert!(stone(0).is_none());
     }
@@ -367,17 +267,10 @@ fn khronos(files: &[PathBuf]) -> Option<String> {
         println!("note: Khronos validator not installed (run `npm ci --prefix tools`); skipped");
         return None;
     }
-    let out = Command::new("node")
-        .arg(root.join("tools/validate.mjs"))
-        .args(files)
-        .output()
-        .expect("node runs");
+    let out = Command::new("node").arg(root.join("tools/validate.mjs")).args(files).output().expect("node runs");
     let stdout = String::from_utf8_lossy(&out.stdout).into_owned();
     println!("{stdout}{}", String::from_utf8_lossy(&out.stderr));
-    assert!(
-        out.status.success(),
-        "the validator found errors or warnings:\n{stdout}"
-    );
+    assert!(out.status.success(), "the validator found errors or warnings:\n{stdout}");
     Some(stdout)
 }
 
@@ -401,15 +294,9 @@ fn glb_reimports_with_instancing_and_embedded_pngs() {
     assert_eq!(stats.bytes as u64, std::fs::metadata(&path).unwrap().len());
     let l = load(&path);
     check_sample(&l, &scene, &stats, true);
-    assert!(l
-        .gltf
-        .images()
-        .all(|i| matches!(i.source(), gltf::image::Source::View { .. })));
+    assert!(l.gltf.images().all(|i| matches!(i.source(), gltf::image::Source::View { .. })));
     // The bytes in memory are the file.
-    assert_eq!(
-        export::to_glb_bytes(&scene, &ExportOptions::default()).unwrap(),
-        std::fs::read(&path).unwrap()
-    );
+    assert_eq!(export::to_glb_bytes(&scene, &ExportOptions::default()).unwrap(), std::fs::read(&path).unwrap());
     std::fs::remove_dir_all(&dir).unwrap();
 }
 
@@ -434,10 +321,7 @@ fn gltf_writes_bin_and_pngs_beside_it() {
         .sum();
     assert_eq!(stats.bytes as u64, total);
     let json = std::fs::read_to_string(&path).unwrap();
-    assert!(
-        json.contains("\"uri\": \"my%20model.bin\""),
-        "URIs are percent-encoded"
-    );
+    assert!(json.contains("\"uri\": \"my%20model.bin\""), "URIs are percent-encoded");
     let gltf = gltf::Gltf::open(&path).unwrap();
     let uris: Vec<String> = gltf
         .images()
@@ -496,10 +380,7 @@ fn output_is_deterministic() {
         export::write(&scene, &two, &opts).unwrap();
         let text = |p: &Path| std::fs::read_to_string(p).unwrap().replace("two", "one");
         assert_eq!(text(&one), text(&two));
-        assert_eq!(
-            std::fs::read(dir.join("one.bin")).unwrap(),
-            std::fs::read(dir.join("two.bin")).unwrap()
-        );
+        assert_eq!(std::fs::read(dir.join("one.bin")).unwrap(), std::fs::read(dir.join("two.bin")).unwrap());
     }
     std::fs::remove_dir_all(&dir).unwrap();
 }
@@ -508,19 +389,10 @@ fn output_is_deterministic() {
 fn world_bounds(scene: &Scene) -> (Vec3, Vec3) {
     let mut lo = Vec3::INFINITY;
     let mut hi = Vec3::NEG_INFINITY;
-    let mut stack: Vec<(u32, Affine3A)> = scene
-        .roots
-        .iter()
-        .map(|&r| (r, Affine3A::IDENTITY))
-        .collect();
+    let mut stack: Vec<(u32, Affine3A)> = scene.roots.iter().map(|&r| (r, Affine3A::IDENTITY)).collect();
     while let Some((i, parent)) = stack.pop() {
         let n = &scene.nodes[i as usize];
-        let w = parent
-            * Affine3A::from_scale_rotation_translation(
-                n.scale,
-                n.rotation.normalize(),
-                n.translation,
-            );
+        let w = parent * Affine3A::from_scale_rotation_translation(n.scale, n.rotation.normalize(), n.translation);
         if let Some((m, _)) = n.mesh {
             for p in &scene.meshes[m as usize].positions {
                 let q = w.transform_point3(*p);
@@ -556,29 +428,16 @@ fn merge_bakes_transforms_into_one_mesh_per_material() {
     let mut lo = Vec3::INFINITY;
     let mut hi = Vec3::NEG_INFINITY;
     for mesh in doc.meshes() {
-        let acc = mesh
-            .primitives()
-            .next()
-            .unwrap()
-            .get(&gltf::Semantic::Positions)
-            .unwrap();
+        let acc = mesh.primitives().next().unwrap().get(&gltf::Semantic::Positions).unwrap();
         let v = |x: serde_json::Value| {
-            let a: Vec<f32> = x
-                .as_array()
-                .unwrap()
-                .iter()
-                .map(|x| x.as_f64().unwrap() as f32)
-                .collect();
+            let a: Vec<f32> = x.as_array().unwrap().iter().map(|x| x.as_f64().unwrap() as f32).collect();
             Vec3::new(a[0], a[1], a[2])
         };
         lo = lo.min(v(acc.min().unwrap()));
         hi = hi.max(v(acc.max().unwrap()));
     }
     let (elo, ehi) = world_bounds(&scene);
-    assert!(
-        lo.abs_diff_eq(elo, 1e-5) && hi.abs_diff_eq(ehi, 1e-5),
-        "{lo} {hi} vs {elo} {ehi}"
-    );
+    assert!(lo.abs_diff_eq(elo, 1e-5) && hi.abs_diff_eq(ehi, 1e-5), "{lo} {hi} vs {elo} {ehi}");
     // And the reader sees the same triangles as from the instanced file.
     let instanced = dir.join("instanced.glb");
     export::write(&scene, &instanced, &ExportOptions::default()).unwrap();
@@ -596,10 +455,7 @@ fn assert_outward(mesh: &Mesh) {
         let [a, b, c] = [t[0], t[1], t[2]].map(|i| mesh.positions[i as usize]);
         let face = (b - a).cross(c - a);
         for &i in t {
-            assert!(
-                face.dot(mesh.normals[i as usize]) > 0.0,
-                "triangle {t:?} faces inwards"
-            );
+            assert!(face.dot(mesh.normals[i as usize]) > 0.0, "triangle {t:?} faces inwards");
         }
     }
 }
@@ -624,66 +480,31 @@ fn large_meshes_use_u32_indices() {
     small.positions.truncate(65_535);
     small.normals.truncate(65_535);
     small.uvs.truncate(65_535);
-    small.indices = small
-        .indices
-        .chunks(3)
-        .filter(|t| t.iter().all(|&i| i < 65_535))
-        .flatten()
-        .copied()
-        .collect();
+    small.indices = small.indices.chunks(3).filter(|t| t.iter().all(|&i| i < 65_535)).flatten().copied().collect();
     let scene = Scene {
-        nodes: vec![
-            node("big", Vec3::ZERO, Some((0, 0)), vec![]),
-            node("small", Vec3::Y * 2.0, Some((1, 0)), vec![]),
-        ],
+        nodes: vec![node("big", Vec3::ZERO, Some((0, 0)), vec![]), node("small", Vec3::Y * 2.0, Some((1, 0)), vec![])],
         roots: vec![0, 1],
         meshes: vec![m, small],
         materials: vec![material("wood3", Some((TextureKind::Wood, 3)))],
     };
     let dir = temp_dir("u32");
     let path = dir.join("big.glb");
-    export::write(
-        &scene,
-        &path,
-        &ExportOptions::default().with_texture_size(64),
-    )
-    .unwrap();
+    export::write(&scene, &path, &ExportOptions::default().with_texture_size(64)).unwrap();
     let l = load(&path);
     check_document(&l); // asserts the index type per vertex count
-    let types: Vec<gltf::accessor::DataType> = l
-        .gltf
-        .meshes()
-        .map(|m| {
-            m.primitives()
-                .next()
-                .unwrap()
-                .indices()
-                .unwrap()
-                .data_type()
-        })
-        .collect();
-    assert_eq!(
-        types,
-        [gltf::accessor::DataType::U32, gltf::accessor::DataType::U16]
-    );
+    let types: Vec<gltf::accessor::DataType> =
+        l.gltf.meshes().map(|m| m.primitives().next().unwrap().indices().unwrap().data_type()).collect();
+    assert_eq!(types, [gltf::accessor::DataType::U32, gltf::accessor::DataType::U16]);
     if let Some(out) = khronos(&[path]) {
         assert!(issue_codes(&out).is_empty(), "{out}");
     }
     std::fs::remove_dir_all(&dir).unwrap();
 }
 
-fn assert_export_error(
-    result: Result<WriteStats, Diagnostic>,
-    code: &str,
-    needle: &str,
-) -> Diagnostic {
+fn assert_export_error(result: Result<WriteStats, Diagnostic>, code: &str, needle: &str) -> Diagnostic {
     let d = result.expect_err("the write should fail");
     assert_eq!(d.code, code, "{d:?}");
-    assert!(
-        d.message.contains(needle),
-        "`{}` should mention `{needle}`",
-        d.message
-    );
+    assert!(d.message.contains(needle), "`{}` should mention `{needle}`", d.message);
     d
 }
 
@@ -693,49 +514,26 @@ fn failed_writes_leave_nothing_behind() {
     let scene = sample();
     // A directory that does not exist.
     let missing = dir.join("no/such/dir/out.glb");
-    assert_export_error(
-        export::write(&scene, &missing, &ExportOptions::default()),
-        "fnt::io",
-        "cannot write",
-    );
+    assert_export_error(export::write(&scene, &missing, &ExportOptions::default()), "fnt::io", "cannot write");
     assert!(!dir.join("no").exists());
     // An unknown extension.
-    assert_export_error(
-        export::write(&scene, &dir.join("out.obj"), &ExportOptions::default()),
-        "fnt::io",
-        "format",
-    );
+    assert_export_error(export::write(&scene, &dir.join("out.obj"), &ExportOptions::default()), "fnt::io", "format");
 
     // An existing file survives a scene that cannot be written.
     let path = dir.join("keep.gltf");
-    export::write(
-        &scene,
-        &path,
-        &ExportOptions::default().with_textures(TextureMode::External),
-    )
-    .unwrap();
-    let before: Vec<(String, Vec<u8>)> = list(&dir)
-        .into_iter()
-        .map(|n| (n.clone(), std::fs::read(dir.join(&n)).unwrap()))
-        .collect();
+    export::write(&scene, &path, &ExportOptions::default().with_textures(TextureMode::External)).unwrap();
+    let before: Vec<(String, Vec<u8>)> =
+        list(&dir).into_iter().map(|n| (n.clone(), std::fs::read(dir.join(&n)).unwrap())).collect();
     let mut bad = sample();
     bad.nodes[3].mesh = Some((17, 0));
     let ext = ExportOptions::default().with_textures(TextureMode::External);
     assert_export_error(export::write(&bad, &path, &ext), "fnt::export", "mesh 17");
     let mut bad = sample();
     bad.nodes[3].mesh = Some((0, 99));
-    assert_export_error(
-        export::write(&bad, &path, &ext),
-        "fnt::export",
-        "material 99",
-    );
+    assert_export_error(export::write(&bad, &path, &ext), "fnt::export", "material 99");
     let mut bad = sample();
     bad.nodes[3].children = vec![2]; // a.door now has two parents
-    assert_export_error(
-        export::write(&bad, &path, &ext),
-        "fnt::export",
-        "more than one parent",
-    );
+    assert_export_error(export::write(&bad, &path, &ext), "fnt::export", "more than one parent");
     let mut bad = sample();
     bad.nodes[2].children = vec![0]; // a cycle
     assert_export_error(export::write(&bad, &path, &ext), "fnt::export", "cycle");
@@ -747,36 +545,18 @@ fn failed_writes_leave_nothing_behind() {
     assert_export_error(export::write(&bad, &path, &ext), "fnt::export", "index 24");
     let mut bad = sample();
     bad.meshes[1].positions[3].x = f32::NAN;
-    assert_export_error(
-        export::write(&bad, &path, &ext),
-        "fnt::export",
-        "non-finite position",
-    );
+    assert_export_error(export::write(&bad, &path, &ext), "fnt::export", "non-finite position");
     let mut bad = sample();
     bad.meshes[1].uvs.pop();
     assert_export_error(export::write(&bad, &path, &ext), "fnt::export", "UVs");
     let mut bad = sample();
     bad.nodes[4].translation.y = f32::INFINITY;
-    assert_export_error(
-        export::write(&bad, &path, &ext),
-        "fnt::export",
-        "non-finite transform",
-    );
+    assert_export_error(export::write(&bad, &path, &ext), "fnt::export", "non-finite transform");
     let opts = ExportOptions::default().with_texture_size(0);
-    assert_export_error(
-        export::write(&scene, &path, &opts),
-        "fnt::export",
-        "texture size",
-    );
-    let after: Vec<(String, Vec<u8>)> = list(&dir)
-        .into_iter()
-        .map(|n| (n.clone(), std::fs::read(dir.join(&n)).unwrap()))
-        .collect();
-    assert!(
-        before == after,
-        "files changed or temporary files left: {:?}",
-        list(&dir)
-    );
+    assert_export_error(export::write(&scene, &path, &opts), "fnt::export", "texture size");
+    let after: Vec<(String, Vec<u8>)> =
+        list(&dir).into_iter().map(|n| (n.clone(), std::fs::read(dir.join(&n)).unwrap())).collect();
+    assert!(before == after, "files changed or temporary files left: {:?}", list(&dir));
 
     // A file system failure part-way: the .bin's name is taken by a directory, so its
     // temporary file is written but the rename fails; the old .gltf must stay and no
@@ -784,17 +564,9 @@ fn failed_writes_leave_nothing_behind() {
     std::fs::remove_file(dir.join("keep.bin")).unwrap();
     std::fs::create_dir(dir.join("keep.bin")).unwrap();
     let old = std::fs::read(&path).unwrap();
-    assert_export_error(
-        export::write(&scene, &path, &ExportOptions::default()),
-        "fnt::io",
-        "keep.bin",
-    );
+    assert_export_error(export::write(&scene, &path, &ExportOptions::default()), "fnt::io", "keep.bin");
     assert_eq!(std::fs::read(&path).unwrap(), old);
-    assert!(
-        list(&dir).iter().all(|n| !n.ends_with(".tmp")),
-        "{:?}",
-        list(&dir)
-    );
+    assert!(list(&dir).iter().all(|n| !n.ends_with(".tmp")), "{:?}", list(&dir));
     std::fs::remove_dir_all(&dir).unwrap();
 }
 
@@ -805,19 +577,10 @@ fn khronos_validator_passes_every_variant() {
     let mut files = Vec::new();
     let variants = [
         ("embedded.glb", ExportOptions::default()),
-        (
-            "external.glb",
-            ExportOptions::default().with_textures(TextureMode::External),
-        ),
+        ("external.glb", ExportOptions::default().with_textures(TextureMode::External)),
         ("embedded.gltf", ExportOptions::default()),
-        (
-            "external.gltf",
-            ExportOptions::default().with_textures(TextureMode::External),
-        ),
-        (
-            "plain.glb",
-            ExportOptions::default().with_textures(TextureMode::None),
-        ),
+        ("external.gltf", ExportOptions::default().with_textures(TextureMode::External)),
+        ("plain.glb", ExportOptions::default().with_textures(TextureMode::None)),
         ("merged.glb", ExportOptions::default().with_merge(true)),
     ];
     for (name, opts) in &variants {
@@ -830,17 +593,10 @@ fn khronos_validator_passes_every_variant() {
     export::write(&Scene::default(), &path, &ExportOptions::default()).unwrap();
     files.push(path);
     if let Some(out) = khronos(&files) {
-        assert_eq!(
-            out.lines().filter(|l| l.starts_with("OK  ")).count(),
-            files.len(),
-            "{out}"
-        );
+        assert_eq!(out.lines().filter(|l| l.starts_with("OK  ")).count(), files.len(), "{out}");
         // The only remarks: the node whose mesh is empty, and URIs in a .glb on request.
         for code in issue_codes(&out) {
-            assert!(
-                code == "NODE_EMPTY" || code == "URI_GLB",
-                "unexpected validator remark {code}:\n{out}"
-            );
+            assert!(code == "NODE_EMPTY" || code == "URI_GLB", "unexpected validator remark {code}:\n{out}");
         }
     }
     std::fs::remove_dir_all(&dir).unwrap();
@@ -860,21 +616,13 @@ fn load_glb_flattens_nodes_and_round_trips_uvs() {
     };
     for name in ["one.glb", "one.gltf", "with space.gltf"] {
         let path = dir.join(name);
-        export::write(
-            &scene,
-            &path,
-            &ExportOptions::default().with_texture_size(32),
-        )
-        .unwrap();
+        export::write(&scene, &path, &ExportOptions::default().with_texture_size(32)).unwrap();
         let mesh = load_glb(&path).unwrap();
         assert_eq!(mesh.triangle_count(), 12);
         assert_eq!(mesh.uvs, scene.meshes[0].uvs, "v is flipped back");
         let (lo, hi) = world_bounds(&scene);
         let mlo = mesh.positions.iter().fold(Vec3::INFINITY, |a, p| a.min(*p));
-        let mhi = mesh
-            .positions
-            .iter()
-            .fold(Vec3::NEG_INFINITY, |a, p| a.max(*p));
+        let mhi = mesh.positions.iter().fold(Vec3::NEG_INFINITY, |a, p| a.max(*p));
         assert!(mlo.abs_diff_eq(lo, 1e-5) && mhi.abs_diff_eq(hi, 1e-5));
         for (n, orig) in mesh.normals.iter().zip(&scene.meshes[0].normals) {
             let expected = scene.nodes[0].rotation * *orig;
@@ -882,33 +630,20 @@ fn load_glb_flattens_nodes_and_round_trips_uvs() {
         }
         let fit = fit_to_scope(&mesh, Vec3::new(4.0, 5.0, 6.0));
         let flo = fit.positions.iter().fold(Vec3::INFINITY, |a, p| a.min(*p));
-        let fhi = fit
-            .positions
-            .iter()
-            .fold(Vec3::NEG_INFINITY, |a, p| a.max(*p));
-        assert!(
-            flo.abs_diff_eq(Vec3::ZERO, 1e-5) && fhi.abs_diff_eq(Vec3::new(4.0, 5.0, 6.0), 1e-5),
-            "{flo} {fhi}"
-        );
+        let fhi = fit.positions.iter().fold(Vec3::NEG_INFINITY, |a, p| a.max(*p));
+        assert!(flo.abs_diff_eq(Vec3::ZERO, 1e-5) && fhi.abs_diff_eq(Vec3::new(4.0, 5.0, 6.0), 1e-5), "{flo} {fhi}");
         assert!(fit.normals.iter().all(|n| (n.length() - 1.0).abs() < 1e-5));
     }
     // The sample: every instance, in world space.
     let scene = sample();
     let path = dir.join("sample.glb");
-    export::write(
-        &scene,
-        &path,
-        &ExportOptions::default().with_textures(TextureMode::None),
-    )
-    .unwrap();
+    export::write(&scene, &path, &ExportOptions::default().with_textures(TextureMode::None)).unwrap();
     let mesh = load_glb(&path).unwrap();
     assert_eq!(mesh.triangle_count(), 8 * 12);
     assert_outward(&mesh);
     assert_eq!(mesh.normals.len(), mesh.positions.len());
     // A missing file and a broken one are errors, not panics.
-    assert!(load_glb(&dir.join("nope.glb"))
-        .unwrap_err()
-        .contains("nope.glb"));
+    assert!(load_glb(&dir.join("nope.glb")).unwrap_err().contains("nope.glb"));
     let mut bytes = std::fs::read(&path).unwrap();
     bytes.truncate(bytes.len() / 2);
     std::fs::write(dir.join("broken.glb"), &bytes).unwrap();
@@ -934,66 +669,40 @@ fn fit_to_scope_keeps_a_flat_asset_flat() {
 #[test]
 #[ignore = "timing, run by hand"]
 fn city_scale_timing() {
-    let meshes: Vec<Mesh> = (0..50)
-        .map(|i| cuboid(Vec3::new(1.0 + i as f32 * 0.1, 3.0, 0.5)))
-        .collect();
+    let meshes: Vec<Mesh> = (0..50).map(|i| cuboid(Vec3::new(1.0 + i as f32 * 0.1, 3.0, 0.5))).collect();
     let materials: Vec<MaterialDef> = (0..10)
         .map(|i| {
             let kind = TextureKind::ALL[i % 5];
-            material(
-                &format!("{}{}", kind.name(), i / 5 + 1),
-                Some((kind, i as u32 / 5 + 1)),
-            )
+            material(&format!("{}{}", kind.name(), i / 5 + 1), Some((kind, i as u32 / 5 + 1)))
         })
         .collect();
     let mut nodes = vec![node("city", Vec3::ZERO, None, Vec::new())];
     for b in 0..2_800u32 {
         let block = nodes.len() as u32;
         nodes[0].children.push(block);
-        let mut n = node(
-            &format!("block{b}"),
-            Vec3::new((b % 53) as f32 * 30.0, 0.0, (b / 53) as f32 * 30.0),
-            None,
-            vec![],
-        );
+        let mut n =
+            node(&format!("block{b}"), Vec3::new((b % 53) as f32 * 30.0, 0.0, (b / 53) as f32 * 30.0), None, vec![]);
         n.rotation = Quat::from_rotation_y(b as f32 * 0.1);
         nodes.push(n);
         for k in 0..49u32 {
             let id = nodes.len() as u32;
             nodes[block as usize].children.push(id);
-            let mut n = node(
-                &format!("window.{k}"),
-                Vec3::new(k as f32 % 7.0, (k / 7) as f32 * 3.0, 0.0),
-                None,
-                vec![],
-            );
+            let mut n =
+                node(&format!("window.{k}"), Vec3::new(k as f32 % 7.0, (k / 7) as f32 * 3.0, 0.0), None, vec![]);
             let serial = b * 49 + k;
             n.mesh = Some((serial % 50, serial % 10));
             n.source = Some(format!("city.fnt:{}", 10 + k));
             nodes.push(n);
         }
     }
-    let scene = Scene {
-        nodes,
-        roots: vec![0],
-        meshes,
-        materials,
-    };
+    let scene = Scene { nodes, roots: vec![0], meshes, materials };
     println!("{} nodes", scene.nodes.len());
     let dir = temp_dir("city");
     let path = dir.join("city.glb");
     for (label, opts) in [
-        (
-            "instanced, no textures",
-            ExportOptions::default().with_textures(TextureMode::None),
-        ),
+        ("instanced, no textures", ExportOptions::default().with_textures(TextureMode::None)),
         ("instanced, 10 textures", ExportOptions::default()),
-        (
-            "merged, no textures",
-            ExportOptions::default()
-                .with_textures(TextureMode::None)
-                .with_merge(true),
-        ),
+        ("merged, no textures", ExportOptions::default().with_textures(TextureMode::None).with_merge(true)),
     ] {
         let mut times = Vec::new();
         let mut stats = WriteStats::default();
@@ -1003,22 +712,14 @@ fn city_scale_timing() {
             times.push(t.elapsed().as_secs_f64() * 1000.0);
         }
         times.sort_by(f64::total_cmp);
-        println!(
-            "{label}: median {:.0} ms (min {:.0}, max {:.0}); {stats:?}",
-            times[2], times[0], times[4]
-        );
+        println!("{label}: median {:.0} ms (min {:.0}, max {:.0}); {stats:?}", times[2], times[0], times[4]);
     }
     for merge in [false, true] {
-        let opts = ExportOptions::default()
-            .with_textures(TextureMode::None)
-            .with_merge(merge);
+        let opts = ExportOptions::default().with_textures(TextureMode::None).with_merge(merge);
         let t = std::time::Instant::now();
         let bytes = export::to_glb_bytes(&scene, &opts).unwrap();
         let ms = t.elapsed().as_secs_f64() * 1000.0;
-        println!(
-            "to_glb_bytes (in memory), no textures, merge {merge}: {ms:.0} ms, {} bytes",
-            bytes.len()
-        );
+        println!("to_glb_bytes (in memory), no textures, merge {merge}: {ms:.0} ms, {} bytes", bytes.len());
     }
     if std::env::var_os("FNT_KEEP_CITY").is_some() {
         export::write(&scene, &path, &ExportOptions::default()).unwrap();
@@ -1035,23 +736,15 @@ fn city_scale_timing() {
 #[test]
 #[ignore = "writes a file for viewing"]
 fn sample_for_viewing() {
-    let path = std::env::var_os("FNT_SAMPLE")
-        .map(PathBuf::from)
-        .unwrap_or_else(|| std::env::temp_dir().join("fnt-cubes.glb"));
+    let path =
+        std::env::var_os("FNT_SAMPLE").map(PathBuf::from).unwrap_or_else(|| std::env::temp_dir().join("fnt-cubes.glb"));
     let mut scene = Scene::default();
     for (i, kind) in TextureKind::ALL.into_iter().enumerate() {
         let height = 1.0 + (i % 3) as f32;
         scene.meshes.push(cuboid(Vec3::new(1.0, height, 1.0)));
-        scene
-            .materials
-            .push(material(&format!("{}1", kind.name()), Some((kind, 1))));
+        scene.materials.push(material(&format!("{}1", kind.name()), Some((kind, 1))));
         let id = scene.nodes.len() as u32;
-        scene.nodes.push(node(
-            kind.name(),
-            Vec3::new(i as f32 * 1.5, 0.0, 0.0),
-            Some((id, id)),
-            vec![],
-        ));
+        scene.nodes.push(node(kind.name(), Vec3::new(i as f32 * 1.5, 0.0, 0.0), Some((id, id)), vec![]));
         scene.roots.push(id);
     }
     let stats = export::write(&scene, &path, &ExportOptions::default()).unwrap();

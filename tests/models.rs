@@ -8,7 +8,7 @@ use fnt::eval::{DeriveOptions, Overrides, ShapeTree};
 use fnt::export::{ExportOptions, TextureMode};
 use fnt::testing::bbox;
 use glam::Vec3;
-use std::path::{Path, PathBuf};
+use std::path::PathBuf;
 
 fn root() -> PathBuf {
     PathBuf::from(env!("CARGO_MANIFEST_DIR"))
@@ -22,7 +22,8 @@ fn compile(rel: &str) -> Compiled {
 }
 
 fn derive(c: &Compiled, ov: &Overrides) -> ShapeTree {
-    let p = c.params(ov).unwrap_or_else(|f| panic!("{:?}", f.diagnostics.iter().map(|d| &d.message).collect::<Vec<_>>()));
+    let p =
+        c.params(ov).unwrap_or_else(|f| panic!("{:?}", f.diagnostics.iter().map(|d| &d.message).collect::<Vec<_>>()));
     c.derive(&p, &DeriveOptions::default())
         .unwrap_or_else(|f| panic!("{:?}", f.diagnostics.iter().map(|d| &d.message).collect::<Vec<_>>()))
         .tree
@@ -38,7 +39,8 @@ fn glb(tree: &ShapeTree, textures: TextureMode) -> Vec<u8> {
 fn scene_bounds(g: &gltf::Gltf) -> (Vec3, Vec3) {
     let mut lo = Vec3::INFINITY;
     let mut hi = Vec3::NEG_INFINITY;
-    let mut stack: Vec<(gltf::Node, glam::Mat4)> = g.scenes().next().unwrap().nodes().map(|n| (n, glam::Mat4::IDENTITY)).collect();
+    let mut stack: Vec<(gltf::Node, glam::Mat4)> =
+        g.scenes().next().unwrap().nodes().map(|n| (n, glam::Mat4::IDENTITY)).collect();
     while let Some((n, parent)) = stack.pop() {
         let m = parent * glam::Mat4::from_cols_array_2d(&n.transform().matrix());
         if let Some(mesh) = n.mesh() {
@@ -103,7 +105,14 @@ fn check_watertight(tree: &ShapeTree, what: &str) {
         let n = &tree.nodes[id as usize];
         let closed = matches!(
             n.geom,
-            Geom::Prism { .. } | Geom::Cuboid | Geom::Cylinder | Geom::Sphere | Geom::Roof { .. } | Geom::Dome { .. } | Geom::Revolve { .. } | Geom::Arch { .. }
+            Geom::Prism { .. }
+                | Geom::Cuboid
+                | Geom::Cylinder
+                | Geom::Sphere
+                | Geom::Roof { .. }
+                | Geom::Dome { .. }
+                | Geom::Revolve { .. }
+                | Geom::Arch { .. }
         );
         if !closed {
             continue;
@@ -146,7 +155,10 @@ fn every_ruleset_example_and_preset_builds_valid_geometry() {
             // The model stands where the shape tree says it does.
             let (lo, hi) = scene_bounds(&gltf::Gltf::from_slice(&bytes).unwrap());
             let (tlo, thi) = fnt::eval::exec::subtree_bounds(&tree, 0);
-            assert!((lo - tlo).abs().max_element() < 0.02 && (hi - thi).abs().max_element() < 0.02, "{what}: model bounds {lo}..{hi}, tree bounds {tlo}..{thi}");
+            assert!(
+                (lo - tlo).abs().max_element() < 0.02 && (hi - thi).abs().max_element() < 0.02,
+                "{what}: model bounds {lo}..{hi}, tree bounds {tlo}..{thi}"
+            );
             check_watertight(&tree, &what);
         }
     }
@@ -159,7 +171,8 @@ fn same_input_same_bytes() {
     let a = glb(&derive(&c, &ov), TextureMode::Embedded);
     let b = glb(&derive(&c, &ov), TextureMode::Embedded);
     assert!(a == b, "two builds of the same preset differ");
-    let other = glb(&derive(&c, &Overrides { preset: Some("fatih".into()), ..Overrides::default() }), TextureMode::Embedded);
+    let other =
+        glb(&derive(&c, &Overrides { preset: Some("fatih".into()), ..Overrides::default() }), TextureMode::Embedded);
     assert!(a != other);
 }
 
@@ -217,7 +230,10 @@ fn sanity(tree: &ShapeTree, what: &str, arches: usize, columns: usize) {
     let gutter = bb(tree, "Gutter", what);
     let pool = bb(tree, "Pool", what);
     // The pool lies inside the ground and stands on it.
-    assert!(pool.0.x > ground.0.x && pool.1.x < ground.1.x && pool.0.z > ground.0.z && pool.1.z < ground.1.z, "{what}: pool outside ground");
+    assert!(
+        pool.0.x > ground.0.x && pool.1.x < ground.1.x && pool.0.z > ground.0.z && pool.1.z < ground.1.z,
+        "{what}: pool outside ground"
+    );
     assert!((pool.0.y - ground.1.y).abs() < eps, "{what}: the pool does not stand on the ground");
     assert!((gutter.0.y - ground.1.y).abs() < eps, "{what}: the gutter does not lie on the ground");
     // Counts.
@@ -235,7 +251,11 @@ fn sanity(tree: &ShapeTree, what: &str, arches: usize, columns: usize) {
         let tc = (tb.0 + tb.1) * 0.5;
         let sc = (sb.0 + sb.1) * 0.5;
         let (tr, sr) = (Vec3::new(tc.x, 0.0, tc.z), Vec3::new(sc.x, 0.0, sc.z));
-        assert!(tr.length() > 0.5 * pool_r && tr.length() < pool_r * 1.15 + 0.25, "{what}: tap at r={} not on the wall (pool r {pool_r})", tr.length());
+        assert!(
+            tr.length() > 0.5 * pool_r && tr.length() < pool_r * 1.15 + 0.25,
+            "{what}: tap at r={} not on the wall (pool r {pool_r})",
+            tr.length()
+        );
         assert!(sr.length() > tr.length() + 0.2, "{what}: seat not in front of its tap");
         assert!(tr.normalize().dot(sr.normalize()) > 0.999, "{what}: seat and tap at different angles");
         assert!((sb.0.y - gutter.1.y).abs() < eps, "{what}: seat does not stand on the gutter");

@@ -13,7 +13,9 @@ fn derive(src: &str, seed: u64) -> fnt::eval::ShapeTree {
         Err(f) => panic!("{src}\n{:?}", f.diagnostics),
     };
     let p = c.params(&Default::default()).unwrap_or_else(|f| panic!("{:?}", f.diagnostics));
-    c.derive(&p, &DeriveOptions { seed, ..Default::default() }).unwrap_or_else(|f| panic!("{src}\n{:?}", f.diagnostics)).tree
+    c.derive(&p, &DeriveOptions { seed, ..Default::default() })
+        .unwrap_or_else(|f| panic!("{src}\n{:?}", f.diagnostics))
+        .tree
 }
 
 fn terminals(tree: &fnt::eval::ShapeTree, name: &str) -> Vec<fnt::eval::Node> {
@@ -28,11 +30,7 @@ enum S {
 }
 
 fn size_strategy() -> impl Strategy<Value = S> {
-    prop_oneof![
-        (0.1f64..3.0).prop_map(S::Abs),
-        (0.01f64..0.3).prop_map(S::Rel),
-        (0.1f64..4.0).prop_map(S::Float),
-    ]
+    prop_oneof![(0.1f64..3.0).prop_map(S::Abs), (0.01f64..0.3).prop_map(S::Rel), (0.1f64..4.0).prop_map(S::Float),]
 }
 
 fn write(s: &S) -> String {
@@ -106,6 +104,8 @@ fn same_seed_same_tree_and_different_seeds_differ() {
 fn editing_one_branch_does_not_reshuffle_another() {
     let base = "@StartRule\nA --> [ rect(20, 1) split(x) { { 1: Cell }* } ] [ Other ]\nCell --> 50%: Red else: Blue\nOther --> rect(1,1) X\n";
     let edited = "@StartRule\nA --> [ rect(20, 1) split(x) { { 1: Cell }* } ] [ Other ]\nCell --> 50%: Red else: Blue\nOther --> rect(1,1) split(x) { ~1: X | ~1: Y }\n";
-    let pick = |t: &fnt::eval::ShapeTree| -> Vec<String> { t.terminals().into_iter().map(|id| t.name(id).to_string()).filter(|n| n == "Red" || n == "Blue").collect() };
+    let pick = |t: &fnt::eval::ShapeTree| -> Vec<String> {
+        t.terminals().into_iter().map(|id| t.name(id).to_string()).filter(|n| n == "Red" || n == "Blue").collect()
+    };
     assert_eq!(pick(&derive(base, 3)), pick(&derive(edited, 3)));
 }

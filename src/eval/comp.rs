@@ -23,6 +23,9 @@ enum Facing {
     Right,
 }
 
+/// The base rings (3D, local metric), the up vector, the height and the taper of a solid.
+type Solid = (Vec<Vec3>, Vec<Vec<Vec3>>, Vec3, f32, f32);
+
 struct Comp {
     scope: Scope,
     geom: Geom,
@@ -48,14 +51,18 @@ fn classify(n: Vec3) -> Facing {
 }
 
 fn selects(sel: &str, f: Option<Facing>) -> bool {
-    match (sel, f) {
-        ("all", _) => true,
-        ("top", Some(Facing::Top)) | ("bottom", Some(Facing::Bottom)) => true,
-        ("front", Some(Facing::Front)) | ("back", Some(Facing::Back)) => true,
-        ("left", Some(Facing::Left)) | ("right", Some(Facing::Right)) => true,
-        ("side", Some(Facing::Front | Facing::Back | Facing::Left | Facing::Right)) => true,
-        _ => false,
-    }
+    use Facing::*;
+    matches!(
+        (sel, f),
+        ("all", _)
+            | ("top", Some(Top))
+            | ("bottom", Some(Bottom))
+            | ("front", Some(Front))
+            | ("back", Some(Back))
+            | ("left", Some(Left))
+            | ("right", Some(Right))
+            | ("side", Some(Front | Back | Left | Right))
+    )
 }
 
 /// Signed area of a 3D ring around the axis `n`.
@@ -145,8 +152,11 @@ impl<'r> Deriver<'r> {
             Plane::Xz => Vec2::new(p.dot(x), p.dot(z)),
             Plane::Xy => Vec2::new(p.dot(x), p.dot(y)),
         };
-        let poly = Polygon { outer: ring.iter().map(|p| to2(*p)).collect(), holes: holes.iter().map(|h| h.iter().map(|p| to2(*p)).collect()).collect() }
-            .normalized();
+        let poly = Polygon {
+            outer: ring.iter().map(|p| to2(*p)).collect(),
+            holes: holes.iter().map(|h| h.iter().map(|p| to2(*p)).collect()).collect(),
+        }
+        .normalized();
         if poly.outer.len() < 3 {
             return None;
         }
@@ -160,14 +170,20 @@ impl<'r> Deriver<'r> {
             Plane::Xz => Vec3::new(size2.x, 0.0, size2.y),
             Plane::Xy => Vec3::new(size2.x, size2.y, 0.0),
         };
-        let rect = poly.outer.len() == 4 && poly.holes.is_empty() && (poly.area() - size2.x * size2.y).abs() <= 1e-5 * (size2.x * size2.y).max(1e-12);
+        let rect = poly.outer.len() == 4
+            && poly.holes.is_empty()
+            && (poly.area() - size2.x * size2.y).abs() <= 1e-5 * (size2.x * size2.y).max(1e-12);
         let id = if rect { FULL } else { self.add_poly(normalize(&poly, lo, size2.x, size2.y)) };
         let (o, rot) = self.world(st, origin, [x, y, z]);
-        Some(Comp { scope: Scope { origin: o, rot, size }, geom: Geom::Poly { poly: id, plane, round: false }, facing: Some(facing) })
+        Some(Comp {
+            scope: Scope { origin: o, rot, size },
+            geom: Geom::Poly { poly: id, plane, round: false },
+            facing: Some(facing),
+        })
     }
 
     /// Base rings (3D, local metric), the up vector and the height of a solid shape.
-    fn solid(&self, st: &State) -> Option<(Vec<Vec3>, Vec<Vec<Vec3>>, Vec3, f32, f32)> {
+    fn solid(&self, st: &State) -> Option<Solid> {
         let s = st.scope.size;
         let (poly, plane, top) = match st.geom {
             Geom::Prism { poly, plane, top, .. } => (poly, plane, top),
@@ -207,8 +223,12 @@ impl<'r> Deriver<'r> {
             }
         }
         let Some((outer, holes, up, h, top)) = self.solid(st) else {
-            return Err(Diagnostic::error("fnt::operation", op.span, format!("comp(f) needs a mass or a flat shape, but this shape is {}", describe(&st.geom)))
-                .with_help("comp(f) works on extruded footprints, boxes and flat polygons"));
+            return Err(Diagnostic::error(
+                "fnt::operation",
+                op.span,
+                format!("comp(f) needs a mass or a flat shape, but this shape is {}", describe(&st.geom)),
+            )
+            .with_help("comp(f) works on extruded footprints, boxes and flat polygons"));
         };
         let centroid = outer.iter().copied().sum::<Vec3>() / outer.len().max(1) as f32;
         let lift = |p: Vec3| centroid + (p - centroid) * top + up * h;
@@ -265,7 +285,11 @@ impl<'r> Deriver<'r> {
             rings.extend(holes);
             (rings, up)
         } else {
-            return Err(Diagnostic::error("fnt::operation", op.span, format!("comp(e) and comp(v) need a footprint or a mass, but this shape is {}", describe(&st.geom))));
+            return Err(Diagnostic::error(
+                "fnt::operation",
+                op.span,
+                format!("comp(e) and comp(v) need a footprint or a mass, but this shape is {}", describe(&st.geom)),
+            ));
         };
         let mut out = Vec::new();
         for (ri, mut ring) in rings.into_iter().enumerate() {
@@ -287,11 +311,19 @@ impl<'r> Deriver<'r> {
                     let z = (out_prev + out_next).normalize_or(out_next);
                     let x = n.cross(z);
                     let (o, rot) = self.world(st, p, [x, n, z]);
-                    out.push(Comp { scope: Scope { origin: o, rot, size: Vec3::ZERO }, geom: Geom::None, facing: None });
+                    out.push(Comp {
+                        scope: Scope { origin: o, rot, size: Vec3::ZERO },
+                        geom: Geom::None,
+                        facing: None,
+                    });
                 } else {
                     let x = d.normalize();
                     let (o, rot) = self.world(st, p, [x, n, x.cross(n)]);
-                    out.push(Comp { scope: Scope { origin: o, rot, size: Vec3::new(d.length(), 0.0, 0.0) }, geom: Geom::None, facing: None });
+                    out.push(Comp {
+                        scope: Scope { origin: o, rot, size: Vec3::new(d.length(), 0.0, 0.0) },
+                        geom: Geom::None,
+                        facing: None,
+                    });
                 }
             }
         }

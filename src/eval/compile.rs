@@ -307,14 +307,8 @@ impl Cx<'_> {
 
     fn test(&mut self, t: &ast::TestDecl) -> Test {
         let w = Where { module: 0, params: &[], in_block: false, in_test: true, in_pred: false };
-        let mut test = Test {
-            name: t.name.clone(),
-            sets: Vec::new(),
-            seed: None,
-            start: None,
-            expects: Vec::new(),
-            span: t.span,
-        };
+        let mut test =
+            Test { name: t.name.clone(), sets: Vec::new(), seed: None, start: None, expects: Vec::new(), span: t.span };
         for s in &t.stmts {
             match s {
                 ast::TestStmt::Set(a) => {
@@ -327,8 +321,7 @@ impl Cx<'_> {
                 ast::TestStmt::Start(st) => {
                     let plain = Where { in_test: false, ..w };
                     if let Some(Target::Rule(id)) = self.rule_ref(&st.rule, 0, true) {
-                        let args: Vec<Expr> =
-                            st.args.iter().flatten().map(|a| self.expr(a, plain)).collect();
+                        let args: Vec<Expr> = st.args.iter().flatten().map(|a| self.expr(a, plain)).collect();
                         self.check_rule_arity(id, args.len(), st.span);
                         let on = st.on.as_ref().map(|e| self.start_shape(e));
                         test.start = Some((id, args, on.flatten()));
@@ -400,9 +393,8 @@ impl Cx<'_> {
         if must_exist || r.module.is_some() {
             let help = nearest(&r.name.name, self.mods[target_mod].rules.keys().map(|s| s.as_str()), 2)
                 .map(|n| format!("did you mean `{n}`?"));
-            let d = self
-                .err("fnt::unknown_rule", r.span, format!("unknown rule `{}`", r.display()))
-                .with_help_opt(help);
+            let d =
+                self.err("fnt::unknown_rule", r.span, format!("unknown rule `{}`", r.display())).with_help_opt(help);
             self.diags.push(d);
             return None;
         }
@@ -427,8 +419,7 @@ impl Cx<'_> {
                 Body::Case(branches, otherwise)
             }
             ast::Body::Stochastic(s) => {
-                let branches =
-                    s.branches.iter().map(|br| (self.expr(&br.weight, w), self.body(&br.body, w))).collect();
+                let branches = s.branches.iter().map(|br| (self.expr(&br.weight, w), self.body(&br.body, w))).collect();
                 let otherwise = s.otherwise.as_ref().map(|o| Box::new(self.body(o, w)));
                 Body::Stoch(branches, otherwise, s.span)
             }
@@ -614,9 +605,7 @@ impl Cx<'_> {
                     ast::UnOp::Not => ExprKind::Not(x),
                 }
             }
-            ast::ExprKind::Binary(op, a, b) => {
-                ExprKind::Bin(*op, Box::new(self.expr(a, w)), Box::new(self.expr(b, w)))
-            }
+            ast::ExprKind::Binary(op, a, b) => ExprKind::Bin(*op, Box::new(self.expr(a, w)), Box::new(self.expr(b, w))),
             ast::ExprKind::Relative(x) => ExprKind::Rel(Box::new(self.expr(x, w))),
             ast::ExprKind::Case(branches, otherwise) => ExprKind::Case(
                 branches.iter().map(|(c, v)| (self.expr(c, w), self.expr(v, w))).collect(),
@@ -710,13 +699,21 @@ impl Cx<'_> {
         }
     }
 
-    fn call(&mut self, module: Option<&ast::Ident>, name: &ast::Ident, args: &[ast::Expr], span: Span, w: Where) -> Expr {
+    fn call(
+        &mut self,
+        module: Option<&ast::Ident>,
+        name: &ast::Ident,
+        args: &[ast::Expr],
+        span: Span,
+        w: Where,
+    ) -> Expr {
         let fmod = match module {
             None => w.module,
             Some(alias) => match self.mods[w.module].imports.get(&alias.name) {
                 Some(&m) => m,
                 None => {
-                    let d = self.err("fnt::unknown_import", alias.span, format!("unknown import alias `{}`", alias.name));
+                    let d =
+                        self.err("fnt::unknown_import", alias.span, format!("unknown import alias `{}`", alias.name));
                     self.diags.push(d);
                     return placeholder(span);
                 }

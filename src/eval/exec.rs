@@ -118,7 +118,6 @@ pub struct Deriver<'r> {
     pub(super) current: u32,
     hash: u64,
     rng: u64,
-    pub(super) seed: u64,
 }
 
 fn mix(mut x: u64) -> u64 {
@@ -158,7 +157,6 @@ pub fn derive(rs: &Ruleset, params: &Params, opts: &DeriveOptions) -> Result<Der
         current: 0,
         hash: 0,
         rng: 0,
-        seed: opts.seed,
     };
     let mut st = State { scope: Scope::default(), geom: Geom::None, look: 0, label: 0 };
     match opts.start_shape {
@@ -223,8 +221,15 @@ impl<'r> Deriver<'r> {
         self.tree.nodes[w.node as usize].first_child = self.tree.nodes.len() as u32;
         let rule = &self.rs.rules[w.rule as usize];
         let mut st = State { scope: node.scope, geom: node.geom, look: node.look, label: node.label };
-        let frame =
-            Frame { args: &w.args, index: 0.0, count: 0.0, angle: 0.0, prev: node.scope, rule_sym: rule.sym, own: true };
+        let frame = Frame {
+            args: &w.args,
+            index: 0.0,
+            count: 0.0,
+            angle: 0.0,
+            prev: node.scope,
+            rule_sym: rule.sym,
+            own: true,
+        };
         let consumed = self.body(&rule.body, &mut st, frame)?;
         let n = &mut self.tree.nodes[w.node as usize];
         n.scope = st.scope;
@@ -270,7 +275,10 @@ impl<'r> Deriver<'r> {
                         return Err(Diagnostic::error(
                             "fnt::weight",
                             w.span,
-                            format!("a stochastic weight must be within 0 to 100 %, got {}", super::value::fmt_num(weight)),
+                            format!(
+                                "a stochastic weight must be within 0 to 100 %, got {}",
+                                super::value::fmt_num(weight)
+                            ),
                         ));
                     }
                     acc += weight;
@@ -279,7 +287,11 @@ impl<'r> Deriver<'r> {
                     }
                 }
                 if acc > 100.0 + 1e-9 {
-                    return Err(Diagnostic::error("fnt::weight", *span, "stochastic weights add up to more than 100 %"));
+                    return Err(Diagnostic::error(
+                        "fnt::weight",
+                        *span,
+                        "stochastic weights add up to more than 100 %",
+                    ));
                 }
                 match otherwise {
                     Some(b) => self.body(b, st, fr),

@@ -102,11 +102,8 @@ fn binary<'r, E: Env<'r> + ?Sized>(
         (BinOp::Eq, _, _) => Value::Bool(values_eq(&x, &y)),
         (BinOp::Ne, _, _) => Value::Bool(!values_eq(&x, &y)),
         (BinOp::Add, Value::Str(s), other) | (BinOp::Add, other @ Value::Num(_), Value::Str(s)) => {
-            let (l, r) = if matches!(x, Value::Str(_)) {
-                (s.to_string(), plain(other))
-            } else {
-                (plain(other), s.to_string())
-            };
+            let (l, r) =
+                if matches!(x, Value::Str(_)) { (s.to_string(), plain(other)) } else { (plain(other), s.to_string()) };
             Value::Str(Arc::from(format!("{l}{r}").as_str()))
         }
         (_, Value::Num(p), Value::Num(q)) => {

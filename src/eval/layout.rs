@@ -139,7 +139,10 @@ mod tests {
 
     #[test]
     fn fixed_and_floating() {
-        let l = layout(10.0, &[Item::Leaf(0, Size::Fixed(2.0)), Item::Leaf(1, Size::Float(1.0)), Item::Leaf(2, Size::Fixed(2.5))]);
+        let l = layout(
+            10.0,
+            &[Item::Leaf(0, Size::Fixed(2.0)), Item::Leaf(1, Size::Float(1.0)), Item::Leaf(2, Size::Fixed(2.5))],
+        );
         assert_eq!(lens(&l), vec![2.0, 5.5, 2.5]);
         assert!(!l.overflow);
     }
@@ -185,7 +188,15 @@ mod tests {
 
     #[test]
     fn overflow_cuts_and_drops() {
-        let l = layout(5.0, &[Item::Leaf(0, Size::Fixed(3.0)), Item::Leaf(1, Size::Float(1.0)), Item::Leaf(2, Size::Fixed(3.0)), Item::Leaf(3, Size::Fixed(1.0))]);
+        let l = layout(
+            5.0,
+            &[
+                Item::Leaf(0, Size::Fixed(3.0)),
+                Item::Leaf(1, Size::Float(1.0)),
+                Item::Leaf(2, Size::Fixed(3.0)),
+                Item::Leaf(3, Size::Fixed(1.0)),
+            ],
+        );
         assert!(l.overflow);
         assert_eq!(lens(&l), vec![3.0, 0.0, 2.0]);
     }

@@ -16,7 +16,7 @@ pub mod tree;
 pub mod value;
 
 pub use compile::{compile, Ruleset};
-pub use exec::{derive, Budget, DeriveOptions, Derivation};
+pub use exec::{derive, Budget, Derivation, DeriveOptions};
 pub use params::{resolve, Overrides, Params};
 pub use tree::{Geom, Node, Scope, ShapeTree};
 pub use value::Value;

@@ -45,7 +45,10 @@ fn non_negative(v: f64, span: Span, what: &str) -> Result<f32, Diagnostic> {
 /// The metric polygon of a normalized one in a plane of the given extent.
 pub fn denormalize(p: &Polygon, w: f32, h: f32) -> Polygon {
     let s = Vec2::new(w, h);
-    Polygon { outer: p.outer.iter().map(|v| *v * s).collect(), holes: p.holes.iter().map(|r| r.iter().map(|v| *v * s).collect()).collect() }
+    Polygon {
+        outer: p.outer.iter().map(|v| *v * s).collect(),
+        holes: p.holes.iter().map(|r| r.iter().map(|v| *v * s).collect()).collect(),
+    }
 }
 
 /// A metric polygon normalized to extent (w, h), with `off` subtracted first.
@@ -103,8 +106,11 @@ impl<'r> Deriver<'r> {
 
     fn need_footprint(&self, st: &State, op: &Op, what: &str) -> Result<(Polygon, Plane, bool), Diagnostic> {
         self.footprint(st).ok_or_else(|| {
-            bad(op.span, format!("{what} needs a flat shape (a footprint or a face), but this shape is {}", describe(&st.geom)))
-                .with_help("make a footprint first (rect, ngon, circle) or take a face with comp(f)")
+            bad(
+                op.span,
+                format!("{what} needs a flat shape (a footprint or a face), but this shape is {}", describe(&st.geom)),
+            )
+            .with_help("make a footprint first (rect, ngon, circle) or take a face with comp(f)")
         })
     }
 
@@ -124,7 +130,13 @@ impl<'r> Deriver<'r> {
                 let (n, r, round) = if op.kind == OpKind::Ngon {
                     let n = self.num(&a[0], st, &fr)?;
                     if !(3.0..=4096.0).contains(&n) || n.fract() != 0.0 {
-                        return Err(bad(a[0].span, format!("an ngon needs a whole number of sides from 3 to 4096, got {}", super::value::fmt_num(n))));
+                        return Err(bad(
+                            a[0].span,
+                            format!(
+                                "an ngon needs a whole number of sides from 3 to 4096, got {}",
+                                super::value::fmt_num(n)
+                            ),
+                        ));
                     }
                     (n as usize, self.num(&a[1], st, &fr)?, false)
                 } else {
@@ -150,9 +162,13 @@ impl<'r> Deriver<'r> {
                     path if path.ends_with(".glb") || path.ends_with(".gltf") => {
                         let full = self.rs.base_dir.join(path);
                         if !full.is_file() {
-                            return Err(Diagnostic::error("fnt::asset", a[0].span, format!("asset `{path}` not found"))
-                                .with_label(format!("looked for {}", full.display()))
-                                .with_help("asset paths are relative to the rule file"));
+                            return Err(Diagnostic::error(
+                                "fnt::asset",
+                                a[0].span,
+                                format!("asset `{path}` not found"),
+                            )
+                            .with_label(format!("looked for {}", full.display()))
+                            .with_help("asset paths are relative to the rule file"));
                         }
                         let id = match self.tree.assets.iter().position(|p| *p == full) {
                             Some(i) => i,
@@ -220,8 +236,11 @@ impl<'r> Deriver<'r> {
                     Geom::None if st.scope.size.y == 0.0 => (FULL, Plane::Xz, false),
                     Geom::None if st.scope.size.z == 0.0 => (FULL, Plane::Xy, false),
                     other => {
-                        return Err(bad(op.span, format!("extrude needs a flat shape, but this shape is {}", describe(&other)))
-                            .with_help("extrude a footprint (rect, ngon, circle) or a face from comp(f)"))
+                        return Err(bad(
+                            op.span,
+                            format!("extrude needs a flat shape, but this shape is {}", describe(&other)),
+                        )
+                        .with_help("extrude a footprint (rect, ngon, circle) or a face from comp(f)"))
                     }
                 };
                 let axis = match plane {
@@ -327,9 +346,10 @@ impl<'r> Deriver<'r> {
                         }
                         Polygon::regular(n as usize, non_negative(self.num(&a[2], st, &fr)?, a[2].span, "the radius")?)
                     }
-                    "circle" if a.len() == 2 => {
-                        Polygon::regular(CIRCLE_SEGMENTS as usize, non_negative(self.num(&a[1], st, &fr)?, a[1].span, "the radius")?)
-                    }
+                    "circle" if a.len() == 2 => Polygon::regular(
+                        CIRCLE_SEGMENTS as usize,
+                        non_negative(self.num(&a[1], st, &fr)?, a[1].span, "the radius")?,
+                    ),
                     "rect" if a.len() == 3 => {
                         let rw = non_negative(self.num(&a[1], st, &fr)?, a[1].span, "the width")?;
                         let rd = non_negative(self.num(&a[2], st, &fr)?, a[2].span, "the depth")?;
@@ -337,7 +357,9 @@ impl<'r> Deriver<'r> {
                     }
                     _ => {
                         return Err(bad(op.span, format!("cannot subtract `{kind}` with {} numbers", a.len() - 1))
-                            .with_help("write subtract(\"ngon\", n, r), subtract(\"circle\", r) or subtract(\"rect\", w, d)"))
+                            .with_help(
+                                "write subtract(\"ngon\", n, r), subtract(\"circle\", r) or subtract(\"rect\", w, d)",
+                            ))
                     }
                 };
                 let cutter = cutter.translated(c);
@@ -374,15 +396,23 @@ impl<'r> Deriver<'r> {
                 let digits = full.len() - full.trim_end_matches(|c: char| c.is_ascii_digit()).len();
                 let (name, suffix) = full.split_at(full.len() - digits);
                 let kind = crate::scene::TextureKind::from_name(name).ok_or_else(|| {
-                    Diagnostic::error("fnt::material", a[0].span, format!("unknown material `{full}`"))
-                        .with_help("materials: stone, marble, wood, lead, bronze, with an optional variant (\"marble2\")")
+                    Diagnostic::error("fnt::material", a[0].span, format!("unknown material `{full}`")).with_help(
+                        "materials: stone, marble, wood, lead, bronze, with an optional variant (\"marble2\")",
+                    )
                 })?;
                 let variant = match a.get(1) {
                     None if !suffix.is_empty() => suffix.parse::<u32>().unwrap_or(1).max(1),
                     Some(e) => {
                         let v = self.num(e, st, &fr)?;
                         if v < 1.0 || v.fract() != 0.0 || v > 64.0 {
-                            return Err(Diagnostic::error("fnt::material", e.span, format!("a material variant is a whole number from 1, got {}", super::value::fmt_num(v))));
+                            return Err(Diagnostic::error(
+                                "fnt::material",
+                                e.span,
+                                format!(
+                                    "a material variant is a whole number from 1, got {}",
+                                    super::value::fmt_num(v)
+                                ),
+                            ));
                         }
                         v as u32
                     }
@@ -463,7 +493,9 @@ impl<'r> Deriver<'r> {
         let c = Vec3::new(st.scope.size.x * 0.5, 0.0, st.scope.size.z * 0.5);
         st.scope.origin = st.scope.to_world(c + Vec3::new(lo.x, 0.0, lo.y));
         st.scope.size = Vec3::new(size.x, 0.0, size.y);
-        let is_rect = poly.outer.len() == 4 && poly.holes.is_empty() && (poly.area() - size.x * size.y).abs() <= 1e-6 * (size.x * size.y).max(1e-12);
+        let is_rect = poly.outer.len() == 4
+            && poly.holes.is_empty()
+            && (poly.area() - size.x * size.y).abs() <= 1e-6 * (size.x * size.y).max(1e-12);
         st.geom = if is_rect {
             Geom::Poly { poly: FULL, plane: Plane::Xz, round }
         } else {
@@ -507,7 +539,8 @@ impl<'r> Deriver<'r> {
                     Entry::Repeat(..) => None,
                 })
                 .collect();
-            let items = vec![Item::Group(flat.iter().enumerate().map(|(i, _)| Item::Leaf(i, Size::Float(w))).collect())];
+            let items =
+                vec![Item::Group(flat.iter().enumerate().map(|(i, _)| Item::Leaf(i, Size::Float(w))).collect())];
             (items, flat)
         } else {
             let mut flat = Vec::new();
@@ -517,8 +550,12 @@ impl<'r> Deriver<'r> {
         let lay = layout::layout(len as f64, &items);
         if lay.overflow {
             self.warn(
-                Diagnostic::warning("fnt::split_overflow", op.span, format!("the fixed sizes of this split overflow its {len:.3} m"))
-                    .with_help("pieces past the end are cut off; use floating sizes (~) to fit any scope"),
+                Diagnostic::warning(
+                    "fnt::split_overflow",
+                    op.span,
+                    format!("the fixed sizes of this split overflow its {len:.3} m"),
+                )
+                .with_help("pieces past the end are cut off; use floating sizes (~) to fit any scope"),
             );
         }
         let count = lay.pieces.len() as f64;
@@ -559,7 +596,11 @@ impl<'r> Deriver<'r> {
                         Head::Size(kind, ex) => {
                             let v = self.num(ex, st, fr)?;
                             if !v.is_finite() || v < 0.0 {
-                                return Err(Diagnostic::error("fnt::negative_size", ex.span, format!("a split size must be a number ≥ 0, got {}", super::value::fmt_num(v))));
+                                return Err(Diagnostic::error(
+                                    "fnt::negative_size",
+                                    ex.span,
+                                    format!("a split size must be a number ≥ 0, got {}", super::value::fmt_num(v)),
+                                ));
                             }
                             match kind {
                                 SizeKind::Absolute => Size::Fixed(v),
@@ -568,7 +609,12 @@ impl<'r> Deriver<'r> {
                             }
                         }
                         Head::None => Size::Float(1.0),
-                        Head::Selector(_, s) => return Err(bad(*s, "a split entry needs a size such as `2`, `'0.5` or `~1`, not a selector")),
+                        Head::Selector(_, s) => {
+                            return Err(bad(
+                                *s,
+                                "a split entry needs a size such as `2`, `'0.5` or `~1`, not a selector",
+                            ))
+                        }
                     };
                     out.push(Item::Leaf(flat.len(), size));
                     flat.push((body, *span));
@@ -589,7 +635,11 @@ impl<'r> Deriver<'r> {
             p.clip_range(a2, lo, hi)
                 .into_iter()
                 .map(|piece| {
-                    let (o, s) = if a2 == 0 { (Vec2::new(lo, 0.0), Vec2::new(w, 1.0)) } else { (Vec2::new(0.0, lo), Vec2::new(1.0, w)) };
+                    let (o, s) = if a2 == 0 {
+                        (Vec2::new(lo, 0.0), Vec2::new(w, 1.0))
+                    } else {
+                        (Vec2::new(0.0, lo), Vec2::new(1.0, w))
+                    };
                     d.add_poly(normalize(&piece, o, s.x, s.y))
                 })
                 .collect()
@@ -603,7 +653,9 @@ impl<'r> Deriver<'r> {
                     _ => None,
                 };
                 match a2 {
-                    Some(a2) => clip(self, poly, a2).into_iter().map(|p| Geom::Poly { poly: p, plane, round }).collect(),
+                    Some(a2) => {
+                        clip(self, poly, a2).into_iter().map(|p| Geom::Poly { poly: p, plane, round }).collect()
+                    }
                     None => vec![st.geom],
                 }
             }
@@ -614,12 +666,16 @@ impl<'r> Deriver<'r> {
                     _ => (None, true),
                 };
                 if top != 1.0 {
-                    return Err(bad(span, "a tapered shape cannot be split").with_help("split the footprint before tapering it"));
+                    return Err(bad(span, "a tapered shape cannot be split")
+                        .with_help("split the footprint before tapering it"));
                 }
                 if along {
                     vec![st.geom]
                 } else {
-                    clip(self, poly, a2.unwrap_or(0)).into_iter().map(|p| Geom::Prism { poly: p, plane, top, round }).collect()
+                    clip(self, poly, a2.unwrap_or(0))
+                        .into_iter()
+                        .map(|p| Geom::Prism { poly: p, plane, top, round })
+                        .collect()
                 }
             }
             other => {
@@ -638,7 +694,11 @@ impl<'r> Deriver<'r> {
         let items = self.items(entries, 360.0, st, &fr, &mut flat)?;
         let lay = layout::layout(360.0, &items);
         if lay.overflow {
-            self.warn(Diagnostic::warning("fnt::split_overflow", op.span, "the fixed angles of this split add up to more than 360°"));
+            self.warn(Diagnostic::warning(
+                "fnt::split_overflow",
+                op.span,
+                "the fixed angles of this split add up to more than 360°",
+            ));
         }
         let s = st.scope.size;
         let c = Vec2::new(s.x * 0.5, s.z * 0.5);
@@ -657,7 +717,10 @@ impl<'r> Deriver<'r> {
     fn radial(&mut self, op: &'r Op, st: &State, fr: Frame) -> Result<(), Diagnostic> {
         let n = self.num(&op.args[0], st, &fr)?;
         if !(1.0..=100_000.0).contains(&n) || n.fract() != 0.0 {
-            return Err(bad(op.args[0].span, format!("radial needs a whole number of copies from 1, got {}", super::value::fmt_num(n))));
+            return Err(bad(
+                op.args[0].span,
+                format!("radial needs a whole number of copies from 1, got {}", super::value::fmt_num(n)),
+            ));
         }
         let start = match op.args.get(1) {
             Some(e) => self.num(e, st, &fr)?,
@@ -686,11 +749,6 @@ impl<'r> Deriver<'r> {
     fn offset(&mut self, op: &'r Op, st: &mut State, fr: Frame) -> Result<bool, Diagnostic> {
         let d = finite(self.num(&op.args[0], st, &fr)?, op.args[0].span, "the offset")?;
         let (poly, plane, round) = self.need_footprint(st, op, "offset")?;
-        let s = st.scope.size;
-        let (w, h) = match plane {
-            Plane::Xz => (s.x, s.z),
-            Plane::Xy => (s.x, s.y),
-        };
         let Some(entries) = op.block.as_deref() else {
             let inside = poly.offset(d);
             let Some(first) = inside.into_iter().max_by(|a, b| a.area().total_cmp(&b.area())) else {

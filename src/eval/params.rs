@@ -50,11 +50,18 @@ pub fn resolve(rs: &Ruleset, ov: &Overrides) -> Result<Params, Vec<Diagnostic>> 
                     None if names.is_empty() => "this file defines no presets".into(),
                     None => format!("presets: {}", names.join(", ")),
                 };
-                errors.push(Diagnostic::global("fnt::unknown_preset", format!("unknown preset `{name}`")).with_help(help));
+                errors.push(
+                    Diagnostic::global("fnt::unknown_preset", format!("unknown preset `{name}`")).with_help(help),
+                );
             }
         }
     }
-    let mut ev = Globals { rs, attrs: vec![Slot::Todo; rs.attrs.len()], consts: vec![Slot::Todo; rs.consts.len()], fixed: &fixed };
+    let mut ev = Globals {
+        rs,
+        attrs: vec![Slot::Todo; rs.attrs.len()],
+        consts: vec![Slot::Todo; rs.consts.len()],
+        fixed: &fixed,
+    };
     // Preset values are expressions over defaults.
     let mut preset_vals = Vec::new();
     for (i, e) in pending {
@@ -77,7 +84,8 @@ pub fn resolve(rs: &Ruleset, ov: &Overrides) -> Result<Params, Vec<Diagnostic>> 
             let help = nearest(name, rs.attrs.iter().map(|a| a.name.as_str()), 3)
                 .map(|n| format!("did you mean `{n}`?"))
                 .unwrap_or_else(|| "run `fnt params FILE` to list the attrs".into());
-            errors.push(Diagnostic::global("fnt::unknown_attr", format!("--set: unknown attr `{name}`")).with_help(help));
+            errors
+                .push(Diagnostic::global("fnt::unknown_attr", format!("--set: unknown attr `{name}`")).with_help(help));
             continue;
         };
         let v = match parse_as(&default_type(rs, i, &fixed), text) {
@@ -98,16 +106,20 @@ pub fn resolve(rs: &Ruleset, ov: &Overrides) -> Result<Params, Vec<Diagnostic>> 
     for (i, v) in &ov.values {
         match check_value(rs, *i as usize, v.clone()) {
             Ok(v) => fixed[*i as usize] = Some(v),
-            Err(msg) => errors.push(Diagnostic::global(
-                "fnt::bad_value",
-                format!("`{}` {msg}", rs.attrs[*i as usize].name),
-            )),
+            Err(msg) => {
+                errors.push(Diagnostic::global("fnt::bad_value", format!("`{}` {msg}", rs.attrs[*i as usize].name)))
+            }
         }
     }
     if !errors.is_empty() {
         return Err(errors);
     }
-    let mut ev = Globals { rs, attrs: vec![Slot::Todo; rs.attrs.len()], consts: vec![Slot::Todo; rs.consts.len()], fixed: &fixed };
+    let mut ev = Globals {
+        rs,
+        attrs: vec![Slot::Todo; rs.attrs.len()],
+        consts: vec![Slot::Todo; rs.consts.len()],
+        fixed: &fixed,
+    };
     let mut attrs = Vec::with_capacity(rs.attrs.len());
     for i in 0..rs.attrs.len() {
         match ev.attr(i) {
@@ -130,7 +142,8 @@ pub fn resolve(rs: &Ruleset, ov: &Overrides) -> Result<Params, Vec<Diagnostic>> 
 }
 
 fn default_type(rs: &Ruleset, i: usize, fixed: &[Option<Value>]) -> Value {
-    let mut ev = Globals { rs, attrs: vec![Slot::Todo; rs.attrs.len()], consts: vec![Slot::Todo; rs.consts.len()], fixed };
+    let mut ev =
+        Globals { rs, attrs: vec![Slot::Todo; rs.attrs.len()], consts: vec![Slot::Todo; rs.consts.len()], fixed };
     ev.attr(i).unwrap_or(Value::Num(0.0))
 }
 

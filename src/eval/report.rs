@@ -57,7 +57,13 @@ pub fn to_text(tree: &ShapeTree) -> String {
     tree.walk(|id, n| {
         let indent = "  ".repeat(n.depth as usize);
         let s = n.scope.size;
-        let mark = if n.is_terminal() { " *" } else if n.flags & flags::DELETED != 0 { " (NIL)" } else { "" };
+        let mark = if n.is_terminal() {
+            " *"
+        } else if n.flags & flags::DELETED != 0 {
+            " (NIL)"
+        } else {
+            ""
+        };
         let label = tree.label(id).map(|l| format!(" [{l}]")).unwrap_or_default();
         let _ = writeln!(out, "{indent}{}{label} {:.3} × {:.3} × {:.3}{mark}", tree.name(id), s.x, s.y, s.z);
     });

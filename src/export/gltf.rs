@@ -53,17 +53,10 @@ fn err(message: String) -> Diagnostic {
 }
 
 /// Builds the document for `scene`.
-pub(crate) fn build(
-    scene: &Scene,
-    opts: &ExportOptions,
-    images: Images,
-) -> Result<Document, Diagnostic> {
+pub(crate) fn build(scene: &Scene, opts: &ExportOptions, images: Images) -> Result<Document, Diagnostic> {
     if opts.textures != TextureMode::None && !(1..=16384).contains(&opts.texture_size) {
-        return Err(err(format!(
-            "texture size {} is out of range",
-            opts.texture_size
-        ))
-        .with_help("use a size from 1 to 16384 pixels (a power of two, such as 512)"));
+        return Err(err(format!("texture size {} is out of range", opts.texture_size))
+            .with_help("use a size from 1 to 16384 pixels (a power of two, such as 512)"));
     }
     let order = reachable(scene)?;
     check_nodes(scene, &order)?;
@@ -85,9 +78,7 @@ pub(crate) fn build(
     let (pngs, built) = rayon::join(
         || -> Vec<Vec<u8>> {
             keys.par_iter()
-                .map(|&(kind, variant)| {
-                    texture::encode_png(&texture::base_color(kind, variant, size))
-                })
+                .map(|&(kind, variant)| texture::encode_png(&texture::base_color(kind, variant, size)))
                 .collect()
         },
         || {
@@ -117,12 +108,8 @@ fn reachable(scene: &Scene) -> Result<Vec<u32>, Diagnostic> {
     while let Some((i, parent)) = stack.pop() {
         let Some(node) = scene.nodes.get(i as usize) else {
             return Err(match parent {
-                None => err(format!(
-                    "root node {i} does not exist (the scene has {n} nodes)"
-                )),
-                Some(p) => err(format!(
-                    "node {p} has a child {i} that does not exist (the scene has {n} nodes)"
-                )),
+                None => err(format!("root node {i} does not exist (the scene has {n} nodes)")),
+                Some(p) => err(format!("node {p} has a child {i} that does not exist (the scene has {n} nodes)")),
             });
         };
         if std::mem::replace(&mut seen[i as usize], true) {
@@ -140,19 +127,12 @@ fn reachable(scene: &Scene) -> Result<Vec<u32>, Diagnostic> {
 fn check_nodes(scene: &Scene, order: &[u32]) -> Result<(), Diagnostic> {
     for &i in order {
         let node = &scene.nodes[i as usize];
-        let finite =
-            node.translation.is_finite() && node.rotation.is_finite() && node.scale.is_finite();
+        let finite = node.translation.is_finite() && node.rotation.is_finite() && node.scale.is_finite();
         if !finite {
-            return Err(err(format!(
-                "node {i} (`{}`) has a non-finite transform",
-                node.name
-            )));
+            return Err(err(format!("node {i} (`{}`) has a non-finite transform", node.name)));
         }
         if node.rotation.length_squared() < 1e-12 {
-            return Err(err(format!(
-                "node {i} (`{}`) has a zero rotation quaternion",
-                node.name
-            )));
+            return Err(err(format!("node {i} (`{}`) has a zero rotation quaternion", node.name)));
         }
         if let Some((m, mat)) = node.mesh {
             if m as usize >= scene.meshes.len() {
@@ -180,19 +160,13 @@ fn check_mesh(index: u32, mesh: &Mesh) -> Result<(), Diagnostic> {
     let n = mesh.positions.len();
     let bad = |what: String| Err(err(format!("mesh {index} {what}")));
     if mesh.normals.len() != n {
-        return bad(format!(
-            "has {n} positions but {} normals",
-            mesh.normals.len()
-        ));
+        return bad(format!("has {n} positions but {} normals", mesh.normals.len()));
     }
     if mesh.uvs.len() != n {
         return bad(format!("has {n} positions but {} UVs", mesh.uvs.len()));
     }
     if mesh.indices.len() % 3 != 0 {
-        return bad(format!(
-            "has {} indices, which is not a whole number of triangles",
-            mesh.indices.len()
-        ));
+        return bad(format!("has {} indices, which is not a whole number of triangles", mesh.indices.len()));
     }
     if let Some(&i) = mesh.indices.iter().find(|&&i| i as usize >= n) {
         return bad(format!("has index {i}, out of range for {n} vertices"));
@@ -216,10 +190,7 @@ fn degenerate(t: &[u32]) -> bool {
 /// Triangles that will be written: those whose three indices differ (the validator reports
 /// the others, and they draw nothing).
 fn drawn_triangles(mesh: &Mesh) -> usize {
-    mesh.indices
-        .chunks_exact(3)
-        .filter(|t| !degenerate(t))
-        .count()
+    mesh.indices.chunks_exact(3).filter(|t| !degenerate(t)).count()
 }
 
 /// The binary buffer and its views.
@@ -230,11 +201,7 @@ struct Bin {
 
 impl Bin {
     /// Closes the view that started at `start`, pads to 4 bytes.
-    fn view(
-        &mut self,
-        start: usize,
-        target: Option<json::buffer::Target>,
-    ) -> json::Index<json::buffer::View> {
+    fn view(&mut self, start: usize, target: Option<json::buffer::Target>) -> json::Index<json::buffer::View> {
         let len = self.data.len() - start;
         let padded = self.data.len().next_multiple_of(4);
         self.data.resize(padded, 0);
@@ -376,10 +343,7 @@ impl<'s> Builder<'s> {
         Builder {
             scene,
             opts,
-            bin: Bin {
-                data: Vec::new(),
-                views: Vec::new(),
-            },
+            bin: Bin { data: Vec::new(), views: Vec::new() },
             accessors: Vec::new(),
             meshes: Vec::new(),
             nodes: Vec::new(),
@@ -423,24 +387,14 @@ impl<'s> Builder<'s> {
     }
 
     /// POSITION: `count` points, with the min/max the validator requires.
-    fn positions(
-        &mut self,
-        count: usize,
-        points: impl Iterator<Item = Vec3>,
-    ) -> json::Index<json::Accessor> {
+    fn positions(&mut self, count: usize, points: impl Iterator<Item = Vec3>) -> json::Index<json::Accessor> {
         let mut min = Vec3::splat(f32::INFINITY);
         let mut max = Vec3::splat(f32::NEG_INFINITY);
-        let view = self.elements(
-            count,
-            12,
-            points,
-            json::buffer::Target::ArrayBuffer,
-            |out, p| {
-                min = min.min(p);
-                max = max.max(p);
-                put_vec3(out, p);
-            },
-        );
+        let view = self.elements(count, 12, points, json::buffer::Target::ArrayBuffer, |out, p| {
+            min = min.min(p);
+            max = max.max(p);
+            put_vec3(out, p);
+        });
         let mut acc = accessor(view, count, F32, json::accessor::Type::Vec3);
         acc.min = Some(serde_json::json!([min.x, min.y, min.z]));
         acc.max = Some(serde_json::json!([max.x, max.y, max.z]));
@@ -448,53 +402,23 @@ impl<'s> Builder<'s> {
     }
 
     /// NORMAL: `count` normals, made unit.
-    fn normals(
-        &mut self,
-        count: usize,
-        normals: impl Iterator<Item = Vec3>,
-    ) -> json::Index<json::Accessor> {
-        let view = self.elements(
-            count,
-            12,
-            normals,
-            json::buffer::Target::ArrayBuffer,
-            |out, n| {
-                // Renormalise only what the validator would call non-unit, so good data passes
-                // through bit for bit; a zero normal (degenerate face) becomes +Y.
-                let n = if (n.length_squared() - 1.0).abs() > 1e-5 {
-                    n.try_normalize().unwrap_or(Vec3::Y)
-                } else {
-                    n
-                };
-                put_vec3(out, n);
-            },
-        );
-        json::Index::push(
-            &mut self.accessors,
-            accessor(view, count, F32, json::accessor::Type::Vec3),
-        )
+    fn normals(&mut self, count: usize, normals: impl Iterator<Item = Vec3>) -> json::Index<json::Accessor> {
+        let view = self.elements(count, 12, normals, json::buffer::Target::ArrayBuffer, |out, n| {
+            // Renormalise only what the validator would call non-unit, so good data passes
+            // through bit for bit; a zero normal (degenerate face) becomes +Y.
+            let n = if (n.length_squared() - 1.0).abs() > 1e-5 { n.try_normalize().unwrap_or(Vec3::Y) } else { n };
+            put_vec3(out, n);
+        });
+        json::Index::push(&mut self.accessors, accessor(view, count, F32, json::accessor::Type::Vec3))
     }
 
     /// TEXCOORD_0: `count` UVs, v flipped (glTF's v axis points down the image, ours up).
-    fn uvs(
-        &mut self,
-        count: usize,
-        uvs: impl Iterator<Item = Vec2>,
-    ) -> json::Index<json::Accessor> {
-        let view = self.elements(
-            count,
-            8,
-            uvs,
-            json::buffer::Target::ArrayBuffer,
-            |out, uv| {
-                out[0..4].copy_from_slice(&uv.x.to_le_bytes());
-                out[4..8].copy_from_slice(&(0.0 - uv.y).to_le_bytes());
-            },
-        );
-        json::Index::push(
-            &mut self.accessors,
-            accessor(view, count, F32, json::accessor::Type::Vec2),
-        )
+    fn uvs(&mut self, count: usize, uvs: impl Iterator<Item = Vec2>) -> json::Index<json::Accessor> {
+        let view = self.elements(count, 8, uvs, json::buffer::Target::ArrayBuffer, |out, uv| {
+            out[0..4].copy_from_slice(&uv.x.to_le_bytes());
+            out[4..8].copy_from_slice(&(0.0 - uv.y).to_le_bytes());
+        });
+        json::Index::push(&mut self.accessors, accessor(view, count, F32, json::accessor::Type::Vec2))
     }
 
     /// Indices of `triangles` triangles over `vertices` vertices: u16 when they fit (below
@@ -521,10 +445,7 @@ impl<'s> Builder<'s> {
             });
             (view, json::accessor::ComponentType::U32)
         };
-        json::Index::push(
-            &mut self.accessors,
-            accessor(view, triangles * 3, component, json::accessor::Type::Scalar),
-        )
+        json::Index::push(&mut self.accessors, accessor(view, triangles * 3, component, json::accessor::Type::Scalar))
     }
 
     /// The accessors of one checked scene mesh with `triangles` drawn triangles.
@@ -533,19 +454,9 @@ impl<'s> Builder<'s> {
         let positions = self.positions(n, mesh.positions.iter().copied());
         let normals = self.normals(n, mesh.normals.iter().copied());
         let uvs = uvs.then(|| self.uvs(n, mesh.uvs.iter().copied()));
-        let tris = mesh
-            .indices
-            .chunks_exact(3)
-            .filter(|t| !degenerate(t))
-            .map(|t| [t[0], t[1], t[2]]);
+        let tris = mesh.indices.chunks_exact(3).filter(|t| !degenerate(t)).map(|t| [t[0], t[1], t[2]]);
         let indices = self.indices(n, triangles, tris);
-        Geometry {
-            positions,
-            normals,
-            uvs,
-            indices,
-            triangles,
-        }
+        Geometry { positions, normals, uvs, indices, triangles }
     }
 
     /// The glTF material index of scene material `m`: provisional, in first-use order;
@@ -621,10 +532,7 @@ impl<'s> Builder<'s> {
             if let Some(&g) = geometry.get(&m) {
                 let name = format!("mesh{m}_{}", scene.materials[mat as usize].name);
                 // Meshes drawn without texture have no UVs, so the primitive has none either.
-                let g = Geometry {
-                    uvs: g.uvs.filter(|_| self.textured(mat)),
-                    ..g
-                };
+                let g = Geometry { uvs: g.uvs.filter(|_| self.textured(mat)), ..g };
                 *slot = Some(self.mesh(name, g, mat));
             }
         }
@@ -642,11 +550,8 @@ impl<'s> Builder<'s> {
             }
             let rotation = node.rotation.normalize();
             let identity = rotation.xyz() == Vec3::ZERO;
-            let children: Vec<json::Index<json::Node>> = node
-                .children
-                .iter()
-                .map(|&c| json::Index::new(remap[c as usize]))
-                .collect();
+            let children: Vec<json::Index<json::Node>> =
+                node.children.iter().map(|&c| json::Index::new(remap[c as usize])).collect();
             let extras = match &node.source {
                 Some(source) => Some(source_extras(source)?),
                 None => None,
@@ -658,16 +563,11 @@ impl<'s> Builder<'s> {
                 name: (!node.name.is_empty()).then(|| node.name.clone()),
                 rotation: (!identity).then_some(json::scene::UnitQuaternion(rotation.to_array())),
                 scale: (node.scale != Vec3::ONE).then_some(node.scale.to_array()),
-                translation: (node.translation != Vec3::ZERO)
-                    .then_some(node.translation.to_array()),
+                translation: (node.translation != Vec3::ZERO).then_some(node.translation.to_array()),
                 ..Default::default()
             });
         }
-        self.roots = scene
-            .roots
-            .iter()
-            .map(|&r| json::Index::new(remap[r as usize]))
-            .collect();
+        self.roots = scene.roots.iter().map(|&r| json::Index::new(remap[r as usize])).collect();
         Ok(())
     }
 
@@ -683,19 +583,11 @@ impl<'s> Builder<'s> {
         let scene = self.scene;
         // World transforms of the reachable nodes, parents before children.
         let mut world = vec![Affine3A::IDENTITY; scene.nodes.len()];
-        let mut stack: Vec<(u32, Affine3A)> = scene
-            .roots
-            .iter()
-            .rev()
-            .map(|&r| (r, Affine3A::IDENTITY))
-            .collect();
+        let mut stack: Vec<(u32, Affine3A)> = scene.roots.iter().rev().map(|&r| (r, Affine3A::IDENTITY)).collect();
         while let Some((i, parent)) = stack.pop() {
             let node = &scene.nodes[i as usize];
-            let local = Affine3A::from_scale_rotation_translation(
-                node.scale,
-                node.rotation.normalize(),
-                node.translation,
-            );
+            let local =
+                Affine3A::from_scale_rotation_translation(node.scale, node.rotation.normalize(), node.translation);
             let w = parent * local;
             world[i as usize] = w;
             stack.extend(node.children.iter().rev().map(|&c| (c, w)));
@@ -724,19 +616,13 @@ impl<'s> Builder<'s> {
             g.vertices += mesh.vertex_count();
             g.triangles += triangles;
         }
-        let size: usize = groups
-            .iter()
-            .map(|(&mat, g)| Self::geometry_size(g.vertices, g.triangles, self.textured(mat)))
-            .sum();
+        let size: usize =
+            groups.iter().map(|(&mat, g)| Self::geometry_size(g.vertices, g.triangles, self.textured(mat))).sum();
         self.bin.data.reserve_exact(size + self.reserve_for_images);
 
         let mut children = Vec::with_capacity(groups.len());
         for (&mat, group) in &groups {
-            let Group {
-                nodes,
-                vertices,
-                triangles,
-            } = group;
+            let Group { nodes, vertices, triangles } = group;
             let (vertices, triangles) = (*vertices, *triangles);
             let world = &world;
             let mesh_of = |m: u32| &scene.meshes[m as usize];
@@ -744,80 +630,49 @@ impl<'s> Builder<'s> {
                 vertices,
                 nodes.iter().flat_map(|&(i, m)| {
                     let w = world[i as usize];
-                    mesh_of(m)
-                        .positions
-                        .iter()
-                        .map(move |p| w.transform_point3(*p))
+                    mesh_of(m).positions.iter().map(move |p| w.transform_point3(*p))
                 }),
             );
             let normals = self.normals(
                 vertices,
                 nodes.iter().flat_map(|&(i, m)| {
                     let (nm, _) = normal_matrix(&world[i as usize]);
-                    mesh_of(m)
-                        .normals
-                        .iter()
-                        .map(move |n| Vec3::from(nm * Vec3A::from(*n)))
+                    mesh_of(m).normals.iter().map(move |n| Vec3::from(nm * Vec3A::from(*n)))
                 }),
             );
-            let uvs = self.textured(mat).then(|| {
-                self.uvs(
-                    vertices,
-                    nodes
-                        .iter()
-                        .flat_map(|&(_, m)| mesh_of(m).uvs.iter().copied()),
-                )
-            });
+            let uvs = self
+                .textured(mat)
+                .then(|| self.uvs(vertices, nodes.iter().flat_map(|&(_, m)| mesh_of(m).uvs.iter().copied())));
             let mut base = 0u32;
             let tris = nodes.iter().flat_map(|&(i, m)| {
                 let (_, flip) = normal_matrix(&world[i as usize]);
                 let b = base;
                 base += mesh_of(m).vertex_count() as u32;
-                mesh_of(m)
-                    .indices
-                    .chunks_exact(3)
-                    .filter(|t| !degenerate(t))
-                    .map(move |t| {
-                        if flip {
-                            [b + t[0], b + t[2], b + t[1]]
-                        } else {
-                            [b + t[0], b + t[1], b + t[2]]
-                        }
-                    })
+                mesh_of(m).indices.chunks_exact(3).filter(|t| !degenerate(t)).map(move |t| {
+                    if flip {
+                        [b + t[0], b + t[2], b + t[1]]
+                    } else {
+                        [b + t[0], b + t[1], b + t[2]]
+                    }
+                })
             });
             let indices = self.indices(vertices, triangles, tris);
-            let g = Geometry {
-                positions,
-                normals,
-                uvs,
-                indices,
-                triangles,
-            };
+            let g = Geometry { positions, normals, uvs, indices, triangles };
             let name = scene.materials[mat as usize].name.clone();
             let mesh = self.mesh(name.clone(), g, mat);
             self.stats.triangles += triangles;
             children.push(json::Index::push(
                 &mut self.nodes,
-                json::Node {
-                    mesh: Some(mesh),
-                    name: Some(name),
-                    ..Default::default()
-                },
+                json::Node { mesh: Some(mesh), name: Some(name), ..Default::default() },
             ));
         }
         let name = match scene.roots.as_slice() {
-            [only] if !scene.nodes[*only as usize].name.is_empty() => {
-                scene.nodes[*only as usize].name.clone()
-            }
+            [only] if !scene.nodes[*only as usize].name.is_empty() => scene.nodes[*only as usize].name.clone(),
             _ => "scene".to_string(),
         };
         let root = json::Index::push(
             &mut self.nodes,
-            json::Node {
-                children: (!children.is_empty()).then_some(children),
-                name: Some(name),
-                ..Default::default()
-            },
+            json::Node { children: (!children.is_empty()).then_some(children), name: Some(name), ..Default::default() },
         );
         self.roots = vec![root];
         Ok(())
@@ -834,17 +689,10 @@ impl<'s> Builder<'s> {
         let scene = self.scene;
         let mode = self.opts.textures;
         // Distinct textures of the materials in use, sorted.
-        let used: BTreeSet<(TextureKind, u32)> = self
-            .materials
-            .keys()
-            .filter_map(|&m| texture_key(&scene.materials[m as usize], mode))
-            .collect();
-        let (keys, pngs): (Vec<(TextureKind, u32)>, Vec<Vec<u8>>) = candidates
-            .iter()
-            .copied()
-            .zip(pngs)
-            .filter(|(k, _)| used.contains(k))
-            .unzip();
+        let used: BTreeSet<(TextureKind, u32)> =
+            self.materials.keys().filter_map(|&m| texture_key(&scene.materials[m as usize], mode)).collect();
+        let (keys, pngs): (Vec<(TextureKind, u32)>, Vec<Vec<u8>>) =
+            candidates.iter().copied().zip(pngs).filter(|(k, _)| used.contains(k)).unzip();
 
         let mut json_images = Vec::with_capacity(keys.len());
         let mut image_files = Vec::new();
@@ -868,14 +716,7 @@ impl<'s> Builder<'s> {
                     let file = image_file_name(stem, kind, variant);
                     let uri = Some(uri_for(&file));
                     image_files.push((file, png));
-                    json::Image {
-                        buffer_view: None,
-                        mime_type: None,
-                        name,
-                        uri,
-                        extensions: None,
-                        extras: None,
-                    }
+                    json::Image { buffer_view: None, mime_type: None, name, uri, extensions: None, extras: None }
                 }
             };
             json_images.push(image);
@@ -919,15 +760,8 @@ impl<'s> Builder<'s> {
         for &m in self.materials.keys() {
             let def = &scene.materials[m as usize];
             let texture = texture_key(def, mode).map(|key| {
-                let i = keys
-                    .binary_search(&key)
-                    .expect("every texture key was collected");
-                json::texture::Info {
-                    index: json::Index::new(i as u32),
-                    tex_coord: 0,
-                    extensions: None,
-                    extras: None,
-                }
+                let i = keys.binary_search(&key).expect("every texture key was collected");
+                json::texture::Info { index: json::Index::new(i as u32), tex_coord: 0, extensions: None, extras: None }
             });
             let mut colour = def.base_color;
             if let (TextureMode::None, Some((kind, variant))) = (mode, def.texture) {
@@ -936,21 +770,13 @@ impl<'s> Builder<'s> {
                     *c *= t;
                 }
             }
-            let finite = colour.iter().all(|c| c.is_finite())
-                && def.metallic.is_finite()
-                && def.roughness.is_finite();
+            let finite = colour.iter().all(|c| c.is_finite()) && def.metallic.is_finite() && def.roughness.is_finite();
             if !finite {
-                return Err(err(format!(
-                    "material {m} (`{}`) has a non-finite factor",
-                    def.name
-                )));
+                return Err(err(format!("material {m} (`{}`) has a non-finite factor", def.name)));
             }
             let colour = colour.map(|c| c.clamp(0.0, 1.0));
-            let alpha = if colour[3] < 1.0 {
-                json::material::AlphaMode::Blend
-            } else {
-                json::material::AlphaMode::Opaque
-            };
+            let alpha =
+                if colour[3] < 1.0 { json::material::AlphaMode::Blend } else { json::material::AlphaMode::Opaque };
             materials.push(json::Material {
                 alpha_mode: Valid(alpha),
                 name: Some(def.name.clone()),
@@ -980,12 +806,7 @@ impl<'s> Builder<'s> {
             (Vec::new(), None)
         } else {
             (
-                vec![json::Scene {
-                    extensions: None,
-                    extras: None,
-                    name: None,
-                    nodes: self.roots,
-                }],
+                vec![json::Scene { extensions: None, extras: None, name: None, nodes: self.roots }],
                 Some(json::Index::new(0)),
             )
         };
@@ -1010,12 +831,7 @@ impl<'s> Builder<'s> {
             textures,
             ..Default::default()
         };
-        Ok(Document {
-            root,
-            bin: self.bin.data,
-            image_files,
-            stats: self.stats,
-        })
+        Ok(Document { root, bin: self.bin.data, image_files, stats: self.stats })
     }
 }
 
@@ -1025,8 +841,7 @@ fn source_extras(source: &str) -> Result<Box<serde_json::value::RawValue>, Diagn
     struct Extras<'a> {
         source: &'a str,
     }
-    serde_json::value::to_raw_value(&Extras { source })
-        .map_err(|e| err(format!("cannot encode a node's source: {e}")))
+    serde_json::value::to_raw_value(&Extras { source }).map_err(|e| err(format!("cannot encode a node's source: {e}")))
 }
 
 /// The matrix that transforms normals under `world`: its cofactor matrix (`det · M⁻ᵀ`),
@@ -1038,10 +853,7 @@ fn normal_matrix(world: &Affine3A) -> (Mat3A, bool) {
     let flip = m.determinant() < 0.0;
     let sign = if flip { -1.0 } else { 1.0 };
     let (a, b, c) = (m.x_axis, m.y_axis, m.z_axis);
-    (
-        Mat3A::from_cols(b.cross(c) * sign, c.cross(a) * sign, a.cross(b) * sign),
-        flip,
-    )
+    (Mat3A::from_cols(b.cross(c) * sign, c.cross(a) * sign, a.cross(b) * sign), flip)
 }
 
 #[cfg(test)]
@@ -1061,9 +873,7 @@ mod tests {
         assert!(flip && (n - Vec3A::NEG_Z).length() < 1e-6);
         let (n, flip) = apply(Affine3A::from_scale(Vec3::new(2.0, 3.0, 0.0)));
         assert!(!flip && (n - Vec3A::Z).length() < 1e-6);
-        let (n, _) = apply(Affine3A::from_quat(Quat::from_rotation_x(
-            std::f32::consts::FRAC_PI_2,
-        )));
+        let (n, _) = apply(Affine3A::from_quat(Quat::from_rotation_x(std::f32::consts::FRAC_PI_2)));
         assert!((n - Vec3A::NEG_Y).length() < 1e-6);
         // Shear-free non-uniform scale: the normal of the plane x + y = 1 under (2, 1, 1).
         let (m, _) = normal_matrix(&Affine3A::from_scale(Vec3::new(2.0, 1.0, 1.0)));

@@ -113,20 +113,12 @@ enum Format {
 }
 
 fn format_of(path: &Path) -> Result<Format, Diagnostic> {
-    let ext = path
-        .extension()
-        .and_then(|e| e.to_str())
-        .map(str::to_ascii_lowercase);
+    let ext = path.extension().and_then(|e| e.to_str()).map(str::to_ascii_lowercase);
     match ext.as_deref() {
         Some("glb") => Ok(Format::Glb),
         Some("gltf") => Ok(Format::Gltf),
-        _ => Err(Diagnostic::global(
-            "fnt::io",
-            format!("cannot tell the output format of `{}`", path.display()),
-        )
-        .with_help(
-            "name the output `….glb` (one binary file) or `….gltf` (JSON with a .bin beside it)",
-        )),
+        _ => Err(Diagnostic::global("fnt::io", format!("cannot tell the output format of `{}`", path.display()))
+            .with_help("name the output `….glb` (one binary file) or `….gltf` (JSON with a .bin beside it)")),
     }
 }
 
@@ -148,10 +140,7 @@ fn format_of(path: &Path) -> Result<Format, Diagnostic> {
 /// system problems are `fnt::io`.
 pub fn write(scene: &Scene, path: &Path, opts: &ExportOptions) -> Result<WriteStats, Diagnostic> {
     let format = format_of(path)?;
-    let stem = path
-        .file_stem()
-        .map(|s| s.to_string_lossy().into_owned())
-        .unwrap_or_default();
+    let stem = path.file_stem().map(|s| s.to_string_lossy().into_owned()).unwrap_or_default();
     let images = match opts.textures {
         TextureMode::External => gltf::Images::Files { stem: &stem },
         TextureMode::Embedded | TextureMode::None => gltf::Images::InBuffer,
@@ -184,11 +173,7 @@ pub fn write(scene: &Scene, path: &Path, opts: &ExportOptions) -> Result<WriteSt
         }
     }
     let mut stats = doc.stats;
-    stats.bytes = files
-        .iter()
-        .flat_map(|(_, parts)| parts)
-        .map(Vec::len)
-        .sum();
+    stats.bytes = files.iter().flat_map(|(_, parts)| parts).map(Vec::len).sum();
     write_atomically(&files)?;
     Ok(stats)
 }
@@ -209,13 +194,9 @@ fn json_bytes(root: &gltf_json::Root, pretty: bool, prefix: usize) -> Result<Vec
     let estimate = 1024 + 100 * (root.nodes.len() + root.accessors.len() + root.buffer_views.len());
     let mut out = Vec::with_capacity(prefix + estimate);
     out.resize(prefix, 0);
-    let result = if pretty {
-        serde_json::to_writer_pretty(&mut out, root)
-    } else {
-        serde_json::to_writer(&mut out, root)
-    };
-    result
-        .map_err(|e| Diagnostic::global(gltf::CODE, format!("cannot encode the glTF JSON: {e}")))?;
+    let result =
+        if pretty { serde_json::to_writer_pretty(&mut out, root) } else { serde_json::to_writer(&mut out, root) };
+    result.map_err(|e| Diagnostic::global(gltf::CODE, format!("cannot encode the glTF JSON: {e}")))?;
     Ok(out)
 }
 
@@ -228,8 +209,7 @@ fn glb_head(root: &gltf_json::Root, bin_len: usize) -> Result<Vec<u8>, Diagnosti
     let json_len = (out.len() - 20).next_multiple_of(4);
     out.resize(20 + json_len, b' ');
     let total = 20 + json_len + if bin_len == 0 { 0 } else { 8 + bin_len };
-    let too_big =
-        || Diagnostic::global(gltf::CODE, "the scene is too large for a .glb file (4 GiB)");
+    let too_big = || Diagnostic::global(gltf::CODE, "the scene is too large for a .glb file (4 GiB)");
     let total32 = u32::try_from(total).map_err(|_| too_big())?;
     out[0..4].copy_from_slice(b"glTF");
     out[4..8].copy_from_slice(&2u32.to_le_bytes());
@@ -264,17 +244,11 @@ fn write_atomically(files: &[(PathBuf, Vec<Vec<u8>>)]) -> Result<(), Diagnostic>
     static COUNTER: AtomicU64 = AtomicU64::new(0);
     let mut temps = Temps(Vec::with_capacity(files.len()));
     for (path, parts) in files {
-        let name = path
-            .file_name()
-            .map(|n| n.to_string_lossy().into_owned())
-            .unwrap_or_default();
+        let name = path.file_name().map(|n| n.to_string_lossy().into_owned()).unwrap_or_default();
         let n = COUNTER.fetch_add(1, Ordering::Relaxed);
         let temp = path.with_file_name(format!(".{name}.{}-{n}.tmp", std::process::id()));
-        let mut file = fs::OpenOptions::new()
-            .write(true)
-            .create_new(true)
-            .open(&temp)
-            .map_err(|e| io_error(path, e))?;
+        let mut file =
+            fs::OpenOptions::new().write(true).create_new(true).open(&temp).map_err(|e| io_error(path, e))?;
         temps.0.push(temp);
         parts
             .iter()

@@ -61,12 +61,7 @@ pub enum ArchKind {
 
 impl ArchKind {
     /// Every kind, in the order their names are listed to users.
-    pub const ALL: [ArchKind; 4] = [
-        ArchKind::Round,
-        ArchKind::Pointed,
-        ArchKind::Ogee,
-        ArchKind::Horseshoe,
-    ];
+    pub const ALL: [ArchKind; 4] = [ArchKind::Round, ArchKind::Pointed, ArchKind::Ogee, ArchKind::Horseshoe];
 
     /// The kind called `name` in a rule file (`"round"`, `"pointed"`, `"ogee"`,
     /// `"horseshoe"`).
@@ -107,11 +102,7 @@ fn half_curve(kind: ArchKind, span: f64, rise: f64, n: usize) -> Vec<DVec2> {
         }),
         ArchKind::Pointed => {
             let min_rise = span * (1.0 + 2.0 * MIN_POINTED_GAP).sqrt() / 2.0;
-            let (h, squash) = if rise >= min_rise {
-                (rise, 1.0)
-            } else {
-                (min_rise, rise / min_rise)
-            };
+            let (h, squash) = if rise >= min_rise { (rise, 1.0) } else { (min_rise, rise / min_rise) };
             // centre gap d from h² = r² − d²/4 with r = (S + d) / 2
             let d = (4.0 * h * h - span * span) / (2.0 * span);
             let r = (span + d) / 2.0;
@@ -129,8 +120,7 @@ fn half_curve(kind: ArchKind, span: f64, rise: f64, n: usize) -> Vec<DVec2> {
             // equal radii r: lower centre (r, 0), upper centre on the apex normal,
             // |c1 − c2| = 2r
             let b = h * sb - a * (1.0 + cb);
-            let r = (2.0 * b + (4.0 * b * b + 8.0 * (1.0 - cb) * (a * a + h * h)).sqrt())
-                / (4.0 * (1.0 - cb));
+            let r = (2.0 * b + (4.0 * b * b + 8.0 * (1.0 - cb) * (a * a + h * h)).sqrt()) / (4.0 * (1.0 - cb));
             let c1 = DVec2::new(r, 0.0);
             let c2 = DVec2::new(a - r * cb, h + r * sb);
             let joint = (c1 + c2) / 2.0;
@@ -165,11 +155,7 @@ fn half_curve(kind: ArchKind, span: f64, rise: f64, n: usize) -> Vec<DVec2> {
 fn curve(kind: ArchKind, span: f64, rise: f64, segments: u32) -> Vec<DVec2> {
     let n = segments.div_ceil(2) as usize;
     let mut pts = half_curve(kind, span, rise, n);
-    let right: Vec<DVec2> = pts[..n]
-        .iter()
-        .rev()
-        .map(|p| DVec2::new(span - p.x, p.y))
-        .collect();
+    let right: Vec<DVec2> = pts[..n].iter().rev().map(|p| DVec2::new(span - p.x, p.y)).collect();
     pts.extend(right);
     pts
 }
@@ -183,10 +169,7 @@ pub fn opening_profile(kind: ArchKind, span: f32, rise: f32, segments: u32) -> V
     if !(span > 0.0 && rise > 0.0 && span.is_finite() && rise.is_finite()) || segments == 0 {
         return Vec::new();
     }
-    curve(kind, span as f64, rise as f64, segments)
-        .into_iter()
-        .map(|p| p.as_vec2())
-        .collect()
+    curve(kind, span as f64, rise as f64, segments).into_iter().map(|p| p.as_vec2()).collect()
 }
 
 /// A wall panel filling the scope box `size`, pierced across its full width by an
@@ -243,10 +226,7 @@ pub fn arch_panel(kind: ArchKind, rise: f32, size: Vec3) -> Mesh {
         let smooth = i > 0
             && i < last
             && !(i == apex && kind.pointed_apex())
-            && (arc[i] - arc[i - 1])
-                .normalize()
-                .dot((arc[i + 1] - arc[i]).normalize())
-                >= cos_crease;
+            && (arc[i] - arc[i - 1]).normalize().dot((arc[i + 1] - arc[i]).normalize()) >= cos_crease;
         outline.push((q, smooth));
     }
     if kind == ArchKind::Horseshoe {
@@ -319,11 +299,7 @@ mod tests {
     use crate::geom::mesh::testing::*;
 
     fn turn_deg(a: Vec2, b: Vec2, c: Vec2) -> f32 {
-        (b - a)
-            .normalize()
-            .angle_to((c - b).normalize())
-            .abs()
-            .to_degrees()
+        (b - a).normalize().angle_to((c - b).normalize()).abs().to_degrees()
     }
 
     #[test]
@@ -385,10 +361,7 @@ mod tests {
     fn horseshoe_is_wider_than_its_span_above_the_springs() {
         for rise in [0.6f32, 1.0, 1.41, 2.5] {
             let p = opening_profile(ArchKind::Horseshoe, 2.0, rise, 32);
-            let widest = p
-                .iter()
-                .cloned()
-                .fold(p[0], |a, q| if q.x < a.x { q } else { a });
+            let widest = p.iter().cloned().fold(p[0], |a, q| if q.x < a.x { q } else { a });
             assert!(widest.x < -0.05, "reaches past the left spring: {widest}");
             assert!(widest.y > 0.0, "above the springing line: {widest}");
         }
@@ -406,9 +379,7 @@ mod tests {
     fn ogee_halves_are_s_curves_meeting_at_a_point() {
         for rise in [0.5f32, 1.0, 2.0, 3.0] {
             let p = opening_profile(ArchKind::Ogee, 2.0, rise, 64);
-            let bends: Vec<f32> = (1..32)
-                .map(|i| (p[i] - p[i - 1]).perp_dot(p[i + 1] - p[i]))
-                .collect();
+            let bends: Vec<f32> = (1..32).map(|i| (p[i] - p[i - 1]).perp_dot(p[i + 1] - p[i])).collect();
             let flips = bends.windows(2).filter(|w| w[0] * w[1] < 0.0).count();
             assert_eq!(flips, 1, "one inflection per half at rise {rise}");
             assert!(bends[0] < 0.0, "lower part turns toward the middle");
@@ -427,20 +398,13 @@ mod tests {
     }
 
     fn shoelace(p: &[Vec2]) -> f64 {
-        (0..p.len())
-            .map(|i| p[i].as_dvec2().perp_dot(p[(i + 1) % p.len()].as_dvec2()))
-            .sum::<f64>()
-            / 2.0
+        (0..p.len()).map(|i| p[i].as_dvec2().perp_dot(p[(i + 1) % p.len()].as_dvec2())).sum::<f64>() / 2.0
     }
 
     #[test]
     fn panels_are_closed_solids_of_the_spandrel() {
-        let sizes = [
-            Vec3::new(3.0, 3.0, 0.4),
-            Vec3::new(2.0, 4.0, 0.3),
-            Vec3::new(6.0, 2.5, 1.0),
-            Vec3::new(0.05, 0.1, 0.02),
-        ];
+        let sizes =
+            [Vec3::new(3.0, 3.0, 0.4), Vec3::new(2.0, 4.0, 0.3), Vec3::new(6.0, 2.5, 1.0), Vec3::new(0.05, 0.1, 0.02)];
         for kind in ArchKind::ALL {
             for size in sizes {
                 for rise_frac in [0.05f32, 0.3, 0.5, 0.7, 1.0, 2.0] {
@@ -451,10 +415,7 @@ mod tests {
                     let (lo, hi) = m.bounds().unwrap();
                     let r = rise.min(0.85 * size.y);
                     let spring = size.y - r - (0.15 * size.y).min(0.25 * r);
-                    assert!(
-                        (lo - Vec3::new(0.0, spring, 0.0)).abs().max_element() < 1e-5,
-                        "{what}"
-                    );
+                    assert!((lo - Vec3::new(0.0, spring, 0.0)).abs().max_element() < 1e-5, "{what}");
                     assert_eq!(hi, size, "{what}");
                     // the volume is the spandrel's area times the depth
                     let face: Vec<Vec2> = m
@@ -504,10 +465,7 @@ mod tests {
             let apex_normals = (0..m.vertex_count())
                 .filter(|&i| {
                     let p = m.positions[i];
-                    (p.x - 1.5).abs() < 1e-5
-                        && p.y == crown_y
-                        && p.z == 0.0
-                        && m.normals[i].z == 0.0
+                    (p.x - 1.5).abs() < 1e-5 && p.y == crown_y && p.z == 0.0 && m.normals[i].z == 0.0
                 })
                 .count();
             let expect = if kind.pointed_apex() { 2 } else { 1 };
@@ -528,9 +486,7 @@ mod tests {
             .map(|(p, _)| p.x)
             .fold(f32::MAX, f32::min);
         assert!((left - 0.15).abs() < 0.01, "widest at {left}");
-        let soffits = (0..m.vertex_count())
-            .filter(|&i| m.normals[i].y == -1.0 && m.positions[i].y == spring)
-            .count();
+        let soffits = (0..m.vertex_count()).filter(|&i| m.normals[i].y == -1.0 && m.positions[i].y == spring).count();
         assert_eq!(soffits, 8, "two soffits of four vertices");
     }
 

@@ -21,18 +21,13 @@ use std::path::Path;
 pub fn load_glb(path: &Path) -> Result<Mesh, String> {
     let fail = |what: String| format!("cannot load `{}`: {what}", path.display());
     let bytes = std::fs::read(path).map_err(|e| fail(e.to_string()))?;
-    let gltf::Gltf {
-        document: gltf,
-        mut blob,
-    } = gltf::Gltf::from_slice(&bytes).map_err(|e| fail(e.to_string()))?;
+    let gltf::Gltf { document: gltf, mut blob } = gltf::Gltf::from_slice(&bytes).map_err(|e| fail(e.to_string()))?;
     let dir = path.parent().unwrap_or(Path::new(""));
 
     let mut buffers: Vec<Vec<u8>> = Vec::new();
     for buffer in gltf.buffers() {
         let data = match buffer.source() {
-            gltf::buffer::Source::Bin => blob
-                .take()
-                .ok_or_else(|| fail("the BIN chunk is missing".into()))?,
+            gltf::buffer::Source::Bin => blob.take().ok_or_else(|| fail("the BIN chunk is missing".into()))?,
             gltf::buffer::Source::Uri(uri) => read_uri(dir, uri).map_err(fail)?,
         };
         if data.len() < buffer.length() {
@@ -59,29 +54,18 @@ pub fn load_glb(path: &Path) -> Result<Mesh, String> {
             gltf.nodes().filter(|n| !child[n.index()]).collect()
         }
     };
-    let mut stack: Vec<(gltf::Node, Mat4)> = roots
-        .into_iter()
-        .rev()
-        .map(|n| (n, Mat4::IDENTITY))
-        .collect();
+    let mut stack: Vec<(gltf::Node, Mat4)> = roots.into_iter().rev().map(|n| (n, Mat4::IDENTITY)).collect();
     let mut visits = 0usize;
     while let Some((node, parent)) = stack.pop() {
         visits += 1;
         if visits > gltf.nodes().len() {
-            return Err(fail(
-                "the node hierarchy has a cycle or shared children".into(),
-            ));
+            return Err(fail("the node hierarchy has a cycle or shared children".into()));
         }
         let world = parent * Mat4::from_cols_array_2d(&node.transform().matrix());
         if let Some(mesh) = node.mesh() {
             for primitive in mesh.primitives() {
-                append_primitive(&mut out, &primitive, &buffers, &world).map_err(|e| {
-                    fail(format!(
-                        "mesh {} primitive {}: {e}",
-                        mesh.index(),
-                        primitive.index()
-                    ))
-                })?;
+                append_primitive(&mut out, &primitive, &buffers, &world)
+                    .map_err(|e| fail(format!("mesh {} primitive {}: {e}", mesh.index(), primitive.index())))?;
             }
         }
         let children: Vec<gltf::Node> = node.children().collect();
@@ -136,10 +120,7 @@ fn base64_decode(s: &str) -> Option<Vec<u8>> {
             _ => return None,
         } as u32)
     };
-    let digits: Vec<u8> = s
-        .bytes()
-        .filter(|c| !c.is_ascii_whitespace() && *c != b'=')
-        .collect();
+    let digits: Vec<u8> = s.bytes().filter(|c| !c.is_ascii_whitespace() && *c != b'=').collect();
     let mut out = Vec::with_capacity(digits.len() * 3 / 4);
     for chunk in digits.chunks(4) {
         if chunk.len() == 1 {
@@ -158,33 +139,22 @@ fn base64_decode(s: &str) -> Option<Vec<u8>> {
 /// cannot run off the end of a short or malicious file.
 fn check_accessor(accessor: &gltf::Accessor, buffers: &[Vec<u8>]) -> Result<(), String> {
     if accessor.sparse().is_some() {
-        return Err(format!(
-            "accessor {} is sparse, which is not supported",
-            accessor.index()
-        ));
+        return Err(format!("accessor {} is sparse, which is not supported", accessor.index()));
     }
     let Some(view) = accessor.view() else {
         return Ok(()); // all zeros: nothing to read
     };
     let buffer = &buffers[view.buffer().index()];
-    let view_end = view
-        .offset()
-        .checked_add(view.length())
-        .filter(|&e| e <= buffer.len());
+    let view_end = view.offset().checked_add(view.length()).filter(|&e| e <= buffer.len());
     let Some(view_end) = view_end else {
         return Err(format!("buffer view {} runs past its buffer", view.index()));
     };
     let size = accessor.size();
     let stride = view.stride().unwrap_or(size);
     if accessor.count() > 0 {
-        let last = (accessor.count() - 1)
-            .checked_mul(stride)
-            .and_then(|l| l.checked_add(accessor.offset() + size));
+        let last = (accessor.count() - 1).checked_mul(stride).and_then(|l| l.checked_add(accessor.offset() + size));
         if last.is_none_or(|l| view.offset() + l > view_end) {
-            return Err(format!(
-                "accessor {} runs past its buffer view",
-                accessor.index()
-            ));
+            return Err(format!("accessor {} runs past its buffer view", accessor.index()));
         }
     }
     Ok(())
@@ -198,10 +168,7 @@ fn append_primitive(
 ) -> Result<(), String> {
     use gltf::mesh::Mode;
     let mode = primitive.mode();
-    if !matches!(
-        mode,
-        Mode::Triangles | Mode::TriangleStrip | Mode::TriangleFan
-    ) {
+    if !matches!(mode, Mode::Triangles | Mode::TriangleStrip | Mode::TriangleFan) {
         return Ok(());
     }
     for (_, accessor) in primitive.attributes() {
@@ -242,32 +209,20 @@ fn append_primitive(
                 }
             })
             .collect(),
-        Mode::TriangleFan => (2..indices.len())
-            .map(|k| [indices[0], indices[k - 1], indices[k]])
-            .collect(),
-        _ => indices
-            .chunks_exact(3)
-            .map(|t| [t[0], t[1], t[2]])
-            .collect(),
+        Mode::TriangleFan => (2..indices.len()).map(|k| [indices[0], indices[k - 1], indices[k]]).collect(),
+        _ => indices.chunks_exact(3).map(|t| [t[0], t[1], t[2]]).collect(),
     };
 
     let linear = Mat3::from_mat4(*world);
     let flip = linear.determinant() < 0.0;
     let normal_matrix = cofactor(linear) * if flip { -1.0 } else { 1.0 };
-    let p: Vec<Vec3> = positions
-        .iter()
-        .map(|&p| world.transform_point3(p))
-        .collect();
+    let p: Vec<Vec3> = positions.iter().map(|&p| world.transform_point3(p)).collect();
     let order = |t: [u32; 3]| if flip { [t[0], t[2], t[1]] } else { t };
     match normals {
         Some(normals) => {
             let base = out.positions.len() as u32;
             out.positions.extend_from_slice(&p);
-            out.normals.extend(
-                normals
-                    .iter()
-                    .map(|&n| (normal_matrix * n).try_normalize().unwrap_or(Vec3::Y)),
-            );
+            out.normals.extend(normals.iter().map(|&n| (normal_matrix * n).try_normalize().unwrap_or(Vec3::Y)));
             out.uvs.extend_from_slice(&uvs);
             for t in triangles {
                 out.indices.extend(order(t).map(|i| base + i));
@@ -329,10 +284,9 @@ pub fn fit_to_scope(mesh: &Mesh, size: Vec3) -> Mesh {
 }
 
 fn bounds(points: &[Vec3]) -> (Vec3, Vec3) {
-    points.iter().fold(
-        (Vec3::splat(f32::INFINITY), Vec3::splat(f32::NEG_INFINITY)),
-        |(lo, hi), p| (lo.min(*p), hi.max(*p)),
-    )
+    points
+        .iter()
+        .fold((Vec3::splat(f32::INFINITY), Vec3::splat(f32::NEG_INFINITY)), |(lo, hi), p| (lo.min(*p), hi.max(*p)))
 }
 
 #[cfg(test)]
@@ -352,11 +306,7 @@ mod tests {
     #[test]
     fn fit_scales_each_axis_and_keeps_flat_axes_flat() {
         let mesh = Mesh {
-            positions: vec![
-                Vec3::new(-1.0, 2.0, 5.0),
-                Vec3::new(1.0, 6.0, 5.0),
-                Vec3::new(0.0, 2.0, 5.0),
-            ],
+            positions: vec![Vec3::new(-1.0, 2.0, 5.0), Vec3::new(1.0, 6.0, 5.0), Vec3::new(0.0, 2.0, 5.0)],
             normals: vec![Vec3::new(1.0, 1.0, 0.0).normalize(); 3],
             uvs: vec![Vec2::ZERO; 3],
             indices: vec![0, 1, 2],
@@ -367,10 +317,7 @@ mod tests {
         assert_eq!(fit.positions[2], Vec3::new(2.0, 0.0, 0.0));
         // x scaled by 2, y by 0.5: the normal (1, 1) becomes (1/2, 2) direction.
         let n = fit.normals[0];
-        assert!(
-            (n - Vec3::new(0.5, 2.0, 0.0).normalize()).length() < 1e-6,
-            "{n}"
-        );
+        assert!((n - Vec3::new(0.5, 2.0, 0.0).normalize()).length() < 1e-6, "{n}");
         assert_eq!(fit.indices, mesh.indices);
     }
 }

@@ -44,12 +44,8 @@ pub enum DomeProfile {
 
 impl DomeProfile {
     /// Every profile, in the order their names are listed to users.
-    pub const ALL: [DomeProfile; 4] = [
-        DomeProfile::Hemisphere,
-        DomeProfile::Pointed,
-        DomeProfile::Onion,
-        DomeProfile::Cone,
-    ];
+    pub const ALL: [DomeProfile; 4] =
+        [DomeProfile::Hemisphere, DomeProfile::Pointed, DomeProfile::Onion, DomeProfile::Cone];
 
     /// The profile called `name` in a rule file (`"hemisphere"`, `"pointed"`,
     /// `"onion"`, `"cone"`).
@@ -81,12 +77,7 @@ impl DomeProfile {
                 let r = 1.0 + gap;
                 let top = (gap / r).acos();
                 let a = t * top;
-                [
-                    r * a.cos() - gap,
-                    a.sin() / top.sin(),
-                    -r * a.sin() * top,
-                    a.cos() * top / top.sin(),
-                ]
+                [r * a.cos() - gap, a.sin() / top.sin(), -r * a.sin() * top, a.cos() * top / top.sin()]
             }
             DomeProfile::Onion => {
                 let k = 2.0 / (1.0 - ONION_WIDEST_AT);
@@ -100,10 +91,7 @@ impl DomeProfile {
 }
 
 fn shoelace(r: &[DVec2]) -> f64 {
-    (0..r.len())
-        .map(|i| r[i].perp_dot(r[(i + 1) % r.len()]))
-        .sum::<f64>()
-        / 2.0
+    (0..r.len()).map(|i| r[i].perp_dot(r[(i + 1) % r.len()])).sum::<f64>() / 2.0
 }
 
 /// The ring without repeated points, counter-clockwise, or `None` if it is not a
@@ -193,22 +181,16 @@ pub fn dome(base: &[Vec2], height: f32, profile: DomeProfile, rings: u32) -> Mes
         apothem.push(a);
     }
     let cos_crease = DOME_CREASE_DEG.to_radians().cos();
-    let crease: Vec<bool> = (0..nv)
-        .map(|i| out_dir[(i + nv - 1) % nv].dot(out_dir[i]) < cos_crease)
-        .collect();
+    let crease: Vec<bool> = (0..nv).map(|i| out_dir[(i + nv - 1) % nv].dot(out_dir[i]) < cos_crease).collect();
     let any_crease = crease.iter().any(|&x| x);
     // u restarts at creases; without any, the seam is at vertex 0.
-    let split: Vec<bool> = (0..nv)
-        .map(|i| crease[i] || (!any_crease && i == 0))
-        .collect();
+    let split: Vec<bool> = (0..nv).map(|i| crease[i] || (!any_crease && i == 0)).collect();
 
     // Ring parameters t_k spaced evenly by arc length along a mean meridian, located
     // in a dense table that also yields each facet's v.
     const DENSE: usize = 1024;
     let mean_a = apothem.iter().sum::<f64>() / nv as f64;
-    let table: Vec<[f64; 4]> = (0..=DENSE)
-        .map(|d| profile.eval(d as f64 / DENSE as f64))
-        .collect();
+    let table: Vec<[f64; 4]> = (0..=DENSE).map(|d| profile.eval(d as f64 / DENSE as f64)).collect();
     let cumulative = |a: f64| -> Vec<f64> {
         let mut acc = vec![0.0];
         for d in 0..DENSE {
@@ -229,29 +211,16 @@ pub fn dome(base: &[Vec2], height: f32, profile: DomeProfile, rings: u32) -> Mes
             let target = total * k as f64 / rings as f64;
             let d = mean_len.partition_point(|&l| l <= target).clamp(1, DENSE) - 1;
             let span = mean_len[d + 1] - mean_len[d];
-            (
-                d,
-                if span > 0.0 {
-                    (target - mean_len[d]) / span
-                } else {
-                    0.0
-                },
-            )
+            (d, if span > 0.0 { (target - mean_len[d]) / span } else { 0.0 })
         })
         .collect();
-    let t: Vec<f64> = spots
-        .iter()
-        .map(|&(d, fr)| (d as f64 + fr) / DENSE as f64)
-        .collect();
+    let t: Vec<f64> = spots.iter().map(|&(d, fr)| (d as f64 + fr) / DENSE as f64).collect();
     let at: Vec<[f64; 4]> = t.iter().map(|&t| profile.eval(t)).collect();
     let v_facet: Vec<Vec<f64>> = apothem
         .iter()
         .map(|&a| {
             let acc = cumulative(a);
-            spots
-                .iter()
-                .map(|&(d, fr)| acc[d] + (acc[d + 1] - acc[d]) * fr)
-                .collect()
+            spots.iter().map(|&(d, fr)| acc[d] + (acc[d + 1] - acc[d]) * fr).collect()
         })
         .collect();
 
@@ -295,18 +264,11 @@ pub fn dome(base: &[Vec2], height: f32, profile: DomeProfile, rings: u32) -> Mes
         let (normal, v) = if crease[i] {
             (facet_normal(f, k), v_facet[f][k])
         } else {
-            (
-                (facet_normal(prev, k) + facet_normal(i, k)).normalize(),
-                (v_facet[prev][k] + v_facet[i][k]) / 2.0,
-            )
+            ((facet_normal(prev, k) + facet_normal(i, k)).normalize(), (v_facet[prev][k] + v_facet[i][k]) / 2.0)
         };
         let along = if i == f { u_ends[f].0 } else { u_ends[f].1 };
         let u = at[k][0] * (along - run_len[run_of[f]] / 2.0);
-        m.push_vertex(
-            position(k, i),
-            normal.as_vec3(),
-            Vec2::new(u as f32, v as f32),
-        )
+        m.push_vertex(position(k, i), normal.as_vec3(), Vec2::new(u as f32, v as f32))
     };
     let apex = Vec3::new(c.x as f32, height, c.y as f32);
     for (f, v_top) in v_facet.iter().map(|v| v[rings]).enumerate() {
@@ -320,11 +282,7 @@ pub fn dome(base: &[Vec2], height: f32, profile: DomeProfile, rings: u32) -> Mes
                 m.push_triangle(a, d, cc);
                 m.push_triangle(a, cc, b);
             } else {
-                let top = m.push_vertex(
-                    apex,
-                    facet_normal(f, rings).as_vec3(),
-                    Vec2::new(0.0, v_top as f32),
-                );
+                let top = m.push_vertex(apex, facet_normal(f, rings).as_vec3(), Vec2::new(0.0, v_top as f32));
                 m.push_triangle(a, top, b);
             }
         }
@@ -378,19 +336,9 @@ mod tests {
 
     fn bases() -> Vec<(String, Vec<Vec2>)> {
         let c = Vec2::new(2.0, 2.0);
-        let mut out: Vec<(String, Vec<Vec2>)> = [4, 6, 8, 16, 48, 64]
-            .into_iter()
-            .map(|n| (format!("{n}-gon"), ngon(n, 1.5, c)))
-            .collect();
-        out.push((
-            "rectangle".into(),
-            vec![
-                Vec2::ZERO,
-                Vec2::new(3.0, 0.0),
-                Vec2::new(3.0, 1.0),
-                Vec2::new(0.0, 1.0),
-            ],
-        ));
+        let mut out: Vec<(String, Vec<Vec2>)> =
+            [4, 6, 8, 16, 48, 64].into_iter().map(|n| (format!("{n}-gon"), ngon(n, 1.5, c))).collect();
+        out.push(("rectangle".into(), vec![Vec2::ZERO, Vec2::new(3.0, 0.0), Vec2::new(3.0, 1.0), Vec2::new(0.0, 1.0)]));
         out.push((
             "skewed pentagon".into(),
             vec![
@@ -438,11 +386,7 @@ mod tests {
                 let exact = area(&base).abs() * h * volume_factor(p);
                 let got = dome(&base, h as f32, p, 32).volume() as f64;
                 // the facets are exact in plan, so only the meridians are polygonal
-                assert!(
-                    (got / exact - 1.0).abs() < 0.01,
-                    "{} over {name}: {got} vs {exact}",
-                    p.name()
-                );
+                assert!((got / exact - 1.0).abs() < 0.01, "{} over {name}: {got} vs {exact}", p.name());
             }
         }
         // cone over a square is a pyramid, exactly
@@ -457,17 +401,10 @@ mod tests {
                 let m = dome(&base, 2.5, p, 12);
                 let (_, hi) = m.bounds().unwrap();
                 assert_eq!(hi.y, 2.5, "{name}");
-                let ring: HashSet<[u32; 2]> = m
-                    .positions
-                    .iter()
-                    .filter(|q| q.y == 0.0)
-                    .map(|q| [q.x.to_bits(), q.z.to_bits()])
-                    .collect();
+                let ring: HashSet<[u32; 2]> =
+                    m.positions.iter().filter(|q| q.y == 0.0).map(|q| [q.x.to_bits(), q.z.to_bits()]).collect();
                 let c = centroid(&clean_ring(&base).unwrap()).as_vec2();
-                let mut expect: HashSet<[u32; 2]> = base
-                    .iter()
-                    .map(|q| [q.x.to_bits(), q.y.to_bits()])
-                    .collect();
+                let mut expect: HashSet<[u32; 2]> = base.iter().map(|q| [q.x.to_bits(), q.y.to_bits()]).collect();
                 expect.insert([c.x.to_bits(), c.y.to_bits()]); // the cap's fan centre
                 assert_eq!(ring, expect, "{} over {name}", p.name());
             }
@@ -477,20 +414,10 @@ mod tests {
     #[test]
     fn onion_bulges_past_the_base_and_others_do_not() {
         let base = ngon(48, 1.0, Vec2::ZERO);
-        let widest = |p| {
-            dome(&base, 2.0, p, 24)
-                .positions
-                .iter()
-                .map(|q| q.x.hypot(q.z))
-                .fold(0.0, f32::max)
-        };
+        let widest = |p| dome(&base, 2.0, p, 24).positions.iter().map(|q| q.x.hypot(q.z)).fold(0.0, f32::max);
         let onion = widest(DomeProfile::Onion);
         assert!(onion > 1.12 && onion < 1.2, "onion widest {onion}");
-        for p in [
-            DomeProfile::Hemisphere,
-            DomeProfile::Pointed,
-            DomeProfile::Cone,
-        ] {
+        for p in [DomeProfile::Hemisphere, DomeProfile::Pointed, DomeProfile::Cone] {
             assert!(widest(p) <= 1.0 + 1e-6);
         }
     }
@@ -510,13 +437,7 @@ mod tests {
             }
         }
         // and the two sides meet at an angle: the apex normals lean outward
-        let lean = m
-            .positions
-            .iter()
-            .zip(&m.normals)
-            .filter(|(q, _)| q.y == h)
-            .map(|(_, n)| n.y)
-            .fold(1.0, f32::min);
+        let lean = m.positions.iter().zip(&m.normals).filter(|(q, _)| q.y == h).map(|(_, n)| n.y).fold(1.0, f32::min);
         assert!(lean < 0.99, "apex normals {lean}");
     }
 
@@ -558,10 +479,7 @@ mod tests {
             .filter(|&i| m.positions[i].y == 0.0 && m.normals[i].y > -0.5)
             .map(|i| m.uvs[i].x)
             .collect();
-        assert!(
-            base_u.iter().all(|u| (u.abs() - 1.0).abs() < 1e-5),
-            "{base_u:?}"
-        );
+        assert!(base_u.iter().all(|u| (u.abs() - 1.0).abs() < 1e-5), "{base_u:?}");
         // v along a face's centre line of a cone reaches the slant height
         let vmax = m.uvs.iter().map(|t| t.y).fold(0.0, f32::max);
         assert!((vmax - 2.0f32.sqrt()).abs() < 1e-4, "{vmax}");
@@ -571,15 +489,11 @@ mod tests {
             .filter(|&i| m.positions[i].y == 0.0 && m.normals[i].y > -0.5)
             .map(|i| m.uvs[i].x)
             .collect();
-        let span = us.iter().cloned().fold(f32::MIN, f32::max)
-            - us.iter().cloned().fold(f32::MAX, f32::min);
+        let span = us.iter().cloned().fold(f32::MIN, f32::max) - us.iter().cloned().fold(f32::MAX, f32::min);
         let perimeter = 64.0 * 2.0 * (std::f32::consts::PI / 64.0).sin();
         assert!((span - perimeter).abs() < 1e-4);
         let vmax = m.uvs.iter().map(|t| t.y).fold(0.0, f32::max);
-        assert!(
-            (vmax - std::f32::consts::FRAC_PI_2).abs() < 0.01,
-            "quarter meridian {vmax}"
-        );
+        assert!((vmax - std::f32::consts::FRAC_PI_2).abs() < 0.01, "quarter meridian {vmax}");
     }
 
     #[test]

@@ -87,16 +87,8 @@ impl Mesh {
         }
         let normal_matrix = linear.inverse().transpose();
         let mut out = Mesh {
-            positions: self
-                .positions
-                .iter()
-                .map(|&p| m.transform_point3(p))
-                .collect(),
-            normals: self
-                .normals
-                .iter()
-                .map(|&n| (normal_matrix * n).normalize_or_zero())
-                .collect(),
+            positions: self.positions.iter().map(|&p| m.transform_point3(p)).collect(),
+            normals: self.normals.iter().map(|&n| (normal_matrix * n).normalize_or_zero()).collect(),
             uvs: self.uvs.clone(),
             indices: self.indices.clone(),
         };
@@ -118,11 +110,7 @@ impl Mesh {
     /// The axis-aligned box `(min, max)` around all vertices, `None` without vertices.
     pub fn bounds(&self) -> Option<(Vec3, Vec3)> {
         let first = *self.positions.first()?;
-        Some(
-            self.positions
-                .iter()
-                .fold((first, first), |(lo, hi), &p| (lo.min(p), hi.max(p))),
-        )
+        Some(self.positions.iter().fold((first, first), |(lo, hi), &p| (lo.min(p), hi.max(p))))
     }
 
     /// Checks the invariants every generator promises: one normal and one UV per
@@ -140,45 +128,25 @@ impl Mesh {
             ));
         }
         if self.indices.len() % 3 != 0 {
-            return Err(format!(
-                "{} indices is not a whole number of triangles",
-                self.indices.len()
-            ));
+            return Err(format!("{} indices is not a whole number of triangles", self.indices.len()));
         }
-        for (i, ((p, nrm), uv)) in self
-            .positions
-            .iter()
-            .zip(&self.normals)
-            .zip(&self.uvs)
-            .enumerate()
-        {
+        for (i, ((p, nrm), uv)) in self.positions.iter().zip(&self.normals).zip(&self.uvs).enumerate() {
             if !p.is_finite() || !nrm.is_finite() || !uv.is_finite() {
                 return Err(format!("vertex {i} is not finite: {p} {nrm} {uv}"));
             }
             if (nrm.length() - 1.0).abs() > 1e-3 {
-                return Err(format!(
-                    "vertex {i} normal {nrm} has length {}",
-                    nrm.length()
-                ));
+                return Err(format!("vertex {i} normal {nrm} has length {}", nrm.length()));
             }
         }
         for (t, tri) in self.indices.chunks_exact(3).enumerate() {
             if let Some(&bad) = tri.iter().find(|&&i| i as usize >= n) {
-                return Err(format!(
-                    "triangle {t} uses vertex {bad}, but there are {n} vertices"
-                ));
+                return Err(format!("triangle {t} uses vertex {bad}, but there are {n} vertices"));
             }
             let [a, b, c] = [0, 1, 2].map(|k| self.positions[tri[k] as usize].as_dvec3());
             let twice_area = (b - a).cross(c - a).length();
-            let longest = (b - a)
-                .length_squared()
-                .max((c - b).length_squared())
-                .max((a - c).length_squared());
+            let longest = (b - a).length_squared().max((c - b).length_squared()).max((a - c).length_squared());
             if longest == 0.0 || twice_area <= DEGENERATE_RATIO * longest {
-                return Err(format!(
-                    "triangle {t} {tri:?} is degenerate (area {})",
-                    twice_area / 2.0
-                ));
+                return Err(format!("triangle {t} {tri:?} is degenerate (area {})", twice_area / 2.0));
             }
         }
         Ok(())
@@ -284,18 +252,12 @@ impl Mesh {
         for t in 0..tri_count {
             for k in 0..3 {
                 let (ca, cb) = (3 * t + k, 3 * t + (k + 1) % 3);
-                let (pa, pb) = (
-                    pid[self.indices[ca] as usize],
-                    pid[self.indices[cb] as usize],
-                );
+                let (pa, pb) = (pid[self.indices[ca] as usize], pid[self.indices[cb] as usize]);
                 if pa == pb {
                     continue;
                 }
                 let entry = if pa < pb { (ca, cb) } else { (cb, ca) };
-                edges
-                    .entry((pa.min(pb), pa.max(pb)))
-                    .or_default()
-                    .push(entry);
+                edges.entry((pa.min(pb), pa.max(pb))).or_default().push(entry);
             }
         }
         let cos_crease = (crease_deg.clamp(0.0, 180.0) as f64).to_radians().cos();
@@ -339,9 +301,7 @@ impl Mesh {
                 None => self.normals[v].try_normalize().unwrap_or(Vec3::Y),
             };
             let position = self.positions[v];
-            let j = *key_of
-                .entry(key)
-                .or_insert_with(|| out.push_vertex(position, normal, uv));
+            let j = *key_of.entry(key).or_insert_with(|| out.push_vertex(position, normal, uv));
             indices.push(j);
         }
         out.indices = indices;
@@ -375,21 +335,14 @@ pub(crate) mod testing {
             panic!("{what}: {e}");
         }
         assert_eq!(m.open_edges(), 0, "{what}: open edges");
-        assert!(
-            m.volume() > 0.0,
-            "{what}: volume {} not positive",
-            m.volume()
-        );
+        assert!(m.volume() > 0.0, "{what}: volume {} not positive", m.volume());
         assert_eq!(duplicate_vertices(m), 0, "{what}: duplicate vertices");
         for (t, tri) in m.indices.chunks_exact(3).enumerate() {
             let [a, b, c] = [0, 1, 2].map(|k| m.positions[tri[k] as usize]);
             let g = (b - a).cross(c - a).normalize();
             for &i in tri {
                 let d = g.dot(m.normals[i as usize]);
-                assert!(
-                    d > 0.0,
-                    "{what}: triangle {t} vertex {i} normal disagrees ({d})"
-                );
+                assert!(d > 0.0, "{what}: triangle {t} vertex {i} normal disagrees ({d})");
             }
         }
     }
@@ -399,10 +352,7 @@ pub(crate) mod testing {
     pub fn assert_star_solid(m: &Mesh, centre: Vec3, what: &str) {
         assert_closed(m, what);
         for (t, tri) in m.indices.chunks_exact(3).enumerate() {
-            let s: f32 = tri
-                .iter()
-                .map(|&i| m.normals[i as usize].dot(m.positions[i as usize] - centre))
-                .sum();
+            let s: f32 = tri.iter().map(|&i| m.normals[i as usize].dot(m.positions[i as usize] - centre)).sum();
             assert!(s > 0.0, "{what}: triangle {t} faces the centre");
         }
     }
@@ -497,9 +447,8 @@ mod tests {
         assert_closed(&t, "scaled box");
         assert!((t.volume() - 6.0).abs() < 1e-4);
         // a sheared sphere's normals stay perpendicular to its surface
-        let s = sphere(Vec3::ONE, 16).transformed(Affine3A::from_cols_array(&[
-            1.0, 0.0, 0.0, 0.8, 1.0, 0.0, 0.0, 0.0, 1.0, 0.0, 0.0, 0.0,
-        ]));
+        let s = sphere(Vec3::ONE, 16)
+            .transformed(Affine3A::from_cols_array(&[1.0, 0.0, 0.0, 0.8, 1.0, 0.0, 0.0, 0.0, 1.0, 0.0, 0.0, 0.0]));
         s.validate().unwrap();
         assert_eq!(s.open_edges(), 0);
         for tri in s.indices.chunks_exact(3) {

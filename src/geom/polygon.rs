@@ -193,13 +193,10 @@ pub(crate) fn convex_ccw(ring: &[Vec2], strict: bool) -> bool {
         e0 = e1;
     }
     // Close the cycle of direction signs (first edge against the last one seen).
-    let first = ring
-        .iter()
-        .zip(ring.iter().cycle().skip(1))
-        .find_map(|(a, b)| {
-            let dx = b.x - a.x;
-            (dx != 0.0).then(|| dx.signum())
-        });
+    let first = ring.iter().zip(ring.iter().cycle().skip(1)).find_map(|(a, b)| {
+        let dx = b.x - a.x;
+        (dx != 0.0).then(|| dx.signum())
+    });
     if let Some(f) = first {
         if f != last_sign {
             sign_changes += 1;
@@ -211,10 +208,7 @@ pub(crate) fn convex_ccw(ring: &[Vec2], strict: bool) -> bool {
 impl Polygon {
     /// A polygon without holes. The ring is taken as given; see [`Polygon::normalized`].
     pub fn new(outer: Vec<Vec2>) -> Polygon {
-        Polygon {
-            outer,
-            holes: Vec::new(),
-        }
+        Polygon { outer, holes: Vec::new() }
     }
 
     /// A polygon with holes. The rings are taken as given; see [`Polygon::normalized`].
@@ -229,12 +223,7 @@ impl Polygon {
         if !(w > 0.0 && d > 0.0 && w.is_finite() && d.is_finite()) {
             return Polygon::default();
         }
-        Polygon::new(vec![
-            Vec2::new(0.0, 0.0),
-            Vec2::new(w, 0.0),
-            Vec2::new(w, d),
-            Vec2::new(0.0, d),
-        ])
+        Polygon::new(vec![Vec2::new(0.0, 0.0), Vec2::new(w, 0.0), Vec2::new(w, d), Vec2::new(0.0, d)])
     }
 
     /// The regular `n`-gon of circumradius `r` centred at the origin, counter-clockwise.
@@ -262,10 +251,7 @@ impl Polygon {
     /// clean polygon this equals [`Polygon::area`]; a clockwise outer ring makes it negative.
     pub fn signed_area(&self) -> f32 {
         let o = self.origin();
-        let total: f64 = std::iter::once(&self.outer)
-            .chain(&self.holes)
-            .map(|r| ring_moments(r, o).0)
-            .sum();
+        let total: f64 = std::iter::once(&self.outer).chain(&self.holes).map(|r| ring_moments(r, o).0).sum();
         total as f32
     }
 
@@ -417,11 +403,7 @@ impl Polygon {
     /// The edges `(start, end)` of the outer ring in ring order, the closing edge last.
     /// Nothing for fewer than three points.
     pub fn edges(&self) -> impl Iterator<Item = (Vec2, Vec2)> + '_ {
-        let n = if self.outer.len() >= 3 {
-            self.outer.len()
-        } else {
-            0
-        };
+        let n = if self.outer.len() >= 3 { self.outer.len() } else { 0 };
         (0..n).map(move |i| (self.outer[i], self.outer[(i + 1) % n]))
     }
 
@@ -518,11 +500,7 @@ impl Polygon {
             slab_clip(&self.outer, axis, lo, hi, &mut out);
             let eps = eps_for(&self.outer);
             let area_eps = eps * (mx - mn).max(bmax[1 - axis] - bmin[1 - axis]);
-            return if clean_ring(&mut out, eps, area_eps) {
-                vec![Polygon::new(out)]
-            } else {
-                Vec::new()
-            };
+            return if clean_ring(&mut out, eps, area_eps) { vec![Polygon::new(out)] } else { Vec::new() };
         }
         let p = self.normalized();
         if p.outer.is_empty() {
@@ -586,11 +564,7 @@ impl Polygon {
                 Vec::new()
             };
         }
-        let reach = p
-            .outer
-            .iter()
-            .map(|q| q.distance(center))
-            .fold(0.0f32, f32::max);
+        let reach = p.outer.iter().map(|q| q.distance(center)).fold(0.0f32, f32::max);
         // Chords of at most 45° at this radius stay outside every point of the polygon.
         let radius = 2.0 * reach + 1.0;
         let steps = (span as f64 / 45.0).ceil().max(1.0) as usize;
@@ -701,32 +675,19 @@ impl Polygon {
     fn map_points(&self, f: impl Fn(Vec2) -> Vec2) -> Polygon {
         Polygon {
             outer: self.outer.iter().map(|p| f(*p)).collect(),
-            holes: self
-                .holes
-                .iter()
-                .map(|h| h.iter().map(|p| f(*p)).collect())
-                .collect(),
+            holes: self.holes.iter().map(|h| h.iter().map(|p| f(*p)).collect()).collect(),
         }
     }
 
     /// A common origin for the f64 sums, near the polygon so precision is kept.
     fn origin(&self) -> DVec2 {
-        self.outer
-            .first()
-            .filter(|p| p.is_finite())
-            .copied()
-            .unwrap_or(Vec2::ZERO)
-            .as_dvec2()
+        self.outer.first().filter(|p| p.is_finite()).copied().unwrap_or(Vec2::ZERO).as_dvec2()
     }
 }
 
 /// The union of all `polys` (clean pieces).
 pub fn union_all(polys: &[Polygon]) -> Vec<Polygon> {
-    let ps: Vec<Polygon> = polys
-        .iter()
-        .map(Polygon::normalized)
-        .filter(|p| !p.outer.is_empty())
-        .collect();
+    let ps: Vec<Polygon> = polys.iter().map(Polygon::normalized).filter(|p| !p.outer.is_empty()).collect();
     let subj: Vec<&Polygon> = ps.iter().collect();
     overlay(&subj, &[], OverlayRule::Union)
 }
@@ -912,12 +873,7 @@ type Pt = [f64; 2];
 
 fn contours(polys: &[&Polygon]) -> Vec<Vec<Pt>> {
     let conv = |r: &Vec<Vec2>| r.iter().map(|p| [p.x as f64, p.y as f64]).collect();
-    polys
-        .iter()
-        .flat_map(|p| std::iter::once(&p.outer).chain(&p.holes))
-        .filter(|r| r.len() >= 3)
-        .map(conv)
-        .collect()
+    polys.iter().flat_map(|p| std::iter::once(&p.outer).chain(&p.holes)).filter(|r| r.len() >= 3).map(conv).collect()
 }
 
 /// Runs an `i_overlay` boolean on clean, finite polygons (counter-clockwise outers, so
@@ -926,11 +882,7 @@ fn overlay(subj: &[&Polygon], clip: &[&Polygon], rule: OverlayRule) -> Vec<Polyg
     let s = contours(subj);
     let c = contours(clip);
     // i_overlay panics on non-finite bounds (huge inputs can overflow to infinity).
-    let finite = |rs: &Vec<Vec<Pt>>| {
-        rs.iter()
-            .flatten()
-            .all(|p| p[0].is_finite() && p[1].is_finite())
-    };
+    let finite = |rs: &Vec<Vec<Pt>>| rs.iter().flatten().all(|p| p[0].is_finite() && p[1].is_finite());
     if (s.is_empty() && c.is_empty()) || !finite(&s) || !finite(&c) {
         return Vec::new();
     }
@@ -938,9 +890,7 @@ fn overlay(subj: &[&Polygon], clip: &[&Polygon], rule: OverlayRule) -> Vec<Polyg
     shapes
         .into_iter()
         .filter_map(|shape| {
-            let mut rings = shape
-                .into_iter()
-                .map(|r| r.into_iter().map(|[x, y]| Vec2::new(x as f32, y as f32)));
+            let mut rings = shape.into_iter().map(|r| r.into_iter().map(|[x, y]| Vec2::new(x as f32, y as f32)));
             let outer: Vec<Vec2> = rings.next()?.collect();
             let holes = rings.map(|r| r.collect()).collect();
             let p = Polygon::with_holes(outer, holes).normalized();
@@ -964,14 +914,7 @@ mod tests {
 
     fn l_shape() -> Polygon {
         // 4 × 4 minus the 2 × 2 corner at top right: area 12.
-        Polygon::new(vec![
-            v(0.0, 0.0),
-            v(4.0, 0.0),
-            v(4.0, 2.0),
-            v(2.0, 2.0),
-            v(2.0, 4.0),
-            v(0.0, 4.0),
-        ])
+        Polygon::new(vec![v(0.0, 0.0), v(4.0, 0.0), v(4.0, 2.0), v(2.0, 2.0), v(2.0, 4.0), v(0.0, 4.0)])
     }
 
     /// Checks the conventions every returned polygon must keep.
@@ -985,10 +928,7 @@ mod tests {
         for r in std::iter::once(&p.outer).chain(&p.holes) {
             assert!(r.iter().all(|q| q.is_finite()));
             for i in 0..r.len() {
-                assert!(
-                    r[i].distance(r[(i + 1) % r.len()]) > 1e-6,
-                    "duplicate point"
-                );
+                assert!(r[i].distance(r[(i + 1) % r.len()]) > 1e-6, "duplicate point");
             }
         }
     }
@@ -1001,10 +941,7 @@ mod tests {
     struct Lcg(u64);
     impl Lcg {
         fn next(&mut self) -> f32 {
-            self.0 = self
-                .0
-                .wrapping_mul(6364136223846793005)
-                .wrapping_add(1442695040888963407);
+            self.0 = self.0.wrapping_mul(6364136223846793005).wrapping_add(1442695040888963407);
             ((self.0 >> 40) as f32) / (1u64 << 24) as f32
         }
         fn range(&mut self, a: f32, b: f32) -> f32 {
@@ -1018,13 +955,7 @@ mod tests {
         angles.sort_by(f32::total_cmp);
         let (rx, rz) = (rng.range(0.5, 10.0), rng.range(0.5, 10.0));
         let c = v(rng.range(-5.0, 5.0), rng.range(-5.0, 5.0));
-        Polygon::new(
-            angles
-                .iter()
-                .map(|a| c + v(rx * a.cos(), rz * a.sin()))
-                .collect(),
-        )
-        .normalized()
+        Polygon::new(angles.iter().map(|a| c + v(rx * a.cos(), rz * a.sin())).collect()).normalized()
     }
 
     fn random_star(rng: &mut Lcg) -> Polygon {
@@ -1051,11 +982,7 @@ mod tests {
             let p = Polygon::regular(n, 2.0);
             assert_eq!(p.outer.len(), n);
             let exact = 0.5 * n as f32 * 4.0 * (2.0 * PI / n as f32).sin();
-            assert!(
-                close(p.area(), exact, 1e-5),
-                "n={n}: {} vs {exact}",
-                p.area()
-            );
+            assert!(close(p.area(), exact, 1e-5), "n={n}: {} vs {exact}", p.area());
             assert!(p.centroid().length() < 1e-5);
             assert_clean(&p);
         }
@@ -1080,8 +1007,7 @@ mod tests {
     #[test]
     fn measures_with_holes() {
         let mut p = Polygon::rect(4.0, 4.0);
-        p.holes
-            .push(vec![v(1.0, 1.0), v(1.0, 2.0), v(2.0, 2.0), v(2.0, 1.0)]);
+        p.holes.push(vec![v(1.0, 1.0), v(1.0, 2.0), v(2.0, 2.0), v(2.0, 1.0)]);
         assert_eq!(p.area(), 15.0);
         assert_eq!(p.signed_area(), 15.0);
         assert!(p.contains(v(3.0, 3.0)));
@@ -1175,10 +1101,7 @@ mod tests {
             assert!(p.intersect(&Polygon::rect(1.0, 1.0)).is_empty());
             assert_eq!(p.union(&Polygon::rect(1.0, 1.0)).len(), 1);
             let _ = (p.centroid(), p.bounds(), p.contains(Vec2::ZERO), p.area());
-            assert_eq!(
-                p.edges().count(),
-                p.outer.len() * usize::from(p.outer.len() >= 3)
-            );
+            assert_eq!(p.edges().count(), p.outer.len() * usize::from(p.outer.len() >= 3));
         }
         let r = Polygon::rect(1.0, 1.0);
         assert!(r.clip_range(2, 0.0, 1.0).is_empty());
@@ -1195,15 +1118,8 @@ mod tests {
     #[test]
     fn triangulation_covers_area_ccw() {
         let mut holed = Polygon::rect(6.0, 6.0);
-        holed
-            .holes
-            .push(Polygon::regular(8, 1.5).translated(v(3.0, 3.0)).outer);
-        for p in [
-            Polygon::rect(2.0, 3.0),
-            l_shape(),
-            holed,
-            Polygon::regular(64, 3.0),
-        ] {
+        holed.holes.push(Polygon::regular(8, 1.5).translated(v(3.0, 3.0)).outer);
+        for p in [Polygon::rect(2.0, 3.0), l_shape(), holed, Polygon::regular(64, 3.0)] {
             let (pts, idx) = p.triangulate();
             assert_eq!(idx.len() % 3, 0);
             let mut sum = 0.0;
@@ -1213,11 +1129,7 @@ mod tests {
                 assert!(cr > 0.0, "triangle not CCW");
                 sum += cr / 2.0;
             }
-            assert!(
-                close(sum, p.normalized().area(), 1e-5),
-                "{sum} vs {}",
-                p.area()
-            );
+            assert!(close(sum, p.normalized().area(), 1e-5), "{sum} vs {}", p.area());
         }
     }
 
@@ -1272,9 +1184,7 @@ mod tests {
         assert!(close(total_area(&top), 2.0, 1e-5));
         // A hole is kept where the slab contains it.
         let mut holed = Polygon::rect(6.0, 6.0);
-        holed
-            .holes
-            .push(vec![v(2.0, 2.0), v(2.0, 4.0), v(4.0, 4.0), v(4.0, 2.0)]);
+        holed.holes.push(vec![v(2.0, 2.0), v(2.0, 4.0), v(4.0, 4.0), v(4.0, 2.0)]);
         let mid = holed.clip_range(1, 1.0, 5.0);
         assert_eq!(mid.len(), 1);
         assert_eq!(mid[0].holes.len(), 1);
@@ -1301,13 +1211,7 @@ mod tests {
         for _ in 0..100 {
             let p = random_star(&mut rng);
             let axis = (rng.next() * 2.0) as usize;
-            let cuts = [
-                -7.0,
-                rng.range(-6.0, -1.0),
-                rng.range(-1.0, 1.0),
-                rng.range(1.0, 6.0),
-                7.0,
-            ];
+            let cuts = [-7.0, rng.range(-6.0, -1.0), rng.range(-1.0, 1.0), rng.range(1.0, 6.0), 7.0];
             check_tiling(&p, axis, &cuts);
         }
     }
@@ -1323,11 +1227,7 @@ mod tests {
             assert_eq!(pieces.len(), 1);
             assert_clean(&pieces[0]);
             let a = pieces[0].area();
-            assert!(
-                close(a, whole / 8.0, 1e-4),
-                "wedge {i}: {a} vs {}",
-                whole / 8.0
-            );
+            assert!(close(a, whole / 8.0, 1e-4), "wedge {i}: {a} vs {}", whole / 8.0);
             sum += a;
         }
         assert!(close(sum, whole, 1e-5));
@@ -1434,17 +1334,9 @@ mod tests {
         let lb = l_shape().border(0.5);
         assert!(close(total_area(&lb), 12.0 - 5.0, 1e-4));
         // A border wider than the polygon is the whole polygon.
-        assert!(close(
-            total_area(&Polygon::rect(1.0, 1.0).border(2.0)),
-            1.0,
-            1e-6
-        ));
+        assert!(close(total_area(&Polygon::rect(1.0, 1.0).border(2.0)), 1.0, 1e-6));
         // Outward border: a frame 1 wide around a 2 × 2 square (mitred): 16 − 4.
-        assert!(close(
-            total_area(&Polygon::rect(2.0, 2.0).border(-1.0)),
-            12.0,
-            1e-4
-        ));
+        assert!(close(total_area(&Polygon::rect(2.0, 2.0).border(-1.0)), 12.0, 1e-4));
     }
 
     #[test]
@@ -1542,9 +1434,7 @@ mod tests {
         let mut rng = Lcg(3);
         let ring = |rng: &mut Lcg, scale: f32| -> Vec<Vec2> {
             let n = (rng.next() * 9.0) as usize;
-            let mut r: Vec<Vec2> = (0..n)
-                .map(|_| v(rng.range(-1.0, 1.0), rng.range(-1.0, 1.0)) * scale)
-                .collect();
+            let mut r: Vec<Vec2> = (0..n).map(|_| v(rng.range(-1.0, 1.0), rng.range(-1.0, 1.0)) * scale).collect();
             if n > 2 && rng.next() < 0.3 {
                 r[1] = r[0]; // duplicate
             }
@@ -1554,11 +1444,7 @@ mod tests {
             for p in ps {
                 assert!(p.outer.len() >= 3 && ring_signed_area(&p.outer) > 0.0);
                 assert!(p.holes.iter().all(|h| ring_signed_area(h) < 0.0));
-                assert!(p
-                    .outer
-                    .iter()
-                    .chain(p.holes.iter().flatten())
-                    .all(|q| q.is_finite()));
+                assert!(p.outer.iter().chain(p.holes.iter().flatten()).all(|q| q.is_finite()));
             }
         };
         for k in 0..400 {
@@ -1587,28 +1473,16 @@ mod tests {
             ok(&p.union(&other));
             ok(&p.intersect(&other));
             let n = p.normalized();
-            ok(std::slice::from_ref(&n)
-                .split_at(usize::from(!n.outer.is_empty()))
-                .0);
+            ok(std::slice::from_ref(&n).split_at(usize::from(!n.outer.is_empty())).0);
             let (pts, idx) = p.triangulate();
             assert!(idx.iter().all(|&i| (i as usize) < pts.len()));
-            let _ = (
-                p.centroid(),
-                p.contains(v(lo, hi)),
-                p.is_empty(),
-                p.is_convex(),
-            );
+            let _ = (p.centroid(), p.contains(v(lo, hi)), p.is_empty(), p.is_convex());
         }
     }
 
     #[test]
     fn huge_coordinates_do_not_panic() {
-        let big = Polygon::new(vec![
-            v(-3e38, -3e38),
-            v(3e38, -3e38),
-            v(3e38, 3e38),
-            v(-3e38, 3e38),
-        ]);
+        let big = Polygon::new(vec![v(-3e38, -3e38), v(3e38, -3e38), v(3e38, 3e38), v(-3e38, 3e38)]);
         let l = l_shape().scaled(Vec2::splat(1e37));
         for p in [big, l] {
             let _ = p.clip_range(0, -1.0, 1.0);

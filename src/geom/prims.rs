@@ -69,32 +69,12 @@ pub fn cuboid(size: Vec3) -> Mesh {
     // Each face: outward normal, corner, and the two in-plane axes (u, v) with
     // u × v = normal, so corner, +u, +u+v, +v runs counter-clockwise from outside.
     let faces: [(Vec3, Vec3, Vec3, Vec3); 6] = [
-        (
-            Vec3::X,
-            Vec3::new(s.x, 0.0, s.z),
-            Vec3::NEG_Z * s.z,
-            Vec3::Y * s.y,
-        ),
+        (Vec3::X, Vec3::new(s.x, 0.0, s.z), Vec3::NEG_Z * s.z, Vec3::Y * s.y),
         (Vec3::NEG_X, Vec3::ZERO, Vec3::Z * s.z, Vec3::Y * s.y),
-        (
-            Vec3::Y,
-            Vec3::new(0.0, s.y, s.z),
-            Vec3::X * s.x,
-            Vec3::NEG_Z * s.z,
-        ),
+        (Vec3::Y, Vec3::new(0.0, s.y, s.z), Vec3::X * s.x, Vec3::NEG_Z * s.z),
         (Vec3::NEG_Y, Vec3::ZERO, Vec3::X * s.x, Vec3::Z * s.z),
-        (
-            Vec3::Z,
-            Vec3::new(0.0, 0.0, s.z),
-            Vec3::X * s.x,
-            Vec3::Y * s.y,
-        ),
-        (
-            Vec3::NEG_Z,
-            Vec3::new(s.x, 0.0, 0.0),
-            Vec3::NEG_X * s.x,
-            Vec3::Y * s.y,
-        ),
+        (Vec3::Z, Vec3::new(0.0, 0.0, s.z), Vec3::X * s.x, Vec3::Y * s.y),
+        (Vec3::NEG_Z, Vec3::new(s.x, 0.0, 0.0), Vec3::NEG_X * s.x, Vec3::Y * s.y),
     ];
     for (normal, corner, u, v) in faces {
         let (lu, lv) = (u.length(), v.length());
@@ -144,10 +124,7 @@ pub fn cylinder(size: Vec3, segments: u32) -> Mesh {
     };
     for f in 0..n {
         let mut ids = [0u32; 4];
-        for (k, (j, y)) in [(f, 0.0), (f + 1, 0.0), (f + 1, h), (f, h)]
-            .into_iter()
-            .enumerate()
-        {
+        for (k, (j, y)) in [(f, 0.0), (f + 1, 0.0), (f + 1, h), (f, h)].into_iter().enumerate() {
             let p = at(dirs[j], y);
             ids[k] = m.push_vertex(p, vertex_normal(j, f), Vec2::new((arc[j] - half) as f32, y));
         }
@@ -213,10 +190,7 @@ pub fn sphere(size: Vec3, segments: u32) -> Mesh {
         }
         out
     };
-    let vs: Vec<Vec<f64>> = dirs
-        .iter()
-        .map(|d| meridian_v((a * a * d.x * d.x + c * c * d.y * d.y).sqrt()))
-        .collect();
+    let vs: Vec<Vec<f64>> = dirs.iter().map(|d| meridian_v((a * a * d.x * d.x + c * c * d.y * d.y).sqrt())).collect();
     let vertex = |m: &mut Mesh, k: usize, j: usize, dir: DVec2, u: f64| -> u32 {
         let phi = lat(k);
         let (cp, sp) = if k == 0 {
@@ -229,11 +203,7 @@ pub fn sphere(size: Vec3, segments: u32) -> Mesh {
         let unit = glam::DVec3::new(cp * dir.x, sp, cp * dir.y);
         let p = semi + unit * semi;
         let normal = (unit / semi).normalize();
-        m.push_vertex(
-            p.as_vec3(),
-            normal.as_vec3(),
-            Vec2::new(u as f32, vs[j][k] as f32),
-        )
+        m.push_vertex(p.as_vec3(), normal.as_vec3(), Vec2::new(u as f32, vs[j][k] as f32))
     };
     // Rings 1..bands-1, n + 1 vertices each.
     let mut ring_start = vec![0u32; bands + 1];
@@ -278,12 +248,8 @@ mod tests {
     use super::*;
     use crate::geom::mesh::testing::*;
 
-    const SIZES: [Vec3; 4] = [
-        Vec3::ONE,
-        Vec3::new(0.4, 3.0, 0.4),
-        Vec3::new(5.0, 0.2, 2.0),
-        Vec3::new(0.01, 0.02, 0.03),
-    ];
+    const SIZES: [Vec3; 4] =
+        [Vec3::ONE, Vec3::new(0.4, 3.0, 0.4), Vec3::new(5.0, 0.2, 2.0), Vec3::new(0.01, 0.02, 0.03)];
 
     #[test]
     fn cuboid_is_a_closed_flat_box() {
@@ -327,9 +293,7 @@ mod tests {
     #[test]
     fn cylinder_u_spans_two_pi_metres_at_radius_one() {
         let m = cylinder(Vec3::new(2.0, 3.0, 2.0), 32);
-        let side: Vec<_> = (0..m.vertex_count())
-            .filter(|&i| m.normals[i].y == 0.0)
-            .collect();
+        let side: Vec<_> = (0..m.vertex_count()).filter(|&i| m.normals[i].y == 0.0).collect();
         let u = |f: fn(f32, f32) -> f32| side.iter().map(|&i| m.uvs[i].x).reduce(f).unwrap();
         let span = u(f32::max) - u(f32::min);
         assert!((span - std::f32::consts::TAU).abs() < 1e-4, "span {span}");
@@ -358,20 +322,10 @@ mod tests {
     fn sphere_uvs_are_metres() {
         let m = sphere(Vec3::splat(2.0), 48);
         let vmax = m.uvs.iter().map(|t| t.y).fold(0.0, f32::max);
-        assert!(
-            (vmax - std::f32::consts::PI).abs() < 1e-4,
-            "meridian {vmax}"
-        );
-        let equator: Vec<_> = (0..m.vertex_count())
-            .filter(|&i| m.positions[i].y == 1.0)
-            .map(|i| m.uvs[i].x)
-            .collect();
-        let span = equator.iter().cloned().fold(f32::MIN, f32::max)
-            - equator.iter().cloned().fold(f32::MAX, f32::min);
-        assert!(
-            (span - std::f32::consts::TAU).abs() < 1e-3,
-            "equator {span}"
-        );
+        assert!((vmax - std::f32::consts::PI).abs() < 1e-4, "meridian {vmax}");
+        let equator: Vec<_> = (0..m.vertex_count()).filter(|&i| m.positions[i].y == 1.0).map(|i| m.uvs[i].x).collect();
+        let span = equator.iter().cloned().fold(f32::MIN, f32::max) - equator.iter().cloned().fold(f32::MAX, f32::min);
+        assert!((span - std::f32::consts::TAU).abs() < 1e-3, "equator {span}");
     }
 
     #[test]
@@ -387,12 +341,7 @@ mod tests {
 
     #[test]
     fn degenerate_inputs_give_empty_meshes() {
-        for s in [
-            Vec3::ZERO,
-            Vec3::new(1.0, 0.0, 1.0),
-            Vec3::new(-1.0, 1.0, 1.0),
-            Vec3::NAN,
-        ] {
+        for s in [Vec3::ZERO, Vec3::new(1.0, 0.0, 1.0), Vec3::new(-1.0, 1.0, 1.0), Vec3::NAN] {
             assert!(cuboid(s).is_empty());
             assert!(cylinder(s, 16).is_empty());
             assert!(sphere(s, 16).is_empty());

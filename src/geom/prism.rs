@@ -140,8 +140,7 @@ fn extrude(poly: &Polygon, plane: Plane, depth: f32, scale: f32, apex: bool) -> 
     m.positions.reserve(cap_v + side_v * n_pts);
     m.normals.reserve(cap_v + side_v * n_pts);
     m.uvs.reserve(cap_v + side_v * n_pts);
-    m.indices
-        .reserve(caps * tris.index_count() + side_i * n_pts);
+    m.indices.reserve(caps * tris.index_count() + side_i * n_pts);
 
     let up = plane.axis() * depth.signum();
     push_cap(&mut m, poly, &tris, plane, 0.0, -up, |p| p);
@@ -159,11 +158,8 @@ fn extrude(poly: &Polygon, plane: Plane, depth: f32, scale: f32, apex: bool) -> 
             u = u1;
             let a0 = plane.point(a, 0.0);
             let b0 = plane.point(b, 0.0);
-            let (a1, b1) = if apex {
-                (apex_pt, apex_pt)
-            } else {
-                (plane.point(top(a), depth), plane.point(top(b), depth))
-            };
+            let (a1, b1) =
+                if apex { (apex_pt, apex_pt) } else { (plane.point(top(a), depth), plane.point(top(b), depth)) };
             // Twice the vector area of the quad a0 b0 b1 a1 (also right for a triangle).
             let mut nrm = (b1 - a0).cross(a1 - b0);
             // Material lies left of every ring's direction, so outward is to the right.
@@ -273,30 +269,18 @@ pub(crate) mod checks {
             assert!(t.iter().all(|&i| (i as usize) < m.positions.len()));
             let [a, b, c] = [0, 1, 2].map(|k| m.positions[t[k] as usize]);
             let cr = (b - a).cross(c - a);
-            assert!(
-                cr.length() > 1e-9 * scale * scale,
-                "zero-area triangle {a} {b} {c}"
-            );
+            assert!(cr.length() > 1e-9 * scale * scale, "zero-area triangle {a} {b} {c}");
             let g = cr.normalize();
             for &i in t {
                 let n = m.normals[i as usize];
-                assert!(
-                    g.dot(n) > 0.999,
-                    "winding disagrees with normal: {g} vs {n}"
-                );
+                assert!(g.dot(n) > 0.999, "winding disagrees with normal: {g} vs {n}");
             }
         }
     }
 
     fn extent(m: &Mesh) -> f32 {
-        let lo = m
-            .positions
-            .iter()
-            .fold(Vec3::splat(f32::MAX), |a, p| a.min(*p));
-        let hi = m
-            .positions
-            .iter()
-            .fold(Vec3::splat(f32::MIN), |a, p| a.max(*p));
+        let lo = m.positions.iter().fold(Vec3::splat(f32::MAX), |a, p| a.min(*p));
+        let hi = m.positions.iter().fold(Vec3::splat(f32::MIN), |a, p| a.max(*p));
         (hi - lo).max_element()
     }
 
@@ -318,11 +302,7 @@ pub(crate) mod checks {
         }
         for (&(a, b), &count) in &edges {
             assert_eq!(count, 1, "edge {a:?}->{b:?} used {count} times one way");
-            assert_eq!(
-                edges.get(&(b, a)),
-                Some(&1),
-                "edge {a:?}->{b:?} has no opposite"
-            );
+            assert_eq!(edges.get(&(b, a)), Some(&1), "edge {a:?}->{b:?} has no opposite");
         }
     }
 
@@ -373,14 +353,7 @@ mod tests {
     }
 
     fn l_shape() -> Polygon {
-        Polygon::new(vec![
-            v(0.0, 0.0),
-            v(4.0, 0.0),
-            v(4.0, 2.0),
-            v(2.0, 2.0),
-            v(2.0, 4.0),
-            v(0.0, 4.0),
-        ])
+        Polygon::new(vec![v(0.0, 0.0), v(4.0, 0.0), v(4.0, 2.0), v(2.0, 2.0), v(2.0, 4.0), v(0.0, 4.0)])
     }
 
     fn holed() -> Polygon {
@@ -417,14 +390,8 @@ mod tests {
     }
 
     fn bounds(m: &Mesh) -> (Vec3, Vec3) {
-        let lo = m
-            .positions
-            .iter()
-            .fold(Vec3::splat(f32::MAX), |a, p| a.min(*p));
-        let hi = m
-            .positions
-            .iter()
-            .fold(Vec3::splat(f32::MIN), |a, p| a.max(*p));
+        let lo = m.positions.iter().fold(Vec3::splat(f32::MAX), |a, p| a.min(*p));
+        let hi = m.positions.iter().fold(Vec3::splat(f32::MIN), |a, p| a.max(*p));
         (lo, hi)
     }
 
@@ -501,11 +468,7 @@ mod tests {
                 })
                 .sum();
             assert!(close(area, 32.0, 1e-5));
-            assert!(m
-                .positions
-                .iter()
-                .zip(&m.uvs)
-                .all(|(p, uv)| p.y == 0.0 && uv.x == p.x && uv.y == p.z));
+            assert!(m.positions.iter().zip(&m.uvs).all(|(p, uv)| p.y == 0.0 && uv.x == p.x && uv.y == p.z));
         }
         let f = face_xy(&l_shape());
         assert_valid(&f);
@@ -531,9 +494,7 @@ mod tests {
         // Star-shaped rings with a smaller copy as a hole, plus cut and boolean results.
         let mut seed = 99u64;
         let mut rnd = move || {
-            seed = seed
-                .wrapping_mul(6364136223846793005)
-                .wrapping_add(1442695040888963407);
+            seed = seed.wrapping_mul(6364136223846793005).wrapping_add(1442695040888963407);
             ((seed >> 40) as f32) / (1u64 << 24) as f32
         };
         for k in 0..60 {
@@ -547,8 +508,7 @@ mod tests {
                 .collect();
             let mut poly = Polygon::new(outer.clone());
             if k % 2 == 0 {
-                poly.holes
-                    .push(outer.iter().rev().map(|p| *p * 0.15).collect());
+                poly.holes.push(outer.iter().rev().map(|p| *p * 0.15).collect());
             }
             let area = poly.area();
             let h = 0.5 + 3.0 * rnd();

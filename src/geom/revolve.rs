@@ -30,18 +30,10 @@ pub const PROFILE_CREASE_DEG: f64 = 30.0;
 /// any number is not finite.
 pub fn revolve(profile: &[(f32, f32)], center: Vec2, segments: u32) -> Mesh {
     let mut m = Mesh::new();
-    if segments < 3
-        || !center.is_finite()
-        || profile
-            .iter()
-            .any(|&(r, y)| !r.is_finite() || !y.is_finite())
-    {
+    if segments < 3 || !center.is_finite() || profile.iter().any(|&(r, y)| !r.is_finite() || !y.is_finite()) {
         return m;
     }
-    let mut pts: Vec<DVec2> = profile
-        .iter()
-        .map(|&(r, y)| DVec2::new(r.max(0.0) as f64, y as f64))
-        .collect();
+    let mut pts: Vec<DVec2> = profile.iter().map(|&(r, y)| DVec2::new(r.max(0.0) as f64, y as f64)).collect();
     pts.dedup_by(|a, b| a.distance(*b) < 1e-9);
     if pts.len() < 2 {
         return m;
@@ -51,20 +43,11 @@ pub fn revolve(profile: &[(f32, f32)], center: Vec2, segments: u32) -> Mesh {
     let closed_area = |p: &[DVec2]| {
         let first = DVec2::new(0.0, p[0].y);
         let last = DVec2::new(0.0, p[p.len() - 1].y);
-        let ring: Vec<DVec2> = std::iter::once(first)
-            .chain(p.iter().copied())
-            .chain(std::iter::once(last))
-            .collect();
-        (0..ring.len())
-            .map(|i| ring[i].perp_dot(ring[(i + 1) % ring.len()]))
-            .sum::<f64>()
-            / 2.0
+        let ring: Vec<DVec2> = std::iter::once(first).chain(p.iter().copied()).chain(std::iter::once(last)).collect();
+        (0..ring.len()).map(|i| ring[i].perp_dot(ring[(i + 1) % ring.len()])).sum::<f64>() / 2.0
     };
     let area = closed_area(&pts);
-    let scale = pts
-        .iter()
-        .map(|p| p.abs().max_element())
-        .fold(0.0, f64::max);
+    let scale = pts.iter().map(|p| p.abs().max_element()).fold(0.0, f64::max);
     if area.abs() <= 1e-12 * scale * scale {
         return m;
     }
@@ -88,16 +71,13 @@ pub fn revolve(profile: &[(f32, f32)], center: Vec2, segments: u32) -> Mesh {
         })
         .collect();
     let seg_count = pts.len() - 1;
-    let dir: Vec<DVec2> = (0..seg_count)
-        .map(|i| (pts[i + 1] - pts[i]).normalize())
-        .collect();
+    let dir: Vec<DVec2> = (0..seg_count).map(|i| (pts[i + 1] - pts[i]).normalize()).collect();
     let seg_normal: Vec<DVec2> = dir.iter().map(|d| DVec2::new(d.y, -d.x)).collect();
     let cos_crease = PROFILE_CREASE_DEG.to_radians().cos();
     // The shared normal of interior point i when the profile is smooth there.
     let point_normal: Vec<Option<DVec2>> = (0..pts.len())
         .map(|i| {
-            let smooth =
-                i > 0 && i < seg_count && pts[i].x > 0.0 && dir[i - 1].dot(dir[i]) >= cos_crease;
+            let smooth = i > 0 && i < seg_count && pts[i].x > 0.0 && dir[i - 1].dot(dir[i]) >= cos_crease;
             smooth.then(|| (seg_normal[i - 1] + seg_normal[i]).normalize())
         })
         .collect();
@@ -106,15 +86,9 @@ pub fn revolve(profile: &[(f32, f32)], center: Vec2, segments: u32) -> Mesh {
         arc.push(arc[i] + pts[i].distance(pts[i + 1]));
     }
     let centre = center.as_dvec2();
-    let place = |r: f64, y: f64, d: DVec2| {
-        Vec3::new(
-            (centre.x + r * d.x) as f32,
-            y as f32,
-            (centre.y + r * d.y) as f32,
-        )
-    };
-    let turn =
-        |nrm: DVec2, d: DVec2| Vec3::new((nrm.x * d.x) as f32, nrm.y as f32, (nrm.x * d.y) as f32);
+    let place =
+        |r: f64, y: f64, d: DVec2| Vec3::new((centre.x + r * d.x) as f32, y as f32, (centre.y + r * d.y) as f32);
+    let turn = |nrm: DVec2, d: DVec2| Vec3::new((nrm.x * d.x) as f32, nrm.y as f32, (nrm.x * d.y) as f32);
 
     for s in 0..seg_count {
         let (lo, hi) = (pts[s], pts[s + 1]);
@@ -201,11 +175,7 @@ mod tests {
     fn either_direction_and_open_ends_give_the_same_solid() {
         let up = revolve(&[(0.5, 0.0), (0.4, 2.0)], Vec2::ZERO, 16);
         let down = revolve(&[(0.4, 2.0), (0.5, 0.0)], Vec2::ZERO, 16);
-        let closed = revolve(
-            &[(0.0, 0.0), (0.5, 0.0), (0.4, 2.0), (0.0, 2.0)],
-            Vec2::ZERO,
-            16,
-        );
+        let closed = revolve(&[(0.0, 0.0), (0.5, 0.0), (0.4, 2.0), (0.0, 2.0)], Vec2::ZERO, 16);
         for m in [&up, &down, &closed] {
             assert_star_solid(m, Vec3::new(0.0, 1.0, 0.0), "frustum");
         }
@@ -218,12 +188,9 @@ mod tests {
         let m = revolve(&[(1.0, 0.0), (1.0, 2.0)], Vec2::new(1.0, 1.0), 32);
         let c = cylinder(Vec3::new(2.0, 2.0, 2.0), 32);
         assert!((m.volume() - c.volume()).abs() < 1e-4);
-        let side_u: Vec<f32> = (0..m.vertex_count())
-            .filter(|&i| m.normals[i].y.abs() < 1e-6)
-            .map(|i| m.uvs[i].x)
-            .collect();
-        let span = side_u.iter().cloned().fold(f32::MIN, f32::max)
-            - side_u.iter().cloned().fold(f32::MAX, f32::min);
+        let side_u: Vec<f32> =
+            (0..m.vertex_count()).filter(|&i| m.normals[i].y.abs() < 1e-6).map(|i| m.uvs[i].x).collect();
+        let span = side_u.iter().cloned().fold(f32::MIN, f32::max) - side_u.iter().cloned().fold(f32::MAX, f32::min);
         assert!((span - std::f32::consts::TAU).abs() < 1e-5);
     }
 
@@ -257,11 +224,7 @@ mod tests {
         let normals = at_capital(2.75);
         assert!(!normals.is_empty());
         assert!(normals.iter().all(|n| n.distance(normals[0]) < 1e-6));
-        assert!(
-            normals[0].y < 0.0 && normals[0].x > 0.0,
-            "capital flares: {}",
-            normals[0]
-        );
+        assert!(normals[0].y < 0.0 && normals[0].x > 0.0, "capital flares: {}", normals[0]);
     }
 
     #[test]
@@ -281,15 +244,9 @@ mod tests {
         assert!(revolve(&[(1.0, 1.0)], c, 16).is_empty());
         assert!(revolve(&[(1.0, 1.0), (1.0, 1.0)], c, 16).is_empty());
         assert!(revolve(&[(0.0, 0.0), (0.0, 2.0)], c, 16).is_empty());
-        assert!(
-            revolve(&[(1.0, 0.0), (2.0, 0.0)], c, 16).is_empty(),
-            "flat annulus"
-        );
+        assert!(revolve(&[(1.0, 0.0), (2.0, 0.0)], c, 16).is_empty(), "flat annulus");
         assert!(revolve(&[(1.0, 0.0), (1.0, 1.0)], c, 0).is_empty());
         assert!(revolve(&[(1.0, 0.0), (f32::NAN, 1.0)], c, 8).is_empty());
-        assert!(
-            revolve(&[(-1.0, 0.0), (-1.0, 1.0)], c, 8).is_empty(),
-            "clamped to axis"
-        );
+        assert!(revolve(&[(-1.0, 0.0), (-1.0, 1.0)], c, 8).is_empty(), "clamped to axis");
     }
 }

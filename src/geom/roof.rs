@@ -84,11 +84,7 @@ pub fn roof_pyramid(poly: &Polygon, angle_deg: f32) -> Mesh {
         let ia = m.positions.len() as u32;
         m.positions.extend_from_slice(&[a3, b3, top]);
         m.normals.extend_from_slice(&[nrm; 3]);
-        m.uvs.extend_from_slice(&[
-            Vec2::new(u, 0.0),
-            Vec2::new(u + len, 0.0),
-            Vec2::new(u + along, slope),
-        ]);
+        m.uvs.extend_from_slice(&[Vec2::new(u, 0.0), Vec2::new(u + len, 0.0), Vec2::new(u + along, slope)]);
         if flip {
             m.indices.extend_from_slice(&[ia, ia + 2, ia + 1]);
         } else {
@@ -125,10 +121,7 @@ mod tests {
             assert!(close(n.y, std::f32::consts::FRAC_1_SQRT_2, 1e-5));
         }
         // v reaches the slope length at the apex: √(2² + 2²).
-        let max_v = (m.uvs.iter().zip(&m.normals))
-            .filter(|(_, n)| n.y > 0.0)
-            .map(|(uv, _)| uv.y)
-            .fold(0.0, f32::max);
+        let max_v = (m.uvs.iter().zip(&m.normals)).filter(|(_, n)| n.y > 0.0).map(|(uv, _)| uv.y).fold(0.0, f32::max);
         assert!(close(max_v, 8f32.sqrt(), 1e-5));
     }
 
@@ -138,11 +131,7 @@ mod tests {
         let r = Polygon::rect(6.0, 2.0);
         let h = pyramid_height(&r, 30.0);
         assert!(close(h, 30f32.to_radians().tan(), 1e-5));
-        assert!(close(
-            assert_solid(&roof_pyramid(&r, 30.0)),
-            12.0 * h / 3.0,
-            1e-5
-        ));
+        assert!(close(assert_solid(&roof_pyramid(&r, 30.0)), 12.0 * h / 3.0, 1e-5));
         let oct = Polygon::regular(8, 5.0).translated(Vec2::new(10.0, -4.0));
         let m = roof_pyramid(&oct, 30.0);
         let apothem = 5.0 * (std::f32::consts::PI / 8.0).cos();
@@ -155,27 +144,14 @@ mod tests {
     #[test]
     fn pyramid_over_concave_and_holed_footprints_is_closed() {
         let l = Polygon::new(
-            [
-                (0.0, 0.0),
-                (4.0, 0.0),
-                (4.0, 2.0),
-                (2.0, 2.0),
-                (2.0, 4.0),
-                (0.0, 4.0),
-            ]
-            .map(|(x, z)| Vec2::new(x, z))
-            .to_vec(),
+            [(0.0, 0.0), (4.0, 0.0), (4.0, 2.0), (2.0, 2.0), (2.0, 4.0), (0.0, 4.0)]
+                .map(|(x, z)| Vec2::new(x, z))
+                .to_vec(),
         );
         let h = pyramid_height(&l, 40.0);
-        assert!(close(
-            assert_solid(&roof_pyramid(&l, 40.0)),
-            12.0 * h / 3.0,
-            1e-5
-        ));
+        assert!(close(assert_solid(&roof_pyramid(&l, 40.0)), 12.0 * h / 3.0, 1e-5));
         let mut holed = Polygon::rect(4.0, 4.0);
-        holed
-            .holes
-            .push(Polygon::regular(6, 1.0).translated(Vec2::splat(2.0)).outer);
+        holed.holes.push(Polygon::regular(6, 1.0).translated(Vec2::splat(2.0)).outer);
         holed.holes[0].reverse();
         assert_eq!(roof_pyramid(&holed, 45.0).triangle_count(), 6);
     }

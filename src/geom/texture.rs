@@ -69,10 +69,7 @@ fn wrap_variant(kind: TextureKind, variant: u32) -> u32 {
 ///
 /// If `size` is not a power of two or is below 16.
 pub fn base_color(kind: TextureKind, variant: u32, size: u32) -> RgbaImage {
-    assert!(
-        size >= 16 && size.is_power_of_two(),
-        "texture size must be a power of two ≥ 16, got {size}"
-    );
+    assert!(size >= 16 && size.is_power_of_two(), "texture size must be a power of two ≥ 16, got {size}");
     let variant = wrap_variant(kind, variant);
     let seed = hash(kind_salt(kind) ^ hash(variant));
     match kind {
@@ -114,10 +111,7 @@ pub fn pbr(kind: TextureKind, variant: u32) -> Pbr {
         (TextureKind::Bronze, 1) => (1.0, 0.4),
         (TextureKind::Bronze, _) => (1.0, 0.6),
     };
-    Pbr {
-        metallic,
-        roughness,
-    }
+    Pbr { metallic, roughness }
 }
 
 /// PNG bytes of an image, deterministic: fixed compression and filter settings and no
@@ -129,12 +123,7 @@ pub fn encode_png(img: &RgbaImage) -> Vec<u8> {
     let mut out = Vec::new();
     // zlib level 3: within about 8 % of the default level's size at a quarter of its time.
     PngEncoder::new_with_quality(&mut out, CompressionType::Level(3), FilterType::Adaptive)
-        .write_image(
-            img.as_raw(),
-            img.width(),
-            img.height(),
-            ExtendedColorType::Rgba8,
-        )
+        .write_image(img.as_raw(), img.width(), img.height(), ExtendedColorType::Rgba8)
         .expect("encoding a PNG into memory cannot fail");
     out
 }
@@ -195,18 +184,11 @@ struct Lattice {
 impl Lattice {
     fn new(seed: u32, px: u32, py: u32) -> Lattice {
         debug_assert!(px.is_power_of_two() && py.is_power_of_two());
-        let grads = (0..py)
-            .flat_map(|j| (0..px).map(move |i| gradient(hash3(seed, i, j))))
-            .collect();
+        let grads = (0..py).flat_map(|j| (0..px).map(move |i| gradient(hash3(seed, i, j)))).collect();
         // Gradient noise is zero on lattice points; shifting each lattice by a random
         // fraction of the tile keeps octaves from sharing those zeros (and stays periodic).
         let offset = [unit(hash2(seed, 0xa11)), unit(hash2(seed, 0xb22))];
-        Lattice {
-            px,
-            py,
-            offset,
-            grads,
-        }
+        Lattice { px, py, offset, grads }
     }
 }
 
@@ -274,18 +256,12 @@ impl Fbm {
         for layer in &mut layers {
             layer.amp /= total;
         }
-        Fbm {
-            layers,
-            turbulent: false,
-        }
+        Fbm { layers, turbulent: false }
     }
 
     /// Turbulence, in `[0, 1]`: like [`Fbm::new`] but summing absolute octaves.
     fn turbulence(seed: u32, period: [u32; 2], octaves: u32, gain: f32, size: u32) -> Fbm {
-        Fbm {
-            turbulent: true,
-            ..Fbm::new(seed, period, octaves, gain, size)
-        }
+        Fbm { turbulent: true, ..Fbm::new(seed, period, octaves, gain, size) }
     }
 
     /// The values at the pixel centres of the row at `v`, into `out`; `coef` is scratch.
@@ -302,16 +278,13 @@ impl Fbm {
             // Blending a lattice column's two gradients by `sy` leaves a contribution linear
             // in the distance `t` from that column: `c[0]·t + c[1]`.
             coef.clear();
-            coef.extend(
-                l.grads[j0..j0 + l.px as usize]
-                    .iter()
-                    .zip(&l.grads[j1..j1 + l.px as usize])
-                    .map(|(g0, g1)| {
-                        let a = g0[0] + (g1[0] - g0[0]) * sy;
-                        let b = g0[1] * ty + (g1[1] * (ty - 1.0) - g0[1] * ty) * sy;
-                        [a, b]
-                    }),
-            );
+            coef.extend(l.grads[j0..j0 + l.px as usize].iter().zip(&l.grads[j1..j1 + l.px as usize]).map(
+                |(g0, g1)| {
+                    let a = g0[0] + (g1[0] - g0[0]) * sy;
+                    let b = g0[1] * ty + (g1[1] * (ty - 1.0) - g0[1] * ty) * sy;
+                    [a, b]
+                },
+            ));
             coef.push(coef[0]);
             let k = layer.amp * std::f32::consts::SQRT_2;
             for (o, &(i, tx, sx)) in out.iter_mut().zip(&layer.cols) {
@@ -337,11 +310,7 @@ fn hex(c: u32) -> Rgb {
 }
 
 fn mix(a: Rgb, b: Rgb, t: f32) -> Rgb {
-    [
-        a[0] + (b[0] - a[0]) * t,
-        a[1] + (b[1] - a[1]) * t,
-        a[2] + (b[2] - a[2]) * t,
-    ]
+    [a[0] + (b[0] - a[0]) * t, a[1] + (b[1] - a[1]) * t, a[2] + (b[2] - a[2]) * t]
 }
 
 fn scale(a: Rgb, k: f32) -> Rgb {
@@ -406,15 +375,7 @@ impl Dots {
     fn new(seed: u32, cells: [u32; 2], density: f32, radius: [f32; 2], size: u32) -> Dots {
         debug_assert!(radius[0] <= 1.0 / cells[0] as f32 && radius[1] <= 0.5 / cells[1] as f32);
         let px = 1.0 / size as f32;
-        Dots {
-            seed,
-            cells,
-            density,
-            radius,
-            px,
-            row_index: None,
-            row: Vec::new(),
-        }
+        Dots { seed, cells, density, radius, px, row_index: None, row: Vec::new() }
     }
 
     fn fill_row(&mut self, j: i32) {
@@ -431,11 +392,7 @@ impl Dots {
                     let ox = (0.5 + 0.5 * signed(hash2(h, 1))) * cw;
                     let oy = 0.5 * ch + (0.5 * ch - ry - me.px).max(0.0) * signed(hash2(h, 2));
                     let strength = 0.35 + 0.65 * unit(hash2(h, 3));
-                    Speck {
-                        offset: [ox, oy],
-                        radius: [rx, ry],
-                        strength,
-                    }
+                    Speck { offset: [ox, oy], radius: [rx, ry], strength }
                 })
             })
             .collect();
@@ -485,11 +442,7 @@ impl Dots {
 /// Fills a `size`×`size` image by calling `shade(u, v, f)` at every pixel centre, with `u`
 /// across and `v` down in `[0, 1)` and `f` the values of `fields` there. The pixel centres of
 /// the last and first columns are one pixel apart across the wrap, as interior neighbours are.
-fn paint<const N: usize>(
-    size: u32,
-    fields: [&Fbm; N],
-    mut shade: impl FnMut(f32, f32, [f32; N]) -> Rgb,
-) -> RgbaImage {
+fn paint<const N: usize>(size: u32, fields: [&Fbm; N], mut shade: impl FnMut(f32, f32, [f32; N]) -> Rgb) -> RgbaImage {
     let mut img = RgbaImage::new(size, size);
     let inv = 1.0 / size as f32;
     let mut rows = [(); N].map(|_| vec![0.0f32; size as usize]);
@@ -609,10 +562,7 @@ fn stone(variant: u32, seed: u32, size: u32) -> RgbaImage {
         c = scale(c, 1.0 + look.block_tone * tone);
         c = scale(c, 1.0 + 0.06 * g + 0.05 * s);
         if look.bedding > 0.0 {
-            c = scale(
-                c,
-                1.0 + look.bedding * wave(v * 19.0 + 3.0 * m + 2.0 * patch),
-            );
+            c = scale(c, 1.0 + look.bedding * wave(v * 19.0 + 3.0 * m + 2.0 * patch));
         }
         c = mix(c, look.speck, look.specks * specks.at(u, v));
         // Worn arrises darken towards the joint, then the joint itself.
@@ -744,11 +694,7 @@ fn marble(variant: u32, seed: u32, size: u32) -> RgbaImage {
         let fphase = fk * u + fm * v + 3.0 * fw + 0.6 * t;
         let fd = (fract(fphase) - 0.5).abs();
         let fine = 1.0 - smoothstep(0.0, 0.008 + 3.0 * fine_spacing_px, fd);
-        c = mix(
-            c,
-            look.fine,
-            look.fine_amount * fine * smoothstep(-0.05, 0.3, pr),
-        );
+        c = mix(c, look.fine, look.fine_amount * fine * smoothstep(-0.05, 0.3, pr));
 
         scale(c, 1.0 + 0.02 * g)
     })
@@ -829,21 +775,13 @@ fn lead(variant: u32, seed: u32, size: u32) -> RgbaImage {
 
         // The lap: a dark line where the upper sheet ends, its edge catching the light.
         let line = 1.0 - smoothstep(0.0012, 0.0012 + px, to_lap);
-        let lip = if fl < 0.5 {
-            1.0 - smoothstep(0.0, 0.01, fl / LAPS as f32)
-        } else {
-            0.0
-        };
+        let lip = if fl < 0.5 { 1.0 - smoothstep(0.0, 0.01, fl / LAPS as f32) } else { 0.0 };
         c = scale(c, (1.0 + 0.07 * lip) * (1.0 - 0.3 * line));
 
         // The seam roll: lit on one flank, with a soft shadow cast on the other side.
         let roll = 1.0 - smoothstep(ROLL_HALF, ROLL_HALF + px, d.abs());
         let across = (d / ROLL_HALF).clamp(-1.0, 1.0);
-        let shadow = if d > 0.0 {
-            1.0 - smoothstep(ROLL_HALF, ROLL_HALF + 0.02, d)
-        } else {
-            0.0
-        };
+        let shadow = if d > 0.0 { 1.0 - smoothstep(ROLL_HALF, ROLL_HALF + 0.02, d) } else { 0.0 };
         let k_flat = 1.0 - 0.18 * shadow;
         let k_roll = 1.12 - 0.25 * across;
         scale(c, k_flat + (k_roll - k_flat) * roll)
@@ -864,26 +802,18 @@ fn bronze(variant: u32, seed: u32, size: u32) -> RgbaImage {
     let blotch = Fbm::new(seed ^ 2, [4, 4], 6, 0.55, size);
     let fine = Fbm::new(seed ^ 3, [32, 32], 3, 0.55, size);
     let shade = Fbm::new(seed ^ 4, [16, 16], 2, 0.5, size);
-    paint(
-        size,
-        [&metal, &blotch, &fine, &shade],
-        |_, _, [m, b, f, sh]| {
-            let mut c = mix(dark, light, smoothstep(-0.6, 0.6, m));
-            c = scale(c, 1.0 + 0.05 * sh);
-            let p = b + 0.2 * m + 0.15 * f;
-            // A darker rim of tarnish, then the green patina, thin enough at its edge to let
-            // the metal show through.
-            let rim = smoothstep(threshold - 0.15, threshold, p);
-            let patina = smoothstep(threshold, threshold + 0.18, p);
-            c = scale(c, 1.0 - 0.1 * rim * (1.0 - patina));
-            let green = mix(
-                patina_dark,
-                patina_light,
-                smoothstep(-0.2, 0.5, 0.8 * f + p),
-            );
-            mix(c, green, 0.9 * patina)
-        },
-    )
+    paint(size, [&metal, &blotch, &fine, &shade], |_, _, [m, b, f, sh]| {
+        let mut c = mix(dark, light, smoothstep(-0.6, 0.6, m));
+        c = scale(c, 1.0 + 0.05 * sh);
+        let p = b + 0.2 * m + 0.15 * f;
+        // A darker rim of tarnish, then the green patina, thin enough at its edge to let
+        // the metal show through.
+        let rim = smoothstep(threshold - 0.15, threshold, p);
+        let patina = smoothstep(threshold, threshold + 0.18, p);
+        c = scale(c, 1.0 - 0.1 * rim * (1.0 - patina));
+        let green = mix(patina_dark, patina_light, smoothstep(-0.2, 0.5, 0.8 * f + p));
+        mix(c, green, 0.9 * patina)
+    })
 }
 
 #[cfg(test)]
@@ -914,11 +844,8 @@ mod tests {
     fn wrap_and_neighbours(img: &RgbaImage, rows: bool) -> (f64, f64) {
         let n = img.width();
         let wrap = mean_abs_diff(img, n - 1, 0, rows);
-        let near: f64 = (1..=4)
-            .map(|k| {
-                mean_abs_diff(img, n - 1 - k, n - k, rows) + mean_abs_diff(img, k - 1, k, rows)
-            })
-            .sum();
+        let near: f64 =
+            (1..=4).map(|k| mean_abs_diff(img, n - 1 - k, n - k, rows) + mean_abs_diff(img, k - 1, k, rows)).sum();
         (wrap, near / 8.0)
     }
 
@@ -926,15 +853,12 @@ mod tests {
         [false, true].into_iter().find_map(|rows| {
             let (wrap, near) = wrap_and_neighbours(img, rows);
             let what = if rows { "rows" } else { "columns" };
-            (wrap > 1.5 * near + 0.5)
-                .then(|| format!("{what}: wrap {wrap:.2} vs beside it {near:.2}"))
+            (wrap > 1.5 * near + 0.5).then(|| format!("{what}: wrap {wrap:.2} vs beside it {near:.2}"))
         })
     }
 
     fn every_texture() -> impl Iterator<Item = (TextureKind, u32)> {
-        TextureKind::ALL
-            .into_iter()
-            .flat_map(|k| (1..=variant_count(k)).map(move |v| (k, v)))
+        TextureKind::ALL.into_iter().flat_map(|k| (1..=variant_count(k)).map(move |v| (k, v)))
     }
 
     #[test]
@@ -946,22 +870,13 @@ mod tests {
 
     #[test]
     fn variants_and_kinds_differ() {
-        let all: Vec<_> = every_texture()
-            .map(|(k, v)| ((k, v), base_color(k, v, 64)))
-            .collect();
+        let all: Vec<_> = every_texture().map(|(k, v)| ((k, v), base_color(k, v, 64))).collect();
         for (i, (a, ia)) in all.iter().enumerate() {
             for (b, ib) in &all[i + 1..] {
                 // Mean |channel difference| over the whole image, out of 255.
-                let diff = ia
-                    .pixels()
-                    .zip(ib.pixels())
-                    .map(|(p, q)| pixel_diff(p, q))
-                    .sum::<u64>() as f64
+                let diff = ia.pixels().zip(ib.pixels()).map(|(p, q)| pixel_diff(p, q)).sum::<u64>() as f64
                     / (3 * ia.pixels().len()) as f64;
-                assert!(
-                    diff > 8.0,
-                    "{a:?} and {b:?} look alike (mean difference {diff:.1})"
-                );
+                assert!(diff > 8.0, "{a:?} and {b:?} look alike (mean difference {diff:.1})");
             }
         }
     }
@@ -1023,10 +938,7 @@ mod tests {
             let p = pbr(kind, variant);
             let metal = matches!(kind, TextureKind::Lead | TextureKind::Bronze);
             assert_eq!(p.metallic, if metal { 1.0 } else { 0.0 }, "{kind:?}");
-            assert!(
-                p.roughness > 0.0 && p.roughness <= 1.0,
-                "{kind:?} {variant}"
-            );
+            assert!(p.roughness > 0.0 && p.roughness <= 1.0, "{kind:?} {variant}");
         }
     }
 
