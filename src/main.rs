@@ -228,6 +228,12 @@ fn run(out: &Out, cmd: Command) -> Result<(), ExitCode> {
                 let total_t: usize = st.values().map(|v| v.1).sum();
                 println!("{:<32} {:>10} {:>10}", "total", d.tree.nodes.len(), total_t);
                 println!("derive time: {:.3} ms", dt * 1e3);
+                let node = std::mem::size_of::<fnt::eval::Node>();
+                let side: usize = d.tree.polys.iter().map(|p| std::mem::size_of_val(p) + 8 * p.outer.len()).sum();
+                println!(
+                    "memory: {node} bytes per node, {} bytes per node with polygons and looks",
+                    (node * d.tree.nodes.len() + side) / d.tree.nodes.len().max(1)
+                );
             } else if json {
                 println!("{}", serde_json::to_string_pretty(&fnt::eval::report::to_json(&d.tree)).unwrap_or_default());
             } else {
