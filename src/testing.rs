@@ -133,12 +133,15 @@ impl<'a> Env<'a> for QueryEnv<'a> {
                     Tz => s.origin.z,
                 } as f64)
             }
-            ExprKind::ShapeLabel | ExprKind::ShapeMaterial | ExprKind::ShapeDepth if self.node.is_some() => {
+            ExprKind::ShapeLabel | ExprKind::ShapeMaterial | ExprKind::ShapeDepth | ExprKind::ShapeGeometry
+                if self.node.is_some() =>
+            {
                 let id = self.node.unwrap_or(0);
                 let n = &tree.nodes[id as usize];
                 match e.kind {
                     ExprKind::ShapeLabel => Value::Str(tree.label(id).unwrap_or("").into()),
                     ExprKind::ShapeDepth => Value::Num(n.depth as f64),
+                    ExprKind::ShapeGeometry => Value::Str(geometry_name(&n.geom).into()),
                     _ => {
                         let l = &tree.looks[n.look as usize];
                         let name = l.texture.map(|(k, _)| k.name()).unwrap_or("");
@@ -190,6 +193,26 @@ fn start_shape(rs: &Ruleset, params: &Params, e: &Expr) -> Result<StartShape, Di
         }
         _ => StartShape::Circle(nums[0]),
     })
+}
+
+/// The kind of a shape's geometry as test predicates see it.
+pub fn geometry_name(g: &crate::eval::Geom) -> String {
+    use crate::eval::ops::{ARCH_KINDS, DOME_PROFILES};
+    use crate::eval::Geom;
+    match g {
+        Geom::None => "none".into(),
+        Geom::Poly { .. } => "polygon".into(),
+        Geom::Prism { top, .. } if *top != 1.0 => "taper".into(),
+        Geom::Prism { .. } => "prism".into(),
+        Geom::Cuboid => "box".into(),
+        Geom::Cylinder => "cylinder".into(),
+        Geom::Sphere => "sphere".into(),
+        Geom::Roof { .. } => "roof_pyramid".into(),
+        Geom::Dome { profile, .. } => format!("dome:{}", DOME_PROFILES[*profile as usize]),
+        Geom::Revolve { .. } => "revolve".into(),
+        Geom::Arch { kind, .. } => format!("arch:{}", ARCH_KINDS[*kind as usize]),
+        Geom::Asset(_) => "asset".into(),
+    }
 }
 
 fn failure(span: Span, msg: String) -> Diagnostic {

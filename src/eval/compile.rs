@@ -580,6 +580,8 @@ impl Cx<'_> {
                     ExprKind::ShapeMaterial
                 } else if w.in_pred && id.name == "depth" {
                     ExprKind::ShapeDepth
+                } else if w.in_pred && id.name == "geometry" {
+                    ExprKind::ShapeGeometry
                 } else if matches!(id.name.as_str(), "index" | "count" | "angle") {
                     if !w.in_block {
                         let d = self

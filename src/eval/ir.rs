@@ -243,6 +243,8 @@ pub enum ExprKind {
     ShapeLabel,
     ShapeMaterial,
     ShapeDepth,
+    /// In a test predicate: the kind of geometry (`"dome:cone"`, `"roof_pyramid"`, …).
+    ShapeGeometry,
 }
 
 /// A rule body.
