@@ -199,3 +199,23 @@ fn garbage_input_never_panics() {
         }
     }
 }
+
+#[test]
+fn an_inserted_glb_asset_is_fitted_to_its_scope() {
+    let d = temp("insert");
+    let kiosk = d.join("kiosk.glb");
+    let r = fnt(&["build", "examples/kiosk.fnt", "--textures", "none", "-o", kiosk.to_str().unwrap()]);
+    assert_eq!(r.code, 0, "{}", r.stderr);
+    let f = write(&d, "garden.fnt", "@StartRule\nGarden --> [ s(2, 3, 4) i(\"kiosk.glb\") color(\"#aa8866\") Kiosk ]\n");
+    let out = d.join("garden.glb");
+    let r = fnt(&["build", &f, "-o", out.to_str().unwrap()]);
+    assert_eq!(r.code, 0, "{}", r.stderr);
+    let g = gltf::Gltf::open(&out).unwrap();
+    let node = g.nodes().find(|n| n.mesh().is_some()).expect("a node with the asset's mesh");
+    assert_eq!(node.name(), Some("Kiosk"));
+    let b = node.mesh().unwrap().primitives().next().unwrap().bounding_box();
+    let size = [b.max[0] - b.min[0], b.max[1] - b.min[1], b.max[2] - b.min[2]];
+    for (got, want) in size.iter().zip([2.0, 3.0, 4.0]) {
+        assert!((got - want).abs() < 1e-3, "asset fitted to {size:?}, not 2 × 3 × 4");
+    }
+}
