@@ -79,11 +79,11 @@ const KEYWORDS: &[&str] = &[
 ];
 
 /// The token at `pos`: its description for the message and its span.
-fn token_at(text: &str, pos: usize) -> (String, usize, usize, bool) {
+fn token_at(text: &str, clean: &str, pos: usize) -> (String, usize, usize, bool) {
     let rest = &text[pos..];
     let Some(c) = rest.chars().next() else {
         // Point just after the last text, not at trailing blank lines miette would not show.
-        let end = text.trim_end().len();
+        let end = clean.trim_end().len();
         return ("the end of the file".into(), end, end, false);
     };
     let word_len = |pred: &dyn Fn(char) -> bool| {
@@ -152,9 +152,11 @@ fn bracket_name(b: u8) -> &'static str {
 }
 
 /// The diagnostic for pest's error `err` on `text`.
+/// `text` is the source; `clean` the copy pest parsed (comments blanked, same offsets).
 pub(crate) fn syntax_error(
     file: u32,
     text: &str,
+    clean: &str,
     brackets: &Brackets,
     err: Error<Rule>,
 ) -> Diagnostic {
@@ -180,7 +182,7 @@ pub(crate) fn syntax_error(
             .with_help("give parts of it a name of their own: a `const`, a function or a rule");
         }
     };
-    let (found, start, end, found_keyword) = token_at(text, pos);
+    let (found, start, end, found_keyword) = token_at(text, clean, pos);
     let found_str = &text[start..end];
 
     let expr_expected = positives.iter().any(|&r| starts_expr(r));
@@ -205,6 +207,10 @@ pub(crate) fn syntax_error(
     // A new item already includes the end of the file.
     if words.iter().any(|w| w.0.starts_with("a new item")) {
         words.retain(|w| w.0 != "the end of the file");
+    }
+    // `Name =` is a function without parameters (the lowering says so); a rule is likelier.
+    if words.contains(&("`-->`", false)) {
+        words.retain(|w| w.0 != "`=`");
     }
     // After an annotation a name can only start the rule or function it annotates.
     let after_annotation = positives.contains(&Rule::kw_attr);
@@ -258,9 +264,8 @@ pub(crate) fn syntax_error(
         );
     } else if expects(Rule::kw_else)
         && expects(Rule::kw_case)
-        && positives
-            .iter()
-            .any(|r| describe(*r) == Some(("an operator", true)))
+        && !expects(Rule::stmt)
+        && !expects(Rule::item)
     {
         help = Some("a `case` expression needs a final `else: value`".into());
     } else if found_str == "|" {
@@ -288,7 +293,7 @@ pub(crate) fn syntax_error(
             .rfind(|c: char| !(c.is_ascii_alphanumeric() || c == '_'))
             .map_or(0, |i| i + 1);
         help = Some(format!(
-            "in a sequence the arguments follow the name without a space: `{}(…)`",
+            "write `{}(…)`: parameters and arguments follow the name without a space",
             &before[name_start..]
         ));
     } else if expects(Rule::arrow) {

@@ -6,7 +6,7 @@
 //! component selector, and it refuses trees deeper than [`MAX_DEPTH`]. It collects every
 //! problem it finds rather than stopping at the first.
 
-use super::grammar::Rule;
+use super::grammar::{FntParser, Rule};
 use super::prescan::MAX_DEPTH;
 use super::OPERATIONS;
 use crate::ast::*;
@@ -14,6 +14,7 @@ use crate::diag::{self, Diagnostic};
 use crate::span::Span;
 use pest::iterators::{Pair, Pairs};
 use pest::pratt_parser::{Assoc, Op, PrattParser};
+use pest::Parser;
 use std::sync::LazyLock;
 
 /// Operator precedence, loosest first; it agrees with [`BinOp::precedence`]: prefix
@@ -58,8 +59,12 @@ struct Deep {
     depth: u32,
 }
 
-pub(crate) struct Lower {
+pub(crate) struct Lower<'t> {
     file: u32,
+    /// The text pest parsed: comments and whitespace there are spaces (see prescan.rs).
+    text: &'t [u8],
+    /// Offset of the text pest was given (one item) in the whole file.
+    base: usize,
     diags: Vec<Diagnostic>,
     body_depth: usize,
     /// Expressions being lowered inside one another. A tree of depth `MAX_DEPTH` inside
@@ -67,52 +72,53 @@ pub(crate) struct Lower {
     expr_nesting: usize,
 }
 
-/// Lowers the pairs of a whole file (`Rule::file`).
-pub(crate) fn lower_file(
-    file: u32,
-    text: &str,
-    mut pairs: Pairs<'_, Rule>,
-) -> Result<Module, Vec<Diagnostic>> {
+/// Parses and lowers `text` one item at a time. `file = { SOI ~ item* ~ EOI }` is greedy,
+/// so reading items one by one finds the same items; but each pest run then holds one
+/// item's tokens rather than the whole file's, which keeps large files in cache (twice as
+/// fast on a 10 MB file). On a syntax error the caller parses the whole file again for a
+/// message that knows everything that could have come next.
+pub(crate) fn lower_items(file: u32, text: &str) -> Result<Result<Module, Vec<Diagnostic>>, ()> {
     let mut l = Lower {
         file,
+        text: text.as_bytes(),
+        base: 0,
         diags: Vec::new(),
         body_depth: 0,
         expr_nesting: 0,
     };
     let mut items = Vec::new();
-    if let Some(file_pair) = pairs.next() {
-        for pair in file_pair.into_inner() {
-            if pair.as_rule() == Rule::item {
-                match l.item(pair) {
-                    Ok(item) => items.push(item),
-                    Err(f) => l.record(f),
-                }
-            }
+    let mut pos = skip_spaces(text, 0);
+    while pos < text.len() {
+        let Ok(mut pairs) = FntParser::parse(Rule::next_item, &text[pos..]) else {
+            return Err(());
+        };
+        let Some(item) = pairs.next().and_then(|p| p.into_inner().next()) else {
+            return Err(());
+        };
+        let end = pos + item.as_span().end();
+        l.base = pos;
+        match l.item(item) {
+            Ok(item) => items.push(item),
+            Err(f) => l.record(f),
         }
+        pos = skip_spaces(text, end);
     }
-    if l.diags.is_empty() {
+    Ok(if l.diags.is_empty() {
         Ok(Module {
             items,
             span: Span::new(file, 0, text.len()),
         })
     } else {
         Err(l.diags)
-    }
+    })
 }
 
-/// The end of a pair without the whitespace and comments pest leaves after a trailing
-/// optional part: the end of its last child, recursively.
-fn end_of(pair: &Pair<'_, Rule>) -> usize {
-    let mut p = pair.clone();
-    loop {
-        if p.as_rule() == Rule::string {
-            return p.as_span().end();
-        }
-        match p.clone().into_inner().next_back() {
-            Some(last) => p = last,
-            None => return p.as_span().end(),
-        }
+fn skip_spaces(text: &str, mut pos: usize) -> usize {
+    let b = text.as_bytes();
+    while pos < b.len() && b[pos] == b' ' {
+        pos += 1;
     }
+    pos
 }
 
 fn too_deep_diag(span: Span) -> Diagnostic {
@@ -125,9 +131,19 @@ fn too_deep_diag(span: Span) -> Diagnostic {
     .with_help("give parts of it a name of their own: a `const`, a function or a rule")
 }
 
-impl Lower {
+impl Lower<'_> {
+    /// A pair's span without the whitespace pest leaves after a trailing optional part.
+    /// In the text pest parsed, comments and whitespace are spaces, so trimming spaces
+    /// is enough.
     fn span(&self, pair: &Pair<'_, Rule>) -> Span {
-        Span::new(self.file, pair.as_span().start(), end_of(pair))
+        let (start, mut end) = (
+            self.base + pair.as_span().start(),
+            self.base + pair.as_span().end(),
+        );
+        while end > start && self.text[end - 1] == b' ' {
+            end -= 1;
+        }
+        Span::new(self.file, start, end)
     }
 
     fn record(&mut self, f: Fail) {
@@ -297,7 +313,9 @@ impl Lower {
     fn rule_decl(&mut self, pair: Pair<'_, Rule>) -> LResult<(Ident, Vec<Ident>, Body)> {
         let mut name = None;
         let mut params = Vec::new();
-        for p in pair.into_inner() {
+        let mut parts = pair.into_inner();
+        let head = parts.next().expect("a declaration starts with its head");
+        for p in head.into_inner().chain(parts) {
             match p.as_rule() {
                 Rule::ident => name = Some(self.ident(p)),
                 Rule::params => params = self.params(p),
@@ -312,7 +330,9 @@ impl Lower {
         let mut name = None;
         let mut params = Vec::new();
         let mut params_span = None;
-        for p in pair.into_inner() {
+        let mut parts = pair.into_inner();
+        let head = parts.next().expect("a declaration starts with its head");
+        for p in head.into_inner().chain(parts) {
             match p.as_rule() {
                 Rule::ident => name = Some(self.ident(p)),
                 Rule::params => {
@@ -654,17 +674,7 @@ impl Lower {
         let head = parts.next().expect("call has a head");
         let block_pair = parts.next();
         let pair = head;
-        let name_span = {
-            let mut names = pair
-                .clone()
-                .into_inner()
-                .filter(|p| p.as_rule() == Rule::ident);
-            let first = names.next().expect("call has a name");
-            let start = first.as_span().start();
-            let end = names.next().unwrap_or(first).as_span().end();
-            Span::new(self.file, start, end)
-        };
-        let mut ids = Vec::new();
+        let mut ids = Vec::with_capacity(1);
         let mut args = None;
         for p in pair.into_inner() {
             match p.as_rule() {
@@ -673,6 +683,10 @@ impl Lower {
                 _ => {}
             }
         }
+        let name_span = match ids.first() {
+            Some(first) => first.span.to(ids[ids.len() - 1].span),
+            None => span,
+        };
         let name = ids.pop().expect("call has a name");
         let module = ids.pop();
         if module.is_none() && OPERATIONS.contains(&name.name.as_str()) {
@@ -780,8 +794,11 @@ impl Lower {
             if selectors && kind == SizeKind::Absolute {
                 let mut parts = e.clone().into_inner();
                 if let (Some(only), None) = (parts.next(), parts.next()) {
-                    if only.as_rule() == Rule::ident {
-                        head = Some(Head::Selector(self.ident(only)));
+                    let mut inner = only.clone().into_inner();
+                    if let (Rule::call, Some(name), None) =
+                        (only.as_rule(), inner.next(), inner.next())
+                    {
+                        head = Some(Head::Selector(self.ident(name)));
                         continue;
                     }
                 }
@@ -810,33 +827,46 @@ impl Lower {
     fn deep_expr_inner(&mut self, pair: Pair<'_, Rule>) -> LResult<Deep> {
         // The Pratt parser recurses once per prefix operator and per `^` in a row; such a
         // run is also a path in the tree, so a run longer than the limit is too deep anyway.
+        let children = pair.clone().into_inner();
+        if children.len() == 1 {
+            // A lone operand, by far the most common expression: no Pratt machinery.
+            let only = children.into_iter().next().expect("one child");
+            return self.primary(only);
+        }
         let mut run = 0usize;
-        for p in pair.clone().into_inner() {
-            match p.as_rule() {
-                Rule::neg | Rule::not | Rule::rel | Rule::pow => {
-                    run += 1;
-                    if run >= MAX_DEPTH {
-                        return Err(Fail::TooDeep(self.span(&pair)));
+        if children.len() < MAX_DEPTH {
+            // Too short for a run of MAX_DEPTH operators.
+        } else {
+            for p in children {
+                match p.as_rule() {
+                    Rule::neg | Rule::not | Rule::rel | Rule::pow => {
+                        run += 1;
+                        if run >= MAX_DEPTH {
+                            return Err(Fail::TooDeep(self.span(&pair)));
+                        }
                     }
+                    Rule::or
+                    | Rule::and
+                    | Rule::eq
+                    | Rule::ne
+                    | Rule::lt
+                    | Rule::le
+                    | Rule::gt
+                    | Rule::ge
+                    | Rule::add
+                    | Rule::sub
+                    | Rule::mul
+                    | Rule::div
+                    | Rule::rem => run = 0,
+                    _ => {}
                 }
-                Rule::or
-                | Rule::and
-                | Rule::eq
-                | Rule::ne
-                | Rule::lt
-                | Rule::le
-                | Rule::gt
-                | Rule::ge
-                | Rule::add
-                | Rule::sub
-                | Rule::mul
-                | Rule::div
-                | Rule::rem => run = 0,
-                _ => {}
             }
         }
         let file = self.file;
-        let sp = move |p: &Pair<'_, Rule>| Span::new(file, p.as_span().start(), p.as_span().end());
+        let base = self.base;
+        let sp = move |p: &Pair<'_, Rule>| {
+            Span::new(file, base + p.as_span().start(), base + p.as_span().end())
+        };
         let node = |kind: ExprKind, span: Span, depth: u32| -> LResult<Deep> {
             if depth as usize > MAX_DEPTH {
                 Err(Fail::TooDeep(span))
@@ -923,13 +953,6 @@ impl Lower {
                 },
                 depth: 1,
             }),
-            Rule::ident => Ok(Deep {
-                expr: Expr {
-                    kind: ExprKind::Name(self.ident(pair)),
-                    span,
-                },
-                depth: 1,
-            }),
             Rule::paren => {
                 let inner = pair
                     .into_inner()
@@ -941,24 +964,35 @@ impl Lower {
             }
             Rule::call => {
                 let mut ids = Vec::new();
-                let mut args = Vec::new();
+                let mut args = None;
                 let mut depth = 0;
                 for p in pair.into_inner() {
                     match p.as_rule() {
                         Rule::ident => ids.push(self.ident(p)),
                         Rule::call_args => {
+                            let mut list = Vec::new();
                             for a in p.into_inner() {
                                 if a.as_rule() == Rule::expr {
                                     let d = self.deep_expr(a)?;
                                     depth = depth.max(d.depth);
-                                    args.push(d.expr);
+                                    list.push(d.expr);
                                 }
                             }
+                            args = Some(list);
                         }
                         _ => {}
                     }
                 }
                 let name = ids.pop().expect("call has a name");
+                let Some(args) = args else {
+                    return Ok(Deep {
+                        expr: Expr {
+                            kind: ExprKind::Name(name),
+                            span,
+                        },
+                        depth: 1,
+                    });
+                };
                 let module = ids.pop();
                 self.checked(ExprKind::Call { module, name, args }, span, depth + 1)
             }

@@ -116,10 +116,20 @@ const DEEP_STACK: usize = 256 << 20;
 
 fn parse_scanned(
     file: u32,
-    text: &str,
+    source: &str,
     brackets: &prescan::Brackets,
 ) -> Result<ast::Module, Vec<Diagnostic>> {
-    let pairs = FntParser::parse(Rule::file, text)
-        .map_err(|e| vec![errors::syntax_error(file, text, brackets, e)])?;
-    lower::lower_file(file, text, pairs)
+    let text = brackets.clean.as_deref().unwrap_or(source);
+    match lower::lower_items(file, text) {
+        Ok(result) => result,
+        // Parse the whole file again: its error knows everything that could have come next.
+        Err(()) => match FntParser::parse(Rule::file, text) {
+            Err(e) => Err(vec![errors::syntax_error(file, source, text, brackets, e)]),
+            Ok(_) => Err(vec![Diagnostic::error(
+                "fnt::parse",
+                Span::new(file, 0, 0),
+                "internal error: the file parses whole but not item by item",
+            )]),
+        },
+    }
 }

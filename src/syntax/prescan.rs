@@ -28,6 +28,11 @@ pub(crate) struct Brackets {
     pub max_depth: usize,
     /// How many `case` words and `%` signs there are: nesting that brackets do not show.
     pub unbracketed: usize,
+    /// The text as pest should see it, when it differs from the source: comments and every
+    /// whitespace character outside strings replaced by spaces, byte for byte, so offsets
+    /// (and so spans) are unchanged. The grammar then needs no comment rule and skips only
+    /// spaces, which makes parsing markedly faster.
+    pub clean: Option<String>,
 }
 
 /// Scans `text`; an error is a diagnostic that makes parsing pointless.
@@ -35,13 +40,37 @@ pub(crate) fn scan(file: u32, text: &str) -> Result<Brackets, Box<Diagnostic>> {
     let b = text.as_bytes();
     let mut stack: Vec<(usize, u8)> = Vec::new();
     let mut out = Brackets::default();
+    let mut clean: Option<Vec<u8>> = None;
+    let mut blank = |from: usize, to: usize| {
+        let c = clean.get_or_insert_with(|| b.to_vec());
+        c[from..to].fill(b' ');
+    };
     let mut i = 0;
+    if text.starts_with('\u{FEFF}') {
+        blank(0, 3);
+        i = 3;
+    }
     while i < b.len() {
         match b[i] {
-            b'#' => i = line_end(b, i),
-            b'/' if b.get(i + 1) == Some(&b'/') => i = line_end(b, i),
+            b'\t' | b'\n' | 0x0b | 0x0c | b'\r' => {
+                blank(i, i + 1);
+                i += 1;
+            }
+            b'#' => {
+                let end = line_end(b, i);
+                blank(i, end);
+                i = end;
+            }
+            b'/' if b.get(i + 1) == Some(&b'/') => {
+                let end = line_end(b, i);
+                blank(i, end);
+                i = end;
+            }
             b'/' if b.get(i + 1) == Some(&b'*') => match find(b, i + 2, b"*/") {
-                Some(end) => i = end + 2,
+                Some(end) => {
+                    blank(i, end + 2);
+                    i = end + 2;
+                }
                 None => {
                     return Err(Box::new(
                         Diagnostic::error(
@@ -132,6 +161,8 @@ pub(crate) fn scan(file: u32, text: &str) -> Result<Brackets, Box<Diagnostic>> {
         }
     }
     out.unclosed = stack.first().copied();
+    out.clean = clean
+        .map(|c| String::from_utf8(c).expect("only whole comments and ASCII bytes are blanked"));
     Ok(out)
 }
 

@@ -1,0 +1,31 @@
+//! Parse throughput: `cargo bench --bench parse`. Reports bytes per second of `.fnt` text
+//! turned into an AST (pre-scan, pest and lowering), and of printing it back.
+
+use divan::counter::BytesCount;
+use divan::Bencher;
+use fnt::syntax;
+
+fn main() {
+    divan::main();
+}
+
+/// A generated rule file of about this many bytes (rules with splits, repeats, cases,
+/// choices and arithmetic).
+const SIZES: &[usize] = &[64 << 10, 8 << 20];
+
+#[divan::bench(args = SIZES, sample_count = 10)]
+fn parse(bencher: Bencher, size: usize) {
+    let text = syntax::synthetic_source(size);
+    bencher
+        .counter(BytesCount::new(text.len()))
+        .bench(|| syntax::parse(0, divan::black_box(&text)).expect("the generated file parses"));
+}
+
+#[divan::bench(args = SIZES, sample_count = 10)]
+fn print(bencher: Bencher, size: usize) {
+    let text = syntax::synthetic_source(size);
+    let module = syntax::parse(0, &text).expect("the generated file parses");
+    bencher
+        .counter(BytesCount::new(text.len()))
+        .bench(|| syntax::print(divan::black_box(&module)));
+}
