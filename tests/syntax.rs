@@ -343,6 +343,21 @@ fn spans_cover_their_own_text() {
     }
 }
 
+/// Inputs that once broke the round trip, frozen.
+#[test]
+fn fuzz_found_cases_round_trip() {
+    for text in [
+        // An absolute size whose first operand is relative must keep its parentheses.
+        "A --> split(x) { ('0 || 0): A }",
+        // A name as a `comp` size is not a selector.
+        "A --> comp(f) { (top): A | top: B }",
+        // Nested case and choice without `else`, ended by parentheses.
+        "A --> case a: (case b: B) case c: C\nD --> 30%: (20%: E) else: F",
+    ] {
+        assert_round_trip(text, text);
+    }
+}
+
 // ---------------------------------------------------------------- load()
 
 fn temp_dir(name: &str) -> PathBuf {
@@ -478,6 +493,12 @@ fn long_chains_are_refused_not_overflowed() {
     assert_eq!(first_code(&stoch), Some("fnt::too_deep"));
     // Long but shallow is fine: 200 terms.
     assert_round_trip("200 terms", &format!("const x = 1{}", " + 1".repeat(199)));
+}
+
+#[test]
+fn the_generated_program_round_trips() {
+    // Long rules, so the printer's broken layouts are read back too.
+    assert_round_trip("generated", &syntax::synthetic_source(64 << 10));
 }
 
 #[test]
@@ -702,4 +723,371 @@ fn fuzz_no_panic_long() {
     let n = truncations() + fuzz(0xf00d_cafe, 340_000);
     eprintln!("fuzz: {n} inputs in {:.1?}", t.elapsed());
     assert!(n >= 1_000_000);
+}
+
+// ---------------------------------------------------------------- printer, property-tested
+
+/// Random trees of the shapes the parser produces; printing one and parsing the text must
+/// give the tree back. This reaches layouts the snippets do not: nested cases and choices
+/// without `else`, every operator pairing, odd numbers and strings.
+mod printed_trees_read_back {
+    use fnt::ast::*;
+    use fnt::span::Span;
+    use proptest::prelude::*;
+
+    fn id(name: &str) -> Ident {
+        Ident {
+            name: name.to_string(),
+            span: Span::default(),
+        }
+    }
+    fn ex(kind: ExprKind) -> Expr {
+        Expr {
+            kind,
+            span: Span::default(),
+        }
+    }
+    fn name_in(pool: &'static [&'static str]) -> BoxedStrategy<Ident> {
+        proptest::sample::select(pool).prop_map(id).boxed()
+    }
+    const LOWER: &[&str] = &["x", "h", "size", "index", "scope", "_t", "casement", "w2"];
+    const RULES: &[&str] = &["A", "Col", "Wall", "B2", "Nil_"];
+    const ALIASES: &[&str] = &["arches", "lib"];
+    const OPS: &[&str] = &[
+        "extrude", "split", "comp", "offset", "radial", "s", "t", "i", "color",
+    ];
+    const BINOPS: &[BinOp] = &[
+        BinOp::Or,
+        BinOp::And,
+        BinOp::Eq,
+        BinOp::Ne,
+        BinOp::Lt,
+        BinOp::Le,
+        BinOp::Gt,
+        BinOp::Ge,
+        BinOp::Add,
+        BinOp::Sub,
+        BinOp::Mul,
+        BinOp::Div,
+        BinOp::Rem,
+        BinOp::Pow,
+    ];
+
+    fn number() -> BoxedStrategy<f64> {
+        prop_oneof![
+            (0u32..1000u32).prop_map(f64::from),
+            0.0f64..1e6,
+            (proptest::num::f64::POSITIVE | proptest::num::f64::ZERO)
+                .prop_filter("finite", |v| v.is_finite()),
+        ]
+        .boxed()
+    }
+
+    fn string() -> BoxedStrategy<String> {
+        proptest::collection::vec(
+            proptest::sample::select(
+                &[
+                    'a', ' ', '"', '\\', '\n', '\t', '#', '/', '*', 'é', '≈', '{', '\r',
+                ][..],
+            ),
+            0..6,
+        )
+        .prop_map(|cs| cs.into_iter().collect())
+        .boxed()
+    }
+
+    fn expr() -> BoxedStrategy<Expr> {
+        let leaf = prop_oneof![
+            number().prop_map(|v| ex(ExprKind::Num(v))),
+            string().prop_map(|s| ex(ExprKind::Str(s))),
+            any::<bool>().prop_map(|b| ex(ExprKind::Bool(b))),
+            name_in(LOWER).prop_map(|n| ex(ExprKind::Name(n))),
+        ];
+        leaf.prop_recursive(4, 24, 3, |inner| {
+            prop_oneof![
+                (inner.clone(), name_in(LOWER))
+                    .prop_map(|(e, f)| ex(ExprKind::Field(Box::new(e), f))),
+                (
+                    proptest::option::of(name_in(ALIASES)),
+                    name_in(LOWER),
+                    proptest::collection::vec(inner.clone(), 0..3)
+                )
+                    .prop_map(|(module, name, args)| ex(ExprKind::Call {
+                        module,
+                        name,
+                        args
+                    })),
+                (any::<bool>(), inner.clone()).prop_map(|(neg, e)| ex(ExprKind::Unary(
+                    if neg { UnOp::Neg } else { UnOp::Not },
+                    Box::new(e)
+                ))),
+                inner
+                    .clone()
+                    .prop_map(|e| ex(ExprKind::Relative(Box::new(e)))),
+                (
+                    proptest::sample::select(BINOPS),
+                    inner.clone(),
+                    inner.clone()
+                )
+                    .prop_map(|(op, l, r)| ex(ExprKind::Binary(
+                        op,
+                        Box::new(l),
+                        Box::new(r)
+                    ))),
+                (
+                    proptest::collection::vec((inner.clone(), inner.clone()), 1..3),
+                    inner
+                )
+                    .prop_map(|(b, e)| ex(ExprKind::Case(b, Box::new(e)))),
+            ]
+        })
+        .boxed()
+    }
+
+    fn successor() -> BoxedStrategy<Stmt> {
+        (
+            proptest::option::of(name_in(ALIASES)),
+            name_in(RULES),
+            proptest::option::of(proptest::collection::vec(expr(), 0..2)),
+        )
+            .prop_map(|(module, name, args)| {
+                Stmt::Successor(Successor {
+                    rule: RuleRef {
+                        module,
+                        name,
+                        span: Span::default(),
+                    },
+                    args,
+                    span: Span::default(),
+                })
+            })
+            .boxed()
+    }
+
+    fn body() -> BoxedStrategy<Body> {
+        let leaf_stmt = prop_oneof![
+            successor(),
+            Just(Stmt::Nil(Span::default())),
+            (name_in(OPS), proptest::collection::vec(expr(), 0..2)).prop_map(|(name, args)| {
+                Stmt::Op(OpCall {
+                    name,
+                    args,
+                    block: None,
+                    span: Span::default(),
+                })
+            }),
+        ];
+        let seq = proptest::collection::vec(leaf_stmt, 1..3).prop_map(|stmts| {
+            Body::Seq(Seq {
+                stmts,
+                span: Span::default(),
+            })
+        });
+        seq.prop_recursive(4, 16, 3, |inner| {
+            let entry = (proptest::option::of(head()), inner.clone()).prop_map(|(head, body)| {
+                Entry::Item(EntryItem { head, body, span: Span::default() })
+            });
+            let entries = proptest::collection::vec(
+                prop_oneof![
+                    3 => entry.clone(),
+                    1 => proptest::collection::vec(entry, 1..3)
+                        .prop_map(|entries| Entry::Repeat(RepeatGroup { entries, span: Span::default() })),
+                ],
+                1..3,
+            );
+            let block_op = (name_in(&["split", "radial", "repeat"]), proptest::collection::vec(expr(), 0..2), entries)
+                .prop_map(|(name, args, entries)| {
+                    Stmt::Op(OpCall { name, args, block: Some(Block { entries, span: Span::default() }), span: Span::default() })
+                });
+            let selector_entry = (name_in(&["top", "side", "inside", "border"]), inner.clone())
+                .prop_map(|(sel, body)| Entry::Item(EntryItem { head: Some(Head::Selector(sel)), body, span: Span::default() }));
+            let comp_op = (name_in(&["comp", "offset"]), proptest::collection::vec(selector_entry, 1..3)).prop_map(
+                |(name, entries)| {
+                    Stmt::Op(OpCall { name, args: vec![], block: Some(Block { entries, span: Span::default() }), span: Span::default() })
+                },
+            );
+            let push = proptest::collection::vec(successor(), 0..3)
+                .prop_map(|stmts| Stmt::Push(Seq { stmts, span: Span::default() }));
+            let stmts = proptest::collection::vec(prop_oneof![successor(), block_op, comp_op, push], 1..3)
+                .prop_map(|stmts| Body::Seq(Seq { stmts, span: Span::default() }));
+            let otherwise = proptest::option::of(inner.clone().prop_map(Box::new));
+            let case = (proptest::collection::vec((expr(), inner.clone()), 1..3), otherwise.clone()).prop_map(
+                |(bs, otherwise)| {
+                    let branches = bs.into_iter().map(|(cond, body)| CaseBranch { cond, body, span: Span::default() }).collect();
+                    Body::Case(CaseBody { branches, otherwise, span: Span::default() })
+                },
+            );
+            let weight = prop_oneof![number().prop_map(|v| ex(ExprKind::Num(v))), expr()];
+            let stoch = (proptest::collection::vec((weight, inner), 1..3), otherwise).prop_map(|(bs, otherwise)| {
+                let branches = bs.into_iter().map(|(weight, body)| StochBranch { weight, body, span: Span::default() }).collect();
+                Body::Stochastic(StochBody { branches, otherwise, span: Span::default() })
+            });
+            prop_oneof![stmts, case, stoch]
+        })
+        .boxed()
+    }
+
+    fn head() -> BoxedStrategy<Head> {
+        (
+            proptest::sample::select(
+                &[SizeKind::Absolute, SizeKind::Relative, SizeKind::Floating][..],
+            ),
+            expr(),
+        )
+            .prop_map(|(k, e)| Head::Size(k, e))
+            .boxed()
+    }
+
+    fn annotations() -> impl Strategy<Value = Vec<Annotation>> {
+        proptest::collection::vec(
+            (
+                name_in(&["StartRule", "Range", "Enum"]),
+                proptest::collection::vec(expr(), 0..2),
+            )
+                .prop_map(|(name, args)| Annotation {
+                    name,
+                    args,
+                    span: Span::default(),
+                }),
+            0..2,
+        )
+    }
+
+    fn item() -> impl Strategy<Value = Item> {
+        let sp = Span::default;
+        prop_oneof![
+            (string(), name_in(ALIASES)).prop_map(move |(path, alias)| Item::Import(Import {
+                path,
+                path_span: sp(),
+                alias,
+                span: sp()
+            })),
+            (annotations(), name_in(LOWER), expr()).prop_map(move |(annotations, name, value)| {
+                Item::Attr(AttrDecl {
+                    annotations,
+                    name,
+                    value,
+                    span: sp(),
+                })
+            }),
+            (annotations(), name_in(LOWER), expr()).prop_map(move |(annotations, name, value)| {
+                Item::Const(ConstDecl {
+                    annotations,
+                    name,
+                    value,
+                    span: sp(),
+                })
+            }),
+            (
+                annotations(),
+                name_in(LOWER),
+                proptest::collection::vec(name_in(LOWER), 1..3),
+                expr()
+            )
+                .prop_map(move |(annotations, name, params, body)| Item::Func(
+                    FuncDecl {
+                        annotations,
+                        name,
+                        params,
+                        body,
+                        span: sp()
+                    }
+                )),
+            (
+                name_in(LOWER),
+                proptest::collection::vec((name_in(LOWER), expr()), 0..3)
+            )
+                .prop_map(move |(name, a)| {
+                    let assigns = a
+                        .into_iter()
+                        .map(|(name, value)| Assign {
+                            name,
+                            value,
+                            span: sp(),
+                        })
+                        .collect();
+                    Item::Preset(Preset {
+                        name,
+                        assigns,
+                        span: sp(),
+                    })
+                }),
+            (
+                annotations(),
+                name_in(RULES),
+                proptest::collection::vec(name_in(LOWER), 0..3),
+                body()
+            )
+                .prop_map(move |(annotations, name, params, body)| Item::Rule(
+                    RuleDecl {
+                        annotations,
+                        name,
+                        params,
+                        body,
+                        span: sp()
+                    }
+                )),
+            (string(), proptest::collection::vec(test_stmt(), 0..4)).prop_map(
+                move |(name, stmts)| Item::Test(TestDecl {
+                    name,
+                    name_span: sp(),
+                    stmts,
+                    span: sp()
+                })
+            ),
+        ]
+    }
+
+    fn test_stmt() -> impl Strategy<Value = TestStmt> {
+        let sp = Span::default;
+        prop_oneof![
+            (name_in(LOWER), expr()).prop_map(move |(name, value)| TestStmt::Set(Assign {
+                name,
+                value,
+                span: sp()
+            })),
+            expr().prop_map(move |e| TestStmt::Seed(e, sp())),
+            (
+                proptest::option::of(name_in(ALIASES)),
+                name_in(RULES),
+                proptest::option::of(proptest::collection::vec(expr(), 0..2)),
+                proptest::option::of(expr())
+            )
+                .prop_map(move |(module, name, args, on)| TestStmt::Start(StartStmt {
+                    rule: RuleRef {
+                        module,
+                        name,
+                        span: sp()
+                    },
+                    args,
+                    on,
+                    span: sp()
+                })),
+            expr().prop_map(move |e| TestStmt::Expect(Expect {
+                kind: ExpectKind::Cond(e),
+                span: sp()
+            })),
+            (expr(), expr(), expr()).prop_map(move |(left, right, tol)| TestStmt::Expect(Expect {
+                kind: ExpectKind::Approx { left, right, tol },
+                span: sp()
+            })),
+            string().prop_map(move |s| TestStmt::Expect(Expect {
+                kind: ExpectKind::Error(s, sp()),
+                span: sp()
+            })),
+        ]
+    }
+
+    proptest! {
+        #![proptest_config(ProptestConfig { cases: 300, failure_persistence: None, ..ProptestConfig::default() })]
+        #[test]
+        fn print_then_parse_is_identity(items in proptest::collection::vec(item(), 0..5)) {
+            let module = Module { items, span: Span::default() };
+            let text = fnt::syntax::print(&module);
+            match fnt::syntax::parse(0, &text) {
+                Ok(back) => prop_assert_eq!(&module, &back, "printed:\n{}", text),
+                Err(d) => prop_assert!(false, "printed text does not parse: {:?}\n{}", d, text),
+            }
+        }
+    }
 }

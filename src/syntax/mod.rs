@@ -4,11 +4,32 @@
 //! checker's business ([`crate::check`]); this module only knows what is well-formed.
 //!
 //! In pipeline order: [`load`] (or [`load_str`]) reads a file and everything it imports,
-//! calling [`parse`] on each; [`print`] writes a module back as canonical source.
+//! calling [`parse`] on each; [`print()`] writes a module back as canonical source.
 //!
 //! Parsing never panics and never overflows the stack: nesting deeper than
-//! [`MAX_DEPTH`] brackets, and expression trees deeper than that, are refused with a
-//! `fnt::too_deep` diagnostic before anything recurses that far.
+//! [`MAX_DEPTH`] brackets, and expression trees or rule bodies nested deeper than that, are
+//! refused with a `fnt::too_deep` diagnostic before anything recurses that far. Consumers
+//! of the AST may therefore recurse over it.
+//!
+//! # Decisions the language brief leaves open
+//!
+//! - Whitespace and comments (`#`, `//`, `/* */`, not nesting) are insignificant, except
+//!   that the `(` of a call in a sequence, and of a rule's or function's parameters, follows
+//!   the name without a space: `30%: A (x)%: B` is the successor `A`, then a branch weighted
+//!   `(x)`. The same goes for the `.` of `alias.Rule` in a sequence.
+//! - A body may be parenthesised. The printer uses it to end a nested `case` or choice that
+//!   has no `else`; without it `case a: case b: X else: Y` gives the `else` to the inner
+//!   case, like C's dangling `else`.
+//! - `Name() --> …` is a rule without parameters; `name() = …` or `name = …` is refused
+//!   with a hint to write `const`. `Name()` as a successor has empty arguments, `Name` none.
+//! - In `comp` and `offset` blocks a bare word before `:` is a selector; `(top):` is a size
+//!   expression. Elsewhere every head is a size.
+//! - Numbers are `3`, `0.25`, `.5`, `1e3`, `1.5E-3`; `2x`, `1e` and `1.2.3` are errors, and so
+//!   is a number too large for an `f64`. Strings stay on one line and know the escapes `\"`,
+//!   `\\`, `\n`, `\t`; any other escape is an error.
+//! - A preset's assignments may be separated by `,` or `;`. `[ ]` may be empty. A
+//!   byte-order mark at the start is ignored. Annotations stand only before `attr`, `const`,
+//!   a rule or a function.
 
 mod errors;
 mod grammar;

@@ -535,11 +535,16 @@ fn head(h: &Head) -> String {
         Head::Selector(id) => id.name.clone(),
         Head::Size(SizeKind::Floating, e) => format!("~{}", expr_min(e, 7)),
         Head::Size(SizeKind::Relative, e) => format!("'{}", expr_min(e, 7)),
-        Head::Size(SizeKind::Absolute, e) => match &e.kind {
-            // Written bare, these would read back as a relative size or a selector.
-            ExprKind::Relative(_) | ExprKind::Name(_) => format!("({})", expr(e)),
-            _ => expr_min(e, 1),
-        },
+        Head::Size(SizeKind::Absolute, e) => {
+            let s = expr_min(e, 1);
+            // Written bare, these would read back as a relative size (`'x + 1`) or a
+            // selector (`top`).
+            if s.starts_with('\'') || matches!(e.kind, ExprKind::Name(_)) {
+                format!("({s})")
+            } else {
+                s
+            }
+        }
     }
 }
 
