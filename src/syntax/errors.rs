@@ -283,12 +283,12 @@ pub(crate) fn syntax_error(
     {
         help = Some("a block follows an operation that takes one, as in `split(x) { … }` or `comp(f) { … }`".into());
     } else if found_str == "("
-        && text[..start].ends_with([' ', '\t'])
-        && text[..start]
+        && clean[..start].ends_with([' ', '\t'])
+        && clean[..start]
             .trim_end()
             .ends_with(|c: char| c.is_ascii_alphanumeric() || c == '_')
     {
-        let before = text[..start].trim_end();
+        let before = clean[..start].trim_end();
         let name_start = before
             .rfind(|c: char| !(c.is_ascii_alphanumeric() || c == '_'))
             .map_or(0, |i| i + 1);
@@ -302,13 +302,15 @@ pub(crate) fn syntax_error(
         help = Some("a weighted choice is written `30%: A  70%: B`".into());
     } else if expects(Rule::kw_as) {
         help = Some("an import is written `import \"path.fnt\" as name`".into());
-    } else if expects(Rule::body) {
+    } else if expects(Rule::body)
+        || (expects(Rule::stmt) && clean[..start].trim_end().ends_with("-->"))
+    {
         help = Some(
             "a rule needs at least one operation or successor; `NIL` deletes the shape".into(),
         );
     } else if (expr_expected || expects(Rule::expr))
-        && text[..start].trim_end().ends_with('=')
-        && !text[..start].trim_end().ends_with("==")
+        && clean[..start].trim_end().ends_with('=')
+        && !clean[..start].trim_end().ends_with("==")
     {
         help = Some("the value after `=` is missing".into());
     }

@@ -525,7 +525,7 @@ impl Lower<'_> {
     }
 
     fn body_inner(&mut self, pair: Pair<'_, Rule>) -> LResult<Body> {
-        let inner = pair.into_inner().next().expect("body has one child");
+        let inner = pair.clone().into_inner().next().expect("body has a child");
         match inner.as_rule() {
             Rule::stoch_body => self.stoch_body(inner),
             Rule::case_body => self.case_body(inner),
@@ -536,7 +536,8 @@ impl Lower<'_> {
                     .expect("group has a body");
                 self.body(b)
             }
-            _ => self.seq(inner).map(Body::Seq),
+            // A sequence: the body's children are its statements.
+            _ => self.seq(pair).map(Body::Seq),
         }
     }
 
@@ -639,7 +640,7 @@ impl Lower<'_> {
 
     /// The statements among `pairs`; every statement is lowered even when one fails.
     fn stmts(&mut self, pairs: Pairs<'_, Rule>) -> LResult<Vec<Stmt>> {
-        let mut stmts = Vec::new();
+        let mut stmts = Vec::with_capacity(pairs.len());
         let mut failed = None;
         for p in pairs {
             if p.as_rule() == Rule::stmt {
@@ -656,7 +657,7 @@ impl Lower<'_> {
     }
 
     fn stmt(&mut self, pair: Pair<'_, Rule>) -> LResult<Stmt> {
-        let inner = pair.into_inner().next().expect("stmt has one child");
+        let inner = pair.clone().into_inner().next().expect("stmt has a child");
         match inner.as_rule() {
             Rule::nil => Ok(Stmt::Nil(self.span(&inner))),
             Rule::push => {
@@ -664,7 +665,7 @@ impl Lower<'_> {
                 let stmts = self.stmts(inner.into_inner())?;
                 Ok(Stmt::Push(Seq { stmts, span }))
             }
-            _ => self.call_stmt(inner),
+            _ => self.call_stmt(pair),
         }
     }
 
@@ -736,8 +737,10 @@ impl Lower<'_> {
     }
 
     fn call_args(&mut self, pair: Pair<'_, Rule>) -> LResult<Vec<Expr>> {
-        let mut args = Vec::new();
-        for p in pair.into_inner() {
+        let pairs = pair.into_inner();
+        // Arguments, commas and the closing parenthesis: about half are arguments.
+        let mut args = Vec::with_capacity(pairs.len() / 2);
+        for p in pairs {
             if p.as_rule() == Rule::expr {
                 args.push(self.expr(p)?);
             }
@@ -752,7 +755,7 @@ impl Lower<'_> {
     }
 
     fn entries(&mut self, pairs: Pairs<'_, Rule>, selectors: bool) -> LResult<Vec<Entry>> {
-        let mut entries = Vec::new();
+        let mut entries = Vec::with_capacity(pairs.len() / 2);
         let mut failed = None;
         for p in pairs {
             let entry = match p.as_rule() {
@@ -970,8 +973,9 @@ impl Lower<'_> {
                     match p.as_rule() {
                         Rule::ident => ids.push(self.ident(p)),
                         Rule::call_args => {
-                            let mut list = Vec::new();
-                            for a in p.into_inner() {
+                            let inner = p.into_inner();
+                            let mut list = Vec::with_capacity(inner.len() / 2);
+                            for a in inner {
                                 if a.as_rule() == Rule::expr {
                                     let d = self.deep_expr(a)?;
                                     depth = depth.max(d.depth);
