@@ -300,6 +300,13 @@ pub(crate) fn syntax_error(
         help = Some("a rule is written `Name --> body`, such as `Lot --> extrude(3) Mass`".into());
     } else if expects(Rule::percent) && found_str == ":" {
         help = Some("a weighted choice is written `30%: A  70%: B`".into());
+    } else if expects(Rule::kw_error) {
+        help = Some(
+            "write `expect condition`, `expect a ≈ b within tolerance` or `expect error \"text\"`"
+                .into(),
+        );
+    } else if expects(Rule::assign_eq) && !expects(Rule::arrow) {
+        help = Some("an assignment is written `name = value`".into());
     } else if expects(Rule::kw_as) {
         help = Some("an import is written `import \"path.fnt\" as name`".into());
     } else if expects(Rule::body)
