@@ -358,6 +358,65 @@ fn fuzz_found_cases_round_trip() {
     }
 }
 
+#[test]
+fn spans_of_blocks_entries_imports_and_tests() {
+    use fnt::ast::{Body, Entry, Head, Item, Stmt, TestStmt};
+    let text = "import \"lib/a.fnt\" as a\nLot --> split(x) { 2: A B | { ~1: C }* }  comp(f) { top: D }\ntest \"t\" { set x = 1 expect y }\n";
+    let m = parse_ok("t", text);
+    let snip = |s: fnt::span::Span| &text[s.start as usize..s.end as usize];
+    let Item::Import(imp) = &m.items[0] else {
+        panic!()
+    };
+    assert_eq!(
+        (snip(imp.path_span), snip(imp.alias.span), snip(imp.span)),
+        ("\"lib/a.fnt\"", "a", "import \"lib/a.fnt\" as a")
+    );
+    let Item::Rule(r) = &m.items[1] else { panic!() };
+    let Body::Seq(seq) = &r.body else { panic!() };
+    let Stmt::Op(split) = &seq.stmts[0] else {
+        panic!()
+    };
+    assert_eq!(snip(split.span), "split(x) { 2: A B | { ~1: C }* }");
+    assert_eq!(snip(split.name.span), "split");
+    let block = split.block.as_ref().unwrap();
+    assert_eq!(snip(block.span), "{ 2: A B | { ~1: C }* }");
+    let Entry::Item(first) = &block.entries[0] else {
+        panic!()
+    };
+    assert_eq!(
+        (snip(first.span), snip(first.body.span())),
+        ("2: A B", "A B")
+    );
+    let Some(Head::Size(_, size)) = &first.head else {
+        panic!()
+    };
+    assert_eq!(snip(size.span), "2");
+    assert_eq!(snip(block.entries[1].span()), "{ ~1: C }*");
+    let Stmt::Op(comp) = &seq.stmts[1] else {
+        panic!()
+    };
+    let Entry::Item(top) = &comp.block.as_ref().unwrap().entries[0] else {
+        panic!()
+    };
+    let Some(Head::Selector(sel)) = &top.head else {
+        panic!()
+    };
+    assert_eq!(snip(sel.span), "top");
+    let Item::Test(t) = &m.items[2] else { panic!() };
+    assert_eq!(
+        (snip(t.name_span), snip(t.span)),
+        ("\"t\"", "test \"t\" { set x = 1 expect y }")
+    );
+    let TestStmt::Set(set) = &t.stmts[0] else {
+        panic!()
+    };
+    assert_eq!(snip(set.span), "set x = 1");
+    let TestStmt::Expect(e) = &t.stmts[1] else {
+        panic!()
+    };
+    assert_eq!(snip(e.span), "expect y");
+}
+
 // ---------------------------------------------------------------- load()
 
 fn temp_dir(name: &str) -> PathBuf {
