@@ -243,3 +243,46 @@ fn symbols_point_at_their_items() {
     let lib = root.imports["arches"];
     assert!(syms[lib].rules.contains_key("Pointed"));
 }
+
+/// A large generated file, for timing by hand (no timed assertions in tests):
+/// `cargo test --release --test check -- --ignored --nocapture`.
+#[test]
+#[ignore]
+fn a_ten_megabyte_file_checks_quickly() {
+    let mut text = String::from("@StartRule\nR0 --> rect(10, 10) R1\n");
+    let mut i = 1;
+    let size: usize = std::env::var("FNT_BIG_BYTES")
+        .ok()
+        .and_then(|s| s.parse().ok())
+        .unwrap_or(10_000_000);
+    while text.len() < size {
+        text.push_str(&format!(
+            "attr a{i} = {i}\nconst c{i} = a{i} * 2\nf{i}(x) = x + c{i}\n\
+             R{i} --> extrude(f{i}(a{i})) split(y) {{ ~1: R{n} | 2: Wall{i} | {{ 0.5: Gap{i} }}* }} \
+             comp(f) {{ top: Roof | side: t(0, '0.5, 0) Side{i} }} S{i}\n\
+             S{i} --> 30%: Colum{i}  20%: case a{i} > 3: Wall{i} else: NIL  else: NIL\n",
+            n = i + 1
+        ));
+        i += 1;
+    }
+    text.push_str(&format!("R{i} --> NIL\n"));
+    let started = std::time::Instant::now();
+    let (program, diags) = syntax::load_str("<big>", &text, Path::new(DIR));
+    let loaded = started.elapsed();
+    assert!(diags.is_empty(), "{:?}", &diags[..diags.len().min(3)]);
+    // The fastest of five runs: these machines are noisy.
+    let mut checked = std::time::Duration::MAX;
+    let mut diags = Vec::new();
+    for _ in 0..5 {
+        let started = std::time::Instant::now();
+        diags = check::check(&program);
+        checked = checked.min(started.elapsed());
+    }
+    let errors = diags.iter().filter(|d| d.is_error()).count();
+    assert_eq!(errors, 0, "{:?}", &diags[..diags.len().min(3)]);
+    println!(
+        "{} bytes, {i} rules: load {loaded:?}, check {checked:?} (best of 5), {} warnings",
+        text.len(),
+        diags.len()
+    );
+}

@@ -139,7 +139,7 @@ impl<'p> Checker<'p> {
             self.unknown_operation(id, cx);
         } else {
             self.terminals.push((cx.module, name, id.span));
-            self.shape_names.insert(name.to_string());
+            self.shape_names.insert(name.into());
         }
         self.exprs(args, cx);
     }
@@ -261,7 +261,7 @@ impl<'p> Checker<'p> {
                         _ => None,
                     };
                     if let Some(want) = want {
-                        self.expect_ty(t, want, a.span, &format!("`{name}` expects"));
+                        self.expect_ty(t, want, a.span, format_args!("`{name}` expects"));
                     }
                     self.op_value(sig, i, o.args.len(), a, cx);
                 }
@@ -427,7 +427,7 @@ impl<'p> Checker<'p> {
             return;
         };
         if sig.name == "label" {
-            self.shape_names.insert(s);
+            self.shape_names.insert(s.into());
         } else if let Some(choices) = sig.choices(i) {
             if !choices.contains(&s.as_str()) {
                 let help = did_you_mean(&s, choices.iter().copied()).map(|h| h.replace('`', "\""));

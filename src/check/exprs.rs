@@ -37,7 +37,7 @@ impl<'p> Checker<'p> {
                     t,
                     want,
                     x.span,
-                    &format!("`{}` needs", if *op == UnOp::Neg { "-" } else { "!" }),
+                    format_args!("`{}` needs", if *op == UnOp::Neg { "-" } else { "!" }),
                 );
                 Some(want)
             }
@@ -138,7 +138,13 @@ impl<'p> Checker<'p> {
     }
 
     /// Reports `t` when it is known and is not `want`; `who` starts the message ("`extrude` expects").
-    pub(crate) fn expect_ty(&mut self, t: Option<Ty>, want: Ty, span: Span, who: &str) {
+    pub(crate) fn expect_ty(
+        &mut self,
+        t: Option<Ty>,
+        want: Ty,
+        span: Span,
+        who: impl std::fmt::Display,
+    ) {
         if let Some(t) = t {
             if t != want {
                 self.report(
@@ -165,8 +171,8 @@ impl<'p> Checker<'p> {
                 if ta == Some(Ty::Str) || tb == Some(Ty::Str) {
                     return Some(Ty::Str);
                 }
-                self.expect_ty(ta, Ty::Num, sa, &format!("`{sym}` needs"));
-                self.expect_ty(tb, Ty::Num, sb, &format!("`{sym}` needs"));
+                self.expect_ty(ta, Ty::Num, sa, format_args!("`{sym}` needs"));
+                self.expect_ty(tb, Ty::Num, sb, format_args!("`{sym}` needs"));
                 if ta.is_none() || tb.is_none() {
                     None
                 } else {
@@ -174,19 +180,29 @@ impl<'p> Checker<'p> {
                 }
             }
             BinOp::Sub | BinOp::Mul | BinOp::Div | BinOp::Rem | BinOp::Pow => {
-                self.expect_ty(ta, Ty::Num, sa, &format!("`{sym}` needs"));
-                self.expect_ty(tb, Ty::Num, sb, &format!("`{sym}` needs"));
+                self.expect_ty(ta, Ty::Num, sa, format_args!("`{sym}` needs"));
+                self.expect_ty(tb, Ty::Num, sb, format_args!("`{sym}` needs"));
                 Some(Ty::Num)
             }
             BinOp::Lt | BinOp::Le | BinOp::Gt | BinOp::Ge => {
                 match (ta, tb) {
                     (Some(Ty::Str), _) | (_, Some(Ty::Str)) => {
-                        self.expect_ty(ta, Ty::Str, sa, &format!("`{sym}` between strings needs"));
-                        self.expect_ty(tb, Ty::Str, sb, &format!("`{sym}` between strings needs"));
+                        self.expect_ty(
+                            ta,
+                            Ty::Str,
+                            sa,
+                            format_args!("`{sym}` between strings needs"),
+                        );
+                        self.expect_ty(
+                            tb,
+                            Ty::Str,
+                            sb,
+                            format_args!("`{sym}` between strings needs"),
+                        );
                     }
                     _ => {
-                        self.expect_ty(ta, Ty::Num, sa, &format!("`{sym}` needs"));
-                        self.expect_ty(tb, Ty::Num, sb, &format!("`{sym}` needs"));
+                        self.expect_ty(ta, Ty::Num, sa, format_args!("`{sym}` needs"));
+                        self.expect_ty(tb, Ty::Num, sb, format_args!("`{sym}` needs"));
                     }
                 }
                 Some(Ty::Bool)
@@ -211,8 +227,8 @@ impl<'p> Checker<'p> {
                 Some(Ty::Bool)
             }
             BinOp::And | BinOp::Or => {
-                self.expect_ty(ta, Ty::Bool, sa, &format!("`{sym}` needs"));
-                self.expect_ty(tb, Ty::Bool, sb, &format!("`{sym}` needs"));
+                self.expect_ty(ta, Ty::Bool, sa, format_args!("`{sym}` needs"));
+                self.expect_ty(tb, Ty::Bool, sb, format_args!("`{sym}` needs"));
                 Some(Ty::Bool)
             }
         }
@@ -497,7 +513,7 @@ impl<'p> Checker<'p> {
         }
         for a in args {
             let t = self.expr(a, cx);
-            self.expect_ty(t, Ty::Num, a.span, &format!("`{n}` expects"));
+            self.expect_ty(t, Ty::Num, a.span, format_args!("`{n}` expects"));
         }
         Some(Ty::Num)
     }
@@ -544,17 +560,12 @@ impl<'p> Checker<'p> {
         if m != cx.module || item != cx.item {
             self.used[m][item] = true;
         }
-        let params: Vec<&str> = f.params.iter().map(|p| p.name.as_str()).collect();
-        let form = format!("{}({})", f.name.name, params.join(", "));
-        self.arity_check(
-            &name.name,
-            params.len(),
-            Some(params.len()),
-            Some(&form),
-            name.span,
-            args,
-            span,
-        );
+        let n = f.params.len();
+        if args.len() != n {
+            let params: Vec<&str> = f.params.iter().map(|p| p.name.as_str()).collect();
+            let form = format!("{}({})", f.name.name, params.join(", "));
+            self.arity_check(&name.name, n, Some(n), Some(&form), name.span, args, span);
+        }
         self.exprs(args, cx);
         self.func_type(m, item)
     }
@@ -674,10 +685,10 @@ impl<'p> Checker<'p> {
             }
             return;
         }
-        if self.silent > 0 || self.shape_names.contains(&id.name) {
+        if self.silent > 0 || self.shape_names.contains(id.name.as_str()) {
             return;
         }
-        let help = did_you_mean(&id.name, self.shape_names.iter().map(String::as_str));
+        let help = did_you_mean(&id.name, self.shape_names.iter().map(|s| s.as_ref()));
         self.report(
             Diagnostic::warning(
                 "fnt::unknown_target",

@@ -1,11 +1,11 @@
 //! Top-level items: duplicates, annotations and their constraints, attrs, consts,
 //! functions, presets, rules, tests and the start rule.
 
+use super::HashMap;
 use super::{did_you_mean, given, or_list, takes, Checker, Cx, Place, Ty, Value};
 use crate::ast::{Annotation, Assign, ExprKind, Ident, Item, TestStmt};
 use crate::diag::Diagnostic;
 use crate::span::Span;
-use std::collections::HashMap;
 
 /// An annotation the language knows.
 struct AnnotationSig {
@@ -54,7 +54,7 @@ const ANNOTATIONS: &[AnnotationSig] = &[
 impl<'p> Checker<'p> {
     /// Reports every name defined twice in module `m`, pointing back at the first.
     pub(crate) fn duplicates(&mut self, m: usize) {
-        let mut seen: HashMap<(&str, &'p str), (Span, &str)> = HashMap::new();
+        let mut seen: HashMap<(&str, &'p str), (Span, &str)> = HashMap::default();
         for item in self.items_of(m) {
             let (space, kind, name, span) = match item {
                 Item::Import(i) => (
@@ -152,7 +152,7 @@ impl<'p> Checker<'p> {
                     self.expr(&f.body, Cx::new(m, i, Place::Function, &f.params));
                 }
                 Item::Preset(p) => {
-                    let mut seen: HashMap<&str, Span> = HashMap::new();
+                    let mut seen: HashMap<&str, Span> = HashMap::default();
                     for a in &p.assigns {
                         if let Some(first) = seen.insert(a.name.name.as_str(), a.name.span) {
                             self.report(
@@ -187,7 +187,7 @@ impl<'p> Checker<'p> {
                         );
                     }
                     self.body(&r.body, Cx::new(m, i, Place::Rule, &r.params), (m, i));
-                    self.shape_names.insert(r.name.name.clone());
+                    self.shape_names.insert(r.name.name.as_str().into());
                 }
             }
         }
@@ -195,7 +195,7 @@ impl<'p> Checker<'p> {
 
     /// Checks the annotations of one item of kind `kind` ("attr", "rule", …).
     fn annotations(&mut self, anns: &'p [Annotation], kind: &str, m: usize, item: usize) {
-        let mut seen: HashMap<&str, Span> = HashMap::new();
+        let mut seen: HashMap<&str, Span> = HashMap::default();
         for a in anns {
             let n = a.name.name.as_str();
             let Some(&AnnotationSig {
@@ -719,7 +719,7 @@ impl<'p> Checker<'p> {
                         }
                         for a in args {
                             let t = self.expr(a, cx);
-                            self.expect_ty(t, Ty::Num, a.span, &format!("`{n}` expects"));
+                            self.expect_ty(t, Ty::Num, a.span, format_args!("`{n}` expects"));
                         }
                     }
                     None => self.bad_start_shape(on.span, Some(&name.name)),

@@ -18,20 +18,27 @@ mod symbols;
 mod bodies;
 mod exprs;
 mod items;
+mod suggest;
 mod usage;
 
-pub use symbols::{symbols, FuncSym, ModuleSymbols, RuleSym};
+pub use symbols::{symbols, FastHash, FuncSym, FxHasher, ModuleSymbols, NameMap, RuleSym};
 
 use crate::ast::{Ident, Item};
 use crate::diag::{self, Diagnostic};
 use crate::span::Span;
 use crate::syntax::Program;
-use std::collections::{HashMap, HashSet};
+use std::borrow::Cow;
+use std::collections::{HashMap as StdHashMap, HashSet as StdHashSet};
+
+/// The checker's own tables hash with [`FastHash`].
+type HashMap<K, V> = StdHashMap<K, V, FastHash>;
+type HashSet<K> = StdHashSet<K, FastHash>;
 
 /// Checks a loaded program; returns every problem found (errors and warnings), sorted by
 /// file and position. `program.modules[0]` is the root: only it needs a `@StartRule`, and
 /// only its definitions get "unused" warnings (an imported module is a library).
 pub fn check(program: &Program) -> Vec<Diagnostic> {
+    SUGGESTIONS_LEFT.with(|left| left.set(SUGGESTION_BUDGET));
     let syms = symbols(program);
     let mut c = Checker::new(program, &syms);
     c.run();
@@ -193,7 +200,7 @@ struct Checker<'p> {
     /// Successor names that match no rule: (module, name, span).
     terminals: Vec<(usize, &'p str, Span)>,
     /// Every shape name a query may find: rule names, terminals, labels.
-    shape_names: HashSet<String>,
+    shape_names: HashSet<Cow<'p, str>>,
 }
 
 impl<'p> Checker<'p> {
@@ -227,10 +234,10 @@ impl<'p> Checker<'p> {
             silent: 0,
             declared_aliases,
             used: per_item(false),
-            decl_ty: vec![HashMap::new(); n],
-            const_val: vec![HashMap::new(); n],
-            attr_rules: vec![HashMap::new(); n],
-            cycles_reported: HashSet::new(),
+            decl_ty: vec![HashMap::default(); n],
+            const_val: vec![HashMap::default(); n],
+            attr_rules: vec![HashMap::default(); n],
+            cycles_reported: HashSet::default(),
             edges: program
                 .modules
                 .iter()
@@ -238,7 +245,7 @@ impl<'p> Checker<'p> {
                 .collect(),
             roots: Vec::new(),
             terminals: Vec::new(),
-            shape_names: HashSet::new(),
+            shape_names: HashSet::default(),
         }
     }
 
@@ -270,9 +277,28 @@ impl<'p> Checker<'p> {
     }
 }
 
+/// How many candidate names the "did you mean" suggestions of one [`check`] may compare.
+/// One suggestion scans its candidates, which is fine for a few errors; a huge file full
+/// of errors stops getting suggestions rather than taking quadratic time.
+const SUGGESTION_BUDGET: usize = 2_000_000;
+
+thread_local! {
+    static SUGGESTIONS_LEFT: std::cell::Cell<usize> = const { std::cell::Cell::new(SUGGESTION_BUDGET) };
+}
+
 /// "did you mean `x`?" for the candidate nearest to `name`, if there is a plausible one.
 fn did_you_mean<'a>(name: &str, candidates: impl IntoIterator<Item = &'a str>) -> Option<String> {
-    diag::nearest(name, candidates, 3).map(|n| format!("did you mean `{n}`?"))
+    SUGGESTIONS_LEFT.with(|left| {
+        let budget = left.get();
+        let mut used = 0;
+        let found = diag::nearest(
+            name,
+            candidates.into_iter().take(budget).inspect(|_| used += 1),
+            3,
+        );
+        left.set(budget - used);
+        found.map(|n| format!("did you mean `{n}`?"))
+    })
 }
 
 /// "1 argument", "2 arguments".

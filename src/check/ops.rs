@@ -3,6 +3,10 @@
 //! is added here first. Only the *shape* of a call lives here (arity, bare words, block,
 //! selectors, argument types); what an operation does belongs to the interpreter.
 
+use super::FastHash;
+use std::collections::HashMap;
+use std::sync::OnceLock;
+
 /// Whether an operation takes a `{ … }` block.
 #[derive(Debug, Clone, Copy, PartialEq, Eq)]
 pub enum BlockUse {
@@ -309,7 +313,12 @@ pub const OPS: &[OpSig] = &[
 
 /// The signature of the operation `name`.
 pub fn op(name: &str) -> Option<&'static OpSig> {
-    OPS.iter().find(|s| s.name == name)
+    // Looked up for every call and every successor of a file: hashed, not scanned.
+    static INDEX: OnceLock<HashMap<&'static str, &'static OpSig, FastHash>> = OnceLock::new();
+    INDEX
+        .get_or_init(|| OPS.iter().map(|s| (s.name, s)).collect())
+        .get(name)
+        .copied()
 }
 
 /// The selectors allowed in a `comp(kind)` or `offset` block: faces have named sides,
@@ -398,7 +407,12 @@ pub const START_SHAPES: &[(&str, usize, &str)] = &[
 
 /// The fewest and most arguments of the built-in function `name`.
 pub fn function(name: &str) -> Option<(usize, Option<usize>)> {
-    FUNCTIONS.iter().find(|f| f.0 == name).map(|f| (f.1, f.2))
+    type Arity = (usize, Option<usize>);
+    static INDEX: OnceLock<HashMap<&'static str, Arity, FastHash>> = OnceLock::new();
+    INDEX
+        .get_or_init(|| FUNCTIONS.iter().map(|f| (f.0, (f.1, f.2))).collect())
+        .get(name)
+        .copied()
 }
 
 /// True if an operation with this block use binds `index`, `count` and `angle` in its entries.

@@ -41,17 +41,17 @@ pub struct FuncSym {
 #[derive(Debug, Clone, Default, PartialEq)]
 pub struct ModuleSymbols {
     /// Rules by name.
-    pub rules: HashMap<String, RuleSym>,
+    pub rules: NameMap<RuleSym>,
     /// Attributes by name (item index).
-    pub attrs: HashMap<String, usize>,
+    pub attrs: NameMap<usize>,
     /// Constants by name (item index).
-    pub consts: HashMap<String, usize>,
+    pub consts: NameMap<usize>,
     /// User functions by name.
-    pub functions: HashMap<String, FuncSym>,
+    pub functions: NameMap<FuncSym>,
     /// Presets by name (item index).
-    pub presets: HashMap<String, usize>,
+    pub presets: NameMap<usize>,
     /// Imported modules by alias: index into `program.modules`. Only imports that loaded.
-    pub imports: HashMap<String, usize>,
+    pub imports: NameMap<usize>,
     /// The item index of the first rule marked `@StartRule`, if any.
     pub start: Option<usize>,
     /// Item indices of the `test` blocks, in source order.
@@ -116,3 +116,58 @@ pub fn symbols(program: &Program) -> Vec<ModuleSymbols> {
         .map(|m| ModuleSymbols::of(&m.ast, &m.imports))
         .collect()
 }
+
+/// The hasher of the checker's name tables: FxHash (as in rustc), several times faster
+/// than the default SipHash on short names. Names come from the user's own files, so
+/// hash flooding is not a concern.
+#[derive(Debug, Clone, Copy, Default)]
+pub struct FxHasher {
+    hash: u64,
+}
+
+const FX_SEED: u64 = 0x51_7c_c1_b7_27_22_0a_95;
+
+impl FxHasher {
+    fn add(&mut self, word: u64) {
+        self.hash = (self.hash.rotate_left(5) ^ word).wrapping_mul(FX_SEED);
+    }
+}
+
+impl std::hash::Hasher for FxHasher {
+    fn write(&mut self, mut bytes: &[u8]) {
+        while bytes.len() >= 8 {
+            self.add(u64::from_le_bytes(bytes[..8].try_into().expect("8 bytes")));
+            bytes = &bytes[8..];
+        }
+        if bytes.len() >= 4 {
+            self.add(u64::from(u32::from_le_bytes(
+                bytes[..4].try_into().expect("4 bytes"),
+            )));
+            bytes = &bytes[4..];
+        }
+        for &b in bytes {
+            self.add(u64::from(b));
+        }
+    }
+    fn write_u8(&mut self, i: u8) {
+        self.add(u64::from(i));
+    }
+    fn write_u32(&mut self, i: u32) {
+        self.add(u64::from(i));
+    }
+    fn write_u64(&mut self, i: u64) {
+        self.add(i);
+    }
+    fn write_usize(&mut self, i: usize) {
+        self.add(i as u64);
+    }
+    fn finish(&self) -> u64 {
+        self.hash
+    }
+}
+
+/// Builds [`FxHasher`]s.
+pub type FastHash = std::hash::BuildHasherDefault<FxHasher>;
+
+/// A map from names, as used by [`ModuleSymbols`].
+pub type NameMap<V> = HashMap<String, V, FastHash>;

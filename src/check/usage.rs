@@ -1,10 +1,11 @@
 //! Warnings about use: rules the derivation never reaches, attrs, consts and functions
 //! nothing reads, and terminals whose names are one or two edits from a rule's.
 
+use super::suggest::NameIndex;
 use super::Checker;
+use super::HashMap;
 use crate::ast::Item;
-use crate::diag::{self, Diagnostic};
-use std::collections::HashMap;
+use crate::diag::Diagnostic;
 
 impl Checker<'_> {
     /// Unused definitions of the root module. Imported modules are libraries: their
@@ -101,27 +102,20 @@ impl Checker<'_> {
     /// A successor that matches no rule is a terminal; if its name is one or two edits
     /// from a rule's, it is probably a typo.
     pub(crate) fn near_rules(&mut self) {
-        let mut by_len: HashMap<usize, HashMap<usize, Vec<&str>>> = HashMap::new();
-        let mut cache: HashMap<(usize, &str), Option<&str>> = HashMap::new();
+        let mut indices: HashMap<usize, NameIndex<'_>> = HashMap::default();
+        let mut cache: HashMap<(usize, &str), Option<&str>> = HashMap::default();
         let mut warnings = Vec::new();
         for &(m, name, span) in &self.terminals {
             let found = *cache.entry((m, name)).or_insert_with(|| {
-                let buckets = by_len.entry(m).or_insert_with(|| {
-                    let mut b: HashMap<usize, Vec<&str>> = HashMap::new();
-                    for r in self.syms[m].rules.keys() {
-                        b.entry(r.chars().count()).or_default().push(r.as_str());
-                    }
-                    b
-                });
-                let len = name.chars().count();
                 // Names under three letters (`A`, `B`) are too short to call anything a typo.
-                let limit = 2.min(len / 3);
+                let limit = 2.min(name.chars().count() / 3);
                 if limit == 0 {
                     return None;
                 }
-                let candidates = (len.saturating_sub(limit)..=len + limit)
-                    .flat_map(|l| buckets.get(&l).into_iter().flatten().copied());
-                diag::nearest(name, candidates, 2)
+                let index = indices.entry(m).or_insert_with(|| {
+                    NameIndex::new(self.syms[m].rules.keys().map(String::as_str))
+                });
+                index.nearest(name, limit)
             });
             if let Some(rule) = found {
                 warnings.push(
