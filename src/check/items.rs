@@ -604,7 +604,13 @@ impl<'p> Checker<'p> {
                     TestStmt::Expect(e) => match &e.kind {
                         crate::ast::ExpectKind::Cond(c) => {
                             let ty = self.expr(c, cx);
-                            self.condition(ty, c.span);
+                            if let Some(t) = ty.filter(|t| *t != Ty::Bool) {
+                                self.report(
+                                    Diagnostic::error("fnt::type", c.span, format!("`expect` needs a condition, but this is {}", t.noun()))
+                                        .with_label(format!("this is {}", t.noun()))
+                                        .with_help("compare it with the value you expect, e.g. `expect count(Tap) == 16`"),
+                                );
+                            }
                         }
                         crate::ast::ExpectKind::Approx { left, right, tol } => {
                             for x in [left, right, tol] {

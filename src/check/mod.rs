@@ -288,6 +288,10 @@ thread_local! {
 
 /// "did you mean `x`?" for the candidate nearest to `name`, if there is a plausible one.
 fn did_you_mean<'a>(name: &str, candidates: impl IntoIterator<Item = &'a str>) -> Option<String> {
+    // One letter is one edit from every other letter: no suggestion means anything there.
+    if name.chars().count() < 2 {
+        return None;
+    }
     SUGGESTIONS_LEFT.with(|left| {
         let budget = left.get();
         let mut used = 0;

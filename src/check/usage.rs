@@ -8,8 +8,9 @@ use crate::ast::Item;
 use crate::diag::Diagnostic;
 
 impl Checker<'_> {
-    /// Unused definitions of the root module. Imported modules are libraries: their
-    /// definitions are exports and are never reported.
+    /// Unused definitions: rules of any module that the start rule and the tests do not
+    /// reach, and attrs, consts and functions of the root module that nothing reads (an
+    /// imported module's values are its exports and are never reported).
     pub(crate) fn unused(&mut self) {
         if self.program.modules.is_empty() {
             return;
@@ -93,6 +94,47 @@ impl Checker<'_> {
                 _ => continue,
             };
             warnings.push(d);
+        }
+        // Rules of imported modules are used when something of the program reaches
+        // them through `alias.Rule`; their attrs, consts and functions are never reported.
+        for m in 1..self.program.modules.len() {
+            if !rules_known {
+                break;
+            }
+            let alias = self
+                .program
+                .modules
+                .iter()
+                .flat_map(|u| &u.imports)
+                .find(|(_, i)| *i == m)
+                .map(|(a, _)| a.as_str());
+            for (i, item) in self.items_of(m).iter().enumerate() {
+                let Item::Rule(r) = item else { continue };
+                if reached[m][i]
+                    || self.syms[m]
+                        .rules
+                        .get(&r.name.name)
+                        .is_none_or(|s| s.item != i)
+                {
+                    continue;
+                }
+                let help = match alias {
+                    Some(a) => format!(
+                        "an imported rule is used when the program names it, as `{a}.{}`",
+                        r.name.name
+                    ),
+                    None => "an imported rule is used when the program names it".to_string(),
+                };
+                warnings.push(
+                    Diagnostic::warning(
+                        "fnt::unused_rule",
+                        r.name.span,
+                        format!("rule `{}` is never used", r.name.name),
+                    )
+                    .with_label("no rule or test of this program reaches it")
+                    .with_help(help),
+                );
+            }
         }
         for d in warnings {
             self.report(d);
