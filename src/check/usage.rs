@@ -97,7 +97,7 @@ impl Checker<'_> {
         }
         // Rules of imported modules are used when something of the program reaches
         // them through `alias.Rule`; their attrs, consts and functions are never reported.
-        for m in 1..self.program.modules.len() {
+        for (m, reached) in reached.iter().enumerate().skip(1) {
             if !rules_known {
                 break;
             }
@@ -110,7 +110,7 @@ impl Checker<'_> {
                 .map(|(a, _)| a.as_str());
             for (i, item) in self.items_of(m).iter().enumerate() {
                 let Item::Rule(r) = item else { continue };
-                if reached[m][i]
+                if reached[i]
                     || self.syms[m]
                         .rules
                         .get(&r.name.name)
