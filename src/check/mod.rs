@@ -24,7 +24,7 @@ mod usage;
 pub use symbols::{symbols, FastHash, FuncSym, FxHasher, ModuleSymbols, NameMap, RuleSym};
 
 use crate::ast::{Ident, Item};
-use crate::diag::{self, Diagnostic};
+use crate::diag::{self, Diagnostic, Severity};
 use crate::span::Span;
 use crate::syntax::Program;
 use std::borrow::Cow;
@@ -33,6 +33,44 @@ use std::collections::{HashMap as StdHashMap, HashSet as StdHashSet};
 /// The checker's own tables hash with [`FastHash`].
 type HashMap<K, V> = StdHashMap<K, V, FastHash>;
 type HashSet<K> = StdHashSet<K, FastHash>;
+
+/// Every diagnostic code the checker emits, whether it is an error or a warning, and
+/// what it means (for the reference and for `--explain`-style help).
+pub const CODES: &[(&str, Severity, &str)] = &[
+    ("fnt::unknown_operation", Severity::Error, "a lowercase call in a rule body names no operation or rule"),
+    ("fnt::unknown_function", Severity::Error, "a call in an expression names no built-in or user function"),
+    ("fnt::unknown_name", Severity::Error, "a name in an expression is no parameter, attr, const or bound name; or a field that does not exist"),
+    ("fnt::unknown_rule", Severity::Error, "`alias.Rule` where the module has no such rule, or a test starts from a missing rule"),
+    ("fnt::unknown_import", Severity::Error, "`alias.…` where no import has that alias"),
+    ("fnt::unknown_attr", Severity::Error, "a preset or a test's `set` assigns something that is not an attr"),
+    ("fnt::unknown_selector", Severity::Error, "a `comp` or `offset` entry names a part that does not exist"),
+    ("fnt::unknown_annotation", Severity::Error, "an annotation the language does not know"),
+    ("fnt::unknown_target", Severity::Warning, "a test query names no rule, terminal or label, so it finds nothing"),
+    ("fnt::arity", Severity::Error, "an operation, function, rule or start shape called with the wrong number of arguments"),
+    ("fnt::bad_word", Severity::Error, "the first argument of split, repeat, center or comp is not one of its bare words"),
+    ("fnt::bad_value", Severity::Error, "a constant string argument that the operation does not accept"),
+    ("fnt::missing_block", Severity::Error, "split, repeat, radial or comp without its `{ … }`"),
+    ("fnt::unexpected_block", Severity::Error, "a `{ … }` after an operation that takes none"),
+    ("fnt::entry", Severity::Error, "a block entry with the wrong kind of head (size, selector, none) or a misplaced repeat"),
+    ("fnt::duplicate", Severity::Error, "a name defined twice"),
+    ("fnt::annotation", Severity::Error, "an annotation with wrong arguments, on the wrong item, or written twice"),
+    ("fnt::enum", Severity::Error, "`@Enum` values of mixed types, or a value that is not among them"),
+    ("fnt::range", Severity::Error, "`@Range` upside down, on a non-number, or a value outside it"),
+    ("fnt::type", Severity::Error, "a value of the wrong type where the checker can tell"),
+    ("fnt::relative", Severity::Error, "a relative value `'x` outside the arguments of `t` and `s`"),
+    ("fnt::weight", Severity::Error, "a negative stochastic weight, or constant weights over 100 %"),
+    ("fnt::cycle", Severity::Error, "an attr or const whose value needs itself"),
+    ("fnt::no_start_rule", Severity::Error, "the root file has rules but none is marked `@StartRule`"),
+    ("fnt::start_rule", Severity::Error, "more than one `@StartRule`, or a start rule with parameters"),
+    ("fnt::test_only", Severity::Error, "a test query (`count`, `bbox`, …) outside a `test` block"),
+    ("fnt::query", Severity::Error, "a test query whose first argument is not a rule name"),
+    ("fnt::unused_rule", Severity::Warning, "a rule that the start rule and the tests never reach"),
+    ("fnt::unused_attr", Severity::Warning, "an attr of the root file that nothing reads"),
+    ("fnt::unused_const", Severity::Warning, "a const of the root file that nothing reads"),
+    ("fnt::unused_function", Severity::Warning, "a function of the root file that nothing calls"),
+    ("fnt::near_rule", Severity::Warning, "a terminal whose name is one or two edits from a rule's"),
+    ("fnt::unreachable", Severity::Warning, "a case branch after a branch whose condition is `true`"),
+];
 
 /// Checks a loaded program; returns every problem found (errors and warnings), sorted by
 /// file and position. `program.modules[0]` is the root: only it needs a `@StartRule`, and
@@ -365,6 +403,25 @@ fn is_lower_initial(name: &str) -> bool {
 #[cfg(test)]
 mod tests {
     use super::*;
+
+    #[test]
+    fn every_code_emitted_is_listed() {
+        let sources = [
+            include_str!("bodies.rs"),
+            include_str!("exprs.rs"),
+            include_str!("items.rs"),
+            include_str!("usage.rs"),
+        ];
+        for src in sources {
+            for (i, _) in src.match_indices("\"fnt::") {
+                let code = &src[i + 1..][..src[i + 1..].find('"').unwrap()];
+                assert!(CODES.iter().any(|c| c.0 == code), "{code} is not in CODES");
+            }
+        }
+        for (i, c) in CODES.iter().enumerate() {
+            assert!(CODES[i + 1..].iter().all(|d| d.0 != c.0), "{} twice", c.0);
+        }
+    }
 
     #[test]
     fn message_helpers() {
