@@ -1,14 +1,16 @@
 //! Warnings about use: rules the derivation never reaches, attrs, consts and functions
 //! nothing reads, and terminals whose names are one or two edits from a rule's.
 
+use super::suggest::NameIndex;
 use super::Checker;
+use super::HashMap;
 use crate::ast::Item;
-use crate::diag::{self, Diagnostic};
-use std::collections::HashMap;
+use crate::diag::Diagnostic;
 
 impl Checker<'_> {
-    /// Unused definitions of the root module. Imported modules are libraries: their
-    /// definitions are exports and are never reported.
+    /// Unused definitions: rules of any module that the start rule and the tests do not
+    /// reach, and attrs, consts and functions of the root module that nothing reads (an
+    /// imported module's values are its exports and are never reported).
     pub(crate) fn unused(&mut self) {
         if self.program.modules.is_empty() {
             return;
@@ -93,6 +95,47 @@ impl Checker<'_> {
             };
             warnings.push(d);
         }
+        // Rules of imported modules are used when something of the program reaches
+        // them through `alias.Rule`; their attrs, consts and functions are never reported.
+        for (m, reached) in reached.iter().enumerate().skip(1) {
+            if !rules_known {
+                break;
+            }
+            let alias = self
+                .program
+                .modules
+                .iter()
+                .flat_map(|u| &u.imports)
+                .find(|(_, i)| *i == m)
+                .map(|(a, _)| a.as_str());
+            for (i, item) in self.items_of(m).iter().enumerate() {
+                let Item::Rule(r) = item else { continue };
+                if reached[i]
+                    || self.syms[m]
+                        .rules
+                        .get(&r.name.name)
+                        .is_none_or(|s| s.item != i)
+                {
+                    continue;
+                }
+                let help = match alias {
+                    Some(a) => format!(
+                        "an imported rule is used when the program names it, as `{a}.{}`",
+                        r.name.name
+                    ),
+                    None => "an imported rule is used when the program names it".to_string(),
+                };
+                warnings.push(
+                    Diagnostic::warning(
+                        "fnt::unused_rule",
+                        r.name.span,
+                        format!("rule `{}` is never used", r.name.name),
+                    )
+                    .with_label("no rule or test of this program reaches it")
+                    .with_help(help),
+                );
+            }
+        }
         for d in warnings {
             self.report(d);
         }
@@ -101,27 +144,20 @@ impl Checker<'_> {
     /// A successor that matches no rule is a terminal; if its name is one or two edits
     /// from a rule's, it is probably a typo.
     pub(crate) fn near_rules(&mut self) {
-        let mut by_len: HashMap<usize, HashMap<usize, Vec<&str>>> = HashMap::new();
-        let mut cache: HashMap<(usize, &str), Option<&str>> = HashMap::new();
+        let mut indices: HashMap<usize, NameIndex<'_>> = HashMap::default();
+        let mut cache: HashMap<(usize, &str), Option<&str>> = HashMap::default();
         let mut warnings = Vec::new();
         for &(m, name, span) in &self.terminals {
             let found = *cache.entry((m, name)).or_insert_with(|| {
-                let buckets = by_len.entry(m).or_insert_with(|| {
-                    let mut b: HashMap<usize, Vec<&str>> = HashMap::new();
-                    for r in self.syms[m].rules.keys() {
-                        b.entry(r.chars().count()).or_default().push(r.as_str());
-                    }
-                    b
-                });
-                let len = name.chars().count();
                 // Names under three letters (`A`, `B`) are too short to call anything a typo.
-                let limit = 2.min(len / 3);
+                let limit = 2.min(name.chars().count() / 3);
                 if limit == 0 {
                     return None;
                 }
-                let candidates = (len.saturating_sub(limit)..=len + limit)
-                    .flat_map(|l| buckets.get(&l).into_iter().flatten().copied());
-                diag::nearest(name, candidates, 2)
+                let index = indices.entry(m).or_insert_with(|| {
+                    NameIndex::new(self.syms[m].rules.keys().map(String::as_str))
+                });
+                index.nearest(name, limit)
             });
             if let Some(rule) = found {
                 warnings.push(
