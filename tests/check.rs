@@ -286,3 +286,22 @@ fn a_ten_megabyte_file_checks_quickly() {
         diags.len()
     );
 }
+
+/// Checks every `.fnt` file under `FNT_CHECK_DIR` and prints the diagnostics: for looking
+/// at real programs by hand (`FNT_CHECK_DIR=path cargo test --test check -- --ignored
+/// --nocapture print_diagnostics_of`).
+#[test]
+#[ignore]
+fn print_diagnostics_of_a_directory() {
+    let Some(dir) = std::env::var_os("FNT_CHECK_DIR") else { return };
+    let mut files: Vec<PathBuf> = std::fs::read_dir(dir)
+        .expect("directory")
+        .map(|e| e.expect("entry").path())
+        .filter(|p| p.extension().is_some_and(|e| e == "fnt"))
+        .collect();
+    files.sort();
+    for path in files {
+        let (program, diags) = diagnose(&path);
+        println!("=== {}\n{}", path.display(), render(&program, &diags));
+    }
+}

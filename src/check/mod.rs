@@ -300,8 +300,10 @@ impl<'p> Checker<'p> {
             self.tests(m);
         }
         self.start_rules();
-        self.unused();
-        self.near_rules();
+        // A terminal one edit from a rule probably meant that rule: count the rule as
+        // reached, or every rule below it would be reported unused as well.
+        let meant = self.near_rules();
+        self.unused(&meant);
     }
 
     fn report(&mut self, d: Diagnostic) {

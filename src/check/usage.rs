@@ -11,12 +11,13 @@ impl Checker<'_> {
     /// Unused definitions: rules of any module that the start rule and the tests do not
     /// reach, and attrs, consts and functions of the root module that nothing reads (an
     /// imported module's values are its exports and are never reported).
-    pub(crate) fn unused(&mut self) {
+    pub(crate) fn unused(&mut self, meant: &[(usize, usize)]) {
         if self.program.modules.is_empty() {
             return;
         }
         let mut reached: Vec<Vec<bool>> = self.edges.iter().map(|m| vec![false; m.len()]).collect();
         let mut stack = self.roots.clone();
+        stack.extend_from_slice(meant);
         while let Some((m, i)) = stack.pop() {
             if std::mem::replace(&mut reached[m][i], true) {
                 continue;
@@ -142,8 +143,9 @@ impl Checker<'_> {
     }
 
     /// A successor that matches no rule is a terminal; if its name is one or two edits
-    /// from a rule's, it is probably a typo.
-    pub(crate) fn near_rules(&mut self) {
+    /// from a rule's, it is probably a typo. Returns the rules suggested, as (module, item).
+    pub(crate) fn near_rules(&mut self) -> Vec<(usize, usize)> {
+        let mut meant = Vec::new();
         let mut indices: HashMap<usize, NameIndex<'_>> = HashMap::default();
         let mut cache: HashMap<(usize, &str), Option<&str>> = HashMap::default();
         let mut warnings = Vec::new();
@@ -160,6 +162,7 @@ impl Checker<'_> {
                 index.nearest(name, limit)
             });
             if let Some(rule) = found {
+                meant.push((m, self.syms[m].rules[rule].item));
                 warnings.push(
                     Diagnostic::warning(
                         "fnt::near_rule",
@@ -174,5 +177,6 @@ impl Checker<'_> {
         for d in warnings {
             self.report(d);
         }
+        meant
     }
 }
