@@ -242,7 +242,7 @@ impl<'p> Checker<'p> {
         }
         if cx.in_pred {
             match name {
-                "label" | "material" => return Some(Ty::Str),
+                "label" | "material" | "geometry" => return Some(Ty::Str),
                 "depth" => return Some(Ty::Num),
                 _ => {}
             }

@@ -395,7 +395,7 @@ pub const SCOPE_FIELDS: &[&str] = &["sx", "sy", "sz"];
 pub const BLOCK_NAMES: &[&str] = &["index", "count", "angle"];
 
 /// Names bound in the predicate of `all(Rule, pred)` / `any(Rule, pred)` besides `scope`.
-pub const PREDICATE_NAMES: &[&str] = &["label", "material", "depth"];
+pub const PREDICATE_NAMES: &[&str] = &["label", "material", "depth", "geometry"];
 
 /// The shapes a test may `start … on`: name and exact argument count.
 pub const START_SHAPES: &[(&str, usize, &str)] = &[
