@@ -75,9 +75,28 @@ pub(crate) struct Lower<'t> {
 /// Parses and lowers `text` one item at a time. `file = { SOI ~ item* ~ EOI }` is greedy,
 /// so reading items one by one finds the same items; but each pest run then holds one
 /// item's tokens rather than the whole file's, which keeps large files in cache (twice as
-/// fast on a 10 MB file). On a syntax error the caller parses the whole file again for a
-/// message that knows everything that could have come next.
+/// fast on a 10 MB file). `Err(())` is a syntax error: the caller parses the whole file
+/// again for a message that knows everything that could have come next.
 pub(crate) fn lower_items(file: u32, text: &str) -> Result<Result<Module, Vec<Diagnostic>>, ()> {
+    let (items, diags) = lower_range(file, text, 0, text.len())?;
+    Ok(if diags.is_empty() {
+        Ok(Module {
+            items,
+            span: Span::new(file, 0, text.len()),
+        })
+    } else {
+        Err(diags)
+    })
+}
+
+/// The items of `text[start..end]`, and the lowering's diagnostics; `Err(())` if that
+/// range is not a sequence of whole items.
+pub(crate) fn lower_range(
+    file: u32,
+    text: &str,
+    start: usize,
+    end: usize,
+) -> Result<(Vec<Item>, Vec<Diagnostic>), ()> {
     let mut l = Lower {
         file,
         text: text.as_bytes(),
@@ -87,7 +106,8 @@ pub(crate) fn lower_items(file: u32, text: &str) -> Result<Result<Module, Vec<Di
         expr_nesting: 0,
     };
     let mut items = Vec::new();
-    let mut pos = skip_spaces(text, 0);
+    let text = &text[..end];
+    let mut pos = skip_spaces(text, start);
     while pos < text.len() {
         let Ok(mut pairs) = FntParser::parse(Rule::next_item, &text[pos..]) else {
             return Err(());
@@ -95,22 +115,15 @@ pub(crate) fn lower_items(file: u32, text: &str) -> Result<Result<Module, Vec<Di
         let Some(item) = pairs.next().and_then(|p| p.into_inner().next()) else {
             return Err(());
         };
-        let end = pos + item.as_span().end();
+        let item_end = pos + item.as_span().end();
         l.base = pos;
         match l.item(item) {
             Ok(item) => items.push(item),
             Err(f) => l.record(f),
         }
-        pos = skip_spaces(text, end);
+        pos = skip_spaces(text, item_end);
     }
-    Ok(if l.diags.is_empty() {
-        Ok(Module {
-            items,
-            span: Span::new(file, 0, text.len()),
-        })
-    } else {
-        Err(l.diags)
-    })
+    Ok((items, l.diags))
 }
 
 fn skip_spaces(text: &str, mut pos: usize) -> usize {

@@ -111,6 +111,9 @@ pub fn parse(file: u32, text: &str) -> Result<ast::Module, Vec<Diagnostic>> {
         )]);
     }
     let brackets = prescan::scan(file, text).map_err(|d| vec![*d])?;
+    if let Some(result) = parse_parallel(file, text, &brackets) {
+        return result;
+    }
     // Deep nesting is parsed recursively; give it room (256 levels of nested expressions
     // take a few megabytes in a debug build). Shallow text, nearly all of it, stays here.
     if brackets.max_depth > SHALLOW || brackets.unbracketed > SHALLOW {
@@ -128,6 +131,77 @@ pub fn parse(file: u32, text: &str) -> Result<ast::Module, Vec<Diagnostic>> {
         };
     }
     parse_scanned(file, text, &brackets)
+}
+
+/// Parses a large file in pieces on several threads, cut where a new item starts at the
+/// beginning of a line. Sound because items are read greedily and none can run on into a
+/// text that itself begins with an item (a sequence stops before `Name -->`, `name(…) =`,
+/// `@` and keywords; an expression cannot continue with a name): so when every piece reads
+/// as whole items, they are the items the whole file reads as. `None` when the file is
+/// small, there is one core, or a piece does not read whole (the caller then parses the
+/// file in one go, for the same result or a proper error message).
+fn parse_parallel(
+    file: u32,
+    source: &str,
+    brackets: &prescan::Brackets,
+) -> Option<Result<ast::Module, Vec<Diagnostic>>> {
+    let threads = std::thread::available_parallelism()
+        .map_or(1, |n| n.get())
+        .min(8);
+    if threads < 2 || brackets.splits.is_empty() {
+        return None;
+    }
+    let text = brackets.clean.as_deref().unwrap_or(source);
+    // Cut points nearest to equal shares.
+    let mut cuts = vec![0];
+    for k in 1..threads {
+        let target = k * text.len() / threads;
+        let best = brackets
+            .splits
+            .iter()
+            .copied()
+            .min_by_key(|&c| c.abs_diff(target))?;
+        if best > *cuts.last().expect("non-empty") {
+            cuts.push(best);
+        }
+    }
+    cuts.push(text.len());
+    let pieces = std::thread::scope(|s| {
+        let handles: Vec<_> = cuts
+            .windows(2)
+            .map(|w| {
+                let (start, end) = (w[0], w[1]);
+                std::thread::Builder::new()
+                    .stack_size(DEEP_STACK)
+                    .spawn_scoped(s, move || lower::lower_range(file, text, start, end))
+            })
+            .collect();
+        handles
+            .into_iter()
+            .map(|h| match h {
+                Ok(h) => match h.join() {
+                    Ok(r) => r,
+                    Err(panic) => std::panic::resume_unwind(panic),
+                },
+                Err(_) => Err(()),
+            })
+            .collect::<Vec<_>>()
+    });
+    let mut items = Vec::new();
+    let mut diags = Vec::new();
+    for piece in pieces {
+        let (i, d) = piece.ok()?;
+        items.extend(i);
+        diags.extend(d);
+    }
+    Some(if diags.is_empty() {
+        Ok(ast::Module {
+            items,
+            span: Span::new(file, 0, source.len()),
+        })
+    } else {
+        Err(diags)
+    })
 }
 
 /// Nesting up to this depth is parsed on the caller's stack.
@@ -152,5 +226,83 @@ fn parse_scanned(
                 "internal error: the file parses whole but not item by item",
             )]),
         },
+    }
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    /// The parallel parse gives exactly the sequential one, spans included.
+    #[test]
+    fn parallel_and_sequential_parses_agree() {
+        let mut text = synthetic_source(1 << 20);
+        // Lines that begin with a name but continue the item before them.
+        text.push_str("\nTail --> A\nB C\ncase_x --> D\n");
+        let brackets = prescan::scan(0, &text).unwrap();
+        assert!(brackets.splits.len() >= 4);
+        let seq = parse_scanned(0, &text, &brackets);
+        if std::thread::available_parallelism().map_or(1, |n| n.get()) > 1 {
+            let par = parse_parallel(0, &text, &brackets).expect("the parallel parse applies");
+            assert_eq!(format!("{seq:?}"), format!("{par:?}"));
+        }
+        // A piece that does not read whole (here it begins with statements that continue
+        // the rule before the cut) makes the parallel parse step aside.
+        if std::thread::available_parallelism().map_or(1, |n| n.get()) == 2 {
+            let target = text.len() / 2;
+            let cut = brackets
+                .splits
+                .iter()
+                .copied()
+                .min_by_key(|c| c.abs_diff(target))
+                .unwrap();
+            let mut broken = text.clone();
+            broken.insert_str(cut, "B C\n");
+            let brackets = prescan::scan(0, &broken).unwrap();
+            assert!(parse_parallel(0, &broken, &brackets).is_none());
+            let whole = parse(0, &broken);
+            assert!(whole.is_ok(), "B C continue the rule before them");
+            assert_eq!(
+                format!("{whole:?}"),
+                format!("{:?}", parse_scanned(0, &broken, &brackets))
+            );
+        }
+    }
+
+    /// Random one-character edits of a large file: the parallel parse (whatever it decides)
+    /// and the sequential one agree, errors included. Long; run with
+    /// `cargo test --release --lib -- --ignored parallel_parse_under_mutation`.
+    #[test]
+    #[ignore]
+    fn parallel_parse_under_mutation() {
+        let base = synthetic_source(600 << 10);
+        let mut seed = 0x1234_5678_u64;
+        let mut next = || {
+            seed = seed
+                .wrapping_mul(6364136223846793005)
+                .wrapping_add(1442695040888963407);
+            (seed >> 33) as usize
+        };
+        let chars = [
+            '\n', ' ', '{', '}', '(', ')', '|', ':', 'a', 'C', '@', '"', '#', '-', '>', '%',
+        ];
+        for _ in 0..300 {
+            let mut text = base.clone();
+            let mut at = next() % text.len();
+            while !text.is_char_boundary(at) {
+                at -= 1;
+            }
+            if next() % 2 == 0 {
+                text.insert(at, chars[next() % chars.len()]);
+            } else if at < text.len() {
+                text.remove(at);
+            }
+            let whole = parse(0, &text);
+            let seq = match prescan::scan(0, &text) {
+                Ok(b) => parse_scanned(0, &text, &b),
+                Err(d) => Err(vec![*d]),
+            };
+            assert_eq!(format!("{whole:?}"), format!("{seq:?}"), "edit at {at}");
+        }
     }
 }

@@ -33,7 +33,14 @@ pub(crate) struct Brackets {
     /// (and so spans) are unchanged. The grammar then needs no comment rule and skips only
     /// spaces, which makes parsing markedly faster.
     pub clean: Option<String>,
+    /// Places where the text may be cut into pieces parsed apart (see `parallel` in
+    /// mod.rs): the first line start at or after every [`SPLIT_EVERY`] bytes that is outside
+    /// brackets, strings and comments and begins with a letter, `_` or `@`.
+    pub splits: Vec<usize>,
 }
+
+/// How far apart the candidate cut points are.
+pub(crate) const SPLIT_EVERY: usize = 128 << 10;
 
 /// Scans `text`; an error is a diagnostic that makes parsing pointless.
 pub(crate) fn scan(file: u32, text: &str) -> Result<Brackets, Box<Diagnostic>> {
@@ -52,7 +59,20 @@ pub(crate) fn scan(file: u32, text: &str) -> Result<Brackets, Box<Diagnostic>> {
     }
     while i < b.len() {
         match b[i] {
-            b'\t' | b'\n' | 0x0b | 0x0c | b'\r' => {
+            b'\n' => {
+                blank(i, i + 1);
+                i += 1;
+                let next_split = (out.splits.len() + 1) * SPLIT_EVERY;
+                if i >= next_split
+                    && stack.is_empty()
+                    && matches!(b.get(i), Some(c) if c.is_ascii_alphabetic() || *c == b'_' || *c == b'@')
+                    && !starts_word(&b[i..], b"case")
+                    && !starts_word(&b[i..], b"else")
+                {
+                    out.splits.push(i);
+                }
+            }
+            b'\t' | 0x0b | 0x0c | b'\r' => {
                 blank(i, i + 1);
                 i += 1;
             }
@@ -164,6 +184,10 @@ pub(crate) fn scan(file: u32, text: &str) -> Result<Brackets, Box<Diagnostic>> {
     out.clean = clean
         .map(|c| String::from_utf8(c).expect("only whole comments and ASCII bytes are blanked"));
     Ok(out)
+}
+
+fn starts_word(b: &[u8], word: &[u8]) -> bool {
+    b.starts_with(word) && !b.get(word.len()).is_some_and(|&c| is_word(c))
 }
 
 fn is_word(c: u8) -> bool {
