@@ -499,6 +499,8 @@ pub enum TestStmt {
     Set(Assign),
     /// `seed 7`
     Seed(Expr, Span),
+    /// `preset fatih`: start from a preset's values (before any `set`).
+    Preset(Ident, Span),
     /// `start Rule(args) on box(w, h, d)`
     Start(StartStmt),
     /// `expect …`

@@ -234,7 +234,8 @@ pub fn run_tests(rs: &Ruleset, filter: Option<&str>) -> Vec<TestResult> {
 }
 
 fn run_one(rs: &Ruleset, t: &eval::ir::Test) -> Vec<Diagnostic> {
-    let defaults = match eval::resolve(rs, &Overrides::default()) {
+    let base = Overrides { preset: t.preset.clone(), ..Overrides::default() };
+    let defaults = match eval::resolve(rs, &base) {
         Ok(p) => p,
         Err(d) => return d,
     };
@@ -246,7 +247,7 @@ fn run_one(rs: &Ruleset, t: &eval::ir::Test) -> Vec<Diagnostic> {
             Err(d) => return vec![d],
         }
     }
-    let params = match eval::resolve(rs, &Overrides { values, ..Overrides::default() }) {
+    let params = match eval::resolve(rs, &Overrides { values, ..base }) {
         Ok(p) => p,
         Err(mut d) => {
             for x in d.iter_mut() {

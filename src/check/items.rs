@@ -597,6 +597,18 @@ impl<'p> Checker<'p> {
                         let ty = self.expr(e, cx);
                         self.expect_ty(ty, Ty::Num, e.span, "`seed` expects");
                     }
+                    TestStmt::Preset(p, _) => {
+                        if !self.syms[m].presets.contains_key(&p.name) {
+                            let names: Vec<&str> = self.syms[m].presets.keys().map(|s| s.as_str()).collect();
+                            let help = crate::diag::nearest(&p.name, names.iter().copied(), 3)
+                                .map(|n| format!("did you mean `{n}`?"))
+                                .unwrap_or_else(|| "define it with `preset name { … }`".into());
+                            self.report(
+                                Diagnostic::error("fnt::unknown_preset", p.span, format!("unknown preset `{}`", p.name))
+                                    .with_help(help),
+                            );
+                        }
+                    }
                     TestStmt::Start(s) => {
                         started = true;
                         self.test_start(m, s, cx);

@@ -43,6 +43,7 @@ pub const CODES: &[(&str, Severity, &str)] = &[
     ("fnt::unknown_rule", Severity::Error, "`alias.Rule` where the module has no such rule, or a test starts from a missing rule"),
     ("fnt::unknown_import", Severity::Error, "`alias.…` where no import has that alias"),
     ("fnt::unknown_attr", Severity::Error, "a preset or a test's `set` assigns something that is not an attr"),
+    ("fnt::unknown_preset", Severity::Error, "a test's `preset` names no preset of the file"),
     ("fnt::unknown_selector", Severity::Error, "a `comp` or `offset` entry names a part that does not exist"),
     ("fnt::unknown_annotation", Severity::Error, "an annotation the language does not know"),
     ("fnt::unknown_target", Severity::Warning, "a test query names no rule, terminal or label, so it finds nothing"),

@@ -308,7 +308,7 @@ impl Cx<'_> {
     fn test(&mut self, t: &ast::TestDecl) -> Test {
         let w = Where { module: 0, params: &[], in_block: false, in_test: true, in_pred: false };
         let mut test =
-            Test { name: t.name.clone(), sets: Vec::new(), seed: None, start: None, expects: Vec::new(), span: t.span };
+            Test { name: t.name.clone(), sets: Vec::new(), seed: None, preset: None, start: None, expects: Vec::new(), span: t.span };
         for s in &t.stmts {
             match s {
                 ast::TestStmt::Set(a) => {
@@ -318,6 +318,7 @@ impl Cx<'_> {
                     }
                 }
                 ast::TestStmt::Seed(e, _) => test.seed = Some(self.expr(e, w)),
+                ast::TestStmt::Preset(p, _) => test.preset = Some(p.name.clone()),
                 ast::TestStmt::Start(st) => {
                     let plain = Where { in_test: false, ..w };
                     if let Some(Target::Rule(id)) = self.rule_ref(&st.rule, 0, true) {

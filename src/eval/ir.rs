@@ -405,6 +405,8 @@ pub struct Test {
     pub sets: Vec<(u32, Expr)>,
     /// `seed`
     pub seed: Option<Expr>,
+    /// `preset name`
+    pub preset: Option<String>,
     /// `start Rule(args) on shape`
     pub start: Option<(u32, Vec<Expr>, Option<Expr>)>,
     /// The expects, in order.

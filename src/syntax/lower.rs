@@ -415,6 +415,13 @@ impl Lower<'_> {
                 }
                 Rule::set_stmt => self.set_stmt(p),
                 Rule::seed_stmt => self.seed_stmt(p),
+                Rule::preset_stmt => {
+                    let span = self.span(&p);
+                    match p.into_inner().find(|q| q.as_rule() == Rule::ident) {
+                        Some(id) => Ok(TestStmt::Preset(self.ident(id), span)),
+                        None => continue,
+                    }
+                }
                 Rule::start_stmt => self.start_stmt(p).map(TestStmt::Start),
                 Rule::expect_error => self.expect_error(p),
                 Rule::expect_stmt => self.expect_stmt(p),

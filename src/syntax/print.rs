@@ -204,6 +204,9 @@ impl Printer {
                 TestStmt::Seed(e, _) => {
                     let _ = write!(self.out, "seed {}", expr(e));
                 }
+                TestStmt::Preset(p, _) => {
+                    let _ = write!(self.out, "preset {}", p.name);
+                }
                 TestStmt::Start(st) => {
                     let _ = write!(self.out, "start {}", st.rule.display());
                     if let Some(a) = &st.args {
