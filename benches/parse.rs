@@ -25,7 +25,5 @@ fn parse(bencher: Bencher, size: usize) {
 fn print(bencher: Bencher, size: usize) {
     let text = syntax::synthetic_source(size);
     let module = syntax::parse(0, &text).expect("the generated file parses");
-    bencher
-        .counter(BytesCount::new(text.len()))
-        .bench(|| syntax::print(divan::black_box(&module)));
+    bencher.counter(BytesCount::new(text.len())).bench(|| syntax::print(divan::black_box(&module)));
 }

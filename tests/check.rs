@@ -23,14 +23,8 @@ fn render(program: &syntax::Program, diags: &[Diagnostic]) -> String {
     if diags.is_empty() {
         return "no diagnostics\n".to_string();
     }
-    let parts: Vec<String> = diags
-        .iter()
-        .map(|d| {
-            diag::render(d, &program.sources, Style::Plain)
-                .trim_end()
-                .to_string()
-        })
-        .collect();
+    let parts: Vec<String> =
+        diags.iter().map(|d| diag::render(d, &program.sources, Style::Plain).trim_end().to_string()).collect();
     parts.join("\n\n") + "\n"
 }
 
@@ -49,11 +43,7 @@ fn snippets_match_their_expected_diagnostics() {
     let bless = std::env::var_os("FNT_BLESS").is_some_and(|v| v == "1");
     let mut failures = Vec::new();
     let files = snippets();
-    assert!(
-        files.len() >= 40,
-        "expected the whole set of snippets, found {}",
-        files.len()
-    );
+    assert!(files.len() >= 40, "expected the whole set of snippets, found {}", files.len());
     for path in &files {
         let (program, diags) = diagnose(path);
         let got = render(&program, &diags);
@@ -64,24 +54,13 @@ fn snippets_match_their_expected_diagnostics() {
         }
         match std::fs::read_to_string(&expected_path) {
             Ok(want) if want == got => {}
-            Ok(want) => failures.push(format!(
-                "{}:\n--- expected\n{want}\n--- got\n{got}",
-                path.display()
-            )),
-            Err(_) => failures.push(format!(
-                "{}: no {} (run with FNT_BLESS=1)",
-                path.display(),
-                expected_path.display()
-            )),
+            Ok(want) => failures.push(format!("{}:\n--- expected\n{want}\n--- got\n{got}", path.display())),
+            Err(_) => {
+                failures.push(format!("{}: no {} (run with FNT_BLESS=1)", path.display(), expected_path.display()))
+            }
         }
     }
-    assert!(
-        failures.is_empty(),
-        "{} of {} snippets differ:\n\n{}",
-        failures.len(),
-        files.len(),
-        failures.join("\n\n")
-    );
+    assert!(failures.is_empty(), "{} of {} snippets differ:\n\n{}", failures.len(), files.len(), failures.join("\n\n"));
 }
 
 fn codes_of(text: &str) -> Vec<&'static str> {
@@ -94,14 +73,9 @@ fn codes_of(text: &str) -> Vec<&'static str> {
 fn every_mistake_is_reported_not_just_the_first() {
     let (_, diags) = diagnose(&Path::new(DIR).join("five_mistakes.fnt"));
     let codes: Vec<&str> = diags.iter().map(|d| d.code).collect();
-    for code in [
-        "fnt::unknown_operation",
-        "fnt::bad_word",
-        "fnt::unknown_name",
-        "fnt::near_rule",
-        "fnt::weight",
-        "fnt::arity",
-    ] {
+    for code in
+        ["fnt::unknown_operation", "fnt::bad_word", "fnt::unknown_name", "fnt::near_rule", "fnt::weight", "fnt::arity"]
+    {
         assert!(codes.contains(&code), "{code} missing from {codes:?}");
     }
 }
@@ -124,50 +98,23 @@ fn codes() {
         ("@StartRule\nA --> extrude(1, 2)", "fnt::arity"),
         ("@StartRule\nA --> split(w) { ~1: B }", "fnt::bad_word"),
         ("@StartRule\nA --> split(x)", "fnt::missing_block"),
-        (
-            "@StartRule\nA --> extrude(1) { B }",
-            "fnt::unexpected_block",
-        ),
-        (
-            "@StartRule\nA --> comp(f) { tpo: B }",
-            "fnt::unknown_selector",
-        ),
+        ("@StartRule\nA --> extrude(1) { B }", "fnt::unexpected_block"),
+        ("@StartRule\nA --> comp(f) { tpo: B }", "fnt::unknown_selector"),
         ("@StartRule\nA --> B\nA --> C", "fnt::duplicate"),
-        (
-            "@Enum(1, 2)\nattr x = 3\n@StartRule\nA --> extrude(x)",
-            "fnt::enum",
-        ),
-        (
-            "@Range(2, 1)\nattr x = 1\n@StartRule\nA --> extrude(x)",
-            "fnt::range",
-        ),
-        (
-            "@Rnage(1, 2)\nattr x = 1\n@StartRule\nA --> extrude(x)",
-            "fnt::unknown_annotation",
-        ),
-        (
-            "@Range(1)\nattr x = 1\n@StartRule\nA --> extrude(x)",
-            "fnt::annotation",
-        ),
-        (
-            "attr x = 1\npreset p { y = 2 }\n@StartRule\nA --> extrude(x)",
-            "fnt::unknown_attr",
-        ),
+        ("@Enum(1, 2)\nattr x = 3\n@StartRule\nA --> extrude(x)", "fnt::enum"),
+        ("@Range(2, 1)\nattr x = 1\n@StartRule\nA --> extrude(x)", "fnt::range"),
+        ("@Rnage(1, 2)\nattr x = 1\n@StartRule\nA --> extrude(x)", "fnt::unknown_annotation"),
+        ("@Range(1)\nattr x = 1\n@StartRule\nA --> extrude(x)", "fnt::annotation"),
+        ("attr x = 1\npreset p { y = 2 }\n@StartRule\nA --> extrude(x)", "fnt::unknown_attr"),
         ("@StartRule\nA --> 60%: B 50%: C", "fnt::weight"),
         ("A --> B", "fnt::no_start_rule"),
-        (
-            "@StartRule\nA --> B\n@StartRule\nB --> C",
-            "fnt::start_rule",
-        ),
+        ("@StartRule\nA --> B\n@StartRule\nB --> C", "fnt::start_rule"),
         ("@StartRule\nA --> extrude(count(B))", "fnt::test_only"),
         ("@StartRule\nA --> extrude('1)", "fnt::relative"),
         ("@StartRule\nA --> case 1: B else: C", "fnt::type"),
         ("@StartRule\nA --> dome(1, \"pointy\")", "fnt::bad_value"),
         ("@StartRule\nA --> x.B", "fnt::unknown_import"),
-        (
-            "import \"lib/arches.fnt\" as arches\n@StartRule\nA --> arches.Pointd",
-            "fnt::unknown_rule",
-        ),
+        ("import \"lib/arches.fnt\" as arches\n@StartRule\nA --> arches.Pointd", "fnt::unknown_rule"),
         ("const a = a\n@StartRule\nA --> extrude(a)", "fnt::cycle"),
         ("@StartRule\nA --> split(x) { B }", "fnt::entry"),
         ("@StartRule\nA --> B\nC --> D", "fnt::unused_rule"),
@@ -176,14 +123,8 @@ fn codes() {
         ("f(x) = x\n@StartRule\nA --> B", "fnt::unused_function"),
         ("@StartRule\nA --> Colum\nColumn --> B", "fnt::near_rule"),
         ("@StartRule\nA --> case true: B else: C", "fnt::unreachable"),
-        (
-            "@StartRule\nA --> B\ntest \"t\" { expect count(Q) == 0 }",
-            "fnt::unknown_target",
-        ),
-        (
-            "@StartRule\nA --> B\ntest \"t\" { expect count(1) == 0 }",
-            "fnt::query",
-        ),
+        ("@StartRule\nA --> B\ntest \"t\" { expect count(Q) == 0 }", "fnt::unknown_target"),
+        ("@StartRule\nA --> B\ntest \"t\" { expect count(1) == 0 }", "fnt::query"),
     ];
     let mut wrong = Vec::new();
     for (text, code) in cases {
@@ -197,10 +138,7 @@ fn codes() {
 
 #[test]
 fn a_clean_file_has_no_diagnostics() {
-    assert_eq!(
-        codes_of("@StartRule\nLot --> rect(10, 10) extrude(3) Mass"),
-        Vec::<&str>::new()
-    );
+    assert_eq!(codes_of("@StartRule\nLot --> rect(10, 10) extrude(3) Mass"), Vec::<&str>::new());
 }
 
 #[test]
@@ -213,10 +151,7 @@ fn the_language_brief_checks_without_errors() {
 #[test]
 fn the_parser_and_the_table_agree_on_the_operations() {
     for name in syntax::OPERATIONS {
-        assert!(
-            ops::op(name).is_some(),
-            "the parser knows `{name}`, the ops table does not"
-        );
+        assert!(ops::op(name).is_some(), "the parser knows `{name}`, the ops table does not");
     }
     for sig in ops::OPS {
         assert!(
@@ -251,10 +186,7 @@ fn symbols_point_at_their_items() {
 fn a_ten_megabyte_file_checks_quickly() {
     let mut text = String::from("@StartRule\nR0 --> rect(10, 10) R1\n");
     let mut i = 1;
-    let size: usize = std::env::var("FNT_BIG_BYTES")
-        .ok()
-        .and_then(|s| s.parse().ok())
-        .unwrap_or(10_000_000);
+    let size: usize = std::env::var("FNT_BIG_BYTES").ok().and_then(|s| s.parse().ok()).unwrap_or(10_000_000);
     while text.len() < size {
         text.push_str(&format!(
             "attr a{i} = {i}\nconst c{i} = a{i} * 2\nf{i}(x) = x + c{i}\n\

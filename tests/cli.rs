@@ -162,7 +162,26 @@ fn params_lists_the_panel_and_presets() {
     let v: serde_json::Value = serde_json::from_str(&r.stdout).unwrap();
     let attrs = v["attrs"].as_array().unwrap();
     let names: Vec<&str> = attrs.iter().map(|a| a["name"].as_str().unwrap()).collect();
-    for want in ["arch_texture", "column_texture", "dome_texture", "sub_dome_texture", "pool_texture", "ground_texture", "seat_texture", "tap_texture", "arch_count", "column_count", "column_shape", "pool_shape", "dome_shape", "ground_shape", "pos_x", "size", "column_thickness", "pool_height"] {
+    for want in [
+        "arch_texture",
+        "column_texture",
+        "dome_texture",
+        "sub_dome_texture",
+        "pool_texture",
+        "ground_texture",
+        "seat_texture",
+        "tap_texture",
+        "arch_count",
+        "column_count",
+        "column_shape",
+        "pool_shape",
+        "dome_shape",
+        "ground_shape",
+        "pos_x",
+        "size",
+        "column_thickness",
+        "pool_height",
+    ] {
         assert!(names.contains(&want), "{want} missing from the panel");
     }
     let cc = attrs.iter().find(|a| a["name"] == "column_count").unwrap();
@@ -206,7 +225,8 @@ fn an_inserted_glb_asset_is_fitted_to_its_scope() {
     let kiosk = d.join("kiosk.glb");
     let r = fnt(&["build", "examples/kiosk.fnt", "--textures", "none", "-o", kiosk.to_str().unwrap()]);
     assert_eq!(r.code, 0, "{}", r.stderr);
-    let f = write(&d, "garden.fnt", "@StartRule\nGarden --> [ s(2, 3, 4) i(\"kiosk.glb\") color(\"#aa8866\") Kiosk ]\n");
+    let f =
+        write(&d, "garden.fnt", "@StartRule\nGarden --> [ s(2, 3, 4) i(\"kiosk.glb\") color(\"#aa8866\") Kiosk ]\n");
     let out = d.join("garden.glb");
     let r = fnt(&["build", &f, "-o", out.to_str().unwrap()]);
     assert_eq!(r.code, 0, "{}", r.stderr);

@@ -12,7 +12,8 @@ use fnt::span::SourceMap;
 use fnt::syntax::{self, load, load_str, parse, print};
 use std::path::{Path, PathBuf};
 
-const HEADER: &str = "// Rendered diagnostics of the .fnt file beside this one. Regenerate: FNT_BLESS=1 cargo test --test syntax";
+const HEADER: &str =
+    "// Rendered diagnostics of the .fnt file beside this one. Regenerate: FNT_BLESS=1 cargo test --test syntax";
 
 fn root() -> PathBuf {
     PathBuf::from(env!("CARGO_MANIFEST_DIR"))
@@ -39,22 +40,14 @@ fn rendered(name: &str, text: &str) -> Option<String> {
     let file = sources.add(name, None, text);
     match parse(file, text) {
         Ok(_) => None,
-        Err(ds) => Some(
-            ds.iter()
-                .map(|d| diag::render(d, &sources, Style::Plain))
-                .collect::<Vec<_>>()
-                .join("\n"),
-        ),
+        Err(ds) => Some(ds.iter().map(|d| diag::render(d, &sources, Style::Plain)).collect::<Vec<_>>().join("\n")),
     }
 }
 
 fn parse_ok(name: &str, text: &str) -> Module {
     match parse(0, text) {
         Ok(m) => m,
-        Err(_) => panic!(
-            "{name} should parse:\n{}",
-            rendered(name, text).unwrap_or_default()
-        ),
+        Err(_) => panic!("{name} should parse:\n{}", rendered(name, text).unwrap_or_default()),
     }
 }
 
@@ -64,20 +57,10 @@ fn assert_round_trip(name: &str, text: &str) {
     let printed = print(&first);
     let second = match parse(0, &printed) {
         Ok(m) => m,
-        Err(_) => panic!(
-            "printed {name} does not parse:\n{printed}\n{}",
-            rendered(name, &printed).unwrap_or_default()
-        ),
+        Err(_) => panic!("printed {name} does not parse:\n{printed}\n{}", rendered(name, &printed).unwrap_or_default()),
     };
-    assert_eq!(
-        first, second,
-        "{name}: printed form parses to a different tree:\n{printed}"
-    );
-    assert_eq!(
-        printed,
-        print(&second),
-        "{name}: printing is not idempotent"
-    );
+    assert_eq!(first, second, "{name}: printed form parses to a different tree:\n{printed}");
+    assert_eq!(printed, print(&second), "{name}: printing is not idempotent");
 }
 
 #[test]
@@ -108,9 +91,7 @@ fn snippets() {
         let expected = std::fs::read_to_string(&expected_path).unwrap_or_default();
         let expected = expected.split_once('\n').map_or("", |(_, rest)| rest);
         if expected != got {
-            failures.push(format!(
-                "{name}: diagnostics differ\n--- expected\n{expected}\n--- got\n{got}"
-            ));
+            failures.push(format!("{name}: diagnostics differ\n--- expected\n{expected}\n--- got\n{got}"));
         }
     }
     assert!(
@@ -119,11 +100,7 @@ fn snippets() {
         valid.len(),
         invalid.len()
     );
-    assert!(
-        failures.is_empty(),
-        "{}\n(FNT_BLESS=1 cargo test --test syntax regenerates)",
-        failures.join("\n\n")
-    );
+    assert!(failures.is_empty(), "{}\n(FNT_BLESS=1 cargo test --test syntax regenerates)", failures.join("\n\n"));
 }
 
 /// Every `.fnt` file in the repository round-trips (the invalid snippets excepted).
@@ -158,10 +135,7 @@ fn language_brief_examples() {
         root().join("../../shared/design/LANGUAGE.md"),
         "/work/shared/design/LANGUAGE.md".into(),
     ];
-    let Some(text) = candidates
-        .iter()
-        .find_map(|p| std::fs::read_to_string(p).ok())
-    else {
+    let Some(text) = candidates.iter().find_map(|p| std::fs::read_to_string(p).ok()) else {
         return;
     };
     let mut rest = text.as_str();
@@ -186,11 +160,7 @@ fn only_rule(text: &str) -> fnt::ast::RuleDecl {
 }
 
 fn const_value(text: &str) -> fnt::ast::Expr {
-    match parse_ok("t", &format!("const c = {text}"))
-        .items
-        .into_iter()
-        .next()
-    {
+    match parse_ok("t", &format!("const c = {text}")).items.into_iter().next() {
         Some(fnt::ast::Item::Const(c)) => c.value,
         other => panic!("not a const: {other:?}"),
     }
@@ -236,26 +206,18 @@ fn precedence_and_associativity() {
         k => panic!("{k:?}"),
     }
     assert!(matches!(const_value("'0.5").kind, ExprKind::Relative(_)));
-    assert!(matches!(
-        const_value("arches.width(2)").kind,
-        ExprKind::Call {
-            module: Some(_),
-            ..
-        }
-    ));
-    assert!(
-        matches!(const_value("case a: 1 case b: 2 else: 3").kind, ExprKind::Case(ref b, _) if b.len() == 2)
-    );
+    assert!(matches!(const_value("arches.width(2)").kind, ExprKind::Call { module: Some(_), .. }));
+    assert!(matches!(const_value("case a: 1 case b: 2 else: 3").kind, ExprKind::Case(ref b, _) if b.len() == 2));
 }
 
 #[test]
 fn operations_successors_and_heads() {
     use fnt::ast::{Body, Entry, Head, SizeKind, Stmt};
-    let r = only_rule("Lot --> split(x) { 2: NIL | ~1: B | '0.25: C | { 0.4: Col }* } comp(f) { top: R | 0: S } X arches.Y(1) Z()");
+    let r = only_rule(
+        "Lot --> split(x) { 2: NIL | ~1: B | '0.25: C | { 0.4: Col }* } comp(f) { top: R | 0: S } X arches.Y(1) Z()",
+    );
     let Body::Seq(seq) = r.body else { panic!() };
-    let Stmt::Op(split) = &seq.stmts[0] else {
-        panic!()
-    };
+    let Stmt::Op(split) = &seq.stmts[0] else { panic!() };
     let entries = &split.block.as_ref().unwrap().entries;
     let kinds: Vec<_> = entries
         .iter()
@@ -268,9 +230,7 @@ fn operations_successors_and_heads() {
         })
         .collect();
     assert_eq!(kinds, ["Absolute", "Floating", "Relative", "Repeat"]);
-    let Stmt::Op(comp) = &seq.stmts[1] else {
-        panic!()
-    };
+    let Stmt::Op(comp) = &seq.stmts[1] else { panic!() };
     let heads: Vec<_> = comp
         .block
         .as_ref()
@@ -284,9 +244,7 @@ fn operations_successors_and_heads() {
         .collect();
     assert!(matches!(&heads[0], Head::Selector(id) if id.name == "top"));
     assert!(matches!(&heads[1], Head::Size(SizeKind::Absolute, _)));
-    assert!(
-        matches!(&seq.stmts[2], Stmt::Successor(s) if s.args.is_none() && s.rule.module.is_none())
-    );
+    assert!(matches!(&seq.stmts[2], Stmt::Successor(s) if s.args.is_none() && s.rule.module.is_none()));
     assert!(
         matches!(&seq.stmts[3], Stmt::Successor(s) if s.args.as_ref().unwrap().len() == 1 && s.rule.display() == "arches.Y")
     );
@@ -294,9 +252,7 @@ fn operations_successors_and_heads() {
     // In a split, a bare word is a size expression, not a selector.
     let r = only_rule("A --> split(x) { w: B }");
     let Body::Seq(seq) = r.body else { panic!() };
-    let Stmt::Op(op) = &seq.stmts[0] else {
-        panic!()
-    };
+    let Stmt::Op(op) = &seq.stmts[0] else { panic!() };
     assert!(
         matches!(&op.block.as_ref().unwrap().entries[0], Entry::Item(i) if matches!(i.head, Some(Head::Size(SizeKind::Absolute, _))))
     );
@@ -304,16 +260,12 @@ fn operations_successors_and_heads() {
 
 #[test]
 fn sequences_stop_at_the_next_item() {
-    let m = parse_ok("t", "A --> B C\nD --> E\nF(a, b) --> G(a)\nhalf(x) = x / 2\nH --> I(1) J\n@StartRule K --> L\nM(p) --> N(p == 2)\n");
-    let kinds: Vec<String> = m
-        .items
-        .iter()
-        .map(|i| format!("{i:?}").split('(').next().unwrap().to_string())
-        .collect();
-    assert_eq!(
-        kinds,
-        ["Rule", "Rule", "Rule", "Func", "Rule", "Rule", "Rule"]
+    let m = parse_ok(
+        "t",
+        "A --> B C\nD --> E\nF(a, b) --> G(a)\nhalf(x) = x / 2\nH --> I(1) J\n@StartRule K --> L\nM(p) --> N(p == 2)\n",
     );
+    let kinds: Vec<String> = m.items.iter().map(|i| format!("{i:?}").split('(').next().unwrap().to_string()).collect();
+    assert_eq!(kinds, ["Rule", "Rule", "Rule", "Func", "Rule", "Rule", "Rule"]);
 }
 
 #[test]
@@ -326,9 +278,7 @@ fn spans_cover_their_own_text() {
             assert_eq!(snip(r.span), "Bay --> [ t(0, 2, 0) Lamp ]   Wall");
             assert_eq!(snip(r.name.span), "Bay");
             assert_eq!(snip(r.body.span()), "[ t(0, 2, 0) Lamp ]   Wall");
-            let fnt::ast::Body::Seq(s) = &r.body else {
-                panic!()
-            };
+            let fnt::ast::Body::Seq(s) = &r.body else { panic!() };
             assert_eq!(snip(s.stmts[0].span()), "[ t(0, 2, 0) Lamp ]");
             assert_eq!(snip(s.stmts[1].span()), "Wall");
         }
@@ -364,56 +314,32 @@ fn spans_of_blocks_entries_imports_and_tests() {
     let text = "import \"lib/a.fnt\" as a\nLot --> split(x) { 2: A B | { ~1: C }* }  comp(f) { top: D }\ntest \"t\" { set x = 1 expect y }\n";
     let m = parse_ok("t", text);
     let snip = |s: fnt::span::Span| &text[s.start as usize..s.end as usize];
-    let Item::Import(imp) = &m.items[0] else {
-        panic!()
-    };
+    let Item::Import(imp) = &m.items[0] else { panic!() };
     assert_eq!(
         (snip(imp.path_span), snip(imp.alias.span), snip(imp.span)),
         ("\"lib/a.fnt\"", "a", "import \"lib/a.fnt\" as a")
     );
     let Item::Rule(r) = &m.items[1] else { panic!() };
     let Body::Seq(seq) = &r.body else { panic!() };
-    let Stmt::Op(split) = &seq.stmts[0] else {
-        panic!()
-    };
+    let Stmt::Op(split) = &seq.stmts[0] else { panic!() };
     assert_eq!(snip(split.span), "split(x) { 2: A B | { ~1: C }* }");
     assert_eq!(snip(split.name.span), "split");
     let block = split.block.as_ref().unwrap();
     assert_eq!(snip(block.span), "{ 2: A B | { ~1: C }* }");
-    let Entry::Item(first) = &block.entries[0] else {
-        panic!()
-    };
-    assert_eq!(
-        (snip(first.span), snip(first.body.span())),
-        ("2: A B", "A B")
-    );
-    let Some(Head::Size(_, size)) = &first.head else {
-        panic!()
-    };
+    let Entry::Item(first) = &block.entries[0] else { panic!() };
+    assert_eq!((snip(first.span), snip(first.body.span())), ("2: A B", "A B"));
+    let Some(Head::Size(_, size)) = &first.head else { panic!() };
     assert_eq!(snip(size.span), "2");
     assert_eq!(snip(block.entries[1].span()), "{ ~1: C }*");
-    let Stmt::Op(comp) = &seq.stmts[1] else {
-        panic!()
-    };
-    let Entry::Item(top) = &comp.block.as_ref().unwrap().entries[0] else {
-        panic!()
-    };
-    let Some(Head::Selector(sel)) = &top.head else {
-        panic!()
-    };
+    let Stmt::Op(comp) = &seq.stmts[1] else { panic!() };
+    let Entry::Item(top) = &comp.block.as_ref().unwrap().entries[0] else { panic!() };
+    let Some(Head::Selector(sel)) = &top.head else { panic!() };
     assert_eq!(snip(sel.span), "top");
     let Item::Test(t) = &m.items[2] else { panic!() };
-    assert_eq!(
-        (snip(t.name_span), snip(t.span)),
-        ("\"t\"", "test \"t\" { set x = 1 expect y }")
-    );
-    let TestStmt::Set(set) = &t.stmts[0] else {
-        panic!()
-    };
+    assert_eq!((snip(t.name_span), snip(t.span)), ("\"t\"", "test \"t\" { set x = 1 expect y }"));
+    let TestStmt::Set(set) = &t.stmts[0] else { panic!() };
     assert_eq!(snip(set.span), "set x = 1");
-    let TestStmt::Expect(e) = &t.stmts[1] else {
-        panic!()
-    };
+    let TestStmt::Expect(e) = &t.stmts[1] else { panic!() };
     assert_eq!(snip(e.span), "expect y");
 }
 
@@ -429,11 +355,8 @@ fn temp_dir(name: &str) -> PathBuf {
 #[test]
 fn load_resolves_imports_relative_to_the_importer() {
     let d = temp_dir("ok");
-    std::fs::write(
-        d.join("main.fnt"),
-        "import \"lib/a.fnt\" as a\nimport \"lib/b.fnt\" as b\nS --> a.X b.Y\n",
-    )
-    .unwrap();
+    std::fs::write(d.join("main.fnt"), "import \"lib/a.fnt\" as a\nimport \"lib/b.fnt\" as b\nS --> a.X b.Y\n")
+        .unwrap();
     std::fs::write(d.join("lib/a.fnt"), "import \"c.fnt\" as c\nX --> c.Z\n").unwrap();
     std::fs::write(d.join("lib/b.fnt"), "import \"c.fnt\" as c\nY --> c.Z\n").unwrap();
     std::fs::write(d.join("lib/c.fnt"), "Z --> NIL\n").unwrap();
@@ -456,23 +379,11 @@ fn load_resolves_imports_relative_to_the_importer() {
 #[test]
 fn load_reports_missing_imports_cycles_and_duplicate_aliases() {
     let d = temp_dir("bad");
-    std::fs::write(
-        d.join("a.fnt"),
-        "import \"b.fnt\" as b\nimport \"nope.fnt\" as n\nA --> b.B\n",
-    )
-    .unwrap();
-    std::fs::write(
-        d.join("b.fnt"),
-        "import \"a.fnt\" as a\nimport \"a.fnt\" as a\nB --> NIL\n",
-    )
-    .unwrap();
+    std::fs::write(d.join("a.fnt"), "import \"b.fnt\" as b\nimport \"nope.fnt\" as n\nA --> b.B\n").unwrap();
+    std::fs::write(d.join("b.fnt"), "import \"a.fnt\" as a\nimport \"a.fnt\" as a\nB --> NIL\n").unwrap();
     let (prog, diags) = load(&d.join("a.fnt"));
     let codes: Vec<&str> = diags.iter().map(|d| d.code).collect();
-    assert_eq!(
-        codes,
-        ["fnt::import_cycle", "fnt::duplicate_alias", "fnt::import"],
-        "{diags:?}"
-    );
+    assert_eq!(codes, ["fnt::import_cycle", "fnt::duplicate_alias", "fnt::import"], "{diags:?}");
     assert!(
         diags[0].message.contains("a.fnt → ")
             && diags[0].message.contains("b.fnt → ")
@@ -489,11 +400,7 @@ fn load_reports_missing_imports_cycles_and_duplicate_aliases() {
     std::fs::write(d.join("lib/broken.fnt"), "A -> B\n").unwrap();
     let (prog, diags) = load(&d.join("c.fnt"));
     assert_eq!(diags.len(), 1);
-    assert!(prog
-        .sources
-        .file(diags[0].span.unwrap().file)
-        .name
-        .ends_with("broken.fnt"));
+    assert!(prog.sources.file(diags[0].span.unwrap().file).name.ends_with("broken.fnt"));
     assert_eq!(prog.modules.len(), 1);
     assert!(prog.modules[0].imports.is_empty());
     // An unreadable root.
@@ -515,20 +422,12 @@ fn deep_nesting_is_refused_not_overflowed() {
     assert_eq!(first_code(&parens), Some("fnt::too_deep"));
     let brackets = format!("A --> {}B{}", "[ ".repeat(10_000), " ]".repeat(10_000));
     assert_eq!(first_code(&brackets), Some("fnt::too_deep"));
-    let braces = format!(
-        "A --> {}B{}",
-        "split(x) { 1: ".repeat(10_000),
-        " }".repeat(10_000)
-    );
+    let braces = format!("A --> {}B{}", "split(x) { 1: ".repeat(10_000), " }".repeat(10_000));
     assert_eq!(first_code(&braces), Some("fnt::too_deep"));
     // 256 levels are fine.
     let ok = format!("const x = {}1{}", "(".repeat(256), ")".repeat(256));
     parse_ok("256 parens", &ok);
-    let ok = format!(
-        "A --> {}B{}",
-        "split(x) { 1: ".repeat(255),
-        " }".repeat(255)
-    );
+    let ok = format!("A --> {}B{}", "split(x) { 1: ".repeat(255), " }".repeat(255));
     assert_round_trip("255 blocks", &ok);
 }
 
@@ -540,11 +439,7 @@ fn long_chains_are_refused_not_overflowed() {
     assert_eq!(first_code(&pow), Some("fnt::too_deep"));
     let neg = format!("const x = {}1", "-".repeat(100_000));
     assert_eq!(first_code(&neg), Some("fnt::too_deep"));
-    let case_expr = format!(
-        "const x = {}1{}",
-        "case a: ".repeat(10_000),
-        " else: 2".repeat(10_000)
-    );
+    let case_expr = format!("const x = {}1{}", "case a: ".repeat(10_000), " else: 2".repeat(10_000));
     assert_eq!(first_code(&case_expr), Some("fnt::too_deep"));
     let case_body = format!("A --> {}B", "case a: ".repeat(10_000));
     assert_eq!(first_code(&case_body), Some("fnt::too_deep"));
@@ -574,10 +469,7 @@ struct Lcg(u64);
 
 impl Lcg {
     fn next(&mut self) -> u64 {
-        self.0 = self
-            .0
-            .wrapping_mul(6364136223846793005)
-            .wrapping_add(1442695040888963407);
+        self.0 = self.0.wrapping_mul(6364136223846793005).wrapping_add(1442695040888963407);
         self.0 >> 33
     }
     fn below(&mut self, n: usize) -> usize {
@@ -685,17 +577,14 @@ const TOKENS: &[&str] = &[
 ];
 
 const MUTATION_CHARS: &[char] = &[
-    '(', ')', '[', ']', '{', '}', '|', ':', '-', '>', '=', '"', '\'', '~', '%', '*', '#', '/', '.',
-    ',', '@', 'a', '1', ' ', '\n', '\\', '^', '!', '≈',
+    '(', ')', '[', ']', '{', '}', '|', ':', '-', '>', '=', '"', '\'', '~', '%', '*', '#', '/', '.', ',', '@', 'a', '1',
+    ' ', '\n', '\\', '^', '!', '≈',
 ];
 
 fn valid_snippets() -> Vec<String> {
     let mut files = Vec::new();
     fnt_files(&root().join("tests/snippets/syntax/valid"), &mut files);
-    files
-        .iter()
-        .map(|p| std::fs::read_to_string(p).unwrap())
-        .collect()
+    files.iter().map(|p| std::fs::read_to_string(p).unwrap()).collect()
 }
 
 /// Parses `text`; when it parses, the printed form must parse to the same tree.
@@ -795,16 +684,10 @@ mod printed_trees_read_back {
     use proptest::prelude::*;
 
     fn id(name: &str) -> Ident {
-        Ident {
-            name: name.to_string(),
-            span: Span::default(),
-        }
+        Ident { name: name.to_string(), span: Span::default() }
     }
     fn ex(kind: ExprKind) -> Expr {
-        Expr {
-            kind,
-            span: Span::default(),
-        }
+        Expr { kind, span: Span::default() }
     }
     fn name_in(pool: &'static [&'static str]) -> BoxedStrategy<Ident> {
         proptest::sample::select(pool).prop_map(id).boxed()
@@ -812,9 +695,7 @@ mod printed_trees_read_back {
     const LOWER: &[&str] = &["x", "h", "size", "index", "scope", "_t", "casement", "w2"];
     const RULES: &[&str] = &["A", "Col", "Wall", "B2", "Nil_"];
     const ALIASES: &[&str] = &["arches", "lib"];
-    const OPS: &[&str] = &[
-        "extrude", "split", "comp", "offset", "radial", "s", "t", "i", "color",
-    ];
+    const OPS: &[&str] = &["extrude", "split", "comp", "offset", "radial", "s", "t", "i", "color"];
     const BINOPS: &[BinOp] = &[
         BinOp::Or,
         BinOp::And,
@@ -836,19 +717,14 @@ mod printed_trees_read_back {
         prop_oneof![
             (0u32..1000u32).prop_map(f64::from),
             0.0f64..1e6,
-            (proptest::num::f64::POSITIVE | proptest::num::f64::ZERO)
-                .prop_filter("finite", |v| v.is_finite()),
+            (proptest::num::f64::POSITIVE | proptest::num::f64::ZERO).prop_filter("finite", |v| v.is_finite()),
         ]
         .boxed()
     }
 
     fn string() -> BoxedStrategy<String> {
         proptest::collection::vec(
-            proptest::sample::select(
-                &[
-                    'a', ' ', '"', '\\', '\n', '\t', '#', '/', '*', 'é', '≈', '{', '\r',
-                ][..],
-            ),
+            proptest::sample::select(&['a', ' ', '"', '\\', '\n', '\t', '#', '/', '*', 'é', '≈', '{', '\r'][..]),
             0..6,
         )
         .prop_map(|cs| cs.into_iter().collect())
@@ -864,39 +740,19 @@ mod printed_trees_read_back {
         ];
         leaf.prop_recursive(4, 24, 3, |inner| {
             prop_oneof![
-                (inner.clone(), name_in(LOWER))
-                    .prop_map(|(e, f)| ex(ExprKind::Field(Box::new(e), f))),
+                (inner.clone(), name_in(LOWER)).prop_map(|(e, f)| ex(ExprKind::Field(Box::new(e), f))),
                 (
                     proptest::option::of(name_in(ALIASES)),
                     name_in(LOWER),
                     proptest::collection::vec(inner.clone(), 0..3)
                 )
-                    .prop_map(|(module, name, args)| ex(ExprKind::Call {
-                        module,
-                        name,
-                        args
-                    })),
-                (any::<bool>(), inner.clone()).prop_map(|(neg, e)| ex(ExprKind::Unary(
-                    if neg { UnOp::Neg } else { UnOp::Not },
-                    Box::new(e)
-                ))),
-                inner
-                    .clone()
-                    .prop_map(|e| ex(ExprKind::Relative(Box::new(e)))),
-                (
-                    proptest::sample::select(BINOPS),
-                    inner.clone(),
-                    inner.clone()
-                )
-                    .prop_map(|(op, l, r)| ex(ExprKind::Binary(
-                        op,
-                        Box::new(l),
-                        Box::new(r)
-                    ))),
-                (
-                    proptest::collection::vec((inner.clone(), inner.clone()), 1..3),
-                    inner
-                )
+                    .prop_map(|(module, name, args)| ex(ExprKind::Call { module, name, args })),
+                (any::<bool>(), inner.clone())
+                    .prop_map(|(neg, e)| ex(ExprKind::Unary(if neg { UnOp::Neg } else { UnOp::Not }, Box::new(e)))),
+                inner.clone().prop_map(|e| ex(ExprKind::Relative(Box::new(e)))),
+                (proptest::sample::select(BINOPS), inner.clone(), inner.clone())
+                    .prop_map(|(op, l, r)| ex(ExprKind::Binary(op, Box::new(l), Box::new(r)))),
+                (proptest::collection::vec((inner.clone(), inner.clone()), 1..3), inner)
                     .prop_map(|(b, e)| ex(ExprKind::Case(b, Box::new(e)))),
             ]
         })
@@ -911,11 +767,7 @@ mod printed_trees_read_back {
         )
             .prop_map(|(module, name, args)| {
                 Stmt::Successor(Successor {
-                    rule: RuleRef {
-                        module,
-                        name,
-                        span: Span::default(),
-                    },
+                    rule: RuleRef { module, name, span: Span::default() },
                     args,
                     span: Span::default(),
                 })
@@ -927,25 +779,14 @@ mod printed_trees_read_back {
         let leaf_stmt = prop_oneof![
             successor(),
             Just(Stmt::Nil(Span::default())),
-            (name_in(OPS), proptest::collection::vec(expr(), 0..2)).prop_map(|(name, args)| {
-                Stmt::Op(OpCall {
-                    name,
-                    args,
-                    block: None,
-                    span: Span::default(),
-                })
-            }),
+            (name_in(OPS), proptest::collection::vec(expr(), 0..2))
+                .prop_map(|(name, args)| { Stmt::Op(OpCall { name, args, block: None, span: Span::default() }) }),
         ];
-        let seq = proptest::collection::vec(leaf_stmt, 1..3).prop_map(|stmts| {
-            Body::Seq(Seq {
-                stmts,
-                span: Span::default(),
-            })
-        });
+        let seq = proptest::collection::vec(leaf_stmt, 1..3)
+            .prop_map(|stmts| Body::Seq(Seq { stmts, span: Span::default() }));
         seq.prop_recursive(4, 16, 3, |inner| {
-            let entry = (proptest::option::of(head()), inner.clone()).prop_map(|(head, body)| {
-                Entry::Item(EntryItem { head, body, span: Span::default() })
-            });
+            let entry = (proptest::option::of(head()), inner.clone())
+                .prop_map(|(head, body)| Entry::Item(EntryItem { head, body, span: Span::default() }));
             let entries = proptest::collection::vec(
                 prop_oneof![
                     3 => entry.clone(),
@@ -956,13 +797,25 @@ mod printed_trees_read_back {
             );
             let block_op = (name_in(&["split", "radial", "repeat"]), proptest::collection::vec(expr(), 0..2), entries)
                 .prop_map(|(name, args, entries)| {
-                    Stmt::Op(OpCall { name, args, block: Some(Block { entries, span: Span::default() }), span: Span::default() })
+                    Stmt::Op(OpCall {
+                        name,
+                        args,
+                        block: Some(Block { entries, span: Span::default() }),
+                        span: Span::default(),
+                    })
                 });
-            let selector_entry = (name_in(&["top", "side", "inside", "border"]), inner.clone())
-                .prop_map(|(sel, body)| Entry::Item(EntryItem { head: Some(Head::Selector(sel)), body, span: Span::default() }));
+            let selector_entry =
+                (name_in(&["top", "side", "inside", "border"]), inner.clone()).prop_map(|(sel, body)| {
+                    Entry::Item(EntryItem { head: Some(Head::Selector(sel)), body, span: Span::default() })
+                });
             let comp_op = (name_in(&["comp", "offset"]), proptest::collection::vec(selector_entry, 1..3)).prop_map(
                 |(name, entries)| {
-                    Stmt::Op(OpCall { name, args: vec![], block: Some(Block { entries, span: Span::default() }), span: Span::default() })
+                    Stmt::Op(OpCall {
+                        name,
+                        args: vec![],
+                        block: Some(Block { entries, span: Span::default() }),
+                        span: Span::default(),
+                    })
                 },
             );
             let push = proptest::collection::vec(successor(), 0..3)
@@ -972,13 +825,15 @@ mod printed_trees_read_back {
             let otherwise = proptest::option::of(inner.clone().prop_map(Box::new));
             let case = (proptest::collection::vec((expr(), inner.clone()), 1..3), otherwise.clone()).prop_map(
                 |(bs, otherwise)| {
-                    let branches = bs.into_iter().map(|(cond, body)| CaseBranch { cond, body, span: Span::default() }).collect();
+                    let branches =
+                        bs.into_iter().map(|(cond, body)| CaseBranch { cond, body, span: Span::default() }).collect();
                     Body::Case(CaseBody { branches, otherwise, span: Span::default() })
                 },
             );
             let weight = prop_oneof![number().prop_map(|v| ex(ExprKind::Num(v))), expr()];
             let stoch = (proptest::collection::vec((weight, inner), 1..3), otherwise).prop_map(|(bs, otherwise)| {
-                let branches = bs.into_iter().map(|(weight, body)| StochBranch { weight, body, span: Span::default() }).collect();
+                let branches =
+                    bs.into_iter().map(|(weight, body)| StochBranch { weight, body, span: Span::default() }).collect();
                 Body::Stochastic(StochBody { branches, otherwise, span: Span::default() })
             });
             prop_oneof![stmts, case, stoch]
@@ -987,27 +842,15 @@ mod printed_trees_read_back {
     }
 
     fn head() -> BoxedStrategy<Head> {
-        (
-            proptest::sample::select(
-                &[SizeKind::Absolute, SizeKind::Relative, SizeKind::Floating][..],
-            ),
-            expr(),
-        )
+        (proptest::sample::select(&[SizeKind::Absolute, SizeKind::Relative, SizeKind::Floating][..]), expr())
             .prop_map(|(k, e)| Head::Size(k, e))
             .boxed()
     }
 
     fn annotations() -> impl Strategy<Value = Vec<Annotation>> {
         proptest::collection::vec(
-            (
-                name_in(&["StartRule", "Range", "Enum"]),
-                proptest::collection::vec(expr(), 0..2),
-            )
-                .prop_map(|(name, args)| Annotation {
-                    name,
-                    args,
-                    span: Span::default(),
-                }),
+            (name_in(&["StartRule", "Range", "Enum"]), proptest::collection::vec(expr(), 0..2))
+                .prop_map(|(name, args)| Annotation { name, args, span: Span::default() }),
             0..2,
         )
     }
@@ -1022,89 +865,42 @@ mod printed_trees_read_back {
                 span: sp()
             })),
             (annotations(), name_in(LOWER), expr()).prop_map(move |(annotations, name, value)| {
-                Item::Attr(AttrDecl {
-                    annotations,
-                    name,
-                    value,
-                    span: sp(),
-                })
+                Item::Attr(AttrDecl { annotations, name, value, span: sp() })
             }),
             (annotations(), name_in(LOWER), expr()).prop_map(move |(annotations, name, value)| {
-                Item::Const(ConstDecl {
+                Item::Const(ConstDecl { annotations, name, value, span: sp() })
+            }),
+            (annotations(), name_in(LOWER), proptest::collection::vec(name_in(LOWER), 1..3), expr()).prop_map(
+                move |(annotations, name, params, body)| Item::Func(FuncDecl {
                     annotations,
                     name,
-                    value,
-                    span: sp(),
-                })
-            }),
-            (
-                annotations(),
-                name_in(LOWER),
-                proptest::collection::vec(name_in(LOWER), 1..3),
-                expr()
-            )
-                .prop_map(move |(annotations, name, params, body)| Item::Func(
-                    FuncDecl {
-                        annotations,
-                        name,
-                        params,
-                        body,
-                        span: sp()
-                    }
-                )),
-            (
-                name_in(LOWER),
-                proptest::collection::vec((name_in(LOWER), expr()), 0..3)
-            )
-                .prop_map(move |(name, a)| {
-                    let assigns = a
-                        .into_iter()
-                        .map(|(name, value)| Assign {
-                            name,
-                            value,
-                            span: sp(),
-                        })
-                        .collect();
-                    Item::Preset(Preset {
-                        name,
-                        assigns,
-                        span: sp(),
-                    })
-                }),
-            (
-                annotations(),
-                name_in(RULES),
-                proptest::collection::vec(name_in(LOWER), 0..3),
-                body()
-            )
-                .prop_map(move |(annotations, name, params, body)| Item::Rule(
-                    RuleDecl {
-                        annotations,
-                        name,
-                        params,
-                        body,
-                        span: sp()
-                    }
-                )),
-            (string(), proptest::collection::vec(test_stmt(), 0..4)).prop_map(
-                move |(name, stmts)| Item::Test(TestDecl {
-                    name,
-                    name_span: sp(),
-                    stmts,
+                    params,
+                    body,
                     span: sp()
                 })
             ),
+            (name_in(LOWER), proptest::collection::vec((name_in(LOWER), expr()), 0..3)).prop_map(move |(name, a)| {
+                let assigns = a.into_iter().map(|(name, value)| Assign { name, value, span: sp() }).collect();
+                Item::Preset(Preset { name, assigns, span: sp() })
+            }),
+            (annotations(), name_in(RULES), proptest::collection::vec(name_in(LOWER), 0..3), body()).prop_map(
+                move |(annotations, name, params, body)| Item::Rule(RuleDecl {
+                    annotations,
+                    name,
+                    params,
+                    body,
+                    span: sp()
+                })
+            ),
+            (string(), proptest::collection::vec(test_stmt(), 0..4))
+                .prop_map(move |(name, stmts)| Item::Test(TestDecl { name, name_span: sp(), stmts, span: sp() })),
         ]
     }
 
     fn test_stmt() -> impl Strategy<Value = TestStmt> {
         let sp = Span::default;
         prop_oneof![
-            (name_in(LOWER), expr()).prop_map(move |(name, value)| TestStmt::Set(Assign {
-                name,
-                value,
-                span: sp()
-            })),
+            (name_in(LOWER), expr()).prop_map(move |(name, value)| TestStmt::Set(Assign { name, value, span: sp() })),
             expr().prop_map(move |e| TestStmt::Seed(e, sp())),
             (
                 proptest::option::of(name_in(ALIASES)),
@@ -1113,27 +909,17 @@ mod printed_trees_read_back {
                 proptest::option::of(expr())
             )
                 .prop_map(move |(module, name, args, on)| TestStmt::Start(StartStmt {
-                    rule: RuleRef {
-                        module,
-                        name,
-                        span: sp()
-                    },
+                    rule: RuleRef { module, name, span: sp() },
                     args,
                     on,
                     span: sp()
                 })),
-            expr().prop_map(move |e| TestStmt::Expect(Expect {
-                kind: ExpectKind::Cond(e),
-                span: sp()
-            })),
+            expr().prop_map(move |e| TestStmt::Expect(Expect { kind: ExpectKind::Cond(e), span: sp() })),
             (expr(), expr(), expr()).prop_map(move |(left, right, tol)| TestStmt::Expect(Expect {
                 kind: ExpectKind::Approx { left, right, tol },
                 span: sp()
             })),
-            string().prop_map(move |s| TestStmt::Expect(Expect {
-                kind: ExpectKind::Error(s, sp()),
-                span: sp()
-            })),
+            string().prop_map(move |s| TestStmt::Expect(Expect { kind: ExpectKind::Error(s, sp()), span: sp() })),
         ]
     }
 

@@ -3,12 +3,8 @@
 
 use super::exprs::args_span;
 use super::ops::{self, Arg, BlockUse, OpSig};
-use super::{
-    did_you_mean, given, is_lower_initial, or_list, plural, takes, Checker, Cx, Ty, Value,
-};
-use crate::ast::{
-    Block, Body, Entry, Expr, ExprKind, Head, Ident, Item, OpCall, Seq, SizeKind, Stmt, Successor,
-};
+use super::{did_you_mean, given, is_lower_initial, or_list, plural, takes, Checker, Cx, Ty, Value};
+use crate::ast::{Block, Body, Entry, Expr, ExprKind, Head, Ident, Item, OpCall, Seq, SizeKind, Stmt, Successor};
 use crate::diag::Diagnostic;
 use crate::span::Span;
 
@@ -54,10 +50,7 @@ impl<'p> Checker<'p> {
                                     Diagnostic::error(
                                         "fnt::weight",
                                         br.weight.span,
-                                        format!(
-                                            "a weight cannot be negative, but this one is {} %",
-                                            super::fmt_num(w)
-                                        ),
+                                        format!("a weight cannot be negative, but this one is {} %", super::fmt_num(w)),
                                     )
                                     .with_label("negative weight")
                                     .with_help("weights are percentages between 0 and 100"),
@@ -127,13 +120,9 @@ impl<'p> Checker<'p> {
         if let Some(sig) = ops::op(name) {
             // The parser lowers calls of operations to `Stmt::Op`; a bare `extrude` lands here.
             self.report(
-                Diagnostic::error(
-                    "fnt::arity",
-                    s.span,
-                    format!("operation `{name}` needs its arguments"),
-                )
-                .with_label("written without arguments")
-                .with_help(write_as(sig.summary)),
+                Diagnostic::error("fnt::arity", s.span, format!("operation `{name}` needs its arguments"))
+                    .with_label("written without arguments")
+                    .with_help(write_as(sig.summary)),
             );
         } else if is_lower_initial(name) && s.args.is_some() {
             self.unknown_operation(id, cx);
@@ -148,23 +137,13 @@ impl<'p> Checker<'p> {
         let name = id.name.as_str();
         let syms = &self.syms[cx.module];
         let d = if syms.functions.contains_key(name) || ops::function(name).is_some() {
-            Diagnostic::error(
-                "fnt::unknown_operation",
-                id.span,
-                format!("`{name}` is a function, not an operation"),
-            )
-            .with_label("functions compute values inside expressions")
-            .with_help(format!(
-                "use its value as an argument, e.g. `extrude({name}(…))`"
-            ))
+            Diagnostic::error("fnt::unknown_operation", id.span, format!("`{name}` is a function, not an operation"))
+                .with_label("functions compute values inside expressions")
+                .with_help(format!("use its value as an argument, e.g. `extrude({name}(…))`"))
         } else if let Some(help) = did_you_mean(name, ops::OPS.iter().map(|o| o.name)) {
-            Diagnostic::error(
-                "fnt::unknown_operation",
-                id.span,
-                format!("unknown operation `{name}`"),
-            )
-            .with_label("no operation has this name")
-            .with_help(help)
+            Diagnostic::error("fnt::unknown_operation", id.span, format!("unknown operation `{name}`"))
+                .with_label("no operation has this name")
+                .with_help(help)
         } else {
             Diagnostic::error("fnt::unknown_operation", id.span, format!("unknown operation or rule `{name}`"))
                 .with_label("no operation or rule has this name")
@@ -189,11 +168,7 @@ impl<'p> Checker<'p> {
         let form = format!("{}({})", s.rule.display(), params.join(", "));
         let (message, span, label) = if want == 0 {
             (
-                format!(
-                    "rule `{}` takes no arguments, but {}",
-                    s.rule.display(),
-                    given(got)
-                ),
+                format!("rule `{}` takes no arguments, but {}", s.rule.display(), given(got)),
                 args_span(s.args.as_deref().unwrap_or(&[]), s.span),
                 "extra arguments".to_string(),
             )
@@ -211,18 +186,11 @@ impl<'p> Checker<'p> {
                     given(got)
                 ),
                 span,
-                if got > want {
-                    "extra arguments".into()
-                } else {
-                    format!("expected {}", plural(want, "argument"))
-                },
+                if got > want { "extra arguments".into() } else { format!("expected {}", plural(want, "argument")) },
             )
         };
-        let help = if want == 0 {
-            format!("write `{}` alone", s.rule.display())
-        } else {
-            format!("pass them as in `{form}`")
-        };
+        let help =
+            if want == 0 { format!("write `{}` alone", s.rule.display()) } else { format!("pass them as in `{form}`") };
         self.report(
             Diagnostic::error("fnt::arity", span, message)
                 .with_label(label)
@@ -248,13 +216,7 @@ impl<'p> Checker<'p> {
             match sig.arg(i) {
                 Arg::Word if i == 0 => word = self.word(sig, a),
                 kind => {
-                    let t = self.expr(
-                        a,
-                        Cx {
-                            relative_ok: sig.relative,
-                            ..cx
-                        },
-                    );
+                    let t = self.expr(a, Cx { relative_ok: sig.relative, ..cx });
                     let want = match kind {
                         Arg::Num => Some(Ty::Num),
                         Arg::Str => Some(Ty::Str),
@@ -281,22 +243,16 @@ impl<'p> Checker<'p> {
                         "`color` with one argument expects a hex string, but this is a number",
                     )
                     .with_label("this is a number")
-                    .with_help(
-                        "write `color(\"#rrggbb\")` or `color(r, g, b)` with values from 0 to 1",
-                    ),
+                    .with_help("write `color(\"#rrggbb\")` or `color(r, g, b)` with values from 0 to 1"),
                 );
             }
         }
         match (sig.block, &o.block) {
             (BlockUse::Required, None) => {
                 self.report(
-                    Diagnostic::error(
-                        "fnt::missing_block",
-                        o.span,
-                        format!("`{name}` needs a block of entries"),
-                    )
-                    .with_label("no `{ … }` after it")
-                    .with_help(format!("for example `{}`", block_example(name))),
+                    Diagnostic::error("fnt::missing_block", o.span, format!("`{name}` needs a block of entries"))
+                        .with_label("no `{ … }` after it")
+                        .with_help(format!("for example `{}`", block_example(name))),
                 );
             }
             (BlockUse::Forbidden, Some(b)) => {
@@ -345,11 +301,7 @@ impl<'p> Checker<'p> {
                                     given(n)
                                 ),
                             )
-                            .with_label(if n > want {
-                                "extra arguments"
-                            } else {
-                                "too few arguments"
-                            })
+                            .with_label(if n > want { "extra arguments" } else { "too few arguments" })
                             .with_help(format!("write it as `{form}`")),
                         );
                     }
@@ -376,13 +328,9 @@ impl<'p> Checker<'p> {
             _ => "wrong number of arguments",
         };
         self.report(
-            Diagnostic::error(
-                "fnt::arity",
-                span,
-                format!("`{}` takes {expected}, but {}", sig.name, given(n)),
-            )
-            .with_label(label)
-            .with_help(write_as(sig.summary)),
+            Diagnostic::error("fnt::arity", span, format!("`{}` takes {expected}, but {}", sig.name, given(n)))
+                .with_label(label)
+                .with_help(write_as(sig.summary)),
         );
     }
 
@@ -390,9 +338,7 @@ impl<'p> Checker<'p> {
     fn word(&mut self, sig: &OpSig, a: &'p Expr) -> Option<&'p str> {
         let words = sig.words.unwrap_or(&[]);
         let found = match &a.kind {
-            ExprKind::Name(id) if words.contains(&id.name.as_str()) => {
-                return Some(id.name.as_str())
-            }
+            ExprKind::Name(id) if words.contains(&id.name.as_str()) => return Some(id.name.as_str()),
             ExprKind::Name(id) => Some(id.name.as_str()),
             _ => None,
         };
@@ -400,9 +346,7 @@ impl<'p> Checker<'p> {
             Some(w) => format!("`{w}` is not {}", sig.word_noun),
             None => format!("write {} here, as a bare word", sig.word_noun),
         };
-        let help = found
-            .filter(|w| w.chars().count() >= 3)
-            .and_then(|w| did_you_mean(w, words.iter().copied()));
+        let help = found.filter(|w| w.chars().count() >= 3).and_then(|w| did_you_mean(w, words.iter().copied()));
         let help = help.or_else(|| Some(write_as(sig.summary)));
         self.report(
             Diagnostic::error(
@@ -418,8 +362,7 @@ impl<'p> Checker<'p> {
 
     /// Checks constant string arguments against the choices an operation knows.
     fn op_value(&mut self, sig: &OpSig, i: usize, n: usize, a: &'p Expr, cx: Cx<'p>) {
-        let needs =
-            sig.choices(i).is_some() || matches!(sig.name, "i" | "insert" | "color" | "label");
+        let needs = sig.choices(i).is_some() || matches!(sig.name, "i" | "insert" | "color" | "label");
         if !needs {
             return;
         }
@@ -432,19 +375,14 @@ impl<'p> Checker<'p> {
             if !choices.contains(&s.as_str()) {
                 let help = did_you_mean(&s, choices.iter().copied()).map(|h| h.replace('`', "\""));
                 self.report(
-                    Diagnostic::error(
-                        "fnt::bad_value",
-                        a.span,
-                        format!("`{}` does not know {s:?}", sig.name),
-                    )
-                    .with_label(format!("expected {}", or_list(choices, true)))
-                    .with_help_opt(help),
+                    Diagnostic::error("fnt::bad_value", a.span, format!("`{}` does not know {s:?}", sig.name))
+                        .with_label(format!("expected {}", or_list(choices, true)))
+                        .with_help_opt(help),
                 );
             }
         } else if matches!(sig.name, "i" | "insert") {
             if !ops::asset_ok(&s) {
-                let help = did_you_mean(&s, ops::BUILTIN_ASSETS.iter().copied())
-                    .map(|h| h.replace('`', "\""));
+                let help = did_you_mean(&s, ops::BUILTIN_ASSETS.iter().copied()).map(|h| h.replace('`', "\""));
                 self.report(
                     Diagnostic::error("fnt::bad_value", a.span, format!("`{}` cannot insert {s:?}", sig.name))
                         .with_label("expected \"box\", \"cylinder\", \"sphere\" or a path ending in .glb or .gltf")
@@ -455,38 +393,23 @@ impl<'p> Checker<'p> {
             self.report(
                 Diagnostic::error("fnt::bad_value", a.span, format!("{s:?} is not a colour"))
                     .with_label("expected a hex colour such as \"#eeeeee\"")
-                    .with_help("write `color(\"#rrggbb\")`, `color(\"#rgb\")` or `color(r, g, b)` with values from 0 to 1"),
+                    .with_help(
+                        "write `color(\"#rrggbb\")`, `color(\"#rgb\")` or `color(r, g, b)` with values from 0 to 1",
+                    ),
             );
         }
     }
 
-    fn block(
-        &mut self,
-        sig: &OpSig,
-        word: Option<&'p str>,
-        b: &'p Block,
-        cx: Cx<'p>,
-        from: RuleKey,
-    ) {
+    fn block(&mut self, sig: &OpSig, word: Option<&'p str>, b: &'p Block, cx: Cx<'p>, from: RuleKey) {
         self.entries(Some(sig), word, &b.entries, cx, from);
     }
 
     /// The entries of a block; `sig` is `None` for a block that should not be there.
-    fn entries(
-        &mut self,
-        sig: Option<&OpSig>,
-        word: Option<&'p str>,
-        entries: &'p [Entry],
-        cx: Cx<'p>,
-        from: RuleKey,
-    ) {
+    fn entries(&mut self, sig: Option<&OpSig>, word: Option<&'p str>, entries: &'p [Entry], cx: Cx<'p>, from: RuleKey) {
         // Sizes and selectors are evaluated outside the pieces they make; the pieces
         // see `index`, `count` and `angle`.
         let outer = cx;
-        let inner = Cx {
-            in_block: cx.in_block || sig.is_some_and(ops::binds_block_names),
-            ..cx
-        };
+        let inner = Cx { in_block: cx.in_block || sig.is_some_and(ops::binds_block_names), ..cx };
         for entry in entries {
             match entry {
                 Entry::Repeat(group) => {
@@ -513,14 +436,7 @@ impl<'p> Checker<'p> {
         }
     }
 
-    fn head(
-        &mut self,
-        sig: &OpSig,
-        word: Option<&str>,
-        head: Option<&'p Head>,
-        entry: Span,
-        cx: Cx<'p>,
-    ) {
+    fn head(&mut self, sig: &OpSig, word: Option<&str>, head: Option<&'p Head>, entry: Span, cx: Cx<'p>) {
         match sig.name {
             "split" => match head {
                 Some(Head::Size(_, e)) => {
@@ -550,9 +466,13 @@ impl<'p> Checker<'p> {
                         "`radial(8) { A }` turns 8 copies of the shape and makes each one an A"
                     };
                     self.report(
-                        Diagnostic::error("fnt::entry", span, format!("the entries of `{}` take no size or selector", sig.name))
-                            .with_label("unexpected")
-                            .with_help(help),
+                        Diagnostic::error(
+                            "fnt::entry",
+                            span,
+                            format!("the entries of `{}` take no size or selector", sig.name),
+                        )
+                        .with_label("unexpected")
+                        .with_help(help),
                     );
                 }
             }
@@ -566,8 +486,12 @@ impl<'p> Checker<'p> {
                         ExprKind::Num(n) if indices => {
                             if n.fract() != 0.0 || *n < 0.0 {
                                 self.report(
-                                    Diagnostic::error("fnt::entry", e.span, "a component index must be a whole number, 0 or more")
-                                        .with_label("not an index"),
+                                    Diagnostic::error(
+                                        "fnt::entry",
+                                        e.span,
+                                        "a component index must be a whole number, 0 or more",
+                                    )
+                                    .with_label("not an index"),
                                 );
                             }
                         }
@@ -595,13 +519,9 @@ impl<'p> Checker<'p> {
                 .then(|| "named sides exist only for faces: `comp(f) { … }`".to_string())
         });
         self.report(
-            Diagnostic::error(
-                "fnt::unknown_selector",
-                id.span,
-                format!("`{call}` has no selector `{}`", id.name),
-            )
-            .with_label(format!("expected {}", selector_list(sig, allowed)))
-            .with_help_opt(help),
+            Diagnostic::error("fnt::unknown_selector", id.span, format!("`{call}` has no selector `{}`", id.name))
+                .with_label(format!("expected {}", selector_list(sig, allowed)))
+                .with_help_opt(help),
         );
     }
 
@@ -611,10 +531,7 @@ impl<'p> Checker<'p> {
             Diagnostic::error(
                 "fnt::entry",
                 span,
-                format!(
-                    "{} `{call}` entry needs a selector",
-                    if call.starts_with('o') { "an" } else { "a" }
-                ),
+                format!("{} `{call}` entry needs a selector", if call.starts_with('o') { "an" } else { "a" }),
             )
             .with_label(format!("expected {}", selector_list(sig, allowed)))
             .with_help(format!("for example `{}`", block_example(sig.name))),

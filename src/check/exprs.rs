@@ -24,21 +24,14 @@ impl<'p> Checker<'p> {
             ExprKind::Bool(_) => Some(Ty::Bool),
             ExprKind::Name(id) => self.name(id, cx),
             ExprKind::Field(base, field) => self.field(base, field, cx),
-            ExprKind::Call { module, name, args } => {
-                self.call(module.as_ref(), name, args, e.span, cx)
-            }
+            ExprKind::Call { module, name, args } => self.call(module.as_ref(), name, args, e.span, cx),
             ExprKind::Unary(op, x) => {
                 let t = self.expr(x, cx);
                 let want = match op {
                     UnOp::Neg => Ty::Num,
                     UnOp::Not => Ty::Bool,
                 };
-                self.expect_ty(
-                    t,
-                    want,
-                    x.span,
-                    format_args!("`{}` needs", if *op == UnOp::Neg { "-" } else { "!" }),
-                );
+                self.expect_ty(t, want, x.span, format_args!("`{}` needs", if *op == UnOp::Neg { "-" } else { "!" }));
                 Some(want)
             }
             ExprKind::Binary(op, a, b) => {
@@ -58,13 +51,7 @@ impl<'p> Checker<'p> {
                         .with_help("`'0.5` means half of the scope's size along that axis, which only `t` and `s` have; write an absolute value"),
                     );
                 }
-                let t = self.expr(
-                    x,
-                    Cx {
-                        relative_ok: false,
-                        ..cx
-                    },
-                );
+                let t = self.expr(x, Cx { relative_ok: false, ..cx });
                 self.expect_ty(t, Ty::Num, x.span, "`'` needs");
                 Some(Ty::Num)
             }
@@ -109,14 +96,10 @@ impl<'p> Checker<'p> {
     /// Reports a branch that can never be taken because an earlier condition is `true`.
     pub(crate) fn unreachable(&mut self, span: Span, always: Span, what: &str) {
         self.report(
-            Diagnostic::warning(
-                "fnt::unreachable",
-                span,
-                format!("this {what} can never be taken"),
-            )
-            .with_label("unreachable")
-            .with_secondary(always, "this condition is always true")
-            .with_help("remove the branches after the `true` case, or change its condition"),
+            Diagnostic::warning("fnt::unreachable", span, format!("this {what} can never be taken"))
+                .with_label("unreachable")
+                .with_secondary(always, "this condition is always true")
+                .with_help("remove the branches after the `true` case, or change its condition"),
         );
     }
 
@@ -138,33 +121,18 @@ impl<'p> Checker<'p> {
     }
 
     /// Reports `t` when it is known and is not `want`; `who` starts the message ("`extrude` expects").
-    pub(crate) fn expect_ty(
-        &mut self,
-        t: Option<Ty>,
-        want: Ty,
-        span: Span,
-        who: impl std::fmt::Display,
-    ) {
+    pub(crate) fn expect_ty(&mut self, t: Option<Ty>, want: Ty, span: Span, who: impl std::fmt::Display) {
         if let Some(t) = t {
             if t != want {
                 self.report(
-                    Diagnostic::error(
-                        "fnt::type",
-                        span,
-                        format!("{who} {}, but this is {}", want.noun(), t.noun()),
-                    )
-                    .with_label(format!("this is {}", t.noun())),
+                    Diagnostic::error("fnt::type", span, format!("{who} {}, but this is {}", want.noun(), t.noun()))
+                        .with_label(format!("this is {}", t.noun())),
                 );
             }
         }
     }
 
-    fn binary(
-        &mut self,
-        op: BinOp,
-        (ta, sa): (Option<Ty>, Span),
-        (tb, sb): (Option<Ty>, Span),
-    ) -> Option<Ty> {
+    fn binary(&mut self, op: BinOp, (ta, sa): (Option<Ty>, Span), (tb, sb): (Option<Ty>, Span)) -> Option<Ty> {
         let sym = op.symbol();
         match op {
             BinOp::Add => {
@@ -187,18 +155,8 @@ impl<'p> Checker<'p> {
             BinOp::Lt | BinOp::Le | BinOp::Gt | BinOp::Ge => {
                 match (ta, tb) {
                     (Some(Ty::Str), _) | (_, Some(Ty::Str)) => {
-                        self.expect_ty(
-                            ta,
-                            Ty::Str,
-                            sa,
-                            format_args!("`{sym}` between strings needs"),
-                        );
-                        self.expect_ty(
-                            tb,
-                            Ty::Str,
-                            sb,
-                            format_args!("`{sym}` between strings needs"),
-                        );
+                        self.expect_ty(ta, Ty::Str, sa, format_args!("`{sym}` between strings needs"));
+                        self.expect_ty(tb, Ty::Str, sb, format_args!("`{sym}` between strings needs"));
                     }
                     _ => {
                         self.expect_ty(ta, Ty::Num, sa, format_args!("`{sym}` needs"));
@@ -296,11 +254,7 @@ impl<'p> Checker<'p> {
                 None,
             )
         } else if syms.rules.contains_key(name) {
-            (
-                format!("`{name}` is a rule, not a value"),
-                "a rule name",
-                None,
-            )
+            (format!("`{name}` is a rule, not a value"), "a rule name", None)
         } else if syms.functions.contains_key(name) || ops::function(name).is_some() {
             (
                 format!("`{name}` is a function, not a value"),
@@ -335,11 +289,7 @@ impl<'p> Checker<'p> {
                 did_you_mean(name, candidates),
             )
         };
-        self.report(
-            Diagnostic::error("fnt::unknown_name", id.span, message)
-                .with_label(label)
-                .with_help_opt(help),
-        );
+        self.report(Diagnostic::error("fnt::unknown_name", id.span, message).with_label(label).with_help_opt(help));
     }
 
     /// `base.field`: `scope.sx`, `alias.attr`, `bbox(R).min.y`.
@@ -368,18 +318,10 @@ impl<'p> Checker<'p> {
                     return None; // the import failed to load; load() said so
                 };
                 let syms = &self.syms[m];
-                if let Some(&item) = syms
-                    .attrs
-                    .get(&field.name)
-                    .or_else(|| syms.consts.get(&field.name))
-                {
+                if let Some(&item) = syms.attrs.get(&field.name).or_else(|| syms.consts.get(&field.name)) {
                     return self.use_value(m, item, cx, field.span);
                 }
-                let candidates = syms
-                    .attrs
-                    .keys()
-                    .chain(syms.consts.keys())
-                    .map(String::as_str);
+                let candidates = syms.attrs.keys().chain(syms.consts.keys()).map(String::as_str);
                 let help = did_you_mean(&field.name, candidates);
                 self.report(
                     Diagnostic::error(
@@ -392,20 +334,15 @@ impl<'p> Checker<'p> {
                 );
                 return None;
             }
-            let bound = (cx.in_block && BLOCK_NAMES.contains(&bn))
-                || (cx.in_pred && PREDICATE_NAMES.contains(&bn));
+            let bound = (cx.in_block && BLOCK_NAMES.contains(&bn)) || (cx.in_pred && PREDICATE_NAMES.contains(&bn));
             if !shadowed && !bound {
                 // `arhces.rise`: more likely a misspelt import than an unknown value.
                 let aliases = self.declared_aliases[cx.module].iter().copied();
                 if let Some(help) = did_you_mean(bn, aliases) {
                     self.report(
-                        Diagnostic::error(
-                            "fnt::unknown_import",
-                            b.span,
-                            format!("unknown import `{bn}`"),
-                        )
-                        .with_label("no import has this alias")
-                        .with_help(help),
+                        Diagnostic::error("fnt::unknown_import", b.span, format!("unknown import `{bn}`"))
+                            .with_label("no import has this alias")
+                            .with_help(help),
                     );
                     return None;
                 }
@@ -476,11 +413,7 @@ impl<'p> Checker<'p> {
         let Some((min, max)) = ops::function(n) else {
             let syms = &self.syms[cx.module];
             let (message, label, help) = if syms.rules.contains_key(n) {
-                (
-                    format!("`{n}` is a rule, not a function"),
-                    "rules cannot be called in expressions",
-                    None,
-                )
+                (format!("`{n}` is a rule, not a function"), "rules cannot be called in expressions", None)
             } else if ops::op(n).is_some() {
                 (
                     format!("`{n}` is an operation, not a function"),
@@ -500,9 +433,7 @@ impl<'p> Checker<'p> {
                 )
             };
             self.report(
-                Diagnostic::error("fnt::unknown_function", name.span, message)
-                    .with_label(label)
-                    .with_help_opt(help),
+                Diagnostic::error("fnt::unknown_function", name.span, message).with_label(label).with_help_opt(help),
             );
             self.exprs(args, cx);
             return None;
@@ -526,20 +457,11 @@ impl<'p> Checker<'p> {
         }
         if !self.declared_aliases[module].contains(alias.name.as_str()) {
             let help = did_you_mean(&alias.name, self.declared_aliases[module].iter().copied())
-                .unwrap_or_else(|| {
-                    format!(
-                        "import a file first: `import \"path.fnt\" as {}`",
-                        alias.name
-                    )
-                });
+                .unwrap_or_else(|| format!("import a file first: `import \"path.fnt\" as {}`", alias.name));
             self.report(
-                Diagnostic::error(
-                    "fnt::unknown_import",
-                    alias.span,
-                    format!("unknown import `{}`", alias.name),
-                )
-                .with_label("no import has this alias")
-                .with_help(help),
+                Diagnostic::error("fnt::unknown_import", alias.span, format!("unknown import `{}`", alias.name))
+                    .with_label("no import has this alias")
+                    .with_help(help),
             );
         }
         None
@@ -597,26 +519,14 @@ impl<'p> Checker<'p> {
             Some(m) if n > m => args_span(&args[m..], call),
             _ => name_span.to(args_span(args, name_span)),
         };
-        let what = if form.is_some() {
-            "function"
-        } else {
-            "built-in function"
-        };
+        let what = if form.is_some() { "function" } else { "built-in function" };
         self.report(
             Diagnostic::error(
                 "fnt::arity",
                 span,
-                format!(
-                    "{what} `{name}` takes {}, but {}",
-                    takes(min, max),
-                    given(n)
-                ),
+                format!("{what} `{name}` takes {}, but {}", takes(min, max), given(n)),
             )
-            .with_label(if max.is_some_and(|m| n > m) {
-                "extra arguments"
-            } else {
-                "too few arguments"
-            })
+            .with_label(if max.is_some_and(|m| n > m) { "extra arguments" } else { "too few arguments" })
             .with_help_opt(form.map(|f| format!("call it as `{f}`"))),
         );
         false
@@ -632,9 +542,7 @@ impl<'p> Checker<'p> {
                     format!("`{n}(…)` can only be used inside a `test` block"),
                 )
                 .with_label("a test query")
-                .with_help(
-                    "queries look at a finished derivation; rules and functions run during one",
-                ),
+                .with_help("queries look at a finished derivation; rules and functions run during one"),
             );
         }
         if n == "approx" {
@@ -648,13 +556,7 @@ impl<'p> Checker<'p> {
             self.query_target(n, target, cx);
         }
         if let Some(pred) = args.get(1) {
-            let t = self.expr(
-                pred,
-                Cx {
-                    in_pred: true,
-                    ..cx
-                },
-            );
+            let t = self.expr(pred, Cx { in_pred: true, ..cx });
             self.condition(t, pred.span);
         }
         self.exprs(args.get(2..).unwrap_or(&[]), cx);
@@ -702,20 +604,12 @@ impl<'p> Checker<'p> {
 
     fn bad_query_target(&mut self, n: &str, e: &Expr) {
         self.report(
-            Diagnostic::error(
-                "fnt::query",
-                e.span,
-                format!("the first argument of `{n}` must be a rule name"),
-            )
-            .with_label("not a rule name")
-            .with_help(format!(
-                "name the shapes to look at, e.g. `{n}(Column{})`",
-                if n == "all" || n == "any" {
-                    ", scope.sy > 0"
-                } else {
-                    ""
-                }
-            )),
+            Diagnostic::error("fnt::query", e.span, format!("the first argument of `{n}` must be a rule name"))
+                .with_label("not a rule name")
+                .with_help(format!(
+                    "name the shapes to look at, e.g. `{n}(Column{})`",
+                    if n == "all" || n == "any" { ", scope.sy > 0" } else { "" }
+                )),
         );
     }
 
@@ -765,14 +659,11 @@ impl<'p> Checker<'p> {
             Item::Const(c) => ("const", &c.name),
             _ => return,
         };
-        let d = Diagnostic::error(
-            "fnt::cycle",
-            name.span,
-            format!("{kind} `{}` is defined in terms of itself", name.name),
-        )
-        .with_label("its value needs itself")
-        .with_secondary(at, "used here")
-        .with_help("break the cycle by writing one of the values out");
+        let d =
+            Diagnostic::error("fnt::cycle", name.span, format!("{kind} `{}` is defined in terms of itself", name.name))
+                .with_label("its value needs itself")
+                .with_secondary(at, "used here")
+                .with_help("break the cycle by writing one of the values out");
         self.diags.push(d);
     }
 
@@ -847,11 +738,7 @@ impl<'p> Checker<'p> {
                 }
                 return self.eval(otherwise, cx);
             }
-            ExprKind::Call {
-                module: None,
-                name,
-                args,
-            } => {
+            ExprKind::Call { module: None, name, args } => {
                 if self.syms[cx.module].functions.contains_key(&name.name) {
                     return None;
                 }
@@ -944,18 +831,9 @@ mod tests {
 
     #[test]
     fn folding() {
-        assert_eq!(
-            binary_value(BinOp::Add, Value::Num(1.0), Value::Num(2.0)),
-            Some(Value::Num(3.0))
-        );
-        assert_eq!(
-            binary_value(BinOp::Div, Value::Num(1.0), Value::Num(0.0)),
-            None
-        );
-        assert_eq!(
-            binary_value(BinOp::Eq, Value::Str("a".into()), Value::Num(1.0)),
-            Some(Value::Bool(false))
-        );
+        assert_eq!(binary_value(BinOp::Add, Value::Num(1.0), Value::Num(2.0)), Some(Value::Num(3.0)));
+        assert_eq!(binary_value(BinOp::Div, Value::Num(1.0), Value::Num(0.0)), None);
+        assert_eq!(binary_value(BinOp::Eq, Value::Str("a".into()), Value::Num(1.0)), Some(Value::Bool(false)));
         assert_eq!(builtin_value("max", &[1.0, 5.0, 3.0]), Some(5.0));
         assert!((builtin_value("sin", &[90.0]).unwrap() - 1.0).abs() < 1e-12);
         assert_eq!(builtin_value("rand", &[]), None);

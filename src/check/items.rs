@@ -25,13 +25,7 @@ const fn ann(
     places: &'static [&'static str],
     form: &'static str,
 ) -> AnnotationSig {
-    AnnotationSig {
-        name,
-        min,
-        max,
-        places,
-        form,
-    }
+    AnnotationSig { name, min, max, places, form }
 }
 
 /// The annotations the language knows.
@@ -39,13 +33,7 @@ const ANNOTATIONS: &[AnnotationSig] = &[
     ann("StartRule", 0, Some(0), &["rule"], "@StartRule"),
     ann("Range", 2, Some(2), &["attr"], "@Range(lo, hi)"),
     ann("Enum", 1, None, &["attr"], "@Enum(a, b, …)"),
-    ann(
-        "Description",
-        1,
-        Some(1),
-        &["attr", "const", "function", "rule"],
-        "@Description(\"text\")",
-    ),
+    ann("Description", 1, Some(1), &["attr", "const", "function", "rule"], "@Description(\"text\")"),
     ann("Group", 1, Some(2), &["attr"], "@Group(\"name\" [, order])"),
     ann("Order", 1, Some(1), &["attr"], "@Order(n)"),
     ann("Hidden", 0, Some(0), &["attr"], "@Hidden"),
@@ -57,12 +45,7 @@ impl<'p> Checker<'p> {
         let mut seen: HashMap<(&str, &'p str), (Span, &str)> = HashMap::default();
         for item in self.items_of(m) {
             let (space, kind, name, span) = match item {
-                Item::Import(i) => (
-                    "import",
-                    "import alias",
-                    i.alias.name.as_str(),
-                    i.alias.span,
-                ),
+                Item::Import(i) => ("import", "import alias", i.alias.name.as_str(), i.alias.span),
                 Item::Attr(a) => ("value", "attr", a.name.name.as_str(), a.name.span),
                 Item::Const(c) => ("value", "const", c.name.name.as_str(), c.name.span),
                 Item::Func(f) => ("function", "function", f.name.name.as_str(), f.name.span),
@@ -88,9 +71,7 @@ impl<'p> Checker<'p> {
                             Diagnostic::error("fnt::duplicate", span, what)
                                 .with_label("defined again here")
                                 .with_secondary(first, "first defined here")
-                                .with_help(
-                                    "attrs and consts share one set of names; rename one of them",
-                                ),
+                                .with_help("attrs and consts share one set of names; rename one of them"),
                         );
                     } else {
                         self.duplicate(&what, span, first);
@@ -159,10 +140,7 @@ impl<'p> Checker<'p> {
                                 Diagnostic::error(
                                     "fnt::duplicate",
                                     a.name.span,
-                                    format!(
-                                        "preset `{}` sets `{}` twice",
-                                        p.name.name, a.name.name
-                                    ),
+                                    format!("preset `{}` sets `{}` twice", p.name.name, a.name.name),
                                 )
                                 .with_label("set again here")
                                 .with_secondary(first, "first set here")
@@ -198,80 +176,54 @@ impl<'p> Checker<'p> {
         let mut seen: HashMap<&str, Span> = HashMap::default();
         for a in anns {
             let n = a.name.name.as_str();
-            let Some(&AnnotationSig {
-                min,
-                max,
-                places,
-                form,
-                ..
-            }) = ANNOTATIONS.iter().find(|x| x.name == n)
-            else {
+            let Some(&AnnotationSig { min, max, places, form, .. }) = ANNOTATIONS.iter().find(|x| x.name == n) else {
                 let help = did_you_mean(n, ANNOTATIONS.iter().map(|x| x.name))
                     .map(|h| h.replacen('`', "`@", 1))
                     .unwrap_or_else(|| {
                         format!(
                             "the annotations are {}",
-                            or_list(
-                                &ANNOTATIONS.iter().map(|x| x.form).collect::<Vec<_>>(),
-                                false
-                            )
+                            or_list(&ANNOTATIONS.iter().map(|x| x.form).collect::<Vec<_>>(), false)
                         )
                     });
                 self.report(
-                    Diagnostic::error(
-                        "fnt::unknown_annotation",
-                        a.name.span,
-                        format!("unknown annotation `@{n}`"),
-                    )
-                    .with_label("not an annotation")
-                    .with_help(help),
+                    Diagnostic::error("fnt::unknown_annotation", a.name.span, format!("unknown annotation `@{n}`"))
+                        .with_label("not an annotation")
+                        .with_help(help),
                 );
                 continue;
             };
             if let Some(first) = seen.insert(n, a.span) {
                 self.report(
-                    Diagnostic::error(
-                        "fnt::annotation",
-                        a.span,
-                        format!("`@{n}` is written twice on this {kind}"),
-                    )
-                    .with_label("again here")
-                    .with_secondary(first, "first here")
-                    .with_help("keep one of them"),
+                    Diagnostic::error("fnt::annotation", a.span, format!("`@{n}` is written twice on this {kind}"))
+                        .with_label("again here")
+                        .with_secondary(first, "first here")
+                        .with_help("keep one of them"),
                 );
                 continue;
             }
             if !places.contains(&kind) {
                 self.report(
-                    Diagnostic::error(
-                        "fnt::annotation",
-                        a.span,
-                        format!("`@{n}` does not apply to a {kind}"),
-                    )
-                    .with_label(format!("on a {kind}"))
-                    .with_help(format!(
-                        "`@{n}` applies to {}",
-                        or_list(
-                            &places
-                                .iter()
-                                .map(|p| format!("{p}s"))
-                                .collect::<Vec<_>>()
-                                .iter()
-                                .map(String::as_str)
-                                .collect::<Vec<_>>(),
-                            false
-                        )
-                    )),
+                    Diagnostic::error("fnt::annotation", a.span, format!("`@{n}` does not apply to a {kind}"))
+                        .with_label(format!("on a {kind}"))
+                        .with_help(format!(
+                            "`@{n}` applies to {}",
+                            or_list(
+                                &places
+                                    .iter()
+                                    .map(|p| format!("{p}s"))
+                                    .collect::<Vec<_>>()
+                                    .iter()
+                                    .map(String::as_str)
+                                    .collect::<Vec<_>>(),
+                                false
+                            )
+                        )),
                 );
                 continue;
             }
             let n_args = a.args.len();
             if n_args < min || max.is_some_and(|x| n_args > x) {
-                let span = if n_args == 0 {
-                    a.span
-                } else {
-                    a.args[0].span.to(a.args[n_args - 1].span)
-                };
+                let span = if n_args == 0 { a.span } else { a.args[0].span.to(a.args[n_args - 1].span) };
                 self.report(
                     Diagnostic::error(
                         "fnt::annotation",
@@ -297,9 +249,7 @@ impl<'p> Checker<'p> {
                                 format!("the arguments of `@{n}` must be constants"),
                             )
                             .with_label("not a constant")
-                            .with_help(
-                                "write a number, a string or a boolean, or the name of a const",
-                            ),
+                            .with_help("write a number, a string or a boolean, or the name of a const"),
                         );
                         values.push(None);
                     }
@@ -321,11 +271,7 @@ impl<'p> Checker<'p> {
                             Diagnostic::error(
                                 "fnt::annotation",
                                 a.args[i].span,
-                                format!(
-                                    "`@{n}` expects {} here, but this is {}",
-                                    w.noun(),
-                                    v.ty().noun()
-                                ),
+                                format!("`@{n}` expects {} here, but this is {}", w.noun(), v.ty().noun()),
                             )
                             .with_label(format!("this is {}", v.ty().noun()))
                             .with_help(format!("write it as `{form}`")),
@@ -347,11 +293,7 @@ impl<'p> Checker<'p> {
                             Diagnostic::error(
                                 "fnt::range",
                                 a.args[0].span.to(a.args[1].span),
-                                format!(
-                                    "`@Range` goes from {} down to {}",
-                                    super::fmt_num(*lo),
-                                    super::fmt_num(*hi)
-                                ),
+                                format!("`@Range` goes from {} down to {}", super::fmt_num(*lo), super::fmt_num(*hi)),
                             )
                             .with_label("the low end is above the high end")
                             .with_help(format!(
@@ -371,9 +313,16 @@ impl<'p> Checker<'p> {
                         if v.ty() != first {
                             same = false;
                             self.report(
-                                Diagnostic::error("fnt::enum", a.args[i].span, format!("the values of `@Enum` must all be of one type, but this one is {}", v.ty().noun()))
-                                    .with_label(format!("this is {}", v.ty().noun()))
-                                    .with_secondary(a.args[0].span, format!("the first is {}", first.noun())),
+                                Diagnostic::error(
+                                    "fnt::enum",
+                                    a.args[i].span,
+                                    format!(
+                                        "the values of `@Enum` must all be of one type, but this one is {}",
+                                        v.ty().noun()
+                                    ),
+                                )
+                                .with_label(format!("this is {}", v.ty().noun()))
+                                .with_secondary(a.args[0].span, format!("the first is {}", first.noun())),
                             );
                         }
                     }
@@ -396,13 +345,8 @@ impl<'p> Checker<'p> {
         };
         let value = self.eval(&a.value, Cx::new(m, item, Place::Global, &[]));
         let t = value.as_ref().map(Value::ty).or(t);
-        let ann_span = |name: &str| {
-            a.annotations
-                .iter()
-                .find(|x| x.name.name == name)
-                .map(|x| x.span)
-                .unwrap_or(a.name.span)
-        };
+        let ann_span =
+            |name: &str| a.annotations.iter().find(|x| x.name.name == name).map(|x| x.span).unwrap_or(a.name.span);
         if let Some((lo, hi)) = rules.range {
             if let Some(t) = t.filter(|t| *t != Ty::Num) {
                 self.report(
@@ -462,10 +406,7 @@ impl<'p> Checker<'p> {
                         Diagnostic::error(
                             "fnt::enum",
                             a.value.span,
-                            format!(
-                                "the default of `{}` is not one of its `@Enum` values",
-                                a.name.name
-                            ),
+                            format!("the default of `{}` is not one of its `@Enum` values", a.name.name),
                         )
                         .with_label(format!("{} is not listed", v.show()))
                         .with_secondary(ann_span("Enum"), "the allowed values")
@@ -487,21 +428,13 @@ impl<'p> Checker<'p> {
         let syms = &self.syms[m];
         let Some(&attr) = syms.attrs.get(&a.name.name) else {
             let (message, label) = if syms.consts.contains_key(&a.name.name) {
-                (
-                    format!("`{}` is a const; {whose} can only set attrs", a.name.name),
-                    "a const",
-                )
+                (format!("`{}` is a const; {whose} can only set attrs", a.name.name), "a const")
             } else {
-                (
-                    format!("unknown attr `{}`", a.name.name),
-                    "no attr of this name",
-                )
+                (format!("unknown attr `{}`", a.name.name), "no attr of this name")
             };
             let help = did_you_mean(&a.name.name, syms.attrs.keys().map(String::as_str));
             self.report(
-                Diagnostic::error("fnt::unknown_attr", a.name.span, message)
-                    .with_label(label)
-                    .with_help_opt(help),
+                Diagnostic::error("fnt::unknown_attr", a.name.span, message).with_label(label).with_help_opt(help),
             );
             return;
         };
@@ -520,18 +453,10 @@ impl<'p> Checker<'p> {
                     Diagnostic::error(
                         "fnt::type",
                         a.value.span,
-                        format!(
-                            "`{}` is {}, but this is {}",
-                            a.name.name,
-                            d.noun(),
-                            t.noun()
-                        ),
+                        format!("`{}` is {}, but this is {}", a.name.name, d.noun(), t.noun()),
                     )
                     .with_label(format!("this is {}", t.noun()))
-                    .with_secondary(
-                        decl.value.span,
-                        format!("the attr's default is {}", d.noun()),
-                    ),
+                    .with_secondary(decl.value.span, format!("the attr's default is {}", d.noun())),
                 );
                 return;
             }
@@ -546,17 +471,9 @@ impl<'p> Checker<'p> {
                     Diagnostic::error(
                         "fnt::range",
                         a.value.span,
-                        format!(
-                            "{} is outside the `@Range` of `{}`",
-                            super::fmt_num(*x),
-                            a.name.name
-                        ),
+                        format!("{} is outside the `@Range` of `{}`", super::fmt_num(*x), a.name.name),
                     )
-                    .with_label(format!(
-                        "not between {} and {}",
-                        super::fmt_num(lo),
-                        super::fmt_num(hi)
-                    ))
+                    .with_label(format!("not between {} and {}", super::fmt_num(lo), super::fmt_num(hi)))
                     .with_secondary(decl.name.span, "the attr"),
                 );
             }
@@ -568,11 +485,7 @@ impl<'p> Checker<'p> {
                     Diagnostic::error(
                         "fnt::enum",
                         a.value.span,
-                        format!(
-                            "{} is not one of the `@Enum` values of `{}`",
-                            v.show(),
-                            a.name.name
-                        ),
+                        format!("{} is not one of the `@Enum` values of `{}`", v.show(), a.name.name),
                     )
                     .with_label(format!(
                         "expected {}",
@@ -604,8 +517,12 @@ impl<'p> Checker<'p> {
                                 .map(|n| format!("did you mean `{n}`?"))
                                 .unwrap_or_else(|| "define it with `preset name { … }`".into());
                             self.report(
-                                Diagnostic::error("fnt::unknown_preset", p.span, format!("unknown preset `{}`", p.name))
-                                    .with_help(help),
+                                Diagnostic::error(
+                                    "fnt::unknown_preset",
+                                    p.span,
+                                    format!("unknown preset `{}`", p.name),
+                                )
+                                .with_help(help),
                             );
                         }
                     }
@@ -618,21 +535,20 @@ impl<'p> Checker<'p> {
                             let ty = self.expr(c, cx);
                             if let Some(t) = ty.filter(|t| *t != Ty::Bool) {
                                 self.report(
-                                    Diagnostic::error("fnt::type", c.span, format!("`expect` needs a condition, but this is {}", t.noun()))
-                                        .with_label(format!("this is {}", t.noun()))
-                                        .with_help("compare it with the value you expect, e.g. `expect count(Tap) == 16`"),
+                                    Diagnostic::error(
+                                        "fnt::type",
+                                        c.span,
+                                        format!("`expect` needs a condition, but this is {}", t.noun()),
+                                    )
+                                    .with_label(format!("this is {}", t.noun()))
+                                    .with_help("compare it with the value you expect, e.g. `expect count(Tap) == 16`"),
                                 );
                             }
                         }
                         crate::ast::ExpectKind::Approx { left, right, tol } => {
                             for x in [left, right, tol] {
                                 let ty = self.expr(x, cx);
-                                self.expect_ty(
-                                    ty,
-                                    Ty::Num,
-                                    x.span,
-                                    "`≈` compares numbers; it needs",
-                                );
+                                self.expect_ty(ty, Ty::Num, x.span, "`≈` compares numbers; it needs");
                             }
                         }
                         crate::ast::ExpectKind::Error(..) => {}
@@ -663,16 +579,11 @@ impl<'p> Checker<'p> {
             None => match self.syms[m].rules.get(&id.name) {
                 Some(r) => Some((m, r.item)),
                 None => {
-                    let help =
-                        did_you_mean(&id.name, self.syms[m].rules.keys().map(String::as_str));
+                    let help = did_you_mean(&id.name, self.syms[m].rules.keys().map(String::as_str));
                     self.report(
-                        Diagnostic::error(
-                            "fnt::unknown_rule",
-                            id.span,
-                            format!("unknown rule `{}`", id.name),
-                        )
-                        .with_label("a test starts from a rule, and no rule has this name")
-                        .with_help_opt(help),
+                        Diagnostic::error("fnt::unknown_rule", id.span, format!("unknown rule `{}`", id.name))
+                            .with_label("a test starts from a rule, and no rule has this name")
+                            .with_help_opt(help),
                     );
                     None
                 }
@@ -688,10 +599,7 @@ impl<'p> Checker<'p> {
                     self.report(
                         Diagnostic::error(
                             "fnt::arity",
-                            s.rule.span.to(super::exprs::args_span(
-                                s.args.as_deref().unwrap_or(&[]),
-                                s.rule.span,
-                            )),
+                            s.rule.span.to(super::exprs::args_span(s.args.as_deref().unwrap_or(&[]), s.rule.span)),
                             format!(
                                 "rule `{}` takes {}, but {}",
                                 s.rule.display(),
@@ -714,22 +622,14 @@ impl<'p> Checker<'p> {
         if let Some(on) = &s.on {
             let shapes = super::ops::START_SHAPES;
             match &on.kind {
-                ExprKind::Call {
-                    module: None,
-                    name,
-                    args,
-                } => match shapes.iter().find(|x| x.0 == name.name) {
+                ExprKind::Call { module: None, name, args } => match shapes.iter().find(|x| x.0 == name.name) {
                     Some(&(n, count, form)) => {
                         if args.len() != count {
                             self.report(
                                 Diagnostic::error(
                                     "fnt::arity",
                                     on.span,
-                                    format!(
-                                        "`{n}` takes {}, but {}",
-                                        takes(count, Some(count)),
-                                        given(args.len())
-                                    ),
+                                    format!("`{n}` takes {}, but {}", takes(count, Some(count)), given(args.len())),
                                 )
                                 .with_label("wrong number of arguments")
                                 .with_help(format!("write it as `{form}`")),
@@ -779,10 +679,10 @@ impl<'p> Checker<'p> {
         let Some(first_rule) = first_rule else { return };
         // `@Startrule` was already reported as an unknown annotation, with the right name.
         let misspelt = root.ast.items.iter().any(|i| match i {
-            Item::Rule(r) => r.annotations.iter().any(|a| {
-                a.name.name != "StartRule"
-                    && crate::diag::nearest(&a.name.name, ["StartRule"], 3).is_some()
-            }),
+            Item::Rule(r) => r
+                .annotations
+                .iter()
+                .any(|a| a.name.name != "StartRule" && crate::diag::nearest(&a.name.name, ["StartRule"], 3).is_some()),
             _ => false,
         });
         if starts.is_empty() && misspelt {
@@ -790,27 +690,19 @@ impl<'p> Checker<'p> {
         }
         match starts.as_slice() {
             [] => self.report(
-                Diagnostic::error(
-                    "fnt::no_start_rule",
-                    first_rule,
-                    "this file has rules but no start rule",
-                )
-                .with_label("the derivation could start here, but nothing says so")
-                .with_help("mark the rule to start from with @StartRule"),
+                Diagnostic::error("fnt::no_start_rule", first_rule, "this file has rules but no start rule")
+                    .with_label("the derivation could start here, but nothing says so")
+                    .with_help("mark the rule to start from with @StartRule"),
             ),
             [(i, _)] => self.roots.push((0, *i)),
             [(i, first), rest @ ..] => {
                 self.roots.push((0, *i));
                 for (_, span) in rest {
                     self.report(
-                        Diagnostic::error(
-                            "fnt::start_rule",
-                            *span,
-                            "more than one rule is marked @StartRule",
-                        )
-                        .with_label("another start rule")
-                        .with_secondary(*first, "the first start rule")
-                        .with_help("keep @StartRule on one rule only"),
+                        Diagnostic::error("fnt::start_rule", *span, "more than one rule is marked @StartRule")
+                            .with_label("another start rule")
+                            .with_secondary(*first, "the first start rule")
+                            .with_help("keep @StartRule on one rule only"),
                     );
                 }
             }

@@ -39,20 +39,40 @@ type HashSet<K> = StdHashSet<K, FastHash>;
 pub const CODES: &[(&str, Severity, &str)] = &[
     ("fnt::unknown_operation", Severity::Error, "a lowercase call in a rule body names no operation or rule"),
     ("fnt::unknown_function", Severity::Error, "a call in an expression names no built-in or user function"),
-    ("fnt::unknown_name", Severity::Error, "a name in an expression is no parameter, attr, const or bound name; or a field that does not exist"),
-    ("fnt::unknown_rule", Severity::Error, "`alias.Rule` where the module has no such rule, or a test starts from a missing rule"),
+    (
+        "fnt::unknown_name",
+        Severity::Error,
+        "a name in an expression is no parameter, attr, const or bound name; or a field that does not exist",
+    ),
+    (
+        "fnt::unknown_rule",
+        Severity::Error,
+        "`alias.Rule` where the module has no such rule, or a test starts from a missing rule",
+    ),
     ("fnt::unknown_import", Severity::Error, "`alias.…` where no import has that alias"),
     ("fnt::unknown_attr", Severity::Error, "a preset or a test's `set` assigns something that is not an attr"),
     ("fnt::unknown_preset", Severity::Error, "a test's `preset` names no preset of the file"),
     ("fnt::unknown_selector", Severity::Error, "a `comp` or `offset` entry names a part that does not exist"),
     ("fnt::unknown_annotation", Severity::Error, "an annotation the language does not know"),
     ("fnt::unknown_target", Severity::Warning, "a test query names no rule, terminal or label, so it finds nothing"),
-    ("fnt::arity", Severity::Error, "an operation, function, rule or start shape called with the wrong number of arguments"),
-    ("fnt::bad_word", Severity::Error, "the first argument of split, repeat, center or comp is not one of its bare words"),
+    (
+        "fnt::arity",
+        Severity::Error,
+        "an operation, function, rule or start shape called with the wrong number of arguments",
+    ),
+    (
+        "fnt::bad_word",
+        Severity::Error,
+        "the first argument of split, repeat, center or comp is not one of its bare words",
+    ),
     ("fnt::bad_value", Severity::Error, "a constant string argument that the operation does not accept"),
     ("fnt::missing_block", Severity::Error, "split, repeat, radial or comp without its `{ … }`"),
     ("fnt::unexpected_block", Severity::Error, "a `{ … }` after an operation that takes none"),
-    ("fnt::entry", Severity::Error, "a block entry with the wrong kind of head (size, selector, none) or a misplaced repeat"),
+    (
+        "fnt::entry",
+        Severity::Error,
+        "a block entry with the wrong kind of head (size, selector, none) or a misplaced repeat",
+    ),
     ("fnt::duplicate", Severity::Error, "a name defined twice"),
     ("fnt::annotation", Severity::Error, "an annotation with wrong arguments, on the wrong item, or written twice"),
     ("fnt::enum", Severity::Error, "`@Enum` values of mixed types, or a value that is not among them"),
@@ -82,11 +102,7 @@ pub fn check(program: &Program) -> Vec<Diagnostic> {
     let mut c = Checker::new(program, &syms);
     c.run();
     let mut diags = c.diags;
-    diags.sort_by_key(|d| {
-        d.span
-            .map(|s| (1, s.file, s.start, s.end))
-            .unwrap_or((0, 0, 0, 0))
-    });
+    diags.sort_by_key(|d| d.span.map(|s| (1, s.file, s.start, s.end)).unwrap_or((0, 0, 0, 0)));
     diags
 }
 
@@ -185,15 +201,7 @@ pub(crate) struct Cx<'a> {
 
 impl<'a> Cx<'a> {
     fn new(module: usize, item: usize, place: Place, params: &'a [Ident]) -> Cx<'a> {
-        Cx {
-            module,
-            params,
-            place,
-            in_block: false,
-            in_pred: false,
-            relative_ok: false,
-            item,
-        }
+        Cx { module, params, place, in_block: false, in_pred: false, relative_ok: false, item }
     }
     fn has_param(&self, name: &str) -> bool {
         self.params.iter().any(|p| p.name == name)
@@ -259,13 +267,7 @@ impl<'p> Checker<'p> {
                     .collect()
             })
             .collect();
-        let per_item = |v: bool| {
-            program
-                .modules
-                .iter()
-                .map(|m| vec![v; m.ast.items.len()])
-                .collect::<Vec<_>>()
-        };
+        let per_item = |v: bool| program.modules.iter().map(|m| vec![v; m.ast.items.len()]).collect::<Vec<_>>();
         Checker {
             program,
             syms,
@@ -277,11 +279,7 @@ impl<'p> Checker<'p> {
             const_val: vec![HashMap::default(); n],
             attr_rules: vec![HashMap::default(); n],
             cycles_reported: HashSet::default(),
-            edges: program
-                .modules
-                .iter()
-                .map(|m| vec![Vec::new(); m.ast.items.len()])
-                .collect(),
+            edges: program.modules.iter().map(|m| vec![Vec::new(); m.ast.items.len()]).collect(),
             roots: Vec::new(),
             terminals: Vec::new(),
             shape_names: HashSet::default(),
@@ -336,11 +334,7 @@ fn did_you_mean<'a>(name: &str, candidates: impl IntoIterator<Item = &'a str>) -
     SUGGESTIONS_LEFT.with(|left| {
         let budget = left.get();
         let mut used = 0;
-        let found = diag::nearest(
-            name,
-            candidates.into_iter().take(budget).inspect(|_| used += 1),
-            3,
-        );
+        let found = diag::nearest(name, candidates.into_iter().take(budget).inspect(|_| used += 1), 3);
         left.set(budget - used);
         found.map(|n| format!("did you mean `{n}`?"))
     })
@@ -357,16 +351,7 @@ fn plural(n: usize, what: &str) -> String {
 
 /// "x, y, z or angle".
 fn or_list(words: &[&str], quote: bool) -> String {
-    let w: Vec<String> = words
-        .iter()
-        .map(|w| {
-            if quote {
-                format!("{w:?}")
-            } else {
-                (*w).to_string()
-            }
-        })
-        .collect();
+    let w: Vec<String> = words.iter().map(|w| if quote { format!("{w:?}") } else { (*w).to_string() }).collect();
     match w.len() {
         0 => String::new(),
         1 => w[0].clone(),
@@ -409,12 +394,8 @@ mod tests {
 
     #[test]
     fn every_code_emitted_is_listed() {
-        let sources = [
-            include_str!("bodies.rs"),
-            include_str!("exprs.rs"),
-            include_str!("items.rs"),
-            include_str!("usage.rs"),
-        ];
+        let sources =
+            [include_str!("bodies.rs"), include_str!("exprs.rs"), include_str!("items.rs"), include_str!("usage.rs")];
         for src in sources {
             for (i, _) in src.match_indices("\"fnt::") {
                 let code = &src[i + 1..][..src[i + 1..].find('"').unwrap()];
@@ -428,10 +409,7 @@ mod tests {
 
     #[test]
     fn message_helpers() {
-        assert_eq!(
-            or_list(&["x", "y", "z", "angle"], false),
-            "x, y, z or angle"
-        );
+        assert_eq!(or_list(&["x", "y", "z", "angle"], false), "x, y, z or angle");
         assert_eq!(or_list(&["a"], true), "\"a\"");
         assert_eq!(takes(1, Some(1)), "1 argument");
         assert_eq!(takes(0, Some(2)), "0 to 2 arguments");

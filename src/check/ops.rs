@@ -79,11 +79,7 @@ impl OpSig {
 
     /// The expected type of argument `i`.
     pub fn arg(&self, i: usize) -> Arg {
-        self.args
-            .get(i)
-            .or(self.args.last())
-            .copied()
-            .unwrap_or(Arg::Any)
+        self.args.get(i).or(self.args.last()).copied().unwrap_or(Arg::Any)
     }
 
     /// The allowed string values of argument `i`, if restricted.
@@ -95,9 +91,7 @@ impl OpSig {
 const AXES: &[&str] = &["x", "y", "z", "angle"];
 const CENTER_AXES: &[&str] = &["x", "y", "z", "xy", "xz", "yz", "xyz"];
 const COMP_KINDS: &[&str] = &["f", "e", "v"];
-const FACE_SELECTORS: &[&str] = &[
-    "top", "bottom", "side", "front", "back", "left", "right", "all",
-];
+const FACE_SELECTORS: &[&str] = &["top", "bottom", "side", "front", "back", "left", "right", "all"];
 const ALL_SELECTOR: &[&str] = &["all"];
 const OFFSET_SELECTORS: &[&str] = &["inside", "border"];
 /// The assets `i(…)` knows without a file.
@@ -113,13 +107,7 @@ pub const SUBTRACT_KINDS: &[&str] = &["ngon", "circle", "rect"];
 
 const NONE: &[(usize, &[&str])] = &[];
 
-const fn sig(
-    name: &'static str,
-    min: usize,
-    max: Option<usize>,
-    args: &'static [Arg],
-    summary: &'static str,
-) -> OpSig {
+const fn sig(name: &'static str, min: usize, max: Option<usize>, args: &'static [Arg], summary: &'static str) -> OpSig {
     OpSig {
         name,
         min_args: min,
@@ -169,112 +157,42 @@ pub const OPS: &[OpSig] = &[
     sig("rect", 2, Some(2), &[Num], "rect(w, d)"),
     sig("ngon", 2, Some(2), &[Num], "ngon(n, r)"),
     sig("circle", 1, Some(2), &[Num], "circle(r [, segments])"),
-    sig(
-        "i",
-        1,
-        Some(1),
-        &[Str],
-        "i(\"box\" | \"cylinder\" | \"sphere\" | \"path/asset.glb\")",
-    ),
-    sig(
-        "insert",
-        1,
-        Some(1),
-        &[Str],
-        "insert(\"box\" | \"cylinder\" | \"sphere\" | \"path/asset.glb\")",
-    ),
+    sig("i", 1, Some(1), &[Str], "i(\"box\" | \"cylinder\" | \"sphere\" | \"path/asset.glb\")"),
+    sig("insert", 1, Some(1), &[Str], "insert(\"box\" | \"cylinder\" | \"sphere\" | \"path/asset.glb\")"),
     // transform
     relative(sig("t", 3, Some(3), &[Num], "t(x, y, z)")),
     relative(sig("translate", 3, Some(3), &[Num], "translate(x, y, z)")),
     relative(sig("s", 3, Some(3), &[Num], "s(x, y, z)")),
     sig("r", 3, Some(3), &[Num], "r(x, y, z)"),
     sig("rotate", 3, Some(3), &[Num], "rotate(x, y, z)"),
-    with_words(
-        sig(
-            "center",
-            1,
-            Some(1),
-            &[Word],
-            "center(x | y | z | xy | xz | yz | xyz)",
-        ),
-        CENTER_AXES,
-        "an axis",
-    ),
+    with_words(sig("center", 1, Some(1), &[Word], "center(x | y | z | xy | xz | yz | xyz)"), CENTER_AXES, "an axis"),
     // grow
     sig("extrude", 1, Some(1), &[Num], "extrude(h)"),
     sig("taper", 2, Some(2), &[Num], "taper(h, top_scale)"),
     sig("roof_pyramid", 1, Some(1), &[Num], "roof_pyramid(angle)"),
-    with_choices(
-        sig("dome", 1, Some(2), &[Num, Str], "dome(h [, profile])"),
-        &[(1, DOME_PROFILES)],
-    ),
+    with_choices(sig("dome", 1, Some(2), &[Num, Str], "dome(h [, profile])"), &[(1, DOME_PROFILES)]),
     sig("revolve", 4, None, &[Num], "revolve(r0, y0, r1, y1, …)"),
-    with_choices(
-        sig("arch", 2, Some(2), &[Str, Num], "arch(kind, rise)"),
-        &[(0, ARCH_KINDS)],
-    ),
+    with_choices(sig("arch", 2, Some(2), &[Str, Num], "arch(kind, rise)"), &[(0, ARCH_KINDS)]),
     // split
     with_block(
-        with_words(
-            sig(
-                "split",
-                1,
-                Some(1),
-                &[Word],
-                "split(x | y | z | angle) { … }",
-            ),
-            AXES,
-            "an axis",
-        ),
+        with_words(sig("split", 1, Some(1), &[Word], "split(x | y | z | angle) { … }"), AXES, "an axis"),
         BlockUse::Required,
     ),
     with_block(
-        with_words(
-            sig(
-                "repeat",
-                2,
-                Some(2),
-                &[Word, Num],
-                "repeat(x | y | z | angle, size) { … }",
-            ),
-            AXES,
-            "an axis",
-        ),
+        with_words(sig("repeat", 2, Some(2), &[Word, Num], "repeat(x | y | z | angle, size) { … }"), AXES, "an axis"),
         BlockUse::Required,
     ),
-    with_block(
-        sig(
-            "radial",
-            1,
-            Some(2),
-            &[Num],
-            "radial(n [, start_deg]) { … }",
-        ),
-        BlockUse::Required,
-    ),
+    with_block(sig("radial", 1, Some(2), &[Num], "radial(n [, start_deg]) { … }"), BlockUse::Required),
     // components and footprints
     with_block(
         with_selectors(
-            with_words(
-                sig("comp", 1, Some(1), &[Word], "comp(f | e | v) { … }"),
-                COMP_KINDS,
-                "a component kind",
-            ),
+            with_words(sig("comp", 1, Some(1), &[Word], "comp(f | e | v) { … }"), COMP_KINDS, "a component kind"),
             FACE_SELECTORS,
         ),
         BlockUse::Required,
     ),
     with_block(
-        with_selectors(
-            sig(
-                "offset",
-                1,
-                Some(1),
-                &[Num],
-                "offset(d) { inside: … | border: … }",
-            ),
-            OFFSET_SELECTORS,
-        ),
+        with_selectors(sig("offset", 1, Some(1), &[Num], "offset(d) { inside: … | border: … }"), OFFSET_SELECTORS),
         BlockUse::Optional,
     ),
     with_choices(
@@ -288,23 +206,8 @@ pub const OPS: &[OpSig] = &[
         &[(0, SUBTRACT_KINDS)],
     ),
     // look
-    sig(
-        "color",
-        1,
-        Some(3),
-        &[Any, Num],
-        "color(\"#rrggbb\") | color(r, g, b)",
-    ),
-    with_choices(
-        sig(
-            "material",
-            1,
-            Some(2),
-            &[Str, Any],
-            "material(name [, variant])",
-        ),
-        &[(0, MATERIALS)],
-    ),
+    sig("color", 1, Some(3), &[Any, Num], "color(\"#rrggbb\") | color(r, g, b)"),
+    with_choices(sig("material", 1, Some(2), &[Str, Any], "material(name [, variant])"), &[(0, MATERIALS)]),
     sig("uv", 1, Some(1), &[Num], "uv(scale)"),
     // misc
     sig("label", 1, Some(1), &[Str], "label(text)"),
@@ -315,10 +218,7 @@ pub const OPS: &[OpSig] = &[
 pub fn op(name: &str) -> Option<&'static OpSig> {
     // Looked up for every call and every successor of a file: hashed, not scanned.
     static INDEX: OnceLock<HashMap<&'static str, &'static OpSig, FastHash>> = OnceLock::new();
-    INDEX
-        .get_or_init(|| OPS.iter().map(|s| (s.name, s)).collect())
-        .get(name)
-        .copied()
+    INDEX.get_or_init(|| OPS.iter().map(|s| (s.name, s)).collect()).get(name).copied()
 }
 
 /// The selectors allowed in a `comp(kind)` or `offset` block: faces have named sides,
@@ -398,21 +298,14 @@ pub const BLOCK_NAMES: &[&str] = &["index", "count", "angle"];
 pub const PREDICATE_NAMES: &[&str] = &["label", "material", "depth", "geometry"];
 
 /// The shapes a test may `start … on`: name and exact argument count.
-pub const START_SHAPES: &[(&str, usize, &str)] = &[
-    ("box", 3, "box(w, h, d)"),
-    ("rect", 2, "rect(w, d)"),
-    ("ngon", 2, "ngon(n, r)"),
-    ("circle", 1, "circle(r)"),
-];
+pub const START_SHAPES: &[(&str, usize, &str)] =
+    &[("box", 3, "box(w, h, d)"), ("rect", 2, "rect(w, d)"), ("ngon", 2, "ngon(n, r)"), ("circle", 1, "circle(r)")];
 
 /// The fewest and most arguments of the built-in function `name`.
 pub fn function(name: &str) -> Option<(usize, Option<usize>)> {
     type Arity = (usize, Option<usize>);
     static INDEX: OnceLock<HashMap<&'static str, Arity, FastHash>> = OnceLock::new();
-    INDEX
-        .get_or_init(|| FUNCTIONS.iter().map(|f| (f.0, (f.1, f.2))).collect())
-        .get(name)
-        .copied()
+    INDEX.get_or_init(|| FUNCTIONS.iter().map(|f| (f.0, (f.1, f.2))).collect()).get(name).copied()
 }
 
 /// True if an operation with this block use binds `index`, `count` and `angle` in its entries.
@@ -427,18 +320,10 @@ mod tests {
     #[test]
     fn names_are_unique() {
         for (i, a) in OPS.iter().enumerate() {
-            assert!(
-                OPS[i + 1..].iter().all(|b| b.name != a.name),
-                "{} twice",
-                a.name
-            );
+            assert!(OPS[i + 1..].iter().all(|b| b.name != a.name), "{} twice", a.name);
         }
         for (i, a) in FUNCTIONS.iter().enumerate() {
-            assert!(
-                FUNCTIONS[i + 1..].iter().all(|b| b.0 != a.0),
-                "{} twice",
-                a.0
-            );
+            assert!(FUNCTIONS[i + 1..].iter().all(|b| b.0 != a.0), "{} twice", a.0);
         }
     }
 
@@ -456,9 +341,7 @@ mod tests {
         let color = op("color").unwrap();
         assert!(color.accepts(1) && !color.accepts(2) && color.accepts(3) && !color.accepts(4));
         let revolve = op("revolve").unwrap();
-        assert!(
-            !revolve.accepts(3) && revolve.accepts(4) && !revolve.accepts(5) && revolve.accepts(6)
-        );
+        assert!(!revolve.accepts(3) && revolve.accepts(4) && !revolve.accepts(5) && revolve.accepts(6));
         assert_eq!(selectors_for(op("comp").unwrap(), Some("e")), &["all"]);
         assert!(asset_ok("box") && asset_ok("a/b.GLB") && !asset_ok("cube"));
     }

@@ -22,12 +22,7 @@ struct Node {
 
 impl Default for Node {
     fn default() -> Node {
-        Node {
-            children: Vec::new(),
-            words: Vec::new(),
-            min_len: u32::MAX,
-            max_len: 0,
-        }
+        Node { children: Vec::new(), words: Vec::new(), min_len: u32::MAX, max_len: 0 }
     }
 }
 
@@ -72,9 +67,7 @@ impl<'a> NameIndex<'a> {
                     }
                 };
             }
-            index.nodes[node as usize]
-                .words
-                .push(index.names.len() as u32);
+            index.nodes[node as usize].words.push(index.names.len() as u32);
             index.names.push(name);
         }
         // Children are created after their parents, so one backward pass sees every
@@ -157,10 +150,8 @@ impl<'a> NameIndex<'a> {
             // A lower bound on the distance to any word below: the cell's cost plus the
             // difference between what is left of the query and of the word.
             let below = &self.nodes[child as usize];
-            let (rest_min, rest_max) = (
-                (below.min_len as usize).saturating_sub(depth),
-                (below.max_len as usize).saturating_sub(depth),
-            );
+            let (rest_min, rest_max) =
+                ((below.min_len as usize).saturating_sub(depth), (below.max_len as usize).saturating_sub(depth));
             let gap = |left: usize| left.saturating_sub(rest_max) + rest_min.saturating_sub(left);
             let mut bound = cur[0] + gap(n);
             for j in lo..=hi {
@@ -209,32 +200,14 @@ mod tests {
 
     #[test]
     fn agrees_with_the_linear_search() {
-        let names = [
-            "Column",
-            "column",
-            "Colonnade",
-            "Wall",
-            "Walls",
-            "Gap",
-            "Roof",
-            "Dome",
-            "A",
-            "B",
-            "Ab",
-        ];
+        let names = ["Column", "column", "Colonnade", "Wall", "Walls", "Gap", "Roof", "Dome", "A", "B", "Ab"];
         let mut index = NameIndex::new(names);
-        for q in [
-            "Colum", "Columm", "colum", "Wal", "Wallz", "Gaps", "Rof", "Dom", "X", "Abc", "Column",
-            "Zzzzzz", "",
-        ] {
+        for q in ["Colum", "Columm", "colum", "Wal", "Wallz", "Gaps", "Rof", "Dom", "X", "Abc", "Column", "Zzzzzz", ""]
+        {
             for max in 1..=3 {
                 // diag::nearest's own limit: at most a third of the name, at least one edit.
                 let limit = max.min((q.chars().count() / 3).max(1));
-                assert_eq!(
-                    index.nearest(q, limit),
-                    diag::nearest(q, names, max),
-                    "{q} within {max}"
-                );
+                assert_eq!(index.nearest(q, limit), diag::nearest(q, names, max), "{q} within {max}");
             }
         }
     }
@@ -276,15 +249,7 @@ mod tests {
         assert_eq!(index.nearest("Colum", 1), Some("Column"));
         assert_eq!(index.nearest("Colu", 1), None);
         assert_eq!(index.nearest("Colu", 2), Some("Column"));
-        assert_eq!(
-            index.nearest("Column", 2),
-            None,
-            "a name is not its own typo"
-        );
-        assert_eq!(
-            index.nearest("column", 1),
-            Some("Column"),
-            "case does not count"
-        );
+        assert_eq!(index.nearest("Column", 2), None, "a name is not its own typo");
+        assert_eq!(index.nearest("column", 1), Some("Column"), "case does not count");
     }
 }

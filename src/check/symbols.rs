@@ -76,19 +76,13 @@ impl ModuleSymbols {
                     }
                 }
                 Item::Func(f) => {
-                    s.functions.entry(f.name.name.clone()).or_insert(FuncSym {
-                        item: i,
-                        arity: f.params.len(),
-                    });
+                    s.functions.entry(f.name.name.clone()).or_insert(FuncSym { item: i, arity: f.params.len() });
                 }
                 Item::Preset(p) => {
                     s.presets.entry(p.name.name.clone()).or_insert(i);
                 }
                 Item::Rule(r) => {
-                    s.rules.entry(r.name.name.clone()).or_insert(RuleSym {
-                        item: i,
-                        params: r.params.len(),
-                    });
+                    s.rules.entry(r.name.name.clone()).or_insert(RuleSym { item: i, params: r.params.len() });
                     if s.start.is_none() && r.is_start() {
                         s.start = Some(i);
                     }
@@ -110,11 +104,7 @@ impl ModuleSymbols {
 
 /// The symbols of every module of the program, indexed like `program.modules`.
 pub fn symbols(program: &Program) -> Vec<ModuleSymbols> {
-    program
-        .modules
-        .iter()
-        .map(|m| ModuleSymbols::of(&m.ast, &m.imports))
-        .collect()
+    program.modules.iter().map(|m| ModuleSymbols::of(&m.ast, &m.imports)).collect()
 }
 
 /// The hasher of the checker's name tables: FxHash (as in rustc), several times faster
@@ -140,9 +130,7 @@ impl std::hash::Hasher for FxHasher {
             bytes = &bytes[8..];
         }
         if bytes.len() >= 4 {
-            self.add(u64::from(u32::from_le_bytes(
-                bytes[..4].try_into().expect("4 bytes"),
-            )));
+            self.add(u64::from(u32::from_le_bytes(bytes[..4].try_into().expect("4 bytes"))));
             bytes = &bytes[4..];
         }
         for &b in bytes {

@@ -22,12 +22,7 @@ impl Checker<'_> {
             if std::mem::replace(&mut reached[m][i], true) {
                 continue;
             }
-            stack.extend(
-                self.edges[m][i]
-                    .iter()
-                    .copied()
-                    .filter(|&(m2, i2)| !reached[m2][i2]),
-            );
+            stack.extend(self.edges[m][i].iter().copied().filter(|&(m2, i2)| !reached[m2][i2]));
         }
         // Without a start rule everything would be unused; the missing start rule is
         // reported instead.
@@ -41,9 +36,7 @@ impl Checker<'_> {
         for (i, item) in self.items_of(0).iter().enumerate() {
             let d = match item {
                 Item::Rule(r)
-                    if rules_known
-                        && !reached[0][i]
-                        && syms.rules.get(&r.name.name).is_some_and(|s| s.item == i) =>
+                    if rules_known && !reached[0][i] && syms.rules.get(&r.name.name).is_some_and(|s| s.item == i) =>
                 {
                     let label = match &start_name {
                         Some(s) => {
@@ -59,31 +52,21 @@ impl Checker<'_> {
                     .with_label(label)
                     .with_help("name it as a successor of a rule that is used, or remove it")
                 }
-                Item::Attr(a) if !self.used[0][i] && syms.attrs.get(&a.name.name) == Some(&i) => {
-                    Diagnostic::warning(
-                        "fnt::unused_attr",
-                        a.name.span,
-                        format!("attr `{}` is never read", a.name.name),
-                    )
-                    .with_label("no rule, function, const or test reads it")
-                    .with_help("use it in an expression, or remove it")
-                }
-                Item::Const(c) if !self.used[0][i] && syms.consts.get(&c.name.name) == Some(&i) => {
-                    Diagnostic::warning(
-                        "fnt::unused_const",
-                        c.name.span,
-                        format!("const `{}` is never used", c.name.name),
-                    )
-                    .with_label("nothing reads it")
-                    .with_help("use it in an expression, or remove it")
-                }
-                Item::Func(f)
-                    if !self.used[0][i]
-                        && syms
-                            .functions
-                            .get(&f.name.name)
-                            .is_some_and(|s| s.item == i) =>
-                {
+                Item::Attr(a) if !self.used[0][i] && syms.attrs.get(&a.name.name) == Some(&i) => Diagnostic::warning(
+                    "fnt::unused_attr",
+                    a.name.span,
+                    format!("attr `{}` is never read", a.name.name),
+                )
+                .with_label("no rule, function, const or test reads it")
+                .with_help("use it in an expression, or remove it"),
+                Item::Const(c) if !self.used[0][i] && syms.consts.get(&c.name.name) == Some(&i) => Diagnostic::warning(
+                    "fnt::unused_const",
+                    c.name.span,
+                    format!("const `{}` is never used", c.name.name),
+                )
+                .with_label("nothing reads it")
+                .with_help("use it in an expression, or remove it"),
+                Item::Func(f) if !self.used[0][i] && syms.functions.get(&f.name.name).is_some_and(|s| s.item == i) => {
                     Diagnostic::warning(
                         "fnt::unused_function",
                         f.name.span,
@@ -102,28 +85,15 @@ impl Checker<'_> {
             if !rules_known {
                 break;
             }
-            let alias = self
-                .program
-                .modules
-                .iter()
-                .flat_map(|u| &u.imports)
-                .find(|(_, i)| *i == m)
-                .map(|(a, _)| a.as_str());
+            let alias =
+                self.program.modules.iter().flat_map(|u| &u.imports).find(|(_, i)| *i == m).map(|(a, _)| a.as_str());
             for (i, item) in self.items_of(m).iter().enumerate() {
                 let Item::Rule(r) = item else { continue };
-                if reached[i]
-                    || self.syms[m]
-                        .rules
-                        .get(&r.name.name)
-                        .is_none_or(|s| s.item != i)
-                {
+                if reached[i] || self.syms[m].rules.get(&r.name.name).is_none_or(|s| s.item != i) {
                     continue;
                 }
                 let help = match alias {
-                    Some(a) => format!(
-                        "an imported rule is used when the program names it, as `{a}.{}`",
-                        r.name.name
-                    ),
+                    Some(a) => format!("an imported rule is used when the program names it, as `{a}.{}`", r.name.name),
                     None => "an imported rule is used when the program names it".to_string(),
                 };
                 warnings.push(
@@ -156,9 +126,8 @@ impl Checker<'_> {
                 if limit == 0 {
                     return None;
                 }
-                let index = indices.entry(m).or_insert_with(|| {
-                    NameIndex::new(self.syms[m].rules.keys().map(String::as_str))
-                });
+                let index =
+                    indices.entry(m).or_insert_with(|| NameIndex::new(self.syms[m].rules.keys().map(String::as_str)));
                 index.nearest(name, limit)
             });
             if let Some(rule) = found {

@@ -307,8 +307,15 @@ impl Cx<'_> {
 
     fn test(&mut self, t: &ast::TestDecl) -> Test {
         let w = Where { module: 0, params: &[], in_block: false, in_test: true, in_pred: false };
-        let mut test =
-            Test { name: t.name.clone(), sets: Vec::new(), seed: None, preset: None, start: None, expects: Vec::new(), span: t.span };
+        let mut test = Test {
+            name: t.name.clone(),
+            sets: Vec::new(),
+            seed: None,
+            preset: None,
+            start: None,
+            expects: Vec::new(),
+            span: t.span,
+        };
         for s in &t.stmts {
             match s {
                 ast::TestStmt::Set(a) => {

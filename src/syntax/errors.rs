@@ -14,10 +14,7 @@ use pest::error::{Error, ErrorVariant, InputLocation};
 fn describe(rule: Rule) -> Option<(&'static str, bool)> {
     use Rule::*;
     let d = match rule {
-        stmt => (
-            "an operation or successor (such as `extrude(h)` or `Column`)",
-            false,
-        ),
+        stmt => ("an operation or successor (such as `extrude(h)` or `Column`)", false),
         body => ("a rule body (such as `extrude(3) Mass`)", false),
         item => ("a new item (a rule, `attr`, `const`, …)", false),
         EOI => ("the end of the file", false),
@@ -38,10 +35,7 @@ fn describe(rule: Rule) -> Option<(&'static str, bool)> {
         kw_as => ("`as`", false),
         kw_within => ("`within`", false),
         kw_error => ("`error`", false),
-        kw_set | kw_seed | kw_start | kw_expect => (
-            "a test statement (`set`, `seed`, `start` or `expect`)",
-            false,
-        ),
+        kw_set | kw_seed | kw_start | kw_expect => ("a test statement (`set`, `seed`, `start` or `expect`)", false),
         kw_attr | kw_const => ("the `attr`, `const`, rule or function it annotates", false),
         open_brace => ("`{`", true),
         open_paren | call_args | params => ("`(`", true),
@@ -50,9 +44,7 @@ fn describe(rule: Rule) -> Option<(&'static str, bool)> {
         kw_on => ("`on`", true),
         approx => ("`≈`", true),
         annotation | annotation_name => ("another annotation", true),
-        or | and | eq | ne | le | ge | lt | gt | add | sub | mul | div | rem | pow => {
-            ("an operator", true)
-        }
+        or | and | eq | ne | le | ge | lt | gt | add | sub | mul | div | rem | pow => ("an operator", true),
         separator | dot | field => return None,
         _ => return None,
     };
@@ -61,21 +53,12 @@ fn describe(rule: Rule) -> Option<(&'static str, bool)> {
 
 /// Rules that only start an expression: when one of them is expected, an expression is.
 fn starts_expr(rule: Rule) -> bool {
-    matches!(
-        rule,
-        Rule::neg
-            | Rule::not
-            | Rule::rel
-            | Rule::boolean
-            | Rule::paren
-            | Rule::case_expr
-            | Rule::call
-    )
+    matches!(rule, Rule::neg | Rule::not | Rule::rel | Rule::boolean | Rule::paren | Rule::case_expr | Rule::call)
 }
 
 const KEYWORDS: &[&str] = &[
-    "attr", "as", "const", "case", "else", "import", "preset", "test", "set", "seed", "start",
-    "on", "within", "error", "expect", "NIL", "true", "false",
+    "attr", "as", "const", "case", "else", "import", "preset", "test", "set", "seed", "start", "on", "within", "error",
+    "expect", "NIL", "true", "false",
 ];
 
 /// The token at `pos`: its description for the message and its span.
@@ -86,20 +69,13 @@ fn token_at(text: &str, clean: &str, pos: usize) -> (String, usize, usize, bool)
         let end = clean.trim_end().len();
         return ("the end of the file".into(), end, end, false);
     };
-    let word_len = |pred: &dyn Fn(char) -> bool| {
-        rest.char_indices()
-            .find(|&(_, c)| !pred(c))
-            .map_or(rest.len(), |(i, _)| i)
-    };
+    let word_len =
+        |pred: &dyn Fn(char) -> bool| rest.char_indices().find(|&(_, c)| !pred(c)).map_or(rest.len(), |(i, _)| i);
     if c.is_ascii_alphabetic() || c == '_' {
         let n = word_len(&|c| c.is_ascii_alphanumeric() || c == '_');
         let w = &rest[..n];
         let is_kw = KEYWORDS.contains(&w);
-        let desc = if is_kw {
-            format!("the keyword `{w}`")
-        } else {
-            format!("`{w}`")
-        };
+        let desc = if is_kw { format!("the keyword `{w}`") } else { format!("`{w}`") };
         return (desc, pos, pos + n, is_kw);
     }
     if c.is_ascii_digit() || (c == '.' && rest[1..].starts_with(|d: char| d.is_ascii_digit())) {
@@ -107,15 +83,10 @@ fn token_at(text: &str, clean: &str, pos: usize) -> (String, usize, usize, bool)
         return (format!("`{}`", &rest[..n]), pos, pos + n, false);
     }
     if c == '"' {
-        let n = rest[1..]
-            .find(['"', '\n'])
-            .map_or(rest.len(), |i| i + 2)
-            .min(rest.len());
+        let n = rest[1..].find(['"', '\n']).map_or(rest.len(), |i| i + 2).min(rest.len());
         return ("a string".into(), pos, pos + n, false);
     }
-    for p in [
-        "-->", "->", "=>", "==", "!=", "<=", ">=", "&&", "||", "~=", "//", "/*",
-    ] {
+    for p in ["-->", "->", "=>", "==", "!=", "<=", ">=", "&&", "||", "~=", "//", "/*"] {
         if rest.starts_with(p) {
             return (format!("`{p}`"), pos, pos + p.len(), false);
         }
@@ -153,23 +124,14 @@ fn bracket_name(b: u8) -> &'static str {
 
 /// The diagnostic for pest's error `err` on `text`.
 /// `text` is the source; `clean` the copy pest parsed (comments blanked, same offsets).
-pub(crate) fn syntax_error(
-    file: u32,
-    text: &str,
-    clean: &str,
-    brackets: &Brackets,
-    err: Error<Rule>,
-) -> Diagnostic {
+pub(crate) fn syntax_error(file: u32, text: &str, clean: &str, brackets: &Brackets, err: Error<Rule>) -> Diagnostic {
     let pos = match err.location {
         InputLocation::Pos(p) => p,
         InputLocation::Span((s, _)) => s,
     }
     .min(text.len());
     let (positives, negatives) = match err.variant {
-        ErrorVariant::ParsingError {
-            positives,
-            negatives,
-        } => (positives, negatives),
+        ErrorVariant::ParsingError { positives, negatives } => (positives, negatives),
         ErrorVariant::CustomError { .. } => {
             // pest's own stack or call budget ran out: only deep nesting does that.
             let end = (pos + 1).min(text.len()).max(pos);
@@ -190,10 +152,8 @@ pub(crate) fn syntax_error(
     for &r in &positives {
         let d = if expr_expected
             && (starts_expr(r)
-                || matches!(
-                    r,
-                    Rule::number | Rule::string | Rule::ident | Rule::open_paren | Rule::kw_case
-                )) {
+                || matches!(r, Rule::number | Rule::string | Rule::ident | Rule::open_paren | Rule::kw_case))
+        {
             Some(("an expression", false))
         } else {
             describe(r)
@@ -229,11 +189,7 @@ pub(crate) fn syntax_error(
     };
     words.sort_by_key(|w| rank(w.0));
     let main: Vec<&str> = words.iter().filter(|w| !w.1).map(|w| w.0).collect();
-    let shown: Vec<&str> = if main.is_empty() {
-        words.iter().map(|w| w.0).collect()
-    } else {
-        main
-    };
+    let shown: Vec<&str> = if main.is_empty() { words.iter().map(|w| w.0).collect() } else { main };
     let expects = |r: Rule| positives.contains(&r);
     let expects_word = |w: &str| shown.contains(&w);
 
@@ -250,48 +206,34 @@ pub(crate) fn syntax_error(
     if found_str == "->" || found_str == "=>" {
         help = Some("a rule is written `Name --> body`, with two dashes before the `>`".into());
     } else if found_str == "=" && !expects(Rule::assign_eq) {
-        help = Some("to compare two values write `==`; a single `=` only gives a value (in `attr`, `const`, `set` and presets)".into());
-    } else if after_annotation {
-        help = Some("an annotation such as `@Range(1, 5)` goes right before an `attr`, `const`, rule or function".into());
-    } else if found_keyword && expects(Rule::ident) {
-        help = Some(format!(
-            "`{found_str}` is a reserved word and cannot be used as a name"
-        ));
-    } else if expects(Rule::head_colon) {
         help = Some(
-            "a block entry is written `size: body`, such as `2: Wall`, `~1: Gap` or `'0.5: Door`"
+            "to compare two values write `==`; a single `=` only gives a value (in `attr`, `const`, `set` and presets)"
                 .into(),
         );
-    } else if expects(Rule::kw_else)
-        && expects(Rule::kw_case)
-        && !expects(Rule::stmt)
-        && !expects(Rule::item)
-    {
+    } else if after_annotation {
+        help =
+            Some("an annotation such as `@Range(1, 5)` goes right before an `attr`, `const`, rule or function".into());
+    } else if found_keyword && expects(Rule::ident) {
+        help = Some(format!("`{found_str}` is a reserved word and cannot be used as a name"));
+    } else if expects(Rule::head_colon) {
+        help = Some("a block entry is written `size: body`, such as `2: Wall`, `~1: Gap` or `'0.5: Door`".into());
+    } else if expects(Rule::kw_else) && expects(Rule::kw_case) && !expects(Rule::stmt) && !expects(Rule::item) {
         help = Some("a `case` expression needs a final `else: value`".into());
     } else if found_str == "|" {
-        help =
-            Some("`|` separates the entries of a block, as in `split(x) { 2: A | ~1: B }`".into());
+        help = Some("`|` separates the entries of a block, as in `split(x) { 2: A | ~1: B }`".into());
     } else if found_str.starts_with(|c: char| c.is_ascii_digit() || c == '.')
         && found_str.len() > 1
         && found_str.parse::<f64>().is_err()
     {
-        help = Some(format!(
-            "`{found_str}` is not a number; numbers are written like `3`, `0.25` or `1.5e3`"
-        ));
-    } else if found_str == "{"
-        && expects_word("an operation or successor (such as `extrude(h)` or `Column`)")
-    {
+        help = Some(format!("`{found_str}` is not a number; numbers are written like `3`, `0.25` or `1.5e3`"));
+    } else if found_str == "{" && expects_word("an operation or successor (such as `extrude(h)` or `Column`)") {
         help = Some("a block follows an operation that takes one, as in `split(x) { … }` or `comp(f) { … }`".into());
     } else if found_str == "("
         && clean[..start].ends_with([' ', '\t'])
-        && clean[..start]
-            .trim_end()
-            .ends_with(|c: char| c.is_ascii_alphanumeric() || c == '_')
+        && clean[..start].trim_end().ends_with(|c: char| c.is_ascii_alphanumeric() || c == '_')
     {
         let before = clean[..start].trim_end();
-        let name_start = before
-            .rfind(|c: char| !(c.is_ascii_alphanumeric() || c == '_'))
-            .map_or(0, |i| i + 1);
+        let name_start = before.rfind(|c: char| !(c.is_ascii_alphanumeric() || c == '_')).map_or(0, |i| i + 1);
         help = Some(format!(
             "write `{}(…)`: parameters and arguments follow the name without a space",
             &before[name_start..]
@@ -301,20 +243,13 @@ pub(crate) fn syntax_error(
     } else if expects(Rule::percent) && found_str == ":" {
         help = Some("a weighted choice is written `30%: A  70%: B`".into());
     } else if expects(Rule::kw_error) {
-        help = Some(
-            "write `expect condition`, `expect a ≈ b within tolerance` or `expect error \"text\"`"
-                .into(),
-        );
+        help = Some("write `expect condition`, `expect a ≈ b within tolerance` or `expect error \"text\"`".into());
     } else if expects(Rule::assign_eq) && !expects(Rule::arrow) {
         help = Some("an assignment is written `name = value`".into());
     } else if expects(Rule::kw_as) {
         help = Some("an import is written `import \"path.fnt\" as name`".into());
-    } else if expects(Rule::body)
-        || (expects(Rule::stmt) && clean[..start].trim_end().ends_with("-->"))
-    {
-        help = Some(
-            "a rule needs at least one operation or successor; `NIL` deletes the shape".into(),
-        );
+    } else if expects(Rule::body) || (expects(Rule::stmt) && clean[..start].trim_end().ends_with("-->")) {
+        help = Some("a rule needs at least one operation or successor; `NIL` deletes the shape".into());
     } else if (expr_expected || expects(Rule::expr))
         && clean[..start].trim_end().ends_with('=')
         && !clean[..start].trim_end().ends_with("==")
@@ -323,11 +258,7 @@ pub(crate) fn syntax_error(
     }
     // A bracket left open (or closed by the wrong bracket) is the likely cause of many errors.
     if help.is_none() {
-        let src = SourceFile {
-            name: String::new(),
-            path: None,
-            text: text.into(),
-        };
+        let src = SourceFile { name: String::new(), path: None, text: text.into() };
         if let Some((at, close, open)) = brackets.mismatch {
             match open {
                 Some((o, ob)) => {
@@ -341,20 +272,13 @@ pub(crate) fn syntax_error(
                     if at != pos {
                         secondary = Some((
                             Span::new(file, at, at + 1),
-                            format!(
-                                "this {} closes the {} on line {line}",
-                                bracket_name(close),
-                                bracket_name(ob)
-                            ),
+                            format!("this {} closes the {} on line {line}", bracket_name(close), bracket_name(ob)),
                         ));
                     }
                 }
                 None => {
                     let (line, _) = src.line_col(at as u32);
-                    help = Some(format!(
-                        "the {} on line {line} has no opening bracket",
-                        bracket_name(close)
-                    ));
+                    help = Some(format!("the {} on line {line} has no opening bracket", bracket_name(close)));
                     if at != pos {
                         secondary = Some((Span::new(file, at, at + 1), "closes nothing".into()));
                     }
@@ -362,10 +286,7 @@ pub(crate) fn syntax_error(
             }
         } else if let Some((o, ob)) = brackets.unclosed {
             let (line, _) = src.line_col(o as u32);
-            help = Some(format!(
-                "the {} on line {line} is never closed",
-                bracket_name(ob)
-            ));
+            help = Some(format!("the {} on line {line} is never closed", bracket_name(ob)));
             secondary = Some((Span::new(file, o, o + 1), "opened here".into()));
         }
     }
@@ -375,9 +296,8 @@ pub(crate) fn syntax_error(
     } else {
         format!("unexpected {}", found.trim_start_matches("the "))
     };
-    let mut d = Diagnostic::error("fnt::parse", Span::new(file, start, end), message)
-        .with_label(label)
-        .with_help_opt(help);
+    let mut d =
+        Diagnostic::error("fnt::parse", Span::new(file, start, end), message).with_label(label).with_help_opt(help);
     if let Some((s, l)) = secondary {
         d = d.with_secondary(s, l);
     }

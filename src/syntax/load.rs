@@ -47,10 +47,7 @@ pub fn load(path: &Path) -> (Program, Vec<Diagnostic>) {
             let dir = path.parent().map(Path::to_path_buf).unwrap_or_default();
             l.load_file(file, &dir);
         }
-        Err(e) => l.diags.push(Diagnostic::global(
-            "fnt::io",
-            format!("cannot read `{}`: {e}", path.display()),
-        )),
+        Err(e) => l.diags.push(Diagnostic::global("fnt::io", format!("cannot read `{}`: {e}", path.display()))),
     }
     l.finish()
 }
@@ -77,13 +74,7 @@ struct Loader {
 
 impl Loader {
     fn finish(self) -> (Program, Vec<Diagnostic>) {
-        (
-            Program {
-                sources: self.sources,
-                modules: self.modules,
-            },
-            self.diags,
-        )
+        (Program { sources: self.sources, modules: self.modules }, self.diags)
     }
 
     /// Parses `file` and loads its imports; returns its module index.
@@ -106,11 +97,7 @@ impl Loader {
             })
             .collect();
         let index = self.modules.len();
-        self.modules.push(ModuleUnit {
-            file,
-            ast,
-            imports: Vec::new(),
-        });
+        self.modules.push(ModuleUnit { file, ast, imports: Vec::new() });
         self.done.insert(file, Some(index));
         self.stack.push(file);
         let mut seen: HashMap<String, Span> = HashMap::new();
@@ -144,11 +131,7 @@ impl Loader {
         let canonical = match std::fs::canonicalize(&joined) {
             Ok(c) => c,
             Err(e) if e.kind() == std::io::ErrorKind::NotFound => {
-                let shown = if dir.as_os_str().is_empty() {
-                    ".".into()
-                } else {
-                    dir.display().to_string()
-                };
+                let shown = if dir.as_os_str().is_empty() { ".".into() } else { dir.display().to_string() };
                 self.diags.push(
                     Diagnostic::error(
                         "fnt::import",
@@ -156,35 +139,31 @@ impl Loader {
                         format!("cannot find the imported file `{}`", imp.path),
                     )
                     .with_label(format!("no file at `{}`", joined.display()))
-                    .with_help(format!(
-                        "import paths are relative to the importing file's folder (`{shown}`)"
-                    )),
+                    .with_help(format!("import paths are relative to the importing file's folder (`{shown}`)")),
                 );
                 return None;
             }
             Err(e) => {
                 self.diags.push(
-                    Diagnostic::error(
-                        "fnt::io",
-                        imp.path_span,
-                        format!("cannot read `{}`: {e}", joined.display()),
-                    )
-                    .with_label("imported here"),
+                    Diagnostic::error("fnt::io", imp.path_span, format!("cannot read `{}`: {e}", joined.display()))
+                        .with_label("imported here"),
                 );
                 return None;
             }
         };
         if let Some(file) = self.sources.find_path(&canonical) {
             if let Some(pos) = self.stack.iter().position(|&f| f == file) {
-                let mut chain: Vec<String> = self.stack[pos..]
-                    .iter()
-                    .map(|&f| self.sources.file(f).name.clone())
-                    .collect();
+                let mut chain: Vec<String> =
+                    self.stack[pos..].iter().map(|&f| self.sources.file(f).name.clone()).collect();
                 chain.push(self.sources.file(file).name.clone());
                 self.diags.push(
-                    Diagnostic::error("fnt::import_cycle", imp.path_span, format!("import cycle: {}", chain.join(" → ")))
-                        .with_label("this import leads back to a file that is still being loaded")
-                        .with_help("move what the files share into a file of its own that each of them imports"),
+                    Diagnostic::error(
+                        "fnt::import_cycle",
+                        imp.path_span,
+                        format!("import cycle: {}", chain.join(" → ")),
+                    )
+                    .with_label("this import leads back to a file that is still being loaded")
+                    .with_help("move what the files share into a file of its own that each of them imports"),
                 );
                 return None;
             }
@@ -205,19 +184,13 @@ impl Loader {
             Ok(t) => t,
             Err(e) => {
                 self.diags.push(
-                    Diagnostic::error(
-                        "fnt::io",
-                        imp.path_span,
-                        format!("cannot read `{}`: {e}", joined.display()),
-                    )
-                    .with_label("imported here"),
+                    Diagnostic::error("fnt::io", imp.path_span, format!("cannot read `{}`: {e}", joined.display()))
+                        .with_label("imported here"),
                 );
                 return None;
             }
         };
-        let file = self
-            .sources
-            .add(joined.display().to_string(), Some(canonical.clone()), text);
+        let file = self.sources.add(joined.display().to_string(), Some(canonical.clone()), text);
         let sub_dir: PathBuf = joined.parent().map(Path::to_path_buf).unwrap_or_default();
         self.load_file(file, &sub_dir)
     }

@@ -30,9 +30,7 @@ static PRATT: LazyLock<PrattParser<Rule>> = LazyLock::new(|| {
             | Op::infix(Rule::gt, Assoc::Left)
             | Op::infix(Rule::ge, Assoc::Left))
         .op(Op::infix(Rule::add, Assoc::Left) | Op::infix(Rule::sub, Assoc::Left))
-        .op(Op::infix(Rule::mul, Assoc::Left)
-            | Op::infix(Rule::div, Assoc::Left)
-            | Op::infix(Rule::rem, Assoc::Left))
+        .op(Op::infix(Rule::mul, Assoc::Left) | Op::infix(Rule::div, Assoc::Left) | Op::infix(Rule::rem, Assoc::Left))
         .op(Op::prefix(Rule::neg) | Op::prefix(Rule::not) | Op::prefix(Rule::rel))
         .op(Op::infix(Rule::pow, Assoc::Right))
         .op(Op::postfix(Rule::field))
@@ -79,32 +77,13 @@ pub(crate) struct Lower<'t> {
 /// again for a message that knows everything that could have come next.
 pub(crate) fn lower_items(file: u32, text: &str) -> Result<Result<Module, Vec<Diagnostic>>, ()> {
     let (items, diags) = lower_range(file, text, 0, text.len())?;
-    Ok(if diags.is_empty() {
-        Ok(Module {
-            items,
-            span: Span::new(file, 0, text.len()),
-        })
-    } else {
-        Err(diags)
-    })
+    Ok(if diags.is_empty() { Ok(Module { items, span: Span::new(file, 0, text.len()) }) } else { Err(diags) })
 }
 
 /// The items of `text[start..end]`, and the lowering's diagnostics; `Err(())` if that
 /// range is not a sequence of whole items.
-pub(crate) fn lower_range(
-    file: u32,
-    text: &str,
-    start: usize,
-    end: usize,
-) -> Result<(Vec<Item>, Vec<Diagnostic>), ()> {
-    let mut l = Lower {
-        file,
-        text: text.as_bytes(),
-        base: 0,
-        diags: Vec::new(),
-        body_depth: 0,
-        expr_nesting: 0,
-    };
+pub(crate) fn lower_range(file: u32, text: &str, start: usize, end: usize) -> Result<(Vec<Item>, Vec<Diagnostic>), ()> {
+    let mut l = Lower { file, text: text.as_bytes(), base: 0, diags: Vec::new(), body_depth: 0, expr_nesting: 0 };
     let mut items = Vec::new();
     let text = &text[..end];
     let mut pos = skip_spaces(text, start);
@@ -135,13 +114,9 @@ fn skip_spaces(text: &str, mut pos: usize) -> usize {
 }
 
 fn too_deep_diag(span: Span) -> Diagnostic {
-    Diagnostic::error(
-        "fnt::too_deep",
-        span,
-        format!("nesting deeper than {MAX_DEPTH} levels"),
-    )
-    .with_label("this is nested too deeply")
-    .with_help("give parts of it a name of their own: a `const`, a function or a rule")
+    Diagnostic::error("fnt::too_deep", span, format!("nesting deeper than {MAX_DEPTH} levels"))
+        .with_label("this is nested too deeply")
+        .with_help("give parts of it a name of their own: a `const`, a function or a rule")
 }
 
 impl Lower<'_> {
@@ -149,10 +124,7 @@ impl Lower<'_> {
     /// In the text pest parsed, comments and whitespace are spaces, so trimming spaces
     /// is enough.
     fn span(&self, pair: &Pair<'_, Rule>) -> Span {
-        let (start, mut end) = (
-            self.base + pair.as_span().start(),
-            self.base + pair.as_span().end(),
-        );
+        let (start, mut end) = (self.base + pair.as_span().start(), self.base + pair.as_span().end());
         while end > start && self.text[end - 1] == b' ' {
             end -= 1;
         }
@@ -177,10 +149,7 @@ impl Lower<'_> {
     }
 
     fn ident(&self, pair: Pair<'_, Rule>) -> Ident {
-        Ident {
-            name: pair.as_str().to_string(),
-            span: self.span(&pair),
-        }
+        Ident { name: pair.as_str().to_string(), span: self.span(&pair) }
     }
 
     // ------------------------------------------------------------ items
@@ -207,12 +176,7 @@ impl Lower<'_> {
             }
         }
         let (path, path_span) = path.expect("import has a path");
-        Ok(Import {
-            path,
-            path_span,
-            alias: alias.expect("import has an alias"),
-            span,
-        })
+        Ok(Import { path, path_span, alias: alias.expect("import has an alias"), span })
     }
 
     fn decl(&mut self, pair: Pair<'_, Rule>) -> LResult<Item> {
@@ -230,50 +194,28 @@ impl Lower<'_> {
                     if let Some(f) = failed {
                         return Err(f);
                     }
-                    return Ok(Item::Attr(AttrDecl {
-                        annotations,
-                        name,
-                        value,
-                        span,
-                    }));
+                    return Ok(Item::Attr(AttrDecl { annotations, name, value, span }));
                 }
                 Rule::const_decl => {
                     let (name, value) = self.named_value(p)?;
                     if let Some(f) = failed {
                         return Err(f);
                     }
-                    return Ok(Item::Const(ConstDecl {
-                        annotations,
-                        name,
-                        value,
-                        span,
-                    }));
+                    return Ok(Item::Const(ConstDecl { annotations, name, value, span }));
                 }
                 Rule::rule_decl => {
                     let (name, params, body) = self.rule_decl(p)?;
                     if let Some(f) = failed {
                         return Err(f);
                     }
-                    return Ok(Item::Rule(RuleDecl {
-                        annotations,
-                        name,
-                        params,
-                        body,
-                        span,
-                    }));
+                    return Ok(Item::Rule(RuleDecl { annotations, name, params, body, span }));
                 }
                 _ => {
                     let (name, params, body) = self.func_decl(p)?;
                     if let Some(f) = failed {
                         return Err(f);
                     }
-                    return Ok(Item::Func(FuncDecl {
-                        annotations,
-                        name,
-                        params,
-                        body,
-                        span,
-                    }));
+                    return Ok(Item::Func(FuncDecl { annotations, name, params, body, span }));
                 }
             }
         }
@@ -287,19 +229,13 @@ impl Lower<'_> {
         for p in pair.into_inner() {
             match p.as_rule() {
                 Rule::annotation_name => {
-                    name = Some(
-                        self.ident(p.into_inner().next().expect("annotation name has an ident")),
-                    )
+                    name = Some(self.ident(p.into_inner().next().expect("annotation name has an ident")))
                 }
                 Rule::expr => args.push(self.expr(p)?),
                 _ => {}
             }
         }
-        Ok(Annotation {
-            name: name.expect("annotation has a name"),
-            args,
-            span,
-        })
+        Ok(Annotation { name: name.expect("annotation has a name"), args, span })
     }
 
     /// `attr name = expr`, `const name = expr`, and a preset's or `set`'s `name = expr`.
@@ -317,10 +253,7 @@ impl Lower<'_> {
     }
 
     fn params(&mut self, pair: Pair<'_, Rule>) -> Vec<Ident> {
-        pair.into_inner()
-            .filter(|p| p.as_rule() == Rule::ident)
-            .map(|p| self.ident(p))
-            .collect()
+        pair.into_inner().filter(|p| p.as_rule() == Rule::ident).map(|p| self.ident(p)).collect()
     }
 
     fn rule_decl(&mut self, pair: Pair<'_, Rule>) -> LResult<(Ident, Vec<Ident>, Body)> {
@@ -362,10 +295,7 @@ impl Lower<'_> {
                             format!("the function `{}` has no parameters", name.name),
                         )
                         .with_label("a function needs at least one parameter")
-                        .with_help(format!(
-                            "for a value without parameters write `const {} = …`",
-                            name.name
-                        ));
+                        .with_help(format!("for a value without parameters write `const {} = …`", name.name));
                         return Err(self.error(d));
                     }
                     return Ok((name, params, body));
@@ -387,11 +317,7 @@ impl Lower<'_> {
                 _ => {}
             }
         }
-        Ok(Preset {
-            name: name.expect("preset has a name"),
-            assigns,
-            span,
-        })
+        Ok(Preset { name: name.expect("preset has a name"), assigns, span })
     }
 
     fn assign(&mut self, pair: Pair<'_, Rule>) -> LResult<Assign> {
@@ -436,30 +362,19 @@ impl Lower<'_> {
             return Err(f);
         }
         let (name, name_span) = name.expect("test has a name");
-        Ok(TestDecl {
-            name,
-            name_span,
-            stmts,
-            span,
-        })
+        Ok(TestDecl { name, name_span, stmts, span })
     }
 
     fn set_stmt(&mut self, pair: Pair<'_, Rule>) -> LResult<TestStmt> {
         let span = self.span(&pair);
-        let assign = pair
-            .into_inner()
-            .find(|p| p.as_rule() == Rule::assign)
-            .expect("set has an assignment");
+        let assign = pair.into_inner().find(|p| p.as_rule() == Rule::assign).expect("set has an assignment");
         let (name, value) = self.named_value(assign)?;
         Ok(TestStmt::Set(Assign { name, value, span }))
     }
 
     fn seed_stmt(&mut self, pair: Pair<'_, Rule>) -> LResult<TestStmt> {
         let span = self.span(&pair);
-        let e = pair
-            .into_inner()
-            .find(|p| p.as_rule() == Rule::expr)
-            .expect("seed has a value");
+        let e = pair.into_inner().find(|p| p.as_rule() == Rule::expr).expect("seed has a value");
         Ok(TestStmt::Seed(self.expr(e)?, span))
     }
 
@@ -476,40 +391,22 @@ impl Lower<'_> {
                 _ => {}
             }
         }
-        Ok(StartStmt {
-            rule: rule.expect("start names a rule"),
-            args,
-            on,
-            span,
-        })
+        Ok(StartStmt { rule: rule.expect("start names a rule"), args, on, span })
     }
 
     fn rule_ref(&mut self, pair: Pair<'_, Rule>) -> RuleRef {
         let span = self.span(&pair);
-        let mut ids: Vec<Ident> = pair
-            .into_inner()
-            .filter(|p| p.as_rule() == Rule::ident)
-            .map(|p| self.ident(p))
-            .collect();
+        let mut ids: Vec<Ident> =
+            pair.into_inner().filter(|p| p.as_rule() == Rule::ident).map(|p| self.ident(p)).collect();
         let name = ids.pop().expect("rule ref has a name");
-        RuleRef {
-            module: ids.pop(),
-            name,
-            span,
-        }
+        RuleRef { module: ids.pop(), name, span }
     }
 
     fn expect_error(&mut self, pair: Pair<'_, Rule>) -> LResult<TestStmt> {
         let span = self.span(&pair);
-        let s = pair
-            .into_inner()
-            .find(|p| p.as_rule() == Rule::string)
-            .expect("expect error has a text");
+        let s = pair.into_inner().find(|p| p.as_rule() == Rule::string).expect("expect error has a text");
         let (text, text_span) = self.string(s)?;
-        Ok(TestStmt::Expect(Expect {
-            kind: ExpectKind::Error(text, text_span),
-            span,
-        }))
+        Ok(TestStmt::Expect(Expect { kind: ExpectKind::Error(text, text_span), span }))
     }
 
     fn expect_stmt(&mut self, pair: Pair<'_, Rule>) -> LResult<TestStmt> {
@@ -550,10 +447,7 @@ impl Lower<'_> {
             Rule::stoch_body => self.stoch_body(inner),
             Rule::case_body => self.case_body(inner),
             Rule::group_body => {
-                let b = inner
-                    .into_inner()
-                    .find(|p| p.as_rule() == Rule::body)
-                    .expect("group has a body");
+                let b = inner.into_inner().find(|p| p.as_rule() == Rule::body).expect("group has a body");
                 self.body(b)
             }
             // A sequence: the body's children are its statements.
@@ -562,10 +456,7 @@ impl Lower<'_> {
     }
 
     fn else_branch(&mut self, pair: Pair<'_, Rule>) -> LResult<Box<Body>> {
-        let b = pair
-            .into_inner()
-            .find(|p| p.as_rule() == Rule::body)
-            .expect("else has a body");
+        let b = pair.into_inner().find(|p| p.as_rule() == Rule::body).expect("else has a body");
         Ok(Box::new(self.body(b)?))
     }
 
@@ -584,11 +475,7 @@ impl Lower<'_> {
                             Rule::body => {
                                 let body = self.body(q)?;
                                 let weight = weight.take().expect("branch has a weight");
-                                branches.push(StochBranch {
-                                    weight,
-                                    body,
-                                    span: bspan,
-                                });
+                                branches.push(StochBranch { weight, body, span: bspan });
                             }
                             _ => {}
                         }
@@ -598,11 +485,7 @@ impl Lower<'_> {
                 _ => {}
             }
         }
-        Ok(Body::Stochastic(StochBody {
-            branches,
-            otherwise,
-            span,
-        }))
+        Ok(Body::Stochastic(StochBody { branches, otherwise, span }))
     }
 
     fn weight(&mut self, pair: Pair<'_, Rule>) -> LResult<Expr> {
@@ -631,11 +514,7 @@ impl Lower<'_> {
                             Rule::body => {
                                 let body = self.body(q)?;
                                 let cond = cond.take().expect("branch has a condition");
-                                branches.push(CaseBranch {
-                                    cond,
-                                    body,
-                                    span: bspan,
-                                });
+                                branches.push(CaseBranch { cond, body, span: bspan });
                             }
                             _ => {}
                         }
@@ -645,11 +524,7 @@ impl Lower<'_> {
                 _ => {}
             }
         }
-        Ok(Body::Case(CaseBody {
-            branches,
-            otherwise,
-            span,
-        }))
+        Ok(Body::Case(CaseBody { branches, otherwise, span }))
     }
 
     fn seq(&mut self, pair: Pair<'_, Rule>) -> LResult<Seq> {
@@ -715,12 +590,7 @@ impl Lower<'_> {
                 Some(b) => Some(self.block(b, SELECTOR_OPS.contains(&name.name.as_str()))?),
                 None => None,
             };
-            return Ok(Stmt::Op(OpCall {
-                name,
-                args: args.unwrap_or_default(),
-                block,
-                span,
-            }));
+            return Ok(Stmt::Op(OpCall { name, args: args.unwrap_or_default(), block, span }));
         }
         if let Some(b) = block_pair {
             let shown = match &module {
@@ -729,10 +599,7 @@ impl Lower<'_> {
             };
             let help = match diag::nearest(&name.name, BLOCK_OPS.iter().copied(), 2) {
                 Some(op) if module.is_none() => format!("did you mean the operation `{op}`?"),
-                _ => format!(
-                    "the operations that take a block are {}",
-                    quoted_list(BLOCK_OPS)
-                ),
+                _ => format!("the operations that take a block are {}", quoted_list(BLOCK_OPS)),
             };
             let block_span = self.span(&b);
             let d = Diagnostic::error(
@@ -741,18 +608,11 @@ impl Lower<'_> {
                 format!("a block can only follow an operation, and `{shown}` is a successor"),
             )
             .with_label("this block")
-            .with_secondary(
-                name_span,
-                format!("`{shown}` is not an operation, so it names a rule"),
-            )
+            .with_secondary(name_span, format!("`{shown}` is not an operation, so it names a rule"))
             .with_help(help);
             return Err(self.error(d));
         }
-        let rule = RuleRef {
-            module,
-            name,
-            span: name_span,
-        };
+        let rule = RuleRef { module, name, span: name_span };
         Ok(Stmt::Successor(Successor { rule, args, span }))
     }
 
@@ -781,8 +641,7 @@ impl Lower<'_> {
             let entry = match p.as_rule() {
                 Rule::repeat_group => {
                     let span = self.span(&p);
-                    self.entries(p.into_inner(), selectors)
-                        .map(|entries| Entry::Repeat(RepeatGroup { entries, span }))
+                    self.entries(p.into_inner(), selectors).map(|entries| Entry::Repeat(RepeatGroup { entries, span }))
                 }
                 Rule::entry_item => self.entry_item(p, selectors).map(Entry::Item),
                 _ => continue,
@@ -818,9 +677,7 @@ impl Lower<'_> {
                 let mut parts = e.clone().into_inner();
                 if let (Some(only), None) = (parts.next(), parts.next()) {
                     let mut inner = only.clone().into_inner();
-                    if let (Rule::call, Some(name), None) =
-                        (only.as_rule(), inner.next(), inner.next())
-                    {
+                    if let (Rule::call, Some(name), None) = (only.as_rule(), inner.next(), inner.next()) {
                         head = Some(Head::Selector(self.ident(name)));
                         continue;
                     }
@@ -887,17 +744,12 @@ impl Lower<'_> {
         }
         let file = self.file;
         let base = self.base;
-        let sp = move |p: &Pair<'_, Rule>| {
-            Span::new(file, base + p.as_span().start(), base + p.as_span().end())
-        };
+        let sp = move |p: &Pair<'_, Rule>| Span::new(file, base + p.as_span().start(), base + p.as_span().end());
         let node = |kind: ExprKind, span: Span, depth: u32| -> LResult<Deep> {
             if depth as usize > MAX_DEPTH {
                 Err(Fail::TooDeep(span))
             } else {
-                Ok(Deep {
-                    expr: Expr { kind, span },
-                    depth,
-                })
+                Ok(Deep { expr: Expr { kind, span }, depth })
             }
         };
         PRATT
@@ -915,16 +767,9 @@ impl Lower<'_> {
             .map_postfix(move |lhs, op| {
                 let lhs = lhs?;
                 let field = op.into_inner().next().expect("field has a name");
-                let field = Ident {
-                    name: field.as_str().to_string(),
-                    span: sp(&field),
-                };
+                let field = Ident { name: field.as_str().to_string(), span: sp(&field) };
                 let span = lhs.expr.span.to(field.span);
-                node(
-                    ExprKind::Field(Box::new(lhs.expr), field),
-                    span,
-                    lhs.depth + 1,
-                )
+                node(ExprKind::Field(Box::new(lhs.expr), field), span, lhs.depth + 1)
             })
             .map_infix(move |lhs, op, rhs| {
                 let (lhs, rhs) = (lhs?, rhs?);
@@ -946,11 +791,7 @@ impl Lower<'_> {
                 };
                 let span = lhs.expr.span.to(rhs.expr.span);
                 let depth = lhs.depth.max(rhs.depth) + 1;
-                node(
-                    ExprKind::Binary(op, Box::new(lhs.expr), Box::new(rhs.expr)),
-                    span,
-                    depth,
-                )
+                node(ExprKind::Binary(op, Box::new(lhs.expr), Box::new(rhs.expr)), span, depth)
             })
             .parse(pair.into_inner())
     }
@@ -961,26 +802,11 @@ impl Lower<'_> {
             Rule::number => self.number(pair),
             Rule::string => {
                 let (s, span) = self.string(pair)?;
-                Ok(Deep {
-                    expr: Expr {
-                        kind: ExprKind::Str(s),
-                        span,
-                    },
-                    depth: 1,
-                })
+                Ok(Deep { expr: Expr { kind: ExprKind::Str(s), span }, depth: 1 })
             }
-            Rule::boolean => Ok(Deep {
-                expr: Expr {
-                    kind: ExprKind::Bool(pair.as_str() == "true"),
-                    span,
-                },
-                depth: 1,
-            }),
+            Rule::boolean => Ok(Deep { expr: Expr { kind: ExprKind::Bool(pair.as_str() == "true"), span }, depth: 1 }),
             Rule::paren => {
-                let inner = pair
-                    .into_inner()
-                    .find(|p| p.as_rule() == Rule::expr)
-                    .expect("paren has an expression");
+                let inner = pair.into_inner().find(|p| p.as_rule() == Rule::expr).expect("paren has an expression");
                 let mut d = self.deep_expr(inner)?;
                 d.expr.span = span;
                 Ok(d)
@@ -1009,13 +835,7 @@ impl Lower<'_> {
                 }
                 let name = ids.pop().expect("call has a name");
                 let Some(args) = args else {
-                    return Ok(Deep {
-                        expr: Expr {
-                            kind: ExprKind::Name(name),
-                            span,
-                        },
-                        depth: 1,
-                    });
+                    return Ok(Deep { expr: Expr { kind: ExprKind::Name(name), span }, depth: 1 });
                 };
                 let module = ids.pop();
                 self.checked(ExprKind::Call { module, name, args }, span, depth + 1)
@@ -1037,11 +857,7 @@ impl Lower<'_> {
                 while let (Some(c), Some(v)) = (it.next(), it.next()) {
                     branches.push((c, v));
                 }
-                self.checked(
-                    ExprKind::Case(branches, Box::new(otherwise)),
-                    span,
-                    depth + 1,
-                )
+                self.checked(ExprKind::Case(branches, Box::new(otherwise)), span, depth + 1)
             }
         }
     }
@@ -1050,31 +866,18 @@ impl Lower<'_> {
         if depth as usize > MAX_DEPTH {
             return Err(Fail::TooDeep(span));
         }
-        Ok(Deep {
-            expr: Expr { kind, span },
-            depth,
-        })
+        Ok(Deep { expr: Expr { kind, span }, depth })
     }
 
     fn number(&mut self, pair: Pair<'_, Rule>) -> LResult<Deep> {
         let span = self.span(&pair);
         let text = pair.as_str();
         match text.parse::<f64>() {
-            Ok(v) if v.is_finite() => Ok(Deep {
-                expr: Expr {
-                    kind: ExprKind::Num(v),
-                    span,
-                },
-                depth: 1,
-            }),
+            Ok(v) if v.is_finite() => Ok(Deep { expr: Expr { kind: ExprKind::Num(v), span }, depth: 1 }),
             _ => {
-                let d = Diagnostic::error(
-                    "fnt::parse",
-                    span,
-                    format!("the number `{text}` is too large"),
-                )
-                .with_label("not a finite number")
-                .with_help("numbers must be below about 1.8e308");
+                let d = Diagnostic::error("fnt::parse", span, format!("the number `{text}` is too large"))
+                    .with_label("not a finite number")
+                    .with_help("numbers must be below about 1.8e308");
                 Err(self.error(d))
             }
         }
@@ -1111,15 +914,9 @@ impl Lower<'_> {
             }
         }
         if let Some((at, c)) = bad {
-            let d = Diagnostic::error(
-                "fnt::parse",
-                at,
-                format!("unknown escape `\\{c}` in a string"),
-            )
-            .with_label("not an escape")
-            .with_help(
-                "the escapes are `\\\"`, `\\\\`, `\\n` and `\\t`; write `\\\\` for a backslash",
-            );
+            let d = Diagnostic::error("fnt::parse", at, format!("unknown escape `\\{c}` in a string"))
+                .with_label("not an escape")
+                .with_help("the escapes are `\\\"`, `\\\\`, `\\n` and `\\t`; write `\\\\` for a backslash");
             return Err(self.error(d));
         }
         Ok((out, span))

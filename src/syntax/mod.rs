@@ -104,11 +104,7 @@ pub const OPERATIONS: &[&str] = &[
 /// without parameters, an unknown string escape, a tree nested too deeply, …).
 pub fn parse(file: u32, text: &str) -> Result<ast::Module, Vec<Diagnostic>> {
     if text.len() > u32::MAX as usize {
-        return Err(vec![Diagnostic::error(
-            "fnt::io",
-            Span::new(file, 0, 0),
-            "the file is larger than 4 GiB",
-        )]);
+        return Err(vec![Diagnostic::error("fnt::io", Span::new(file, 0, 0), "the file is larger than 4 GiB")]);
     }
     let brackets = prescan::scan(file, text).map_err(|d| vec![*d])?;
     if let Some(result) = parse_parallel(file, text, &brackets) {
@@ -119,10 +115,7 @@ pub fn parse(file: u32, text: &str) -> Result<ast::Module, Vec<Diagnostic>> {
     if brackets.max_depth > SHALLOW || brackets.unbracketed > SHALLOW {
         let run = || parse_scanned(file, text, &brackets);
         let outcome = std::thread::scope(|s| {
-            std::thread::Builder::new()
-                .stack_size(DEEP_STACK)
-                .spawn_scoped(s, run)
-                .map(|h| h.join())
+            std::thread::Builder::new().stack_size(DEEP_STACK).spawn_scoped(s, run).map(|h| h.join())
         });
         return match outcome {
             Ok(Ok(result)) => result,
@@ -145,9 +138,7 @@ fn parse_parallel(
     source: &str,
     brackets: &prescan::Brackets,
 ) -> Option<Result<ast::Module, Vec<Diagnostic>>> {
-    let threads = std::thread::available_parallelism()
-        .map_or(1, |n| n.get())
-        .min(8);
+    let threads = std::thread::available_parallelism().map_or(1, |n| n.get()).min(8);
     if threads < 2 || brackets.splits.is_empty() {
         return None;
     }
@@ -156,11 +147,7 @@ fn parse_parallel(
     let mut cuts = vec![0];
     for k in 1..threads {
         let target = k * text.len() / threads;
-        let best = brackets
-            .splits
-            .iter()
-            .copied()
-            .min_by_key(|&c| c.abs_diff(target))?;
+        let best = brackets.splits.iter().copied().min_by_key(|&c| c.abs_diff(target))?;
         if best > *cuts.last().expect("non-empty") {
             cuts.push(best);
         }
@@ -194,14 +181,7 @@ fn parse_parallel(
         items.extend(i);
         diags.extend(d);
     }
-    Some(if diags.is_empty() {
-        Ok(ast::Module {
-            items,
-            span: Span::new(file, 0, source.len()),
-        })
-    } else {
-        Err(diags)
-    })
+    Some(if diags.is_empty() { Ok(ast::Module { items, span: Span::new(file, 0, source.len()) }) } else { Err(diags) })
 }
 
 /// Nesting up to this depth is parsed on the caller's stack.
@@ -209,11 +189,7 @@ const SHALLOW: usize = 24;
 /// The stack for parsing deeper text.
 const DEEP_STACK: usize = 256 << 20;
 
-fn parse_scanned(
-    file: u32,
-    source: &str,
-    brackets: &prescan::Brackets,
-) -> Result<ast::Module, Vec<Diagnostic>> {
+fn parse_scanned(file: u32, source: &str, brackets: &prescan::Brackets) -> Result<ast::Module, Vec<Diagnostic>> {
     let text = brackets.clean.as_deref().unwrap_or(source);
     match lower::lower_items(file, text) {
         Ok(result) => result,
@@ -250,22 +226,14 @@ mod tests {
         // the rule before the cut) makes the parallel parse step aside.
         if std::thread::available_parallelism().map_or(1, |n| n.get()) == 2 {
             let target = text.len() / 2;
-            let cut = brackets
-                .splits
-                .iter()
-                .copied()
-                .min_by_key(|c| c.abs_diff(target))
-                .unwrap();
+            let cut = brackets.splits.iter().copied().min_by_key(|c| c.abs_diff(target)).unwrap();
             let mut broken = text.clone();
             broken.insert_str(cut, "B C\n");
             let brackets = prescan::scan(0, &broken).unwrap();
             assert!(parse_parallel(0, &broken, &brackets).is_none());
             let whole = parse(0, &broken);
             assert!(whole.is_ok(), "B C continue the rule before them");
-            assert_eq!(
-                format!("{whole:?}"),
-                format!("{:?}", parse_scanned(0, &broken, &brackets))
-            );
+            assert_eq!(format!("{whole:?}"), format!("{:?}", parse_scanned(0, &broken, &brackets)));
         }
     }
 
@@ -278,14 +246,10 @@ mod tests {
         let base = synthetic_source(600 << 10);
         let mut seed = 0x1234_5678_u64;
         let mut next = || {
-            seed = seed
-                .wrapping_mul(6364136223846793005)
-                .wrapping_add(1442695040888963407);
+            seed = seed.wrapping_mul(6364136223846793005).wrapping_add(1442695040888963407);
             (seed >> 33) as usize
         };
-        let chars = [
-            '\n', ' ', '{', '}', '(', ')', '|', ':', 'a', 'C', '@', '"', '#', '-', '>', '%',
-        ];
+        let chars = ['\n', ' ', '{', '}', '(', ')', '|', ':', 'a', 'C', '@', '"', '#', '-', '>', '%'];
         for _ in 0..300 {
             let mut text = base.clone();
             let mut at = next() % text.len();

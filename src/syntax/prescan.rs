@@ -93,13 +93,9 @@ pub(crate) fn scan(file: u32, text: &str) -> Result<Brackets, Box<Diagnostic>> {
                 }
                 None => {
                     return Err(Box::new(
-                        Diagnostic::error(
-                            "fnt::parse",
-                            Span::new(file, i, i + 2),
-                            "unterminated block comment",
-                        )
-                        .with_label("this comment is never closed")
-                        .with_help("close it with `*/` (block comments do not nest)"),
+                        Diagnostic::error("fnt::parse", Span::new(file, i, i + 2), "unterminated block comment")
+                            .with_label("this comment is never closed")
+                            .with_help("close it with `*/` (block comments do not nest)"),
                     ));
                 }
             },
@@ -140,9 +136,7 @@ pub(crate) fn scan(file: u32, text: &str) -> Result<Brackets, Box<Diagnostic>> {
                             format!("nesting deeper than {MAX_DEPTH} levels"),
                         )
                         .with_label(format!("this bracket is {} levels deep", stack.len()))
-                        .with_help(
-                            "give parts of it a name of their own: a `const`, a function or a rule",
-                        ),
+                        .with_help("give parts of it a name of their own: a `const`, a function or a rule"),
                     ));
                 }
                 i += 1;
@@ -181,8 +175,7 @@ pub(crate) fn scan(file: u32, text: &str) -> Result<Brackets, Box<Diagnostic>> {
         }
     }
     out.unclosed = stack.first().copied();
-    out.clean = clean
-        .map(|c| String::from_utf8(c).expect("only whole comments and ASCII bytes are blanked"));
+    out.clean = clean.map(|c| String::from_utf8(c).expect("only whole comments and ASCII bytes are blanked"));
     Ok(out)
 }
 
@@ -195,20 +188,14 @@ fn is_word(c: u8) -> bool {
 }
 
 fn line_end(b: &[u8], from: usize) -> usize {
-    b[from..]
-        .iter()
-        .position(|&c| c == b'\n')
-        .map_or(b.len(), |k| from + k)
+    b[from..].iter().position(|&c| c == b'\n').map_or(b.len(), |k| from + k)
 }
 
 fn find(b: &[u8], from: usize, pat: &[u8]) -> Option<usize> {
     if from > b.len() {
         return None;
     }
-    b[from..]
-        .windows(pat.len())
-        .position(|w| w == pat)
-        .map(|k| from + k)
+    b[from..].windows(pat.len()).position(|w| w == pat).map(|k| from + k)
 }
 
 fn floor_boundary(s: &str, mut i: usize) -> usize {
@@ -242,10 +229,7 @@ mod tests {
         assert_eq!(scan(0, &deep).unwrap_err().code, "fnt::too_deep");
         assert!(scan(0, &"(".repeat(MAX_DEPTH)).is_ok());
         let e = scan(0, "A --> color(\"red) B\n").unwrap_err();
-        assert_eq!(
-            (e.message.as_str(), e.span.unwrap().start),
-            ("unterminated string", 12)
-        );
+        assert_eq!((e.message.as_str(), e.span.unwrap().start), ("unterminated string", 12));
         assert!(scan(0, "/* x").is_err());
         assert!(scan(0, "\"a\\").is_err());
     }

@@ -27,11 +27,7 @@ pub fn print(module: &Module) -> String {
     let mut out = String::new();
     let mut prev: Option<(u8, bool)> = None;
     for item in &module.items {
-        let mut p = Printer {
-            out: String::new(),
-            line_start: 0,
-            line_indent: 0,
-        };
+        let mut p = Printer { out: String::new(), line_start: 0, line_indent: 0 };
         p.item(item);
         let single = !p.out.trim_end().contains('\n') && !has_annotations(item);
         let group = group_of(item);
@@ -143,13 +139,7 @@ impl Printer {
             }
             Item::Func(f) => {
                 self.annotations(&f.annotations);
-                let _ = write!(
-                    self.out,
-                    "{}{} = {}",
-                    f.name.name,
-                    params(&f.params),
-                    expr(&f.body)
-                );
+                let _ = write!(self.out, "{}{} = {}", f.name.name, params(&f.params), expr(&f.body));
             }
             Item::Preset(p) => self.preset(p),
             Item::Rule(r) => self.rule(r),
@@ -170,11 +160,7 @@ impl Printer {
     }
 
     fn preset(&mut self, p: &Preset) {
-        let assigns: Vec<String> = p
-            .assigns
-            .iter()
-            .map(|a| format!("{} = {}", a.name.name, expr(&a.value)))
-            .collect();
+        let assigns: Vec<String> = p.assigns.iter().map(|a| format!("{} = {}", a.name.name, expr(&a.value))).collect();
         let flat = if assigns.is_empty() {
             format!("preset {} {{}}", p.name.name)
         } else {
@@ -221,13 +207,7 @@ impl Printer {
                         let _ = write!(self.out, "expect {}", expr(c));
                     }
                     ExpectKind::Approx { left, right, tol } => {
-                        let _ = write!(
-                            self.out,
-                            "expect {} ≈ {} within {}",
-                            expr(left),
-                            expr(right),
-                            expr(tol)
-                        );
+                        let _ = write!(self.out, "expect {} ≈ {} within {}", expr(left), expr(right), expr(tol));
                     }
                     ExpectKind::Error(text, _) => {
                         let _ = write!(self.out, "expect error {}", string(text));
@@ -241,11 +221,8 @@ impl Printer {
 
     fn rule(&mut self, r: &RuleDecl) {
         self.annotations(&r.annotations);
-        let head = if r.params.is_empty() {
-            r.name.name.clone()
-        } else {
-            format!("{}{}", r.name.name, params(&r.params))
-        };
+        let head =
+            if r.params.is_empty() { r.name.name.clone() } else { format!("{}{}", r.name.name, params(&r.params)) };
         let flat = format!("{head} --> {}", flat_body(&r.body, Follow::Nothing));
         if self.fits(&flat) {
             self.out.push_str(&flat);
@@ -286,13 +263,7 @@ impl Printer {
                         self.newline(indent);
                     }
                     let _ = write!(self.out, "case {}: ", expr_min(&b.cond, 1));
-                    let f = branch_follow(
-                        i,
-                        c.branches.len(),
-                        Follow::Case,
-                        c.otherwise.is_some(),
-                        inner_follow,
-                    );
+                    let f = branch_follow(i, c.branches.len(), Follow::Case, c.otherwise.is_some(), inner_follow);
                     self.branch_body(&b.body, indent, f);
                 }
                 if let Some(e) = &c.otherwise {
@@ -307,13 +278,7 @@ impl Printer {
                         self.newline(indent);
                     }
                     let _ = write!(self.out, "{}%: ", weight(&b.weight));
-                    let f = branch_follow(
-                        i,
-                        s.branches.len(),
-                        Follow::Weight,
-                        s.otherwise.is_some(),
-                        inner_follow,
-                    );
+                    let f = branch_follow(i, s.branches.len(), Follow::Weight, s.otherwise.is_some(), inner_follow);
                     self.branch_body(&b.body, indent, f);
                 }
                 if let Some(e) = &s.otherwise {
@@ -441,19 +406,8 @@ fn flat_body(body: &Body, follow: Follow) -> String {
                 if i > 0 {
                     s.push(' ');
                 }
-                let f = branch_follow(
-                    i,
-                    c.branches.len(),
-                    Follow::Case,
-                    c.otherwise.is_some(),
-                    inner_follow,
-                );
-                let _ = write!(
-                    s,
-                    "case {}: {}",
-                    expr_min(&b.cond, 1),
-                    flat_body(&b.body, f)
-                );
+                let f = branch_follow(i, c.branches.len(), Follow::Case, c.otherwise.is_some(), inner_follow);
+                let _ = write!(s, "case {}: {}", expr_min(&b.cond, 1), flat_body(&b.body, f));
             }
             if let Some(e) = &c.otherwise {
                 let _ = write!(s, " else: {}", flat_body(e, inner_follow));
@@ -464,13 +418,7 @@ fn flat_body(body: &Body, follow: Follow) -> String {
                 if i > 0 {
                     s.push(' ');
                 }
-                let f = branch_follow(
-                    i,
-                    st.branches.len(),
-                    Follow::Weight,
-                    st.otherwise.is_some(),
-                    inner_follow,
-                );
+                let f = branch_follow(i, st.branches.len(), Follow::Weight, st.otherwise.is_some(), inner_follow);
                 let _ = write!(s, "{}%: {}", weight(&b.weight), flat_body(&b.body, f));
             }
             if let Some(e) = &st.otherwise {
@@ -605,20 +553,12 @@ fn write_expr(s: &mut String, e: &Expr, min: u8) {
         ExprKind::Bool(b) => s.push_str(if *b { "true" } else { "false" }),
         ExprKind::Name(id) => s.push_str(&id.name),
         ExprKind::Field(inner, f) => {
-            let min = if matches!(inner.kind, ExprKind::Num(_)) {
-                10
-            } else {
-                8
-            };
+            let min = if matches!(inner.kind, ExprKind::Num(_)) { 10 } else { 8 };
             write_expr(s, inner, min);
             s.push('.');
             s.push_str(&f.name);
         }
-        ExprKind::Call {
-            module,
-            name,
-            args: a,
-        } => {
+        ExprKind::Call { module, name, args: a } => {
             if let Some(m) = module {
                 s.push_str(&m.name);
                 s.push('.');
@@ -636,11 +576,7 @@ fn write_expr(s: &mut String, e: &Expr, min: u8) {
         }
         ExprKind::Binary(op, l, r) => {
             let p = op.precedence();
-            let (lmin, rmin) = if *op == BinOp::Pow {
-                (8, 6)
-            } else {
-                (p, p + 1)
-            };
+            let (lmin, rmin) = if *op == BinOp::Pow { (8, 6) } else { (p, p + 1) };
             write_expr(s, l, lmin);
             s.push(' ');
             s.push_str(op.symbol());

@@ -9,9 +9,7 @@ pub fn synthetic_source(bytes: usize) -> String {
     let mut s = String::with_capacity(bytes + 4096);
     s.push_str("# generated\nimport \"lib/arches.fnt\" as arches\n\n");
     s.push_str("@Range(3.0, 20.0) @Description(\"ground width, metres\")\nattr size = 9.0\n");
-    s.push_str(
-        "@Enum(\"circle\", \"pyramid\")\nattr dome_shape = \"pyramid\"\nhalf(x) = x / 2\n\n",
-    );
+    s.push_str("@Enum(\"circle\", \"pyramid\")\nattr dome_shape = \"pyramid\"\nhalf(x) = x / 2\n\n");
     let mut i = 0u64;
     while s.len() < bytes {
         let n = i;
