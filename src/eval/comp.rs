@@ -215,7 +215,7 @@ impl<'r> Deriver<'r> {
 
     fn faces(&mut self, st: &State, op: &Op) -> Result<Vec<Comp>, Diagnostic> {
         if let Geom::Poly { .. } | Geom::None = st.geom {
-            if let Some((poly, plane, _)) = self.flat(st) {
+            if let Some((poly, plane, _)) = self.footprint(st) {
                 let n = if plane == Plane::Xz { Vec3::Y } else { Vec3::Z };
                 let facing = Some(classify(n));
                 let _ = poly;
@@ -256,23 +256,8 @@ impl<'r> Deriver<'r> {
         Ok(out)
     }
 
-    fn flat(&self, st: &State) -> Option<(Polygon, Plane, bool)> {
-        let s = st.scope.size;
-        let (poly, plane, round) = match st.geom {
-            Geom::Poly { poly, plane, round } => (poly, plane, round),
-            Geom::None if s.y == 0.0 => (FULL, Plane::Xz, false),
-            Geom::None if s.z == 0.0 => (FULL, Plane::Xy, false),
-            _ => return None,
-        };
-        let (w, h) = match plane {
-            Plane::Xz => (s.x, s.z),
-            Plane::Xy => (s.x, s.y),
-        };
-        Some((super::ops::denormalize(&self.tree.poly(poly), w, h), plane, round))
-    }
-
     fn edges(&mut self, st: &State, op: &Op, vertices: bool) -> Result<Vec<Comp>, Diagnostic> {
-        let (rings, n) = if let Some((poly, plane, _)) = self.flat(st) {
+        let (rings, n) = if let Some((poly, plane, _)) = self.footprint(st) {
             let (to3, n): (fn(Vec2) -> Vec3, Vec3) = match plane {
                 Plane::Xz => (|v| Vec3::new(v.x, 0.0, v.y), Vec3::Y),
                 Plane::Xy => (|v| Vec3::new(v.x, v.y, 0.0), Vec3::Z),

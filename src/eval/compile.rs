@@ -449,7 +449,7 @@ impl Cx<'_> {
                     Target::Rule(id) => self.check_rule_arity(id, args.len(), succ.span),
                     Target::Terminal(_) if succ.args.is_some() => {
                         let name = &succ.rule.name.name;
-                        let ops = super::ir::OP_NAMES;
+                        let ops = crate::syntax::OPERATIONS;
                         let help = nearest(name, ops.iter().copied(), 2)
                             .map(|n| format!("did you mean the operation `{n}`?"))
                             .or_else(|| {

@@ -425,35 +425,3 @@ pub enum TestExpect {
     /// `expect error "text"`
     Error(String, Span),
 }
-
-/// Every operation name a rule file may call.
-pub const OP_NAMES: &[&str] = &[
-    "rect",
-    "ngon",
-    "circle",
-    "i",
-    "insert",
-    "t",
-    "translate",
-    "s",
-    "r",
-    "rotate",
-    "center",
-    "extrude",
-    "taper",
-    "roof_pyramid",
-    "dome",
-    "revolve",
-    "arch",
-    "split",
-    "repeat",
-    "radial",
-    "comp",
-    "offset",
-    "subtract",
-    "color",
-    "material",
-    "uv",
-    "label",
-    "print",
-];

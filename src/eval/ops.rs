@@ -89,7 +89,7 @@ impl<'r> Deriver<'r> {
     }
 
     /// The metric footprint of a flat or prism geometry, with its plane.
-    fn footprint(&self, st: &State) -> Option<(Polygon, Plane, bool)> {
+    pub(super) fn footprint(&self, st: &State) -> Option<(Polygon, Plane, bool)> {
         let s = st.scope.size;
         let (poly, plane, round) = match st.geom {
             Geom::Poly { poly, plane, round } => (poly, plane, round),
