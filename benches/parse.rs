@@ -1,5 +1,6 @@
 //! Parse throughput: `cargo bench --bench parse`. Reports bytes per second of `.fnt` text
-//! turned into an AST (pre-scan, pest and lowering), and of printing it back.
+//! turned into an AST (pre-scan, pest and lowering), of parse and check together, and of
+//! printing it back.
 
 use divan::counter::BytesCount;
 use divan::Bencher;
@@ -26,4 +27,17 @@ fn print(bencher: Bencher, size: usize) {
     let text = syntax::synthetic_source(size);
     let module = syntax::parse(0, &text).expect("the generated file parses");
     bencher.counter(BytesCount::new(text.len())).bench(|| syntax::print(divan::black_box(&module)));
+}
+
+/// Parse and check together, as `fnt check` runs them.
+#[divan::bench(args = SIZES, sample_count = 10)]
+fn parse_and_check(bencher: Bencher, size: usize) {
+    let text = syntax::synthetic_source(size);
+    // The generated file imports `lib/arches.fnt`, which the check snippets provide.
+    let dir = std::path::Path::new(env!("CARGO_MANIFEST_DIR")).join("tests/snippets/check");
+    bencher.counter(BytesCount::new(text.len())).bench(|| {
+        let (program, diags) = syntax::load_str("bench.fnt", divan::black_box(&text), &dir);
+        assert!(!diags.iter().any(|d| d.is_error()), "{:?}", diags.first().map(|d| &d.message));
+        fnt::check::check(&program)
+    });
 }
