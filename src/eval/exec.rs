@@ -12,7 +12,8 @@ use super::Value;
 use crate::diag::Diagnostic;
 use crate::span::Span;
 use glam::Vec3;
-use std::collections::HashMap;
+use std::collections::{HashMap, VecDeque};
+use std::sync::atomic::{AtomicUsize, Ordering};
 
 /// Limits that stop a runaway derivation.
 #[derive(Debug, Clone, Copy)]
@@ -40,6 +41,9 @@ pub struct DeriveOptions {
     pub start: Option<(u32, Vec<Value>)>,
     /// Start on this shape instead of an empty scope at the origin.
     pub start_shape: Option<StartShape>,
+    /// Threads deriving independent subtrees: 0 = the current rayon pool's size, 1 = only
+    /// the calling thread. The tree is the same for every value.
+    pub threads: usize,
 }
 
 /// A shape to start a derivation on (a test's `start Rule on …`), centred at the origin.
@@ -97,6 +101,16 @@ pub struct Frame<'a> {
     pub own: bool,
 }
 
+/// Shapes a deriver takes from the shared shape budget at a time, so that the count is
+/// not an atomic operation per shape.
+const BUDGET_CHUNK: usize = 1024;
+
+/// What every deriver of one derivation shares.
+struct Shared {
+    /// Shapes made or reserved so far (all derivers).
+    shapes: AtomicUsize,
+}
+
 struct Work {
     node: u32,
     rule: u32,
@@ -109,8 +123,11 @@ pub struct Deriver<'r> {
     pub(super) rs: &'r Ruleset,
     pub(super) params: &'r Params,
     pub(super) tree: ShapeTree,
-    work: Vec<Work>,
+    work: VecDeque<Work>,
     pub(super) budget: Budget,
+    shared: &'r Shared,
+    /// Shapes this deriver may still make before taking more from `shared.shapes`.
+    allowance: usize,
     warnings: Vec<Diagnostic>,
     warned: HashMap<(u32, u32, &'static str), usize>,
     look_ids: HashMap<[u32; 5], u32>,
@@ -140,6 +157,7 @@ pub fn derive(rs: &Ruleset, params: &Params, opts: &DeriveOptions) -> Result<Der
             }
         },
     };
+    let shared = Shared { shapes: AtomicUsize::new(1) };
     let mut d = Deriver {
         rs,
         params,
@@ -149,8 +167,10 @@ pub fn derive(rs: &Ruleset, params: &Params, opts: &DeriveOptions) -> Result<Der
             sources: Some(std::sync::Arc::new(rs.sources.clone())),
             ..ShapeTree::default()
         },
-        work: Vec::new(),
+        work: VecDeque::new(),
         budget: opts.budget,
+        shared: &shared,
+        allowance: 0,
         warnings: Vec::new(),
         warned: HashMap::new(),
         look_ids: HashMap::new(),
@@ -186,10 +206,11 @@ pub fn derive(rs: &Ruleset, params: &Params, opts: &DeriveOptions) -> Result<Der
         scope,
         geom,
     });
-    d.work.push(Work { node: 0, rule, args, hash: mix(opts.seed) });
-    while let Some(w) = d.work.pop() {
+    d.work.push_back(Work { node: 0, rule, args, hash: mix(opts.seed) });
+    while let Some(w) = d.work.pop_back() {
         d.run(w).map_err(|e| vec![e])?;
     }
+    d.release();
     let mut warnings = d.warnings;
     for w in warnings.iter_mut() {
         let key = w.span.map(|s| (s.file, s.start, w.code)).unwrap_or((0, 0, w.code));
@@ -339,18 +360,10 @@ impl<'r> Deriver<'r> {
         let parent = self.current;
         let id = self.tree.nodes.len() as u32;
         let pdepth = self.tree.nodes[parent as usize].depth as u32;
-        if self.tree.nodes.len() >= self.budget.max_shapes {
-            return Err(Diagnostic::error(
-                "fnt::budget_shapes",
-                span,
-                format!("the derivation made more than {} shapes", self.budget.max_shapes),
-            )
-            .with_label("while making this shape")
-            .with_help(format!(
-                "rule chain: {}; raise the limit with --max-shapes if this is intended",
-                self.tree.chain(parent)
-            )));
+        if self.allowance == 0 {
+            self.refill(span)?;
         }
+        self.allowance -= 1;
         if pdepth + 1 > self.budget.max_depth {
             return Err(Diagnostic::error(
                 "fnt::budget_depth",
@@ -360,7 +373,7 @@ impl<'r> Deriver<'r> {
             .with_label("recursing here")
             .with_help(format!(
                 "rule chain: {}; a recursive rule needs a case that stops it (or raise --max-depth)",
-                self.tree.chain(parent)
+                self.chain(parent)
             )));
         }
         let (name, fl) = match target {
@@ -386,9 +399,45 @@ impl<'r> Deriver<'r> {
         });
         if let Target::Rule(r) = target {
             let hash = mix(self.hash ^ mix(((ordinal as u64) << 32) | name as u64));
-            self.work.push(Work { node: id, rule: r, args, hash });
+            self.work.push_back(Work { node: id, rule: r, args, hash });
         }
         Ok(())
+    }
+
+    /// Takes up to [`BUDGET_CHUNK`] more shapes from the shared budget; fails when it is
+    /// spent. With one deriver at a time this fails exactly when the tree already holds
+    /// `max_shapes` nodes.
+    #[cold]
+    fn refill(&mut self, span: Span) -> Result<(), Diagnostic> {
+        let max = self.budget.max_shapes;
+        let take = |n: usize| (n < max).then(|| n + BUDGET_CHUNK.min(max - n));
+        match self.shared.shapes.fetch_update(Ordering::Relaxed, Ordering::Relaxed, take) {
+            Ok(n) => {
+                self.allowance = BUDGET_CHUNK.min(max - n);
+                Ok(())
+            }
+            Err(_) => Err(Diagnostic::error(
+                "fnt::budget_shapes",
+                span,
+                format!("the derivation made more than {} shapes", self.budget.max_shapes),
+            )
+            .with_label("while making this shape")
+            .with_help(format!(
+                "rule chain: {}; raise the limit with --max-shapes if this is intended",
+                self.chain(self.current)
+            ))),
+        }
+    }
+
+    /// Gives the shapes this deriver reserved but did not make back to the shared budget.
+    fn release(&mut self) {
+        self.shared.shapes.fetch_sub(self.allowance, Ordering::Relaxed);
+        self.allowance = 0;
+    }
+
+    /// The chain of rule names from the root to a node, for budget messages.
+    fn chain(&self, id: u32) -> String {
+        self.tree.chain(id)
     }
 
     /// The next number of the current shape's random generator, in [0, 1).
