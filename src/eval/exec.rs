@@ -101,16 +101,63 @@ pub struct Frame<'a> {
     pub own: bool,
 }
 
+/// How a derivation is shared out. Constants, never the thread count, so that every
+/// thread count makes the same tree.
+#[derive(Debug, Clone, Copy)]
+struct Split {
+    /// Pending work items at which the sequential first phase stops and the subtrees
+    /// under them are derived independently.
+    frontier: usize,
+    /// Most subtree groups: past this many pending items, consecutive items are derived
+    /// together by one deriver (a rule that splits into thousands of small pieces).
+    max_groups: usize,
+}
+
+const SPLIT: Split = Split { frontier: 128, max_groups: 512 };
+
 /// Shapes a deriver takes from the shared shape budget at a time, so that the count is
 /// not an atomic operation per shape.
 const BUDGET_CHUNK: usize = 1024;
+
+/// Marks a label interned by a subtree deriver in its own table (mapped into the tree's
+/// table when the subtree is stitched in).
+const LOCAL: u32 = 1 << 31;
 
 /// What every deriver of one derivation shares.
 struct Shared {
     /// Shapes made or reserved so far (all derivers).
     shapes: AtomicUsize,
+    /// The lowest index of a subtree group whose derivation failed (`usize::MAX` = none);
+    /// groups after it stop early, since only the first error in order is reported.
+    first_err: AtomicUsize,
 }
 
+/// Where a subtree deriver's roots are: the first-phase tree (read-only while subtrees
+/// derive) and the pending items it continues.
+struct Fork<'r> {
+    base: &'r ShapeTree,
+    roots: &'r [Work],
+    /// The group's index in pending order.
+    index: usize,
+}
+
+/// A derived group of subtrees, to be stitched into the main tree. Node `i < roots.len()`
+/// is a copy of the `i`-th root; the geometry they held was copied into the first
+/// entries of `polys`/`profiles`/`assets`, whose main-tree ids are in `seed_*`.
+struct Sub {
+    tree: ShapeTree,
+    warnings: Vec<Diagnostic>,
+    warned: HashMap<(u32, u32, &'static str), usize>,
+    seed_polys: Vec<u32>,
+    seed_profiles: Vec<u32>,
+    seed_assets: Vec<u32>,
+    /// Looks below this id are the main tree's.
+    looks_base: u32,
+    /// Highest local label symbol.
+    local_labels: u32,
+}
+
+#[derive(Debug, Clone)]
 struct Work {
     node: u32,
     rule: u32,
@@ -123,14 +170,20 @@ pub struct Deriver<'r> {
     pub(super) rs: &'r Ruleset,
     pub(super) params: &'r Params,
     pub(super) tree: ShapeTree,
-    work: VecDeque<Work>,
+    /// Rule applications to run (a stack: the last pushed runs first).
+    work: Vec<Work>,
     pub(super) budget: Budget,
     shared: &'r Shared,
-    /// Shapes this deriver may still make before taking more from `shared.shapes`.
-    allowance: usize,
+    /// Arena length at which this deriver has used up the shapes it took from
+    /// `shared.shapes` (so the hot path compares a length, as a plain limit would).
+    limit: usize,
     warnings: Vec<Diagnostic>,
     warned: HashMap<(u32, u32, &'static str), usize>,
     look_ids: HashMap<[u32; 5], u32>,
+    /// Set for a subtree deriver.
+    fork: Option<Fork<'r>>,
+    /// Highest local label symbol (subtree derivers).
+    local_labels: u32,
     /// The node whose rule is running (its children are being made).
     pub(super) current: u32,
     hash: u64,
@@ -146,7 +199,25 @@ fn mix(mut x: u64) -> u64 {
 }
 
 /// Derives the shape tree.
+///
+/// The tree is grown breadth first until [`SPLIT`]`.frontier` work items are pending;
+/// the subtrees under them are then derived, in groups, each into its own arena (on
+/// `opts.threads` threads) and stitched into the tree in pending order. The result does
+/// not depend on the thread count: not the arena, not the warnings (sorted by place),
+/// not the prints (first phase, then each subtree in order). What can: when the shape
+/// budget runs out with several threads, which rule chain the error names, and shapes
+/// other threads reserved but did not make yet (at most [`BUDGET_CHUNK`] per thread)
+/// count against it.
 pub fn derive(rs: &Ruleset, params: &Params, opts: &DeriveOptions) -> Result<Derivation, Vec<Diagnostic>> {
+    derive_split(rs, params, opts, SPLIT)
+}
+
+fn derive_split(
+    rs: &Ruleset,
+    params: &Params,
+    opts: &DeriveOptions,
+    split: Split,
+) -> Result<Derivation, Vec<Diagnostic>> {
     let (rule, args) = match &opts.start {
         Some((r, a)) => (*r, a.clone()),
         None => match rs.start {
@@ -157,7 +228,7 @@ pub fn derive(rs: &Ruleset, params: &Params, opts: &DeriveOptions) -> Result<Der
             }
         },
     };
-    let shared = Shared { shapes: AtomicUsize::new(1) };
+    let shared = Shared { shapes: AtomicUsize::new(1), first_err: AtomicUsize::new(usize::MAX) };
     let mut d = Deriver {
         rs,
         params,
@@ -167,13 +238,15 @@ pub fn derive(rs: &Ruleset, params: &Params, opts: &DeriveOptions) -> Result<Der
             sources: Some(std::sync::Arc::new(rs.sources.clone())),
             ..ShapeTree::default()
         },
-        work: VecDeque::new(),
+        work: Vec::new(),
         budget: opts.budget,
         shared: &shared,
-        allowance: 0,
+        limit: 0,
         warnings: Vec::new(),
         warned: HashMap::new(),
         look_ids: HashMap::new(),
+        fork: None,
+        local_labels: 0,
         current: 0,
         hash: 0,
         rng: 0,
@@ -206,15 +279,50 @@ pub fn derive(rs: &Ruleset, params: &Params, opts: &DeriveOptions) -> Result<Der
         scope,
         geom,
     });
-    d.work.push_back(Work { node: 0, rule, args, hash: mix(opts.seed) });
-    while let Some(w) = d.work.pop_back() {
+    // Phase 1: breadth first, until the frontier is wide enough to share out (or the
+    // derivation is done).
+    let mut queue = VecDeque::from([Work { node: 0, rule, args, hash: mix(opts.seed) }]);
+    while let Some(w) = queue.pop_front() {
         d.run(w).map_err(|e| vec![e])?;
+        queue.extend(d.work.drain(..));
+        if queue.len() >= split.frontier {
+            break;
+        }
     }
     d.release();
+    // Phase 2: the subtrees under the pending items, depth first, one after the other in
+    // pending order. On several threads, groups of them derive into arenas of their own,
+    // stitched in pending order; on one, each goes straight into the tree, which lays it
+    // out exactly as stitching would.
+    if !queue.is_empty() {
+        let threads = match opts.threads {
+            0 => rayon::current_num_threads(),
+            n => n,
+        };
+        let pending: Vec<Work> = queue.into();
+        if threads <= 1 || pending.len() <= 1 {
+            for w in pending {
+                d.work.push(w);
+                while let Some(w) = d.work.pop() {
+                    d.run(w).map_err(|e| vec![e])?;
+                }
+            }
+            d.release();
+        } else {
+            let groups: Vec<&[Work]> = pending.chunks(pending.len().div_ceil(split.max_groups)).collect();
+            in_pool(threads, || {
+                let subs = d.derive_groups(&groups)?;
+                d.stitch(&groups, subs);
+                Ok(())
+            })
+            .map_err(|e| vec![e])?;
+        }
+    }
     let mut warnings = d.warnings;
+    // Sorted by place: the order met depends on how the derivation was shared out.
+    warnings.sort_by_key(warn_key);
     for w in warnings.iter_mut() {
-        let key = w.span.map(|s| (s.file, s.start, w.code)).unwrap_or((0, 0, w.code));
-        if let Some(&n) = d.warned.get(&key) {
+        if let Some(&n) = d.warned.get(&warn_key(w)) {
             if n > 1 {
                 w.message = format!("{} ({n} times)", w.message);
             }
@@ -223,11 +331,263 @@ pub fn derive(rs: &Ruleset, params: &Params, opts: &DeriveOptions) -> Result<Der
     Ok(Derivation { tree: d.tree, warnings })
 }
 
+/// Runs `f` on a rayon pool of `threads` threads: the current one when it has that
+/// many (or a pool cannot be made).
+fn in_pool<T: Send>(threads: usize, f: impl FnOnce() -> T + Send) -> T {
+    if threads == rayon::current_num_threads() {
+        return f();
+    }
+    match rayon::ThreadPoolBuilder::new().num_threads(threads).build() {
+        Ok(pool) => pool.install(f),
+        Err(_) => f(),
+    }
+}
+
+/// The place a warning is counted by.
+fn warn_key(d: &Diagnostic) -> (u32, u32, &'static str) {
+    d.span.map(|s| (s.file, s.start, d.code)).unwrap_or((0, 0, d.code))
+}
+
+/// The error a subtree deriver stops with when an earlier group already failed (never
+/// reported: the earlier error is).
+fn cancelled() -> Diagnostic {
+    Diagnostic::global("fnt::cancelled", "stopped: an earlier subtree failed")
+}
+
+/// How the ids of a derived group map to the tree's.
+struct Remap<'a> {
+    roots: &'a [Work],
+    /// Number of roots (the group's first nodes).
+    k: u32,
+    /// Tree id of the group's first new node.
+    off: u32,
+    poly_off: u32,
+    seed_polys: Vec<u32>,
+    profile_off: u32,
+    seed_profiles: Vec<u32>,
+    assets: Vec<u32>,
+    looks_base: u32,
+    looks: Vec<u32>,
+    labels: Vec<u32>,
+}
+
+impl Remap<'_> {
+    fn id(&self, i: u32) -> u32 {
+        if i < self.k {
+            self.roots[i as usize].node
+        } else {
+            self.off + i - self.k
+        }
+    }
+
+    /// A node of the group as a node of the tree.
+    fn node(&self, n: &Node) -> Node {
+        let (np, nq) = (self.seed_polys.len() as u32, self.seed_profiles.len() as u32);
+        Node {
+            parent: if n.parent == u32::MAX { u32::MAX } else { self.id(n.parent) },
+            first_child: self.id(n.first_child),
+            look: if n.look < self.looks_base { n.look } else { self.looks[(n.look - self.looks_base) as usize] },
+            label: if n.label & LOCAL != 0 { self.labels[(n.label & !LOCAL) as usize] } else { n.label },
+            geom: n.geom.map_refs(
+                |p| if p < np { self.seed_polys[p as usize] } else { self.poly_off + p - np },
+                |p| if p < nq { self.seed_profiles[p as usize] } else { self.profile_off + p - nq },
+                |a| self.assets[a as usize],
+            ),
+            ..*n
+        }
+    }
+}
+
 impl<'r> Deriver<'r> {
+    /// Derives the groups of pending subtrees in parallel; the first error in pending
+    /// order wins.
+    fn derive_groups(&self, groups: &[&'r [Work]]) -> Result<Vec<Sub>, Diagnostic> {
+        use rayon::prelude::*;
+        let results: Vec<_> = groups
+            .par_iter()
+            .enumerate()
+            .map(|(i, g)| {
+                let r = self.derive_group(i, g);
+                if r.is_err() {
+                    self.shared.first_err.fetch_min(i, Ordering::Relaxed);
+                }
+                r
+            })
+            .collect();
+        results.into_iter().collect()
+    }
+
+    /// Derives the subtrees under one group of pending items into a fresh arena.
+    fn derive_group<'s>(&'s self, index: usize, roots: &'s [Work]) -> Result<Sub, Diagnostic> {
+        if self.shared.first_err.load(Ordering::Relaxed) < index {
+            return Err(cancelled());
+        }
+        let base = &self.tree;
+        let mut tree = ShapeTree { looks: base.looks.clone(), ..ShapeTree::default() };
+        let (mut seed_polys, mut seed_profiles, mut seed_assets) = (Vec::new(), Vec::new(), Vec::new());
+        for w in roots {
+            let mut n = base.nodes[w.node as usize];
+            n.parent = u32::MAX;
+            n.geom = n.geom.map_refs(
+                |p| {
+                    tree.polys.push(base.polys[p as usize].clone());
+                    seed_polys.push(p);
+                    (seed_polys.len() - 1) as u32
+                },
+                |p| {
+                    tree.profiles.push(base.profiles[p as usize].clone());
+                    seed_profiles.push(p);
+                    (seed_profiles.len() - 1) as u32
+                },
+                |a| {
+                    tree.assets.push(base.assets[a as usize].clone());
+                    seed_assets.push(a);
+                    (seed_assets.len() - 1) as u32
+                },
+            );
+            tree.nodes.push(n);
+        }
+        let mut d = Deriver {
+            rs: self.rs,
+            params: self.params,
+            tree,
+            work: Vec::new(),
+            budget: self.budget,
+            shared: self.shared,
+            limit: 0,
+            warnings: Vec::new(),
+            warned: HashMap::new(),
+            look_ids: self.look_ids.clone(),
+            fork: Some(Fork { base, roots, index }),
+            local_labels: 0,
+            current: 0,
+            hash: 0,
+            rng: 0,
+        };
+        for (i, w) in roots.iter().enumerate() {
+            d.work.push(Work { node: i as u32, ..w.clone() });
+            while let Some(w) = d.work.pop() {
+                d.run(w)?;
+            }
+        }
+        d.release();
+        Ok(Sub {
+            tree: d.tree,
+            warnings: d.warnings,
+            warned: d.warned,
+            seed_polys,
+            seed_profiles,
+            seed_assets,
+            looks_base: base.looks.len() as u32,
+            local_labels: d.local_labels,
+        })
+    }
+
+    /// Stitches derived groups into the tree, in pending order: the nodes of each after
+    /// those of the ones before (copied in parallel), its roots' final state into the
+    /// pending nodes, its geometry, looks and labels mapped to the tree's ids, its
+    /// warnings and prints after the existing ones.
+    fn stitch(&mut self, groups: &[&[Work]], mut subs: Vec<Sub>) {
+        use rayon::prelude::*;
+        let base = self.tree.nodes.len();
+        let mut off = base as u32;
+        let mut maps = Vec::with_capacity(subs.len());
+        for (roots, sub) in groups.iter().zip(&mut subs) {
+            let map = self.remap(roots, sub, off);
+            for (i, n) in sub.tree.nodes[..roots.len()].iter().enumerate() {
+                let m = map.node(n);
+                let dst = &mut self.tree.nodes[roots[i].node as usize];
+                dst.scope = m.scope;
+                dst.geom = m.geom;
+                dst.look = m.look;
+                dst.label = m.label;
+                dst.flags = m.flags;
+                dst.first_child = m.first_child;
+                dst.child_count = m.child_count;
+            }
+            off += (sub.tree.nodes.len() - roots.len()) as u32;
+            maps.push(map);
+        }
+        // Where each group's new nodes start, relative to `base`; one past the end last.
+        let starts: Vec<usize> = maps.iter().map(|m| m.off as usize - base).chain([off as usize - base]).collect();
+        let group_of = |i: usize| starts.partition_point(|&s| s <= i) - 1;
+        let new = (0..off as usize - base).into_par_iter().with_min_len(4096).map_init(
+            || usize::MAX,
+            |g: &mut usize, i| {
+                if *g == usize::MAX || i < starts[*g] || i >= starts[*g + 1] {
+                    *g = group_of(i);
+                }
+                let map = &maps[*g];
+                map.node(&subs[*g].tree.nodes[map.k as usize + i - starts[*g]])
+            },
+        );
+        self.tree.nodes.par_extend(new);
+    }
+
+    /// Moves a derived group's geometry, prints and warnings into the tree and returns how
+    /// its ids map to the tree's, its new nodes going from `off` on.
+    fn remap<'a>(&mut self, roots: &'a [Work], sub: &mut Sub, off: u32) -> Remap<'a> {
+        let t = &mut sub.tree;
+        let (np, nq) = (sub.seed_polys.len(), sub.seed_profiles.len());
+        let map = Remap {
+            roots,
+            k: roots.len() as u32,
+            off,
+            poly_off: self.tree.polys.len() as u32,
+            seed_polys: std::mem::take(&mut sub.seed_polys),
+            profile_off: self.tree.profiles.len() as u32,
+            seed_profiles: std::mem::take(&mut sub.seed_profiles),
+            assets: std::mem::take(&mut t.assets)
+                .into_iter()
+                .enumerate()
+                .map(|(i, a)| match sub.seed_assets.get(i) {
+                    Some(&id) => id,
+                    None => match self.tree.assets.iter().position(|p| *p == a) {
+                        Some(id) => id as u32,
+                        None => {
+                            self.tree.assets.push(a);
+                            (self.tree.assets.len() - 1) as u32
+                        }
+                    },
+                })
+                .collect(),
+            looks_base: sub.looks_base,
+            looks: t.looks[sub.looks_base as usize..].iter().map(|l| self.look_id(l.clone())).collect(),
+            labels: (0..=sub.local_labels)
+                .map(|i| if i == 0 { 0 } else { self.tree.symbols.intern(t.symbols.name(i)) })
+                .collect(),
+        };
+        self.tree.polys.extend(std::mem::take(&mut t.polys).into_iter().skip(np));
+        self.tree.profiles.extend(std::mem::take(&mut t.profiles).into_iter().skip(nq));
+        self.tree.printed.append(&mut t.printed);
+        for w in std::mem::take(&mut sub.warnings) {
+            let key = warn_key(&w);
+            let n = sub.warned.get(&key).copied().unwrap_or(1);
+            match self.warned.entry(key) {
+                std::collections::hash_map::Entry::Occupied(mut e) => *e.get_mut() += n,
+                std::collections::hash_map::Entry::Vacant(e) => {
+                    e.insert(n);
+                    self.warnings.push(w);
+                }
+            }
+        }
+        map
+    }
+
+    /// Interns a label: into the tree's table, or for a subtree deriver into its own
+    /// (marked [`LOCAL`]).
+    pub(super) fn intern_label(&mut self, name: &str) -> u32 {
+        let id = self.tree.symbols.intern(name);
+        if self.fork.is_none() || id == 0 {
+            return id;
+        }
+        self.local_labels = self.local_labels.max(id);
+        id | LOCAL
+    }
+
     /// Records a warning once per place.
     pub(super) fn warn(&mut self, d: Diagnostic) {
-        let key = d.span.map(|s| (s.file, s.start, d.code)).unwrap_or((0, 0, d.code));
-        let n = self.warned.entry(key).or_insert(0);
+        let n = self.warned.entry(warn_key(&d)).or_insert(0);
         *n += 1;
         if *n == 1 {
             self.warnings.push(d);
@@ -360,10 +720,9 @@ impl<'r> Deriver<'r> {
         let parent = self.current;
         let id = self.tree.nodes.len() as u32;
         let pdepth = self.tree.nodes[parent as usize].depth as u32;
-        if self.allowance == 0 {
+        if self.tree.nodes.len() >= self.limit {
             self.refill(span)?;
         }
-        self.allowance -= 1;
         if pdepth + 1 > self.budget.max_depth {
             return Err(Diagnostic::error(
                 "fnt::budget_depth",
@@ -399,7 +758,7 @@ impl<'r> Deriver<'r> {
         });
         if let Target::Rule(r) = target {
             let hash = mix(self.hash ^ mix(((ordinal as u64) << 32) | name as u64));
-            self.work.push_back(Work { node: id, rule: r, args, hash });
+            self.work.push(Work { node: id, rule: r, args, hash });
         }
         Ok(())
     }
@@ -409,11 +768,16 @@ impl<'r> Deriver<'r> {
     /// `max_shapes` nodes.
     #[cold]
     fn refill(&mut self, span: Span) -> Result<(), Diagnostic> {
+        if let Some(f) = &self.fork {
+            if self.shared.first_err.load(Ordering::Relaxed) < f.index {
+                return Err(cancelled());
+            }
+        }
         let max = self.budget.max_shapes;
         let take = |n: usize| (n < max).then(|| n + BUDGET_CHUNK.min(max - n));
         match self.shared.shapes.fetch_update(Ordering::Relaxed, Ordering::Relaxed, take) {
             Ok(n) => {
-                self.allowance = BUDGET_CHUNK.min(max - n);
+                self.limit = self.tree.nodes.len() + BUDGET_CHUNK.min(max - n);
                 Ok(())
             }
             Err(_) => Err(Diagnostic::error(
@@ -431,13 +795,32 @@ impl<'r> Deriver<'r> {
 
     /// Gives the shapes this deriver reserved but did not make back to the shared budget.
     fn release(&mut self) {
-        self.shared.shapes.fetch_sub(self.allowance, Ordering::Relaxed);
-        self.allowance = 0;
+        let unused = self.limit.saturating_sub(self.tree.nodes.len());
+        self.shared.shapes.fetch_sub(unused, Ordering::Relaxed);
+        self.limit = self.tree.nodes.len();
     }
 
-    /// The chain of rule names from the root to a node, for budget messages.
-    fn chain(&self, id: u32) -> String {
-        self.tree.chain(id)
+    /// The chain of rule names from the root to a node, for budget messages (through
+    /// the first-phase tree for a subtree deriver).
+    fn chain(&self, mut id: u32) -> String {
+        let Some(f) = &self.fork else { return self.tree.chain(id) };
+        let mut names = Vec::new();
+        loop {
+            let n = &self.tree.nodes[id as usize];
+            names.push(f.base.symbols.name(n.name).to_string());
+            if n.parent == u32::MAX {
+                break;
+            }
+            id = n.parent;
+        }
+        let mut up = f.base.nodes[f.roots[id as usize].node as usize].parent;
+        while up != u32::MAX {
+            let n = &f.base.nodes[up as usize];
+            names.push(f.base.symbols.name(n.name).to_string());
+            up = n.parent;
+        }
+        names.reverse();
+        fold_chain(&names)
     }
 
     /// The next number of the current shape's random generator, in [0, 1).
@@ -544,5 +927,107 @@ pub fn subtree_bounds(tree: &ShapeTree, id: u32) -> (Vec3, Vec3) {
         (lo, hi)
     } else {
         tree.nodes[id as usize].scope.world_bounds()
+    }
+}
+
+#[cfg(test)]
+mod tests {
+    //! The shared-out derivation against one arena grown by a single deriver.
+    use super::*;
+    use crate::eval::report;
+
+    /// Every output a derivation has, prints sorted (their order follows the arena's).
+    fn outputs(d: &Derivation) -> (String, String, Vec<String>, Vec<String>, Vec<u8>) {
+        let json = serde_json::to_string(&report::to_json(&d.tree)).expect("json");
+        let warnings = d.warnings.iter().map(|w| format!("{}: {}", w.code, w.message)).collect();
+        let mut printed = d.tree.printed.clone();
+        printed.sort();
+        let (scene, _) = crate::mesher::mesh(&d.tree, &Default::default()).expect("meshes");
+        let eopts = crate::export::ExportOptions::default().with_textures(crate::export::TextureMode::None);
+        let glb = crate::export::to_glb_bytes(&scene, &eopts).expect("exports");
+        (json, report::to_text(&d.tree), warnings, printed, glb)
+    }
+
+    fn check(c: &crate::driver::Compiled, ov: &super::super::Overrides, seed: u64, what: &str) {
+        let p = c.params(ov).ok().expect("params");
+        let run = |split: Split, threads| {
+            let opts = DeriveOptions { seed, threads, ..Default::default() };
+            derive_split(&c.ruleset, &p, &opts, split).unwrap_or_else(|e| panic!("{what}: {e:?}"))
+        };
+        let one_arena = outputs(&run(Split { frontier: usize::MAX, max_groups: 1 }, 1));
+        for split in [SPLIT, Split { frontier: 1, max_groups: 3 }, Split { frontier: 2, max_groups: usize::MAX }] {
+            for threads in [1, 2] {
+                let got = outputs(&run(split, threads));
+                assert!(got.0 == one_arena.0, "{what}: JSON differs ({split:?}, {threads} threads)");
+                assert!(got.1 == one_arena.1, "{what}: text differs ({split:?}, {threads} threads)");
+                assert_eq!(got.2, one_arena.2, "{what}: warnings differ ({split:?}, {threads} threads)");
+                assert_eq!(got.3, one_arena.3, "{what}: prints differ ({split:?}, {threads} threads)");
+                assert!(got.4 == one_arena.4, "{what}: .glb differs ({split:?}, {threads} threads)");
+            }
+        }
+    }
+
+    fn compile(src: &str) -> crate::driver::Compiled {
+        crate::driver::compile_str("<split>", src, std::path::Path::new("."))
+            .unwrap_or_else(|f| panic!("{:?}", f.diagnostics))
+    }
+
+    #[test]
+    fn shared_out_derivations_match_one_arena() {
+        let root = std::path::Path::new(env!("CARGO_MANIFEST_DIR"));
+        for rel in ["examples/kiosk.fnt", "examples/minaret.fnt", "examples/temple.fnt", "rules/shadirvan.fnt"] {
+            let c = crate::driver::compile_file(&root.join(rel)).ok().expect("compiles");
+            check(&c, &Default::default(), 0, rel);
+            for pr in &c.ruleset.presets {
+                let ov = super::super::Overrides { preset: Some(pr.name.clone()), ..Default::default() };
+                check(&c, &ov, 0, &format!("{rel} --preset {}", pr.name));
+            }
+        }
+        let mixed = compile(
+            "@StartRule
+Lot --> rect(12, 12) split(x) { { 1: Row }* }
+Row --> label(\"row\") split(z) { { 1: Cell }* }
+Cell --> 25%: extrude(rand(1, 5)) color(\"#aa3322\") label(\"tall\") Tall
+         25%: revolve(0.5, 0, 0.3, 0.5, 0.2, 1) material(\"stone\", 2) Urn
+         25%: split(x) { 0.75: Left | ~1: Mid | 0.75: Right }
+         else: print(\"cell\") label(\"odd\") color(\"#112233\") NIL
+Left --> color(\"#00ff00\") extrude(1) comp(f) { top: Roof | side: Side }
+Roof --> roof_pyramid(30)
+",
+        );
+        for seed in [0, 1, 2] {
+            check(&mixed, &Default::default(), seed, "mixed");
+        }
+        // Pending shapes that hold a revolve profile or an asset (copied into the
+        // subtree's arena and mapped back).
+        let dir = std::env::temp_dir().join(format!("fnt-split-{}", std::process::id()));
+        std::fs::create_dir_all(&dir).expect("temp dir");
+        let kiosk = crate::driver::compile_file(&root.join("examples/kiosk.fnt")).ok().expect("compiles");
+        let p = kiosk.params(&Default::default()).ok().expect("params");
+        let d = derive(&kiosk.ruleset, &p, &DeriveOptions::default()).expect("derives");
+        let (scene, _) = crate::mesher::mesh(&d.tree, &Default::default()).expect("meshes");
+        let eopts = crate::export::ExportOptions::default().with_textures(crate::export::TextureMode::None);
+        std::fs::write(dir.join("kiosk.glb"), crate::export::to_glb_bytes(&scene, &eopts).expect("exports"))
+            .expect("writes");
+        std::fs::write(
+            dir.join("held.fnt"),
+            "@StartRule
+Lot --> rect(8, 2) split(x) { { 1: Slot }* }
+Slot --> split(x) { 0.5: revolve(0.5, 0, 0.2, 1) Urn | 0.5: s(1, 1, 1) i(\"kiosk.glb\") Kiosk }
+Urn --> color(\"#aabbcc\") [ t(0, 1, 0) s('0.5, '1, '0.5) i(\"kiosk.glb\") Top ] Done
+Kiosk --> color(\"#ccbbaa\") Done
+",
+        )
+        .expect("writes");
+        let held = crate::driver::compile_file(&dir.join("held.fnt")).unwrap_or_else(|f| panic!("{:?}", f.diagnostics));
+        check(&held, &Default::default(), 0, "revolve and assets");
+        let _ = std::fs::remove_dir_all(&dir);
+    }
+
+    #[test]
+    fn the_city_shared_out_matches_one_arena() {
+        let root = std::path::Path::new(env!("CARGO_MANIFEST_DIR"));
+        let c = crate::driver::compile_file(&root.join("examples/city.fnt")).ok().expect("compiles");
+        check(&c, &Default::default(), 0, "city");
     }
 }

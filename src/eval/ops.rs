@@ -434,7 +434,7 @@ impl<'r> Deriver<'r> {
             }
             OpKind::Label => {
                 let s = self.string(&a[0], st, &fr)?;
-                st.label = self.tree.symbols.intern(&s);
+                st.label = self.intern_label(&s);
             }
             OpKind::Print => {
                 let v = self.eval(&a[0], st, &fr)?;

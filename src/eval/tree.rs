@@ -128,6 +128,27 @@ pub enum Geom {
     Asset(u32),
 }
 
+impl Geom {
+    /// The same geometry with its polygon, profile and asset ids mapped ([`FULL`] stays).
+    pub fn map_refs(
+        self,
+        mut poly: impl FnMut(PolyId) -> PolyId,
+        profile: impl FnOnce(u32) -> u32,
+        asset: impl FnOnce(u32) -> u32,
+    ) -> Geom {
+        let mut p = |id| if id == FULL { FULL } else { poly(id) };
+        match self {
+            Geom::Poly { poly, plane, round } => Geom::Poly { poly: p(poly), plane, round },
+            Geom::Prism { poly, plane, top, round } => Geom::Prism { poly: p(poly), plane, top, round },
+            Geom::Roof { poly, angle } => Geom::Roof { poly: p(poly), angle },
+            Geom::Dome { poly, profile } => Geom::Dome { poly: p(poly), profile },
+            Geom::Revolve { profile: id } => Geom::Revolve { profile: profile(id) },
+            Geom::Asset(id) => Geom::Asset(asset(id)),
+            g @ (Geom::None | Geom::Cuboid | Geom::Cylinder | Geom::Sphere | Geom::Arch { .. }) => g,
+        }
+    }
+}
+
 /// Node flags.
 pub mod flags {
     /// No rule applied: the node becomes geometry.
@@ -208,7 +229,8 @@ pub struct ShapeTree {
     pub looks: Vec<Look>,
     /// Names (rules, terminals, labels).
     pub symbols: super::compile::Symbols,
-    /// What `print(…)` printed, in derivation order.
+    /// What `print(…)` printed: the first, breadth-first phase of the derivation, then
+    /// each shared-out subtree in turn (the same order on any number of threads).
     pub printed: Vec<String>,
     /// The sources, for `file:line` of nodes.
     pub sources: Option<std::sync::Arc<crate::span::SourceMap>>,
