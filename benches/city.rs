@@ -1,5 +1,6 @@
 //! The city benchmark (`examples/city.fnt`, ~420 houses, ~150 000 terminal shapes):
-//! derive only, mesh, and end to end to .glb bytes.
+//! derive only (one thread, and subtrees shared out over the rayon pool), mesh, and end
+//! to end to .glb bytes.
 //!
 //!   cargo bench --bench city
 
@@ -14,13 +15,24 @@ fn compiled() -> fnt::driver::Compiled {
     fnt::driver::compile_file(&path).unwrap_or_else(|_| panic!("examples/city.fnt compiles"))
 }
 
-#[divan::bench(sample_count = 10)]
-fn derive(bencher: divan::Bencher) {
+fn derive_on(bencher: divan::Bencher, threads: usize) {
     let c = compiled();
     let p = c.params(&Default::default()).ok().expect("params");
-    let opts = fnt::eval::DeriveOptions::default();
+    let opts = fnt::eval::DeriveOptions { threads, ..Default::default() };
     let terminals = c.derive(&p, &opts).ok().expect("derives").tree.terminals().len();
     bencher.counter(divan::counter::ItemsCount::new(terminals)).bench(|| c.derive(&p, &opts).ok().expect("derives"));
+}
+
+/// One thread.
+#[divan::bench(sample_count = 10)]
+fn derive(bencher: divan::Bencher) {
+    derive_on(bencher, 1);
+}
+
+/// Every thread of the rayon pool.
+#[divan::bench(sample_count = 10)]
+fn derive_parallel(bencher: divan::Bencher) {
+    derive_on(bencher, 0);
 }
 
 #[divan::bench(sample_count = 10)]
