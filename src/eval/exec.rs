@@ -1,7 +1,8 @@
 //! The derivation: runs rules on shapes and grows the [`ShapeTree`]. An explicit
 //! work stack (no recursion over the tree, so deep derivations cannot overflow the
 //! stack); budgets on depth, shape count and vertices stop runaways with the rule
-//! chain that caused them. Operations are in [`super::ops`].
+//! chain that caused them. Operations are in [`super::ops`]. Past the first levels the
+//! subtrees are independent, so they can derive on several threads (see [`derive()`]).
 
 use super::compile::Ruleset;
 use super::expr::{self, Env};
@@ -42,7 +43,8 @@ pub struct DeriveOptions {
     /// Start on this shape instead of an empty scope at the origin.
     pub start_shape: Option<StartShape>,
     /// Threads deriving independent subtrees: 0 = the current rayon pool's size, 1 = only
-    /// the calling thread. The tree is the same for every value.
+    /// the calling thread; any other count builds a pool for the call. The tree is the
+    /// same for every value.
     pub threads: usize,
 }
 
@@ -200,14 +202,15 @@ fn mix(mut x: u64) -> u64 {
 
 /// Derives the shape tree.
 ///
-/// The tree is grown breadth first until [`SPLIT`]`.frontier` work items are pending;
-/// the subtrees under them are then derived, in groups, each into its own arena (on
-/// `opts.threads` threads) and stitched into the tree in pending order. The result does
-/// not depend on the thread count: not the arena, not the warnings (sorted by place),
-/// not the prints (first phase, then each subtree in order). What can: when the shape
-/// budget runs out with several threads, which rule chain the error names, and shapes
-/// other threads reserved but did not make yet (at most [`BUDGET_CHUNK`] per thread)
-/// count against it.
+/// The tree is grown breadth first until 128 work items are pending; the subtrees
+/// under them are then derived depth first, on `opts.threads` threads each group of
+/// them into an arena of its own, stitched into the tree in pending order. The result
+/// does not depend on the thread count: not the arena, not the warnings (sorted by
+/// place), not the prints (first phase, then each subtree in order). What can: when
+/// the shape budget runs out on several threads, which rule chain the error names; and
+/// shapes other threads took from the budget but did not make yet (at most 1024 per
+/// thread) count against it, so a derivation within that margin of the limit may fail
+/// on several threads and pass on one.
 pub fn derive(rs: &Ruleset, params: &Params, opts: &DeriveOptions) -> Result<Derivation, Vec<Diagnostic>> {
     derive_split(rs, params, opts, SPLIT)
 }
