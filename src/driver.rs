@@ -34,7 +34,10 @@ pub fn compile_file(path: &Path) -> Result<Compiled, Failure> {
 /// Loads, checks and compiles rule text (imports resolve relative to `base_dir`).
 pub fn compile_str(name: &str, text: &str, base_dir: &Path) -> Result<Compiled, Failure> {
     let (program, diags) = syntax::load_str(name, text, base_dir);
-    finish(program, diags)
+    let mut c = finish(program, diags)?;
+    // Assets resolve like imports: relative to the given directory.
+    c.ruleset.base_dir = base_dir.to_path_buf();
+    Ok(c)
 }
 
 fn finish(program: Program, mut diags: Vec<Diagnostic>) -> Result<Compiled, Failure> {

@@ -125,6 +125,10 @@ struct RunArgs {
     /// Most shapes allowed.
     #[arg(long, default_value_t = Budget::default().max_shapes)]
     max_shapes: usize,
+    /// Threads for deriving independent subtrees (0: one per core). The output is the
+    /// same for any number.
+    #[arg(long, default_value_t = 0)]
+    threads: usize,
 }
 
 struct Out {
@@ -166,6 +170,7 @@ fn derive(out: &Out, run: &RunArgs) -> Result<(Compiled, fnt::eval::Derivation, 
     let opts = DeriveOptions {
         seed: run.seed,
         budget: Budget { max_depth: run.max_depth, max_shapes: run.max_shapes },
+        threads: run.threads,
         ..DeriveOptions::default()
     };
     let t0 = Instant::now();
