@@ -306,17 +306,6 @@ pub(crate) mod checks {
         }
     }
 
-    /// Signed volume by the divergence theorem (positive for outward normals).
-    pub(crate) fn volume(m: &Mesh) -> f32 {
-        m.indices
-            .chunks(3)
-            .map(|t| {
-                let [a, b, c] = [0, 1, 2].map(|k| m.positions[t[k] as usize].as_dvec3());
-                a.dot(b.cross(c)) / 6.0
-            })
-            .sum::<f64>() as f32
-    }
-
     /// For a convex solid: every face normal points away from the vertex mean (an
     /// interior point).
     pub(crate) fn assert_outward_convex(m: &Mesh) {
@@ -333,7 +322,7 @@ pub(crate) mod checks {
     pub(crate) fn assert_solid(m: &Mesh) -> f32 {
         assert_valid(m);
         assert_watertight(m);
-        let v = volume(m);
+        let v = m.volume();
         assert!(v > 0.0, "volume {v} not positive: normals inward");
         v
     }
