@@ -1,8 +1,9 @@
 //! The command line as a user runs it: exit codes, diagnostics for bad input of
 //! every kind, atomic output, JSON for tools.
 
+mod common;
+
 use std::path::{Path, PathBuf};
-use std::process::Command;
 
 struct Run {
     code: i32,
@@ -11,12 +12,7 @@ struct Run {
 }
 
 fn fnt(args: &[&str]) -> Run {
-    let out = Command::new(env!("CARGO_BIN_EXE_fnt"))
-        .args(args)
-        .current_dir(env!("CARGO_MANIFEST_DIR"))
-        .env("NO_COLOR", "1")
-        .output()
-        .expect("runs fnt");
+    let out = common::run_fnt(args);
     Run {
         code: out.status.code().unwrap_or(-1),
         stdout: String::from_utf8_lossy(&out.stdout).into_owned(),

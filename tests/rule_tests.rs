@@ -1,16 +1,12 @@
 //! `fnt test` over the shipped rule files and examples, as a user runs it, and
 //! snippets whose tests must fail, checked to fail with the right message.
 
+mod common;
+
 use std::path::Path;
-use std::process::Command;
 
 fn fnt(args: &[&str]) -> (bool, String) {
-    let out = Command::new(env!("CARGO_BIN_EXE_fnt"))
-        .args(args)
-        .current_dir(env!("CARGO_MANIFEST_DIR"))
-        .env("NO_COLOR", "1")
-        .output()
-        .expect("runs fnt");
+    let out = common::run_fnt(args);
     let text = String::from_utf8_lossy(&out.stdout).to_string() + &String::from_utf8_lossy(&out.stderr);
     (out.status.success(), text)
 }
