@@ -900,19 +900,19 @@ fn overlay(subj: &[&Polygon], clip: &[&Polygon], rule: OverlayRule) -> Vec<Polyg
 }
 
 #[cfg(test)]
-mod tests {
+pub(crate) mod tests {
     use super::*;
     use std::f32::consts::PI;
 
-    fn v(x: f32, y: f32) -> Vec2 {
+    pub(crate) fn v(x: f32, y: f32) -> Vec2 {
         Vec2::new(x, y)
     }
 
-    fn close(a: f32, b: f32, tol: f32) -> bool {
+    pub(crate) fn close(a: f32, b: f32, tol: f32) -> bool {
         (a - b).abs() <= tol * (1.0 + a.abs().max(b.abs()))
     }
 
-    fn l_shape() -> Polygon {
+    pub(crate) fn l_shape() -> Polygon {
         // 4 × 4 minus the 2 × 2 corner at top right: area 12.
         Polygon::new(vec![v(0.0, 0.0), v(4.0, 0.0), v(4.0, 2.0), v(2.0, 2.0), v(2.0, 4.0), v(0.0, 4.0)])
     }

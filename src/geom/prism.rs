@@ -332,18 +332,7 @@ pub(crate) mod checks {
 mod tests {
     use super::checks::*;
     use super::*;
-
-    fn v(x: f32, y: f32) -> Vec2 {
-        Vec2::new(x, y)
-    }
-
-    fn close(a: f32, b: f32, tol: f32) -> bool {
-        (a - b).abs() <= tol * (1.0 + a.abs().max(b.abs()))
-    }
-
-    fn l_shape() -> Polygon {
-        Polygon::new(vec![v(0.0, 0.0), v(4.0, 0.0), v(4.0, 2.0), v(2.0, 2.0), v(2.0, 4.0), v(0.0, 4.0)])
-    }
+    use crate::geom::polygon::tests::{close, l_shape, v};
 
     fn holed() -> Polygon {
         Polygon::with_holes(
