@@ -129,6 +129,32 @@ struct RunArgs {
     /// same for any number.
     #[arg(long, default_value_t = 0)]
     threads: usize,
+    /// Most user-function calls the derivation may make (stops runaway recursion).
+    #[arg(long, default_value_t = Budget::default().max_steps)]
+    max_steps: u64,
+    /// Most memory the shape tree and the meshes may take, in bytes or with a unit:
+    /// `512M`, `2G`, `1500K`.
+    #[arg(long, default_value = "1G", value_parser = parse_bytes)]
+    max_memory: usize,
+}
+
+/// `1G`, `512M`, `64K`, `1000`: binary units (K = 1024 bytes).
+fn parse_bytes(s: &str) -> Result<usize, String> {
+    let t = s.trim();
+    let (num, unit) = match t.find(|c: char| !c.is_ascii_digit()) {
+        Some(i) => t.split_at(i),
+        None => (t, ""),
+    };
+    let shift = match unit.trim().to_ascii_uppercase().trim_end_matches("IB").trim_end_matches('B') {
+        "" => 0,
+        "K" => 10,
+        "M" => 20,
+        "G" => 30,
+        "T" => 40,
+        _ => return Err(format!("`{s}` is not a size: write a number of bytes, or one with K, M or G")),
+    };
+    let n: usize = num.parse().map_err(|_| format!("`{s}` is not a size: write a number such as 512M or 1G"))?;
+    n.checked_mul(1usize << shift).filter(|&b| b > 0).ok_or_else(|| format!("`{s}` is not a usable size"))
 }
 
 struct Out {
@@ -169,7 +195,12 @@ fn derive(out: &Out, run: &RunArgs) -> Result<(Compiled, fnt::eval::Derivation, 
     let params = c.params(&ov).map_err(|f| out.failure(&f))?;
     let opts = DeriveOptions {
         seed: run.seed,
-        budget: Budget { max_depth: run.max_depth, max_shapes: run.max_shapes },
+        budget: Budget {
+            max_depth: run.max_depth,
+            max_shapes: run.max_shapes,
+            max_steps: run.max_steps,
+            max_memory: run.max_memory,
+        },
         threads: run.threads,
         ..DeriveOptions::default()
     };
@@ -249,7 +280,7 @@ fn run(out: &Out, cmd: Command) -> Result<(), ExitCode> {
             let t0 = Instant::now();
             let (c, d, t_derive) = derive(out, &run)?;
             let t1 = Instant::now();
-            let opts = fnt::mesher::MeshOptions { max_vertices, ..Default::default() };
+            let opts = fnt::mesher::MeshOptions { max_vertices, max_memory: run.max_memory, ..Default::default() };
             let (scene, stats) = fnt::mesher::mesh(&d.tree, &opts).map_err(|e| out.failure(&c.fail(vec![e])))?;
             let t_mesh = t1.elapsed().as_secs_f64();
             let t2 = Instant::now();

@@ -23,11 +23,20 @@ pub struct MeshOptions {
     pub max_vertices: usize,
     /// Normals are smooth across edges flatter than this (degrees).
     pub crease_deg: f32,
+    /// Most bytes the shape tree, the unique meshes and the scene nodes may take
+    /// together (the derivation's `--max-memory`).
+    pub max_memory: usize,
 }
 
 impl Default for MeshOptions {
     fn default() -> MeshOptions {
-        MeshOptions { segments: 32, rings: 12, max_vertices: 50_000_000, crease_deg: 20.0 }
+        MeshOptions {
+            segments: 32,
+            rings: 12,
+            max_vertices: 50_000_000,
+            crease_deg: 20.0,
+            max_memory: crate::eval::exec::DEFAULT_MAX_MEMORY,
+        }
     }
 }
 
@@ -190,6 +199,37 @@ fn material(tree: &ShapeTree, look: u32) -> MaterialDef {
     }
 }
 
+/// Bytes one mesh holds: positions, normals, uvs and indices.
+fn mesh_bytes(m: &Mesh) -> usize {
+    m.positions.len() * 32 + m.indices.len() * 4 + std::mem::size_of::<Mesh>()
+}
+
+/// The vertices a terminal's mesh will have, when that can be known before building it
+/// and may be large: a revolve has a ring of vertices per profile point.
+fn predicted_vertices(tree: &ShapeTree, geom: &Geom, opts: &MeshOptions) -> usize {
+    match *geom {
+        Geom::Revolve { profile } => {
+            (tree.profiles[profile as usize].len() + 2) * (opts.segments.max(3) as usize + 1) * 2
+        }
+        _ => 0,
+    }
+}
+
+/// The memory budget's error: names the rule chain of the shape being meshed.
+fn memory_spent(tree: &ShapeTree, id: u32, opts: &MeshOptions, what: &str) -> Diagnostic {
+    Diagnostic::error(
+        "fnt::budget_memory",
+        tree.nodes[id as usize].span,
+        format!("the model needs more than {} of memory ({what})", crate::eval::exec::fmt_bytes(opts.max_memory)),
+    )
+    .with_label("while meshing this shape")
+    .with_help(format!(
+        "rule chain: {}; shapes of many different sizes each need a mesh of their own; \
+         raise the limit with --max-memory if this is intended",
+        tree.chain(id)
+    ))
+}
+
 /// Makes the scene of a derived tree.
 pub fn mesh(tree: &ShapeTree, opts: &MeshOptions) -> Result<(Scene, MeshStats), Diagnostic> {
     let mut scene = Scene::default();
@@ -198,6 +238,9 @@ pub fn mesh(tree: &ShapeTree, opts: &MeshOptions) -> Result<(Scene, MeshStats), 
         return Ok((scene, stats));
     }
     let mut mesh_ids: HashMap<Vec<u32>, u32> = HashMap::new();
+    // The tree is held while the scene is made, so it counts against the same budget.
+    let mut bytes = tree.nodes.len() * std::mem::size_of::<crate::eval::Node>()
+        + tree.polys.iter().map(|p| 8 * p.outer.len() + std::mem::size_of_val(p)).sum::<usize>();
     let mut mat_ids: HashMap<u32, u32> = HashMap::new();
     let mut k = Vec::with_capacity(16);
     let mut sources: HashMap<(u32, u32), Option<String>> = HashMap::new();
@@ -219,10 +262,27 @@ pub fn mesh(tree: &ShapeTree, opts: &MeshOptions) -> Result<(Scene, MeshStats), 
         let mi = match mesh_ids.get(k.as_slice()) {
             Some(&m) => m,
             None => {
+                if stats.vertices + predicted_vertices(tree, &n.geom, opts) > opts.max_vertices {
+                    return Err(Diagnostic::error(
+                        "fnt::budget_vertices",
+                        n.span,
+                        format!("the model would have more than {} vertices", opts.max_vertices),
+                    )
+                    .with_help(format!(
+                        "rule chain: {}; raise the limit with --max-vertices if this is intended",
+                        tree.chain(id)
+                    )));
+                }
                 let mut m = geometry_mesh(tree, &n.geom, n.scope.size, opts)
                     .map_err(|e| Diagnostic::error("fnt::asset", n.span, format!("cannot read the asset: {e}")))?;
                 if uv != 1.0 {
                     m.scale_uvs(1.0 / uv);
+                }
+                // The mesh, its key in the table, and what writing it takes: the
+                // buffer holds the mesh again and the JSON its accessors and views.
+                bytes += 2 * mesh_bytes(&m) + 4 * k.len() + 1024;
+                if bytes > opts.max_memory {
+                    return Err(memory_spent(tree, id, opts, "unique meshes"));
                 }
                 let idx = scene.meshes.len() as u32;
                 scene.meshes.push(m);
@@ -284,6 +344,11 @@ pub fn mesh(tree: &ShapeTree, opts: &MeshOptions) -> Result<(Scene, MeshStats), 
             _ => (Vec3::ZERO, glam::Quat::IDENTITY, None),
         };
         let source = sources.entry((n.span.file, n.span.start)).or_insert_with(|| tree.source_of(id)).clone();
+        // The node, and its object in the written JSON.
+        bytes += std::mem::size_of::<SceneNode>() + 2 * (name.len() + source.as_ref().map_or(0, String::len)) + 256;
+        if bytes > opts.max_memory {
+            return Err(memory_spent(tree, id, opts, "scene nodes"));
+        }
         let sid = scene.nodes.len() as u32;
         scene.nodes.push(SceneNode {
             name: name.clone(),

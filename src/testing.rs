@@ -65,11 +65,20 @@ struct QueryEnv<'a> {
     params: &'a Params,
     tree: &'a ShapeTree,
     node: Option<u32>,
+    /// User-function calls made so far by this expression.
+    steps: u64,
 }
 
 impl<'a> Env<'a> for QueryEnv<'a> {
     fn ruleset(&self) -> &'a Ruleset {
         self.rs
+    }
+    fn call_step(&mut self, call: &Expr, func: &str) -> Result<(), Diagnostic> {
+        self.steps += 1;
+        if self.steps > expr::DEFAULT_MAX_STEPS {
+            return Err(expr::steps_spent(call, func, expr::DEFAULT_MAX_STEPS, "in a test: "));
+        }
+        Ok(())
     }
     fn lookup(&mut self, e: &Expr) -> Result<Value, Diagnostic> {
         let tree = self.tree;
@@ -102,7 +111,9 @@ impl<'a> Env<'a> for QueryEnv<'a> {
                     let mut result = all;
                     for id in ids {
                         let mut env = QueryEnv { node: Some(id), ..*self };
-                        let ok = match expr::eval(pred, &mut env, &[], 0)? {
+                        let v = expr::eval(pred, &mut env, &[], 0);
+                        self.steps = env.steps;
+                        let ok = match v? {
                             Value::Bool(b) => b,
                             other => {
                                 return Err(Diagnostic::error(
@@ -169,12 +180,19 @@ fn start_shape(rs: &Ruleset, params: &Params, e: &Expr) -> Result<StartShape, Di
         ExprKind::Word(w) => w.to_string(),
         _ => String::new(),
     };
-    let mut env = QueryEnv { rs, params, tree: &ShapeTree::default(), node: None };
+    let mut env = QueryEnv { rs, params, tree: &ShapeTree::default(), node: None, steps: 0 };
     let mut nums = Vec::new();
     for a in &args[1..] {
         let v = expr::num(a, &mut env, &[], 0)?;
         if !(v.is_finite() && v >= 0.0) {
             return Err(Diagnostic::error("fnt::negative_size", a.span, "a start shape's sizes must be numbers ≥ 0"));
+        }
+        if !(v as f32).is_finite() {
+            return Err(Diagnostic::error(
+                "fnt::non_finite",
+                a.span,
+                "this size is beyond what a model can hold (±3.4e38)",
+            ));
         }
         nums.push(v as f32);
     }
@@ -182,11 +200,13 @@ fn start_shape(rs: &Ruleset, params: &Params, e: &Expr) -> Result<StartShape, Di
         "box" => StartShape::Box(Vec3::new(nums[0], nums[1], nums[2])),
         "rect" => StartShape::Rect(nums[0], nums[1]),
         "ngon" => {
-            if nums[0] < 3.0 || nums[0].fract() != 0.0 {
+            // The same limit as `ngon` in a rule: a start shape is a footprint too.
+            let max = crate::eval::ops::MAX_SIDES;
+            if !(3.0..=max as f32).contains(&nums[0]) || nums[0].fract() != 0.0 {
                 return Err(Diagnostic::error(
                     "fnt::start_shape",
                     args[1].span,
-                    "an ngon needs a whole number of sides ≥ 3",
+                    format!("an ngon needs a whole number of sides from 3 to {max}, got {}", nums[0]),
                 ));
             }
             StartShape::Ngon(nums[0] as usize, nums[1])
@@ -239,7 +259,7 @@ fn run_one(rs: &Ruleset, t: &eval::ir::Test) -> Vec<Diagnostic> {
         Ok(p) => p,
         Err(d) => return d,
     };
-    let mut env = QueryEnv { rs, params: &defaults, tree: &ShapeTree::default(), node: None };
+    let mut env = QueryEnv { rs, params: &defaults, tree: &ShapeTree::default(), node: None, steps: 0 };
     let mut values = Vec::new();
     for (i, e) in &t.sets {
         match expr::eval(e, &mut env, &[], 0) {
@@ -257,7 +277,7 @@ fn run_one(rs: &Ruleset, t: &eval::ir::Test) -> Vec<Diagnostic> {
         }
     };
     let mut opts = DeriveOptions::default();
-    let mut env = QueryEnv { rs, params: &params, tree: &ShapeTree::default(), node: None };
+    let mut env = QueryEnv { rs, params: &params, tree: &ShapeTree::default(), node: None, steps: 0 };
     if let Some(s) = &t.seed {
         match expr::num(s, &mut env, &[], 0) {
             Ok(v) => opts.seed = v as u64,
@@ -309,7 +329,7 @@ fn run_one(rs: &Ruleset, t: &eval::ir::Test) -> Vec<Diagnostic> {
         }
     };
     let mut failures = Vec::new();
-    let mut env = QueryEnv { rs, params: &params, tree: &tree, node: None };
+    let mut env = QueryEnv { rs, params: &params, tree: &tree, node: None, steps: 0 };
     for e in &t.expects {
         match e {
             TestExpect::Error(..) => {}

@@ -80,7 +80,10 @@ fn mutated_rule_files_never_panic() {
             let base = path.parent().unwrap();
             let Ok(c) = fnt::driver::compile_str("<fuzz>", &m, base) else { continue };
             let Ok(p) = c.params(&Default::default()) else { continue };
-            let opts = DeriveOptions { budget: Budget { max_depth: 64, max_shapes: 50_000 }, ..Default::default() };
+            let opts = DeriveOptions {
+                budget: Budget { max_depth: 64, max_shapes: 50_000, ..Budget::default() },
+                ..Default::default()
+            };
             let Ok(d) = c.derive(&p, &opts) else { continue };
             let mopts = fnt::mesher::MeshOptions { max_vertices: 2_000_000, ..Default::default() };
             let Ok((scene, _)) = fnt::mesher::mesh(&d.tree, &mopts) else { continue };

@@ -668,7 +668,7 @@ impl<'p> Checker<'p> {
     }
 
     /// The type of a user function's result, computed once on demand.
-    fn func_type(&mut self, m: usize, item: usize) -> Option<Ty> {
+    pub(crate) fn func_type(&mut self, m: usize, item: usize) -> Option<Ty> {
         match self.decl_ty[m].get(&item) {
             Some(Memo::Done(t)) => return *t,
             Some(Memo::InProgress) => return None, // recursion is fine
@@ -755,7 +755,7 @@ impl<'p> Checker<'p> {
         })
     }
 
-    fn const_value(&mut self, m: usize, item: usize) -> Option<Value> {
+    pub(crate) fn const_value(&mut self, m: usize, item: usize) -> Option<Value> {
         match self.const_val[m].get(&item) {
             Some(Memo::Done(v)) => return v.clone(),
             Some(Memo::InProgress) => return None,

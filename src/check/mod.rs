@@ -18,6 +18,7 @@ mod symbols;
 mod bodies;
 mod exprs;
 mod items;
+mod order;
 mod suggest;
 mod usage;
 
@@ -287,6 +288,7 @@ impl<'p> Checker<'p> {
     }
 
     fn run(&mut self) {
+        self.definitions_in_order();
         for m in 0..self.program.modules.len() {
             self.duplicates(m);
             self.all_annotations(m);

@@ -40,6 +40,14 @@ impl Symbols {
     pub fn get(&self, name: &str) -> Option<u32> {
         self.map.get(name).copied()
     }
+    /// How many symbols there are (the empty name included).
+    pub fn len(&self) -> usize {
+        self.names.len()
+    }
+    /// True when only the empty name is known.
+    pub fn is_empty(&self) -> bool {
+        self.names.len() <= 1
+    }
     /// The name of a symbol.
     pub fn name(&self, id: u32) -> &str {
         &self.names[id as usize]

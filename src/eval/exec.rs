@@ -14,7 +14,7 @@ use crate::diag::Diagnostic;
 use crate::span::Span;
 use glam::Vec3;
 use std::collections::{HashMap, VecDeque};
-use std::sync::atomic::{AtomicUsize, Ordering};
+use std::sync::atomic::{AtomicU64, AtomicUsize, Ordering};
 
 /// Limits that stop a runaway derivation.
 #[derive(Debug, Clone, Copy)]
@@ -23,11 +23,24 @@ pub struct Budget {
     pub max_depth: u32,
     /// Most nodes allowed.
     pub max_shapes: usize,
+    /// Most user-function calls, all expressions of the derivation together.
+    pub max_steps: u64,
+    /// Most bytes the derivation may hold: nodes, polygons, labels and buffered prints
+    /// (the mesher counts its meshes against the same figure).
+    pub max_memory: usize,
 }
+
+/// The default memory budget: 1 GiB.
+pub const DEFAULT_MAX_MEMORY: usize = 1 << 30;
 
 impl Default for Budget {
     fn default() -> Budget {
-        Budget { max_depth: 256, max_shapes: 2_000_000 }
+        Budget {
+            max_depth: 256,
+            max_shapes: 2_000_000,
+            max_steps: super::expr::DEFAULT_MAX_STEPS,
+            max_memory: DEFAULT_MAX_MEMORY,
+        }
     }
 }
 
@@ -121,6 +134,9 @@ const SPLIT: Split = Split { frontier: 128, max_groups: 512 };
 /// not an atomic operation per shape.
 const BUDGET_CHUNK: usize = 1024;
 
+/// User-function calls a deriver takes from the shared step budget at a time.
+const STEP_CHUNK: u64 = 1 << 16;
+
 /// Marks a label interned by a subtree deriver in its own table (mapped into the tree's
 /// table when the subtree is stitched in).
 const LOCAL: u32 = 1 << 31;
@@ -129,6 +145,10 @@ const LOCAL: u32 = 1 << 31;
 struct Shared {
     /// Shapes made or reserved so far (all derivers).
     shapes: AtomicUsize,
+    /// User-function calls made or reserved so far (all derivers).
+    steps: AtomicU64,
+    /// Bytes held so far (all derivers), as last reported by each.
+    bytes: AtomicUsize,
     /// The lowest index of a subtree group whose derivation failed (`usize::MAX` = none);
     /// groups after it stop early, since only the first error in order is reported.
     first_err: AtomicUsize,
@@ -179,6 +199,14 @@ pub struct Deriver<'r> {
     /// Arena length at which this deriver has used up the shapes it took from
     /// `shared.shapes` (so the hot path compares a length, as a plain limit would).
     limit: usize,
+    /// User-function calls this deriver may still make before taking more from
+    /// `shared.steps`.
+    steps_left: u64,
+    /// Bytes of labels and prints this deriver added (nodes and polygons are counted
+    /// from the arena's lengths).
+    pub(super) extra_bytes: usize,
+    /// What this deriver last added to `shared.bytes`.
+    reported_bytes: usize,
     warnings: Vec<Diagnostic>,
     warned: HashMap<(u32, u32, &'static str), usize>,
     look_ids: HashMap<[u32; 5], u32>,
@@ -231,7 +259,12 @@ fn derive_split(
             }
         },
     };
-    let shared = Shared { shapes: AtomicUsize::new(1), first_err: AtomicUsize::new(usize::MAX) };
+    let shared = Shared {
+        shapes: AtomicUsize::new(1),
+        steps: AtomicU64::new(0),
+        bytes: AtomicUsize::new(0),
+        first_err: AtomicUsize::new(usize::MAX),
+    };
     let mut d = Deriver {
         rs,
         params,
@@ -245,6 +278,9 @@ fn derive_split(
         budget: opts.budget,
         shared: &shared,
         limit: 0,
+        steps_left: 0,
+        extra_bytes: 0,
+        reported_bytes: 0,
         warnings: Vec::new(),
         warned: HashMap::new(),
         look_ids: HashMap::new(),
@@ -458,6 +494,9 @@ impl<'r> Deriver<'r> {
             budget: self.budget,
             shared: self.shared,
             limit: 0,
+            steps_left: 0,
+            extra_bytes: 0,
+            reported_bytes: 0,
             warnings: Vec::new(),
             warned: HashMap::new(),
             look_ids: self.look_ids.clone(),
@@ -579,13 +618,18 @@ impl<'r> Deriver<'r> {
 
     /// Interns a label: into the tree's table, or for a subtree deriver into its own
     /// (marked [`LOCAL`]).
-    pub(super) fn intern_label(&mut self, name: &str) -> u32 {
+    pub(super) fn intern_label(&mut self, name: &str, span: Span) -> Result<u32, Diagnostic> {
+        let known = self.tree.symbols.len();
         let id = self.tree.symbols.intern(name);
+        if self.tree.symbols.len() > known {
+            // The name is held twice (table and map) besides the bookkeeping.
+            self.note_bytes(2 * name.len() + 64, span)?;
+        }
         if self.fork.is_none() || id == 0 {
-            return id;
+            return Ok(id);
         }
         self.local_labels = self.local_labels.max(id);
-        id | LOCAL
+        Ok(id | LOCAL)
     }
 
     /// Records a warning once per place.
@@ -738,6 +782,18 @@ impl<'r> Deriver<'r> {
                 self.chain(parent)
             )));
         }
+        if !fits_f32(&st.scope) {
+            return Err(Diagnostic::error(
+                "fnt::non_finite",
+                span,
+                "this shape's position, size or area is beyond what a model can hold (±3.4e38 in f32)",
+            )
+            .with_label("made here")
+            .with_help(format!(
+                "rule chain: {}; a size or translation grew past the range of 32-bit floats",
+                self.chain(parent)
+            )));
+        }
         let (name, fl) = match target {
             Target::Rule(r) => (self.rs.rules[r as usize].sym, flags::RULE),
             Target::Terminal(sym) => (sym, flags::TERMINAL),
@@ -776,6 +832,7 @@ impl<'r> Deriver<'r> {
                 return Err(cancelled());
             }
         }
+        self.charge_memory(span)?;
         let max = self.budget.max_shapes;
         let take = |n: usize| (n < max).then(|| n + BUDGET_CHUNK.min(max - n));
         match self.shared.shapes.fetch_update(Ordering::Relaxed, Ordering::Relaxed, take) {
@@ -796,11 +853,79 @@ impl<'r> Deriver<'r> {
         }
     }
 
-    /// Gives the shapes this deriver reserved but did not make back to the shared budget.
+    /// Gives the shapes and steps this deriver reserved but did not use back to the
+    /// shared budgets.
     fn release(&mut self) {
         let unused = self.limit.saturating_sub(self.tree.nodes.len());
         self.shared.shapes.fetch_sub(unused, Ordering::Relaxed);
         self.limit = self.tree.nodes.len();
+        self.shared.steps.fetch_sub(self.steps_left, Ordering::Relaxed);
+        self.steps_left = 0;
+    }
+
+    /// The bytes this deriver's arena holds: nodes, polygons (their points), labels and
+    /// prints. An estimate from lengths, cheap enough to take every [`BUDGET_CHUNK`]
+    /// shapes.
+    fn bytes_held(&self) -> usize {
+        let t = &self.tree;
+        let poly = std::mem::size_of::<crate::geom::Polygon>();
+        t.nodes.len() * std::mem::size_of::<Node>() + t.polys.len() * poly + self.extra_bytes
+    }
+
+    /// Brings this deriver's share of the memory budget up to date; fails when all
+    /// derivers together hold more than `max_memory`.
+    #[cold]
+    pub(super) fn charge_memory(&mut self, span: Span) -> Result<(), Diagnostic> {
+        let now = self.bytes_held();
+        let total = if now >= self.reported_bytes {
+            self.shared.bytes.fetch_add(now - self.reported_bytes, Ordering::Relaxed) + now - self.reported_bytes
+        } else {
+            self.shared.bytes.fetch_sub(self.reported_bytes - now, Ordering::Relaxed) - (self.reported_bytes - now)
+        };
+        self.reported_bytes = now;
+        if total > self.budget.max_memory {
+            return Err(Diagnostic::error(
+                "fnt::budget_memory",
+                span,
+                format!(
+                    "the derivation needs more than {} of memory (shapes, polygons, labels and prints)",
+                    fmt_bytes(self.budget.max_memory)
+                ),
+            )
+            .with_label("while making this shape")
+            .with_help(format!(
+                "rule chain: {}; raise the limit with --max-memory if this is intended",
+                self.chain(self.current)
+            )));
+        }
+        Ok(())
+    }
+
+    /// Counts `n` bytes of labels or prints; checks the budget once they add up to a MiB
+    /// since the last check (nodes check it every [`BUDGET_CHUNK`] shapes).
+    pub(super) fn note_bytes(&mut self, n: usize, span: Span) -> Result<(), Diagnostic> {
+        self.extra_bytes += n;
+        if self.bytes_held() > self.reported_bytes + (1 << 20) {
+            self.charge_memory(span)?;
+        }
+        Ok(())
+    }
+
+    /// Takes more user-function calls from the shared step budget.
+    #[cold]
+    fn refill_steps(&mut self, call: &Expr, func: &str) -> Result<(), Diagnostic> {
+        let max = self.budget.max_steps;
+        let take = |n: u64| (n < max).then(|| n + STEP_CHUNK.min(max - n));
+        match self.shared.steps.fetch_update(Ordering::Relaxed, Ordering::Relaxed, take) {
+            Ok(n) => {
+                self.steps_left = STEP_CHUNK.min(max - n);
+                Ok(())
+            }
+            Err(_) => {
+                let chain = format!("rule chain: {}; ", self.chain(self.current));
+                Err(expr::steps_spent(call, func, max, &chain))
+            }
+        }
     }
 
     /// The chain of rule names from the root to a node, for budget messages (through
@@ -872,6 +997,13 @@ struct ShapeEnv<'a, 'r> {
 impl<'r> Env<'r> for ShapeEnv<'_, 'r> {
     fn ruleset(&self) -> &'r Ruleset {
         self.d.rs
+    }
+    fn call_step(&mut self, call: &Expr, func: &str) -> Result<(), Diagnostic> {
+        if self.d.steps_left == 0 {
+            self.d.refill_steps(call, func)?;
+        }
+        self.d.steps_left -= 1;
+        Ok(())
     }
     fn lookup(&mut self, e: &Expr) -> Result<Value, Diagnostic> {
         Ok(match &e.kind {
@@ -1033,4 +1165,33 @@ Kiosk --> color(\"#ccbbaa\") Done
         let c = crate::driver::compile_file(&root.join("examples/city.fnt")).ok().expect("compiles");
         check(&c, &Default::default(), 0, "city");
     }
+}
+
+/// `1 GiB`, `512 MiB`, `1000 bytes`: a byte count for messages.
+pub fn fmt_bytes(n: usize) -> String {
+    const UNITS: [(&str, usize); 3] = [("GiB", 1 << 30), ("MiB", 1 << 20), ("KiB", 1 << 10)];
+    for (u, size) in UNITS {
+        if n >= size && n % size == 0 {
+            return format!("{} {u}", n / size);
+        }
+    }
+    for (u, size) in UNITS {
+        if n >= size {
+            return format!("{:.1} {u}", n as f64 / size as f64);
+        }
+    }
+    format!("{n} bytes")
+}
+
+/// True when a scope can be meshed in f32: its position, its size, and the areas of its
+/// faces (the products of two sizes, which meshing computes) are finite.
+fn fits_f32(s: &Scope) -> bool {
+    let z = s.size.as_dvec3();
+    let areas = [z.x * z.y, z.y * z.z, z.x * z.z];
+    let far = (s.origin + s.size).is_finite();
+    s.origin.is_finite()
+        && s.size.is_finite()
+        && s.rot.is_finite()
+        && far
+        && areas.iter().all(|a| a.abs() <= f32::MAX as f64)
 }

@@ -18,7 +18,33 @@ pub trait Env<'r> {
     fn ruleset(&self) -> &'r Ruleset;
     /// The value of an attr, const, index/count/angle, scope field, `rand`, or query.
     fn lookup(&mut self, e: &Expr) -> Result<Value, Diagnostic>;
+    /// Counts one call of user function `func` (at `call`) against the evaluation-step
+    /// budget; the budget error once it is spent. Every loop in an expression goes
+    /// through a user function (recursion), so counting calls bounds the time.
+    fn call_step(&mut self, call: &Expr, func: &str) -> Result<(), Diagnostic>;
 }
+
+/// Most user-function calls a derivation (or the attr and const values, or one test)
+/// may make, by default. No shipped model comes near it (see docs/language.md).
+pub const DEFAULT_MAX_STEPS: u64 = 2_000_000;
+
+/// The error when the step budget is spent, for every [`Env`].
+pub fn steps_spent(call: &Expr, func: &str, max: u64, context: &str) -> Diagnostic {
+    Diagnostic::error(
+        "fnt::budget_steps",
+        call.span,
+        format!("evaluation made more than {max} user-function calls (calling `{func}`)"),
+    )
+    .with_label("while calling this")
+    .with_help(format!(
+        "{context}a function whose calls grow exponentially (such as `f(n-1) + f(n-1)`) never finishes; \
+         raise the limit with --max-steps if this is intended"
+    ))
+}
+
+/// The longest string an expression may build, in bytes: strings double under `+`, so
+/// without it a short recursion asks for any amount of memory.
+pub const MAX_STRING_BYTES: usize = 16 << 20;
 
 fn type_err(e: &Expr, want: &str, got: &Value) -> Diagnostic {
     Diagnostic::error("fnt::type", e.span, format!("expected a {want}, found a {}", got.type_name()))
@@ -66,10 +92,14 @@ pub fn eval<'r, E: Env<'r> + ?Sized>(e: &Expr, env: &mut E, params: &[Value], de
                 return Err(Diagnostic::error(
                     "fnt::recursion",
                     e.span,
-                    format!("function `{name}` recursed more than {MAX_CALL_DEPTH} calls deep"),
+                    format!("user-function calls nested more than {MAX_CALL_DEPTH} deep (calling `{name}`)"),
                 )
-                .with_help("give the recursion a case that stops it"));
+                .with_help(
+                    "give the recursion a case that stops it, or shorten the chain of functions calling functions",
+                ));
             }
+            let rs = env.ruleset();
+            env.call_step(e, &rs.funcs[*id as usize].name)?;
             let mut vals = Vec::with_capacity(args.len());
             for a in args {
                 vals.push(eval(a, env, params, depth)?);
@@ -104,6 +134,15 @@ fn binary<'r, E: Env<'r> + ?Sized>(
         (BinOp::Add, Value::Str(s), other) | (BinOp::Add, other @ Value::Num(_), Value::Str(s)) => {
             let (l, r) =
                 if matches!(x, Value::Str(_)) { (s.to_string(), plain(other)) } else { (plain(other), s.to_string()) };
+            if l.len() + r.len() > MAX_STRING_BYTES {
+                return Err(Diagnostic::error(
+                    "fnt::budget_string",
+                    whole.span,
+                    format!("this string would be {} bytes long, more than {MAX_STRING_BYTES}", l.len() + r.len()),
+                )
+                .with_label("joined here")
+                .with_help("a string that doubles on every call grows without bound"));
+            }
             Value::Str(Arc::from(format!("{l}{r}").as_str()))
         }
         (_, Value::Num(p), Value::Num(q)) => {

@@ -16,6 +16,15 @@ use glam::{Quat, Vec2, Vec3};
 /// Segments of a `circle` footprint when none are given.
 pub const CIRCLE_SEGMENTS: u32 = 48;
 
+/// Most sides of an `ngon`, segments of a `circle` (in rules, in `comp`/`offset`
+/// cutters and in a test's start shape): a footprint is a handful of points, and this
+/// bounds what one shape may allocate.
+pub const MAX_SIDES: usize = 4096;
+
+/// Most (radius, height) pairs in one `revolve` profile. Its mesh has a ring of
+/// vertices per point, so this bounds one mesh before it is built.
+pub const MAX_PROFILE_POINTS: usize = 4096;
+
 /// Names of dome profiles, in the order of `Geom::Dome::profile`.
 pub const DOME_PROFILES: &[&str] = &["hemisphere", "pointed", "onion", "cone"];
 /// Names of arch kinds, in the order of `Geom::Arch::kind`.
@@ -26,11 +35,19 @@ fn bad(span: Span, msg: impl Into<String>) -> Diagnostic {
 }
 
 fn finite(v: f64, span: Span, what: &str) -> Result<f32, Diagnostic> {
-    if v.is_finite() {
-        Ok(v as f32)
-    } else {
-        Err(Diagnostic::error("fnt::non_finite", span, format!("{what} is not a finite number")))
+    if !v.is_finite() {
+        return Err(Diagnostic::error("fnt::non_finite", span, format!("{what} is not a finite number")));
     }
+    // The model holds f32: a value finite here but infinite there would be dropped.
+    let x = v as f32;
+    if !x.is_finite() {
+        return Err(Diagnostic::error(
+            "fnt::non_finite",
+            span,
+            format!("{what} is {}, beyond what a model can hold (±3.4e38)", super::value::fmt_num(v)),
+        ));
+    }
+    Ok(x)
 }
 
 fn non_negative(v: f64, span: Span, what: &str) -> Result<f32, Diagnostic> {
@@ -84,6 +101,7 @@ impl<'r> Deriver<'r> {
     }
 
     pub(super) fn add_poly(&mut self, p: Polygon) -> PolyId {
+        self.extra_bytes += 8 * (p.outer.len() + p.holes.iter().map(Vec::len).sum::<usize>());
         self.tree.polys.push(p);
         (self.tree.polys.len() - 1) as u32
     }
@@ -129,11 +147,11 @@ impl<'r> Deriver<'r> {
             OpKind::Ngon | OpKind::Circle => {
                 let (n, r, round) = if op.kind == OpKind::Ngon {
                     let n = self.num(&a[0], st, &fr)?;
-                    if !(3.0..=4096.0).contains(&n) || n.fract() != 0.0 {
+                    if !(3.0..=MAX_SIDES as f64).contains(&n) || n.fract() != 0.0 {
                         return Err(bad(
                             a[0].span,
                             format!(
-                                "an ngon needs a whole number of sides from 3 to 4096, got {}",
+                                "an ngon needs a whole number of sides from 3 to {MAX_SIDES}, got {}",
                                 super::value::fmt_num(n)
                             ),
                         ));
@@ -144,8 +162,8 @@ impl<'r> Deriver<'r> {
                         Some(e) => self.num(e, st, &fr)?,
                         None => CIRCLE_SEGMENTS as f64,
                     };
-                    if !(3.0..=4096.0).contains(&n) {
-                        return Err(bad(op.span, "a circle needs 3 to 4096 segments"));
+                    if !(3.0..=MAX_SIDES as f64).contains(&n) {
+                        return Err(bad(op.span, format!("a circle needs 3 to {MAX_SIDES} segments")));
                     }
                     (n as usize, self.num(&a[0], st, &fr)?, true)
                 };
@@ -292,6 +310,15 @@ impl<'r> Deriver<'r> {
                 if a.len() % 2 != 0 {
                     return Err(bad(op.span, "revolve takes (radius, height) pairs: an even number of arguments"));
                 }
+                if a.len() / 2 > MAX_PROFILE_POINTS {
+                    return Err(bad(
+                        a[2 * MAX_PROFILE_POINTS].span,
+                        format!(
+                            "revolve takes at most {MAX_PROFILE_POINTS} (radius, height) pairs, got {}",
+                            a.len() / 2
+                        ),
+                    ));
+                }
                 let mut pts = Vec::with_capacity(a.len() / 2);
                 for pair in a.chunks(2) {
                     let r = non_negative(self.num(&pair[0], st, &fr)?, pair[0].span, "a radius")?;
@@ -341,8 +368,8 @@ impl<'r> Deriver<'r> {
                 let cutter = match kind.as_str() {
                     "ngon" if a.len() == 3 => {
                         let n = self.num(&a[1], st, &fr)?;
-                        if !(3.0..=4096.0).contains(&n) {
-                            return Err(bad(a[1].span, "an ngon needs 3 to 4096 sides"));
+                        if !(3.0..=MAX_SIDES as f64).contains(&n) {
+                            return Err(bad(a[1].span, format!("an ngon needs 3 to {MAX_SIDES} sides")));
                         }
                         Polygon::regular(n as usize, non_negative(self.num(&a[2], st, &fr)?, a[2].span, "the radius")?)
                     }
@@ -434,7 +461,7 @@ impl<'r> Deriver<'r> {
             }
             OpKind::Label => {
                 let s = self.string(&a[0], st, &fr)?;
-                st.label = self.intern_label(&s);
+                st.label = self.intern_label(&s, op.span)?;
             }
             OpKind::Print => {
                 let v = self.eval(&a[0], st, &fr)?;
@@ -449,7 +476,9 @@ impl<'r> Deriver<'r> {
                     Value::Str(s) => s.to_string(),
                     other => other.to_string(),
                 };
-                self.tree.printed.push(format!("{place}: {text}"));
+                let line = format!("{place}: {text}");
+                self.note_bytes(line.len() + 24, op.span)?;
+                self.tree.printed.push(line);
             }
             OpKind::Split | OpKind::Repeat => return self.split(op, st, fr).map(|_| true),
             OpKind::Radial => return self.radial(op, st, fr).map(|_| true),

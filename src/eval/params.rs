@@ -3,6 +3,7 @@
 //! constants. All are global (they cannot read the shape).
 
 use super::compile::Ruleset;
+use super::expr::{steps_spent, DEFAULT_MAX_STEPS};
 use super::ir::{Expr, ExprKind};
 use super::Value;
 use crate::diag::{nearest, Diagnostic};
@@ -33,6 +34,8 @@ enum Slot {
     Todo,
     Busy,
     Done(Value),
+    /// Its value is an error: reported again to every reader rather than recomputed.
+    Failed(Box<Diagnostic>),
 }
 
 /// Evaluates attr and const values in dependency order.
@@ -56,12 +59,7 @@ pub fn resolve(rs: &Ruleset, ov: &Overrides) -> Result<Params, Vec<Diagnostic>> 
             }
         }
     }
-    let mut ev = Globals {
-        rs,
-        attrs: vec![Slot::Todo; rs.attrs.len()],
-        consts: vec![Slot::Todo; rs.consts.len()],
-        fixed: &fixed,
-    };
+    let mut ev = Globals::new(rs, &fixed);
     // Preset values are expressions over defaults.
     let mut preset_vals = Vec::new();
     for (i, e) in pending {
@@ -114,12 +112,7 @@ pub fn resolve(rs: &Ruleset, ov: &Overrides) -> Result<Params, Vec<Diagnostic>> 
     if !errors.is_empty() {
         return Err(errors);
     }
-    let mut ev = Globals {
-        rs,
-        attrs: vec![Slot::Todo; rs.attrs.len()],
-        consts: vec![Slot::Todo; rs.consts.len()],
-        fixed: &fixed,
-    };
+    let mut ev = Globals::new(rs, &fixed);
     let mut attrs = Vec::with_capacity(rs.attrs.len());
     for i in 0..rs.attrs.len() {
         match ev.attr(i) {
@@ -137,13 +130,15 @@ pub fn resolve(rs: &Ruleset, ov: &Overrides) -> Result<Params, Vec<Diagnostic>> 
     if errors.is_empty() {
         Ok(Params { attrs, consts })
     } else {
+        // A failed value is reported once, not once per reader.
+        let mut seen = std::collections::HashSet::new();
+        errors.retain(|d| seen.insert((d.code, d.span.map(|s| (s.file, s.start, s.end)), d.message.clone())));
         Err(errors)
     }
 }
 
 fn default_type(rs: &Ruleset, i: usize, fixed: &[Option<Value>]) -> Value {
-    let mut ev =
-        Globals { rs, attrs: vec![Slot::Todo; rs.attrs.len()], consts: vec![Slot::Todo; rs.consts.len()], fixed };
+    let mut ev = Globals::new(rs, fixed);
     ev.attr(i).unwrap_or(Value::Num(0.0))
 }
 
@@ -164,8 +159,15 @@ fn parse_as(like: &Value, text: &str) -> Result<Value, String> {
             .parse::<f64>()
             .ok()
             .filter(|n| n.is_finite())
-            .map(Value::Num)
-            .ok_or_else(|| format!("expected a number, got `{text}`")),
+            .ok_or_else(|| format!("expected a number, got `{text}`"))
+            .and_then(|n| {
+                // A model holds f32: a larger value would become infinite in it.
+                if (n as f32).is_finite() {
+                    Ok(Value::Num(n))
+                } else {
+                    Err(format!("{text} is beyond what a model can hold (±3.4e38)"))
+                }
+            }),
         Value::Bool(_) => match text.trim() {
             "true" => Ok(Value::Bool(true)),
             "false" => Ok(Value::Bool(false)),
@@ -210,15 +212,67 @@ struct Globals<'a> {
     attrs: Vec<Slot>,
     consts: Vec<Slot>,
     fixed: &'a [Option<Value>],
+    /// User-function calls made so far.
+    steps: u64,
 }
 
-impl Globals<'_> {
+/// A global definition, for ordering: an attr, a const or a user function.
+#[derive(Clone, Copy, PartialEq, Eq, Hash)]
+enum Global {
+    Attr(u32),
+    Const(u32),
+    Func(u32),
+}
+
+impl<'a> Globals<'a> {
+    /// Evaluates every attr and const once, each after the ones it reads (found on an
+    /// explicit stack), so that reading one later recurses at most one definition deep:
+    /// a chain of 8 000 attrs must not overflow the stack. Where a cycle closes, the
+    /// definition it returns to is marked busy first and so reported as depending on
+    /// itself, as the recursive reading would report it.
+    fn new(rs: &'a Ruleset, fixed: &'a [Option<Value>]) -> Globals<'a> {
+        let mut g = Globals {
+            rs,
+            attrs: vec![Slot::Todo; rs.attrs.len()],
+            consts: vec![Slot::Todo; rs.consts.len()],
+            fixed,
+            steps: 0,
+        };
+        let (order, heads) = dependency_order(rs);
+        for &h in &heads {
+            match h {
+                Global::Attr(i) => g.attrs[i as usize] = Slot::Busy,
+                Global::Const(i) => g.consts[i as usize] = Slot::Busy,
+                Global::Func(_) => {}
+            }
+        }
+        for d in order {
+            match d {
+                Global::Attr(i) => {
+                    if heads.contains(&d) {
+                        g.attrs[i as usize] = Slot::Todo;
+                    }
+                    let _ = g.attr(i as usize);
+                }
+                Global::Const(i) => {
+                    if heads.contains(&d) {
+                        g.consts[i as usize] = Slot::Todo;
+                    }
+                    let _ = g.konst(i as usize);
+                }
+                Global::Func(_) => {}
+            }
+        }
+        g
+    }
+
     fn attr(&mut self, i: usize) -> Result<Value, Diagnostic> {
         if let Some(v) = &self.fixed[i] {
             return Ok(v.clone());
         }
         match &self.attrs[i] {
             Slot::Done(v) => return Ok(v.clone()),
+            Slot::Failed(d) => return Err((**d).clone()),
             Slot::Busy => {
                 let a = &self.rs.attrs[i];
                 return Err(Diagnostic::error("fnt::cycle", a.span, format!("attr `{}` depends on itself", a.name)));
@@ -226,13 +280,17 @@ impl Globals<'_> {
             Slot::Todo => {}
         }
         self.attrs[i] = Slot::Busy;
-        let v = self.expr(&self.rs.attrs[i].default)?;
-        self.attrs[i] = Slot::Done(v.clone());
-        Ok(v)
+        let v = self.expr(&self.rs.attrs[i].default);
+        self.attrs[i] = match &v {
+            Ok(v) => Slot::Done(v.clone()),
+            Err(d) => Slot::Failed(Box::new(d.clone())),
+        };
+        v
     }
     fn konst(&mut self, i: usize) -> Result<Value, Diagnostic> {
         match &self.consts[i] {
             Slot::Done(v) => return Ok(v.clone()),
+            Slot::Failed(d) => return Err((**d).clone()),
             Slot::Busy => {
                 let c = &self.rs.consts[i];
                 return Err(Diagnostic::error("fnt::cycle", c.span, format!("const `{}` depends on itself", c.name)));
@@ -240,9 +298,12 @@ impl Globals<'_> {
             Slot::Todo => {}
         }
         self.consts[i] = Slot::Busy;
-        let v = self.expr(&self.rs.consts[i].value)?;
-        self.consts[i] = Slot::Done(v.clone());
-        Ok(v)
+        let v = self.expr(&self.rs.consts[i].value);
+        self.consts[i] = match &v {
+            Ok(v) => Slot::Done(v.clone()),
+            Err(d) => Slot::Failed(Box::new(d.clone())),
+        };
+        v
     }
     fn expr(&mut self, e: &Expr) -> Result<Value, Diagnostic> {
         super::expr::eval(e, self, &[], 0)
@@ -252,6 +313,13 @@ impl Globals<'_> {
 impl<'a> super::expr::Env<'a> for Globals<'a> {
     fn ruleset(&self) -> &'a Ruleset {
         self.rs
+    }
+    fn call_step(&mut self, call: &Expr, func: &str) -> Result<(), Diagnostic> {
+        self.steps += 1;
+        if self.steps > DEFAULT_MAX_STEPS {
+            return Err(steps_spent(call, func, DEFAULT_MAX_STEPS, "in the values of attrs and consts: "));
+        }
+        Ok(())
     }
     fn lookup(&mut self, e: &Expr) -> Result<Value, Diagnostic> {
         match &e.kind {
@@ -264,5 +332,85 @@ impl<'a> super::expr::Env<'a> for Globals<'a> {
             )
             .with_help("compute it in a rule, a rule parameter or a function instead")),
         }
+    }
+}
+
+/// Every attr and const after the definitions it reads (through functions too), and the
+/// definitions where a cycle closes. Found on an explicit stack.
+fn dependency_order(rs: &Ruleset) -> (Vec<Global>, std::collections::HashSet<Global>) {
+    let names_in = |g: Global| {
+        let mut out = Vec::new();
+        let e = match g {
+            Global::Attr(i) => &rs.attrs[i as usize].default,
+            Global::Const(i) => &rs.consts[i as usize].value,
+            Global::Func(i) => &rs.funcs[i as usize].body,
+        };
+        refs(e, &mut out);
+        out
+    };
+    let index = |g: Global| match g {
+        Global::Attr(i) => i as usize,
+        Global::Const(i) => rs.attrs.len() + i as usize,
+        Global::Func(i) => rs.attrs.len() + rs.consts.len() + i as usize,
+    };
+    let mut state = vec![0u8; rs.attrs.len() + rs.consts.len() + rs.funcs.len()];
+    let mut order = Vec::new();
+    let mut heads = std::collections::HashSet::new();
+    let roots = (0..rs.attrs.len() as u32).map(Global::Attr).chain((0..rs.consts.len() as u32).map(Global::Const));
+    for root in roots {
+        if state[index(root)] != 0 {
+            continue;
+        }
+        state[index(root)] = 1;
+        let mut stack = vec![(root, names_in(root), 0usize)];
+        while let Some((g, deps, next)) = stack.last_mut() {
+            if let Some(&d) = deps.get(*next) {
+                *next += 1;
+                match state[index(d)] {
+                    0 => {
+                        state[index(d)] = 1;
+                        let names = names_in(d);
+                        stack.push((d, names, 0));
+                    }
+                    1 => {
+                        heads.insert(d);
+                    }
+                    _ => {}
+                }
+            } else {
+                let g = *g;
+                state[index(g)] = 2;
+                order.push(g);
+                stack.pop();
+            }
+        }
+    }
+    (order, heads)
+}
+
+/// The attrs, consts and functions an expression names. Recursive over the expression
+/// only, whose nesting the parser bounds.
+fn refs(e: &Expr, out: &mut Vec<Global>) {
+    match &e.kind {
+        ExprKind::Attr(i) => out.push(Global::Attr(*i)),
+        ExprKind::ConstRef(i) => out.push(Global::Const(*i)),
+        ExprKind::User(f, args) => {
+            out.push(Global::Func(*f));
+            args.iter().for_each(|a| refs(a, out));
+        }
+        ExprKind::Call(_, args) => args.iter().for_each(|a| refs(a, out)),
+        ExprKind::Neg(x) | ExprKind::Not(x) | ExprKind::Rel(x) => refs(x, out),
+        ExprKind::Bin(_, a, b) => {
+            refs(a, out);
+            refs(b, out);
+        }
+        ExprKind::Case(branches, otherwise) => {
+            for (c, v) in branches {
+                refs(c, out);
+                refs(v, out);
+            }
+            refs(otherwise, out);
+        }
+        _ => {}
     }
 }

@@ -1,0 +1,151 @@
+//! Definitions in dependency order. The types of attrs, consts and functions and the
+//! values of consts are memoised on demand ([`Checker::decl_type`] and friends), which
+//! recurses once per definition in a chain: 8 000 chained consts overflowed the stack.
+//! Computing every definition after the ones it names, in an order found on an explicit
+//! stack, keeps that recursion one definition deep however long the chain is.
+
+use super::{Checker, HashSet, Memo};
+use crate::ast::{Expr, ExprKind, Ident, Item};
+
+/// A definition: (module, item index).
+type Def = (usize, usize);
+
+impl<'p> Checker<'p> {
+    /// Computes the type of every attr, const and function, and the value of every
+    /// const, dependencies first. Where a cycle closes, the definition it returns to is
+    /// marked in progress before the others are computed, so a value cycle is reported
+    /// and a recursive function cut exactly as the on-demand recursion would.
+    pub(crate) fn definitions_in_order(&mut self) {
+        let mut state: Vec<Vec<u8>> = self.program.modules.iter().map(|m| vec![0u8; m.ast.items.len()]).collect();
+        let mut order: Vec<Def> = Vec::new();
+        let mut heads: HashSet<Def> = HashSet::default();
+        for m in 0..self.program.modules.len() {
+            for i in 0..self.items_of(m).len() {
+                if state[m][i] != 0 || !is_definition(&self.items_of(m)[i]) {
+                    continue;
+                }
+                // (definition, what it names, how many of those are done)
+                let mut stack: Vec<(Def, Vec<Def>, usize)> = vec![((m, i), self.names_in((m, i)), 0)];
+                state[m][i] = 1;
+                while let Some((def, deps, next)) = stack.last_mut() {
+                    if let Some(&d) = deps.get(*next) {
+                        *next += 1;
+                        match state[d.0][d.1] {
+                            0 => {
+                                state[d.0][d.1] = 1;
+                                let names = self.names_in(d);
+                                stack.push((d, names, 0));
+                            }
+                            1 => {
+                                heads.insert(d);
+                            }
+                            _ => {}
+                        }
+                    } else {
+                        let def = *def;
+                        state[def.0][def.1] = 2;
+                        order.push(def);
+                        stack.pop();
+                    }
+                }
+            }
+        }
+        for &(m, i) in &heads {
+            self.decl_ty[m].insert(i, Memo::InProgress);
+            if matches!(self.items_of(m)[i], Item::Const(_)) {
+                self.const_val[m].insert(i, Memo::InProgress);
+            }
+        }
+        for (m, i) in order {
+            if heads.contains(&(m, i)) {
+                self.decl_ty[m].remove(&i);
+                self.const_val[m].remove(&i);
+            }
+            match &self.items_of(m)[i] {
+                Item::Func(_) => {
+                    self.func_type(m, i);
+                }
+                Item::Const(c) => {
+                    self.decl_type(m, i, c.name.span);
+                    self.const_value(m, i);
+                }
+                Item::Attr(a) => {
+                    self.decl_type(m, i, a.name.span);
+                }
+                _ => {}
+            }
+        }
+    }
+
+    /// The attrs, consts and functions a definition names (directly).
+    fn names_in(&self, (m, i): Def) -> Vec<Def> {
+        let mut out = Vec::new();
+        match &self.items_of(m)[i] {
+            Item::Attr(a) => self.refs(&a.value, m, &[], &mut out),
+            Item::Const(c) => self.refs(&c.value, m, &[], &mut out),
+            Item::Func(f) => self.refs(&f.body, m, &f.params, &mut out),
+            _ => {}
+        }
+        out
+    }
+
+    /// Collects the definitions an expression names. Recursive over the expression only,
+    /// whose nesting the parser bounds.
+    fn refs(&self, e: &Expr, m: usize, params: &[Ident], out: &mut Vec<Def>) {
+        let syms = &self.syms[m];
+        let is_param = |n: &str| params.iter().any(|p| p.name == n);
+        match &e.kind {
+            ExprKind::Num(_) | ExprKind::Str(_) | ExprKind::Bool(_) => {}
+            ExprKind::Name(id) => {
+                if !is_param(&id.name) {
+                    if let Some(&item) = syms.attrs.get(&id.name).or_else(|| syms.consts.get(&id.name)) {
+                        out.push((m, item));
+                    }
+                }
+            }
+            ExprKind::Field(base, field) => {
+                if let ExprKind::Name(alias) = &base.kind {
+                    if !is_param(&alias.name) && !syms.has_value(&alias.name) {
+                        if let Some(&m2) = syms.imports.get(&alias.name) {
+                            let s2 = &self.syms[m2];
+                            if let Some(&item) = s2.attrs.get(&field.name).or_else(|| s2.consts.get(&field.name)) {
+                                out.push((m2, item));
+                            }
+                        }
+                    }
+                }
+                self.refs(base, m, params, out);
+            }
+            ExprKind::Call { module, name, args } => {
+                let target = match module {
+                    Some(alias) => {
+                        syms.imports.get(&alias.name).map(|&m2| (m2, self.syms[m2].functions.get(&name.name)))
+                    }
+                    None => Some((m, syms.functions.get(&name.name))),
+                };
+                if let Some((m2, Some(f))) = target {
+                    out.push((m2, f.item));
+                }
+                for a in args {
+                    self.refs(a, m, params, out);
+                }
+            }
+            ExprKind::Unary(_, x) | ExprKind::Relative(x) => self.refs(x, m, params, out),
+            ExprKind::Binary(_, a, b) => {
+                self.refs(a, m, params, out);
+                self.refs(b, m, params, out);
+            }
+            ExprKind::Case(branches, otherwise) => {
+                for (c, v) in branches {
+                    self.refs(c, m, params, out);
+                    self.refs(v, m, params, out);
+                }
+                self.refs(otherwise, m, params, out);
+            }
+        }
+    }
+}
+
+fn is_definition(item: &Item) -> bool {
+    matches!(item, Item::Attr(_) | Item::Const(_) | Item::Func(_))
+}

@@ -1,0 +1,236 @@
+//! Budgets that bound time and memory, and the stack: every reproducer of the attack
+//! report's resource bombs (issue 15) that the interpreter and checker own, run through
+//! the binary as a user would. Each ends with exit 1 and a diagnostic naming what ran
+//! out, or (for long definition chains) works. Small budgets keep most of them fast;
+//! the headline cases also run under the real defaults.
+
+mod common;
+
+use common::run_fnt;
+use std::path::PathBuf;
+use std::process::Output;
+
+/// Writes `text` to a fresh file named `name` and returns its path.
+fn file(name: &str, text: &str) -> PathBuf {
+    let dir = std::env::temp_dir().join(format!("fnt-budgets-{}", std::process::id()));
+    std::fs::create_dir_all(&dir).expect("temp dir");
+    let p = dir.join(name);
+    std::fs::write(&p, text).expect("write rule file");
+    p
+}
+
+fn run(args: &[&str]) -> (i32, String) {
+    let Output { status, stderr, .. } = run_fnt(args);
+    (status.code().unwrap_or(-1), String::from_utf8_lossy(&stderr).into_owned())
+}
+
+fn build(path: &PathBuf, extra: &[&str]) -> (i32, String) {
+    let out = path.with_extension("glb");
+    let mut args = vec!["build", path.to_str().unwrap(), "-o", out.to_str().unwrap()];
+    args.extend_from_slice(extra);
+    run(&args)
+}
+
+fn check(path: &PathBuf) -> (i32, String) {
+    run(&["check", path.to_str().unwrap()])
+}
+
+#[track_caller]
+fn fails_with(r: (i32, String), code: &str, words: &[&str]) {
+    let (rc, err) = r;
+    assert_eq!(rc, 1, "exit code; stderr:\n{err}");
+    assert!(err.contains(code), "expected {code} in:\n{err}");
+    for w in words {
+        assert!(err.contains(w), "expected {w:?} in:\n{err}");
+    }
+    assert!(!err.contains("panicked") && !err.contains("overflowed"), "{err}");
+}
+
+#[track_caller]
+fn succeeds(r: (i32, String)) {
+    assert_eq!(r.0, 0, "stderr:\n{}", r.1);
+}
+
+#[test]
+fn a_chain_of_8000_consts_checks_and_builds() {
+    let n = 8000;
+    let mut s: String = (0..n).map(|i| format!("const c{i} = c{} + 1\n", i + 1)).collect();
+    s.push_str(&format!("const c{n} = 1\n@StartRule\nA --> rect(c0, 1) X\n"));
+    let p = file("const_chain.fnt", &s);
+    succeeds(check(&p));
+    succeeds(build(&p, &[]));
+}
+
+#[test]
+fn a_chain_of_8000_attrs_checks_and_builds() {
+    let n = 8000;
+    let mut s: String = (0..n).map(|i| format!("attr a{i} = a{} + 1\n", i + 1)).collect();
+    s.push_str(&format!("attr a{n} = 1\n@StartRule\nA --> rect(a0 - 8000, 1) X\n"));
+    let p = file("attr_chain.fnt", &s);
+    succeeds(check(&p));
+    succeeds(build(&p, &[]));
+}
+
+#[test]
+fn a_chain_of_8000_functions_checks_and_is_refused_cleanly_when_called() {
+    let n = 8000;
+    let mut s: String = (0..n).map(|i| format!("f{i}(x) = f{}(x)\n", i + 1)).collect();
+    s.push_str(&format!("f{n}(x) = x\n@StartRule\nA --> rect(f0(1), 1) X\n"));
+    let p = file("func_chain.fnt", &s);
+    succeeds(check(&p));
+    fails_with(build(&p, &[]), "fnt::recursion", &["nested more than 200 deep"]);
+}
+
+#[test]
+fn a_const_cycle_of_10000_is_reported_as_a_cycle() {
+    let n = 10_000;
+    let mut s: String = (0..n).map(|i| format!("const c{i} = c{} + 1\n", (i + 1) % n)).collect();
+    s.push_str("@StartRule\nA --> rect(c0, 1) X\n");
+    let p = file("const_cycle.fnt", &s);
+    fails_with(check(&p), "fnt::cycle", &["is defined in terms of itself"]);
+    fails_with(build(&p, &[]), "fnt::cycle", &[]);
+}
+
+#[test]
+fn an_attr_cycle_through_a_function_is_reported() {
+    let p = file("attr_cycle.fnt", "g(x) = x + b\nattr a = g(1)\nattr b = a\n@StartRule\nA --> rect(a, 1) X\n");
+    fails_with(check(&p), "fnt::cycle", &[]);
+}
+
+#[test]
+fn an_exponential_function_stops_at_the_default_step_budget() {
+    let p = file("exp.fnt", "f(n) = case n <= 0: 1 else: f(n-1) + f(n-1)\n@StartRule\nA --> rect(f(60), 1) X\n");
+    fails_with(build(&p, &[]), "fnt::budget_steps", &["calling `f`", "rule chain: A", "--max-steps"]);
+}
+
+#[test]
+fn an_exponential_function_in_an_attr_stops_too() {
+    let p = file(
+        "exp_attr.fnt",
+        "f(n) = case n <= 0: 1 else: f(n-1) + f(n-1)\nattr w = f(60)\n@StartRule\nA --> rect(w, 1) X\n",
+    );
+    fails_with(build(&p, &[]), "fnt::budget_steps", &["attrs and consts"]);
+}
+
+#[test]
+fn the_step_budget_is_a_flag() {
+    let p = file("steps.fnt", "f(n) = case n <= 0: 1 else: f(n-1) + 1\n@StartRule\nA --> rect(f(100), 1) X\n");
+    succeeds(build(&p, &[]));
+    fails_with(build(&p, &["--max-steps", "50"]), "fnt::budget_steps", &["more than 50"]);
+}
+
+#[test]
+fn a_doubling_string_stops() {
+    let p = file(
+        "str.fnt",
+        "s(n) = case n <= 0: \"ab\" else: s(n-1) + s(n-1)\n@StartRule\nA --> rect(1, 1) label(s(40)) X\n",
+    );
+    fails_with(build(&p, &["--max-steps", "100000"]), "fnt::budget_steps", &["calling `s`"]);
+    // Linear in calls, exponential in length: the string cap stops it.
+    let p = file(
+        "str2.fnt",
+        "t(x) = x + x\ns(n) = case n <= 0: \"ab\" else: t(s(n-1))\n@StartRule\nA --> rect(1, 1) label(s(150)) X\n",
+    );
+    fails_with(build(&p, &[]), "fnt::budget_string", &["bytes long"]);
+}
+
+#[test]
+fn revolve_profiles_are_capped_before_meshing() {
+    let pairs: Vec<String> = (0..5000).map(|i| format!("{}, {i}", 1 + i % 3)).collect();
+    let p = file("revolve.fnt", &format!("@StartRule\nA --> rect(1, 1) revolve({}) X\n", pairs.join(", ")));
+    fails_with(build(&p, &[]), "fnt::operation", &["at most 4096 (radius, height) pairs, got 5000"]);
+}
+
+#[test]
+fn a_test_start_shape_obeys_the_ngon_limit_of_rules() {
+    let p =
+        file("t.fnt", "@StartRule\nA --> extrude(1) X\ntest \"t\" { start A on ngon(1e9, 1)  expect count(X) == 1 }\n");
+    let out = run_fnt(&["test", p.to_str().unwrap()]);
+    let text = String::from_utf8_lossy(&out.stdout);
+    assert_eq!(out.status.code(), Some(1), "{text}");
+    assert!(text.contains("sides from 3 to 4096"), "{text}");
+    let p = file(
+        "t2.fnt",
+        "@StartRule\nA --> extrude(1) X\ntest \"t\" { start A on ngon(4096, 1)  expect count(X) == 1 }\n",
+    );
+    assert_eq!(run_fnt(&["test", p.to_str().unwrap()]).status.code(), Some(0));
+}
+
+/// attack.md's 123-byte `oom_unique.fnt`: 1.99 M boxes of random heights, 1.77 M unique
+/// meshes, 9.7 GB before; stops at the default 1 GiB.
+#[test]
+fn many_unique_meshes_stop_at_the_default_memory_budget() {
+    let p = file(
+        "oom_unique.fnt",
+        "@StartRule\nA --> rect(1000,1000) split(x) { { ~1: B }* }\nB --> split(z) { { ~0.5025: s('1, 1 + rand(), '1) i(\"box\") X }* }\n",
+    );
+    fails_with(build(&p, &[]), "fnt::budget_memory", &["1 GiB", "unique meshes", "rule chain: A → B → X"]);
+}
+
+#[test]
+fn the_memory_budget_is_a_flag_with_units() {
+    let p = file("mem.fnt", "@StartRule\nA --> rect(100, 100) split(x) { { ~1: B }* }\nB --> split(z) { { ~1: s('1, 1 + rand(), '1) X }* }\n");
+    fails_with(build(&p, &["--max-memory", "20K", "--max-shapes", "100000"]), "fnt::budget_memory", &["20 KiB"]);
+    succeeds(build(&p, &["--max-memory", "1G"]));
+    assert_eq!(run(&["build", p.to_str().unwrap(), "--max-memory", "12Q"]).0, 2);
+}
+
+#[test]
+fn long_labels_on_many_shapes_stop_at_the_memory_budget() {
+    let long = "x".repeat(100_000);
+    let p = file(
+        "labels.fnt",
+        &format!("const L = \"{long}\"\n@StartRule\nA --> rect(1000, 1) split(x) {{ {{ ~1: B }}* }}\nB --> label(L + index) X\n"),
+    );
+    fails_with(build(&p, &["--max-memory", "16M"]), "fnt::budget_memory", &["labels", "rule chain: A"]);
+}
+
+#[test]
+fn long_prints_on_many_shapes_stop_at_the_memory_budget() {
+    let long = "x".repeat(10_000);
+    let p = file(
+        "prints.fnt",
+        &format!(
+            "const L = \"{long}\"\n@StartRule\nA --> rect(1000, 1) split(x) {{ {{ ~0.1: B }}* }}\nB --> print(L) X\n"
+        ),
+    );
+    fails_with(
+        run(&["tree", p.to_str().unwrap(), "--stats", "--max-memory", "16M"]),
+        "fnt::budget_memory",
+        &["prints"],
+    );
+}
+
+#[test]
+fn values_beyond_f32_are_errors_at_their_span() {
+    for (name, body, what) in [
+        ("f1.fnt", "rect(1e39, 1) extrude(1) X", "the width"),
+        ("f2.fnt", "rect(1, 1) extrude(1e39) X", "the height"),
+        ("f3.fnt", "rect(1, 1) extrude(1) s(1e39, 1, 1) X", "beyond what a model can hold"),
+        ("f4.fnt", "rect(1, 1) revolve(1, 0, 1, 1e39) X", "a height"),
+        ("f5.fnt", "rect(1e38, 1e38) repeat(x, 1) { X }", "beyond what a model can hold"),
+    ] {
+        let p = file(name, &format!("@StartRule\nA --> {body}\n"));
+        let (rc, err) = build(&p, &[]);
+        assert_eq!(rc, 1, "{body}: {err}");
+        assert!(err.contains("fnt::non_finite") && err.contains(what), "{body}: {err}");
+        assert!(err.contains(&format!("{name}:2:")), "{body}: no span in {err}");
+    }
+}
+
+#[test]
+fn a_set_beyond_f32_is_refused_when_checked() {
+    fails_with(
+        run(&["tree", "rules/shadirvan.fnt", "--set", "pos_x=1e39", "--stats"]),
+        "fnt::bad_value",
+        &["pos_x=1e39", "beyond what a model can hold"],
+    );
+}
+
+#[test]
+fn shipped_models_are_far_inside_the_budgets() {
+    for f in ["rules/shadirvan.fnt", "examples/city.fnt", "examples/kiosk.fnt"] {
+        // A hundredth of the default step budget and a tenth of the memory budget.
+        succeeds(run(&["tree", f, "--stats", "--max-steps", "20000", "--max-memory", "100M"]));
+    }
+}
