@@ -74,6 +74,9 @@ enum Command {
         /// Print how long each stage took.
         #[arg(long)]
         timings: bool,
+        /// No progress spinner (it shows on a terminal when a build takes over a second).
+        #[arg(long, short)]
+        quiet: bool,
     },
     /// List the attrs (the parameter panel) and presets of a rule file.
     Params {
@@ -91,6 +94,16 @@ enum Command {
         #[arg(long)]
         filter: Option<String>,
     },
+    /// Rewrite rule files in the canonical layout, keeping every comment.
+    Fmt {
+        /// A rule file, or a directory searched for `.fnt` files.
+        path: PathBuf,
+        /// Write nothing: print a unified diff and exit 1 when a file is not formatted.
+        #[arg(long)]
+        check: bool,
+    },
+    /// Run the language server on stdin and stdout (for editors; see docs/editors.md).
+    Lsp,
 }
 
 #[derive(Clone, Copy, ValueEnum, PartialEq)]
@@ -245,9 +258,11 @@ fn run(out: &Out, cmd: Command) -> Result<(), ExitCode> {
                 print!("{}", fnt::eval::report::to_text(&d.tree));
             }
         }
-        Command::Build { run, output, textures, texture_size, merge, max_vertices, timings } => {
+        Command::Build { run, output, textures, texture_size, merge, max_vertices, timings, quiet } => {
             let t0 = Instant::now();
+            let progress = fnt::progress::Progress::start(!quiet, "deriving");
             let (c, d, t_derive) = derive(out, &run)?;
+            progress.stage("meshing");
             let t1 = Instant::now();
             let opts = fnt::mesher::MeshOptions { max_vertices, ..Default::default() };
             let (scene, stats) = fnt::mesher::mesh(&d.tree, &opts).map_err(|e| out.failure(&c.fail(vec![e])))?;
@@ -278,7 +293,9 @@ fn run(out: &Out, cmd: Command) -> Result<(), ExitCode> {
                 merge,
                 generator: format!("fnt {}", env!("CARGO_PKG_VERSION")),
             };
+            progress.stage("writing");
             let ws = fnt::export::write(&scene, &path, &eopts).map_err(|e| out.failure(&c.fail(vec![e])))?;
+            progress.finish();
             if timings {
                 eprintln!(
                     "timings: load+check+compile {:.1} ms, derive {:.1} ms, mesh {:.1} ms, export {:.1} ms",
@@ -304,6 +321,13 @@ fn run(out: &Out, cmd: Command) -> Result<(), ExitCode> {
             print_params(&c, &params, json);
         }
         Command::Test { path, filter } => return run_tests(out, &path, filter.as_deref()),
+        Command::Fmt { path, check } => return run_fmt(out, &path, check),
+        Command::Lsp => {
+            if let Err(e) = fnt::lsp::run() {
+                eprintln!("error: fnt lsp: {e}");
+                return Err(ExitCode::from(1));
+            }
+        }
     }
     Ok(())
 }
@@ -470,6 +494,41 @@ fn run_tests(out: &Out, path: &Path, filter: Option<&str>) -> Result<(), ExitCod
         t0.elapsed().as_secs_f64()
     );
     if failed_total > 0 {
+        return Err(ExitCode::from(1));
+    }
+    Ok(())
+}
+
+fn run_fmt(out: &Out, path: &Path, check: bool) -> Result<(), ExitCode> {
+    if !path.exists() {
+        eprintln!("error: `{}` does not exist", path.display());
+        return Err(ExitCode::from(1));
+    }
+    let (mut changed, mut failed) = (0usize, 0usize);
+    for f in fnt::fmt::fnt_files(path) {
+        match fnt::fmt::format_file(&f, check) {
+            Ok(fnt::fmt::Outcome::Unchanged) => {}
+            Ok(fnt::fmt::Outcome::Changed(diff)) => {
+                changed += 1;
+                if check {
+                    print!("{diff}");
+                } else {
+                    eprintln!("formatted {}", f.display());
+                }
+            }
+            Err((sources, diags)) => {
+                failed += 1;
+                out.report(&sources, &diags);
+            }
+        }
+    }
+    if failed > 0 {
+        eprintln!("error: {failed} file{} could not be formatted", plural(failed));
+    }
+    if check && changed > 0 {
+        eprintln!("error: {changed} file{} not formatted (run `fnt fmt {}`)", plural(changed), path.display());
+    }
+    if failed > 0 || (check && changed > 0) {
         return Err(ExitCode::from(1));
     }
     Ok(())

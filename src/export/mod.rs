@@ -238,6 +238,11 @@ fn io_error(path: &Path, e: std::io::Error) -> Diagnostic {
     Diagnostic::global("fnt::io", format!("cannot write `{}`: {e}", path.display()))
 }
 
+/// Writes one file atomically (a temporary sibling renamed over it), for `fnt fmt`.
+pub(crate) fn write_file_atomically(path: &Path, bytes: &[u8]) -> Result<(), Diagnostic> {
+    write_atomically(&[(path.to_path_buf(), vec![bytes.to_vec()])])
+}
+
 /// Writes every file to a temporary sibling, then renames them in order (the main file,
 /// last in `files`, last of all).
 fn write_atomically(files: &[(PathBuf, Vec<Vec<u8>>)]) -> Result<(), Diagnostic> {

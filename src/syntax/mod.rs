@@ -4,7 +4,8 @@
 //! checker's business ([`crate::check`]); this module only knows what is well-formed.
 //!
 //! In pipeline order: [`load`] (or [`load_str`]) reads a file and everything it imports,
-//! calling [`parse`] on each; [`print()`] writes a module back as canonical source.
+//! calling [`parse`] on each; [`print()`] writes a module back as canonical source, and
+//! [`format_source`] does so keeping the comments of the text it was parsed from.
 //!
 //! Parsing never panics and never overflows the stack: nesting deeper than
 //! [`MAX_DEPTH`] brackets, and expression trees or rule bodies nested deeper than that, are
@@ -38,10 +39,11 @@ mod lower;
 mod prescan;
 mod print;
 mod synth;
+mod trivia;
 
 pub use load::{load, load_str, ModuleUnit, Program};
 pub use prescan::MAX_DEPTH;
-pub use print::print;
+pub use print::{format_source, print, print_expr};
 #[doc(hidden)]
 pub use synth::synthetic_source;
 
@@ -97,6 +99,11 @@ pub const OPERATIONS: &[&str] = &[
     "label",
     "print",
 ];
+
+/// The comments of `text`, in order, as the parser skips them.
+pub fn comment_texts(text: &str) -> Vec<&str> {
+    trivia::comments(text).iter().map(|c| c.text(text)).collect()
+}
 
 /// Parses one file's text. `file` is its index in the [`crate::span::SourceMap`]; it goes
 /// into every [`Span`]. On failure the diagnostics say why: the first syntax error (pest

@@ -1,5 +1,6 @@
 //! The pretty-printer: an AST back to canonical `.fnt` source. Parsing its output gives an
-//! equal AST (spans aside); comments are not kept.
+//! equal AST (spans aside). [`print`] drops comments; [`format_source`] (what `fnt fmt`
+//! runs) puts back every comment of the source text and its blank lines between items.
 //!
 //! Layout: one item per line group, two-space indents, a rule or block on one line when it
 //! fits in [`WIDTH`] columns, otherwise one case branch or block entry per line:
@@ -15,31 +16,133 @@
 //! Expressions get the parentheses their precedence needs and no others (a nested `case`
 //! expression is always parenthesised). A nested case or choice without `else` that would
 //! swallow the branches after it is wrapped in `( … )`.
+//!
+//! Comments are anchored at the places the layout puts on a line of their own: items,
+//! statements of a sequence, block entries, case and choice branches, test statements and
+//! preset assignments. A comment alone on its line stays alone on its line before the next
+//! anchor; any other comment trails the construct it is in or follows (a comment inside an
+//! expression moves to the end of that statement's line). A construct holding a comment is
+//! never printed flat, so a `#` comment cannot swallow the code after it. One blank line
+//! between items, or between comments at item level, is kept where the source had one.
 
+use super::trivia::{self, Comment};
 use crate::ast::*;
 use std::fmt::Write;
 
 /// The line width the printer aims for.
 pub const WIDTH: usize = 100;
 
-/// Pretty-prints a module back to `.fnt` source (canonical formatting).
+/// Pretty-prints a module back to `.fnt` source (canonical formatting), without comments.
 pub fn print(module: &Module) -> String {
+    print_with(module, Trivia { src: "", list: Vec::new(), next: 0, last_end: 0 })
+}
+
+/// Pretty-prints `module`, parsed from `src`, keeping the comments of `src`.
+pub fn format_source(module: &Module, src: &str) -> String {
+    print_with(module, Trivia { src, list: trivia::comments(src), next: 0, last_end: 0 })
+}
+
+fn print_with(module: &Module, trivia: Trivia<'_>) -> String {
     let mut out = String::new();
     let mut prev: Option<(u8, bool)> = None;
+    let mut p = Printer { out: String::new(), line_start: 0, line_indent: 0, trivia, pending_break: false };
+    // End of the previous item and its trailing comments, for the blank lines of the source.
+    let mut last_end = 0;
     for item in &module.items {
-        let mut p = Printer { out: String::new(), line_start: 0, line_indent: 0 };
-        p.item(item);
-        let single = !p.out.trim_end().contains('\n') && !has_annotations(item);
+        let span = item_span(item);
+        let start = span.start as usize;
+        let leading = p.trivia.take_before(start);
+        let first = leading.first().map_or(start, |c| c.start);
+        let single = {
+            p.out.clear();
+            p.line_start = 0;
+            p.line_indent = 0;
+            p.item(item);
+            !p.out.trim_end().contains('\n') && !has_annotations(item)
+        };
         let group = group_of(item);
         if let Some((g, s)) = prev {
-            if g != group || !s || !single {
+            if g != group || !s || !single || trivia::blank_between(p.trivia.src, last_end, first) {
                 out.push('\n');
             }
         }
+        let mut from = last_end;
+        for c in &leading {
+            if c.blank_before && from > 0 && !out.is_empty() && !out.ends_with("\n\n") {
+                out.push('\n');
+            }
+            out.push_str(c.text(p.trivia.src).trim_end());
+            out.push('\n');
+            from = c.end;
+        }
+        if !leading.is_empty() && trivia::blank_between(p.trivia.src, from, start) {
+            out.push('\n');
+        }
         out.push_str(&p.out);
+        last_end = p.trivia.last_end.max(span.end as usize);
         prev = Some((group, single));
     }
+    let rest = p.trivia.take_before(usize::MAX);
+    for c in &rest {
+        if c.blank_before && !out.is_empty() && !out.ends_with("\n\n") {
+            out.push('\n');
+        }
+        out.push_str(c.text(p.trivia.src).trim_end());
+        out.push('\n');
+    }
     out
+}
+
+fn item_span(item: &Item) -> crate::span::Span {
+    match item {
+        Item::Import(i) => i.span,
+        Item::Attr(a) => a.span,
+        Item::Const(c) => c.span,
+        Item::Func(f) => f.span,
+        Item::Preset(p) => p.span,
+        Item::Rule(r) => r.span,
+        Item::Test(t) => t.span,
+    }
+}
+
+fn test_stmt_span(s: &TestStmt) -> crate::span::Span {
+    match s {
+        TestStmt::Set(a) => a.span,
+        TestStmt::Seed(_, span) | TestStmt::Preset(_, span) => *span,
+        TestStmt::Start(st) => st.span,
+        TestStmt::Expect(e) => e.span,
+    }
+}
+
+/// The comments of the source not yet written, in order.
+struct Trivia<'s> {
+    src: &'s str,
+    list: Vec<Comment>,
+    next: usize,
+    /// End of the last comment taken.
+    last_end: usize,
+}
+
+impl Trivia<'_> {
+    /// Whether a comment not yet written starts before `pos`.
+    fn before(&self, pos: usize) -> bool {
+        self.list.get(self.next).is_some_and(|c| c.start < pos)
+    }
+
+    fn take_before(&mut self, pos: usize) -> Vec<Comment> {
+        let mut out = Vec::new();
+        while self.before(pos) {
+            out.push(self.take());
+        }
+        out
+    }
+
+    fn take(&mut self) -> Comment {
+        let c = self.list[self.next].clone();
+        self.next += 1;
+        self.last_end = self.last_end.max(c.end);
+        c
+    }
 }
 
 fn group_of(item: &Item) -> u8 {
@@ -92,16 +195,19 @@ fn absorbs(body: &Body, follow: Follow) -> bool {
     }
 }
 
-struct Printer {
+struct Printer<'s> {
     out: String,
     /// Byte offset where the current line starts.
     line_start: usize,
     /// Column at which the current line's content starts: blocks broken on this line
     /// close at this column.
     line_indent: usize,
+    trivia: Trivia<'s>,
+    /// A comment ended the current line: whatever comes next starts a new one.
+    pending_break: bool,
 }
 
-impl Printer {
+impl Printer<'_> {
     fn col(&self) -> usize {
         self.out[self.line_start..].chars().count()
     }
@@ -118,8 +224,75 @@ impl Printer {
         self.line_indent = indent;
     }
 
-    fn fits(&self, flat: &str) -> bool {
-        self.col() + flat.chars().count() <= WIDTH && !flat.contains('\n')
+    /// Whether `flat`, a construct ending at byte `end` of the source, fits on the current
+    /// line. A construct with a comment in it (or before it, not yet written) never does.
+    fn fits(&self, flat: &str, end: u32) -> bool {
+        self.col() + flat.chars().count() <= WIDTH && !flat.contains('\n') && !self.trivia.before(end as usize)
+    }
+
+    fn line_blank(&self) -> bool {
+        self.out[self.line_start..].trim().is_empty()
+    }
+
+    /// Starts a new line at `indent`, unless the current one is still empty.
+    fn brk(&mut self, indent: usize) {
+        if self.line_blank() {
+            self.out.truncate(self.line_start);
+            for _ in 0..indent {
+                self.out.push(' ');
+            }
+            self.line_indent = indent;
+        } else {
+            self.newline(indent);
+        }
+        self.pending_break = false;
+    }
+
+    /// Writes a comment: after the code on the current line when it trailed code in the
+    /// source (or `trailing` says so), else on a line of its own at `indent`.
+    fn comment(&mut self, c: &Comment, indent: usize, trailing: bool) {
+        let text = c.text(self.trivia.src).trim_end();
+        if (trailing || !c.own_line) && !self.line_blank() {
+            while self.out.ends_with(' ') {
+                self.out.pop();
+            }
+            self.out.push(' ');
+            self.out.push_str(text);
+            self.pending_break |= c.line || text.contains('\n');
+        } else {
+            self.brk(indent);
+            self.out.push_str(text);
+            self.pending_break = true;
+        }
+    }
+
+    /// Writes the comments that come before byte `pos` (an anchor's start).
+    fn lead(&mut self, pos: u32, indent: usize) {
+        while self.trivia.before(pos as usize) {
+            let c = self.trivia.take();
+            self.comment(&c, indent, false);
+        }
+    }
+
+    /// Writes the comments inside a construct that ended at byte `end`, and those after it
+    /// on the same source line, at the end of the current line.
+    fn trail(&mut self, end: u32, indent: usize) {
+        let mut from = end as usize;
+        while let Some(c) = self.trivia.list.get(self.trivia.next) {
+            if c.start >= from && !trivia::same_line(self.trivia.src, from, c.start) {
+                break;
+            }
+            let c = self.trivia.take();
+            from = from.max(c.end);
+            self.comment(&c, indent, true);
+        }
+    }
+
+    /// Honours a comment that ended the line: a new line at `indent`.
+    fn settle(&mut self, indent: usize) {
+        if self.pending_break {
+            self.brk(indent);
+        }
     }
 
     // ------------------------------------------------------------ items
@@ -145,6 +318,8 @@ impl Printer {
             Item::Rule(r) => self.rule(r),
             Item::Test(t) => self.test(t),
         }
+        self.trail(item_span(item).end, 0);
+        self.pending_break = false;
         self.newline(0);
     }
 
@@ -166,23 +341,27 @@ impl Printer {
         } else {
             format!("preset {} {{ {} }}", p.name.name, assigns.join("  "))
         };
-        if self.fits(&flat) {
+        if self.fits(&flat, p.span.end) {
             self.out.push_str(&flat);
             return;
         }
         let _ = write!(self.out, "preset {} {{", p.name.name);
-        for a in &assigns {
-            self.newline(2);
-            self.out.push_str(a);
+        for (a, text) in p.assigns.iter().zip(&assigns) {
+            self.lead(a.span.start, 2);
+            self.brk(2);
+            self.out.push_str(text);
+            self.trail(a.span.end, 2);
         }
-        self.newline(0);
+        self.lead(p.span.end, 2);
+        self.brk(0);
         self.out.push('}');
     }
 
     fn test(&mut self, t: &TestDecl) {
         let _ = write!(self.out, "test {} {{", string(&t.name));
         for s in &t.stmts {
-            self.newline(2);
+            self.lead(test_stmt_span(s).start, 2);
+            self.brk(2);
             match s {
                 TestStmt::Set(a) => {
                     let _ = write!(self.out, "set {} = {}", a.name.name, expr(&a.value));
@@ -214,8 +393,10 @@ impl Printer {
                     }
                 },
             }
+            self.trail(test_stmt_span(s).end, 2);
         }
-        self.newline(0);
+        self.lead(t.span.end, 2);
+        self.brk(0);
         self.out.push('}');
     }
 
@@ -224,7 +405,7 @@ impl Printer {
         let head =
             if r.params.is_empty() { r.name.name.clone() } else { format!("{}{}", r.name.name, params(&r.params)) };
         let flat = format!("{head} --> {}", flat_body(&r.body, Follow::Nothing));
-        if self.fits(&flat) {
+        if self.fits(&flat, r.span.end) {
             self.out.push_str(&flat);
             return;
         }
@@ -232,7 +413,10 @@ impl Printer {
         match &r.body {
             Body::Seq(s) => {
                 self.out.push(' ');
-                self.seq(&s.stmts, 2);
+                // Continuation lines line up under the first statement, unless the head is long.
+                let align = if self.col() <= 24 { self.col() } else { 2 };
+                self.line_indent = align;
+                self.seq(&s.stmts, align);
             }
             body => {
                 self.newline(2);
@@ -247,7 +431,7 @@ impl Printer {
     fn body(&mut self, body: &Body, indent: usize, follow: Follow) {
         let grouped = absorbs(body, follow);
         let flat = flat_body(body, follow);
-        if self.fits(&flat) {
+        if self.fits(&flat, body.span().end) {
             self.out.push_str(&flat);
             return;
         }
@@ -259,36 +443,43 @@ impl Printer {
             Body::Seq(s) => self.seq(&s.stmts, indent),
             Body::Case(c) => {
                 for (i, b) in c.branches.iter().enumerate() {
-                    if i > 0 {
-                        self.newline(indent);
+                    self.lead(b.span.start, indent);
+                    if i > 0 || self.pending_break {
+                        self.brk(indent);
                     }
                     let _ = write!(self.out, "case {}: ", expr_min(&b.cond, 1));
                     let f = branch_follow(i, c.branches.len(), Follow::Case, c.otherwise.is_some(), inner_follow);
                     self.branch_body(&b.body, indent, f);
+                    self.trail(b.span.end, indent);
                 }
                 if let Some(e) = &c.otherwise {
-                    self.newline(indent);
+                    self.lead(e.span().start, indent);
+                    self.brk(indent);
                     self.out.push_str("else: ");
                     self.branch_body(e, indent, inner_follow);
                 }
             }
             Body::Stochastic(s) => {
                 for (i, b) in s.branches.iter().enumerate() {
-                    if i > 0 {
-                        self.newline(indent);
+                    self.lead(b.span.start, indent);
+                    if i > 0 || self.pending_break {
+                        self.brk(indent);
                     }
                     let _ = write!(self.out, "{}%: ", weight(&b.weight));
                     let f = branch_follow(i, s.branches.len(), Follow::Weight, s.otherwise.is_some(), inner_follow);
                     self.branch_body(&b.body, indent, f);
+                    self.trail(b.span.end, indent);
                 }
                 if let Some(e) = &s.otherwise {
-                    self.newline(indent);
+                    self.lead(e.span().start, indent);
+                    self.brk(indent);
                     self.out.push_str("else: ");
                     self.branch_body(e, indent, inner_follow);
                 }
             }
         }
         if grouped {
+            self.settle(indent);
             self.out.push(')');
         }
     }
@@ -296,7 +487,7 @@ impl Printer {
     /// A branch's body: on the branch's line if it fits, else on the lines below it.
     fn branch_body(&mut self, body: &Body, indent: usize, follow: Follow) {
         let flat = flat_body(body, follow);
-        if self.fits(&flat) || matches!(body, Body::Seq(_)) {
+        if self.fits(&flat, body.span().end) || matches!(body, Body::Seq(_)) {
             self.body(body, indent + 2, follow);
         } else {
             self.newline(indent + 2);
@@ -304,24 +495,32 @@ impl Printer {
         }
     }
 
+    /// A sequence; when it does not fit on the line, every `[ … ]` in it gets a line of its
+    /// own, as branches of the shape tree read best one under another.
     fn seq(&mut self, stmts: &[Stmt], indent: usize) {
         let line_indent = self.line_indent;
+        let broken = stmts.len() > 1 && !self.fits(&flat_stmts(stmts), stmts.last().map_or(0, |s| s.span().end));
         for (i, s) in stmts.iter().enumerate() {
             let flat = flat_stmt(s);
-            if i > 0 {
-                if self.col() + 1 + flat.chars().count() > WIDTH && self.col() > indent {
+            self.lead(s.span().start, indent.max(line_indent));
+            let own_line = broken && i > 0 && (matches!(s, Stmt::Push(_)) || matches!(stmts[i - 1], Stmt::Push(_)));
+            if self.pending_break {
+                self.brk(indent.max(line_indent));
+            } else if i > 0 && !self.line_blank() {
+                if own_line || (self.col() + 1 + flat.chars().count() > WIDTH && self.col() > indent) {
                     self.newline(indent.max(line_indent));
                 } else {
                     self.out.push(' ');
                 }
             }
             self.stmt(s, indent);
+            self.trail(s.span().end, indent.max(line_indent));
         }
     }
 
     fn stmt(&mut self, s: &Stmt, indent: usize) {
         let flat = flat_stmt(s);
-        if self.fits(&flat) {
+        if self.fits(&flat, s.span().end) {
             self.out.push_str(&flat);
             return;
         }
@@ -331,14 +530,15 @@ impl Printer {
                 self.out.push_str(&args(&op.args));
                 if let Some(b) = &op.block {
                     self.out.push(' ');
-                    self.block(&b.entries, false);
+                    self.block(&b.entries, b.span.end, false);
                 }
             }
             Stmt::Push(seq) => {
                 self.out.push_str("[ ");
                 let base = self.line_indent;
                 self.seq(&seq.stmts, indent + 2);
-                if self.line_indent != base || self.out[self.line_start..].contains('\n') {
+                self.lead(seq.span.end, indent + 2);
+                if self.pending_break || self.line_indent != base || self.out[self.line_start..].contains('\n') {
                     self.newline(base);
                     self.out.push(']');
                 } else {
@@ -350,27 +550,30 @@ impl Printer {
     }
 
     /// Writes `{ entries }` (or `{ entries }*`), broken one entry per line.
-    fn block(&mut self, entries: &[Entry], repeat: bool) {
+    fn block(&mut self, entries: &[Entry], end: u32, repeat: bool) {
         let base = self.line_indent;
         self.out.push('{');
         for (i, e) in entries.iter().enumerate() {
-            self.newline(base + 2);
+            self.lead(e.span().start, base + 2);
+            self.brk(base + 2);
             self.out.push_str(if i == 0 { "  " } else { "| " });
             self.line_indent = base + 4;
             self.entry(e);
+            self.trail(e.span().end, base + 4);
         }
-        self.newline(base);
+        self.lead(end, base + 2);
+        self.brk(base);
         self.out.push_str(if repeat { "}*" } else { "}" });
     }
 
     fn entry(&mut self, e: &Entry) {
         let flat = flat_entry(e);
-        if self.fits(&flat) {
+        if self.fits(&flat, e.span().end) {
             self.out.push_str(&flat);
             return;
         }
         match e {
-            Entry::Repeat(r) => self.block(&r.entries, true),
+            Entry::Repeat(r) => self.block(&r.entries, r.span.end, true),
             Entry::Item(item) => {
                 if let Some(h) = &item.head {
                     self.out.push_str(&head(h));
@@ -532,6 +735,11 @@ fn level(e: &Expr) -> u8 {
 
 fn expr(e: &Expr) -> String {
     expr_min(e, 0)
+}
+
+/// An expression in canonical form (for hover text and messages).
+pub fn print_expr(e: &Expr) -> String {
+    expr(e)
 }
 
 fn expr_min(e: &Expr, min: u8) -> String {

@@ -1,0 +1,63 @@
+//! A spinner on stderr for long builds: it names the stage running (deriving, meshing,
+//! writing) and appears only once the build has run for a second, so quick builds print
+//! nothing extra. Off when stderr is not a terminal, and always left off for output meant
+//! for programs.
+
+use indicatif::{ProgressBar, ProgressDrawTarget, ProgressStyle};
+use std::sync::atomic::{AtomicBool, Ordering};
+use std::sync::Arc;
+use std::time::Duration;
+
+/// How long a build runs before the spinner shows.
+const DELAY: Duration = Duration::from_secs(1);
+
+/// A stage spinner; [`Progress::finish`] (or dropping it) clears it.
+pub struct Progress {
+    bar: Option<(ProgressBar, Arc<AtomicBool>)>,
+}
+
+impl Progress {
+    /// A spinner starting at stage `first`, shown if `enabled` and stderr is a terminal.
+    pub fn start(enabled: bool, first: &str) -> Progress {
+        use std::io::IsTerminal;
+        if !enabled || !std::io::stderr().is_terminal() {
+            return Progress { bar: None };
+        }
+        let bar = ProgressBar::with_draw_target(None, ProgressDrawTarget::hidden());
+        if let Ok(style) = ProgressStyle::with_template("{spinner} {msg} ({elapsed})") {
+            bar.set_style(style);
+        }
+        bar.set_message(first.to_string());
+        let done = Arc::new(AtomicBool::new(false));
+        let (b, d) = (bar.clone(), done.clone());
+        std::thread::spawn(move || {
+            std::thread::sleep(DELAY);
+            if !d.load(Ordering::Acquire) {
+                b.set_draw_target(ProgressDrawTarget::stderr());
+                b.enable_steady_tick(Duration::from_millis(120));
+            }
+        });
+        Progress { bar: Some((bar, done)) }
+    }
+
+    /// Names the stage now running.
+    pub fn stage(&self, name: &str) {
+        if let Some((bar, _)) = &self.bar {
+            bar.set_message(name.to_string());
+        }
+    }
+
+    /// Removes the spinner (before the final report line).
+    pub fn finish(&self) {
+        if let Some((bar, done)) = &self.bar {
+            done.store(true, Ordering::Release);
+            bar.finish_and_clear();
+        }
+    }
+}
+
+impl Drop for Progress {
+    fn drop(&mut self) {
+        self.finish();
+    }
+}

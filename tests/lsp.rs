@@ -1,0 +1,329 @@
+//! `fnt lsp` driven over stdio as an editor drives it: initialize → didOpen → diagnostics →
+//! hover → definition → references → completion → symbols → formatting → rename → change →
+//! shutdown, and hostile input (text that does not parse, a 10 MB file, deep nesting,
+//! positions past the end, unknown methods).
+
+use serde_json::{json, Value};
+use std::io::{BufRead, BufReader, Read, Write};
+use std::process::{Child, ChildStdin, Command, Stdio};
+use std::sync::mpsc::{channel, Receiver};
+use std::time::{Duration, Instant};
+
+struct Client {
+    child: Child,
+    stdin: ChildStdin,
+    rx: Receiver<Value>,
+    next_id: i64,
+    /// Notifications that arrived while waiting for a response.
+    pending: Vec<Value>,
+}
+
+const TIMEOUT: Duration = Duration::from_secs(120);
+
+impl Client {
+    fn start() -> Client {
+        let mut child = Command::new(env!("CARGO_BIN_EXE_fnt"))
+            .arg("lsp")
+            .stdin(Stdio::piped())
+            .stdout(Stdio::piped())
+            .stderr(Stdio::inherit())
+            .spawn()
+            .expect("starts fnt lsp");
+        let stdout = child.stdout.take().expect("stdout");
+        let stdin = child.stdin.take().expect("stdin");
+        let (tx, rx) = channel();
+        std::thread::spawn(move || {
+            let mut r = BufReader::new(stdout);
+            loop {
+                let mut len = None;
+                loop {
+                    let mut line = String::new();
+                    if r.read_line(&mut line).unwrap_or(0) == 0 {
+                        return;
+                    }
+                    let line = line.trim_end();
+                    if line.is_empty() {
+                        break;
+                    }
+                    if let Some(v) = line.strip_prefix("Content-Length: ") {
+                        len = v.parse::<usize>().ok();
+                    }
+                }
+                let mut body = vec![0; len.expect("a Content-Length header")];
+                if r.read_exact(&mut body).is_err() {
+                    return;
+                }
+                let v: Value = serde_json::from_slice(&body).expect("the server sends JSON");
+                if tx.send(v).is_err() {
+                    return;
+                }
+            }
+        });
+        let mut c = Client { child, stdin, rx, next_id: 0, pending: Vec::new() };
+        let caps = c.request("initialize", json!({"processId": null, "rootUri": null, "capabilities": {}}));
+        let caps = &caps["result"]["capabilities"];
+        for cap in [
+            "hoverProvider",
+            "definitionProvider",
+            "referencesProvider",
+            "completionProvider",
+            "documentSymbolProvider",
+            "documentFormattingProvider",
+            "renameProvider",
+        ] {
+            assert!(!caps[cap].is_null(), "the server does not announce {cap}: {caps}");
+        }
+        c.notify("initialized", json!({}));
+        c
+    }
+
+    fn send(&mut self, v: Value) {
+        let body = serde_json::to_vec(&v).unwrap();
+        write!(self.stdin, "Content-Length: {}\r\n\r\n", body.len()).unwrap();
+        self.stdin.write_all(&body).unwrap();
+        self.stdin.flush().unwrap();
+    }
+
+    fn notify(&mut self, method: &str, params: Value) {
+        self.send(json!({"jsonrpc": "2.0", "method": method, "params": params}));
+    }
+
+    /// Sends a request and waits for its response (the whole message: `result` or `error`).
+    fn request(&mut self, method: &str, params: Value) -> Value {
+        self.next_id += 1;
+        let id = self.next_id;
+        self.send(json!({"jsonrpc": "2.0", "id": id, "method": method, "params": params}));
+        let deadline = Instant::now() + TIMEOUT;
+        loop {
+            let v = self.rx.recv_timeout(deadline - Instant::now()).unwrap_or_else(|_| panic!("no answer to {method}"));
+            if v["id"] == json!(id) {
+                return v;
+            }
+            self.pending.push(v);
+        }
+    }
+
+    /// The next notification `method`.
+    fn notification(&mut self, method: &str) -> Value {
+        if let Some(i) = self.pending.iter().position(|v| v["method"] == method) {
+            return self.pending.remove(i)["params"].take();
+        }
+        let deadline = Instant::now() + TIMEOUT;
+        loop {
+            let v = self.rx.recv_timeout(deadline - Instant::now()).unwrap_or_else(|_| panic!("no {method}"));
+            if v["method"] == method {
+                return v["params"].clone();
+            }
+            self.pending.push(v);
+        }
+    }
+
+    fn open(&mut self, uri: &str, text: &str) -> Value {
+        self.notify(
+            "textDocument/didOpen",
+            json!({"textDocument": {"uri": uri, "languageId": "fnt", "version": 1, "text": text}}),
+        );
+        self.notification("textDocument/publishDiagnostics")
+    }
+
+    fn change(&mut self, uri: &str, version: i64, text: &str) -> Value {
+        self.notify(
+            "textDocument/didChange",
+            json!({"textDocument": {"uri": uri, "version": version}, "contentChanges": [{"text": text}]}),
+        );
+        self.notification("textDocument/publishDiagnostics")
+    }
+
+    fn at(&mut self, method: &str, uri: &str, (line, character): (usize, usize), extra: Value) -> Value {
+        let mut params = json!({"textDocument": {"uri": uri}, "position": {"line": line, "character": character}});
+        if let (Some(p), Some(e)) = (params.as_object_mut(), extra.as_object()) {
+            p.extend(e.clone());
+        }
+        self.request(method, params)
+    }
+
+    fn shutdown(mut self) {
+        let r = self.request("shutdown", Value::Null);
+        assert!(r["error"].is_null(), "{r}");
+        self.notify("exit", Value::Null);
+        let status = self.child.wait().expect("the server exits");
+        assert!(status.success(), "exit status {status}");
+    }
+}
+
+/// The 0-based (line, column) of the `nth` occurrence of `needle` in `text`, plus `offset`
+/// characters.
+fn pos(text: &str, needle: &str, nth: usize, offset: usize) -> (usize, usize) {
+    let at = text.match_indices(needle).nth(nth).unwrap_or_else(|| panic!("`{needle}` #{nth} not in the text")).0;
+    let line = text[..at].matches('\n').count();
+    let col = text[..at].rfind('\n').map_or(at, |n| at - n - 1);
+    (line, col + offset)
+}
+
+fn shadirvan() -> (String, String) {
+    let path = std::path::Path::new(env!("CARGO_MANIFEST_DIR")).join("rules/shadirvan.fnt");
+    (format!("file://{}", path.display()), std::fs::read_to_string(path).unwrap())
+}
+
+fn hover_text(v: &Value) -> String {
+    v["result"]["contents"]["value"].as_str().unwrap_or_default().to_string()
+}
+
+fn labels(v: &Value) -> Vec<String> {
+    let items = if v["result"].is_array() { &v["result"] } else { &v["result"]["items"] };
+    items.as_array().map(|a| a.iter().map(|i| i["label"].as_str().unwrap_or("").to_string()).collect()).unwrap_or_default()
+}
+
+#[test]
+fn a_session_on_the_shadirvan() {
+    let (uri, text) = shadirvan();
+    let mut c = Client::start();
+    let d = c.open(&uri, &text);
+    assert_eq!(d["diagnostics"], json!([]), "the şadırvan checks clean");
+
+    // Hover: an operation, an attr, a rule.
+    let h = hover_text(&c.at("textDocument/hover", &uri, pos(&text, "Ground --> extrude", 0, 12), json!({})));
+    assert!(h.contains("extrude(h)") && h.contains("a footprint becomes a mass"), "{h}");
+    let h = hover_text(&c.at("textDocument/hover", &uri, pos(&text, "size / 2", 0, 1), json!({})));
+    assert!(h.contains("attr size = 9") && h.contains("ground width across flats"), "{h}");
+    assert!(h.contains("range: 3 … 30") && h.contains("group: Size"), "{h}");
+    let h = hover_text(&c.at("textDocument/hover", &uri, pos(&text, "Basin ]", 0, 2), json!({})));
+    assert!(h.contains("Basin -->") && h.contains("The gutter is the ground minus the pool"), "{h}");
+    let h = hover_text(&c.at("textDocument/hover", &uri, pos(&text, "cos(bay", 0, 1), json!({})));
+    assert!(h.contains("Angles in degrees"), "{h}");
+
+    // Definition and references.
+    let d = c.at("textDocument/definition", &uri, pos(&text, "Basin ]", 0, 1), json!({}));
+    let (line, col) = pos(&text, "Basin -->", 0, 0);
+    assert_eq!(d["result"]["uri"], json!(uri));
+    assert_eq!(d["result"]["range"]["start"], json!({"line": line, "character": col}), "{d}");
+    let d = c.at("textDocument/definition", &uri, pos(&text, "circum(size", 0, 2), json!({}));
+    assert_eq!(d["result"]["range"]["start"]["line"], json!(pos(&text, "circum(apothem, n) =", 0, 0).0), "{d}");
+    let r = c.at("textDocument/references", &uri, pos(&text, "Finial -->", 0, 1), json!({"context": {"includeDeclaration": true}}));
+    let refs = r["result"].as_array().expect("references").len();
+    assert_eq!(refs, text.matches("Finial").count(), "{r}");
+
+    // Completion: anywhere, in a comp block, in dome's profile.
+    let all = labels(&c.at("textDocument/completion", &uri, pos(&text, "Ground --> ", 0, 11), json!({})));
+    for want in ["extrude", "split", "Fountain", "pool_shape", "circum", "NIL"] {
+        assert!(all.iter().any(|l| l == want), "no {want} in {all:?}");
+    }
+    let mut edited = text.clone();
+    edited.push_str("\nProbe --> comp(f) { top: A | \nProbe2 --> dome(1, \"\n");
+    c.change(&uri, 2, &edited);
+    let sel = labels(&c.at("textDocument/completion", &uri, pos(&edited, "top: A | ", 0, 9), json!({})));
+    assert!(sel.contains(&"side".to_string()) && sel.contains(&"bottom".to_string()) && !sel.contains(&"extrude".to_string()), "{sel:?}");
+    let prof = labels(&c.at("textDocument/completion", &uri, pos(&edited, "dome(1, \"", 0, 9), json!({})));
+    assert_eq!(prof, ["hemisphere", "pointed", "onion", "cone"]);
+    c.change(&uri, 3, &text);
+
+    // Symbols, formatting, rename.
+    let s = c.request("textDocument/documentSymbol", json!({"textDocument": {"uri": uri}}));
+    let syms = s["result"].as_array().expect("symbols");
+    assert!(syms.iter().any(|s| s["name"] == "Fountain" && s["kind"] == 12), "{s}");
+    assert!(syms.iter().any(|s| s["name"] == "size" && s["kind"] == 7), "{s}");
+    assert!(syms.iter().any(|s| s["name"] == "ayasofya"), "{s}");
+    let f = c.request("textDocument/formatting", json!({"textDocument": {"uri": uri}, "options": {"tabSize": 2, "insertSpaces": true}}));
+    let want = fnt::fmt::format_text(&text).unwrap();
+    match f["result"].as_array().expect("edits").as_slice() {
+        [] => assert_eq!(want, text),
+        [e] => assert_eq!(e["newText"].as_str(), Some(want.as_str())),
+        more => panic!("{} edits", more.len()),
+    }
+    let r = c.at("textDocument/rename", &uri, pos(&text, "Finial ]", 0, 1), json!({"newName": "Alem"}));
+    let edits = r["result"]["changes"][&uri].as_array().expect("edits");
+    assert_eq!(edits.len(), refs);
+    assert!(edits.iter().all(|e| e["newText"] == "Alem"));
+    let r = c.at("textDocument/rename", &uri, pos(&text, "Finial ]", 0, 1), json!({"newName": "extrude"}));
+    assert!(!r["error"].is_null(), "renaming to an operation's name is refused: {r}");
+
+    // A keystroke that breaks a rule: the error comes back with its code and help.
+    let broken = text.replacen("Ground --> extrude(plinth_h)", "Ground --> extrude(plinth_h, 2)", 1);
+    let t0 = Instant::now();
+    let d = c.change(&uri, 4, &broken);
+    let ms = t0.elapsed().as_secs_f64() * 1e3;
+    eprintln!("keystroke → diagnostics in rules/shadirvan.fnt: {ms:.1} ms");
+    let diags = d["diagnostics"].as_array().expect("diagnostics");
+    let e = diags.iter().find(|d| d["severity"] == 1).unwrap_or_else(|| panic!("no error: {d}"));
+    assert!(e["code"].as_str().is_some_and(|c| c.starts_with("fnt::")), "{e}");
+    assert_eq!(e["range"]["start"]["line"], json!(pos(&broken, "Ground --> extrude", 0, 0).0), "{e}");
+    assert_eq!(d["version"], json!(4));
+    // Timing over several keystrokes, for the report (not an assertion).
+    let t0 = Instant::now();
+    for v in 0..10 {
+        c.change(&uri, 5 + v, if v % 2 == 0 { &text } else { &broken });
+    }
+    eprintln!("mean keystroke → diagnostics: {:.1} ms", t0.elapsed().as_secs_f64() * 1e3 / 10.0);
+    let h = c.at("textDocument/hover", &uri, pos(&text, "Ground --> extrude", 0, 12), json!({}));
+    assert!(hover_text(&h).contains("extrude(h)"));
+    c.shutdown();
+}
+
+#[test]
+fn a_file_that_does_not_parse_still_gets_hover_and_completion() {
+    let (uri, text) = shadirvan();
+    let mut c = Client::start();
+    // Never parsed: answers come from the words of the text.
+    let broken = format!("{text}\nBroken --> extrude(\n");
+    let d = c.open(&uri, &broken);
+    assert!(d["diagnostics"].as_array().unwrap().iter().any(|d| d["code"] == "fnt::parse"), "{d}");
+    let h = hover_text(&c.at("textDocument/hover", &uri, pos(&broken, "Broken --> extrude", 0, 12), json!({})));
+    assert!(h.contains("extrude(h)"), "{h}");
+    let all = labels(&c.at("textDocument/completion", &uri, pos(&broken, "Broken --> ", 0, 11), json!({})));
+    for want in ["extrude", "Fountain", "Basin", "pool_shape", "circum"] {
+        assert!(all.iter().any(|l| l == want), "no {want} in {all:?}");
+    }
+    // Parsed once, then broken: the last good tree still answers about names.
+    c.change(&uri, 2, &text);
+    c.change(&uri, 3, &broken);
+    let h = hover_text(&c.at("textDocument/hover", &uri, pos(&broken, "size / 2", 0, 1), json!({})));
+    assert!(h.contains("ground width across flats"), "{h}");
+    let d = c.at("textDocument/definition", &uri, pos(&broken, "Basin ]", 0, 1), json!({}));
+    assert_eq!(d["result"]["range"]["start"]["line"], json!(pos(&text, "Basin -->", 0, 0).0), "{d}");
+    c.shutdown();
+}
+
+#[test]
+fn hostile_input_gets_answers_not_crashes() {
+    let mut c = Client::start();
+    let uri = "file:///nowhere/big.fnt";
+    // 10 MB.
+    let big = fnt::syntax::synthetic_source(10 << 20);
+    let t0 = Instant::now();
+    let d = c.open(uri, &big);
+    eprintln!("10 MB file: diagnostics in {:.2} s", t0.elapsed().as_secs_f64());
+    assert!(d["diagnostics"].is_array());
+    let h = c.at("textDocument/hover", uri, (3, 2), json!({}));
+    assert!(h["error"].is_null(), "{h}");
+    // Deep nesting, and a tree too deep to keep.
+    let deep = format!("A --> extrude({}1{})\n", "(".repeat(200), ")".repeat(200));
+    let d = c.change(uri, 2, &deep);
+    assert_eq!(d["diagnostics"], json!([]), "{d}");
+    let h = hover_text(&c.at("textDocument/hover", uri, (0, 8), json!({})));
+    assert!(h.contains("extrude(h)"), "{h}");
+    let deeper = format!("A --> extrude({}1{})\n", "(".repeat(100_000), ")".repeat(100_000));
+    let d = c.change(uri, 3, &deeper);
+    assert!(d["diagnostics"].as_array().unwrap().iter().any(|d| d["code"] == "fnt::too_deep"), "{d}");
+    let all = labels(&c.at("textDocument/completion", uri, (0, 50_000), json!({})));
+    assert!(all.contains(&"extrude".to_string()));
+    // Positions past the end: empty answers.
+    for method in ["textDocument/hover", "textDocument/definition", "textDocument/completion", "textDocument/references"] {
+        for p in [(9_999, 0), (0, 1_000_000)] {
+            let r = c.at(method, uri, p, json!({"context": {"includeDeclaration": true}}));
+            assert!(r["error"].is_null() && r["result"].is_null(), "{method} at {p:?}: {r}");
+        }
+    }
+    // A document never opened, an unknown method, nonsense parameters.
+    let r = c.at("textDocument/hover", "file:///never/opened.fnt", (0, 0), json!({}));
+    assert!(r["result"].is_null(), "{r}");
+    let r = c.request("fnt/unknown", json!({}));
+    assert_eq!(r["error"]["code"], json!(-32601), "{r}");
+    let r = c.request("textDocument/hover", json!({"nonsense": true}));
+    assert!(!r["error"].is_null(), "{r}");
+    // Not UTF-16 aware clients' columns inside a multi-byte character still answer.
+    let d = c.change(uri, 4, "attr ş = 1 # ≈\nA --> extrude(ş)\n");
+    assert!(d["diagnostics"].is_array());
+    let r = c.at("textDocument/hover", uri, (1, 15), json!({}));
+    assert!(r["error"].is_null(), "{r}");
+    c.shutdown();
+}
