@@ -95,7 +95,7 @@ impl std::error::Error for Diagnostic {}
 /// A diagnostic bound to its source text, so miette can render it.
 struct Bound<'a> {
     diag: &'a Diagnostic,
-    source: Option<NamedSource<String>>,
+    source: Option<NamedSource<crate::span::SourceFile>>,
 }
 
 impl fmt::Debug for Bound<'_> {
@@ -157,7 +157,7 @@ pub fn render(diag: &Diagnostic, sources: &SourceMap, style: Style) -> String {
     let source = diag
         .span
         .and_then(|s| sources.get(s.file))
-        .map(|f| NamedSource::new(f.name.clone(), f.text.to_string()).with_language("fnt"));
+        .map(|f| NamedSource::new(f.name.clone(), f.clone()).with_language("fnt"));
     let bound = Bound { diag, source };
     let theme = match style {
         Style::Colour => GraphicalTheme::unicode(),

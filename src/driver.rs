@@ -4,6 +4,7 @@
 
 use crate::diag::Diagnostic;
 use crate::eval::{self, Derivation, DeriveOptions, Overrides, Params, Ruleset};
+use crate::fs::ReadOptions;
 use crate::syntax::{self, Program};
 use std::path::Path;
 
@@ -27,7 +28,13 @@ pub struct Failure {
 
 /// Loads, checks and compiles a rule file.
 pub fn compile_file(path: &Path) -> Result<Compiled, Failure> {
-    let (program, diags) = syntax::load(path);
+    compile_file_with(path, &ReadOptions::default())
+}
+
+/// [`compile_file`] with a chosen read root and limits (what the file, its imports and its
+/// assets may read, see [`crate::fs`]).
+pub fn compile_file_with(path: &Path, read: &ReadOptions) -> Result<Compiled, Failure> {
+    let (program, diags) = syntax::load_with(path, read);
     finish(program, diags)
 }
 
@@ -69,5 +76,12 @@ impl Compiled {
     /// Wraps diagnostics with this program's sources.
     pub fn fail(&self, diagnostics: Vec<Diagnostic>) -> Failure {
         Failure { sources: self.program.sources.clone(), diagnostics }
+    }
+}
+
+impl Failure {
+    /// A failure with one diagnostic that points into no source (a bad flag, an output name).
+    pub fn global(diagnostic: Diagnostic) -> Failure {
+        Failure { sources: crate::span::SourceMap::new(), diagnostics: vec![diagnostic] }
     }
 }

@@ -13,6 +13,7 @@ pub mod diag;
 pub mod driver;
 pub mod eval;
 pub mod export;
+pub mod fs;
 pub mod geom;
 pub mod mesher;
 pub mod scene;

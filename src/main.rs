@@ -12,6 +12,41 @@ use std::path::{Path, PathBuf};
 use std::process::ExitCode;
 use std::time::Instant;
 
+/// `print!` that cannot panic: a closed pipe or a full disk on stdout ends the command
+/// with exit code 1 (and a line on stderr, when stderr still works).
+macro_rules! out {
+    ($($t:tt)*) => { write_or_exit(true, format_args!($($t)*)) };
+}
+/// `println!` that cannot panic (see [`out!`]).
+macro_rules! outln {
+    () => { write_or_exit(true, format_args!("\n")) };
+    ($($t:tt)*) => { write_or_exit(true, format_args!("{}\n", format_args!($($t)*))) };
+}
+/// `eprint!` that cannot panic: an unwritable stderr ends the command with exit code 1.
+macro_rules! err {
+    ($($t:tt)*) => { write_or_exit(false, format_args!($($t)*)) };
+}
+/// `eprintln!` that cannot panic (see [`err!`]).
+macro_rules! errln {
+    ($($t:tt)*) => { write_or_exit(false, format_args!("{}\n", format_args!($($t)*))) };
+}
+
+/// Exiting here, not returning an error through every caller, is safe: nothing is left half
+/// written, since an output file is complete (renamed into place) before any message about
+/// it is printed.
+fn write_or_exit(stdout: bool, args: std::fmt::Arguments) {
+    use std::io::Write;
+    let written =
+        if stdout { std::io::stdout().lock().write_fmt(args) } else { std::io::stderr().lock().write_fmt(args) };
+    if let Err(e) = written {
+        // A reader that stopped early (`| head`) is not an error worth a message.
+        if stdout && e.kind() != std::io::ErrorKind::BrokenPipe {
+            let _ = writeln!(std::io::stderr(), "error: cannot write to stdout: {e}");
+        }
+        std::process::exit(1);
+    }
+}
+
 /// fnt — a shape-grammar compiler: CGA-style `.fnt` rule files to glTF 2.0 models.
 #[derive(Parser)]
 #[command(name = "fnt", version, about, long_about = None, after_help = "Examples:\n  fnt build rules/shadirvan.fnt --preset ayasofya -o ayasofya.glb\n  fnt check rules/shadirvan.fnt\n  fnt tree rules/shadirvan.fnt --set column_count=6 --stats\n  fnt params rules/shadirvan.fnt\n  fnt test rules/")]
@@ -19,6 +54,16 @@ struct Cli {
     /// When to colour diagnostics.
     #[arg(long, value_enum, default_value = "auto", global = true)]
     color: ColorChoice,
+    /// The folder a rule file, its imports and its assets may read (default: the rule file's
+    /// folder). Symlinks are resolved before the check; see docs/security.md.
+    #[arg(long, global = true, value_name = "DIR")]
+    root: Option<PathBuf>,
+    /// Also allow reading inside DIR (repeatable).
+    #[arg(long = "allow-read", global = true, value_name = "DIR")]
+    allow_read: Vec<PathBuf>,
+    /// Largest file fnt reads (a rule file, an import, an asset or its buffer), in bytes.
+    #[arg(long, global = true, value_name = "BYTES", default_value_t = fnt::fs::DEFAULT_MAX_READ_BYTES)]
+    max_read_bytes: u64,
     #[command(subcommand)]
     command: Command,
 }
@@ -133,19 +178,20 @@ struct RunArgs {
 
 struct Out {
     style: Style,
+    read: fnt::fs::ReadOptions,
 }
 
 impl Out {
     fn report(&self, sources: &SourceMap, diags: &[Diagnostic]) {
         for d in diags {
-            eprint!("{}", diag::render(d, sources, self.style));
+            err!("{}", diag::render(d, sources, self.style));
         }
     }
     fn failure(&self, f: &Failure) -> ExitCode {
         self.report(&f.sources, &f.diagnostics);
         let n = f.diagnostics.iter().filter(|d| d.is_error()).count();
         if n > 0 {
-            eprintln!("error: {n} error{} found", if n == 1 { "" } else { "s" });
+            errln!("error: {n} error{} found", if n == 1 { "" } else { "s" });
         }
         ExitCode::from(1)
     }
@@ -162,9 +208,19 @@ fn overrides(run: &RunArgs) -> Result<Overrides, Diagnostic> {
     Ok(Overrides { preset: run.preset.clone(), sets, values: Vec::new() })
 }
 
-fn derive(out: &Out, run: &RunArgs) -> Result<(Compiled, fnt::eval::Derivation, f64), ExitCode> {
-    let c = driver::compile_file(&run.file).map_err(|f| out.failure(&f))?;
+fn compile(out: &Out, run: &RunArgs) -> Result<Compiled, ExitCode> {
+    let c = driver::compile_file_with(&run.file, &out.read).map_err(|f| out.failure(&f))?;
     out.report(&c.program.sources, &c.warnings);
+    Ok(c)
+}
+
+fn derive(out: &Out, run: &RunArgs) -> Result<(Compiled, fnt::eval::Derivation, f64), ExitCode> {
+    let c = compile(out, run)?;
+    let (d, dt) = derive_compiled(out, run, &c)?;
+    Ok((c, d, dt))
+}
+
+fn derive_compiled(out: &Out, run: &RunArgs, c: &Compiled) -> Result<(fnt::eval::Derivation, f64), ExitCode> {
     let ov = overrides(run).map_err(|d| out.failure(&c.fail(vec![d])))?;
     let params = c.params(&ov).map_err(|f| out.failure(&f))?;
     let opts = DeriveOptions {
@@ -178,9 +234,15 @@ fn derive(out: &Out, run: &RunArgs) -> Result<(Compiled, fnt::eval::Derivation, 
     let dt = t0.elapsed().as_secs_f64();
     out.report(&c.program.sources, &d.warnings);
     for p in &d.tree.printed {
-        eprintln!("print: {p}");
+        errln!("print: {p}");
     }
-    Ok((c, d, dt))
+    Ok((d, dt))
+}
+
+/// The rule file (the input or an import) that writing `output` would replace, if any.
+fn overwrites_a_source(output: &Path, c: &Compiled) -> Option<String> {
+    let target = std::fs::canonicalize(output).ok()?;
+    c.program.sources.files().iter().find(|f| f.path.as_deref() == Some(target.as_path())).map(|f| f.name.clone())
 }
 
 fn main() -> ExitCode {
@@ -190,32 +252,38 @@ fn main() -> ExitCode {
         ColorChoice::Never => false,
         ColorChoice::Auto => std::io::stderr().is_terminal() && std::env::var_os("NO_COLOR").is_none(),
     };
-    let out = Out { style: if colour { Style::Colour } else { Style::Plain } };
-    match run(&out, cli.command) {
+    let read = fnt::fs::ReadOptions { root: cli.root, allow: cli.allow_read, max_bytes: cli.max_read_bytes };
+    let out = Out { style: if colour { Style::Colour } else { Style::Plain }, read };
+    let code = match run(&out, cli.command) {
         Ok(()) => ExitCode::SUCCESS,
         Err(code) => code,
+    };
+    // The last of the output may still be buffered; a failure to write it is a failure too.
+    if std::io::Write::flush(&mut std::io::stdout()).is_err() {
+        return ExitCode::from(1);
     }
+    code
 }
 
 fn run(out: &Out, cmd: Command) -> Result<(), ExitCode> {
     match cmd {
         Command::Check { file, format } => {
-            let (sources, diags) = match driver::compile_file(&file) {
+            let (sources, diags) = match driver::compile_file_with(&file, &out.read) {
                 Ok(c) => (c.program.sources, c.warnings),
                 Err(f) => (f.sources, f.diagnostics),
             };
             if format == Format::Json {
                 for d in &diags {
-                    println!("{}", diag::to_json(d, &sources));
+                    outln!("{}", diag::to_json(d, &sources));
                 }
             } else {
                 out.report(&sources, &diags);
                 let e = diags.iter().filter(|d| d.is_error()).count();
                 let w = diags.len() - e;
                 if e == 0 {
-                    eprintln!("{}: ok ({w} warning{})", file.display(), if w == 1 { "" } else { "s" });
+                    errln!("{}: ok ({w} warning{})", file.display(), if w == 1 { "" } else { "s" });
                 } else {
-                    eprintln!("error: {e} error{} and {w} warning{} in {}", plural(e), plural(w), file.display());
+                    errln!("error: {e} error{} and {w} warning{} in {}", plural(e), plural(w), file.display());
                 }
             }
             if diags.iter().any(|d| d.is_error()) {
@@ -226,48 +294,29 @@ fn run(out: &Out, cmd: Command) -> Result<(), ExitCode> {
             let (_, d, dt) = derive(out, &run)?;
             if stats {
                 let st = fnt::eval::report::stats(&d.tree);
-                println!("{:<32} {:>10} {:>10}", "rule", "nodes", "terminals");
+                outln!("{:<32} {:>10} {:>10}", "rule", "nodes", "terminals");
                 for (name, (n, t)) in &st {
-                    println!("{name:<32} {n:>10} {t:>10}");
+                    outln!("{name:<32} {n:>10} {t:>10}");
                 }
                 let total_t: usize = st.values().map(|v| v.1).sum();
-                println!("{:<32} {:>10} {:>10}", "total", d.tree.nodes.len(), total_t);
-                println!("derive time: {:.3} ms", dt * 1e3);
+                outln!("{:<32} {:>10} {:>10}", "total", d.tree.nodes.len(), total_t);
+                outln!("derive time: {:.3} ms", dt * 1e3);
                 let node = std::mem::size_of::<fnt::eval::Node>();
                 let side: usize = d.tree.polys.iter().map(|p| std::mem::size_of_val(p) + 8 * p.outer.len()).sum();
-                println!(
+                outln!(
                     "memory: {node} bytes per node, {} bytes per node with polygons and looks",
                     (node * d.tree.nodes.len() + side) / d.tree.nodes.len().max(1)
                 );
             } else if json {
-                println!("{}", serde_json::to_string_pretty(&fnt::eval::report::to_json(&d.tree)).unwrap_or_default());
+                outln!("{}", serde_json::to_string_pretty(&fnt::eval::report::to_json(&d.tree)).unwrap_or_default());
             } else {
-                print!("{}", fnt::eval::report::to_text(&d.tree));
+                out!("{}", fnt::eval::report::to_text(&d.tree));
             }
         }
         Command::Build { run, output, textures, texture_size, merge, max_vertices, timings } => {
             let t0 = Instant::now();
-            let (c, d, t_derive) = derive(out, &run)?;
-            let t1 = Instant::now();
-            let opts = fnt::mesher::MeshOptions { max_vertices, ..Default::default() };
-            let (scene, stats) = fnt::mesher::mesh(&d.tree, &opts).map_err(|e| out.failure(&c.fail(vec![e])))?;
-            let t_mesh = t1.elapsed().as_secs_f64();
-            let t2 = Instant::now();
             let path =
                 output.unwrap_or_else(|| PathBuf::from(run.file.file_stem().unwrap_or_default()).with_extension("glb"));
-            let ext = path.extension().and_then(|e| e.to_str()).unwrap_or("");
-            if ext != "glb" && ext != "gltf" {
-                return Err(out.failure(&c.fail(vec![Diagnostic::global(
-                    "fnt::output",
-                    format!("the output `{}` must end in .glb or .gltf", path.display()),
-                )])));
-            }
-            if !texture_size.is_power_of_two() || !(16..=4096).contains(&texture_size) {
-                return Err(out.failure(&c.fail(vec![Diagnostic::global(
-                    "fnt::texture_size",
-                    format!("--texture-size must be a power of two from 16 to 4096, got {texture_size}"),
-                )])));
-            }
             let eopts = fnt::export::ExportOptions {
                 textures: match textures {
                     Textures::Embedded => fnt::export::TextureMode::Embedded,
@@ -278,9 +327,26 @@ fn run(out: &Out, cmd: Command) -> Result<(), ExitCode> {
                 merge,
                 generator: format!("fnt {}", env!("CARGO_PKG_VERSION")),
             };
+            // Before the derive, which may take long: a wrong name should fail at once.
+            fnt::export::check_output(&path, &eopts).map_err(|d| out.failure(&Failure::global(d)))?;
+            let c = compile(out, &run)?;
+            if let Some(input) = overwrites_a_source(&path, &c) {
+                let d = Diagnostic::global(
+                    fnt::export::OUTPUT_CODE,
+                    format!("the output `{}` is the rule file `{input}`, which it would overwrite", path.display()),
+                )
+                .with_help("choose another output name with -o");
+                return Err(out.failure(&c.fail(vec![d])));
+            }
+            let (d, t_derive) = derive_compiled(out, &run, &c)?;
+            let t1 = Instant::now();
+            let opts = fnt::mesher::MeshOptions { max_vertices, ..Default::default() };
+            let (scene, stats) = fnt::mesher::mesh(&d.tree, &opts).map_err(|e| out.failure(&c.fail(vec![e])))?;
+            let t_mesh = t1.elapsed().as_secs_f64();
+            let t2 = Instant::now();
             let ws = fnt::export::write(&scene, &path, &eopts).map_err(|e| out.failure(&c.fail(vec![e])))?;
             if timings {
-                eprintln!(
+                errln!(
                     "timings: load+check+compile {:.1} ms, derive {:.1} ms, mesh {:.1} ms, export {:.1} ms",
                     (t1.duration_since(t0).as_secs_f64() - t_derive) * 1e3,
                     t_derive * 1e3,
@@ -288,7 +354,7 @@ fn run(out: &Out, cmd: Command) -> Result<(), ExitCode> {
                     t2.elapsed().as_secs_f64() * 1e3
                 );
             }
-            eprintln!(
+            errln!(
                 "wrote {} ({} nodes, {} meshes, {} triangles, {} bytes) in {:.0} ms",
                 path.display(),
                 ws.nodes,
@@ -299,7 +365,7 @@ fn run(out: &Out, cmd: Command) -> Result<(), ExitCode> {
             );
         }
         Command::Params { file, json } => {
-            let c = driver::compile_file(&file).map_err(|f| out.failure(&f))?;
+            let c = driver::compile_file_with(&file, &out.read).map_err(|f| out.failure(&f))?;
             let params = c.params(&Overrides::default()).map_err(|f| out.failure(&f))?;
             print_params(&c, &params, json);
         }
@@ -354,7 +420,7 @@ fn print_params(c: &Compiled, params: &fnt::eval::Params, json: bool) {
                 serde_json::json!({"name": p.name, "set": sets})
             })
             .collect();
-        println!(
+        outln!(
             "{}",
             serde_json::to_string_pretty(&serde_json::json!({"attrs": attrs, "presets": presets})).unwrap_or_default()
         );
@@ -369,7 +435,7 @@ fn print_params(c: &Compiled, params: &fnt::eval::Params, json: bool) {
         }
     }
     for (g, ids) in &groups {
-        println!("{g}");
+        outln!("{g}");
         for &i in ids {
             let a = &rs.attrs[i];
             let v = &params.attrs[i];
@@ -380,33 +446,40 @@ fn print_params(c: &Compiled, params: &fnt::eval::Params, json: bool) {
                 }
                 _ => String::new(),
             };
-            println!("  {:<22} {:<8} {:<14} {}", a.name, v.type_name(), v.to_string(), allowed);
+            outln!("  {:<22} {:<8} {:<14} {}", a.name, v.type_name(), v.to_string(), allowed);
             if let Some(d) = &a.description {
-                println!("  {:<22} {}", "", d);
+                outln!("  {:<22} {}", "", d);
             }
         }
-        println!();
+        outln!();
     }
     if !rs.presets.is_empty() {
-        println!("Presets");
+        outln!("Presets");
         for p in &rs.presets {
             let sets: Vec<String> = p
                 .assigns
                 .iter()
                 .map(|(i, e)| format!("{}={}", rs.attrs[*i as usize].name, c.program.sources.snippet(e.span)))
                 .collect();
-            println!("  {:<12} {}", p.name, sets.join(" "));
+            outln!("  {:<12} {}", p.name, sets.join(" "));
         }
     }
 }
 
+/// The `.fnt` files under `path`, each once: a folder is entered only the first time its
+/// canonical path is seen, so symlinks to `.` or to a parent cannot loop, and a file reached
+/// through two links is tested once.
 fn fnt_files(path: &Path) -> Vec<PathBuf> {
     if path.is_file() {
         return vec![path.to_path_buf()];
     }
     let mut out = Vec::new();
+    let mut seen = std::collections::HashSet::new();
     let mut stack = vec![path.to_path_buf()];
     while let Some(dir) = stack.pop() {
+        if !std::fs::canonicalize(&dir).is_ok_and(|c| seen.insert(c)) {
+            continue;
+        }
         let Ok(rd) = std::fs::read_dir(&dir) else { continue };
         let mut entries: Vec<PathBuf> = rd.filter_map(|e| e.ok().map(|e| e.path())).collect();
         entries.sort();
@@ -414,7 +487,11 @@ fn fnt_files(path: &Path) -> Vec<PathBuf> {
             if p.is_dir() {
                 stack.push(p);
             } else if p.extension().is_some_and(|e| e == "fnt") {
-                out.push(p);
+                if let Ok(c) = std::fs::canonicalize(&p) {
+                    if seen.insert(c) {
+                        out.push(p);
+                    }
+                }
             }
         }
     }
@@ -424,7 +501,7 @@ fn fnt_files(path: &Path) -> Vec<PathBuf> {
 
 fn run_tests(out: &Out, path: &Path, filter: Option<&str>) -> Result<(), ExitCode> {
     if !path.exists() {
-        eprintln!("error: `{}` does not exist", path.display());
+        errln!("error: `{}` does not exist", path.display());
         return Err(ExitCode::from(1));
     }
     let files = fnt_files(path);
@@ -433,10 +510,10 @@ fn run_tests(out: &Out, path: &Path, filter: Option<&str>) -> Result<(), ExitCod
     let mut reports: Vec<(SourceMap, String, Vec<Diagnostic>)> = Vec::new();
     for f in &files {
         let stem = f.file_stem().and_then(|s| s.to_str()).unwrap_or("file").to_string();
-        let c = match driver::compile_file(f) {
+        let c = match driver::compile_file_with(f, &out.read) {
             Ok(c) => c,
             Err(fail) => {
-                println!("test {stem} ... FAILED (the file does not compile)");
+                outln!("test {stem} ... FAILED (the file does not compile)");
                 broken += 1;
                 reports.push((fail.sources, format!("{stem} (compile)"), fail.diagnostics));
                 continue;
@@ -445,26 +522,26 @@ fn run_tests(out: &Out, path: &Path, filter: Option<&str>) -> Result<(), ExitCod
         for r in fnt::testing::run_tests(&c.ruleset, filter) {
             let name = format!("{stem}::{}", r.name);
             if r.passed() {
-                println!("test {name} ... ok");
+                outln!("test {name} ... ok");
                 passed += 1;
             } else {
-                println!("test {name} ... FAILED");
+                outln!("test {name} ... FAILED");
                 failed += 1;
                 reports.push((c.program.sources.clone(), name, r.failures));
             }
         }
     }
     if !reports.is_empty() {
-        println!("\nfailures:\n");
+        outln!("\nfailures:\n");
         for (sources, name, diags) in &reports {
-            println!("---- {name} ----");
+            outln!("---- {name} ----");
             for d in diags {
-                print!("{}", diag::render(d, sources, out.style));
+                out!("{}", diag::render(d, sources, out.style));
             }
         }
     }
     let failed_total = failed + broken;
-    println!(
+    outln!(
         "\ntest result: {}. {passed} passed; {failed_total} failed; finished in {:.2}s",
         if failed_total == 0 { "ok" } else { "FAILED" },
         t0.elapsed().as_secs_f64()

@@ -98,7 +98,10 @@ pub fn geometry_mesh(tree: &ShapeTree, geom: &Geom, size: Vec3, opts: &MeshOptio
             geom::arch::arch_panel(k, rise * size.y, size)
         }
         Geom::Asset(i) => {
-            let m = geom::asset::load_glb(&tree.assets[i as usize])?;
+            let m = geom::asset::load_glb_in(
+                &tree.assets[i as usize],
+                tree.sources.as_ref().and_then(|s| s.read_policy()),
+            )?;
             geom::asset::fit_to_scope(&m, size)
         }
     })

@@ -517,7 +517,11 @@ fn failed_writes_leave_nothing_behind() {
     assert_export_error(export::write(&scene, &missing, &ExportOptions::default()), "fnt::io", "cannot write");
     assert!(!dir.join("no").exists());
     // An unknown extension.
-    assert_export_error(export::write(&scene, &dir.join("out.obj"), &ExportOptions::default()), "fnt::io", "format");
+    assert_export_error(
+        export::write(&scene, &dir.join("out.obj"), &ExportOptions::default()),
+        "fnt::output",
+        ".glb or .gltf",
+    );
 
     // An existing file survives a scene that cannot be written.
     let path = dir.join("keep.gltf");
@@ -553,7 +557,7 @@ fn failed_writes_leave_nothing_behind() {
     bad.nodes[4].translation.y = f32::INFINITY;
     assert_export_error(export::write(&bad, &path, &ext), "fnt::export", "non-finite transform");
     let opts = ExportOptions::default().with_texture_size(0);
-    assert_export_error(export::write(&scene, &path, &opts), "fnt::export", "texture size");
+    assert_export_error(export::write(&scene, &path, &opts), "fnt::output", "texture size");
     let after: Vec<(String, Vec<u8>)> =
         list(&dir).into_iter().map(|n| (n.clone(), std::fs::read(dir.join(&n)).unwrap())).collect();
     assert!(before == after, "files changed or temporary files left: {:?}", list(&dir));
@@ -561,10 +565,12 @@ fn failed_writes_leave_nothing_behind() {
     // A file system failure part-way: the .bin's name is taken by a directory, so its
     // temporary file is written but the rename fails; the old .gltf must stay and no
     // temporary file may remain.
-    std::fs::remove_file(dir.join("keep.bin")).unwrap();
-    std::fs::create_dir(dir.join("keep.bin")).unwrap();
+    // The same scene gets the same content-derived .bin name.
+    let bin = list(&dir).into_iter().find(|n| n.ends_with(".bin")).unwrap();
+    std::fs::remove_file(dir.join(&bin)).unwrap();
+    std::fs::create_dir(dir.join(&bin)).unwrap();
     let old = std::fs::read(&path).unwrap();
-    assert_export_error(export::write(&scene, &path, &ExportOptions::default()), "fnt::io", "keep.bin");
+    assert_export_error(export::write(&scene, &path, &ext), "fnt::io", &bin);
     assert_eq!(std::fs::read(&path).unwrap(), old);
     assert!(list(&dir).iter().all(|n| !n.ends_with(".tmp")), "{:?}", list(&dir));
     std::fs::remove_dir_all(&dir).unwrap();

@@ -160,16 +160,10 @@ impl<'r> Deriver<'r> {
                     "cylinder" => Geom::Cylinder,
                     "sphere" => Geom::Sphere,
                     path if path.ends_with(".glb") || path.ends_with(".gltf") => {
-                        let full = self.rs.base_dir.join(path);
-                        if !full.is_file() {
-                            return Err(Diagnostic::error(
-                                "fnt::asset",
-                                a[0].span,
-                                format!("asset `{path}` not found"),
-                            )
-                            .with_label(format!("looked for {}", full.display()))
-                            .with_help("asset paths are relative to the rule file"));
-                        }
+                        let full = match crate::fs::asset_path(&self.rs.sources, &self.rs.base_dir, path) {
+                            Ok(full) => full,
+                            Err(e) => return Err(crate::geom::asset::refused(path, &self.rs.base_dir, &e, a[0].span)),
+                        };
                         let id = match self.tree.assets.iter().position(|p| *p == full) {
                             Some(i) => i,
                             None => {

@@ -326,6 +326,6 @@ impl ShapeTree {
         let span = self.nodes[id as usize].span;
         let f = self.sources.as_ref()?.get(span.file)?;
         let (line, _) = f.line_col(span.start);
-        Some(format!("{}:{line}", f.name))
+        Some(format!("{}:{line}", f.rel_name))
     }
 }

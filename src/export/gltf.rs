@@ -54,10 +54,7 @@ fn err(message: String) -> Diagnostic {
 
 /// Builds the document for `scene`.
 pub(crate) fn build(scene: &Scene, opts: &ExportOptions, images: Images) -> Result<Document, Diagnostic> {
-    if opts.textures != TextureMode::None && !(1..=16384).contains(&opts.texture_size) {
-        return Err(err(format!("texture size {} is out of range", opts.texture_size))
-            .with_help("use a size from 1 to 16384 pixels (a power of two, such as 512)"));
-    }
+    super::check_texture_size(opts)?;
     let order = reachable(scene)?;
     check_nodes(scene, &order)?;
 
@@ -310,9 +307,10 @@ pub(crate) fn uri_for(name: &str) -> String {
     percent_encode(name)
 }
 
-/// The file name of a texture written beside the main file.
-pub(crate) fn image_file_name(stem: &str, kind: TextureKind, variant: u32) -> String {
-    format!("{stem}_{}{variant}.png", kind.name())
+/// The file name of a texture written beside the main file: named by its content too, so
+/// that a new model never overwrites a side file an older `.gltf` still refers to.
+pub(crate) fn image_file_name(stem: &str, kind: TextureKind, variant: u32, png: &[u8]) -> String {
+    format!("{stem}_{}{variant}.{}.png", kind.name(), super::content_tag(png))
 }
 
 /// The nodes drawing with one material, for merging: (node, mesh) pairs, and the totals.
@@ -713,7 +711,7 @@ impl<'s> Builder<'s> {
                     }
                 }
                 Images::Files { stem } => {
-                    let file = image_file_name(stem, kind, variant);
+                    let file = image_file_name(stem, kind, variant, &png);
                     let uri = Some(uri_for(&file));
                     image_files.push((file, png));
                     json::Image { buffer_view: None, mime_type: None, name, uri, extensions: None, extras: None }

@@ -13,10 +13,14 @@
 //! - `None`: no images; each textured material gets the average colour of its texture as
 //!   its base colour factor.
 //!
-//! Writes are atomic: every file goes to a temporary file in the output directory first and
-//! is renamed into place only when all of them were written, side files before the main
-//! file; on failure the temporary files are removed and existing files are left as they
-//! were.
+//! Writes are atomic, and so is a `.gltf` with its side files as a set: every file goes to a
+//! temporary file in the output directory first; side files (`.bin`, `.png`) get new names
+//! derived from their content (`NAME.<tag>.bin`, `NAME_<kind><variant>.<tag>.png`), so they
+//! never overwrite a file the model being replaced still refers to; the main file is renamed
+//! into place last, which switches from the old model to the new one in one step. Only then
+//! are the old model's side files removed. On failure the temporary files and the new side
+//! files are removed and the old model is left whole. Temporary files of a build that was
+//! killed are removed by the next build to the same path.
 
 // `Diagnostic` is the crate's one error type and is returned as is; errors are cold here.
 #![allow(clippy::result_large_err)]
@@ -112,14 +116,45 @@ enum Format {
     Gltf,
 }
 
+/// The code of every problem with the output's name or options (found before any work).
+pub const OUTPUT_CODE: &str = "fnt::output";
+
 fn format_of(path: &Path) -> Result<Format, Diagnostic> {
     let ext = path.extension().and_then(|e| e.to_str()).map(str::to_ascii_lowercase);
+    let has_stem = path.file_stem().is_some_and(|s| !s.is_empty());
     match ext.as_deref() {
-        Some("glb") => Ok(Format::Glb),
-        Some("gltf") => Ok(Format::Gltf),
-        _ => Err(Diagnostic::global("fnt::io", format!("cannot tell the output format of `{}`", path.display()))
+        Some("glb") if has_stem => Ok(Format::Glb),
+        Some("gltf") if has_stem => Ok(Format::Gltf),
+        _ => Err(Diagnostic::global(OUTPUT_CODE, format!("the output `{}` must end in .glb or .gltf", path.display()))
             .with_help("name the output `….glb` (one binary file) or `….gltf` (JSON with a .bin beside it)")),
     }
+}
+
+pub(crate) fn check_texture_size(opts: &ExportOptions) -> Result<(), Diagnostic> {
+    let size = opts.texture_size;
+    if size.is_power_of_two() && (16..=4096).contains(&size) {
+        return Ok(());
+    }
+    Err(Diagnostic::global(OUTPUT_CODE, format!("the texture size must be a power of two from 16 to 4096, got {size}"))
+        .with_help("512 is the default; 1024 or 2048 for close-ups"))
+}
+
+/// Checks the output's name and the options before any work is done (so a wrong extension
+/// fails at once, not after a long derive): the same checks [`write`] makes.
+pub fn check_output(path: &Path, opts: &ExportOptions) -> Result<(), Diagnostic> {
+    format_of(path)?;
+    check_texture_size(opts)
+}
+
+/// A short tag naming bytes by their content (64-bit FNV-1a, in hex): equal content, equal
+/// name, so a rebuild of the same model writes the same file names.
+pub(crate) fn content_tag(bytes: &[u8]) -> String {
+    let mut h: u64 = 0xcbf2_9ce4_8422_2325;
+    for &b in bytes {
+        h ^= b as u64;
+        h = h.wrapping_mul(0x0000_0100_0000_01b3);
+    }
+    format!("{h:016x}")
 }
 
 /// Writes `scene` to `path`, a `.glb` or `.gltf` file.
@@ -140,6 +175,7 @@ fn format_of(path: &Path) -> Result<Format, Diagnostic> {
 /// system problems are `fnt::io`.
 pub fn write(scene: &Scene, path: &Path, opts: &ExportOptions) -> Result<WriteStats, Diagnostic> {
     let format = format_of(path)?;
+    check_texture_size(opts)?;
     let stem = path.file_stem().map(|s| s.to_string_lossy().into_owned()).unwrap_or_default();
     let images = match opts.textures {
         TextureMode::External => gltf::Images::Files { stem: &stem },
@@ -164,7 +200,7 @@ pub fn write(scene: &Scene, path: &Path, opts: &ExportOptions) -> Result<WriteSt
         Format::Gltf => {
             let bin = std::mem::take(&mut doc.bin);
             if let Some(buffer) = doc.root.buffers.first_mut() {
-                let name = format!("{stem}.bin");
+                let name = format!("{stem}.{}.bin", content_tag(&bin));
                 buffer.uri = Some(gltf::uri_for(&name));
                 files.push((dir.join(name), vec![bin]));
             }
@@ -238,15 +274,120 @@ fn io_error(path: &Path, e: std::io::Error) -> Diagnostic {
     Diagnostic::global("fnt::io", format!("cannot write `{}`: {e}", path.display()))
 }
 
-/// Writes every file to a temporary sibling, then renames them in order (the main file,
-/// last in `files`, last of all).
+/// The prefix of this output's temporary files: short and fixed in length whatever the
+/// output's name (a 250-byte name must still leave room), and the same for every build to
+/// the same path, so the next build finds what a killed one left.
+fn temp_prefix(main: &Path) -> String {
+    let name = main.file_name().map(|n| n.as_encoded_bytes().to_vec()).unwrap_or_default();
+    format!(".fnt-{}-", content_tag(&name))
+}
+
+/// Whether process `pid` still runs (its temporary files may still be in use).
+fn alive(pid: u32) -> bool {
+    #[cfg(unix)]
+    {
+        // Signal 0 checks only; EPERM means it exists under another user.
+        let Ok(pid) = libc::pid_t::try_from(pid) else { return false };
+        // SAFETY: kill with signal 0 sends nothing and touches no memory.
+        let r = unsafe { libc::kill(pid, 0) };
+        r == 0 || std::io::Error::last_os_error().raw_os_error() == Some(libc::EPERM)
+    }
+    #[cfg(not(unix))]
+    {
+        let _ = pid;
+        true
+    }
+}
+
+/// Removes temporary files that builds to `main`, killed before they finished, left in `dir`.
+fn clean_stale_temps(dir: &Path, main: &Path) {
+    let prefix = temp_prefix(main);
+    let Ok(entries) = fs::read_dir(dir) else { return };
+    for e in entries.flatten() {
+        let name = e.file_name();
+        let Some(rest) = name.to_str().and_then(|n| n.strip_prefix(&prefix)).and_then(|r| r.strip_suffix(".tmp"))
+        else {
+            continue;
+        };
+        let Some(pid) = rest.split('-').next().and_then(|p| p.parse::<u32>().ok()) else { continue };
+        if pid != std::process::id() && !alive(pid) {
+            let _ = fs::remove_file(e.path());
+        }
+    }
+}
+
+/// The side files the model now at `main` refers to, as far as they are files this module
+/// names (`STEM.<tag>.bin`, `STEM_….<tag>.png` in the same folder): only those may be removed
+/// when the model is replaced, whatever URIs a foreign file at that path lists.
+fn own_side_files(main: &Path) -> Vec<PathBuf> {
+    let Some(json) = read_json_part(main) else { return Vec::new() };
+    let Ok(root) = serde_json::from_slice::<serde_json::Value>(&json) else { return Vec::new() };
+    let stem = main.file_stem().map(|s| s.to_string_lossy().into_owned()).unwrap_or_default();
+    let dir = main.parent().unwrap_or(Path::new(""));
+    let uris = ["buffers", "images"]
+        .iter()
+        .filter_map(|k| root.get(k).and_then(|v| v.as_array()))
+        .flatten()
+        .filter_map(|item| item.get("uri").and_then(|u| u.as_str()));
+    let mut out = Vec::new();
+    for uri in uris {
+        let name = crate::geom::asset::percent_decode(uri);
+        if is_own_side_file(&stem, &name) {
+            out.push(dir.join(name));
+        }
+    }
+    out
+}
+
+fn is_own_side_file(stem: &str, name: &str) -> bool {
+    if name.contains(['/', '\\']) || name.starts_with('.') {
+        return false;
+    }
+    let Some(rest) = name.strip_suffix(".bin").or_else(|| name.strip_suffix(".png")) else { return false };
+    let Some((base, tag)) = rest.rsplit_once('.') else { return false };
+    let tagged = tag.len() == 16 && tag.bytes().all(|b| b.is_ascii_hexdigit());
+    tagged && (base == stem || base.strip_prefix(stem).is_some_and(|r| r.starts_with('_')))
+}
+
+/// The JSON of an existing `.gltf`, or the JSON chunk of a `.glb`; `None` when there is no
+/// such file or it is not one.
+fn read_json_part(path: &Path) -> Option<Vec<u8>> {
+    use std::io::Read;
+    const CAP: u64 = 1 << 30;
+    let meta = fs::symlink_metadata(path).ok()?;
+    if !meta.is_file() {
+        return None;
+    }
+    let mut f = fs::File::open(path).ok()?;
+    let mut head = [0u8; 20];
+    let n = f.read(&mut head).ok()?;
+    if n == 20 && &head[0..4] == b"glTF" && &head[16..20] == b"JSON" {
+        let len = u32::from_le_bytes([head[12], head[13], head[14], head[15]]) as u64;
+        let mut json = Vec::new();
+        f.take(len.min(CAP)).read_to_end(&mut json).ok()?;
+        return Some(json);
+    }
+    let mut all = head[..n].to_vec();
+    f.take(CAP).read_to_end(&mut all).ok()?;
+    Some(all)
+}
+
+/// Writes every file to a temporary sibling, renames the side files (all but the last of
+/// `files`) to their new names, then the main file (the last), and finally removes the side
+/// files of the model it replaced. On failure, nothing of the new model is left.
 fn write_atomically(files: &[(PathBuf, Vec<Vec<u8>>)]) -> Result<(), Diagnostic> {
     static COUNTER: AtomicU64 = AtomicU64::new(0);
+    let Some((main, _)) = files.last() else { return Ok(()) };
+    let dir = match main.parent() {
+        Some(p) if !p.as_os_str().is_empty() => p.to_path_buf(),
+        _ => PathBuf::from("."),
+    };
+    clean_stale_temps(&dir, main);
+    let prefix = temp_prefix(main);
     let mut temps = Temps(Vec::with_capacity(files.len()));
     for (path, parts) in files {
-        let name = path.file_name().map(|n| n.to_string_lossy().into_owned()).unwrap_or_default();
         let n = COUNTER.fetch_add(1, Ordering::Relaxed);
-        let temp = path.with_file_name(format!(".{name}.{}-{n}.tmp", std::process::id()));
+        let temp = dir.join(format!("{prefix}{}-{n}.tmp", std::process::id()));
         let mut file =
             fs::OpenOptions::new().write(true).create_new(true).open(&temp).map_err(|e| io_error(path, e))?;
         temps.0.push(temp);
@@ -256,9 +397,34 @@ fn write_atomically(files: &[(PathBuf, Vec<Vec<u8>>)]) -> Result<(), Diagnostic>
             .and_then(|()| file.sync_all())
             .map_err(|e| io_error(path, e))?;
     }
+    let old_sides = own_side_files(main);
+    // New side files that did not exist before: removed again if the switch fails. One that
+    // existed has the same content (its name says so) and may belong to the old model.
+    let mut placed: Vec<&Path> = Vec::new();
+    let undo = |placed: &[&Path]| {
+        for p in placed {
+            let _ = fs::remove_file(p);
+        }
+    };
     for (i, (path, _)) in files.iter().enumerate() {
-        fs::rename(&temps.0[i], path).map_err(|e| io_error(path, e))?;
+        let existed = fs::symlink_metadata(path).is_ok();
+        if let Err(e) = fs::rename(&temps.0[i], path) {
+            undo(&placed);
+            return Err(io_error(path, e));
+        }
+        if !existed && i + 1 < files.len() {
+            placed.push(path);
+        }
     }
     temps.0.clear();
+    if let Ok(d) = fs::File::open(&dir) {
+        let _ = d.sync_all(); // make the renames durable; not all systems allow it
+    }
+    for old in old_sides {
+        // Same folder, so the names decide (`./x` and `x` are one file).
+        if !files.iter().any(|(p, _)| p.file_name() == old.file_name()) {
+            let _ = fs::remove_file(old);
+        }
+    }
     Ok(())
 }

@@ -7,6 +7,9 @@
 //! URIs.
 
 use super::Mesh;
+use crate::diag::Diagnostic;
+use crate::fs::{ReadError, ReadPolicy, DEFAULT_MAX_READ_BYTES};
+use crate::span::Span;
 use glam::{Mat3, Mat4, Vec2, Vec3};
 use std::path::Path;
 
@@ -19,16 +22,40 @@ use std::path::Path;
 /// is the inverse of what the exporter writes. Triangle strips and fans are converted;
 /// points and lines are skipped.
 pub fn load_glb(path: &Path) -> Result<Mesh, String> {
+    load_glb_in(path, None)
+}
+
+/// [`load_glb`] under a read policy: the asset itself and every buffer file it names must be
+/// regular files inside the policy's folders and under its size cap (see [`crate::fs`]).
+/// Without a policy, the asset's own folder is the root and the default cap applies.
+pub fn load_glb_in(path: &Path, policy: Option<&ReadPolicy>) -> Result<Mesh, String> {
     let fail = |what: String| format!("cannot load `{}`: {what}", path.display());
-    let bytes = std::fs::read(path).map_err(|e| fail(e.to_string()))?;
-    let gltf::Gltf { document: gltf, mut blob } = gltf::Gltf::from_slice(&bytes).map_err(|e| fail(e.to_string()))?;
     let dir = path.parent().unwrap_or(Path::new(""));
+    let own;
+    let policy = match policy {
+        Some(p) => p,
+        None => {
+            own = ReadPolicy::new(dir, DEFAULT_MAX_READ_BYTES).map_err(|e| fail(e.to_string()))?;
+            &own
+        }
+    };
+    let (_, bytes) = policy.read(path).map_err(|e| fail(e.to_string()))?;
+    let gltf::Gltf { document: gltf, mut blob } = gltf::Gltf::from_slice(&bytes).map_err(|e| fail(e.to_string()))?;
 
     let mut buffers: Vec<Vec<u8>> = Vec::new();
     for buffer in gltf.buffers() {
+        // A declared length is only a claim; refuse a huge one before reading anything for it.
+        if buffer.length() as u64 > policy.max_bytes() {
+            return Err(fail(format!(
+                "buffer {} declares {} bytes, more than the read limit of {} bytes",
+                buffer.index(),
+                buffer.length(),
+                policy.max_bytes()
+            )));
+        }
         let data = match buffer.source() {
             gltf::buffer::Source::Bin => blob.take().ok_or_else(|| fail("the BIN chunk is missing".into()))?,
-            gltf::buffer::Source::Uri(uri) => read_uri(dir, uri).map_err(fail)?,
+            gltf::buffer::Source::Uri(uri) => read_uri(dir, uri, policy).map_err(fail)?,
         };
         if data.len() < buffer.length() {
             return Err(fail(format!(
@@ -75,7 +102,8 @@ pub fn load_glb(path: &Path) -> Result<Mesh, String> {
 }
 
 /// Reads a buffer URI: a base64 `data:` URI or a (percent-encoded) path relative to `dir`.
-fn read_uri(dir: &Path, uri: &str) -> Result<Vec<u8>, String> {
+/// The path is decoded before it is checked, so `%2e%2e/` is judged as the `../` it is.
+fn read_uri(dir: &Path, uri: &str, policy: &ReadPolicy) -> Result<Vec<u8>, String> {
     if let Some(rest) = uri.strip_prefix("data:") {
         let (header, data) = rest.split_once(',').ok_or("a data: URI without a comma")?;
         if !header.ends_with(";base64") {
@@ -83,14 +111,29 @@ fn read_uri(dir: &Path, uri: &str) -> Result<Vec<u8>, String> {
         }
         return base64_decode(data).ok_or_else(|| "a data: URI with invalid base64".into());
     }
-    if uri.contains("://") {
+    if uri.contains(':') {
         return Err(format!("buffer URI `{uri}` is not a relative file name"));
     }
     let file = dir.join(percent_decode(uri));
-    std::fs::read(&file).map_err(|e| format!("cannot read `{}`: {e}", file.display()))
+    policy.read(&file).map(|(_, bytes)| bytes).map_err(|e| format!("cannot read the buffer `{uri}`: {e}"))
 }
 
-fn percent_decode(s: &str) -> String {
+/// The diagnostic for an `i("…")` asset that may not be read.
+pub fn refused(name: &str, base_dir: &Path, e: &ReadError, span: Span) -> Diagnostic {
+    let d = match e {
+        ReadError::NotFound(_) => Diagnostic::error("fnt::asset", span, format!("asset `{name}` not found"))
+            .with_label(format!("looked for {}", base_dir.join(name).display()))
+            .with_help("asset paths are relative to the rule file"),
+        _ => Diagnostic::error("fnt::asset", span, format!("cannot use the asset `{name}`: {e}")),
+    };
+    match e.help() {
+        Some(h) => d.with_help(h),
+        None => d,
+    }
+}
+
+/// Decodes `%XX` escapes (a malformed escape is kept as written).
+pub(crate) fn percent_decode(s: &str) -> String {
     let bytes = s.as_bytes();
     let mut out = Vec::with_capacity(bytes.len());
     let mut i = 0;
@@ -135,26 +178,64 @@ fn base64_decode(s: &str) -> Option<Vec<u8>> {
     Some(out)
 }
 
-/// Checks that every accessor the primitive reads lies inside its buffer, so the reader
-/// cannot run off the end of a short or malicious file.
-fn check_accessor(accessor: &gltf::Accessor, buffers: &[Vec<u8>]) -> Result<(), String> {
+/// What the reader will read an accessor as; anything else would make the gltf crate
+/// panic (an `unreachable!` on an index type, an element longer than the stride).
+#[derive(Clone, Copy)]
+enum Expect {
+    /// POSITION or NORMAL.
+    Vec3F32,
+    /// TEXCOORD_0.
+    Vec2,
+    /// The index accessor.
+    Index,
+}
+
+/// Checks that an accessor the primitive reads has the type the reader expects, that its
+/// stride holds one element and that it lies inside its buffer (all with checked
+/// arithmetic), so the reader cannot panic or run off the end of a short or malicious file.
+fn check_accessor(accessor: &gltf::Accessor, expect: Expect, buffers: &[Vec<u8>]) -> Result<(), String> {
+    use gltf::accessor::{DataType as T, Dimensions as D};
+    let i = accessor.index();
     if accessor.sparse().is_some() {
-        return Err(format!("accessor {} is sparse, which is not supported", accessor.index()));
+        return Err(format!("accessor {i} is sparse, which is not supported"));
+    }
+    let ok = match expect {
+        Expect::Vec3F32 => accessor.dimensions() == D::Vec3 && accessor.data_type() == T::F32,
+        Expect::Vec2 => accessor.dimensions() == D::Vec2 && matches!(accessor.data_type(), T::F32 | T::U8 | T::U16),
+        Expect::Index => accessor.dimensions() == D::Scalar && matches!(accessor.data_type(), T::U8 | T::U16 | T::U32),
+    };
+    if !ok {
+        return Err(format!(
+            "accessor {i} is {:?} {:?}, which glTF does not allow for this attribute",
+            accessor.data_type(),
+            accessor.dimensions()
+        ));
     }
     let Some(view) = accessor.view() else {
         return Ok(()); // all zeros: nothing to read
     };
-    let buffer = &buffers[view.buffer().index()];
+    let buffer =
+        buffers.get(view.buffer().index()).ok_or_else(|| format!("buffer view {} has no buffer", view.index()))?;
     let view_end = view.offset().checked_add(view.length()).filter(|&e| e <= buffer.len());
     let Some(view_end) = view_end else {
         return Err(format!("buffer view {} runs past its buffer", view.index()));
     };
     let size = accessor.size();
     let stride = view.stride().unwrap_or(size);
+    if stride < size {
+        return Err(format!(
+            "buffer view {} has a byteStride of {stride}, less than its {size}-byte elements",
+            view.index()
+        ));
+    }
     if accessor.count() > 0 {
-        let last = (accessor.count() - 1).checked_mul(stride).and_then(|l| l.checked_add(accessor.offset() + size));
-        if last.is_none_or(|l| view.offset() + l > view_end) {
-            return Err(format!("accessor {} runs past its buffer view", accessor.index()));
+        let last = (accessor.count() - 1)
+            .checked_mul(stride)
+            .and_then(|l| l.checked_add(accessor.offset()))
+            .and_then(|l| l.checked_add(size))
+            .and_then(|l| l.checked_add(view.offset()));
+        if last.is_none_or(|l| l > view_end) {
+            return Err(format!("accessor {i} runs past its buffer view"));
         }
     }
     Ok(())
@@ -171,11 +252,22 @@ fn append_primitive(
     if !matches!(mode, Mode::Triangles | Mode::TriangleStrip | Mode::TriangleFan) {
         return Ok(());
     }
-    for (_, accessor) in primitive.attributes() {
-        check_accessor(&accessor, buffers)?;
+    let mut read = Vec::new();
+    for (semantic, accessor) in primitive.attributes() {
+        match semantic {
+            gltf::Semantic::Positions | gltf::Semantic::Normals => read.push((accessor, Expect::Vec3F32)),
+            gltf::Semantic::TexCoords(0) => read.push((accessor, Expect::Vec2)),
+            _ => {} // never read
+        }
     }
     if let Some(indices) = primitive.indices() {
-        check_accessor(&indices, buffers)?;
+        read.push((indices, Expect::Index));
+    }
+    for (accessor, expect) in &read {
+        check_accessor(accessor, *expect, buffers)?;
+        if accessor.count() == 0 {
+            return Ok(()); // nothing to draw
+        }
     }
     let reader = primitive.reader(|b| buffers.get(b.index()).map(Vec::as_slice));
     let Some(positions) = reader.read_positions() else {

@@ -258,7 +258,7 @@ pub(crate) fn syntax_error(file: u32, text: &str, clean: &str, brackets: &Bracke
     }
     // A bracket left open (or closed by the wrong bracket) is the likely cause of many errors.
     if help.is_none() {
-        let src = SourceFile { name: String::new(), path: None, text: text.into() };
+        let src = SourceFile::new(String::new(), None, text);
         if let Some((at, close, open)) = brackets.mismatch {
             match open {
                 Some((o, ob)) => {

@@ -6,9 +6,11 @@ use super::parse;
 use super::prescan::MAX_DEPTH;
 use crate::ast::{self, Item};
 use crate::diag::Diagnostic;
+use crate::fs::{ReadError, ReadOptions};
 use crate::span::{SourceMap, Span};
 use std::collections::HashMap;
 use std::path::{Path, PathBuf};
+use std::sync::Arc;
 
 /// A loaded program: the root file and everything it imports, transitively.
 #[derive(Debug, Clone, Default)]
@@ -39,26 +41,70 @@ pub struct ModuleUnit {
 /// (`fnt::import_cycle`, naming the chain `a.fnt → b.fnt → a.fnt`) and aliases used twice
 /// in one file (`fnt::duplicate_alias`).
 pub fn load(path: &Path) -> (Program, Vec<Diagnostic>) {
+    load_with(path, &ReadOptions::default())
+}
+
+/// [`load`] with a chosen read root: the rule file, its imports and (later) its assets may
+/// read only inside the root (the rule file's folder unless `opts.root` says otherwise) and
+/// the `opts.allow` folders, see [`crate::fs`].
+pub fn load_with(path: &Path, opts: &ReadOptions) -> (Program, Vec<Diagnostic>) {
     let mut l = Loader::default();
-    match std::fs::read_to_string(path) {
-        Ok(text) => {
-            let canonical = std::fs::canonicalize(path).ok();
-            let file = l.sources.add(path.display().to_string(), canonical, text);
-            let dir = path.parent().map(Path::to_path_buf).unwrap_or_default();
+    let dir = path.parent().map(Path::to_path_buf).unwrap_or_default();
+    let policy = match opts.policy_for(&dir) {
+        Ok(p) => Arc::new(p),
+        Err(e) => {
+            let root = opts.root.as_deref().unwrap_or(&dir);
+            let shown = if root.as_os_str().is_empty() { Path::new(".") } else { root };
+            let d = Diagnostic::global("fnt::io", format!("cannot use `{}` as the read root: {e}", shown.display()));
+            l.diags.push(d);
+            return l.finish();
+        }
+    };
+    l.sources.set_read_policy(policy.clone());
+    match policy.read(path).map_err(|e| (e.help(), e.to_string())).and_then(|(c, b)| utf8(b).map(|t| (c, t))) {
+        Ok((canonical, text)) => {
+            let rel = policy.relative_name(&canonical);
+            let file = l.sources.add(path.display().to_string(), Some(canonical), text);
+            set_rel_name(&mut l.sources, rel);
             l.load_file(file, &dir);
         }
-        Err(e) => l.diags.push(Diagnostic::global("fnt::io", format!("cannot read `{}`: {e}", path.display()))),
+        Err((help, why)) => {
+            let mut d = Diagnostic::global("fnt::io", format!("cannot read `{}`: {why}", path.display()));
+            if let Some(h) = help {
+                d = d.with_help(h);
+            }
+            l.diags.push(d);
+        }
     }
     l.finish()
 }
 
 /// Same as [`load`] for a text not on disk (tests, snippets); imports resolve relative to
-/// `base_dir`.
+/// `base_dir`, which is also the read root.
 pub fn load_str(name: &str, text: &str, base_dir: &Path) -> (Program, Vec<Diagnostic>) {
     let mut l = Loader::default();
+    if let Ok(policy) = ReadOptions::default().policy_for(base_dir) {
+        l.sources.set_read_policy(Arc::new(policy));
+    }
     let file = l.sources.add(name, None, text);
     l.load_file(file, base_dir);
     l.finish()
+}
+
+fn set_rel_name(sources: &mut SourceMap, rel: String) {
+    if let Some(f) = sources.last_mut() {
+        f.rel_name = rel;
+    }
+}
+
+/// The text of a file that must be UTF-8; the error names the line of the first bad byte
+/// and shows nothing of the file.
+fn utf8(bytes: Vec<u8>) -> Result<String, (Option<&'static str>, String)> {
+    String::from_utf8(bytes).map_err(|e| {
+        let at = e.utf8_error().valid_up_to();
+        let line = e.as_bytes()[..at].iter().filter(|&&b| b == b'\n').count() + 1;
+        (None, format!("it is not UTF-8 text (byte {at}, line {line})"))
+    })
 }
 
 #[derive(Default)]
@@ -128,9 +174,10 @@ impl Loader {
 
     fn import(&mut self, imp: &ast::Import, dir: &Path) -> Option<usize> {
         let joined = dir.join(&imp.path);
-        let canonical = match std::fs::canonicalize(&joined) {
+        let policy = self.sources.read_policy().expect("load sets a read policy");
+        let canonical = match policy.check(&joined) {
             Ok(c) => c,
-            Err(e) if e.kind() == std::io::ErrorKind::NotFound => {
+            Err(ReadError::NotFound(_)) => {
                 let shown = if dir.as_os_str().is_empty() { ".".into() } else { dir.display().to_string() };
                 self.diags.push(
                     Diagnostic::error(
@@ -144,10 +191,7 @@ impl Loader {
                 return None;
             }
             Err(e) => {
-                self.diags.push(
-                    Diagnostic::error("fnt::io", imp.path_span, format!("cannot read `{}`: {e}", joined.display()))
-                        .with_label("imported here"),
-                );
+                self.refuse(imp, &joined, e.to_string(), e.help());
                 return None;
             }
         };
@@ -180,18 +224,35 @@ impl Loader {
             );
             return None;
         }
-        let text = match std::fs::read_to_string(&canonical) {
+        // Only rule files are parsed: a parse error shows the lines of the file, and the
+        // lines of any other file (a key, a password file) must never reach a diagnostic.
+        if !canonical.extension().is_some_and(|e| e.eq_ignore_ascii_case("fnt")) {
+            let why = format!("`{}` is not a rule file (a `.fnt` file)", canonical.display());
+            self.refuse(imp, &joined, why, Some("only `.fnt` files can be imported"));
+            return None;
+        }
+        let policy = self.sources.read_policy().expect("load sets a read policy");
+        let text = match policy.read(&canonical).map_err(|e| (e.help(), e.to_string())).and_then(|(_, b)| utf8(b)) {
             Ok(t) => t,
-            Err(e) => {
-                self.diags.push(
-                    Diagnostic::error("fnt::io", imp.path_span, format!("cannot read `{}`: {e}", joined.display()))
-                        .with_label("imported here"),
-                );
+            Err((help, why)) => {
+                self.refuse(imp, &joined, why, help);
                 return None;
             }
         };
+        let rel = policy.relative_name(&canonical);
         let file = self.sources.add(joined.display().to_string(), Some(canonical.clone()), text);
+        set_rel_name(&mut self.sources, rel);
         let sub_dir: PathBuf = joined.parent().map(Path::to_path_buf).unwrap_or_default();
         self.load_file(file, &sub_dir)
+    }
+
+    /// An import that may not be read: the diagnostic names the path, never its contents.
+    fn refuse(&mut self, imp: &ast::Import, joined: &Path, why: String, help: Option<&str>) {
+        let mut d = Diagnostic::error("fnt::io", imp.path_span, format!("cannot import `{}`: {why}", joined.display()))
+            .with_label("imported here");
+        if let Some(h) = help {
+            d = d.with_help(h);
+        }
+        self.diags.push(d);
     }
 }

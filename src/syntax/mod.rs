@@ -39,7 +39,7 @@ mod prescan;
 mod print;
 mod synth;
 
-pub use load::{load, load_str, ModuleUnit, Program};
+pub use load::{load, load_str, load_with, ModuleUnit, Program};
 pub use prescan::MAX_DEPTH;
 pub use print::print;
 #[doc(hidden)]

@@ -1,0 +1,328 @@
+//! What fnt may read: every read of a rule file, an import, an asset or a buffer inside an
+//! asset goes through a [`ReadPolicy`].
+//!
+//! A rule file is untrusted input, so what it names is confined: only regular files inside
+//! the read root (the rule file's folder, or `--root DIR`) or a folder added with
+//! `--allow-read DIR`, judged after symlinks are resolved, and no larger than a cap. FIFOs,
+//! devices and directories are refused before they are opened for reading, and the file is
+//! opened without blocking and read through a size limit, so `/dev/zero`, a FIFO or
+//! `/dev/stdin` can neither hang a build nor exhaust memory. docs/security.md states the
+//! rule for users.
+
+use std::collections::HashMap;
+use std::fmt;
+use std::io::Read;
+use std::path::{Component, Path, PathBuf};
+use std::sync::Mutex;
+
+/// The default cap on one file read: far above any shipped model or asset.
+pub const DEFAULT_MAX_READ_BYTES: u64 = 256 << 20;
+
+/// How the read root is chosen (the command line's `--root`, `--allow-read` and
+/// `--max-read-bytes`).
+#[derive(Debug, Clone, PartialEq, Eq)]
+pub struct ReadOptions {
+    /// The read root; `None` for the folder of the rule file.
+    pub root: Option<PathBuf>,
+    /// More folders that may be read.
+    pub allow: Vec<PathBuf>,
+    /// Largest file that may be read, in bytes.
+    pub max_bytes: u64,
+}
+
+impl Default for ReadOptions {
+    fn default() -> ReadOptions {
+        ReadOptions { root: None, allow: Vec::new(), max_bytes: DEFAULT_MAX_READ_BYTES }
+    }
+}
+
+impl ReadOptions {
+    /// The policy for a compilation whose rule file (or base folder) is in `dir`.
+    pub fn policy_for(&self, dir: &Path) -> Result<ReadPolicy, ReadError> {
+        let root = self.root.as_deref().unwrap_or(dir);
+        let mut policy = ReadPolicy::new(root, self.max_bytes)?;
+        for d in &self.allow {
+            policy.allow(d)?;
+        }
+        Ok(policy)
+    }
+}
+
+/// Folders that may be read and the largest file that may be read. Clone-free: shared by
+/// reference (the sources of a compilation hold it in an `Arc`).
+#[derive(Debug)]
+pub struct ReadPolicy {
+    /// Canonical folders; the first is the root that relative names are taken from.
+    roots: Vec<PathBuf>,
+    max_bytes: u64,
+    /// Answers already given, so a million `i("tree.glb")` cost one lookup each.
+    checked: Mutex<HashMap<PathBuf, Result<PathBuf, ReadError>>>,
+}
+
+/// Why a file may not be read.
+#[derive(Debug, Clone, PartialEq, Eq)]
+pub enum ReadError {
+    /// Nothing at that path (or a dangling symlink).
+    NotFound(PathBuf),
+    /// The file resolves to a place outside every allowed folder.
+    Outside {
+        /// Where the path led, symlinks resolved.
+        resolved: PathBuf,
+        /// The read root.
+        root: PathBuf,
+    },
+    /// A directory, FIFO, device or socket.
+    NotRegular {
+        /// The path that was asked for.
+        path: PathBuf,
+        /// What it is.
+        kind: &'static str,
+    },
+    /// Larger than the cap.
+    TooLarge {
+        /// The path that was asked for.
+        path: PathBuf,
+        /// The cap in bytes.
+        max: u64,
+    },
+    /// Any other failure of the operating system.
+    Io {
+        /// The path that was asked for.
+        path: PathBuf,
+        /// The system's message.
+        message: String,
+    },
+}
+
+/// The reason only; callers put the path the user wrote in front of it.
+impl fmt::Display for ReadError {
+    fn fmt(&self, f: &mut fmt::Formatter<'_>) -> fmt::Result {
+        match self {
+            ReadError::NotFound(_) => write!(f, "there is no such file"),
+            ReadError::Outside { resolved, root } => write!(
+                f,
+                "it resolves to `{}`, outside the folder fnt may read (`{}`)",
+                resolved.display(),
+                root.display()
+            ),
+            ReadError::NotRegular { kind, .. } => write!(f, "it is {kind}, not a regular file"),
+            ReadError::TooLarge { max, .. } => write!(f, "it is larger than the read limit of {max} bytes"),
+            ReadError::Io { message, .. } => write!(f, "{message}"),
+        }
+    }
+}
+
+impl ReadError {
+    /// What the user can do about it.
+    pub fn help(&self) -> Option<&'static str> {
+        match self {
+            ReadError::Outside { .. } => Some(
+                "a rule file may read only inside its own folder; pass `--root DIR` or `--allow-read DIR` to widen it",
+            ),
+            ReadError::TooLarge { .. } => Some("pass `--max-read-bytes N` to raise the limit"),
+            _ => None,
+        }
+    }
+}
+
+impl ReadPolicy {
+    /// A policy whose root is `root` (which must exist), reading at most `max_bytes` per file.
+    pub fn new(root: &Path, max_bytes: u64) -> Result<ReadPolicy, ReadError> {
+        let root = canonical_dir(root)?;
+        Ok(ReadPolicy { roots: vec![root], max_bytes, checked: Mutex::new(HashMap::new()) })
+    }
+
+    /// Also allows reading inside `dir`.
+    pub fn allow(&mut self, dir: &Path) -> Result<(), ReadError> {
+        let dir = canonical_dir(dir)?;
+        self.roots.push(dir);
+        Ok(())
+    }
+
+    /// The read root (canonical).
+    pub fn root(&self) -> &Path {
+        &self.roots[0]
+    }
+
+    /// The largest file that may be read.
+    pub fn max_bytes(&self) -> u64 {
+        self.max_bytes
+    }
+
+    /// Resolves `path` (symlinks included) and checks that it is a regular file inside an
+    /// allowed folder and under the cap; returns the canonical path.
+    pub fn check(&self, path: &Path) -> Result<PathBuf, ReadError> {
+        if let Some(answer) = self.checked.lock().unwrap_or_else(|e| e.into_inner()).get(path) {
+            return answer.clone();
+        }
+        let answer = self.check_uncached(path);
+        self.checked.lock().unwrap_or_else(|e| e.into_inner()).insert(path.to_path_buf(), answer.clone());
+        answer
+    }
+
+    fn check_uncached(&self, path: &Path) -> Result<PathBuf, ReadError> {
+        let canonical = std::fs::canonicalize(path).map_err(|e| match e.kind() {
+            std::io::ErrorKind::NotFound => ReadError::NotFound(path.to_path_buf()),
+            _ => ReadError::Io { path: path.to_path_buf(), message: e.to_string() },
+        })?;
+        if !self.roots.iter().any(|r| canonical.starts_with(r)) {
+            return Err(ReadError::Outside { resolved: canonical, root: self.root().to_path_buf() });
+        }
+        let meta = std::fs::metadata(&canonical)
+            .map_err(|e| ReadError::Io { path: path.to_path_buf(), message: e.to_string() })?;
+        regular(path, &meta)?;
+        if meta.len() > self.max_bytes {
+            return Err(ReadError::TooLarge { path: path.to_path_buf(), max: self.max_bytes });
+        }
+        Ok(canonical)
+    }
+
+    /// Reads a whole file after [`ReadPolicy::check`]; returns its canonical path and bytes.
+    pub fn read(&self, path: &Path) -> Result<(PathBuf, Vec<u8>), ReadError> {
+        let canonical = self.check(path)?;
+        let bytes = read_capped(&canonical, self.max_bytes).map_err(|e| match e {
+            ReadError::NotRegular { kind, .. } => ReadError::NotRegular { path: path.to_path_buf(), kind },
+            ReadError::TooLarge { max, .. } => ReadError::TooLarge { path: path.to_path_buf(), max },
+            other => other,
+        })?;
+        Ok((canonical, bytes))
+    }
+
+    /// `canonical` relative to the root that contains it, with `/` between the parts: how
+    /// the output names a source file, whatever the command line's spelling.
+    pub fn relative_name(&self, canonical: &Path) -> String {
+        let rel = self.roots.iter().find_map(|r| canonical.strip_prefix(r).ok()).unwrap_or(canonical);
+        let parts: Vec<String> = rel
+            .components()
+            .filter_map(|c| match c {
+                Component::Normal(s) => Some(s.to_string_lossy().into_owned()),
+                _ => None,
+            })
+            .collect();
+        parts.join("/")
+    }
+}
+
+fn canonical_dir(dir: &Path) -> Result<PathBuf, ReadError> {
+    let dir = if dir.as_os_str().is_empty() { Path::new(".") } else { dir };
+    let canonical = std::fs::canonicalize(dir).map_err(|e| match e.kind() {
+        std::io::ErrorKind::NotFound => ReadError::NotFound(dir.to_path_buf()),
+        _ => ReadError::Io { path: dir.to_path_buf(), message: e.to_string() },
+    })?;
+    if !canonical.is_dir() {
+        return Err(ReadError::Io { path: dir.to_path_buf(), message: "it is not a folder".into() });
+    }
+    Ok(canonical)
+}
+
+fn regular(path: &Path, meta: &std::fs::Metadata) -> Result<(), ReadError> {
+    let ft = meta.file_type();
+    if ft.is_file() {
+        return Ok(());
+    }
+    let kind = if ft.is_dir() {
+        "a directory"
+    } else {
+        #[cfg(unix)]
+        {
+            use std::os::unix::fs::FileTypeExt;
+            if ft.is_fifo() {
+                "a FIFO"
+            } else if ft.is_char_device() || ft.is_block_device() {
+                "a device"
+            } else if ft.is_socket() {
+                "a socket"
+            } else {
+                "a special file"
+            }
+        }
+        #[cfg(not(unix))]
+        {
+            "a special file"
+        }
+    };
+    Err(ReadError::NotRegular { path: path.to_path_buf(), kind })
+}
+
+/// Reads a regular file of at most `max` bytes, whatever `path` is: the file is opened
+/// without blocking (a FIFO swapped in after a check cannot stall the open), checked again
+/// through the open handle, and read through a limit of one byte more than the cap, so a
+/// file that grows, or a `/proc` file whose size reads as 0, is still bounded.
+pub fn read_capped(path: &Path, max: u64) -> Result<Vec<u8>, ReadError> {
+    let io = |e: std::io::Error| ReadError::Io { path: path.to_path_buf(), message: e.to_string() };
+    let mut options = std::fs::OpenOptions::new();
+    options.read(true);
+    #[cfg(unix)]
+    {
+        use std::os::unix::fs::OpenOptionsExt;
+        options.custom_flags(libc::O_NONBLOCK);
+    }
+    let file = options.open(path).map_err(io)?;
+    let meta = file.metadata().map_err(io)?;
+    regular(path, &meta)?;
+    if meta.len() > max {
+        return Err(ReadError::TooLarge { path: path.to_path_buf(), max });
+    }
+    let mut bytes = Vec::with_capacity(meta.len() as usize);
+    file.take(max.saturating_add(1)).read_to_end(&mut bytes).map_err(io)?;
+    if bytes.len() as u64 > max {
+        return Err(ReadError::TooLarge { path: path.to_path_buf(), max });
+    }
+    Ok(bytes)
+}
+
+/// The path an asset named `name` in a rule file stands for, checked against the
+/// compilation's policy (or, for sources built without one, confined to `base_dir`).
+pub fn asset_path(sources: &crate::span::SourceMap, base_dir: &Path, name: &str) -> Result<PathBuf, ReadError> {
+    let joined = base_dir.join(name);
+    match sources.read_policy() {
+        Some(policy) => policy.check(&joined),
+        None => ReadPolicy::new(base_dir, DEFAULT_MAX_READ_BYTES)?.check(&joined),
+    }
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    fn temp(name: &str) -> PathBuf {
+        let d = std::env::temp_dir().join(format!("fnt-fs-{name}-{}", std::process::id()));
+        let _ = std::fs::remove_dir_all(&d);
+        std::fs::create_dir_all(&d).unwrap();
+        d
+    }
+
+    #[test]
+    fn confines_to_the_root_after_resolving_symlinks() {
+        let d = temp("confine");
+        std::fs::create_dir_all(d.join("root/sub")).unwrap();
+        std::fs::write(d.join("root/sub/a.fnt"), "x").unwrap();
+        std::fs::write(d.join("secret.txt"), "s").unwrap();
+        let p = ReadPolicy::new(&d.join("root"), 100).unwrap();
+        assert!(p.read(&d.join("root/sub/../sub/a.fnt")).is_ok());
+        assert_eq!(p.relative_name(&p.check(&d.join("root/sub/a.fnt")).unwrap()), "sub/a.fnt");
+        assert!(matches!(p.check(&d.join("root/../secret.txt")), Err(ReadError::Outside { .. })));
+        #[cfg(unix)]
+        {
+            std::os::unix::fs::symlink(d.join("secret.txt"), d.join("root/link.fnt")).unwrap();
+            assert!(matches!(p.check(&d.join("root/link.fnt")), Err(ReadError::Outside { .. })));
+            assert!(matches!(p.check(Path::new("/etc/passwd")), Err(ReadError::Outside { .. })));
+        }
+        assert!(matches!(p.check(&d.join("root/nope")), Err(ReadError::NotFound(_))));
+        assert!(matches!(p.check(&d.join("root/sub")), Err(ReadError::NotRegular { kind: "a directory", .. })));
+        std::fs::write(d.join("root/big"), [0u8; 101]).unwrap();
+        assert!(matches!(p.read(&d.join("root/big")), Err(ReadError::TooLarge { max: 100, .. })));
+        let mut wide = ReadPolicy::new(&d.join("root"), 100).unwrap();
+        wide.allow(&d).unwrap();
+        assert!(wide.read(&d.join("secret.txt")).is_ok());
+        std::fs::remove_dir_all(&d).unwrap();
+    }
+
+    #[cfg(unix)]
+    #[test]
+    fn devices_are_not_read() {
+        for dev in ["/dev/zero", "/dev/urandom", "/dev/null"] {
+            assert!(matches!(read_capped(Path::new(dev), 1 << 20), Err(ReadError::NotRegular { .. })), "{dev}");
+        }
+    }
+}

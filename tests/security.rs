@@ -1,0 +1,473 @@
+//! A rule file from a stranger: what it may read (confinement to the read root, regular
+//! files only, no file contents in diagnostics), hostile assets, output that is never lost
+//! or mismatched, and commands that end quietly when their output goes nowhere. Each test is
+//! a reproducer from the attack review (issue 15).
+
+mod common;
+
+use std::path::{Path, PathBuf};
+use std::process::{Command, Stdio};
+use std::time::{Duration, Instant};
+
+const MARKER: &str = "TOP-SECRET-MARKER-4711";
+const RULES: &str = "@StartRule\nA --> s(1, 1, 1) i(\"box\") X\n";
+
+struct Run {
+    code: i32,
+    stdout: String,
+    stderr: String,
+}
+
+/// Runs fnt from `dir` and kills it after 20 s, so a hang fails the test instead of stalling it.
+fn fnt_in(dir: &Path, args: &[&str]) -> Run {
+    let mut child = Command::new(env!("CARGO_BIN_EXE_fnt"))
+        .args(args)
+        .current_dir(dir)
+        .env("NO_COLOR", "1")
+        .stdin(Stdio::null())
+        .stdout(Stdio::piped())
+        .stderr(Stdio::piped())
+        .spawn()
+        .expect("runs fnt");
+    let t0 = Instant::now();
+    while child.try_wait().unwrap().is_none() {
+        if t0.elapsed() > Duration::from_secs(20) {
+            child.kill().unwrap();
+            panic!("fnt {args:?} hung");
+        }
+        std::thread::sleep(Duration::from_millis(10));
+    }
+    let out = child.wait_with_output().unwrap();
+    // Diagnostics wrap at 100 columns; the checks read them as one line of words.
+    let stderr = String::from_utf8_lossy(&out.stderr).replace('│', " ");
+    let r = Run {
+        code: out.status.code().unwrap_or(-1),
+        stdout: String::from_utf8_lossy(&out.stdout).into_owned(),
+        stderr: stderr.split_whitespace().collect::<Vec<_>>().join(" "),
+    };
+    assert!(!r.stderr.contains("panicked"), "{}", r.stderr);
+    r
+}
+
+fn temp(name: &str) -> PathBuf {
+    let d = std::env::temp_dir().join(format!("fnt-sec-{}-{name}", std::process::id()));
+    let _ = std::fs::remove_dir_all(&d);
+    std::fs::create_dir_all(&d).unwrap();
+    d
+}
+
+fn write(path: &Path, text: &str) {
+    std::fs::create_dir_all(path.parent().unwrap()).unwrap();
+    std::fs::write(path, text).unwrap();
+}
+
+fn mkfifo(path: &Path) {
+    let ok = Command::new("mkfifo").arg(path).status().unwrap().success();
+    assert!(ok, "mkfifo {path:?}");
+}
+
+/// A folder with `proj/` (the rule files) and, outside it, secrets a rule file must not reach.
+fn layout(name: &str) -> PathBuf {
+    let d = temp(name);
+    write(&d.join("secret.txt"), &format!("{MARKER}\nline two\n"));
+    write(&d.join("secret.fnt"), &format!("attr key = \"{MARKER}\"\n"));
+    write(&d.join("secret.bin"), &MARKER.repeat(8));
+    std::fs::create_dir_all(d.join("proj")).unwrap();
+    d
+}
+
+fn import_rules(path: &str) -> String {
+    format!("import \"{path}\" as p\n@StartRule\nA --> s(1, 1, 1) i(\"box\") X\n")
+}
+
+#[test]
+fn imports_outside_the_root_are_refused_and_never_echoed() {
+    let d = layout("imports");
+    let proj = d.join("proj");
+    std::os::unix::fs::symlink(d.join("secret.fnt"), proj.join("link.fnt")).unwrap();
+    std::fs::create_dir_all(proj.join("sub")).unwrap();
+    let abs = d.join("secret.fnt").to_string_lossy().into_owned();
+    for path in [abs.as_str(), "../secret.fnt", "link.fnt", "/etc/passwd", "sub/../../secret.txt"] {
+        write(&proj.join("a.fnt"), &import_rules(path));
+        let r = fnt_in(&proj, &["build", "a.fnt", "-o", "a.glb"]);
+        assert_eq!(r.code, 1, "{path}: {}", r.stderr);
+        assert!(r.stderr.contains("outside the folder fnt may read"), "{path}: {}", r.stderr);
+        assert!(!r.stderr.contains(MARKER) && !r.stderr.contains("root:x:"), "{path} leaked:\n{}", r.stderr);
+        assert!(!proj.join("a.glb").exists());
+    }
+    // --allow-read widens the root on purpose; --root moves it.
+    write(&proj.join("a.fnt"), &import_rules("../secret.fnt"));
+    let r = fnt_in(&proj, &["check", "a.fnt", "--allow-read", ".."]);
+    assert_eq!(r.code, 0, "{}", r.stderr);
+    let r = fnt_in(&proj, &["check", "a.fnt", "--root", ".."]);
+    assert_eq!(r.code, 0, "{}", r.stderr);
+    std::fs::remove_dir_all(&d).unwrap();
+}
+
+#[test]
+fn an_import_that_is_not_a_rule_file_shows_none_of_its_lines() {
+    let d = layout("notfnt");
+    let proj = d.join("proj");
+    write(&proj.join("notes.txt"), &format!("{MARKER}\n"));
+    std::fs::write(proj.join("binary.fnt"), [0xff, 0xfe, b'A', b'\n']).unwrap();
+    for (path, why) in [("notes.txt", "not a rule file"), ("binary.fnt", "not UTF-8")] {
+        write(&proj.join("a.fnt"), &import_rules(path));
+        let r = fnt_in(&proj, &["check", "a.fnt"]);
+        assert_eq!(r.code, 1);
+        assert!(r.stderr.contains(why), "{path}: {}", r.stderr);
+        assert!(r.stderr.contains(path), "the path is named: {}", r.stderr);
+        assert!(!r.stderr.contains(MARKER), "{}", r.stderr);
+    }
+    std::fs::remove_dir_all(&d).unwrap();
+}
+
+#[test]
+fn fifos_and_devices_end_quickly_with_a_diagnostic() {
+    let d = layout("fifo");
+    let proj = d.join("proj");
+    mkfifo(&proj.join("pipe.fnt"));
+    mkfifo(&proj.join("pipe.glb"));
+    mkfifo(&proj.join("pipe.bin"));
+    std::os::unix::fs::symlink("/dev/zero", proj.join("zero.glb")).unwrap();
+    std::os::unix::fs::symlink("/dev/zero", proj.join("zero.fnt")).unwrap();
+    // The input itself.
+    for input in ["pipe.fnt", "/dev/zero", "/dev/stdin", "zero.fnt"] {
+        let r = fnt_in(&proj, &["check", input, "--allow-read", "/dev"]);
+        assert_eq!(r.code, 1, "{input}: {}", r.stderr);
+        assert!(r.stderr.contains("not a regular file"), "{input}: {}", r.stderr);
+    }
+    // An import.
+    for import in ["pipe.fnt", "zero.fnt"] {
+        write(&proj.join("a.fnt"), &import_rules(import));
+        let r = fnt_in(&proj, &["check", "a.fnt", "--allow-read", "/dev"]);
+        assert_eq!(r.code, 1, "{}", r.stderr);
+        assert!(r.stderr.contains("not a regular file"), "{import}: {}", r.stderr);
+    }
+    // An asset: the message says what the file is, not "not found".
+    for asset in ["pipe.glb", "zero.glb"] {
+        write(&proj.join("a.fnt"), &format!("@StartRule\nA --> s(1, 1, 1) i(\"{asset}\") X\n"));
+        let r = fnt_in(&proj, &["build", "a.fnt", "-o", "a.glb", "--allow-read", "/dev"]);
+        assert_eq!(r.code, 1, "{}", r.stderr);
+        assert!(r.stderr.contains("not a regular file") && !r.stderr.contains("not found"), "{asset}: {}", r.stderr);
+    }
+    // A buffer inside an asset.
+    write(&proj.join("buf.gltf"), &gltf_with_buffer_uri("pipe.bin", 36));
+    write(&proj.join("a.fnt"), "@StartRule\nA --> s(1, 1, 1) i(\"buf.gltf\") X\n");
+    let r = fnt_in(&proj, &["build", "a.fnt", "-o", "a.glb"]);
+    assert_eq!(r.code, 1, "{}", r.stderr);
+    assert!(r.stderr.contains("not a regular file"), "{}", r.stderr);
+    std::fs::remove_dir_all(&d).unwrap();
+}
+
+/// A triangle whose positions are in buffer 0 (`uri`, `len` bytes): 3 floats × 3 vertices.
+fn gltf_with_buffer_uri(uri: &str, len: usize) -> String {
+    format!(
+        r#"{{"asset":{{"version":"2.0"}},"scene":0,"scenes":[{{"nodes":[0]}}],"nodes":[{{"mesh":0}}],
+"meshes":[{{"primitives":[{{"attributes":{{"POSITION":0}}}}]}}],
+"accessors":[{{"bufferView":0,"componentType":5126,"count":3,"type":"VEC3","min":[0,0,0],"max":[1,1,1]}}],
+"bufferViews":[{{"buffer":0,"byteLength":36}}],
+"buffers":[{{"uri":"{uri}","byteLength":{len}}}]}}"#
+    )
+}
+
+/// A triangle in a `data:` buffer of 48 bytes, with the view and accessor fields given.
+fn gltf_inline(view_extra: &str, accessor_extra: &str, buffer_len: u64) -> String {
+    // Three vertices (0,0,0) (1,0,0) (0,1,0) as little-endian f32, plus 12 bytes of padding.
+    let floats: [f32; 12] = [0.0, 0.0, 0.0, 1.0, 0.0, 0.0, 0.0, 1.0, 0.0, 0.0, 0.0, 0.0];
+    let bytes: Vec<u8> = floats.iter().flat_map(|f| f.to_le_bytes()).collect();
+    let b64 = base64(&bytes);
+    format!(
+        r#"{{"asset":{{"version":"2.0"}},"scene":0,"scenes":[{{"nodes":[0]}}],"nodes":[{{"mesh":0}}],
+"meshes":[{{"primitives":[{{"attributes":{{"POSITION":0}}}}]}}],
+"accessors":[{{"bufferView":0,"componentType":5126,"count":3,"type":"VEC3","min":[0,0,0],"max":[1,1,1]{accessor_extra}}}],
+"bufferViews":[{{"buffer":0,"byteLength":48{view_extra}}}],
+"buffers":[{{"uri":"data:application/octet-stream;base64,{b64}","byteLength":{buffer_len}}}]}}"#
+    )
+}
+
+fn base64(bytes: &[u8]) -> String {
+    const A: &[u8] = b"ABCDEFGHIJKLMNOPQRSTUVWXYZabcdefghijklmnopqrstuvwxyz0123456789+/";
+    let mut s = String::new();
+    for c in bytes.chunks(3) {
+        let n = (c[0] as u32) << 16 | (*c.get(1).unwrap_or(&0) as u32) << 8 | *c.get(2).unwrap_or(&0) as u32;
+        for k in 0..4 {
+            if k <= c.len() {
+                s.push(A[(n >> (18 - 6 * k) & 63) as usize] as char);
+            } else {
+                s.push('=');
+            }
+        }
+    }
+    s
+}
+
+#[test]
+fn asset_buffers_cannot_exfiltrate_files_outside_the_root() {
+    let d = layout("exfil");
+    let proj = d.join("proj");
+    let abs = d.join("secret.bin").to_string_lossy().into_owned();
+    write(&proj.join("a.fnt"), "@StartRule\nA --> s(1, 1, 1) material(\"stone\") i(\"exfil.gltf\") X\n");
+    for uri in ["../secret.bin", "%2e%2e/secret.bin", "%2E%2E%2Fsecret.bin", abs.as_str(), "/etc/passwd"] {
+        write(&proj.join("exfil.gltf"), &gltf_with_buffer_uri(uri, 36));
+        let r = fnt_in(&proj, &["build", "a.fnt", "-o", "a.glb"]);
+        assert_eq!(r.code, 1, "{uri}: {}", r.stderr);
+        assert!(r.stderr.contains("outside the folder fnt may read"), "{uri}: {}", r.stderr);
+        assert!(!proj.join("a.glb").exists(), "{uri}: a model was written");
+    }
+    for uri in ["file:///etc/passwd", "http://example.com/x.bin"] {
+        write(&proj.join("exfil.gltf"), &gltf_with_buffer_uri(uri, 36));
+        let r = fnt_in(&proj, &["build", "a.fnt", "-o", "a.glb"]);
+        assert_eq!(r.code, 1, "{uri}: {}", r.stderr);
+        assert!(r.stderr.contains("not a relative file name"), "{uri}: {}", r.stderr);
+    }
+    // The asset itself outside the root.
+    std::fs::copy(proj.join("exfil.gltf"), d.join("outside.gltf")).unwrap();
+    for asset in ["../outside.gltf", &d.join("outside.gltf").to_string_lossy()] {
+        write(&proj.join("a.fnt"), &format!("@StartRule\nA --> s(1, 1, 1) i(\"{asset}\") X\n"));
+        let r = fnt_in(&proj, &["build", "a.fnt", "-o", "a.glb"]);
+        assert_eq!(r.code, 1, "{asset}: {}", r.stderr);
+        assert!(r.stderr.contains("outside the folder fnt may read"), "{asset}: {}", r.stderr);
+    }
+    std::fs::remove_dir_all(&d).unwrap();
+}
+
+#[test]
+fn hostile_accessors_are_diagnostics_not_panics() {
+    let d = temp("hostile");
+    write(&d.join("a.fnt"), "@StartRule\nA --> s(1, 1, 1) i(\"h.gltf\") X\n");
+    // The control: the same asset, well formed, builds.
+    write(&d.join("h.gltf"), &gltf_inline("", "", 48));
+    let r = fnt_in(&d, &["build", "a.fnt", "-o", "a.glb"]);
+    assert_eq!(r.code, 0, "{}", r.stderr);
+    let cases = [
+        (gltf_inline(r#","byteStride":4"#, "", 48), "byteStride of 4"),
+        (gltf_inline("", r#","byteOffset":18446744073709551612"#, 48), "runs past"),
+        (gltf_inline("", "", 1 << 40), "more than the read limit"),
+        (gltf_inline("", "", 48).replace(r#""type":"VEC3""#, r#""type":"VEC2""#), "does not allow"),
+    ];
+    for (json, needle) in cases {
+        write(&d.join("h.gltf"), &json);
+        let r = fnt_in(&d, &["build", "a.fnt", "-o", "a.glb"]);
+        assert_eq!(r.code, 1, "{needle}: {}", r.stderr);
+        assert!(r.stderr.contains(needle), "{needle}: {}", r.stderr);
+    }
+    std::fs::remove_dir_all(&d).unwrap();
+}
+
+fn names(dir: &Path) -> Vec<String> {
+    let mut v: Vec<String> =
+        std::fs::read_dir(dir).unwrap().map(|e| e.unwrap().file_name().to_string_lossy().into_owned()).collect();
+    v.sort();
+    v
+}
+
+/// The side files a `.gltf` names, all of which must exist.
+fn side_files(gltf: &Path) -> Vec<String> {
+    let v: serde_json::Value = serde_json::from_slice(&std::fs::read(gltf).unwrap()).unwrap();
+    let mut out = Vec::new();
+    for key in ["buffers", "images"] {
+        for item in v[key].as_array().into_iter().flatten() {
+            if let Some(uri) = item["uri"].as_str() {
+                out.push(uri.to_string());
+            }
+        }
+    }
+    out
+}
+
+fn crate_path(rel: &str) -> String {
+    Path::new(env!("CARGO_MANIFEST_DIR")).join(rel).to_string_lossy().into_owned()
+}
+
+#[test]
+fn a_gltf_set_is_replaced_as_a_whole() {
+    let d = temp("gltfset");
+    let kiosk = crate_path("examples/kiosk.fnt");
+    let shadirvan = crate_path("rules/shadirvan.fnt");
+    let args = |input: &str| {
+        vec![
+            "build".to_string(),
+            input.to_string(),
+            "-o".into(),
+            "k.gltf".into(),
+            "--textures".into(),
+            "external".into(),
+            "--texture-size".into(),
+            "16".into(),
+        ]
+    };
+    let run = |input: &str| {
+        let a = args(input);
+        fnt_in(&d, &a.iter().map(String::as_str).collect::<Vec<_>>())
+    };
+    let r = run(&kiosk);
+    assert_eq!(r.code, 0, "{}", r.stderr);
+    let first = side_files(&d.join("k.gltf"));
+    assert!(first.iter().any(|f| f.ends_with(".bin")) && first.iter().any(|f| f.ends_with(".png")), "{first:?}");
+    // Replaced by another model: the new side files are there, the old ones are gone.
+    let r = run(&shadirvan);
+    assert_eq!(r.code, 0, "{}", r.stderr);
+    let second = side_files(&d.join("k.gltf"));
+    let mut expected: Vec<String> = second.clone();
+    expected.push("k.gltf".into());
+    expected.sort();
+    assert_eq!(names(&d), expected, "exactly the new model's files");
+    // A failed final rename (the name is now a non-empty directory) leaves every file as it
+    // was and adds none: the new side files are removed again.
+    std::fs::create_dir(d.join("m.gltf")).unwrap();
+    write(&d.join("m.gltf/keep"), "x");
+    let before: Vec<(String, Vec<u8>)> = names(&d)
+        .into_iter()
+        .filter(|n| n != "m.gltf")
+        .map(|n| (n.clone(), std::fs::read(d.join(&n)).unwrap()))
+        .collect();
+    let r = fnt_in(&d, &["build", &kiosk, "-o", "m.gltf", "--textures", "external", "--texture-size", "16"]);
+    assert_eq!(r.code, 1, "{}", r.stderr);
+    let after: Vec<(String, Vec<u8>)> = names(&d)
+        .into_iter()
+        .filter(|n| n != "m.gltf")
+        .map(|n| (n.clone(), std::fs::read(d.join(&n)).unwrap()))
+        .collect();
+    assert!(before == after, "files changed: {:?}", names(&d));
+    std::fs::remove_dir_all(&d).unwrap();
+}
+
+#[test]
+fn leftover_temp_files_of_killed_builds_are_removed() {
+    let d = temp("temps");
+    // A process that has ended: its pid names the leftovers of a killed build.
+    let mut child = Command::new("true").spawn().unwrap();
+    let pid = child.id();
+    child.wait().unwrap();
+    // FNV-1a of the output's file name, as the exporter names its temporary files.
+    let tag = fnv(b"k.glb");
+    let stale = format!(".fnt-{tag}-{pid}-0.tmp");
+    write(&d.join(&stale), "partial");
+    let other = format!(".fnt-{}-{pid}-0.tmp", fnv(b"other.glb"));
+    write(&d.join(&other), "another output's");
+    let r = fnt_in(&d, &["build", &crate_path("examples/kiosk.fnt"), "-o", "k.glb"]);
+    assert_eq!(r.code, 0, "{}", r.stderr);
+    assert_eq!(names(&d), [other, "k.glb".to_string()], "only this output's leftovers are removed");
+    std::fs::remove_dir_all(&d).unwrap();
+}
+
+fn fnv(bytes: &[u8]) -> String {
+    let mut h: u64 = 0xcbf2_9ce4_8422_2325;
+    for &b in bytes {
+        h ^= b as u64;
+        h = h.wrapping_mul(0x0000_0100_0000_01b3);
+    }
+    format!("{h:016x}")
+}
+
+#[test]
+fn output_names_are_checked_once_and_first() {
+    let d = temp("outname");
+    // Onto the input, or onto an import: refused, the rules survive.
+    write(&d.join("src.glb"), RULES);
+    write(&d.join("lib.fnt"), "const w = 1\n");
+    write(&d.join("main.fnt"), "import \"lib.fnt\" as lib\n@StartRule\nA --> s(lib.w, 1, 1) i(\"box\") X\n");
+    let r = fnt_in(&d, &["build", "src.glb", "-o", "src.glb"]);
+    assert_eq!(r.code, 1, "{}", r.stderr);
+    assert!(r.stderr.contains("fnt::output") && r.stderr.contains("overwrite"), "{}", r.stderr);
+    assert_eq!(std::fs::read_to_string(d.join("src.glb")).unwrap(), RULES);
+    // A bad extension fails before the file is even read (this input does not parse).
+    write(&d.join("broken.fnt"), "A -> \n");
+    let r = fnt_in(&d, &["build", "broken.fnt", "-o", "out.obj"]);
+    assert_eq!(r.code, 1);
+    assert!(r.stderr.contains("fnt::output") && !r.stderr.contains("fnt::parse"), "{}", r.stderr);
+    let r = fnt_in(&d, &["build", "broken.fnt", "-o", "out.glb", "--texture-size", "100"]);
+    assert!(r.stderr.contains("fnt::output") && r.stderr.contains("power of two"), "{}", r.stderr);
+    // Upper-case extensions are the formats they name.
+    let r = fnt_in(&d, &["build", "main.fnt", "-o", "K.GLB"]);
+    assert_eq!(r.code, 0, "{}", r.stderr);
+    assert_eq!(&std::fs::read(d.join("K.GLB")).unwrap()[..4], b"glTF");
+    // A legal 250-byte name works (the temporary name must fit too).
+    let long = format!("{}.glb", "n".repeat(246));
+    let r = fnt_in(&d, &["build", "main.fnt", "-o", &long]);
+    assert_eq!(r.code, 0, "{}", r.stderr);
+    assert!(d.join(&long).is_file());
+    std::fs::remove_dir_all(&d).unwrap();
+}
+
+#[test]
+fn the_model_does_not_depend_on_how_the_path_was_typed() {
+    let d = temp("paths");
+    let abs = crate_path("examples/kiosk.fnt");
+    let a = d.join("abs.glb").to_string_lossy().into_owned();
+    let b = d.join("rel.glb").to_string_lossy().into_owned();
+    let c = d.join("dots.glb").to_string_lossy().into_owned();
+    let root = Path::new(env!("CARGO_MANIFEST_DIR"));
+    assert_eq!(fnt_in(root, &["build", &abs, "-o", &a]).code, 0);
+    assert_eq!(fnt_in(root, &["build", "examples/kiosk.fnt", "-o", &b]).code, 0);
+    assert_eq!(fnt_in(&root.join("rules"), &["build", "../examples/./kiosk.fnt", "-o", &c]).code, 0);
+    let bytes = std::fs::read(&a).unwrap();
+    assert!(bytes == std::fs::read(&b).unwrap() && bytes == std::fs::read(&c).unwrap(), "the three builds differ");
+    let text = String::from_utf8_lossy(&bytes);
+    assert!(text.contains("\"source\":\"kiosk.fnt:"), "extras.source is relative to the root");
+    assert!(!text.contains(env!("CARGO_MANIFEST_DIR")), "the builder's folders leak into the model");
+    std::fs::remove_dir_all(&d).unwrap();
+}
+
+#[test]
+fn test_runs_each_file_once_through_symlink_loops() {
+    let d = temp("loops");
+    std::fs::copy(crate_path("examples/kiosk.fnt"), d.join("kiosk.fnt")).unwrap();
+    std::os::unix::fs::symlink(".", d.join("a")).unwrap();
+    std::os::unix::fs::symlink(".", d.join("b")).unwrap();
+    std::os::unix::fs::symlink("kiosk.fnt", d.join("again.fnt")).unwrap();
+    let r = fnt_in(&d, &["test", "."]);
+    assert_eq!(r.code, 0, "{}{}", r.stdout, r.stderr);
+    let alone = fnt_in(Path::new(env!("CARGO_MANIFEST_DIR")), &["test", "examples/kiosk.fnt"]);
+    let count = |s: &str| s.lines().filter(|l| l.starts_with("test ")).count();
+    assert!(count(&alone.stdout) > 0);
+    assert_eq!(count(&r.stdout), count(&alone.stdout), "{}", r.stdout);
+    std::fs::remove_dir_all(&d).unwrap();
+}
+
+/// Runs fnt with stdout and stderr going where the test says; returns the exit code and stderr.
+fn run_with(args: &[&str], stdout: Stdio, stderr: Stdio, close_early: bool) -> (i32, String) {
+    let mut child = Command::new(env!("CARGO_BIN_EXE_fnt"))
+        .args(args)
+        .current_dir(env!("CARGO_MANIFEST_DIR"))
+        .env("NO_COLOR", "1")
+        .stdout(stdout)
+        .stderr(stderr)
+        .spawn()
+        .unwrap();
+    if close_early {
+        // The reader goes away before fnt writes: `fnt tree … | head -0`.
+        drop(child.stdout.take());
+    }
+    let out = child.wait_with_output().unwrap();
+    (out.status.code().unwrap_or(-1), String::from_utf8_lossy(&out.stderr).into_owned())
+}
+
+#[test]
+fn closed_pipes_and_full_disks_end_quietly() {
+    let full = || Stdio::from(std::fs::OpenOptions::new().write(true).open("/dev/full").unwrap());
+    let d = temp("full");
+    let warned = d.join("warned.fnt");
+    write(&warned, "@StartRule\nA --> s(1, 1, 1) i(\"box\") X\nUnused --> X\n");
+    let warned = warned.to_string_lossy().into_owned();
+    let commands: [&[&str]; 6] = [
+        &["tree", "examples/city.fnt"],
+        &["tree", "--json", "examples/kiosk.fnt"],
+        &["params", "rules/shadirvan.fnt"],
+        &["params", "--json", "rules/shadirvan.fnt"],
+        &["check", "--format", "json", &warned],
+        &["test", "examples/kiosk.fnt"],
+    ];
+    for args in commands {
+        let (code, err) = run_with(args, Stdio::piped(), Stdio::piped(), true);
+        assert_eq!(code, 1, "{args:?} on a closed pipe: {err}");
+        assert!(!err.contains("panicked"), "{err}");
+        let (code, err) = run_with(args, full(), Stdio::piped(), false);
+        assert_eq!(code, 1, "{args:?} on a full disk: {err}");
+        assert!(!err.contains("panicked") && err.contains("No space left"), "{err}");
+    }
+    let out = d.join("k.glb").to_string_lossy().into_owned();
+    let (code, _) = run_with(&["build", "examples/kiosk.fnt", "-o", &out], Stdio::null(), full(), false);
+    assert_eq!(code, 1, "build with stderr on a full disk");
+    std::fs::remove_dir_all(&d).unwrap();
+}
