@@ -14,6 +14,7 @@ pub mod driver;
 pub mod eval;
 pub mod export;
 pub mod fmt;
+pub mod fs;
 pub mod geom;
 pub mod lsp;
 pub mod mesher;

@@ -41,7 +41,7 @@ mod print;
 mod synth;
 mod trivia;
 
-pub use load::{load, load_str, ModuleUnit, Program};
+pub use load::{load, load_str, load_with, ModuleUnit, Program};
 pub use prescan::MAX_DEPTH;
 pub use print::{format_source, print, print_expr};
 #[doc(hidden)]
