@@ -271,7 +271,13 @@ fn run(out: &Out, cmd: Command) -> Result<(), ExitCode> {
                     (node * d.tree.nodes.len() + side) / d.tree.nodes.len().max(1)
                 );
             } else if json {
-                println!("{}", serde_json::to_string_pretty(&fnt::eval::report::to_json(&d.tree)).unwrap_or_default());
+                // Streamed: a document of millions of nodes is never built in memory.
+                let mut w = std::io::BufWriter::new(std::io::stdout().lock());
+                let written =
+                    fnt::eval::report::write_json(&d.tree, &mut w).and_then(|_| std::io::Write::flush(&mut w));
+                if written.is_err() {
+                    return Err(ExitCode::from(1));
+                }
             } else {
                 print!("{}", fnt::eval::report::to_text(&d.tree));
             }

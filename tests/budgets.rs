@@ -94,7 +94,7 @@ fn a_const_cycle_of_10000_is_reported_as_a_cycle() {
 #[test]
 fn an_attr_cycle_through_a_function_is_reported() {
     let p = file("attr_cycle.fnt", "g(x) = x + b\nattr a = g(1)\nattr b = a\n@StartRule\nA --> rect(a, 1) X\n");
-    fails_with(check(&p), "fnt::cycle", &[]);
+    fails_with(build(&p, &[]), "fnt::cycle", &["depends on itself"]);
 }
 
 #[test]
@@ -180,7 +180,7 @@ fn long_labels_on_many_shapes_stop_at_the_memory_budget() {
     let long = "x".repeat(100_000);
     let p = file(
         "labels.fnt",
-        &format!("const L = \"{long}\"\n@StartRule\nA --> rect(1000, 1) split(x) {{ {{ ~1: B }}* }}\nB --> label(L + index) X\n"),
+        &format!("const L = \"{long}\"\n@StartRule\nA --> rect(1000, 1) split(x) {{ {{ ~1: B(index) }}* }}\nB(i) --> label(L + i) X\n"),
     );
     fails_with(build(&p, &["--max-memory", "16M"]), "fnt::budget_memory", &["labels", "rule chain: A"]);
 }
@@ -233,4 +233,27 @@ fn shipped_models_are_far_inside_the_budgets() {
         // A hundredth of the default step budget and a tenth of the memory budget.
         succeeds(run(&["tree", f, "--stats", "--max-steps", "20000", "--max-memory", "100M"]));
     }
+}
+
+/// `fnt tree --json` streams the document (2 M nodes took 6 GB as one value); the
+/// stream is byte for byte the pretty-printed document.
+#[test]
+fn streamed_tree_json_is_the_pretty_printed_document() {
+    let src = "@StartRule\nA --> rect(4, 2) split(x) { 1: B | ~1: C | 1: NIL }\nB --> label(\"b\") extrude(1) comp(f) { top: T | side: S }\nC --> X\n";
+    let c = fnt::driver::compile_str("t.fnt", src, std::path::Path::new(".")).map_err(|f| f.diagnostics).unwrap();
+    let params = c.params(&Default::default()).map_err(|f| f.diagnostics).unwrap();
+    let d = c.derive(&params, &Default::default()).map_err(|f| f.diagnostics).unwrap();
+    assert!(d.tree.nodes.len() > 5);
+    let mut out = Vec::new();
+    fnt::eval::report::write_json(&d.tree, &mut out).unwrap();
+    let want = serde_json::to_string_pretty(&fnt::eval::report::to_json(&d.tree)).unwrap() + "\n";
+    assert_eq!(String::from_utf8(out).unwrap(), want);
+    let mut empty = Vec::new();
+    fnt::eval::report::write_json(&fnt::eval::ShapeTree::default(), &mut empty).unwrap();
+    assert_eq!(empty, b"null\n");
+    // And through the binary, on a shipped model.
+    let out = run_fnt(&["tree", "examples/kiosk.fnt", "--json"]);
+    assert!(out.status.success());
+    let v: serde_json::Value = serde_json::from_slice(&out.stdout).expect("valid JSON");
+    assert!(v["children"].as_array().is_some_and(|c| !c.is_empty()));
 }

@@ -512,6 +512,8 @@ impl<'r> Deriver<'r> {
                 d.run(w)?;
             }
         }
+        // What the group holds stays held until the end: count it in full.
+        d.charge_memory(d.tree.nodes[0].span)?;
         d.release();
         Ok(Sub {
             tree: d.tree,
@@ -901,11 +903,12 @@ impl<'r> Deriver<'r> {
         Ok(())
     }
 
-    /// Counts `n` bytes of labels or prints; checks the budget once they add up to a MiB
-    /// since the last check (nodes check it every [`BUDGET_CHUNK`] shapes).
+    /// Counts `n` bytes of labels or prints; checks the budget once they add up to
+    /// 64 KiB since the last check (nodes check it every [`BUDGET_CHUNK`] shapes). Small,
+    /// because a subtree deriver may make only a few shapes.
     pub(super) fn note_bytes(&mut self, n: usize, span: Span) -> Result<(), Diagnostic> {
         self.extra_bytes += n;
-        if self.bytes_held() > self.reported_bytes + (1 << 20) {
+        if self.bytes_held() > self.reported_bytes + (64 << 10) {
             self.charge_memory(span)?;
         }
         Ok(())

@@ -33,22 +33,83 @@ pub fn to_json(tree: &ShapeTree) -> Json {
     for &id in order.iter().rev() {
         let n = &tree.nodes[id as usize];
         let children: Vec<Json> = n.children().map(|c| built[c as usize].take().unwrap_or(Json::Null)).collect();
-        let [x, y, z] = n.scope.axes();
-        let mut obj = serde_json::Map::new();
-        obj.insert("rule".into(), json!(tree.name(id)));
-        obj.insert("label".into(), tree.label(id).map(|l| json!(l)).unwrap_or(Json::Null));
-        obj.insert("terminal".into(), json!(n.is_terminal()));
-        if n.flags & flags::DELETED != 0 {
-            obj.insert("deleted".into(), json!(true));
-        }
-        obj.insert(
-            "scope".into(),
-            json!({"origin": v3(n.scope.origin), "axes": [v3(x), v3(y), v3(z)], "size": v3(n.scope.size)}),
-        );
+        let mut obj = fields(tree, id);
         obj.insert("children".into(), Json::Array(children));
         built[id as usize] = Some(Json::Object(obj));
     }
     built[0].take().unwrap_or(Json::Null)
+}
+
+/// Writes [`to_json`]'s document, pretty-printed exactly as
+/// `serde_json::to_string_pretty` prints it, node by node: a tree of two million nodes
+/// would take gigabytes as one JSON value. Keys are sorted, so `children` comes first
+/// and a node's other fields are written after its subtree (on an explicit stack).
+pub fn write_json(tree: &ShapeTree, w: &mut impl std::io::Write) -> std::io::Result<()> {
+    if tree.nodes.is_empty() {
+        return writeln!(w, "null");
+    }
+    let pad = |w: &mut dyn std::io::Write, level: usize| w.write_all("  ".repeat(level).as_bytes());
+    // (node, next child, indent level of the node's braces)
+    let mut stack: Vec<(u32, u32, usize)> = vec![(0, 0, 0)];
+    w.write_all(b"{\n")?;
+    pad(w, 1)?;
+    w.write_all(b"\"children\": [")?;
+    while let Some(&mut (id, ref mut next, level)) = stack.last_mut() {
+        let n = &tree.nodes[id as usize];
+        if *next < n.child_count {
+            let c = n.first_child + *next;
+            w.write_all(if *next == 0 { b"\n" } else { b",\n" })?;
+            *next += 1;
+            // A child object sits in its parent's `children` array: two levels in.
+            pad(w, level + 2)?;
+            w.write_all(b"{\n")?;
+            pad(w, level + 3)?;
+            w.write_all(b"\"children\": [")?;
+            stack.push((c, 0, level + 2));
+            continue;
+        }
+        if n.child_count > 0 {
+            w.write_all(b"\n")?;
+            pad(w, level + 1)?;
+        }
+        w.write_all(b"],\n")?;
+        let mut obj = fields(tree, id);
+        obj.remove("children");
+        let text = serde_json::to_string_pretty(&Json::Object(obj)).map_err(std::io::Error::other)?;
+        // Drop the braces of the fields' own object and indent its lines to this node.
+        let inner = text.trim_start_matches('{').trim_end_matches('}').trim_matches('\n');
+        for (i, line) in inner.lines().enumerate() {
+            if i > 0 {
+                w.write_all(b"\n")?;
+            }
+            pad(w, level)?;
+            w.write_all(line.as_bytes())?;
+        }
+        w.write_all(b"\n")?;
+        pad(w, level)?;
+        w.write_all(b"}")?;
+        stack.pop();
+    }
+    w.write_all(b"\n")
+}
+
+/// A node's fields as [`to_json`] writes them, with empty `children`.
+fn fields(tree: &ShapeTree, id: u32) -> serde_json::Map<String, Json> {
+    let n = &tree.nodes[id as usize];
+    let [x, y, z] = n.scope.axes();
+    let mut obj = serde_json::Map::new();
+    obj.insert("rule".into(), json!(tree.name(id)));
+    obj.insert("label".into(), tree.label(id).map(|l| json!(l)).unwrap_or(Json::Null));
+    obj.insert("terminal".into(), json!(n.is_terminal()));
+    if n.flags & flags::DELETED != 0 {
+        obj.insert("deleted".into(), json!(true));
+    }
+    obj.insert(
+        "scope".into(),
+        json!({"origin": v3(n.scope.origin), "axes": [v3(x), v3(y), v3(z)], "size": v3(n.scope.size)}),
+    );
+    obj.insert("children".into(), Json::Array(Vec::new()));
+    obj
 }
 
 /// The tree as indented text: rule, label, scope size, `*` for terminals.
