@@ -56,7 +56,10 @@ pub fn format_file(path: &Path, check: bool) -> Result<Outcome, (SourceMap, Vec<
             }
         },
         Err(e) => {
-            return Err((sources, vec![Diagnostic::global("fnt::io", format!("cannot read `{}`: {e}", path.display()))]))
+            return Err((
+                sources,
+                vec![Diagnostic::global("fnt::io", format!("cannot read `{}`: {e}", path.display()))],
+            ))
         }
     };
     // The only file of the map: index 0, the file `format_text` parses as.

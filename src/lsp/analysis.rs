@@ -641,7 +641,9 @@ mod tests {
         let t = "A --> comp(e) { ";
         assert_eq!(context(t, t.len()), Context::Selectors(vec!["all"]));
         let t = "A --> dome(2, \"";
-        assert!(matches!(context(t, t.len()), Context::Choices { values, quoted: true, .. } if values.contains(&"onion")));
+        assert!(
+            matches!(context(t, t.len()), Context::Choices { values, quoted: true, .. } if values.contains(&"onion"))
+        );
         let t = "A --> split(";
         assert!(matches!(context(t, t.len()), Context::Choices { values, string: false, .. } if values.contains(&"x")));
         let t = "A --> arches.";

@@ -191,7 +191,8 @@ impl Server {
                 return Some((o.name.clone(), o.kind, o.module.clone()));
             }
             // A definition's name that is not an occurrence (a preset, a test).
-            let d = g.defs.iter().find(|d| (d.name_span.start as usize..=d.name_span.end as usize).contains(&offset))?;
+            let d =
+                g.defs.iter().find(|d| (d.name_span.start as usize..=d.name_span.end as usize).contains(&offset))?;
             return Some((d.name.clone(), d.kind, None));
         }
         let (word, _, alias, call) = analysis::word_at(&doc.text, offset)?;
@@ -208,7 +209,7 @@ impl Server {
     }
 
     /// The definition of (name, kind, alias): the module index in the program and the def.
-    fn resolve<'a>(&self, g: &'a Good, name: &str, kind: Kind, alias: Option<&str>) -> Option<(usize, Def)> {
+    fn resolve(&self, g: &Good, name: &str, kind: Kind, alias: Option<&str>) -> Option<(usize, Def)> {
         let module = match alias {
             None => 0,
             Some(a) => g.program.modules[0].imports.iter().find(|(n, _)| n == a)?.1,
@@ -583,7 +584,7 @@ fn uri_to_path(uri: &lt::Uri) -> Option<PathBuf> {
     let mut out = Vec::with_capacity(b.len());
     let mut i = 0;
     while i < b.len() {
-        if b[i] == b'%' && i + 2 < b.len() + 1 {
+        if b[i] == b'%' {
             if let Some(v) = rest.get(i + 1..i + 3).and_then(|h| u8::from_str_radix(h, 16).ok()) {
                 out.push(v);
                 i += 3;

@@ -252,13 +252,18 @@ impl Printer<'_> {
     /// source (or `trailing` says so), else on a line of its own at `indent`.
     fn comment(&mut self, c: &Comment, indent: usize, trailing: bool) {
         let text = c.text(self.trivia.src).trim_end();
-        if (trailing || !c.own_line) && !self.line_blank() {
+        // Never after a line comment: the two would read back as one.
+        if (trailing || !c.own_line) && !self.line_blank() && !self.pending_break {
             while self.out.ends_with(' ') {
                 self.out.pop();
             }
             self.out.push(' ');
             self.out.push_str(text);
             self.pending_break |= c.line || text.contains('\n');
+            if !self.pending_break {
+                // Code may follow a block comment on the same line.
+                self.out.push(' ');
+            }
         } else {
             self.brk(indent);
             self.out.push_str(text);
@@ -279,7 +284,9 @@ impl Printer<'_> {
     fn trail(&mut self, end: u32, indent: usize) {
         let mut from = end as usize;
         while let Some(c) = self.trivia.list.get(self.trivia.next) {
-            if c.start >= from && !trivia::same_line(self.trivia.src, from, c.start) {
+            // After a line comment the rest waits for the next anchor, where a comment on a
+            // line of its own belongs.
+            if self.pending_break || (c.start >= from && !trivia::same_line(self.trivia.src, from, c.start)) {
                 break;
             }
             let c = self.trivia.take();
@@ -509,7 +516,7 @@ impl Printer<'_> {
             } else if i > 0 && !self.line_blank() {
                 if own_line || (self.col() + 1 + flat.chars().count() > WIDTH && self.col() > indent) {
                     self.newline(indent.max(line_indent));
-                } else {
+                } else if !self.out.ends_with(' ') {
                     self.out.push(' ');
                 }
             }
@@ -542,7 +549,7 @@ impl Printer<'_> {
                     self.newline(base);
                     self.out.push(']');
                 } else {
-                    self.out.push_str(" ]");
+                    self.out.push_str(if self.out.ends_with(' ') { "]" } else { " ]" });
                 }
             }
             other => self.out.push_str(&flat_stmt(other)),
