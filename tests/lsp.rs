@@ -333,7 +333,12 @@ fn hostile_input_gets_answers_not_crashes() {
         ["textDocument/hover", "textDocument/definition", "textDocument/completion", "textDocument/references"]
     {
         for p in [(9_999, 0), (0, 1_000_000)] {
-            let r = c.at(method, uri, p, json!({"context": {"includeDeclaration": true}}));
+            let extra = if method.ends_with("references") {
+                json!({"context": {"includeDeclaration": true}})
+            } else {
+                json!({})
+            };
+            let r = c.at(method, uri, p, extra);
             assert!(r["error"].is_null() && r["result"].is_null(), "{method} at {p:?}: {r}");
         }
     }
