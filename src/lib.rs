@@ -15,6 +15,7 @@ pub mod eval;
 pub mod export;
 pub mod geom;
 pub mod mesher;
+pub mod render;
 pub mod scene;
 pub mod span;
 pub mod syntax;

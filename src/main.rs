@@ -83,6 +83,8 @@ enum Command {
         #[arg(long)]
         json: bool,
     },
+    /// Render a rule file or a glTF model to a PNG with fnt's own software renderer.
+    Render(fnt::render::cli::RenderArgs),
     /// Run the `test` blocks of rule files.
     Test {
         /// A rule file, or a directory searched for `.fnt` files.
@@ -304,6 +306,7 @@ fn run(out: &Out, cmd: Command) -> Result<(), ExitCode> {
             print_params(&c, &params, json);
         }
         Command::Test { path, filter } => return run_tests(out, &path, filter.as_deref()),
+        Command::Render(args) => return fnt::render::cli::run(&args, out.style).map_err(|()| ExitCode::from(1)),
     }
     Ok(())
 }

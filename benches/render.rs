@@ -1,0 +1,49 @@
+//! The renderer's benchmark: a şadırvan preset at 1024×768 with shadows, ambient
+//! occlusion and 4 samples a pixel, and the 420-house city at the same settings. The model
+//! is built and read once; only `fnt::render::render` is timed.
+//!
+//!   cargo bench --bench render
+
+use fnt::render::{Model, Options};
+use std::path::Path;
+
+fn main() {
+    divan::main();
+}
+
+fn model(file: &str, preset: Option<&str>) -> Model {
+    let path = Path::new(env!("CARGO_MANIFEST_DIR")).join(file);
+    let c = fnt::driver::compile_file(&path).unwrap_or_else(|_| panic!("{file} compiles"));
+    let ov = fnt::eval::Overrides { preset: preset.map(str::to_string), ..Default::default() };
+    let p = c.params(&ov).ok().expect("params");
+    let d = c.derive(&p, &Default::default()).ok().expect("derives");
+    let (scene, _) = fnt::mesher::mesh(&d.tree, &Default::default()).expect("meshes");
+    let glb = fnt::export::to_glb_bytes(&scene, &Default::default()).expect("exports");
+    fnt::render::gltf::from_bytes(&glb, None).expect("reads back")
+}
+
+fn opts() -> Options {
+    Options { width: 1024, height: 768, samples: 4, ..Options::default() }
+}
+
+fn bench_model(bencher: divan::Bencher, m: &Model) {
+    let o = opts();
+    bencher
+        .counter(divan::counter::ItemsCount::new(m.tris.len()))
+        .bench(|| fnt::render::render(m, &o).expect("renders"));
+}
+
+/// The first preset of rules/shadirvan.fnt (the presets are renamed from time to time;
+/// the first one is always there).
+#[divan::bench(sample_count = 10)]
+fn shadirvan_1024x768_4spp(bencher: divan::Bencher) {
+    let path = Path::new(env!("CARGO_MANIFEST_DIR")).join("rules/shadirvan.fnt");
+    let c = fnt::driver::compile_file(&path).unwrap_or_else(|_| panic!("rules/shadirvan.fnt compiles"));
+    let first = c.ruleset.presets.first().map(|p| p.name.clone());
+    bench_model(bencher, &model("rules/shadirvan.fnt", first.as_deref()));
+}
+
+#[divan::bench(sample_count = 5)]
+fn city_1024x768_4spp(bencher: divan::Bencher) {
+    bench_model(bencher, &model("examples/city.fnt", None));
+}

@@ -1,0 +1,186 @@
+//! The `fnt render` command: its arguments and what it does with them, so that
+//! `src/main.rs` only registers it.
+
+use super::{Background, Image, Options, View};
+use crate::diag::{self, Diagnostic, Style};
+use crate::eval::{Budget, DeriveOptions, Overrides};
+use crate::span::SourceMap;
+use std::path::{Path, PathBuf};
+
+/// Arguments of `fnt render`.
+#[derive(clap::Args, Debug)]
+pub struct RenderArgs {
+    /// A rule file (.fnt, built in memory as `fnt build` would) or a glTF model (.glb, .gltf).
+    pub file: PathBuf,
+    /// The PNG to write (an animated PNG with --turntable, unless --sheet).
+    #[arg(short, long)]
+    pub output: PathBuf,
+    /// Start from a preset defined in the rule file.
+    #[arg(long)]
+    pub preset: Option<String>,
+    /// Set an attr of the rule file: `--set name=value` (repeatable).
+    #[arg(long = "set", value_name = "NAME=VALUE")]
+    pub sets: Vec<String>,
+    /// Random seed for stochastic rules and rand().
+    #[arg(long, default_value_t = 0)]
+    pub seed: u64,
+    /// Image size in pixels.
+    #[arg(long, default_value = "1600x1200", value_parser = super::parse_size)]
+    pub size: (u32, u32),
+    /// Camera: iso, front, side, top, eye (1.6 m above the ground, looking at the model),
+    /// eye,AZ, or AZ,EL in degrees (azimuth from +Z towards +X, elevation above the horizon).
+    #[arg(long, default_value = "iso", value_parser = View::parse, allow_hyphen_values = true)]
+    pub view: View,
+    /// Vertical field of view in degrees.
+    #[arg(long, default_value_t = 35.0)]
+    pub fov: f32,
+    /// Camera distance in metres from what it looks at (default: framed to fit the model).
+    #[arg(long)]
+    pub distance: Option<f32>,
+    /// Render N frames once around the model: an animated PNG, or one image with --sheet.
+    #[arg(long, value_name = "N")]
+    pub turntable: Option<u32>,
+    /// With --turntable: lay the frames out as a contact sheet in one still PNG.
+    #[arg(long, requires = "turntable")]
+    pub sheet: bool,
+    /// Behind the model: `transparent` or an sRGB colour `#rrggbb`.
+    #[arg(long, default_value = "#e4e8ed", value_parser = Background::parse)]
+    pub background: Background,
+    /// Anti-aliasing samples per pixel: 1, 4, 9 or 16.
+    #[arg(long, default_value_t = 4)]
+    pub samples: u32,
+    /// Leave out the sun's shadows.
+    #[arg(long)]
+    pub no_shadows: bool,
+    /// Leave out ambient occlusion.
+    #[arg(long)]
+    pub no_ao: bool,
+    /// Also write the camera and light as JSON (for comparing with other viewers).
+    #[arg(long, value_name = "FILE")]
+    pub camera_json: Option<PathBuf>,
+    /// Threads (0: one per core). The image is the same for any number.
+    #[arg(long, default_value_t = 0)]
+    pub threads: usize,
+}
+
+/// Runs `fnt render`; diagnostics are printed to stderr. `Err` means exit status 1.
+pub fn run(args: &RenderArgs, style: Style) -> Result<(), ()> {
+    let report = |sources: &SourceMap, diags: &[Diagnostic]| {
+        for d in diags {
+            eprint!("{}", diag::render(d, sources, style));
+        }
+    };
+    let fail = |sources: &SourceMap, diags: &[Diagnostic]| {
+        report(sources, diags);
+        let n = diags.iter().filter(|d| d.is_error()).count();
+        eprintln!("error: {n} error{} found", if n == 1 { "" } else { "s" });
+    };
+    let none = SourceMap::default();
+    let pool = rayon::ThreadPoolBuilder::new().num_threads(args.threads).build().map_err(|e| {
+        fail(&none, &[Diagnostic::global("fnt::render", format!("cannot start {} threads: {e}", args.threads))])
+    })?;
+    pool.install(|| {
+        let t0 = std::time::Instant::now();
+        let (width, height) = args.size;
+        let opts = Options {
+            width,
+            height,
+            view: args.view,
+            fov: args.fov,
+            distance: args.distance,
+            samples: args.samples,
+            background: args.background,
+            shadows: !args.no_shadows,
+            ao: !args.no_ao,
+        };
+        let ext = args.output.extension().and_then(|e| e.to_str()).map(str::to_ascii_lowercase);
+        if ext.as_deref() != Some("png") {
+            let d =
+                Diagnostic::global("fnt::render", format!("the output `{}` must end in .png", args.output.display()));
+            return Err(fail(&none, &[d]));
+        }
+        opts.check().map_err(|d| fail(&none, &[d]))?;
+        let model = load(args).map_err(|(sources, diags)| fail(&sources, &diags))?;
+        let frames: Vec<Image> = match args.turntable {
+            None => vec![super::render(&model, &opts).map_err(|d| fail(&none, &[d]))?],
+            Some(n) => super::turntable(&model, &opts, n).map_err(|d| fail(&none, &[d]))?,
+        };
+        let frames = if args.sheet {
+            vec![super::contact_sheet(&frames, opts.background).map_err(|d| fail(&none, &[d]))?]
+        } else {
+            frames
+        };
+        if let Some(path) = &args.camera_json {
+            let json = super::camera_json(&model, &opts).map_err(|d| fail(&none, &[d]))?;
+            let text = serde_json::to_string_pretty(&json).unwrap_or_default();
+            write_atomically(path, text.as_bytes()).map_err(|d| fail(&none, &[d]))?;
+        }
+        let png = super::encode_png(&frames).map_err(|d| fail(&none, &[d]))?;
+        write_atomically(&args.output, &png).map_err(|d| fail(&none, &[d]))?;
+        eprintln!(
+            "wrote {} ({}x{}, {} frame{}, {} triangles) in {:.0} ms",
+            args.output.display(),
+            frames[0].width,
+            frames[0].height,
+            frames.len(),
+            if frames.len() == 1 { "" } else { "s" },
+            model.tris.len(),
+            t0.elapsed().as_secs_f64() * 1e3
+        );
+        Ok(())
+    })
+}
+
+/// The model of `args.file`: read as glTF, or a rule file built to `.glb` bytes in memory
+/// (so the render goes through the exporter too).
+fn load(args: &RenderArgs) -> Result<super::Model, (SourceMap, Vec<Diagnostic>)> {
+    let file = &args.file;
+    let ext = file.extension().and_then(|e| e.to_str()).map(str::to_ascii_lowercase);
+    if matches!(ext.as_deref(), Some("glb" | "gltf")) {
+        if args.preset.is_some() || !args.sets.is_empty() {
+            let d = Diagnostic::global("fnt::render", "--preset and --set apply to rule files, not to glTF models");
+            return Err((SourceMap::default(), vec![d]));
+        }
+        return super::gltf::read_file(file).map_err(|d| (SourceMap::default(), vec![d]));
+    }
+    let glb = build_glb(file, args)?;
+    super::gltf::from_bytes(&glb, None).map_err(|d| (SourceMap::default(), vec![d]))
+}
+
+fn build_glb(file: &Path, args: &RenderArgs) -> Result<Vec<u8>, (SourceMap, Vec<Diagnostic>)> {
+    let c = crate::driver::compile_file(file).map_err(|f| (f.sources, f.diagnostics))?;
+    let style_free = |d: Vec<Diagnostic>| (c.program.sources.clone(), d);
+    let mut sets = Vec::new();
+    for s in &args.sets {
+        let Some((k, v)) = s.split_once('=') else {
+            let d = Diagnostic::global("fnt::bad_set", format!("--set `{s}` is not of the form name=value"));
+            return Err(style_free(vec![d]));
+        };
+        sets.push((k.trim().to_string(), v.to_string()));
+    }
+    let ov = Overrides { preset: args.preset.clone(), sets, values: Vec::new() };
+    let params = c.params(&ov).map_err(|f| (f.sources, f.diagnostics))?;
+    let opts =
+        DeriveOptions { seed: args.seed, budget: Budget::default(), threads: args.threads, ..Default::default() };
+    let d = c.derive(&params, &opts).map_err(|f| (f.sources, f.diagnostics))?;
+    let (scene, _) =
+        crate::mesher::mesh(&d.tree, &crate::mesher::MeshOptions::default()).map_err(|e| style_free(vec![e]))?;
+    crate::export::to_glb_bytes(&scene, &crate::export::ExportOptions::default()).map_err(|e| style_free(vec![e]))
+}
+
+/// Writes to a temporary sibling and renames it into place, so a failed write leaves no
+/// half-written image.
+fn write_atomically(path: &Path, bytes: &[u8]) -> Result<(), Diagnostic> {
+    use std::io::Write;
+    let name = path.file_name().map(|n| n.to_string_lossy().into_owned()).unwrap_or_default();
+    let temp = path.with_file_name(format!(".{name}.{}.tmp", std::process::id()));
+    let io = |e: std::io::Error| Diagnostic::global("fnt::io", format!("cannot write `{}`: {e}", path.display()));
+    let result = std::fs::File::create(&temp)
+        .and_then(|mut f| f.write_all(bytes).and_then(|()| f.sync_all()))
+        .and_then(|()| std::fs::rename(&temp, path));
+    if let Err(e) = result {
+        let _ = std::fs::remove_file(&temp);
+        return Err(io(e));
+    }
+    Ok(())
+}

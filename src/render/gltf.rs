@@ -1,0 +1,483 @@
+//! The renderer's own glTF 2.0 reader: a `.glb` or `.gltf` (from fnt or from elsewhere)
+//! flattened into one world-space [`Model`]. The JSON is parsed and its references checked
+//! by the `gltf` crate; every byte range, count and image is checked here before it is
+//! used, because the file is untrusted.
+//!
+//! Supported: triangle lists, strips and fans; node matrices and TRS; shared meshes
+//! (instancing by nodes); POSITION, NORMAL (computed flat when missing), TEXCOORD_0,
+//! COLOR_0; float and normalized integer accessors; base colour factor and texture,
+//! metallic/roughness factors and texture, emissive factor, alpha modes, double-sided.
+//! Not supported: sparse accessors, morph targets, skins, cameras and lights of the file,
+//! KHR extensions (a file that *requires* one is refused).
+
+use super::{Material, Model, Texture};
+use crate::diag::Diagnostic;
+use glam::{Mat3, Mat4, Vec2, Vec3, Vec4};
+use gltf::accessor::{DataType, Dimensions};
+use std::io::Read;
+use std::path::{Path, PathBuf};
+
+const CODE: &str = "fnt::render::input";
+
+/// Largest model file, buffer or image file read.
+const MAX_FILE_BYTES: u64 = 1 << 30;
+/// Most triangles drawn (counting every instance) and vertices kept.
+const MAX_TRIANGLES: usize = 40_000_000;
+/// Largest texture side and deepest node hierarchy.
+const MAX_TEXTURE_SIDE: u32 = 8192;
+const MAX_DEPTH: usize = 256;
+
+fn err(message: impl Into<String>) -> Diagnostic {
+    Diagnostic::global(CODE, message)
+}
+
+/// Reads a `.glb` or `.gltf` file. Buffers and images outside a `.glb` must be relative
+/// files inside the glTF's own folder (or `data:` URIs).
+pub fn read_file(path: &Path) -> Result<Model, Diagnostic> {
+    let bytes =
+        read_regular_file(path, MAX_FILE_BYTES).map_err(|e| err(format!("cannot read `{}`: {e}", path.display())))?;
+    let dir = match path.parent() {
+        Some(p) if !p.as_os_str().is_empty() => p.to_path_buf(),
+        _ => PathBuf::from("."),
+    };
+    from_bytes(&bytes, Some(&dir)).map_err(|d| {
+        let msg = format!("`{}`: {}", path.display(), d.message);
+        Diagnostic { message: msg, ..d }
+    })
+}
+
+/// Reads a model from `.glb` or `.gltf` bytes; `dir` is where relative URIs point (none:
+/// only embedded data is allowed).
+pub fn from_bytes(bytes: &[u8], dir: Option<&Path>) -> Result<Model, Diagnostic> {
+    let gltf = gltf::Gltf::from_slice(bytes).map_err(|e| err(format!("not a valid glTF file: {e}")))?;
+    let doc = &gltf.document;
+    let buffers: Vec<Vec<u8>> = doc
+        .buffers()
+        .map(|b| {
+            let data = match b.source() {
+                gltf::buffer::Source::Bin => {
+                    gltf.blob.clone().ok_or_else(|| err("a buffer refers to the BIN chunk but the file has none"))?
+                }
+                gltf::buffer::Source::Uri(uri) => load_uri(uri, dir)?,
+            };
+            if (data.len() as u64) < b.length() as u64 {
+                return Err(err(format!(
+                    "buffer {} is {} bytes long, shorter than its byteLength {}",
+                    b.index(),
+                    data.len(),
+                    b.length()
+                )));
+            }
+            Ok(data)
+        })
+        .collect::<Result<_, _>>()?;
+    let reader = Reader { buffers: &buffers };
+
+    let mut textures = Vec::new();
+    let mut image_slot = vec![None; doc.images().count()];
+    let mut texture_of = |info_texture: gltf::Texture| -> Result<u32, Diagnostic> {
+        let image = info_texture.source();
+        if let Some(t) = image_slot[image.index()] {
+            return Ok(t);
+        }
+        let bytes = match image.source() {
+            gltf::image::Source::View { view, .. } => reader.view(&view)?.to_vec(),
+            gltf::image::Source::Uri { uri, .. } => load_uri(uri, dir)?,
+        };
+        let t = decode_image(&bytes).map_err(|e| err(format!("image {}: {e}", image.index())))?;
+        textures.push(t);
+        let slot = (textures.len() - 1) as u32;
+        image_slot[image.index()] = Some(slot);
+        Ok(slot)
+    };
+    let mut materials = Vec::with_capacity(doc.materials().count() + 1);
+    for m in doc.materials() {
+        let pbr = m.pbr_metallic_roughness();
+        let base_texture = pbr.base_color_texture().map(|i| texture_of(i.texture())).transpose()?;
+        let mr_texture = pbr.metallic_roughness_texture().map(|i| texture_of(i.texture())).transpose()?;
+        let finite = |v: &[f32]| v.iter().all(|x| x.is_finite());
+        let base = pbr.base_color_factor();
+        let emissive = m.emissive_factor();
+        if !finite(&base)
+            || !finite(&emissive)
+            || !pbr.metallic_factor().is_finite()
+            || !pbr.roughness_factor().is_finite()
+        {
+            return Err(err(format!("material {} has a non-finite factor", m.index().unwrap_or(0))));
+        }
+        materials.push(Material {
+            name: m.name().unwrap_or("").to_string(),
+            base_color: Vec4::from(base).clamp(Vec4::ZERO, Vec4::ONE),
+            base_texture,
+            metallic: pbr.metallic_factor().clamp(0.0, 1.0),
+            roughness: pbr.roughness_factor().clamp(0.0, 1.0),
+            mr_texture,
+            emissive: Vec3::from(emissive).clamp(Vec3::ZERO, Vec3::splat(16.0)),
+            blend: matches!(m.alpha_mode(), gltf::material::AlphaMode::Blend),
+            cutoff: match m.alpha_mode() {
+                gltf::material::AlphaMode::Mask => Some(m.alpha_cutoff().unwrap_or(0.5)),
+                _ => None,
+            },
+            double_sided: m.double_sided(),
+        });
+    }
+    // The glTF default material, for primitives without one.
+    let default_material = materials.len() as u32;
+    materials.push(Material::default());
+
+    let mut model = Model { materials, textures, ..Model::default() };
+    let roots: Vec<gltf::Node> = match doc.default_scene().or_else(|| doc.scenes().next()) {
+        Some(s) => s.nodes().collect(),
+        None => {
+            // No scene: draw every node that is nobody's child.
+            let mut is_child = vec![false; doc.nodes().count()];
+            doc.nodes().flat_map(|n| n.children()).for_each(|c| is_child[c.index()] = true);
+            doc.nodes().filter(|n| !is_child[n.index()]).collect()
+        }
+    };
+    let mut stack: Vec<(gltf::Node, Mat4, usize)> = roots.into_iter().rev().map(|n| (n, Mat4::IDENTITY, 0)).collect();
+    while let Some((node, parent, depth)) = stack.pop() {
+        if depth > MAX_DEPTH {
+            return Err(err(format!("the node hierarchy is deeper than {MAX_DEPTH} (a cycle?)")));
+        }
+        let local = Mat4::from_cols_array_2d(&node.transform().matrix());
+        let world = parent * local;
+        if !world.is_finite() {
+            return Err(err(format!("node {} has a non-finite transform", node.index())));
+        }
+        if let Some(mesh) = node.mesh() {
+            for p in mesh.primitives() {
+                let material = p.material().index().map_or(default_material, |i| i as u32);
+                add_primitive(&mut model, &reader, &p, world, material)?;
+            }
+        }
+        for c in node.children().collect::<Vec<_>>().into_iter().rev() {
+            stack.push((c, world, depth + 1));
+        }
+    }
+    Ok(model)
+}
+
+struct Reader<'a> {
+    buffers: &'a [Vec<u8>],
+}
+
+impl Reader<'_> {
+    fn view(&self, view: &gltf::buffer::View) -> Result<&[u8], Diagnostic> {
+        let data = &self.buffers[view.buffer().index()];
+        let (start, len) = (view.offset(), view.length());
+        start
+            .checked_add(len)
+            .and_then(|end| data.get(start..end))
+            .ok_or_else(|| err(format!("bufferView {} lies outside its buffer", view.index())))
+    }
+
+    /// The elements of `acc` as up to four floats each (normalized integers are mapped to
+    /// 0..1 or -1..1 as the spec says).
+    fn floats(&self, acc: &gltf::Accessor) -> Result<Vec<[f32; 4]>, Diagnostic> {
+        let n = match acc.dimensions() {
+            Dimensions::Scalar => 1,
+            Dimensions::Vec2 => 2,
+            Dimensions::Vec3 => 3,
+            Dimensions::Vec4 => 4,
+            _ => return Err(err(format!("accessor {} is a matrix, not a vertex attribute", acc.index()))),
+        };
+        let ty = acc.data_type();
+        let (bytes, stride) = self.elements(acc, n * ty.size())?;
+        let norm = acc.normalized();
+        let mut out = Vec::with_capacity(acc.count());
+        for i in 0..acc.count() {
+            let e = &bytes[i * stride..];
+            let mut v = [0.0, 0.0, 0.0, 1.0];
+            for (k, slot) in v.iter_mut().enumerate().take(n) {
+                let c = &e[k * ty.size()..];
+                *slot = match ty {
+                    DataType::F32 => f32::from_le_bytes([c[0], c[1], c[2], c[3]]),
+                    DataType::U8 if norm => c[0] as f32 / 255.0,
+                    DataType::U8 => c[0] as f32,
+                    DataType::I8 if norm => (c[0] as i8 as f32 / 127.0).max(-1.0),
+                    DataType::I8 => c[0] as i8 as f32,
+                    DataType::U16 if norm => u16::from_le_bytes([c[0], c[1]]) as f32 / 65535.0,
+                    DataType::U16 => u16::from_le_bytes([c[0], c[1]]) as f32,
+                    DataType::I16 if norm => (i16::from_le_bytes([c[0], c[1]]) as f32 / 32767.0).max(-1.0),
+                    DataType::I16 => i16::from_le_bytes([c[0], c[1]]) as f32,
+                    DataType::U32 => u32::from_le_bytes([c[0], c[1], c[2], c[3]]) as f32,
+                };
+            }
+            if v.iter().any(|x| !x.is_finite()) {
+                return Err(err(format!("accessor {} holds a non-finite number", acc.index())));
+            }
+            out.push(v);
+        }
+        Ok(out)
+    }
+
+    fn indices(&self, acc: &gltf::Accessor, vertices: usize) -> Result<Vec<u32>, Diagnostic> {
+        if acc.dimensions() != Dimensions::Scalar {
+            return Err(err(format!("index accessor {} is not scalar", acc.index())));
+        }
+        let ty = acc.data_type();
+        let (bytes, stride) = self.elements(acc, ty.size())?;
+        let mut out = Vec::with_capacity(acc.count());
+        for i in 0..acc.count() {
+            let c = &bytes[i * stride..];
+            let v = match ty {
+                DataType::U8 => c[0] as u32,
+                DataType::U16 => u16::from_le_bytes([c[0], c[1]]) as u32,
+                DataType::U32 => u32::from_le_bytes([c[0], c[1], c[2], c[3]]),
+                _ => return Err(err(format!("index accessor {} is not of an unsigned integer type", acc.index()))),
+            };
+            if v as usize >= vertices {
+                return Err(err(format!("index {v} in accessor {} is past the {vertices} vertices", acc.index())));
+            }
+            out.push(v);
+        }
+        Ok(out)
+    }
+
+    /// The bytes from the accessor's first element on and the stride, after checking that
+    /// all `count` elements of `size` bytes lie inside the view.
+    fn elements(&self, acc: &gltf::Accessor, size: usize) -> Result<(&[u8], usize), Diagnostic> {
+        if acc.sparse().is_some() {
+            return Err(err(format!("accessor {} is sparse (not supported)", acc.index())));
+        }
+        let Some(view) = acc.view() else {
+            return Err(err(format!("accessor {} has no bufferView (not supported)", acc.index())));
+        };
+        let data = self.view(&view)?;
+        let stride = view.stride().unwrap_or(size);
+        if stride < size {
+            return Err(err(format!("bufferView {} has a stride smaller than its elements", view.index())));
+        }
+        let count = acc.count();
+        let fits = count == 0
+            || (count - 1)
+                .checked_mul(stride)
+                .and_then(|x| x.checked_add(size))
+                .and_then(|x| x.checked_add(acc.offset()))
+                .is_some_and(|end| end <= data.len());
+        if !fits {
+            return Err(err(format!("accessor {} reads past the end of bufferView {}", acc.index(), view.index())));
+        }
+        Ok((&data[acc.offset()..], stride))
+    }
+}
+
+fn add_primitive(
+    model: &mut Model,
+    reader: &Reader,
+    p: &gltf::Primitive,
+    world: Mat4,
+    material: u32,
+) -> Result<(), Diagnostic> {
+    use gltf::mesh::Mode;
+    let Some(pos_acc) = p.get(&gltf::Semantic::Positions) else { return Ok(()) };
+    let mode = p.mode();
+    if !matches!(mode, Mode::Triangles | Mode::TriangleStrip | Mode::TriangleFan) {
+        return Ok(()); // points and lines have no surface to shade
+    }
+    let count = pos_acc.count();
+    let corners = p.indices().map_or(count, |a| a.count());
+    let tris_here = match mode {
+        Mode::Triangles => corners / 3,
+        _ => corners.saturating_sub(2),
+    };
+    if model.tris.len() + tris_here > MAX_TRIANGLES || model.positions.len() + count > 3 * MAX_TRIANGLES {
+        return Err(err(format!("the model has more than {MAX_TRIANGLES} triangles, too many to render")));
+    }
+    let positions = reader.floats(&pos_acc)?;
+    let normals = p.get(&gltf::Semantic::Normals).map(|a| reader.floats(&a)).transpose()?;
+    let uvs = p.get(&gltf::Semantic::TexCoords(0)).map(|a| reader.floats(&a)).transpose()?;
+    let colours = p.get(&gltf::Semantic::Colors(0)).map(|a| reader.floats(&a)).transpose()?;
+    for (name, len) in [("NORMAL", normals.as_ref()), ("TEXCOORD_0", uvs.as_ref()), ("COLOR_0", colours.as_ref())]
+        .iter()
+        .filter_map(|(n, v)| v.map(|v| (n, v.len())))
+    {
+        if len != count {
+            return Err(err(format!("a primitive's {name} has {len} elements but POSITION has {count}")));
+        }
+    }
+    let indices = match p.indices() {
+        Some(a) => reader.indices(&a, count)?,
+        None => (0..count as u32).collect(),
+    };
+    let mut tris: Vec<[u32; 3]> = Vec::with_capacity(tris_here);
+    match mode {
+        Mode::Triangles => tris.extend(indices.chunks_exact(3).map(|t| [t[0], t[1], t[2]])),
+        Mode::TriangleStrip => {
+            for i in 0..indices.len().saturating_sub(2) {
+                let t = [indices[i], indices[i + 1], indices[i + 2]];
+                tris.push(if i % 2 == 0 { t } else { [t[1], t[0], t[2]] });
+            }
+        }
+        _ => {
+            for i in 1..indices.len().saturating_sub(1) {
+                tris.push([indices[0], indices[i], indices[i + 1]]);
+            }
+        }
+    }
+    // A mirroring transform turns the front faces clockwise (glTF 3.7.2.1): swap so that
+    // counter-clockwise in world space is always the front.
+    let mirror = world.determinant() < 0.0;
+    let normal_matrix = Mat3::from_mat4(world).inverse().transpose();
+    let base = model.positions.len() as u32;
+    for v in &positions {
+        model.positions.push(world.transform_point3(Vec3::new(v[0], v[1], v[2])));
+    }
+    match &normals {
+        Some(ns) => {
+            for n in ns {
+                let n = normal_matrix * Vec3::new(n[0], n[1], n[2]);
+                model.normals.push(n.try_normalize().unwrap_or(Vec3::ZERO));
+            }
+        }
+        // Zero normals make the shader use the face normal.
+        None => model.normals.extend(std::iter::repeat_n(Vec3::ZERO, count)),
+    }
+    match &uvs {
+        Some(uv) => model.uvs.extend(uv.iter().map(|u| Vec2::new(u[0], u[1]))),
+        None => model.uvs.extend(std::iter::repeat_n(Vec2::ZERO, count)),
+    }
+    match &colours {
+        Some(c) => model.colours.extend(c.iter().map(|c| Vec4::from(*c))),
+        None => model.colours.extend(std::iter::repeat_n(Vec4::ONE, count)),
+    }
+    for t in tris {
+        let t = if mirror { [t[0], t[2], t[1]] } else { t };
+        model.tris.push([base + t[0], base + t[1], base + t[2]]);
+        model.tri_material.push(material);
+    }
+    Ok(())
+}
+
+fn decode_image(bytes: &[u8]) -> Result<Texture, String> {
+    let mut limits = image::Limits::default();
+    limits.max_image_width = Some(MAX_TEXTURE_SIDE);
+    limits.max_image_height = Some(MAX_TEXTURE_SIDE);
+    limits.max_alloc = Some(512 << 20);
+    let mut r = image::ImageReader::new(std::io::Cursor::new(bytes))
+        .with_guessed_format()
+        .map_err(|e| format!("cannot read it: {e}"))?;
+    r.limits(limits);
+    let img = r.decode().map_err(|e| format!("cannot decode it: {e}"))?;
+    let rgba = img.to_rgba8();
+    if rgba.width() == 0 || rgba.height() == 0 {
+        return Err("it is empty".into());
+    }
+    Ok(Texture::new(rgba.width(), rgba.height(), rgba.into_raw()))
+}
+
+/// The bytes a buffer or image URI names: a `data:` URI, or a relative path inside `dir`.
+fn load_uri(uri: &str, dir: Option<&Path>) -> Result<Vec<u8>, Diagnostic> {
+    if let Some(rest) = uri.strip_prefix("data:") {
+        let (head, data) = rest.split_once(',').ok_or_else(|| err("a data: URI has no comma"))?;
+        if !head.ends_with(";base64") {
+            return Err(err("only base64 data: URIs are supported"));
+        }
+        return base64(data).ok_or_else(|| err("a data: URI is not valid base64"));
+    }
+    let Some(dir) = dir else {
+        return Err(err(format!("the file refers to `{uri}`, but embedded data has no folder to read it from")));
+    };
+    let rel = confined_path(uri).map_err(|why| err(format!("refusing the URI `{uri}`: {why}")))?;
+    let path = dir.join(rel);
+    read_regular_file(&path, MAX_FILE_BYTES).map_err(|e| err(format!("cannot read `{}`: {e}", path.display())))
+}
+
+/// A URI as a relative path that stays inside its folder: percent-decoded, no scheme, not
+/// absolute, no `..`, no backslashes or NUL.
+fn confined_path(uri: &str) -> Result<PathBuf, &'static str> {
+    let bytes = uri.as_bytes();
+    let mut out = Vec::with_capacity(bytes.len());
+    let mut i = 0;
+    while i < bytes.len() {
+        if bytes[i] == b'%' {
+            let hex = bytes.get(i + 1..i + 3).and_then(|h| std::str::from_utf8(h).ok());
+            let b = hex.and_then(|h| u8::from_str_radix(h, 16).ok()).ok_or("a bad percent escape")?;
+            out.push(b);
+            i += 3;
+        } else {
+            out.push(bytes[i]);
+            i += 1;
+        }
+    }
+    let s = String::from_utf8(out).map_err(|_| "not UTF-8 after decoding")?;
+    if s.is_empty() || s.contains('\0') || s.contains('\\') {
+        return Err("an empty name, a NUL or a backslash");
+    }
+    if s.starts_with('/') || s.split('/').next().is_some_and(|first| first.contains(':')) {
+        return Err("only relative paths inside the model's folder are read");
+    }
+    if s.split('/').any(|c| c == "..") {
+        return Err("`..` leaves the model's folder");
+    }
+    Ok(PathBuf::from(s))
+}
+
+/// The one place the renderer opens files: regular files only (a symlink is followed only
+/// to a regular file), at most `cap` bytes, checked before reading.
+pub(crate) fn read_regular_file(path: &Path, cap: u64) -> Result<Vec<u8>, String> {
+    let meta = std::fs::metadata(path).map_err(|e| e.to_string())?;
+    if !meta.is_file() {
+        return Err("not a regular file".into());
+    }
+    if meta.len() > cap {
+        return Err(format!("it is {} bytes, more than the {cap} allowed", meta.len()));
+    }
+    let mut out = Vec::with_capacity(meta.len() as usize);
+    std::fs::File::open(path).and_then(|f| f.take(cap + 1).read_to_end(&mut out)).map_err(|e| e.to_string())?;
+    if out.len() as u64 > cap {
+        return Err(format!("it grew past the {cap} bytes allowed while being read"));
+    }
+    Ok(out)
+}
+
+fn base64(s: &str) -> Option<Vec<u8>> {
+    let mut out = Vec::with_capacity(s.len() / 4 * 3);
+    let (mut acc, mut bits) = (0u32, 0u32);
+    for c in s.bytes() {
+        let v = match c {
+            b'A'..=b'Z' => c - b'A',
+            b'a'..=b'z' => c - b'a' + 26,
+            b'0'..=b'9' => c - b'0' + 52,
+            b'+' | b'-' => 62,
+            b'/' | b'_' => 63,
+            b'=' | b'\n' | b'\r' | b' ' => continue,
+            _ => return None,
+        } as u32;
+        acc = (acc << 6) | v;
+        bits += 6;
+        if bits >= 8 {
+            bits -= 8;
+            out.push((acc >> bits) as u8);
+            acc &= (1 << bits) - 1;
+        }
+    }
+    Some(out)
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    #[test]
+    fn uris_stay_inside_the_folder() {
+        assert_eq!(confined_path("tex%20a.png").unwrap(), PathBuf::from("tex a.png"));
+        assert!(confined_path("sub/a.bin").is_ok());
+        for bad in ["/etc/passwd", "../a.bin", "a/%2E%2E/b", "http://x/a.png", "file:///a", "C:/a", "a\\b", "%zz", ""] {
+            assert!(confined_path(bad).is_err(), "{bad}");
+        }
+    }
+
+    #[test]
+    fn base64_decodes() {
+        assert_eq!(base64("aGVsbG8=").unwrap(), b"hello");
+        assert!(base64("a$").is_none());
+    }
+
+    #[test]
+    fn garbage_is_an_error() {
+        assert!(from_bytes(b"not a gltf", None).is_err());
+        assert!(from_bytes(b"glTF\x02\0\0\0\xff\xff\xff\xff", None).is_err());
+    }
+}
