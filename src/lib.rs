@@ -19,6 +19,7 @@ pub mod geom;
 pub mod lsp;
 pub mod mesher;
 pub mod progress;
+pub mod render;
 pub mod scene;
 pub mod span;
 pub mod syntax;

@@ -131,6 +131,8 @@ enum Command {
         #[arg(long)]
         json: bool,
     },
+    /// Render a rule file or a glTF model to a PNG with fnt's own software renderer.
+    Render(fnt::render::cli::RenderArgs),
     /// Run the `test` blocks of rule files.
     Test {
         /// A rule file, or a directory searched for `.fnt` files.
@@ -431,6 +433,7 @@ fn run(out: &Out, cmd: Command) -> Result<(), ExitCode> {
                 return Err(ExitCode::from(1));
             }
         }
+        Command::Render(args) => return fnt::render::cli::run(&args, out.style).map_err(|()| ExitCode::from(1)),
     }
     Ok(())
 }
