@@ -50,12 +50,20 @@ pub enum TextureKind {
     Lead,
     /// Bronze with patina (metal).
     Bronze,
+    /// Copper sheathing with verdigris (metal).
+    Copper,
 }
 
 impl TextureKind {
     /// Every kind, in a stable order.
-    pub const ALL: [TextureKind; 5] =
-        [TextureKind::Stone, TextureKind::Marble, TextureKind::Wood, TextureKind::Lead, TextureKind::Bronze];
+    pub const ALL: [TextureKind; 6] = [
+        TextureKind::Stone,
+        TextureKind::Marble,
+        TextureKind::Wood,
+        TextureKind::Lead,
+        TextureKind::Bronze,
+        TextureKind::Copper,
+    ];
     /// The name used in rule files (`material("marble", 2)`).
     pub fn name(self) -> &'static str {
         match self {
@@ -64,6 +72,7 @@ impl TextureKind {
             TextureKind::Wood => "wood",
             TextureKind::Lead => "lead",
             TextureKind::Bronze => "bronze",
+            TextureKind::Copper => "copper",
         }
     }
     /// Parses a name used in rule files.

@@ -183,7 +183,7 @@ fn params_lists_the_panel_and_presets() {
     let cc = attrs.iter().find(|a| a["name"] == "column_count").unwrap();
     assert_eq!(cc["enum"], serde_json::json!([4.0, 6.0, 8.0]));
     let presets: Vec<&str> = v["presets"].as_array().unwrap().iter().map(|p| p["name"].as_str().unwrap()).collect();
-    for want in ["fatih", "ayasofya", "kursunlu", "merzifon", "figure4", "figure5", "figure6"] {
+    for want in ["fatih", "ayasofya", "kursunlu", "merzifon", "user1_kursunlu", "user1_ayasofya", "user1_merzifon"] {
         assert!(presets.contains(&want), "{want}");
     }
     let text = fnt(&["params", "rules/shadirvan.fnt"]);

@@ -65,7 +65,7 @@ fn material(name: &str, texture: Option<(TextureKind, u32)>) -> MaterialDef {
 /// kind (two with the same texture) and an untextured one.
 fn sample() -> Scene {
     let mut materials: Vec<MaterialDef> =
-        TextureKind::ALL.iter().map(|&k| material(&format!("{}1", k.name()), Some((k, 1)))).collect();
+        TextureKind::ALL[..5].iter().map(|&k| material(&format!("{}1", k.name()), Some((k, 1)))).collect();
     materials.push(MaterialDef { base_color: [0.8, 0.2, 0.2, 1.0], ..material("color_cc3333", None) });
     materials.push(material("stone1_again", Some((TextureKind::Stone, 1))));
     materials.push(material("unused", Some((TextureKind::Marble, 7))));

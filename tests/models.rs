@@ -180,38 +180,102 @@ fn bb(tree: &ShapeTree, name: &str, what: &str) -> (Vec3, Vec3) {
     bbox(tree, name).unwrap_or_else(|| panic!("{what}: no `{name}`"))
 }
 
+/// Triangles drawn by a scene: every node's mesh counted once per node that draws it
+/// (instances included), as a viewer draws them.
+fn drawn_triangles(tree: &ShapeTree) -> usize {
+    let (scene, _) = fnt::mesher::mesh(tree, &Default::default()).expect("meshes");
+    scene.nodes.iter().filter_map(|n| n.mesh).map(|(m, _)| scene.meshes[m as usize].triangle_count()).sum()
+}
+
+/// The triangle budgets of docs/shadirvan.md: every preset at every level of detail
+/// stays within its level's budget, and each level draws fewer triangles than the next.
+#[test]
+fn every_preset_keeps_its_level_of_detail_budget() {
+    let c = compile("rules/shadirvan.fnt");
+    for p in &c.ruleset.presets {
+        let mut last = 0;
+        for (detail, budget) in [("low", 10_000), ("medium", 40_000), ("high", 120_000)] {
+            let ov = Overrides {
+                preset: Some(p.name.clone()),
+                sets: vec![("detail".to_string(), detail.to_string())],
+                ..Overrides::default()
+            };
+            let t = drawn_triangles(&derive(&c, &ov));
+            assert!(t <= budget, "{} at detail {detail}: {t} triangles, over the budget of {budget}", p.name);
+            assert!(t > last, "{} at detail {detail}: {t} triangles, not more than the level below ({last})", p.name);
+            last = t;
+        }
+    }
+}
+
 /// Every combination of arch number × column number × column shape × pool shape ×
 /// dome shape × ground shape builds, and the parts stand where they should.
+///
+/// The newer dimensions (capital kind, grille style, level of detail, tap style) do not
+/// multiply the product: each is rotated through it, its value picked by a weighted sum
+/// of the old dimensions' indices modulo its number of values. Holding any one old
+/// dimension fixed, another old dimension with at least as many values as the new one
+/// (dome shape has 6, pool shape 5) still runs through every residue, so every value of
+/// every new dimension meets every value of every old one; the weights differ between
+/// the new dimensions (and are prime to their moduli) so that they do not move in step.
 #[test]
 fn every_structural_combination_builds_and_stands_up() {
     let c = compile("rules/shadirvan.fnt");
     let out = std::env::var_os("FNT_COMBOS_DIR").map(PathBuf::from);
+    let capitals = ["slab", "baklava", "muqarnas"];
+    let grilles = ["none", "bars", "lattice", "cage"];
+    let details = ["low", "medium", "high"];
+    let taps = ["burma", "lule"];
     let mut n = 0;
-    for arches in ["0", "4", "6", "8"] {
-        for columns in ["4", "6", "8"] {
-            for shape in ["cubic", "cylinder"] {
-                for pool in ["square", "hexagon", "octagon", "circle", "polygon"] {
-                    for dome in ["circle", "pyramid4", "pyramid6", "pyramid8", "pointed_cone", "onion"] {
-                        for ground in ["square", "hexagon", "octagon"] {
+    // (old dimension, value) pairs each new value was built with.
+    let mut met: std::collections::BTreeSet<(&str, &str, usize, usize)> = Default::default();
+    for (ia, arches) in ["0", "4", "6", "8"].into_iter().enumerate() {
+        for (ic, columns) in ["4", "6", "8"].into_iter().enumerate() {
+            for (is, shape) in ["cubic", "cylinder"].into_iter().enumerate() {
+                for (ip, pool) in ["square", "hexagon", "octagon", "circle", "polygon"].into_iter().enumerate() {
+                    for (id, dome) in
+                        ["circle", "pyramid4", "pyramid6", "pyramid8", "pointed_cone", "onion"].into_iter().enumerate()
+                    {
+                        for (ig, ground) in ["square", "hexagon", "octagon"].into_iter().enumerate() {
+                            let old = [ia, ic, is, ip, id, ig];
+                            let pick = |weights: [usize; 6], m: usize| {
+                                old.iter().zip(weights).map(|(i, w)| i * w).sum::<usize>() % m
+                            };
+                            let capital = capitals[pick([1, 1, 1, 1, 1, 1], 3)];
+                            let grille = grilles[pick([1, 3, 1, 3, 1, 3], 4)];
+                            let detail = details[pick([2, 1, 2, 1, 2, 1], 3)];
+                            let tap = taps[pick([1, 1, 1, 1, 1, 1], 2)];
+                            for (d, &i) in old.iter().enumerate() {
+                                met.insert(("capital", capital, d, i));
+                                met.insert(("grille", grille, d, i));
+                                met.insert(("detail", detail, d, i));
+                                met.insert(("tap", tap, d, i));
+                            }
                             let sets = [
-                                ("arch_count", arches),
-                                ("column_count", columns),
-                                ("column_shape", shape),
-                                ("pool_shape", pool),
-                                ("dome_shape", dome),
-                                ("ground_shape", ground),
+                                ("arch_count", arches.to_string()),
+                                ("column_count", columns.to_string()),
+                                ("column_shape", shape.to_string()),
+                                ("pool_shape", pool.to_string()),
+                                ("dome_shape", dome.to_string()),
+                                ("ground_shape", ground.to_string()),
+                                ("capital_kind", capital.to_string()),
+                                ("grille_style", grille.to_string()),
+                                ("detail", detail.to_string()),
+                                ("tap_style", tap.to_string()),
                             ];
                             let what = format!("{sets:?}");
                             let ov = Overrides {
-                                sets: sets.iter().map(|(k, v)| (k.to_string(), v.to_string())).collect(),
+                                sets: sets.iter().map(|(k, v)| (k.to_string(), v.clone())).collect(),
                                 ..Overrides::default()
                             };
                             let tree = derive(&c, &ov);
-                            sanity(&tree, &what, arches.parse().unwrap(), columns.parse().unwrap());
+                            sanity(&tree, &what, arches.parse().unwrap(), columns.parse().unwrap(), grille);
                             let bytes = glb(&tree, TextureMode::None);
                             check_glb(&bytes, &what);
                             if let Some(dir) = &out {
-                                let name = format!("{arches}a-{columns}c-{shape}-{pool}-{dome}-{ground}.glb");
+                                let name = format!(
+                                    "{arches}a-{columns}c-{shape}-{pool}-{dome}-{ground}-{capital}-{grille}-{detail}-{tap}.glb"
+                                );
                                 std::fs::write(dir.join(name), &bytes).unwrap();
                             }
                             n += 1;
@@ -222,28 +286,68 @@ fn every_structural_combination_builds_and_stands_up() {
         }
     }
     assert_eq!(n, 4 * 3 * 2 * 5 * 6 * 3);
+    // The covering: every value of each new dimension met every value of each old one.
+    let sizes = [4, 3, 2, 5, 6, 3];
+    for (dim, values) in
+        [("capital", &capitals[..]), ("grille", &grilles[..]), ("detail", &details[..]), ("tap", &taps[..])]
+    {
+        for v in values {
+            for (d, &k) in sizes.iter().enumerate() {
+                for i in 0..k {
+                    assert!(met.contains(&(dim, *v, d, i)), "{dim} = {v} never met value {i} of old dimension {d}");
+                }
+            }
+        }
+    }
 }
 
-fn sanity(tree: &ShapeTree, what: &str, arches: usize, columns: usize) {
+fn overlaps_xz(a: (Vec3, Vec3), b: (Vec3, Vec3), margin: f32) -> bool {
+    a.0.x < b.1.x - margin && b.0.x < a.1.x - margin && a.0.z < b.1.z - margin && b.0.z < a.1.z - margin
+}
+
+fn sanity(tree: &ShapeTree, what: &str, arches: usize, columns: usize, grille: &str) {
     let eps = 1e-3;
     let ground = bb(tree, "Ground", what);
+    let paving = bb(tree, "Paving", what);
     let gutter = bb(tree, "Gutter", what);
     let pool = bb(tree, "Pool", what);
-    // The pool lies inside the ground and stands on it.
+    let rim = bb(tree, "Rim", what);
+    // The pool lies inside the ground and stands on it; the channel round it is sunk
+    // below the paving, which lies on the ground.
     assert!(
         pool.0.x > ground.0.x && pool.1.x < ground.1.x && pool.0.z > ground.0.z && pool.1.z < ground.1.z,
         "{what}: pool outside ground"
     );
     assert!((pool.0.y - ground.1.y).abs() < eps, "{what}: the pool does not stand on the ground");
-    assert!((gutter.0.y - ground.1.y).abs() < eps, "{what}: the gutter does not lie on the ground");
+    assert!((gutter.0.y - ground.1.y).abs() < eps, "{what}: the channel does not lie on the ground");
+    assert!((paving.0.y - ground.1.y).abs() < eps, "{what}: the paving does not lie on the ground");
+    assert!(gutter.1.y < paving.1.y - 0.05, "{what}: the channel is not sunk below the paving");
+    assert!((rim.0.y - pool.1.y).abs() < eps, "{what}: the rim does not sit on the pool wall");
+    let water = bb(tree, "Water", what);
+    assert!(water.1.y < pool.1.y - 0.1 && water.0.y > pool.0.y, "{what}: the water is not inside the basin");
     // Counts.
     assert_eq!(fnt::testing::select(tree, "Column").len(), columns, "{what}");
     assert_eq!(fnt::testing::select(tree, "Arch").len(), arches.min(columns), "{what}");
     let taps = fnt::testing::select(tree, "Tap");
     let seats = fnt::testing::select(tree, "Seat");
     assert!(!taps.is_empty() && taps.len() == seats.len(), "{what}: a seat for every tap");
-    // Taps sit on the pool wall, above the gutter; each has a seat in front of it.
+    // The grille stands on the rim, inside its outer edge.
+    if grille == "none" {
+        assert!(fnt::testing::select(tree, "Bar").is_empty(), "{what}: bars without a grille");
+    } else {
+        let bars = bb(tree, "Bar", what);
+        assert!(
+            bars.0.y >= rim.1.y - 0.03 && bars.0.y <= rim.1.y + eps,
+            "{what}: the grille does not stand on the rim"
+        );
+        assert!(bars.1.x < rim.1.x && bars.0.x > rim.0.x, "{what}: the grille overhangs the rim");
+    }
+    // Taps sit on the pool wall, below the rim and above the channel; each has a seat in
+    // front of it, behind the channel, standing on the paving.
     let pool_r = pool.1.x.max(-pool.0.x);
+    let cols = bb(tree, "Column", what);
+    let column_boxes: Vec<(Vec3, Vec3)> =
+        fnt::testing::select(tree, "Column").into_iter().map(|c| fnt::eval::exec::subtree_bounds(tree, c)).collect();
     for (&t, &s) in taps.iter().zip(&seats) {
         let tb = fnt::eval::exec::subtree_bounds(tree, t);
         let sb = fnt::eval::exec::subtree_bounds(tree, s);
@@ -258,19 +362,43 @@ fn sanity(tree: &ShapeTree, what: &str, arches: usize, columns: usize) {
         );
         assert!(sr.length() > tr.length() + 0.2, "{what}: seat not in front of its tap");
         assert!(tr.normalize().dot(sr.normalize()) > 0.999, "{what}: seat and tap at different angles");
-        assert!((sb.0.y - gutter.1.y).abs() < eps, "{what}: seat does not stand on the gutter");
+        assert!((sb.0.y - paving.1.y).abs() < eps, "{what}: seat does not stand on the paving");
+        assert!(!overlaps_xz(sb, gutter, 0.0) || sr.length() > pool_r + 0.3, "{what}: seat over the channel");
+        for cb in &column_boxes {
+            assert!(!overlaps_xz(sb, *cb, 0.0), "{what}: a seat runs into a column");
+        }
     }
-    // Columns stand on the gutter paving inside the ground; the roof rests on them.
-    let cols = bb(tree, "Column", what);
-    assert!((cols.0.y - gutter.1.y).abs() < 0.01, "{what}: columns float or sink ({} vs {})", cols.0.y, gutter.1.y);
+    // Columns stand on the paving inside the ground; arches spring from their capitals;
+    // the frieze rests on the arcade (or the columns), the eave slab on the frieze, the
+    // eave on the slab, the roof on the eave and the finial on the roof.
+    assert!((cols.0.y - paving.1.y).abs() < 0.01, "{what}: columns float or sink ({} vs {})", cols.0.y, paving.1.y);
     assert!(cols.0.x >= ground.0.x - 0.1 && cols.1.x <= ground.1.x + 0.1, "{what}: columns off the ground");
     let sub = bb(tree, "SubDome", what);
+    let fascia = bb(tree, "Fascia", what);
+    let eave = bb(tree, "Eave", what);
     let dome = bb(tree, "Dome", what);
-    assert!((sub.0.y - cols.1.y).abs() < 0.01, "{what}: the sub-dome does not rest on the columns");
-    assert!(dome.0.y >= sub.1.y - 0.01 && dome.0.y <= sub.1.y + 0.01, "{what}: the dome does not rest on the sub-dome");
-    assert!(dome.1.x - dome.0.x >= cols.1.x - cols.0.x - 0.01, "{what}: the dome does not cover the columns");
+    let finial = bb(tree, "Finial", what);
     if arches > 0 {
         let a = bb(tree, "Arch", what);
-        assert!((a.1.y - cols.1.y).abs() < 0.01, "{what}: arches do not reach the column tops");
+        let piers = bb(tree, "Pier", what);
+        assert!((a.0.y - cols.1.y).abs() < 0.01, "{what}: arches do not spring from the capitals");
+        assert!((piers.0.y - cols.1.y).abs() < 0.01, "{what}: piers do not stand on the capitals");
+        assert!((sub.0.y - a.1.y).abs() < 0.01, "{what}: the frieze does not rest on the arcade");
+        assert!((piers.1.y - a.1.y).abs() < 0.01, "{what}: piers do not reach the frieze");
+    } else {
+        assert!((sub.0.y - cols.1.y).abs() < 0.01, "{what}: the frieze does not rest on the columns");
+        let rods = bb(tree, "TieRod", what);
+        assert!(rods.1.y < cols.1.y && rods.0.y > cols.0.y, "{what}: tie rods not between the columns");
     }
+    assert!((fascia.0.y - sub.1.y).abs() < 0.01, "{what}: the eave slab does not rest on the frieze");
+    assert!((eave.0.y - fascia.1.y).abs() < 0.01, "{what}: the eave does not rest on its slab");
+    let dome_base = fnt::testing::select(tree, "Drum").first().map_or(dome.0.y, |&d| {
+        let db = fnt::eval::exec::subtree_bounds(tree, d);
+        assert!((dome.0.y - db.1.y).abs() < 0.01, "{what}: the dome does not rest on its drum");
+        db.0.y
+    });
+    assert!((dome_base - eave.1.y).abs() < 0.01, "{what}: the roof does not stand on the eave");
+    assert!((finial.0.y - dome.1.y).abs() < 0.01, "{what}: the finial does not stand on the roof");
+    assert!(fascia.1.x - fascia.0.x > cols.1.x - cols.0.x + 0.3, "{what}: the eave does not cover the columns");
+    assert!(dome.1.x - dome.0.x < eave.1.x - eave.0.x, "{what}: the roof is wider than its eave");
 }

@@ -101,7 +101,7 @@ pub const DOME_PROFILES: &[&str] = &["hemisphere", "pointed", "onion", "cone"];
 /// `arch`'s kinds.
 pub const ARCH_KINDS: &[&str] = &["round", "pointed", "ogee", "horseshoe"];
 /// `material`'s names.
-pub const MATERIALS: &[&str] = &["stone", "marble", "wood", "lead", "bronze"];
+pub const MATERIALS: &[&str] = &["stone", "marble", "wood", "lead", "bronze", "copper"];
 /// `subtract`'s shapes.
 pub const SUBTRACT_KINDS: &[&str] = &["ngon", "circle", "rect"];
 

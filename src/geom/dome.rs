@@ -144,9 +144,15 @@ fn centroid(r: &[DVec2]) -> DVec2 {
 ///
 /// Normals are smooth along the meridians; around, they are smooth across base
 /// corners turning less than [`DOME_CREASE_DEG`] and creased across sharper ones.
-/// UVs are metres: u = arc length around each level, measured from the middle of
-/// each run of smoothly joined facets (so a square dome's faces map like its walls), v
-/// = arc length up the facet's centre line; the cap is planar `(x, z)`.
+/// UVs are metres; v = arc length up the facet's centre line (so a texture keeps its
+/// scale down the slope) and the cap is planar `(x, z)`. Around a dome with creases
+/// (a pyramid-like base), u = arc length around each level, measured from the middle of
+/// each run of smoothly joined facets, so each face maps like a wall. Around a smooth
+/// (round) dome, u is fixed along each meridian: the base's arc length from a seam at
+/// the back (the base vertex of largest z), stretched so the circumference is a whole
+/// number of metres. A texture's vertical lines then run up the meridians and converge
+/// at the apex, as a roof's sheets are laid in gores, and the seam, where u jumps, is
+/// out of sight of a viewer standing at the front (−z).
 ///
 /// Empty when the base has fewer than three distinct points or no area, when its
 /// centroid is not inside every edge (not convex enough), or when `height` or `rings`
@@ -183,8 +189,9 @@ pub fn dome(base: &[Vec2], height: f32, profile: DomeProfile, rings: u32) -> Mes
     let cos_crease = DOME_CREASE_DEG.to_radians().cos();
     let crease: Vec<bool> = (0..nv).map(|i| out_dir[(i + nv - 1) % nv].dot(out_dir[i]) < cos_crease).collect();
     let any_crease = crease.iter().any(|&x| x);
-    // u restarts at creases; without any, the seam is at vertex 0.
-    let split: Vec<bool> = (0..nv).map(|i| crease[i] || (!any_crease && i == 0)).collect();
+    // u restarts at creases; without any, the seam is at the back.
+    let back = (0..nv).fold(0, |b, i| if ring[i].y > ring[b].y { i } else { b });
+    let split: Vec<bool> = (0..nv).map(|i| crease[i] || (!any_crease && i == back)).collect();
 
     // Ring parameters t_k spaced evenly by arc length along a mean meridian, located
     // in a dense table that also yields each facet's v.
@@ -248,6 +255,8 @@ pub fn dome(base: &[Vec2], height: f32, profile: DomeProfile, rings: u32) -> Mes
         acc += edge_len[f];
     }
     run_len.push(acc);
+    // Gores: the whole circumference becomes a whole number of metres.
+    let gore_scale = if any_crease { 1.0 } else { acc.round().max(1.0) / acc };
 
     let position = |k: usize, i: usize| -> Vec3 {
         let b = ring[i];
@@ -267,7 +276,7 @@ pub fn dome(base: &[Vec2], height: f32, profile: DomeProfile, rings: u32) -> Mes
             ((facet_normal(prev, k) + facet_normal(i, k)).normalize(), (v_facet[prev][k] + v_facet[i][k]) / 2.0)
         };
         let along = if i == f { u_ends[f].0 } else { u_ends[f].1 };
-        let u = at[k][0] * (along - run_len[run_of[f]] / 2.0);
+        let u = if any_crease { at[k][0] * (along - run_len[run_of[f]] / 2.0) } else { along * gore_scale };
         m.push_vertex(position(k, i), normal.as_vec3(), Vec2::new(u as f32, v as f32))
     };
     let apex = Vec3::new(c.x as f32, height, c.y as f32);
@@ -282,7 +291,8 @@ pub fn dome(base: &[Vec2], height: f32, profile: DomeProfile, rings: u32) -> Mes
                 m.push_triangle(a, d, cc);
                 m.push_triangle(a, cc, b);
             } else {
-                let top = m.push_vertex(apex, facet_normal(f, rings).as_vec3(), Vec2::new(0.0, v_top as f32));
+                let u_top = if any_crease { 0.0 } else { (u_ends[f].0 + u_ends[f].1) / 2.0 * gore_scale };
+                let top = m.push_vertex(apex, facet_normal(f, rings).as_vec3(), Vec2::new(u_top as f32, v_top as f32));
                 m.push_triangle(a, top, b);
             }
         }
@@ -483,7 +493,7 @@ mod tests {
         // v along a face's centre line of a cone reaches the slant height
         let vmax = m.uvs.iter().map(|t| t.y).fold(0.0, f32::max);
         assert!((vmax - 2.0f32.sqrt()).abs() < 1e-4, "{vmax}");
-        // around a circle, u spans the circumference at the base
+        // around a circle, u spans the circumference at the base, rounded to whole metres
         let m = dome(&ngon(64, 1.0, Vec2::ZERO), 1.0, DomeProfile::Hemisphere, 8);
         let us: Vec<f32> = (0..m.vertex_count())
             .filter(|&i| m.positions[i].y == 0.0 && m.normals[i].y > -0.5)
@@ -491,9 +501,39 @@ mod tests {
             .collect();
         let span = us.iter().cloned().fold(f32::MIN, f32::max) - us.iter().cloned().fold(f32::MAX, f32::min);
         let perimeter = 64.0 * 2.0 * (std::f32::consts::PI / 64.0).sin();
-        assert!((span - perimeter).abs() < 1e-4);
+        assert_eq!(span, perimeter.round(), "{span} for a perimeter of {perimeter}");
         let vmax = m.uvs.iter().map(|t| t.y).fold(0.0, f32::max);
         assert!((vmax - std::f32::consts::FRAC_PI_2).abs() < 0.01, "quarter meridian {vmax}");
+    }
+
+    #[test]
+    fn round_domes_map_gores_along_the_meridians_with_the_seam_at_the_back() {
+        for profile in [DomeProfile::Cone, DomeProfile::Hemisphere, DomeProfile::Onion] {
+            let m = dome(&ngon(48, 2.0, Vec2::ZERO), 3.0, profile, 8);
+            // Every vertex above the base has a vertex on the base ring straight below it
+            // (same direction from the axis) with the same u: u is constant up a meridian.
+            let base: Vec<usize> =
+                (0..m.vertex_count()).filter(|&i| m.positions[i].y == 0.0 && m.normals[i].y > -0.5).collect();
+            for i in (0..m.vertex_count()).filter(|&i| m.positions[i].y > 0.0 && m.positions[i].y < 3.0) {
+                let p = m.positions[i];
+                let dir = Vec2::new(p.x, p.z).normalize();
+                let same = base.iter().any(|&j| {
+                    let q = m.positions[j];
+                    Vec2::new(q.x, q.z).normalize().dot(dir) > 0.99999 && (m.uvs[j].x - m.uvs[i].x).abs() < 1e-4
+                });
+                assert!(same, "{profile:?}: vertex {p} has u {} found on no base vertex below it", m.uvs[i].x);
+            }
+            // The seam (where u wraps from its largest value to 0) is at the back: the vertices
+            // with u = 0 and with the largest u sit at the ring's largest z.
+            let umax = m.uvs.iter().map(|t| t.x).fold(0.0, f32::max);
+            for &j in &base {
+                let (u, z) = (m.uvs[j].x, m.positions[j].z);
+                if u == 0.0 || u == umax {
+                    assert!(z > 1.99, "{profile:?}: seam vertex at z = {z}");
+                }
+            }
+            assert_eq!(umax, umax.round(), "{profile:?}: the circumference is a whole number of tiles");
+        }
     }
 
     #[test]

@@ -90,8 +90,10 @@ pub fn cuboid(size: Vec3) -> Mesh {
 
 /// A capped cylinder filling the scope: axis along y from 0 to `sy`, elliptic section
 /// inscribed in the x/z extent, `segments` around (at least 3, else empty). Sides are
-/// smooth (from [`SMOOTH_MIN_SEGMENTS`] on), caps flat with planar `(x, z)` UVs; on the
-/// side u is arc length around and v is y, so a radius-1 cylinder's u spans 2π m.
+/// smooth (from [`SMOOTH_MIN_SEGMENTS`] on), caps flat with planar `(x, z)` UVs. On the
+/// side u is y and v is arc length around (a radius-1 cylinder's v spans 2π m): textures
+/// whose grain runs along u (wood, marble veins) then run along a shaft, as they do in a
+/// turned post or a marble monolith, not round it.
 pub fn cylinder(size: Vec3, segments: u32) -> Mesh {
     let mut m = Mesh::new();
     if !valid_size(size) || segments < 3 {
@@ -126,7 +128,7 @@ pub fn cylinder(size: Vec3, segments: u32) -> Mesh {
         let mut ids = [0u32; 4];
         for (k, (j, y)) in [(f, 0.0), (f + 1, 0.0), (f + 1, h), (f, h)].into_iter().enumerate() {
             let p = at(dirs[j], y);
-            ids[k] = m.push_vertex(p, vertex_normal(j, f), Vec2::new((arc[j] - half) as f32, y));
+            ids[k] = m.push_vertex(p, vertex_normal(j, f), Vec2::new(y, (arc[j] - half) as f32));
         }
         let [a0, b0, c0, d0] = ids;
         m.push_triangle(a0, d0, c0);
@@ -291,14 +293,13 @@ mod tests {
     }
 
     #[test]
-    fn cylinder_u_spans_two_pi_metres_at_radius_one() {
+    fn cylinder_grain_runs_along_the_axis_and_v_spans_two_pi_metres_at_radius_one() {
         let m = cylinder(Vec3::new(2.0, 3.0, 2.0), 32);
         let side: Vec<_> = (0..m.vertex_count()).filter(|&i| m.normals[i].y == 0.0).collect();
-        let u = |f: fn(f32, f32) -> f32| side.iter().map(|&i| m.uvs[i].x).reduce(f).unwrap();
-        let span = u(f32::max) - u(f32::min);
+        let v = |f: fn(f32, f32) -> f32| side.iter().map(|&i| m.uvs[i].y).reduce(f).unwrap();
+        let span = v(f32::max) - v(f32::min);
         assert!((span - std::f32::consts::TAU).abs() < 1e-4, "span {span}");
-        let v = side.iter().map(|&i| m.uvs[i].y).fold(0.0, f32::max);
-        assert_eq!(v, 3.0);
+        assert!(side.iter().all(|&i| m.uvs[i].x == m.positions[i].y), "u is the height up the side");
     }
 
     #[test]

@@ -174,18 +174,21 @@ fn extrude(poly: &Polygon, plane: Plane, depth: f32, scale: f32, apex: bool) -> 
             };
             let mid = (u0 + u1) * 0.5;
             let top_u = |u: f32| mid + (u - mid) * scale;
+            // v runs up the side face: the slant length on a taper, so a texture is not
+            // stretched down a sloping eave.
+            let v_top = if apex || scale != 1.0 { (a0 + b0).distance(a1 + b1) * 0.5 * depth.signum() } else { depth };
             let ia0 = vertex(&mut m, a0, nrm, Vec2::new(u0, 0.0));
             let ib0 = vertex(&mut m, b0, nrm, Vec2::new(u1, 0.0));
             if apex {
-                let ic = vertex(&mut m, apex_pt, nrm, Vec2::new(mid, depth));
+                let ic = vertex(&mut m, apex_pt, nrm, Vec2::new(mid, v_top));
                 if flip {
                     m.indices.extend_from_slice(&[ia0, ic, ib0]);
                 } else {
                     m.indices.extend_from_slice(&[ia0, ib0, ic]);
                 }
             } else {
-                let ib1 = vertex(&mut m, b1, nrm, Vec2::new(top_u(u1), depth));
-                let ia1 = vertex(&mut m, a1, nrm, Vec2::new(top_u(u0), depth));
+                let ib1 = vertex(&mut m, b1, nrm, Vec2::new(top_u(u1), v_top));
+                let ia1 = vertex(&mut m, a1, nrm, Vec2::new(top_u(u0), v_top));
                 if flip {
                     m.indices.extend_from_slice(&[ia0, ib1, ib0, ia0, ia1, ib1]);
                 } else {

@@ -1,4 +1,4 @@
-//! Procedural, seamless, deterministic textures (stone, marble, wood, lead, bronze).
+//! Procedural, seamless, deterministic textures (stone, marble, wood, lead, bronze, copper).
 //!
 //! This module owns the pixels of every [`TextureKind`]: a base-colour image per kind and
 //! numbered variant ([`base_color`]), the PBR factors that go with it ([`pbr`]) and a
@@ -26,7 +26,8 @@
 use crate::scene::TextureKind;
 use image::RgbaImage;
 
-/// How many numbered variants each kind has (stone 4, marble 4, wood 2, lead 4, bronze 2).
+/// How many numbered variants each kind has (stone 4, marble 4, wood 2, lead 4, bronze 2,
+/// copper 2).
 pub fn variant_count(kind: TextureKind) -> u32 {
     match kind {
         TextureKind::Stone => 4,
@@ -34,6 +35,7 @@ pub fn variant_count(kind: TextureKind) -> u32 {
         TextureKind::Wood => 2,
         TextureKind::Lead => 4,
         TextureKind::Bronze => 2,
+        TextureKind::Copper => 2,
     }
 }
 
@@ -61,6 +63,8 @@ fn wrap_variant(kind: TextureKind, variant: u32) -> u32 {
 ///   blue-grey.
 /// - bronze: golden-brown metal with green patina blotches; 1 light patina, 2 heavy patina on
 ///   darker metal.
+/// - copper: sheathing laid like the lead sheet (standing seams, laps); 1 weathered brown
+///   copper with verdigris streaks, 2 the full green verdigris of old roofs.
 ///
 /// Fine detail is dropped at small sizes rather than aliased, so every size shows the same
 /// surface.
@@ -78,20 +82,28 @@ pub fn base_color(kind: TextureKind, variant: u32, size: u32) -> RgbaImage {
         TextureKind::Wood => wood(variant, seed, size),
         TextureKind::Lead => lead(variant, seed, size),
         TextureKind::Bronze => bronze(variant, seed, size),
+        TextureKind::Copper => copper(variant, seed, size),
     }
 }
 
 /// PBR metallic-roughness factors that go with a texture.
 #[derive(Debug, Clone, Copy, PartialEq)]
 pub struct Pbr {
-    /// 1 for the metals (lead, bronze), 0 for stone, marble and wood.
+    /// 0 for stone, marble and wood; above 0 for the metals, lowest where a dielectric patina
+    /// covers them (see [`pbr`]).
     pub metallic: f32,
     /// 0 smooth … 1 rough.
     pub roughness: f32,
 }
 
-/// PBR factors for a kind and variant (variants wrap as in [`base_color`]). Lead and bronze
-/// are metals; polished marble is the smoothest surface, dressed stone the roughest.
+/// PBR factors for a kind and variant (variants wrap as in [`base_color`]). Polished marble is
+/// the smoothest surface, dressed stone the roughest.
+///
+/// The metals are given the metalness of their weathered surface, not of the bare metal:
+/// roof lead is covered by a grey carbonate/oxide patina that reflects like a dielectric, so
+/// it is barely metallic and rough; old copper sheathing is half covered by verdigris; bronze
+/// fittings are worn bright where hands touch them, so they stay mostly metallic. A fully
+/// metallic roof also renders near-black in a viewer without an environment light.
 pub fn pbr(kind: TextureKind, variant: u32) -> Pbr {
     let variant = wrap_variant(kind, variant);
     let (metallic, roughness) = match (kind, variant) {
@@ -104,12 +116,14 @@ pub fn pbr(kind: TextureKind, variant: u32) -> Pbr {
         (TextureKind::Marble, _) => (0.0, 0.25),
         (TextureKind::Wood, 1) => (0.0, 0.7),
         (TextureKind::Wood, _) => (0.0, 0.55),
-        (TextureKind::Lead, 1) => (1.0, 0.55),
-        (TextureKind::Lead, 2) => (1.0, 0.7),
-        (TextureKind::Lead, 3) => (1.0, 0.8),
-        (TextureKind::Lead, _) => (1.0, 0.6),
-        (TextureKind::Bronze, 1) => (1.0, 0.4),
-        (TextureKind::Bronze, _) => (1.0, 0.6),
+        (TextureKind::Lead, 1) => (0.2, 0.6),
+        (TextureKind::Lead, 2) => (0.1, 0.72),
+        (TextureKind::Lead, 3) => (0.05, 0.8),
+        (TextureKind::Lead, _) => (0.15, 0.65),
+        (TextureKind::Bronze, 1) => (0.7, 0.4),
+        (TextureKind::Bronze, _) => (0.45, 0.55),
+        (TextureKind::Copper, 1) => (0.5, 0.5),
+        (TextureKind::Copper, _) => (0.1, 0.7),
     };
     Pbr { metallic, roughness }
 }
@@ -139,6 +153,7 @@ fn kind_salt(kind: TextureKind) -> u32 {
         TextureKind::Wood => 0x00d0_0d00,
         TextureKind::Lead => 0x1ead_0000,
         TextureKind::Bronze => 0xb407_2e00,
+        TextureKind::Copper => 0xc0ff_e500,
     }
 }
 
@@ -743,6 +758,24 @@ fn lead(variant: u32, seed: u32, size: u32) -> RgbaImage {
         3 => (hex(0x9fa5a9), hex(0xdcdedd), 0.7),
         _ => (hex(0x55606c), hex(0x98a2aa), 0.35),
     };
+    seamed_sheet(seed, size, sheet, oxide, oxidation)
+}
+
+// ---------------------------------------------------------------------------------------------
+// Copper
+
+fn copper(variant: u32, seed: u32, size: u32) -> RgbaImage {
+    // Copper sheathing is laid like lead; its bloom is green verdigris instead of white.
+    let (sheet, verdigris, amount) = match variant {
+        1 => (hex(0x9a5b36), hex(0x5f9e86), 0.35),
+        _ => (hex(0x5e9a82), hex(0x9ccdb6), 0.55),
+    };
+    seamed_sheet(seed, size, sheet, verdigris, amount)
+}
+
+/// A roof sheet with standing seams every quarter tile along `u` (so they run down the
+/// slope when `v` does) and staggered laps, mottled with a bloom of `oxide`.
+fn seamed_sheet(seed: u32, size: u32, sheet: Rgb, oxide: Rgb, oxidation: f32) -> RgbaImage {
     // Standing seams every quarter tile, at u = (k + ½) / 4; two laps per bay, staggered.
     const BAYS: u32 = 4;
     const LAPS: u32 = 2;
@@ -936,8 +969,16 @@ mod tests {
     fn metals_are_metallic_and_roughness_is_in_range() {
         for (kind, variant) in every_texture() {
             let p = pbr(kind, variant);
-            let metal = matches!(kind, TextureKind::Lead | TextureKind::Bronze);
-            assert_eq!(p.metallic, if metal { 1.0 } else { 0.0 }, "{kind:?}");
+            let metal = matches!(kind, TextureKind::Lead | TextureKind::Bronze | TextureKind::Copper);
+            if metal {
+                assert!(p.metallic > 0.0 && p.metallic <= 1.0, "{kind:?} {variant}");
+            } else {
+                assert_eq!(p.metallic, 0.0, "{kind:?}");
+            }
+            // Weathered lead is a dielectric patina: grey in any light, never a black mirror.
+            if kind == TextureKind::Lead {
+                assert!(p.metallic <= 0.2 && p.roughness >= 0.6, "lead {variant}: {p:?}");
+            }
             assert!(p.roughness > 0.0 && p.roughness <= 1.0, "{kind:?} {variant}");
         }
     }
