@@ -16,6 +16,7 @@ pub mod export;
 pub mod geom;
 pub mod mesher;
 pub mod scene;
+pub mod serve;
 pub mod span;
 pub mod syntax;
 pub mod testing;

@@ -1,4 +1,4 @@
-//! The `fnt` command line: check, tree, build, params and test.
+//! The `fnt` command line: check, tree, build, params, test, serve and watch.
 
 #![allow(clippy::result_large_err)] // diagnostics travel only on the error path
 
@@ -90,6 +90,28 @@ enum Command {
         /// Only run tests whose name contains this text.
         #[arg(long)]
         filter: Option<String>,
+    },
+    /// Serve the editor page: parameter panel, 3D view and source of a rule file, live.
+    Serve {
+        /// The rule file (the server reads its folder and writes only this file, on save).
+        file: PathBuf,
+        /// Port to listen on (0: any free port).
+        #[arg(long, default_value_t = 8080)]
+        port: u16,
+        /// Address to listen on; the default is loopback only.
+        #[arg(long, default_value = "127.0.0.1")]
+        bind: std::net::IpAddr,
+        /// Open the page in a browser (with xdg-open).
+        #[arg(long)]
+        open: bool,
+    },
+    /// Rebuild a model every time the rule file (or a file in its folder) changes.
+    Watch {
+        #[command(flatten)]
+        run: RunArgs,
+        /// The model to write (.glb or .gltf).
+        #[arg(short, long)]
+        output: PathBuf,
     },
 }
 
@@ -304,6 +326,23 @@ fn run(out: &Out, cmd: Command) -> Result<(), ExitCode> {
             print_params(&c, &params, json);
         }
         Command::Test { path, filter } => return run_tests(out, &path, filter.as_deref()),
+        Command::Serve { file, port, bind, open } => {
+            fnt::serve::run(&file, std::net::SocketAddr::new(bind, port), open)
+                .map_err(|d| out.failure(&Failure { sources: SourceMap::default(), diagnostics: vec![d] }))?;
+        }
+        Command::Watch { run, output } => {
+            let ov = overrides(&run).map_err(|d| out.failure(&Failure { sources: SourceMap::default(), diagnostics: vec![d] }))?;
+            let opts = fnt::serve::watch::WatchOptions {
+                file: run.file.clone(),
+                output,
+                preset: ov.preset,
+                sets: ov.sets,
+                seed: run.seed,
+                style: out.style,
+            };
+            fnt::serve::watch::run(&opts)
+                .map_err(|d| out.failure(&Failure { sources: SourceMap::default(), diagnostics: vec![d] }))?;
+        }
     }
     Ok(())
 }

@@ -1,0 +1,514 @@
+//! `fnt serve`'s HTTP API, spoken to over loopback as a script or the page would: the
+//! endpoints, hostile requests (each gets a 4xx and changes nothing), live reload, saves,
+//! presets, and `fnt watch`. The load test is `#[ignore]`d; `docs/serve.md` gives its
+//! command.
+
+use std::collections::HashMap;
+use std::io::{BufRead, BufReader, Read, Write};
+use std::net::{SocketAddr, TcpStream};
+use std::path::{Path, PathBuf};
+use std::sync::atomic::{AtomicU64, Ordering};
+use std::time::{Duration, Instant};
+
+/// A small rule file with every kind of annotation the panel reads.
+const SMALL: &str = r#"@Group("Size") @Order(2) @Range(1, 10) @Description("width, metres")
+attr width = 4.0
+@Group("Size") @Order(1) @Enum(2, 3, 4)
+attr count = 3
+@Group("Look") @Enum("box", "cylinder")
+attr kind = "box"
+@Hidden
+attr secret = 1
+
+@StartRule
+Lot --> s(width, 1, 1) repeat(x, 1) { Part }
+Part --> case kind == "box": i("box") Block
+         else: i("cylinder") Block
+
+preset wide {
+  width = 9.0
+}
+"#;
+
+struct Server {
+    handle: Option<fnt::serve::Handle>,
+    dir: PathBuf,
+    file: PathBuf,
+}
+
+impl Drop for Server {
+    fn drop(&mut self) {
+        self.handle.take();
+        let _ = std::fs::remove_dir_all(&self.dir);
+    }
+}
+
+impl Server {
+    fn addr(&self) -> SocketAddr {
+        self.handle.as_ref().unwrap().addr()
+    }
+    fn get(&self, path: &str) -> Reply {
+        request(self.addr(), "GET", path, &[], b"")
+    }
+    fn text(&self) -> String {
+        std::fs::read_to_string(&self.file).unwrap()
+    }
+}
+
+fn temp_dir(tag: &str) -> PathBuf {
+    static N: AtomicU64 = AtomicU64::new(0);
+    let d = std::env::temp_dir().join(format!(
+        "fnt-serve-{tag}-{}-{}",
+        std::process::id(),
+        N.fetch_add(1, Ordering::Relaxed)
+    ));
+    let _ = std::fs::remove_dir_all(&d);
+    std::fs::create_dir_all(&d).unwrap();
+    d
+}
+
+fn serve(tag: &str, name: &str, text: &str) -> Server {
+    let dir = temp_dir(tag);
+    let file = dir.join(name);
+    std::fs::write(&file, text).unwrap();
+    let handle = fnt::serve::spawn(&file, "127.0.0.1:0".parse().unwrap()).expect("server starts");
+    Server { handle: Some(handle), dir, file }
+}
+
+fn shadirvan(tag: &str) -> Server {
+    let text = std::fs::read_to_string(Path::new(env!("CARGO_MANIFEST_DIR")).join("rules/shadirvan.fnt")).unwrap();
+    serve(tag, "shadirvan.fnt", &text)
+}
+
+struct Reply {
+    status: u16,
+    headers: HashMap<String, String>,
+    body: Vec<u8>,
+}
+
+impl Reply {
+    fn json(&self) -> serde_json::Value {
+        serde_json::from_slice(&self.body)
+            .unwrap_or_else(|e| panic!("not JSON ({e}): {}", String::from_utf8_lossy(&self.body)))
+    }
+    fn header(&self, name: &str) -> &str {
+        self.headers.get(name).map(String::as_str).unwrap_or("")
+    }
+    fn error(&self) -> String {
+        self.json()["error"].as_str().unwrap_or("").to_string()
+    }
+}
+
+/// One HTTP/1.1 request on its own connection.
+fn request(addr: SocketAddr, method: &str, path: &str, headers: &[(&str, &str)], body: &[u8]) -> Reply {
+    let mut s = TcpStream::connect(addr).unwrap();
+    s.set_read_timeout(Some(Duration::from_secs(60))).unwrap();
+    let mut head = format!("{method} {path} HTTP/1.1\r\nHost: {addr}\r\nConnection: close\r\n");
+    for (k, v) in headers {
+        head.push_str(&format!("{k}: {v}\r\n"));
+    }
+    head.push_str(&format!("Content-Length: {}\r\n\r\n", body.len()));
+    s.write_all(head.as_bytes()).unwrap();
+    // The server may answer (413) and close before a big body is all sent.
+    let _ = s.write_all(body);
+    let mut raw = Vec::new();
+    let _ = s.read_to_end(&mut raw);
+    parse(&raw)
+}
+
+fn parse(raw: &[u8]) -> Reply {
+    let end = raw.windows(4).position(|w| w == b"\r\n\r\n").expect("a complete response head");
+    let head = String::from_utf8_lossy(&raw[..end]).to_string();
+    let mut lines = head.split("\r\n");
+    let status = lines.next().unwrap().split(' ').nth(1).unwrap().parse().unwrap();
+    let headers: HashMap<String, String> = lines
+        .filter_map(|l| l.split_once(':'))
+        .map(|(k, v)| (k.trim().to_ascii_lowercase(), v.trim().to_string()))
+        .collect();
+    let mut body = raw[end + 4..].to_vec();
+    if headers.get("transfer-encoding").is_some_and(|v| v == "chunked") {
+        body = dechunk(&body);
+    }
+    Reply { status, headers, body }
+}
+
+fn dechunk(mut b: &[u8]) -> Vec<u8> {
+    let mut out = Vec::new();
+    while let Some(i) = b.windows(2).position(|w| w == b"\r\n") {
+        let n = usize::from_str_radix(String::from_utf8_lossy(&b[..i]).trim(), 16).unwrap_or(0);
+        if n == 0 || b.len() < i + 2 + n {
+            break;
+        }
+        out.extend_from_slice(&b[i + 2..i + 2 + n]);
+        b = &b[i + 2 + n + 2..];
+    }
+    out
+}
+
+const WRITE: &[(&str, &str)] = &[("X-Fnt", "1")];
+
+#[test]
+fn params_follow_the_annotations() {
+    let s = serve("params", "small.fnt", SMALL);
+    let r = s.get("/api/params");
+    assert_eq!(r.status, 200);
+    let v = r.json();
+    assert_eq!(v["file"], "small.fnt");
+    let attrs = v["attrs"].as_array().unwrap();
+    let names: Vec<&str> = attrs.iter().map(|a| a["name"].as_str().unwrap()).collect();
+    assert_eq!(names, ["width", "count", "kind", "secret"]);
+    assert_eq!(attrs[0]["range"], serde_json::json!([1.0, 10.0]));
+    assert_eq!(attrs[0]["order"], 2.0);
+    assert_eq!(attrs[0]["description"], "width, metres");
+    assert_eq!(attrs[1]["enum"], serde_json::json!([2, 3, 4]));
+    assert_eq!(attrs[2]["group"], "Look");
+    assert_eq!(attrs[3]["hidden"], true);
+    assert_eq!(attrs[0]["hidden"], false);
+    assert_eq!(v["presets"][0]["name"], "wide");
+    assert_eq!(v["presets"][0]["set"]["width"], 9.0);
+    let rules: Vec<(&str, u64)> =
+        v["rules"].as_array().unwrap().iter().map(|r| (r["name"].as_str().unwrap(), r["line"].as_u64().unwrap())).collect();
+    assert_eq!(rules, [("Lot", 11), ("Part", 12)]);
+    assert_eq!(v["rules"][1]["end_line"], 13);
+}
+
+#[test]
+fn the_model_follows_the_parameters() {
+    let s = shadirvan("model");
+    let eight = s.get("/api/model.glb?column_count=8");
+    let six = s.get("/api/model.glb?column_count=6&pool_shape=circle");
+    for r in [&eight, &six] {
+        assert_eq!(r.status, 200, "{}", String::from_utf8_lossy(&r.body));
+        assert_eq!(&r.body[..4], b"glTF");
+        assert_eq!(r.header("content-type"), "model/gltf-binary");
+    }
+    let nodes = |r: &Reply| r.header("x-fnt-nodes").parse::<usize>().unwrap();
+    assert!(nodes(&six) < nodes(&eight), "{} vs {}", nodes(&six), nodes(&eight));
+    // The column nodes carry their rule's source line.
+    let glb = gltf::Gltf::from_slice(&six.body).unwrap();
+    let columns: Vec<_> = glb.nodes().filter(|n| n.name() == Some("Column")).collect();
+    assert_eq!(columns.len(), 6);
+    let extras = columns[0].extras().as_ref().unwrap().get();
+    assert!(extras.contains("shadirvan.fnt:"), "{extras}");
+    // The same query again is the same model.
+    assert_eq!(s.get("/api/model.glb?column_count=6&pool_shape=circle").body, six.body);
+    // A preset, and the tree.
+    assert_eq!(s.get("/api/model.glb?preset=ayasofya&textures=none").status, 200);
+    let tree = s.get("/api/tree?column_count=4");
+    assert_eq!(tree.status, 200);
+    assert!(String::from_utf8_lossy(&tree.body).contains("Column"));
+}
+
+#[test]
+fn bad_parameters_are_400_and_change_nothing() {
+    let s = serve("badparams", "small.fnt", SMALL);
+    for (q, want) in [
+        ("widht=3", "unknown attr `widht`"),
+        ("width=11", "width"),
+        ("width=1e400", "width"),
+        ("width=NaN", "width"),
+        ("width=abc", "width"),
+        ("count=5", "count"),
+        ("kind=sphere", "kind"),
+        ("preset=nope", "unknown preset"),
+        ("seed=-1", "seed"),
+        ("seed=99999999999999999999999", "seed"),
+        ("texture_size=3", "texture_size"),
+        ("width=2&width=3", "twice"),
+    ] {
+        let r = s.get(&format!("/api/model.glb?{q}"));
+        assert_eq!(r.status, 400, "{q}: {}", String::from_utf8_lossy(&r.body));
+        assert!(r.error().contains(want), "{q}: {}", r.error());
+        assert_eq!(s.get(&format!("/api/tree?{q}")).status, 400, "{q}");
+    }
+    let long = format!("/api/model.glb?width={}", "9".repeat(5000));
+    assert_eq!(s.get(&long).status, 400);
+    assert_eq!(s.text(), SMALL);
+    assert_eq!(s.get("/api/model.glb?width=5").status, 200);
+}
+
+#[test]
+fn paths_outside_the_page_are_404() {
+    let s = serve("paths", "small.fnt", SMALL);
+    std::fs::write(s.dir.join("secret.txt"), "top secret").unwrap();
+    for p in [
+        "/../Cargo.toml",
+        "/vendor/../../../etc/passwd",
+        "/%2e%2e/%2e%2e/etc/passwd",
+        "/vendor/..%2f..%2fsecret.txt",
+        "/secret.txt",
+        "/small.fnt",
+        "/api/../secret.txt",
+        "//etc/passwd",
+    ] {
+        let r = s.get(p);
+        assert_eq!(r.status, 404, "{p}");
+        let body = String::from_utf8_lossy(&r.body);
+        assert!(!body.contains("top secret") && !body.contains("root:"), "{p}: {body}");
+    }
+    let page = s.get("/");
+    assert_eq!(page.status, 200);
+    assert!(String::from_utf8_lossy(&page.body).contains("<canvas"));
+    assert_eq!(s.get("/vendor/three.module.js").status, 200);
+}
+
+#[test]
+fn saving_checks_first_and_writes_only_the_file() {
+    let s = serve("save", "small.fnt", SMALL);
+    let before: Vec<_> = std::fs::read_dir(&s.dir).unwrap().map(|e| e.unwrap().file_name()).collect();
+    // No X-Fnt header: refused (a cross-site form could send this).
+    let r = request(s.addr(), "PUT", "/api/source", &[], SMALL.replace("4.0", "5.0").as_bytes());
+    assert_eq!(r.status, 403);
+    // A broken source: 422 with the diagnostic at its line; the file and model stay.
+    let broken = SMALL.replace("Part --> case", "Part --> cse");
+    let r = request(s.addr(), "PUT", "/api/source", WRITE, broken.as_bytes());
+    assert_eq!(r.status, 422, "{}", String::from_utf8_lossy(&r.body));
+    let d = &r.json()["diagnostics"][0];
+    assert_eq!(d["line"], 12, "{d}");
+    assert_eq!(d["severity"], "error");
+    assert_eq!(s.text(), SMALL);
+    assert_eq!(s.get("/api/model.glb").status, 200);
+    // Not UTF-8.
+    let r = request(s.addr(), "PUT", "/api/source", WRITE, &[0xff, 0xfe, 0x00]);
+    assert_eq!(r.status, 400);
+    // 10 MB.
+    let big = vec![b'#'; 10 << 20];
+    let r = request(s.addr(), "PUT", "/api/source", WRITE, &big);
+    assert_eq!(r.status, 413);
+    assert_eq!(s.text(), SMALL);
+    // A good save.
+    let wider = SMALL.replace("attr width = 4.0", "attr width = 6.0");
+    let r = request(s.addr(), "PUT", "/api/source", WRITE, wider.as_bytes());
+    assert_eq!(r.status, 200, "{}", String::from_utf8_lossy(&r.body));
+    assert_eq!(s.text(), wider);
+    let version = r.json()["version"].as_u64().unwrap();
+    assert_eq!(s.get("/api/params").json()["attrs"][0]["default"], 6.0);
+    // A stale If-Match: someone else saved in between.
+    let stale = (version - 1).to_string();
+    let r = request(s.addr(), "PUT", "/api/source", &[("X-Fnt", "1"), ("If-Match", &stale)], SMALL.as_bytes());
+    assert_eq!(r.status, 409);
+    assert_eq!(s.text(), wider);
+    // Nothing but the served file was created or left behind.
+    let after: Vec<_> = std::fs::read_dir(&s.dir).unwrap().map(|e| e.unwrap().file_name()).collect();
+    assert_eq!(before, after);
+}
+
+#[test]
+fn a_source_past_the_budgets_is_refused_and_the_server_stays_responsive() {
+    let s = serve("budget", "small.fnt", SMALL);
+    // A million shapes: past the server's shape budget (the command line's allows it).
+    let bomb = "@StartRule\nA --> s(1000, 1, 1) repeat(x, 0.001) { B }\n";
+    let addr = s.addr();
+    let t = std::thread::spawn(move || request(addr, "PUT", "/api/source", WRITE, bomb.as_bytes()));
+    // Meanwhile the server answers other requests.
+    let t0 = Instant::now();
+    assert_eq!(s.get("/api/params").status, 200);
+    assert!(t0.elapsed() < Duration::from_secs(10));
+    let r = t.join().unwrap();
+    assert_eq!(r.status, 422, "{}", String::from_utf8_lossy(&r.body));
+    assert!(r.error().contains("does not build"), "{}", r.error());
+    assert!(r.json()["diagnostics"][0]["code"].as_str().unwrap().starts_with("fnt::budget"), "{}", r.json());
+    assert_eq!(s.text(), SMALL);
+    assert_eq!(s.get("/api/model.glb").status, 200);
+}
+
+#[test]
+fn concurrent_saves_leave_one_whole_file() {
+    let s = serve("concurrent", "small.fnt", SMALL);
+    let addr = s.addr();
+    let texts: Vec<String> =
+        (0..8).map(|i| SMALL.replace("attr width = 4.0", &format!("attr width = {}.5", i + 1))).collect();
+    let threads: Vec<_> = texts
+        .iter()
+        .cloned()
+        .map(|t| std::thread::spawn(move || request(addr, "PUT", "/api/source", WRITE, t.as_bytes())))
+        .collect();
+    let mut versions: Vec<u64> = threads
+        .into_iter()
+        .map(|t| {
+            let r = t.join().unwrap();
+            assert_eq!(r.status, 200);
+            r.json()["version"].as_u64().unwrap()
+        })
+        .collect();
+    versions.sort();
+    versions.dedup();
+    assert_eq!(versions.len(), 8, "every save is its own version");
+    let on_disk = s.text();
+    assert!(texts.contains(&on_disk), "the file is one of the saves, whole");
+    assert_eq!(s.get("/api/source").json()["text"], on_disk.as_str());
+}
+
+#[test]
+fn a_saved_preset_builds_from_the_cli() {
+    let s = shadirvan("preset");
+    let q = "/api/preset?name=six_round&column_count=6&pool_shape=circle&preset=fatih";
+    assert_eq!(request(s.addr(), "POST", q, &[], b"").status, 403);
+    let r = request(s.addr(), "POST", q, WRITE, b"");
+    assert_eq!(r.status, 200, "{}", String::from_utf8_lossy(&r.body));
+    let text = s.text();
+    assert!(text.contains("preset six_round {\n"), "{}", &text[text.len().saturating_sub(600)..]);
+    assert!(text.contains("  column_count = 6\n") && text.contains("  pool_shape = \"circle\"\n"));
+    // fatih's own values come along.
+    assert!(text.contains("  dome_shape = \"pointed_cone\"\n"));
+    // Taken twice, or a bad name: refused, file unchanged.
+    assert_eq!(request(s.addr(), "POST", q, WRITE, b"").status, 400);
+    assert_eq!(request(s.addr(), "POST", "/api/preset?name=1x", WRITE, b"").status, 400);
+    assert_eq!(request(s.addr(), "POST", "/api/preset?name=ok&column_count=5", WRITE, b"").status, 400);
+    assert_eq!(s.text(), text);
+    let out = s.dir.join("six.glb");
+    let o = std::process::Command::new(env!("CARGO_BIN_EXE_fnt"))
+        .args(["build", s.file.to_str().unwrap(), "--preset", "six_round", "-o", out.to_str().unwrap()])
+        .env("NO_COLOR", "1")
+        .output()
+        .unwrap();
+    assert!(o.status.success(), "{}", String::from_utf8_lossy(&o.stderr));
+    let glb = gltf::Gltf::open(&out).unwrap();
+    assert_eq!(glb.nodes().filter(|n| n.name() == Some("Column")).count(), 6);
+    // The block alone, for pasting.
+    let r = s.get("/api/preset.fnt?name=other&column_count=4");
+    assert_eq!(r.status, 200);
+    assert_eq!(String::from_utf8_lossy(&r.body), "preset other {\n  column_count = 4\n}\n");
+}
+
+#[test]
+fn edits_on_disk_reach_the_page() {
+    let s = serve("reload", "small.fnt", SMALL);
+    let mut events = TcpStream::connect(s.addr()).unwrap();
+    events.set_read_timeout(Some(Duration::from_secs(20))).unwrap();
+    write!(events, "GET /api/events HTTP/1.1\r\nHost: x\r\n\r\n").unwrap();
+    let mut lines = BufReader::new(events).lines();
+    let mut next_version = || -> u64 {
+        for line in lines.by_ref() {
+            let line = line.unwrap();
+            if let Some(v) = line.strip_prefix("data: ") {
+                return v.trim().parse().unwrap();
+            }
+        }
+        panic!("the event stream ended")
+    };
+    let first = next_version();
+    let edited = SMALL.replace("attr width = 4.0", "attr width = 7.0");
+    std::fs::write(&s.file, &edited).unwrap();
+    let second = next_version();
+    assert!(second > first);
+    assert_eq!(s.get("/api/source").json()["text"], edited.as_str());
+    assert_eq!(s.get("/api/params").json()["attrs"][0]["default"], 7.0);
+    // A broken edit: the diagnostics say so, the last good rules still build.
+    std::fs::write(&s.file, SMALL.replace("Part --> case", "Part --> cse")).unwrap();
+    assert!(next_version() > second);
+    let d = s.get("/api/diagnostics").json();
+    assert_eq!(d["ok"], false);
+    assert_eq!(d["diagnostics"][0]["line"], 12);
+    assert_eq!(s.get("/api/model.glb").status, 200);
+    assert_eq!(s.get("/api/params").json()["attrs"][0]["default"], 7.0);
+}
+
+#[test]
+fn watch_rebuilds_on_save_and_survives_errors() {
+    let dir = temp_dir("watch");
+    let file = dir.join("small.fnt");
+    let out = dir.join("small.glb");
+    std::fs::write(&file, SMALL).unwrap();
+    let mut child = std::process::Command::new(env!("CARGO_BIN_EXE_fnt"))
+        .args(["watch", file.to_str().unwrap(), "-o", out.to_str().unwrap()])
+        .env("NO_COLOR", "1")
+        .stderr(std::process::Stdio::piped())
+        .spawn()
+        .unwrap();
+    let (tx, rx) = std::sync::mpsc::channel();
+    let stderr = child.stderr.take().unwrap();
+    std::thread::spawn(move || {
+        for line in BufReader::new(stderr).lines().map_while(Result::ok) {
+            let _ = tx.send(line);
+        }
+    });
+    let wait_for = |what: &str| -> Vec<String> {
+        let mut seen = Vec::new();
+        let deadline = Instant::now() + Duration::from_secs(30);
+        while Instant::now() < deadline {
+            if let Ok(l) = rx.recv_timeout(Duration::from_millis(200)) {
+                let done = l.contains(what);
+                seen.push(l);
+                if done {
+                    return seen;
+                }
+            }
+        }
+        panic!("no `{what}` in {seen:?}")
+    };
+    wait_for("waiting for changes");
+    let nodes = |p: &Path| gltf::Gltf::open(p).unwrap().nodes().filter(|n| n.name() == Some("Block")).count();
+    assert_eq!(nodes(&out), 4);
+    std::fs::write(&file, SMALL.replace("attr width = 4.0", "attr width = 9.0")).unwrap();
+    wait_for("wrote");
+    assert_eq!(nodes(&out), 9);
+    std::fs::write(&file, SMALL.replace("Part --> case", "Part --> cse")).unwrap();
+    let seen = wait_for("kept as it was");
+    assert!(seen.iter().any(|l| l.contains("small.fnt:12")), "{seen:?}");
+    assert_eq!(nodes(&out), 9, "the last good model stays");
+    std::fs::write(&file, SMALL).unwrap();
+    wait_for("wrote");
+    assert_eq!(nodes(&out), 4);
+    assert!(child.try_wait().unwrap().is_none(), "still running");
+    let _ = child.kill();
+    let _ = child.wait();
+    let _ = std::fs::remove_dir_all(&dir);
+}
+
+/// The load test: `cargo test --release --test serve -- --ignored load --nocapture`.
+/// 50 clients change parameters of the şadırvan for 30 s (FNT_LOAD_SECS to change);
+/// no request may fail, and the server's memory must not grow in a second round.
+#[test]
+#[ignore]
+fn load_fifty_clients() {
+    let s = shadirvan("load");
+    let secs: u64 = std::env::var("FNT_LOAD_SECS").ok().and_then(|v| v.parse().ok()).unwrap_or(30);
+    let round = |label: &str| {
+        let addr = s.addr();
+        let deadline = Instant::now() + Duration::from_secs(secs);
+        let threads: Vec<_> = (0..50u64)
+            .map(|c| {
+                std::thread::spawn(move || {
+                    let mut lat = Vec::new();
+                    let mut i = c;
+                    while Instant::now() < deadline {
+                        i = i.wrapping_mul(6364136223846793005).wrapping_add(1442695040888963407);
+                        let q = format!(
+                            "/api/model.glb?client=c{c}&column_count={}&size={:.2}&pool_shape={}",
+                            [4, 6, 8][(i >> 33) as usize % 3],
+                            3.0 + ((i >> 20) % 2700) as f64 / 100.0,
+                            ["square", "circle", "octagon"][(i >> 40) as usize % 3]
+                        );
+                        let t0 = Instant::now();
+                        let r = request(addr, "GET", &q, &[], b"");
+                        assert_eq!(r.status, 200, "{q}: {}", String::from_utf8_lossy(&r.body));
+                        lat.push(t0.elapsed().as_secs_f64() * 1e3);
+                    }
+                    lat
+                })
+            })
+            .collect();
+        let mut lat: Vec<f64> = threads.into_iter().flat_map(|t| t.join().unwrap()).collect();
+        lat.sort_by(f64::total_cmp);
+        let p = |q: f64| lat[((lat.len() as f64 * q) as usize).min(lat.len() - 1)];
+        println!(
+            "{label}: {} requests in {secs} s, p50 {:.0} ms, p95 {:.0} ms, max {:.0} ms, rss {} MiB",
+            lat.len(),
+            p(0.5),
+            p(0.95),
+            lat[lat.len() - 1],
+            rss_mib()
+        );
+        rss_mib()
+    };
+    let first = round("round 1");
+    let second = round("round 2");
+    assert!(second <= first + 64, "memory grew from {first} MiB to {second} MiB");
+}
+
+fn rss_mib() -> u64 {
+    let s = std::fs::read_to_string("/proc/self/statm").unwrap_or_default();
+    let pages: u64 = s.split_whitespace().nth(1).and_then(|v| v.parse().ok()).unwrap_or(0);
+    pages * 4096 / (1 << 20)
+}
