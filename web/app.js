@@ -120,6 +120,9 @@ function query(extra = {}) {
   const p = new URLSearchParams();
   if (state.preset) p.set('preset', state.preset);
   p.set('seed', String(state.seed));
+  // Generated textures cost a second per build; the live view uses their average colours
+  // unless asked (docs/serve.md has the figures).
+  p.set('textures', $('textures').checked ? 'embedded' : 'none');
   for (const [k, v] of Object.entries(state.values)) p.set(k, String(v));
   for (const [k, v] of Object.entries(extra)) p.set(k, String(v));
   return p;
@@ -184,7 +187,7 @@ function presetValue(name) {
 // constant, else the default.
 function baseValue(a) {
   const v = presetValue(a.name);
-  if (v !== undefined && (typeof v !== 'string' || a.type === 'str')) return v;
+  if (v !== undefined && (typeof v !== 'string' || a.type === 'string')) return v;
   return a.default;
 }
 
@@ -252,14 +255,14 @@ function attrControl(a) {
     s.onchange = () => change(a.enum[+s.value]);
     set = (v) => { s.value = String(a.enum.findIndex((x) => x === v)); };
     row.append(s);
-  } else if (a.type === 'bool') {
+  } else if (a.type === 'boolean') {
     const c = document.createElement('input');
     c.type = 'checkbox';
     c.id = id;
     c.onchange = () => change(c.checked);
     set = (v) => { c.checked = !!v; };
     row.append(c);
-  } else if (a.type === 'num') {
+  } else if (a.type === 'number') {
     const n = document.createElement('input');
     n.type = 'number';
     n.id = id;
@@ -323,6 +326,7 @@ $('preset').onchange = () => {
   for (const w of document.querySelectorAll('.attr')) w.refresh();
   scheduleRebuild();
 };
+$('textures').onchange = () => scheduleRebuild();
 $('seed').onchange = () => {
   const v = Math.max(0, Math.floor(+$('seed').value || 0));
   $('seed').value = v;
@@ -522,14 +526,20 @@ function pick(obj) {
   const source = s ? s.source : '';
   const line = +(source.match(/:(\d+)$/) || [])[1] || null;
   const rule = line ? ruleAt(line) : null;
-  state.picked = { name, source, line, rule: rule ? rule.name : null };
+  const chain = [];
+  for (let o = s ? s.obj : obj; o && o !== model; o = o.parent) if (o.userData && o.userData.source && o.name) chain.unshift(o.name.replace(/_\d+$/, ''));
+  state.picked = { name, source, line, rule: rule ? rule.name : null, chain };
   picked = meshesOf(s ? s.obj : obj);
   paint(picked, pickMat);
   box.replaceChildren();
   const b = document.createElement('b');
   b.textContent = name;
   box.append(b, document.createElement('br'));
-  box.append(`rule ${rule ? rule.name : '?'} · ${source || 'no source'}`);
+  box.append(`rule ${rule ? rule.name : '?'} · ${source || 'no source'}`, document.createElement('br'));
+  const path = document.createElement('span');
+  path.className = 'help';
+  path.textContent = chain.join(' › ');
+  box.append(path);
   box.hidden = false;
   if (line) markLine(line, true);
   render();
@@ -630,6 +640,7 @@ $('dl-preset').onclick = async () => {
   if (!n) return;
   const q = query({ name: n });
   q.delete('seed');
+  q.delete('textures');
   const res = await fetch('/api/preset.fnt?' + q);
   if (res.ok) download(`${n}.fnt`, await res.blob());
   else status((await res.json()).error, true);
@@ -640,6 +651,7 @@ $('save-preset').onclick = async () => {
   if (editorDirty) { status('save or undo the source edits first', true); return; }
   const q = query({ name: n });
   q.delete('seed');
+  q.delete('textures');
   const res = await fetch('/api/preset?' + q, { method: 'POST', headers: { 'X-Fnt': '1', 'If-Match': String(state.version) } });
   const body = await res.json().catch(() => ({}));
   if (!res.ok) { status(`preset not saved: ${body.error}`, true); return; }
@@ -681,3 +693,13 @@ function listen() {
 resize();
 showCamera();
 refresh().then(listen);
+
+// For tests and scripts: the screen position of the first column's centre.
+window.fntColumnOnScreen = () => {
+  let col = null;
+  model?.traverse((o) => { if (!col && o.name.replace(/_\d+$/, '') === 'Column') col = o; });
+  if (!col) return null;
+  const c = new THREE.Box3().setFromObject(col).getCenter(new THREE.Vector3()).project(camera);
+  const r = canvas.getBoundingClientRect();
+  return { x: r.left + (c.x + 1) / 2 * r.width, y: r.top + (1 - c.y) / 2 * r.height };
+};
