@@ -37,7 +37,7 @@ const url = await new Promise((resolve, reject) => {
 });
 const browser = await chromium.launch({
   executablePath: '/usr/bin/chromium',
-  args: ['--no-sandbox', '--disable-gpu', '--use-angle=swiftshader', '--enable-unsafe-swiftshader', '--disable-quic', '--no-first-run', '--disable-background-networking',
+  args: ['--no-sandbox', '--disable-gpu', '--disable-quic', '--no-first-run', '--disable-background-networking',
     '--disable-component-update', '--disable-sync'],
 });
 try {
@@ -45,7 +45,7 @@ try {
   page.on('pageerror', (e) => console.log('page error:', e.message));
   await page.goto(url);
   const builds = () => page.evaluate(() => window.fnt.builds);
-  const waitBuilds = async (n) => page.waitForFunction((n) => window.fnt.builds >= n && !window.fnt.building, n, { timeout: 60000 });
+  const waitBuilds = async (n) => page.waitForFunction((n) => window.fnt.builds >= n && !window.fnt.building, n, { timeout: 60000, polling: 100 });
   // Small grey copy of the canvas, to compare pictures.
   const pixels = () => page.evaluate(() => {
     const c = document.createElement('canvas');
@@ -54,9 +54,15 @@ try {
     g.drawImage(document.getElementById('canvas'), 0, 0, 96, 64);
     return Array.from(g.getImageData(0, 0, 96, 64).data);
   });
+  // The canvas's own pixels too: headless page screenshots may not composite WebGL.
+  const shot = async (name) => {
+    await page.screenshot({ path: path.join(shots, name + '.png') });
+    const url = await page.evaluate(() => document.getElementById('canvas').toDataURL('image/png'));
+    fs.writeFileSync(path.join(shots, name + '-canvas.png'), Buffer.from(url.split(',')[1], 'base64'));
+  };
   const diff = (a, b) => a.reduce((s, v, i) => s + Math.abs(v - b[i]), 0) / a.length;
-  await waitBuilds(1).catch(async (e) => { await page.screenshot({ path: path.join(shots, '0-failed.png') }); console.log(await page.evaluate(() => JSON.stringify({ ...window.fnt, glb: null }))); throw e; });
-  await page.screenshot({ path: path.join(shots, '1-start.png') });
+  await waitBuilds(1).catch(async (e) => { await shot('0-failed'); console.log(await page.evaluate(() => JSON.stringify({ ...window.fnt, glb: null }))); throw e; });
+  await shot('1-start');
   const nodes0 = await page.evaluate(() => window.fnt.nodes);
   const pix0 = await pixels();
   check(nodes0 > 0, `the default model is shown (${nodes0} nodes)`);
@@ -67,7 +73,7 @@ try {
   n = await builds();
   await page.selectOption('#attr-pool_shape', { label: 'circle' });
   await waitBuilds(n + 1);
-  await page.screenshot({ path: path.join(shots, '2-six-columns-round-pool.png') });
+  await shot('2-six-columns-round-pool');
   const nodes1 = await page.evaluate(() => window.fnt.nodes);
   const pix1 = await pixels();
   check(nodes1 < nodes0, `six columns have fewer nodes (${nodes1} < ${nodes0})`);
@@ -79,10 +85,10 @@ try {
   const at = await page.evaluate(() => window.fntColumnOnScreen());
   check(at !== null, 'a column is on screen');
   await page.mouse.click(at.x, at.y);
-  await page.waitForFunction(() => window.fnt.picked, null, { timeout: 10000 });
+  await page.waitForFunction(() => window.fnt.picked, null, { timeout: 10000, polling: 100 });
   const picked = await page.evaluate(() => window.fnt.picked);
   const pickText = await page.textContent('#pick');
-  await page.screenshot({ path: path.join(shots, '3-picked-column.png') });
+  await shot('3-picked-column');
   const columnLine = original.split('\n').findIndex((l) => l.startsWith('Column -->')) + 1;
   check(picked.chain.includes('Column') && pickText.includes('Column'), `the pick shows Column (${picked.chain.join(' › ')})`);
   check(picked.line > 0 && pickText.includes(`shadirvan.fnt:${picked.line}`), `and its source line (${picked.source})`);
@@ -96,7 +102,7 @@ try {
   await page.fill('#text', broken);
   await page.click('#save');
   await page.waitForSelector('#diagnostics li.error', { timeout: 20000 });
-  await page.screenshot({ path: path.join(shots, '4-broken-source.png') });
+  await shot('4-broken-source');
   const diag = await page.textContent('#diagnostics li.error');
   check(diag.includes(`shadirvan.fnt:${columnLine}:`), `the diagnostic is at line ${columnLine}: ${diag.split('\n')[0]}`);
   check(await page.$(`#gutter span.err[data-line="${columnLine}"]`) !== null, 'the gutter marks the line');
@@ -111,7 +117,7 @@ try {
   n = await builds();
   await page.click('#save-preset');
   await waitBuilds(n + 1);
-  await page.screenshot({ path: path.join(shots, '5-saved-preset.png') });
+  await shot('5-saved-preset');
   const saved = fs.readFileSync(file, 'utf8');
   check(/preset e2e_six \{\n  pool_shape = "circle"\n  column_count = 6\n\}/.test(saved), 'the preset block is in the file');
   const glb = path.join(shots, 'e2e_six.glb');
