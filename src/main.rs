@@ -331,7 +331,8 @@ fn run(out: &Out, cmd: Command) -> Result<(), ExitCode> {
                 .map_err(|d| out.failure(&Failure { sources: SourceMap::default(), diagnostics: vec![d] }))?;
         }
         Command::Watch { run, output } => {
-            let ov = overrides(&run).map_err(|d| out.failure(&Failure { sources: SourceMap::default(), diagnostics: vec![d] }))?;
+            let ov = overrides(&run)
+                .map_err(|d| out.failure(&Failure { sources: SourceMap::default(), diagnostics: vec![d] }))?;
             let opts = fnt::serve::watch::WatchOptions {
                 file: run.file.clone(),
                 output,

@@ -166,8 +166,12 @@ fn params_follow_the_annotations() {
     assert_eq!(attrs[0]["hidden"], false);
     assert_eq!(v["presets"][0]["name"], "wide");
     assert_eq!(v["presets"][0]["set"]["width"], 9.0);
-    let rules: Vec<(&str, u64)> =
-        v["rules"].as_array().unwrap().iter().map(|r| (r["name"].as_str().unwrap(), r["line"].as_u64().unwrap())).collect();
+    let rules: Vec<(&str, u64)> = v["rules"]
+        .as_array()
+        .unwrap()
+        .iter()
+        .map(|r| (r["name"].as_str().unwrap(), r["line"].as_u64().unwrap()))
+        .collect();
     assert_eq!(rules, [("Lot", 11), ("Part", 12)]);
     assert_eq!(v["rules"][1]["end_line"], 13);
 }

@@ -47,9 +47,9 @@ pub struct Confined {
 impl Confined {
     /// Canonicalises `file` (which must exist and be a regular file).
     pub fn new(file: &Path) -> Result<Confined, Diagnostic> {
-        let file = file.canonicalize().map_err(|e| {
-            Diagnostic::global("fnt::io", format!("cannot open `{}`: {e}", file.display()))
-        })?;
+        let file = file
+            .canonicalize()
+            .map_err(|e| Diagnostic::global("fnt::io", format!("cannot open `{}`: {e}", file.display())))?;
         if !file.is_file() {
             return Err(Diagnostic::global("fnt::io", format!("`{}` is not a file", file.display())));
         }
@@ -68,7 +68,10 @@ impl Confined {
     pub fn read(&self) -> Result<String, Diagnostic> {
         let real = self.file.canonicalize().map_err(|e| self.io("read", e))?;
         if real.parent() != Some(self.root.as_path()) {
-            return Err(Diagnostic::global("fnt::io", format!("`{}` now points out of its folder", self.file.display())));
+            return Err(Diagnostic::global(
+                "fnt::io",
+                format!("`{}` now points out of its folder", self.file.display()),
+            ));
         }
         let meta = std::fs::metadata(&real).map_err(|e| self.io("read", e))?;
         if meta.len() > MAX_SOURCE_BYTES as u64 {
@@ -161,7 +164,9 @@ impl Query {
             match k.as_str() {
                 "preset" if !v.is_empty() => q.preset = Some(v.clone()),
                 "preset" => {}
-                "seed" => q.seed = v.parse().map_err(|_| format!("seed `{v}` is not a whole number from 0 to 2^64-1"))?,
+                "seed" => {
+                    q.seed = v.parse().map_err(|_| format!("seed `{v}` is not a whole number from 0 to 2^64-1"))?
+                }
                 "textures" => {
                     q.textures_none = match v.as_str() {
                         "none" => true,

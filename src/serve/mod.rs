@@ -362,7 +362,11 @@ async fn tree(State(app): State<App>, pairs: AxQuery<Vec<(String, String)>>) -> 
 /// `If-Match` names a version other than the current one.
 fn check_write(headers: &HeaderMap, snap: &Snapshot) -> Result<(), Response> {
     if !headers.contains_key("x-fnt") {
-        return Err(error(StatusCode::FORBIDDEN, "a request that changes the file must carry an `X-Fnt: 1` header", vec![]));
+        return Err(error(
+            StatusCode::FORBIDDEN,
+            "a request that changes the file must carry an `X-Fnt: 1` header",
+            vec![],
+        ));
     }
     if let Some(v) = headers.get(header::IF_MATCH) {
         let want = v.to_str().unwrap_or("").trim().trim_matches('"');
@@ -462,7 +466,9 @@ async fn save_preset(State(app): State<App>, headers: HeaderMap, pairs: AxQuery<
     }
 }
 
-async fn events(State(app): State<App>) -> Sse<impl futures_util::Stream<Item = Result<Event, std::convert::Infallible>>> {
+async fn events(
+    State(app): State<App>,
+) -> Sse<impl futures_util::Stream<Item = Result<Event, std::convert::Infallible>>> {
     let rx = app.events.subscribe();
     let first = app.snapshot().version;
     let stream = futures_util::stream::unfold((rx, Some(first)), |(mut rx, first)| async move {

@@ -44,9 +44,10 @@ fn changes(place: &Confined) -> Result<(notify::RecommendedWatcher, mpsc::Receiv
         if matches!(ev.kind, EventKind::Access(_)) {
             return;
         }
-        let relevant = ev.paths.iter().any(|p| {
-            p.file_name().map(|n| n.to_os_string()) == name || p.extension().is_some_and(|e| e == "fnt")
-        });
+        let relevant = ev
+            .paths
+            .iter()
+            .any(|p| p.file_name().map(|n| n.to_os_string()) == name || p.extension().is_some_and(|e| e == "fnt"));
         if relevant {
             let _ = tx.send(());
         }
