@@ -341,6 +341,7 @@ fn line_of(c: &Compiled, span: crate::span::Span) -> Option<usize> {
 
 /// Built models by (source version, query), newest last; bounded by count and bytes so a
 /// client stepping through every value cannot grow the server.
+#[derive(Default)]
 pub struct Cache {
     entries: VecDeque<((u64, Query), Arc<Built>)>,
     bytes: usize,
@@ -350,12 +351,6 @@ pub struct Cache {
 const CACHE_ENTRIES: usize = 64;
 /// Most bytes of models kept.
 const CACHE_BYTES: usize = 256 << 20;
-
-impl Default for Cache {
-    fn default() -> Cache {
-        Cache { entries: VecDeque::new(), bytes: 0 }
-    }
-}
 
 impl Cache {
     /// The model for `key`, moved to the newest place.
