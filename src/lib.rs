@@ -21,6 +21,7 @@ pub mod mesher;
 pub mod progress;
 pub mod render;
 pub mod scene;
+pub mod serve;
 pub mod span;
 pub mod syntax;
 pub mod testing;
