@@ -380,7 +380,11 @@ fn run(out: &Out, cmd: Command) -> Result<(), ExitCode> {
                 let mut w = std::io::BufWriter::new(std::io::stdout().lock());
                 let written =
                     fnt::eval::report::write_json(&d.tree, &mut w).and_then(|_| std::io::Write::flush(&mut w));
-                if written.is_err() {
+                if let Err(e) = written {
+                    // As `outln!` does: say why, except to a reader that went away.
+                    if e.kind() != std::io::ErrorKind::BrokenPipe {
+                        errln!("error: cannot write to stdout: {e}");
+                    }
                     return Err(ExitCode::from(1));
                 }
             } else {

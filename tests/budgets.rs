@@ -7,7 +7,7 @@
 mod common;
 
 use common::run_fnt;
-use std::path::PathBuf;
+use std::path::{Path, PathBuf};
 use std::process::Output;
 
 /// Writes `text` to a fresh file named `name` and returns its path.
@@ -24,14 +24,14 @@ fn run(args: &[&str]) -> (i32, String) {
     (status.code().unwrap_or(-1), String::from_utf8_lossy(&stderr).into_owned())
 }
 
-fn build(path: &PathBuf, extra: &[&str]) -> (i32, String) {
+fn build(path: &Path, extra: &[&str]) -> (i32, String) {
     let out = path.with_extension("glb");
     let mut args = vec!["build", path.to_str().unwrap(), "-o", out.to_str().unwrap()];
     args.extend_from_slice(extra);
     run(&args)
 }
 
-fn check(path: &PathBuf) -> (i32, String) {
+fn check(path: &Path) -> (i32, String) {
     run(&["check", path.to_str().unwrap()])
 }
 

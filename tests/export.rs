@@ -102,6 +102,24 @@ fn temp_dir(name: &str) -> PathBuf {
     dir
 }
 
+/// A side file's name without its content tag (`NAME.<16 hex digits>.bin` → `NAME.bin`).
+fn untagged(name: &str) -> String {
+    let parts: Vec<&str> = name.split('.').collect();
+    match parts.as_slice() {
+        [stem @ .., tag, ext] if tag.len() == 16 && tag.bytes().all(|b| b.is_ascii_hexdigit()) && !stem.is_empty() => {
+            format!("{}.{ext}", stem.join("."))
+        }
+        _ => name.to_string(),
+    }
+}
+
+/// The file in `dir` whose untagged name is `name`.
+fn tagged(dir: &Path, name: &str) -> PathBuf {
+    let found: Vec<String> = list(dir).into_iter().filter(|n| untagged(n) == name && n != name).collect();
+    assert_eq!(found.len(), 1, "one tagged file for {name} in {found:?}");
+    dir.join(&found[0])
+}
+
 fn list(dir: &Path) -> Vec<String> {
     let mut names: Vec<String> =
         std::fs::read_dir(dir).unwrap().map(|e| e.unwrap().file_name().to_string_lossy().into_owned()).collect();
@@ -307,7 +325,9 @@ fn gltf_writes_bin_and_pngs_beside_it() {
     // Embedded: images inside the .bin.
     let path = dir.join("embedded.gltf");
     let stats = export::write(&scene, &path, &ExportOptions::default()).unwrap();
-    assert_eq!(list(&dir), ["embedded.bin", "embedded.gltf"]);
+    // Side files carry a content tag, so an old `.gltf` never meets a new `.bin`.
+    assert_eq!(list(&dir).iter().map(|n| untagged(n)).collect::<Vec<_>>(), ["embedded.bin", "embedded.gltf"]);
+    tagged(&dir, "embedded.bin");
     let l = load(&path);
     check_sample(&l, &scene, &stats, true);
     // External: one PNG per texture.
@@ -321,7 +341,7 @@ fn gltf_writes_bin_and_pngs_beside_it() {
         .sum();
     assert_eq!(stats.bytes as u64, total);
     let json = std::fs::read_to_string(&path).unwrap();
-    assert!(json.contains("\"uri\": \"my%20model.bin\""), "URIs are percent-encoded");
+    assert!(json.contains("\"uri\": \"my%20model."), "URIs are percent-encoded");
     let gltf = gltf::Gltf::open(&path).unwrap();
     let uris: Vec<String> = gltf
         .images()
@@ -331,7 +351,7 @@ fn gltf_writes_bin_and_pngs_beside_it() {
         })
         .collect();
     assert_eq!(
-        uris,
+        uris.iter().map(|u| untagged(u)).collect::<Vec<_>>(),
         [
             "my%20model_stone1.png",
             "my%20model_marble1.png",
@@ -341,13 +361,13 @@ fn gltf_writes_bin_and_pngs_beside_it() {
         ]
     );
     for name in ["stone1", "marble1", "wood1", "lead1", "bronze1"] {
-        let png = std::fs::read(dir.join(format!("my model_{name}.png"))).unwrap();
+        let png = std::fs::read(tagged(&dir, &format!("my model_{name}.png"))).unwrap();
         image::load_from_memory(&png).unwrap();
     }
     // A .glb with external textures.
     let path = dir.join("ext.glb");
     export::write(&scene, &path, &ext).unwrap();
-    assert!(dir.join("ext_wood1.png").exists());
+    assert!(tagged(&dir, "ext_wood1.png").exists());
     std::fs::remove_dir_all(&dir).unwrap();
 }
 
@@ -380,7 +400,7 @@ fn output_is_deterministic() {
         export::write(&scene, &two, &opts).unwrap();
         let text = |p: &Path| std::fs::read_to_string(p).unwrap().replace("two", "one");
         assert_eq!(text(&one), text(&two));
-        assert_eq!(std::fs::read(dir.join("one.bin")).unwrap(), std::fs::read(dir.join("two.bin")).unwrap());
+        assert_eq!(std::fs::read(tagged(&dir, "one.bin")).unwrap(), std::fs::read(tagged(&dir, "two.bin")).unwrap());
     }
     std::fs::remove_dir_all(&dir).unwrap();
 }

@@ -167,7 +167,9 @@ fn pos(text: &str, needle: &str, nth: usize, offset: usize) -> (usize, usize) {
 }
 
 fn shadirvan() -> (String, String) {
-    let path = std::path::Path::new(env!("CARGO_MANIFEST_DIR")).join("rules/shadirvan.fnt");
+    // A fixed copy of the ruleset (as it stood before the fidelity work), so that the
+    // positions and texts this session asserts on do not move when the ruleset is edited.
+    let path = std::path::Path::new(env!("CARGO_MANIFEST_DIR")).join("tests/lsp/shadirvan.fnt");
     (format!("file://{}", path.display()), std::fs::read_to_string(path).unwrap())
 }
 

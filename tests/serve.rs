@@ -160,7 +160,8 @@ fn params_follow_the_annotations() {
     assert_eq!(attrs[0]["range"], serde_json::json!([1.0, 10.0]));
     assert_eq!(attrs[0]["order"], 2.0);
     assert_eq!(attrs[0]["description"], "width, metres");
-    assert_eq!(attrs[1]["enum"], serde_json::json!([2, 3, 4]));
+    let values: Vec<f64> = attrs[1]["enum"].as_array().unwrap().iter().map(|v| v.as_f64().unwrap()).collect();
+    assert_eq!(values, [2.0, 3.0, 4.0]);
     assert_eq!(attrs[2]["group"], "Look");
     assert_eq!(attrs[3]["hidden"], true);
     assert_eq!(attrs[0]["hidden"], false);
@@ -172,7 +173,8 @@ fn params_follow_the_annotations() {
         .iter()
         .map(|r| (r["name"].as_str().unwrap(), r["line"].as_u64().unwrap()))
         .collect();
-    assert_eq!(rules, [("Lot", 11), ("Part", 12)]);
+    // A rule's lines start at its annotations: `Lot` is `@StartRule` (line 10) and `Lot -->`.
+    assert_eq!(rules, [("Lot", 10), ("Part", 12)]);
     assert_eq!(v["rules"][1]["end_line"], 13);
 }
 
@@ -352,7 +354,8 @@ fn a_saved_preset_builds_from_the_cli() {
     assert_eq!(r.status, 200, "{}", String::from_utf8_lossy(&r.body));
     let text = s.text();
     assert!(text.contains("preset six_round {\n"), "{}", &text[text.len().saturating_sub(600)..]);
-    assert!(text.contains("  column_count = 6\n") && text.contains("  pool_shape = \"circle\"\n"));
+    let block = &text[text.find("preset six_round {").unwrap_or(0)..];
+    assert!(block.contains("  column_count = 6\n") && block.contains("  pool_shape = \"circle\"\n"), "{block}");
     // fatih's own values come along.
     assert!(text.contains("  dome_shape = \"pointed_cone\"\n"));
     // Taken twice, or a bad name: refused, file unchanged.

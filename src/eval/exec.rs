@@ -1068,6 +1068,35 @@ pub fn subtree_bounds(tree: &ShapeTree, id: u32) -> (Vec3, Vec3) {
     }
 }
 
+/// `1 GiB`, `512 MiB`, `1000 bytes`: a byte count for messages.
+pub fn fmt_bytes(n: usize) -> String {
+    const UNITS: [(&str, usize); 3] = [("GiB", 1 << 30), ("MiB", 1 << 20), ("KiB", 1 << 10)];
+    for (u, size) in UNITS {
+        if n >= size && n % size == 0 {
+            return format!("{} {u}", n / size);
+        }
+    }
+    for (u, size) in UNITS {
+        if n >= size {
+            return format!("{:.1} {u}", n as f64 / size as f64);
+        }
+    }
+    format!("{n} bytes")
+}
+
+/// True when a scope can be meshed in f32: its position, its size, and the areas of its
+/// faces (the products of two sizes, which meshing computes) are finite.
+fn fits_f32(s: &Scope) -> bool {
+    let z = s.size.as_dvec3();
+    let areas = [z.x * z.y, z.y * z.z, z.x * z.z];
+    let far = (s.origin + s.size).is_finite();
+    s.origin.is_finite()
+        && s.size.is_finite()
+        && s.rot.is_finite()
+        && far
+        && areas.iter().all(|a| a.abs() <= f32::MAX as f64)
+}
+
 #[cfg(test)]
 mod tests {
     //! The shared-out derivation against one arena grown by a single deriver.
@@ -1168,33 +1197,4 @@ Kiosk --> color(\"#ccbbaa\") Done
         let c = crate::driver::compile_file(&root.join("examples/city.fnt")).ok().expect("compiles");
         check(&c, &Default::default(), 0, "city");
     }
-}
-
-/// `1 GiB`, `512 MiB`, `1000 bytes`: a byte count for messages.
-pub fn fmt_bytes(n: usize) -> String {
-    const UNITS: [(&str, usize); 3] = [("GiB", 1 << 30), ("MiB", 1 << 20), ("KiB", 1 << 10)];
-    for (u, size) in UNITS {
-        if n >= size && n % size == 0 {
-            return format!("{} {u}", n / size);
-        }
-    }
-    for (u, size) in UNITS {
-        if n >= size {
-            return format!("{:.1} {u}", n as f64 / size as f64);
-        }
-    }
-    format!("{n} bytes")
-}
-
-/// True when a scope can be meshed in f32: its position, its size, and the areas of its
-/// faces (the products of two sizes, which meshing computes) are finite.
-fn fits_f32(s: &Scope) -> bool {
-    let z = s.size.as_dvec3();
-    let areas = [z.x * z.y, z.y * z.z, z.x * z.z];
-    let far = (s.origin + s.size).is_finite();
-    s.origin.is_finite()
-        && s.size.is_finite()
-        && s.rot.is_finite()
-        && far
-        && areas.iter().all(|a| a.abs() <= f32::MAX as f64)
 }

@@ -294,6 +294,8 @@ impl Server {
         )
     }
 
+    // lsp-types keys WorkspaceEdit's changes by Uri, which clippy sees as mutable.
+    #[allow(clippy::mutable_key_type)]
     fn rename(&self, p: lt::RenameParams) -> Result<Option<lt::WorkspaceEdit>, String> {
         let pp = p.text_document_position;
         let Some(doc) = self.doc(&pp.text_document.uri) else { return Ok(None) };

@@ -64,6 +64,8 @@ pub struct RenderArgs {
 }
 
 /// Runs `fnt render`; diagnostics are printed to stderr. `Err` means exit status 1.
+// The error carries nothing: its diagnostics are already printed when it is returned.
+#[allow(clippy::result_unit_err)]
 pub fn run(args: &RenderArgs, style: Style) -> Result<(), ()> {
     let report = |sources: &SourceMap, diags: &[Diagnostic]| {
         for d in diags {
@@ -97,7 +99,8 @@ pub fn run(args: &RenderArgs, style: Style) -> Result<(), ()> {
         if ext.as_deref() != Some("png") {
             let d =
                 Diagnostic::global("fnt::render", format!("the output `{}` must end in .png", args.output.display()));
-            return Err(fail(&none, &[d]));
+            fail(&none, &[d]);
+            return Err(());
         }
         opts.check().map_err(|d| fail(&none, &[d]))?;
         let model = load(args).map_err(|(sources, diags)| fail(&sources, &diags))?;

@@ -499,7 +499,7 @@ fn draw(model: &Model, bounds: (Vec3, Vec3), cam: &Camera, opts: &Options, s: us
     let mut rgba = vec![0u8; width * height * 4];
     let bg = match opts.background {
         Background::Transparent => None,
-        Background::Colour(c) => Some(Vec3::from(c.map(|v| shade::srgb_lut_value(v)))),
+        Background::Colour(c) => Some(Vec3::from(c.map(shade::srgb_lut_value))),
     };
     rgba.par_chunks_mut(width * 4).enumerate().for_each(|(py, row)| {
         let mut groups: Vec<(u32, u32, u32, Vec2)> = Vec::with_capacity(16);

@@ -45,7 +45,7 @@ pub(super) struct Camera {
 }
 
 impl Camera {
-    pub fn to_view(&self, p: Vec3) -> Vec3 {
+    pub fn to_view(self, p: Vec3) -> Vec3 {
         let d = p - self.origin;
         Vec3::new(d.dot(self.right), d.dot(self.up), d.dot(self.fwd))
     }
@@ -212,8 +212,8 @@ fn raster_tri(cam: &Camera, v: [Vec3; 3], id: u32) -> Option<RasterTri> {
 pub(super) fn bin(tris: &[RasterTri], h: usize) -> Vec<Vec<u32>> {
     let mut bins = vec![Vec::new(); h.div_ceil(BAND)];
     for (i, t) in tris.iter().enumerate() {
-        for b in (t.y0 as usize / BAND)..=((t.y1 as usize - 1) / BAND) {
-            bins[b].push(i as u32);
+        for bin in &mut bins[(t.y0 as usize / BAND)..=((t.y1 as usize - 1) / BAND)] {
+            bin.push(i as u32);
         }
     }
     bins

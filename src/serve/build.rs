@@ -15,7 +15,15 @@ use std::sync::Arc;
 
 /// The server's limits for one build: lower than the command line's, because a page
 /// rebuilds on every slider step and many clients share the machine.
-pub const SERVE_BUDGET: Budget = Budget { max_depth: 256, max_shapes: 500_000 };
+pub const SERVE_BUDGET: Budget = Budget {
+    max_depth: 256,
+    max_shapes: 500_000,
+    max_steps: crate::eval::expr::DEFAULT_MAX_STEPS,
+    max_memory: SERVE_MAX_MEMORY,
+};
+/// Most bytes one build of the server may hold (derivation and meshes): a quarter of the
+/// command line's default, since many clients share one process.
+pub const SERVE_MAX_MEMORY: usize = 256 << 20;
 /// Most vertices a model built by the server may have.
 pub const SERVE_MAX_VERTICES: usize = 5_000_000;
 /// Largest `.fnt` source the server accepts (a PUT body, or the file on disk).
@@ -240,9 +248,11 @@ pub fn build_glb(c: &Compiled, q: &Query) -> Result<Built, BuildError> {
     let t0 = std::time::Instant::now();
     let d = derive(c, q)?;
     let fail = |e: Diagnostic| BuildError::Build(vec![diag::to_json(&e, &c.program.sources)]);
-    let (scene, stats) =
-        crate::mesher::mesh(&d.tree, &MeshOptions { max_vertices: SERVE_MAX_VERTICES, ..Default::default() })
-            .map_err(fail)?;
+    let (scene, stats) = crate::mesher::mesh(
+        &d.tree,
+        &MeshOptions { max_vertices: SERVE_MAX_VERTICES, max_memory: SERVE_MAX_MEMORY, ..Default::default() },
+    )
+    .map_err(fail)?;
     let opts = ExportOptions::default()
         .with_textures(if q.textures_none { TextureMode::None } else { TextureMode::Embedded })
         .with_texture_size(q.texture_size);
@@ -399,7 +409,14 @@ pub fn preset_block(c: &Compiled, name: &str, q: &Query) -> Result<String, Build
     }
     let mut out = format!("preset {name} {{\n");
     for (i, a) in rs.attrs.iter().enumerate().filter(|(i, a)| a.module == 0 && chosen[*i]) {
-        out.push_str(&format!("  {} = {}\n", a.name, params.attrs[i].to_json()));
+        // As a user writes it: `6`, not `6.0`; other numbers in full so that the preset
+        // reads back as the same value.
+        let value = match &params.attrs[i] {
+            crate::eval::Value::Num(n) if n.fract() == 0.0 && n.abs() < 1e15 => format!("{}", *n as i64),
+            crate::eval::Value::Num(n) => format!("{n}"),
+            v => v.to_json().to_string(),
+        };
+        out.push_str(&format!("  {} = {value}\n", a.name));
     }
     out.push_str("}\n");
     Ok(out)

@@ -174,7 +174,12 @@ impl Loader {
 
     fn import(&mut self, imp: &ast::Import, dir: &Path) -> Option<usize> {
         let joined = dir.join(&imp.path);
-        let policy = self.sources.read_policy().expect("load sets a read policy");
+        let Some(policy) = self.sources.read_policy() else {
+            // A text with no folder to read from (an editor buffer whose folder is gone).
+            let why = "the importing text has no folder that imports may be read from".to_string();
+            self.refuse(imp, &joined, why, Some("save the file in a folder first"));
+            return None;
+        };
         let canonical = match policy.check(&joined) {
             Ok(c) => c,
             Err(ReadError::NotFound(_)) => {
@@ -231,7 +236,12 @@ impl Loader {
             self.refuse(imp, &joined, why, Some("only `.fnt` files can be imported"));
             return None;
         }
-        let policy = self.sources.read_policy().expect("load sets a read policy");
+        let Some(policy) = self.sources.read_policy() else {
+            // A text with no folder to read from (an editor buffer whose folder is gone).
+            let why = "the importing text has no folder that imports may be read from".to_string();
+            self.refuse(imp, &joined, why, Some("save the file in a folder first"));
+            return None;
+        };
         let text = match policy.read(&canonical).map_err(|e| (e.help(), e.to_string())).and_then(|(_, b)| utf8(b)) {
             Ok(t) => t,
             Err((help, why)) => {

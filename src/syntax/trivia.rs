@@ -95,12 +95,13 @@ fn line_end(b: &[u8], from: usize) -> usize {
 /// Whether `src[from..to]` is blank and on one line: a comment at `to` then trails the
 /// code that ends at `from`.
 pub fn same_line(src: &str, from: usize, to: usize) -> bool {
-    from <= to && src[from..to].chars().all(|c| c == ' ' || c == '\t')
+    // A span from another text (an AST printed without its source) is not blank.
+    src.get(from..to).is_some_and(|t| t.chars().all(|c| c == ' ' || c == '\t'))
 }
 
 /// Whether `src[from..to]` holds an empty line.
 pub fn blank_between(src: &str, from: usize, to: usize) -> bool {
-    from <= to && src[from..to].matches('\n').count() >= 2
+    src.get(from..to).is_some_and(|t| t.matches('\n').count() >= 2)
 }
 
 #[cfg(test)]

@@ -3,6 +3,7 @@
 use std::process::{Command, Output};
 
 /// Runs `fnt` with `args` from the crate's directory, colour off.
+#[allow(dead_code)] // not every test file that includes this module runs the binary
 pub fn run_fnt(args: &[&str]) -> Output {
     Command::new(env!("CARGO_BIN_EXE_fnt"))
         .args(args)
