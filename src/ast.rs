@@ -41,6 +41,21 @@ pub enum Item {
     Test(TestDecl),
 }
 
+impl Item {
+    /// The whole item, annotations included.
+    pub fn span(&self) -> Span {
+        match self {
+            Item::Import(i) => i.span,
+            Item::Attr(a) => a.span,
+            Item::Const(c) => c.span,
+            Item::Func(f) => f.span,
+            Item::Preset(p) => p.span,
+            Item::Rule(r) => r.span,
+            Item::Test(t) => t.span,
+        }
+    }
+}
+
 /// `import "lib/arches.fnt" as arches`
 #[derive(Debug, Clone, PartialEq)]
 pub struct Import {

@@ -416,24 +416,11 @@ pub fn def_hover(module: &Module, src: &str, def: &Def) -> String {
         }
         s.push('\n');
     }
-    let doc = doc_comment(src, item_start(item));
+    let doc = doc_comment(src, item.span().start as usize);
     if !doc.is_empty() {
         s.push_str(&format!("\n{doc}\n"));
     }
     s
-}
-
-fn item_start(item: &Item) -> usize {
-    (match item {
-        Item::Import(i) => i.span,
-        Item::Attr(a) => a.span,
-        Item::Const(c) => c.span,
-        Item::Func(f) => f.span,
-        Item::Preset(p) => p.span,
-        Item::Rule(r) => r.span,
-        Item::Test(t) => t.span,
-    })
-    .start as usize
 }
 
 /// The own-line comments directly above byte `start` (no blank line between), their

@@ -339,7 +339,7 @@ impl Server {
                     Kind::Test => lt::SymbolKind::METHOD,
                     Kind::Import | Kind::Op => lt::SymbolKind::MODULE,
                 };
-                let item = item_span(&m.items[d.item]);
+                let item = m.items[d.item].span();
                 lt::DocumentSymbol {
                     name: d.name.clone(),
                     detail: None,
@@ -471,19 +471,6 @@ fn snippet(summary: &str) -> String {
         params.iter().enumerate().map(|(i, p)| format!("${{{}:{}}}", i + 1, p.replace('}', "\\}"))).collect();
     let block = if first.contains('{') { " { $0 }" } else { "" };
     format!("{name}({}){block}", args.join(", "))
-}
-
-fn item_span(item: &crate::ast::Item) -> crate::span::Span {
-    use crate::ast::Item;
-    match item {
-        Item::Import(i) => i.span,
-        Item::Attr(a) => a.span,
-        Item::Const(c) => c.span,
-        Item::Func(f) => f.span,
-        Item::Preset(p) => p.span,
-        Item::Rule(r) => r.span,
-        Item::Test(t) => t.span,
-    }
 }
 
 /// Loads, checks and compiles a document's text the way `fnt check` does its file.

@@ -49,7 +49,7 @@ fn print_with(module: &Module, trivia: Trivia<'_>) -> String {
     // End of the previous item and its trailing comments, for the blank lines of the source.
     let mut last_end = 0;
     for item in &module.items {
-        let span = item_span(item);
+        let span = item.span();
         let start = span.start as usize;
         let leading = p.trivia.take_before(start);
         let first = leading.first().map_or(start, |c| c.start);
@@ -91,18 +91,6 @@ fn print_with(module: &Module, trivia: Trivia<'_>) -> String {
         out.push('\n');
     }
     out
-}
-
-fn item_span(item: &Item) -> crate::span::Span {
-    match item {
-        Item::Import(i) => i.span,
-        Item::Attr(a) => a.span,
-        Item::Const(c) => c.span,
-        Item::Func(f) => f.span,
-        Item::Preset(p) => p.span,
-        Item::Rule(r) => r.span,
-        Item::Test(t) => t.span,
-    }
 }
 
 fn test_stmt_span(s: &TestStmt) -> crate::span::Span {
@@ -325,7 +313,7 @@ impl Printer<'_> {
             Item::Rule(r) => self.rule(r),
             Item::Test(t) => self.test(t),
         }
-        self.trail(item_span(item).end, 0);
+        self.trail(item.span().end, 0);
         self.pending_break = false;
         self.newline(0);
     }
