@@ -1,7 +1,8 @@
 #!/usr/bin/env bash
 # Regenerates the README gallery with fnt's own renderer: every preset of
 # rules/shadirvan.fnt (names taken from `fnt params --json`, so renamed presets follow),
-# every example, and an eye-level view under the eaves of the first preset; PNGs in
+# every example, an eye-level view under the eaves of the first preset and Ayasofya's
+# basin close up; PNGs in
 # docs/img/, and the gallery block of README.md between its `gallery` markers.
 #
 #   tools/gallery.sh
@@ -29,6 +30,10 @@ done
 "$fnt" render rules/shadirvan.fnt --preset "$first" --size "$size" --view eye,20 --distance 4.5 --fov 75 \
   -o "$img/shadirvan-$first-eye.png"
 cells+=("![$first, eye level]($img/shadirvan-$first-eye.png)<br>\`--preset $first --view eye,20 --distance 4.5 --fov 75\`")
+# Ayasofya's lobed basin, grille and wire cage, seen from above the rim with the roof left off.
+"$fnt" render rules/shadirvan.fnt --preset ayasofya --set pavilion=false --size "$size" --view 30,35 --distance 7 \
+  -o "$img/shadirvan-ayasofya-basin.png"
+cells+=("![ayasofya's basin]($img/shadirvan-ayasofya-basin.png)<br>\`--preset ayasofya --set pavilion=false --view 30,35 --distance 7\`")
 for f in examples/*.fnt; do
   name=$(basename "$f" .fnt)
   "$fnt" render "$f" --size "$size" -o "$img/example-$name.png"
