@@ -211,7 +211,7 @@ fn every_preset_keeps_its_level_of_detail_budget() {
 /// Every combination of arch number × column number × column shape × pool shape ×
 /// dome shape × ground shape builds, and the parts stand where they should.
 ///
-/// The newer dimensions (capital kind, grille style, level of detail, tap style) do not
+/// The newer dimensions (capital kind, grille style, level of detail, tap style, göbek) do not
 /// multiply the product: each is rotated through it, its value picked by a weighted sum
 /// of the old dimensions' indices modulo its number of values. Holding any one old
 /// dimension fixed, another old dimension with at least as many values as the new one
@@ -226,13 +226,15 @@ fn every_structural_combination_builds_and_stands_up() {
     let grilles = ["none", "bars", "lattice", "cage"];
     let details = ["low", "medium", "high"];
     let taps = ["burma", "lule"];
+    let gobeks = ["none", "jet", "pillar", "tiers"];
     let mut n = 0;
     // (old dimension, value) pairs each new value was built with.
     let mut met: std::collections::BTreeSet<(&str, &str, usize, usize)> = Default::default();
     for (ia, arches) in ["0", "4", "6", "8"].into_iter().enumerate() {
         for (ic, columns) in ["4", "6", "8"].into_iter().enumerate() {
-            for (is, shape) in ["cubic", "cylinder"].into_iter().enumerate() {
-                for (ip, pool) in ["square", "hexagon", "octagon", "circle", "polygon"].into_iter().enumerate() {
+            for (is, shape) in ["cubic", "cylinder", "octagonal"].into_iter().enumerate() {
+                for (ip, pool) in ["square", "hexagon", "octagon", "circle", "polygon", "lobed"].into_iter().enumerate()
+                {
                     for (id, dome) in
                         ["circle", "pyramid4", "pyramid6", "pyramid8", "pointed_cone", "onion"].into_iter().enumerate()
                     {
@@ -245,11 +247,13 @@ fn every_structural_combination_builds_and_stands_up() {
                             let grille = grilles[pick([1, 3, 1, 3, 1, 3], 4)];
                             let detail = details[pick([2, 1, 2, 1, 2, 1], 3)];
                             let tap = taps[pick([1, 1, 1, 1, 1, 1], 2)];
+                            let gobek = gobeks[pick([3, 1, 3, 1, 3, 1], 4)];
                             for (d, &i) in old.iter().enumerate() {
                                 met.insert(("capital", capital, d, i));
                                 met.insert(("grille", grille, d, i));
                                 met.insert(("detail", detail, d, i));
                                 met.insert(("tap", tap, d, i));
+                                met.insert(("gobek", gobek, d, i));
                             }
                             let sets = [
                                 ("arch_count", arches.to_string()),
@@ -262,6 +266,7 @@ fn every_structural_combination_builds_and_stands_up() {
                                 ("grille_style", grille.to_string()),
                                 ("detail", detail.to_string()),
                                 ("tap_style", tap.to_string()),
+                                ("gobek", gobek.to_string()),
                             ];
                             let what = format!("{sets:?}");
                             let ov = Overrides {
@@ -269,12 +274,12 @@ fn every_structural_combination_builds_and_stands_up() {
                                 ..Overrides::default()
                             };
                             let tree = derive(&c, &ov);
-                            sanity(&tree, &what, arches.parse().unwrap(), columns.parse().unwrap(), grille);
+                            sanity(&tree, &what, Some((arches.parse().unwrap(), columns.parse().unwrap())), grille);
                             let bytes = glb(&tree, TextureMode::None);
                             check_glb(&bytes, &what);
                             if let Some(dir) = &out {
                                 let name = format!(
-                                    "{arches}a-{columns}c-{shape}-{pool}-{dome}-{ground}-{capital}-{grille}-{detail}-{tap}.glb"
+                                    "{arches}a-{columns}c-{shape}-{pool}-{dome}-{ground}-{capital}-{grille}-{detail}-{tap}-{gobek}.glb"
                                 );
                                 std::fs::write(dir.join(name), &bytes).unwrap();
                             }
@@ -285,12 +290,16 @@ fn every_structural_combination_builds_and_stands_up() {
             }
         }
     }
-    assert_eq!(n, 4 * 3 * 2 * 5 * 6 * 3);
+    assert_eq!(n, 4 * 3 * 3 * 6 * 6 * 3);
     // The covering: every value of each new dimension met every value of each old one.
-    let sizes = [4, 3, 2, 5, 6, 3];
-    for (dim, values) in
-        [("capital", &capitals[..]), ("grille", &grilles[..]), ("detail", &details[..]), ("tap", &taps[..])]
-    {
+    let sizes = [4, 3, 3, 6, 6, 3];
+    for (dim, values) in [
+        ("capital", &capitals[..]),
+        ("grille", &grilles[..]),
+        ("detail", &details[..]),
+        ("tap", &taps[..]),
+        ("gobek", &gobeks[..]),
+    ] {
         for v in values {
             for (d, &k) in sizes.iter().enumerate() {
                 for i in 0..k {
@@ -301,11 +310,44 @@ fn every_structural_combination_builds_and_stands_up() {
     }
 }
 
+/// A basin standing alone (no pavilion: indoors as at Bursa, open as at Selimiye) builds
+/// and stands up for every pool shape, grille style and göbek.
+#[test]
+fn every_basin_stands_alone_without_its_pavilion() {
+    let c = compile("rules/shadirvan.fnt");
+    for pool in ["square", "hexagon", "octagon", "circle", "polygon", "lobed"] {
+        for (i, grille) in ["none", "bars", "lattice", "cage"].into_iter().enumerate() {
+            for (j, gobek) in ["none", "jet", "pillar", "tiers"].into_iter().enumerate() {
+                let material = ["bronze", "marble"][(i + j) % 2];
+                let sets = [
+                    ("pavilion", "false"),
+                    ("pool_shape", pool),
+                    ("grille_style", grille),
+                    ("grille_material", material),
+                    ("gobek", gobek),
+                ];
+                let what = format!("{sets:?}");
+                let ov = Overrides {
+                    sets: sets.iter().map(|(k, v)| (k.to_string(), v.to_string())).collect(),
+                    ..Overrides::default()
+                };
+                let tree = derive(&c, &ov);
+                for part in ["Column", "Arch", "SubDome", "Eave", "Dome", "Finial"] {
+                    assert!(fnt::testing::select(&tree, part).is_empty(), "{what}: a `{part}` without a pavilion");
+                }
+                sanity(&tree, &what, None, grille);
+                check_glb(&glb(&tree, TextureMode::None), &what);
+            }
+        }
+    }
+}
+
 fn overlaps_xz(a: (Vec3, Vec3), b: (Vec3, Vec3), margin: f32) -> bool {
     a.0.x < b.1.x - margin && b.0.x < a.1.x - margin && a.0.z < b.1.z - margin && b.0.z < a.1.z - margin
 }
 
-fn sanity(tree: &ShapeTree, what: &str, arches: usize, columns: usize, grille: &str) {
+/// `pavilion` is (arch count, column count), or None for a basin standing alone.
+fn sanity(tree: &ShapeTree, what: &str, pavilion: Option<(usize, usize)>, grille: &str) {
     let eps = 1e-3;
     let ground = bb(tree, "Ground", what);
     let paving = bb(tree, "Paving", what);
@@ -325,9 +367,21 @@ fn sanity(tree: &ShapeTree, what: &str, arches: usize, columns: usize, grille: &
     assert!((rim.0.y - pool.1.y).abs() < eps, "{what}: the rim does not sit on the pool wall");
     let water = bb(tree, "Water", what);
     assert!(water.1.y < pool.1.y - 0.1 && water.0.y > pool.0.y, "{what}: the water is not inside the basin");
+    // The göbek rises from the pool floor, inside the basin, above the water.
+    for part in ["Jet", "GobekShaft"] {
+        if let Some(g) = bbox(tree, part) {
+            assert!((g.0.y - ground.1.y).abs() < eps, "{what}: the göbek does not stand on the pool floor");
+            assert!(g.1.y > water.1.y && g.0.x > pool.0.x && g.1.x < pool.1.x, "{what}: the göbek is not in the basin");
+        }
+    }
+    if let Some(t) = bbox(tree, "GobekTier") {
+        assert!(t.0.y > water.1.y && t.0.x > pool.0.x && t.1.x < pool.1.x, "{what}: the tiers are not over the water");
+    }
     // Counts.
-    assert_eq!(fnt::testing::select(tree, "Column").len(), columns, "{what}");
-    assert_eq!(fnt::testing::select(tree, "Arch").len(), arches.min(columns), "{what}");
+    if let Some((arches, columns)) = pavilion {
+        assert_eq!(fnt::testing::select(tree, "Column").len(), columns, "{what}");
+        assert_eq!(fnt::testing::select(tree, "Arch").len(), arches.min(columns), "{what}");
+    }
     let taps = fnt::testing::select(tree, "Tap");
     let seats = fnt::testing::select(tree, "Seat");
     assert!(!taps.is_empty() && taps.len() == seats.len(), "{what}: a seat for every tap");
@@ -345,7 +399,6 @@ fn sanity(tree: &ShapeTree, what: &str, arches: usize, columns: usize, grille: &
     // Taps sit on the pool wall, below the rim and above the channel; each has a seat in
     // front of it, behind the channel, standing on the paving.
     let pool_r = pool.1.x.max(-pool.0.x);
-    let cols = bb(tree, "Column", what);
     let column_boxes: Vec<(Vec3, Vec3)> =
         fnt::testing::select(tree, "Column").into_iter().map(|c| fnt::eval::exec::subtree_bounds(tree, c)).collect();
     for (&t, &s) in taps.iter().zip(&seats) {
@@ -368,6 +421,8 @@ fn sanity(tree: &ShapeTree, what: &str, arches: usize, columns: usize, grille: &
             assert!(!overlaps_xz(sb, *cb, 0.0), "{what}: a seat runs into a column");
         }
     }
+    let Some((arches, _)) = pavilion else { return };
+    let cols = bb(tree, "Column", what);
     // Columns stand on the paving inside the ground; arches spring from their capitals;
     // the frieze rests on the arcade (or the columns), the eave slab on the frieze, the
     // eave on the slab, the roof on the eave and the finial on the roof.
