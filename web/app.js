@@ -21,6 +21,7 @@ const state = {
   version: -1,         // source version shown in the editor
   modelVersion: -1,    // source version the model was built from
   nodes: 0,            // glTF nodes of the shown model (X-Fnt-Nodes)
+  triangles: 0,        // triangles of the shown model (X-Fnt-Triangles)
   objects: 0,          // three.js objects of the shown model
   builds: 0,           // models shown so far
   building: false,
@@ -32,6 +33,20 @@ const state = {
 };
 window.fnt = state;
 
+// The same state as attributes of <body>, for tests to wait on without polling scripts:
+// data-ready once the first model is on screen, data-frames counting the models shown,
+// data-building while a build is in flight, data-version of the source in the editor.
+function publish() {
+  const b = document.body.dataset;
+  b.ready = state.builds > 0 ? '1' : '0';
+  b.frames = String(state.builds);
+  b.building = state.building ? '1' : '0';
+  b.version = String(state.version);
+  b.modelVersion = String(state.modelVersion);
+  b.nodes = String(state.nodes);
+  b.triangles = String(state.triangles);
+}
+
 // ---------------------------------------------------------------- the view
 
 const canvas = $('canvas');
@@ -42,8 +57,20 @@ const scene = new THREE.Scene();
 const background = new THREE.Color(0xdfe3e6);
 scene.background = background;
 // A room-like environment map: metals (bronze finials, lead domes) reflect something.
-const pmrem = new THREE.PMREMGenerator(renderer);
-scene.environment = pmrem.fromScene(new RoomEnvironment(), 0.04).texture;
+// Prefiltering it takes milliseconds on a GPU but half a minute in a software renderer
+// (headless Chromium's SwiftShader, a machine without a GPU), which would freeze the page
+// before its first picture; there a sky light stands in for it.
+const gl = renderer.getContext();
+const glInfo = gl.getExtension('WEBGL_debug_renderer_info');
+state.gpu = String(gl.getParameter(glInfo ? glInfo.UNMASKED_RENDERER_WEBGL : gl.RENDERER));
+state.softwareGl = /swiftshader|llvmpipe|softpipe|software/i.test(state.gpu);
+if (state.softwareGl) {
+  scene.add(new THREE.HemisphereLight(0xe8eef2, 0x8a8272, 1.6));
+} else {
+  const pmrem = new THREE.PMREMGenerator(renderer);
+  scene.environment = pmrem.fromScene(new RoomEnvironment(), 0.04).texture;
+  pmrem.dispose();
+}
 const sun = new THREE.DirectionalLight(0xffffff, 1.2);
 sun.position.set(8, 14, 6);
 scene.add(sun);
@@ -100,6 +127,7 @@ function showModel(gltf, bytes, info, t0) {
   model.traverse(() => objects++);
   state.objects = objects;
   state.nodes = info.nodes;
+  state.triangles = info.triangles;
   state.modelVersion = info.version;
   state.glb = bytes;
   state.builds++;
@@ -108,6 +136,7 @@ function showModel(gltf, bytes, info, t0) {
   pick(null);
   render();
   state.timings.push(performance.now() - t0);
+  publish();
   status(`${info.nodes} nodes, ${info.triangles} triangles · built in ${info.ms} ms, shown in ${Math.round(performance.now() - t0)} ms`);
 }
 
@@ -135,6 +164,7 @@ async function rebuild() {
   const ctrl = new AbortController();
   inflight = ctrl;
   state.building = true;
+  publish();
   const t0 = performance.now();
   const q = query({ client: clientId });
   try {
@@ -160,7 +190,7 @@ async function rebuild() {
     state.error = String(e.message || e);
     status(state.error, true);
   } finally {
-    if (ctrl === inflight) { inflight = null; state.building = false; }
+    if (ctrl === inflight) { inflight = null; state.building = false; publish(); }
   }
 }
 
@@ -270,6 +300,7 @@ function attrControl(a) {
     if (a.range) {
       const r = document.createElement('input');
       r.type = 'range';
+      r.id = id + '-slider';
       r.min = a.range[0];
       r.max = a.range[1];
       const whole = Number.isInteger(a.range[0]) && Number.isInteger(a.range[1]) && Number.isInteger(a.default);
@@ -437,6 +468,9 @@ async function saveSource() {
     state.error = body.error || res.statusText;
     state.diagnostics = body.diagnostics || [];
     renderDiagnostics();
+    // Show the first error where it is, as an editor does.
+    const first = state.diagnostics.find((d) => d.severity === 'error' && d.line && (d.file === state.file || !d.file));
+    if (first) markLine(first.line, true);
     status(`not saved: ${state.error}`, true);
   }
 }
@@ -674,6 +708,7 @@ async function refresh() {
     text.scrollTop = top;
   }
   state.version = src.version;
+  publish();
   renderDiagnostics();
   if (diag.ok) {
     if (await loadParams()) await rebuild();
@@ -694,12 +729,28 @@ resize();
 showCamera();
 refresh().then(listen);
 
-// For tests and scripts: the screen position of the first column's centre.
+// For tests and scripts: the screen position of a column that a click there would pick
+// (its centre is in view and nothing is in front of it), or null.
 window.fntColumnOnScreen = () => {
-  let col = null;
-  model?.traverse((o) => { if (!col && o.name.replace(/_\d+$/, '') === 'Column') col = o; });
-  if (!col) return null;
-  const c = new THREE.Box3().setFromObject(col).getCenter(new THREE.Vector3()).project(camera);
+  if (!model) return null;
   const r = canvas.getBoundingClientRect();
-  return { x: r.left + (c.x + 1) / 2 * r.width, y: r.top + (1 - c.y) / 2 * r.height };
+  const cols = [];
+  model.traverse((o) => { if (o.userData?.source && o.name.replace(/_\d+$/, '') === 'Column') cols.push(o); });
+  for (const col of cols) {
+    const c = new THREE.Box3().setFromObject(col).getCenter(new THREE.Vector3()).project(camera);
+    if (!(Math.abs(c.x) < 0.95 && Math.abs(c.y) < 0.95 && c.z < 1)) continue;
+    raycaster.setFromCamera(new THREE.Vector2(c.x, c.y), camera);
+    const hit = raycaster.intersectObject(model, true)[0];
+    let o = hit?.object;
+    while (o && o !== col) o = o.parent;
+    if (o) return { x: r.left + (c.x + 1) / 2 * r.width, y: r.top + (1 - c.y) / 2 * r.height };
+  }
+  return null;
+};
+
+// For tests and scripts: how many parts of the shown model a rule made.
+window.fntCount = (rule) => {
+  let n = 0;
+  model?.traverse((o) => { if (o.userData?.source && o.name.replace(/_\d+$/, '') === rule) n++; });
+  return n;
 };
