@@ -490,87 +490,12 @@ fn plural(n: usize) -> &'static str {
     }
 }
 
+/// `fnt params`: the panel's one writer, shared with `fnt serve` (`fnt::serve::panel`).
 fn print_params(c: &Compiled, params: &fnt::eval::Params, json: bool) {
-    let rs = &c.ruleset;
     if json {
-        let attrs: Vec<serde_json::Value> = rs
-            .attrs
-            .iter()
-            .enumerate()
-            .filter(|(_, a)| a.module == 0)
-            .map(|(i, a)| {
-                serde_json::json!({
-                    "name": a.name,
-                    "type": params.attrs[i].type_name(),
-                    "default": params.attrs[i].to_json(),
-                    "enum": a.enum_values.as_ref().map(|v| v.iter().map(|x| x.to_json()).collect::<Vec<_>>()),
-                    "range": a.range.map(|(lo, hi)| [lo, hi]),
-                    "description": a.description,
-                    "group": a.group,
-                })
-            })
-            .collect();
-        let presets: Vec<serde_json::Value> = rs
-            .presets
-            .iter()
-            .map(|p| {
-                let sets: serde_json::Map<String, serde_json::Value> = p
-                    .assigns
-                    .iter()
-                    .map(|(i, e)| {
-                        let v = match &e.kind {
-                            fnt::eval::ir::ExprKind::Const(v) => v.to_json(),
-                            _ => serde_json::Value::String(c.program.sources.snippet(e.span).to_string()),
-                        };
-                        (rs.attrs[*i as usize].name.clone(), v)
-                    })
-                    .collect();
-                serde_json::json!({"name": p.name, "set": sets})
-            })
-            .collect();
-        outln!(
-            "{}",
-            serde_json::to_string_pretty(&serde_json::json!({"attrs": attrs, "presets": presets})).unwrap_or_default()
-        );
-        return;
-    }
-    let mut groups: Vec<(String, Vec<usize>)> = Vec::new();
-    for (i, a) in rs.attrs.iter().enumerate().filter(|(_, a)| a.module == 0) {
-        let g = a.group.clone().unwrap_or_else(|| "General".into());
-        match groups.iter_mut().find(|(n, _)| *n == g) {
-            Some((_, v)) => v.push(i),
-            None => groups.push((g, vec![i])),
-        }
-    }
-    for (g, ids) in &groups {
-        outln!("{g}");
-        for &i in ids {
-            let a = &rs.attrs[i];
-            let v = &params.attrs[i];
-            let allowed = match (&a.enum_values, a.range) {
-                (Some(e), _) => e.iter().map(|x| x.to_string()).collect::<Vec<_>>().join(" | "),
-                (None, Some((lo, hi))) => {
-                    format!("{} … {}", fnt::eval::value::fmt_num(lo), fnt::eval::value::fmt_num(hi))
-                }
-                _ => String::new(),
-            };
-            outln!("  {:<22} {:<8} {:<14} {}", a.name, v.type_name(), v.to_string(), allowed);
-            if let Some(d) = &a.description {
-                outln!("  {:<22} {}", "", d);
-            }
-        }
-        outln!();
-    }
-    if !rs.presets.is_empty() {
-        outln!("Presets");
-        for p in &rs.presets {
-            let sets: Vec<String> = p
-                .assigns
-                .iter()
-                .map(|(i, e)| format!("{}={}", rs.attrs[*i as usize].name, c.program.sources.snippet(e.span)))
-                .collect();
-            outln!("  {:<12} {}", p.name, sets.join(" "));
-        }
+        outln!("{}", serde_json::to_string_pretty(&fnt::serve::panel::to_json(c)).unwrap_or_default());
+    } else {
+        out!("{}", fnt::serve::panel::to_text(c, params));
     }
 }
 

@@ -191,6 +191,54 @@ fn params_lists_the_panel_and_presets() {
 }
 
 #[test]
+fn params_follow_order_and_hidden() {
+    let d = temp("params-order");
+    let f = write(
+        &d,
+        "p.fnt",
+        r#"attr loose = 1
+@Group("Look") @Enum("a", "b")
+attr look = "a"
+@Group("Size") @Order(2) @Range(1, 10)
+attr width = 4
+@Group("Size") @Order(-1) @Description("how many")
+attr count = 3
+@Hidden
+attr secret = 7
+
+@StartRule
+Lot --> s(width, 1, count) X
+"#,
+    );
+    let r = fnt(&["params", &f, "--json"]);
+    assert_eq!(r.code, 0, "{}", r.stderr);
+    let v: serde_json::Value = serde_json::from_str(&r.stdout).unwrap();
+    let names: Vec<&str> = v["attrs"].as_array().unwrap().iter().map(|a| a["name"].as_str().unwrap()).collect();
+    // @Order first (lowest first), the rest in file order; a section sits where its first
+    // attr falls, so Size (count, width) comes before General and Look.
+    assert_eq!(names, ["count", "width", "loose", "secret", "look"]);
+    assert_eq!(v["groups"], serde_json::json!(["Size", "General", "Look"]));
+    let secret = &v["attrs"][3];
+    assert_eq!((secret["hidden"].as_bool(), secret["default"].as_f64()), (Some(true), Some(7.0)));
+    assert_eq!(v["attrs"][0]["order"], -1.0);
+    assert_eq!(v["attrs"][0]["hidden"], false);
+    // The text: the same order, the hidden attr left out (and counted).
+    let t = fnt(&["params", &f]);
+    assert_eq!(t.code, 0, "{}", t.stderr);
+    let lines: Vec<&str> = t.stdout.lines().collect();
+    let first_word = |l: &str| l.split_whitespace().next().unwrap_or("").to_string();
+    let shown: Vec<String> =
+        lines.iter().filter(|l| l.starts_with("  ") && !l.starts_with("   ")).map(|l| first_word(l)).collect();
+    assert_eq!(shown, ["count", "width", "loose", "look"], "{}", t.stdout);
+    let sections: Vec<&str> = lines.iter().copied().filter(|l| !l.is_empty() && !l.starts_with(' ')).collect();
+    assert_eq!(sections[..3], ["Size", "General", "Look"], "{}", t.stdout);
+    assert!(!t.stdout.contains("secret = ") && !t.stdout.contains("  secret"), "{}", t.stdout);
+    assert!(t.stdout.contains("1 @Hidden attr not shown"), "{}", t.stdout);
+    assert!(t.stdout.contains("how many"), "{}", t.stdout);
+    let _ = std::fs::remove_dir_all(&d);
+}
+
+#[test]
 fn garbage_input_never_panics() {
     let d = temp("garbage");
     let mut seed = 0x2545_F491_4F6C_DD1Du64;

@@ -156,15 +156,17 @@ fn params_follow_the_annotations() {
     assert_eq!(v["file"], "small.fnt");
     let attrs = v["attrs"].as_array().unwrap();
     let names: Vec<&str> = attrs.iter().map(|a| a["name"].as_str().unwrap()).collect();
-    assert_eq!(names, ["width", "count", "kind", "secret"]);
-    assert_eq!(attrs[0]["range"], serde_json::json!([1.0, 10.0]));
-    assert_eq!(attrs[0]["order"], 2.0);
-    assert_eq!(attrs[0]["description"], "width, metres");
-    let values: Vec<f64> = attrs[1]["enum"].as_array().unwrap().iter().map(|v| v.as_f64().unwrap()).collect();
+    // In display order: by @Order, then the rest in file order; hidden ones marked.
+    assert_eq!(names, ["count", "width", "kind", "secret"]);
+    assert_eq!(v["groups"], serde_json::json!(["Size", "Look"]));
+    assert_eq!(attrs[1]["range"], serde_json::json!([1.0, 10.0]));
+    assert_eq!(attrs[1]["order"], 2.0);
+    assert_eq!(attrs[1]["description"], "width, metres");
+    let values: Vec<f64> = attrs[0]["enum"].as_array().unwrap().iter().map(|v| v.as_f64().unwrap()).collect();
     assert_eq!(values, [2.0, 3.0, 4.0]);
     assert_eq!(attrs[2]["group"], "Look");
     assert_eq!(attrs[3]["hidden"], true);
-    assert_eq!(attrs[0]["hidden"], false);
+    assert_eq!(attrs[1]["hidden"], false);
     assert_eq!(v["presets"][0]["name"], "wide");
     assert_eq!(v["presets"][0]["set"]["width"], 9.0);
     let rules: Vec<(&str, u64)> = v["rules"]
@@ -288,7 +290,7 @@ fn saving_checks_first_and_writes_only_the_file() {
     assert_eq!(r.status, 200, "{}", String::from_utf8_lossy(&r.body));
     assert_eq!(s.text(), wider);
     let version = r.json()["version"].as_u64().unwrap();
-    assert_eq!(s.get("/api/params").json()["attrs"][0]["default"], 6.0);
+    assert_eq!(s.get("/api/params").json()["attrs"][1]["default"], 6.0);
     // A stale If-Match: someone else saved in between.
     let stale = (version - 1).to_string();
     let r = request(s.addr(), "PUT", "/api/source", &[("X-Fnt", "1"), ("If-Match", &stale)], SMALL.as_bytes());
@@ -400,7 +402,7 @@ fn edits_on_disk_reach_the_page() {
     let second = next_version();
     assert!(second > first);
     assert_eq!(s.get("/api/source").json()["text"], edited.as_str());
-    assert_eq!(s.get("/api/params").json()["attrs"][0]["default"], 7.0);
+    assert_eq!(s.get("/api/params").json()["attrs"][1]["default"], 7.0);
     // A broken edit: the diagnostics say so, the last good rules still build.
     std::fs::write(&s.file, SMALL.replace("Part --> case", "Part --> cse")).unwrap();
     assert!(next_version() > second);
@@ -408,7 +410,7 @@ fn edits_on_disk_reach_the_page() {
     assert_eq!(d["ok"], false);
     assert_eq!(d["diagnostics"][0]["line"], 12);
     assert_eq!(s.get("/api/model.glb").status, 200);
-    assert_eq!(s.get("/api/params").json()["attrs"][0]["default"], 7.0);
+    assert_eq!(s.get("/api/params").json()["attrs"][1]["default"], 7.0);
 }
 
 #[test]
@@ -464,58 +466,196 @@ fn watch_rebuilds_on_save_and_survives_errors() {
 }
 
 /// The load test: `cargo test --release --test serve -- --ignored load --nocapture`.
-/// 50 clients change parameters of the şadırvan for 30 s (FNT_LOAD_SECS to change);
-/// no request may fail, and the server's memory must not grow in a second round.
+/// A `fnt serve` process of the şadırvan; 50 clients for 30 s (FNT_LOAD_SECS to change),
+/// each looping over a parameter change (a new model: a build, as the page asks for it,
+/// without textures) and a fetch of a model already built (the cache). No request may
+/// fail; the server's resident memory must stay within its budget (one build's memory cap
+/// per core, plus the model cache, plus 128 MiB for the process) and must not grow in a
+/// second round. Prints p50/p95/max latency of each kind and the server's RSS.
 #[test]
 #[ignore]
 fn load_fifty_clients() {
-    let s = shadirvan("load");
+    let dir = temp_dir("load");
+    let file = dir.join("shadirvan.fnt");
+    std::fs::copy(Path::new(env!("CARGO_MANIFEST_DIR")).join("rules/shadirvan.fnt"), &file).unwrap();
+    let mut child = std::process::Command::new(env!("CARGO_BIN_EXE_fnt"))
+        .args(["serve", file.to_str().unwrap(), "--port", "0"])
+        .stdout(std::process::Stdio::piped())
+        .spawn()
+        .unwrap();
+    let pid = child.id();
+    let mut first_line = String::new();
+    BufReader::new(child.stdout.take().unwrap()).read_line(&mut first_line).unwrap();
+    let addr: SocketAddr = first_line
+        .split("http://")
+        .nth(1)
+        .and_then(|r| r.split('/').next())
+        .and_then(|a| a.parse().ok())
+        .unwrap_or_else(|| panic!("no address in {first_line:?}"));
     let secs: u64 = std::env::var("FNT_LOAD_SECS").ok().and_then(|v| v.parse().ok()).unwrap_or(30);
-    let round = |label: &str| {
-        let addr = s.addr();
+    let cores = std::thread::available_parallelism().map(|n| n.get()).unwrap_or(2) as u64;
+    let budget_mib = cores * 256 + 256 + 128;
+    // Warm: the first build of each kind of query, and the cached model.
+    assert_eq!(request(addr, "GET", "/api/model.glb?textures=none", &[], b"").status, 200);
+    let round = |label: &str| -> (u64, u64) {
+        let stop = std::sync::Arc::new(std::sync::atomic::AtomicBool::new(false));
+        let sampler = {
+            let stop = stop.clone();
+            std::thread::spawn(move || {
+                let mut peak = 0;
+                while !stop.load(Ordering::Relaxed) {
+                    peak = peak.max(rss_mib(pid));
+                    std::thread::sleep(Duration::from_millis(100));
+                }
+                peak
+            })
+        };
         let deadline = Instant::now() + Duration::from_secs(secs);
         let threads: Vec<_> = (0..50u64)
             .map(|c| {
                 std::thread::spawn(move || {
-                    let mut lat = Vec::new();
-                    let mut i = c;
+                    let (mut builds, mut fetches, mut errors) = (Vec::new(), Vec::new(), Vec::new());
+                    let mut i = c.wrapping_add(1).wrapping_mul(0x9E37_79B9_7F4A_7C15);
                     while Instant::now() < deadline {
                         i = i.wrapping_mul(6364136223846793005).wrapping_add(1442695040888963407);
-                        let q = format!(
-                            "/api/model.glb?client=c{c}&column_count={}&size={:.2}&pool_shape={}",
+                        let change = format!(
+                            "/api/model.glb?client=c{c}&textures=none&column_count={}&size={:.2}&pool_shape={}",
                             [4, 6, 8][(i >> 33) as usize % 3],
                             3.0 + ((i >> 20) % 2700) as f64 / 100.0,
                             ["square", "circle", "octagon"][(i >> 40) as usize % 3]
                         );
-                        let t0 = Instant::now();
-                        let r = request(addr, "GET", &q, &[], b"");
-                        assert_eq!(r.status, 200, "{q}: {}", String::from_utf8_lossy(&r.body));
-                        lat.push(t0.elapsed().as_secs_f64() * 1e3);
+                        for (q, lat) in [(change.as_str(), &mut builds), ("/api/model.glb?textures=none", &mut fetches)]
+                        {
+                            let t0 = Instant::now();
+                            let r = request(addr, "GET", q, &[], b"");
+                            lat.push(t0.elapsed().as_secs_f64() * 1e3);
+                            if r.status != 200 || &r.body[..4.min(r.body.len())] != b"glTF" {
+                                errors.push(format!("{q}: {} {}", r.status, String::from_utf8_lossy(&r.body)));
+                            }
+                        }
                     }
-                    lat
+                    (builds, fetches, errors)
                 })
             })
             .collect();
-        let mut lat: Vec<f64> = threads.into_iter().flat_map(|t| t.join().unwrap()).collect();
-        lat.sort_by(f64::total_cmp);
-        let p = |q: f64| lat[((lat.len() as f64 * q) as usize).min(lat.len() - 1)];
+        let (mut builds, mut fetches, mut errors) = (Vec::new(), Vec::new(), Vec::new());
+        for t in threads {
+            let (b, f, e) = t.join().unwrap();
+            builds.extend(b);
+            fetches.extend(f);
+            errors.extend(e);
+        }
+        stop.store(true, Ordering::Relaxed);
+        let peak = sampler.join().unwrap();
+        let after = rss_mib(pid);
+        let stats = |lat: &mut Vec<f64>| {
+            lat.sort_by(f64::total_cmp);
+            let p = |q: f64| lat[((lat.len() as f64 * q) as usize).min(lat.len() - 1)];
+            format!(
+                "{} requests, p50 {:.0} ms, p95 {:.0} ms, max {:.0} ms",
+                lat.len(),
+                p(0.5),
+                p(0.95),
+                lat[lat.len() - 1]
+            )
+        };
         println!(
-            "{label}: {} requests in {secs} s, p50 {:.0} ms, p95 {:.0} ms, max {:.0} ms, rss {} MiB",
-            lat.len(),
-            p(0.5),
-            p(0.95),
-            lat[lat.len() - 1],
-            rss_mib()
+            "{label} ({secs} s, 50 clients): parameter changes {}; cached fetches {}; {} errors; server RSS peak {peak} MiB, {after} MiB after (budget {budget_mib} MiB)",
+            stats(&mut builds),
+            stats(&mut fetches),
+            errors.len()
         );
-        rss_mib()
+        assert!(errors.is_empty(), "{} failed requests, the first: {}", errors.len(), errors[0]);
+        assert!(peak <= budget_mib, "the server took {peak} MiB, over its {budget_mib} MiB budget");
+        (peak, after)
     };
-    let first = round("round 1");
-    let second = round("round 2");
-    assert!(second <= first + 64, "memory grew from {first} MiB to {second} MiB");
+    let (_, first) = round("round 1");
+    let (_, second) = round("round 2");
+    let _ = child.kill();
+    let _ = child.wait();
+    let _ = std::fs::remove_dir_all(&dir);
+    assert!(second <= first + 64, "memory grew from {first} MiB to {second} MiB after a second round");
 }
 
-fn rss_mib() -> u64 {
-    let s = std::fs::read_to_string("/proc/self/statm").unwrap_or_default();
-    let pages: u64 = s.split_whitespace().nth(1).and_then(|v| v.parse().ok()).unwrap_or(0);
-    pages * 4096 / (1 << 20)
+/// Resident memory of a process, from /proc (0 where there is none).
+fn rss_mib(pid: u32) -> u64 {
+    let s = std::fs::read_to_string(format!("/proc/{pid}/status")).unwrap_or_default();
+    let kib: u64 = s
+        .lines()
+        .find_map(|l| l.strip_prefix("VmRSS:"))
+        .and_then(|v| v.split_whitespace().next())
+        .and_then(|v| v.parse().ok())
+        .unwrap_or(0);
+    kib / 1024
+}
+
+/// The served file replaced on disk by a link out of its folder, a FIFO or a file past the
+/// size cap: the server reads none of them (it keeps the last text it read), and the next
+/// ordinary edit is the next version.
+#[cfg(unix)]
+#[test]
+fn a_served_file_swapped_for_something_hostile_is_not_read() {
+    let s = serve("hostile", "small.fnt", SMALL);
+    let outside = temp_dir("hostile-outside");
+    let secret = outside.join("secret.fnt");
+    std::fs::write(&secret, SMALL.replace("attr width = 4.0", "attr width = 3.0 # top secret")).unwrap();
+    let mut events = TcpStream::connect(s.addr()).unwrap();
+    events.set_read_timeout(Some(Duration::from_secs(20))).unwrap();
+    write!(events, "GET /api/events HTTP/1.1\r\nHost: x\r\n\r\n").unwrap();
+    let mut lines = BufReader::new(events).lines();
+    let mut next_version = || -> u64 {
+        for line in lines.by_ref() {
+            if let Some(v) = line.unwrap().strip_prefix("data: ") {
+                return v.trim().parse().unwrap();
+            }
+        }
+        panic!("the event stream ended")
+    };
+    let mut version = next_version();
+    let swaps: [(&str, &dyn Fn(&Path)); 3] = [
+        ("a link out of the folder", &|f| std::os::unix::fs::symlink(&secret, f).unwrap()),
+        ("a FIFO", &|f| {
+            assert!(std::process::Command::new("mkfifo").arg(f).status().unwrap().success());
+        }),
+        ("a file past the cap", &|f| std::fs::write(f, format!("{SMALL}{}", "#".repeat(2 << 20))).unwrap()),
+    ];
+    for (i, (what, swap)) in swaps.iter().enumerate() {
+        std::fs::remove_file(&s.file).unwrap();
+        swap(&s.file);
+        // Longer than the watcher's settling time: the swap is seen on its own.
+        std::thread::sleep(Duration::from_millis(600));
+        let text = s.get("/api/source").json()["text"].as_str().unwrap().to_string();
+        assert!(!text.contains("top secret") && text.len() < 1 << 20, "{what} was read");
+        assert_eq!(s.get("/api/model.glb").status, 200, "{what}");
+        let edit = SMALL.replace("attr width = 4.0", &format!("attr width = {}.0", 5 + i));
+        std::fs::remove_file(&s.file).unwrap();
+        std::fs::write(&s.file, &edit).unwrap();
+        let next = next_version();
+        assert_eq!(next, version + 1, "after {what}: only the ordinary edit is a new version");
+        version = next;
+        assert_eq!(s.get("/api/source").json()["text"], edit.as_str());
+    }
+    let _ = std::fs::remove_dir_all(&outside);
+}
+
+#[cfg(unix)]
+#[test]
+fn serving_something_that_is_not_a_rule_file_is_an_error() {
+    let dir = temp_dir("notafile");
+    let fifo = dir.join("pipe.fnt");
+    assert!(std::process::Command::new("mkfifo").arg(&fifo).status().unwrap().success());
+    std::fs::write(dir.join("big.fnt"), "#".repeat(2 << 20)).unwrap();
+    for (path, want) in [
+        (dir.clone(), "not a regular file"),
+        (fifo, "a FIFO"),
+        (dir.join("big.fnt"), "larger than the read limit"),
+        (dir.join("missing.fnt"), "no such file"),
+    ] {
+        let e = match fnt::serve::spawn(&path, "127.0.0.1:0".parse().unwrap()) {
+            Ok(_) => panic!("{} was served", path.display()),
+            Err(e) => e,
+        };
+        assert!(e.message.contains(want), "{}: {}", path.display(), e.message);
+    }
+    let _ = std::fs::remove_dir_all(&dir);
 }

@@ -225,13 +225,11 @@ function currentValue(a) {
   return a.name in state.values ? state.values[a.name] : baseValue(a);
 }
 
-// @Group sections: in @Order (attrs without one after, in file order); a group sits where
-// its first attr does.
+// @Group sections, @Hidden attrs left out. The server sends the attrs in display order
+// (@Order, sections where their first attr falls: src/serve/panel.rs, as `fnt params`).
 function groups(attrs) {
-  const shown = attrs.map((a, i) => ({ a, i })).filter(({ a }) => !a.hidden);
-  shown.sort((x, y) => (x.a.order ?? Infinity) - (y.a.order ?? Infinity) || x.i - y.i);
   const out = new Map();
-  for (const { a } of shown) {
+  for (const a of attrs.filter((a) => !a.hidden)) {
     const g = a.group || 'General';
     if (!out.has(g)) out.set(g, []);
     out.get(g).push(a);

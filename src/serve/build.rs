@@ -1,14 +1,14 @@
 //! The pipeline behind the server's API, without HTTP: the state of the served file (its
 //! text, the last rule set that compiled, the current diagnostics), checked builds of a
-//! model or a tree for a query, the params JSON the page's panel is made from, and a
-//! small cache of built models.
+//! model or a tree for a query, and a small cache of built models.
 
 use crate::diag::{self, Diagnostic};
 use crate::driver::{self, Compiled, Failure};
 use crate::eval::{Budget, DeriveOptions, Overrides};
 use crate::export::{ExportOptions, TextureMode};
+use crate::fs::{ReadError, ReadPolicy};
 use crate::mesher::MeshOptions;
-use serde_json::{json, Value};
+use serde_json::Value;
 use std::collections::VecDeque;
 use std::path::{Path, PathBuf};
 use std::sync::Arc;
@@ -43,7 +43,8 @@ pub struct Snapshot {
 }
 
 /// Where the server may read and write: the served file and the folder it is in, both
-/// canonical.
+/// canonical. Reads go through a [`ReadPolicy`] rooted at that folder (regular files only,
+/// inside the folder after symlinks, at most [`MAX_SOURCE_BYTES`]), as the loader's do.
 #[derive(Debug, Clone)]
 pub struct Confined {
     /// The served file.
@@ -53,16 +54,20 @@ pub struct Confined {
 }
 
 impl Confined {
-    /// Canonicalises `file` (which must exist and be a regular file).
+    /// Resolves `file`, which must be a regular `.fnt`-sized file; its folder becomes the
+    /// root (of the file as resolved, so `fnt serve link.fnt` serves the link's target).
     pub fn new(file: &Path) -> Result<Confined, Diagnostic> {
-        let file = file
-            .canonicalize()
-            .map_err(|e| Diagnostic::global("fnt::io", format!("cannot open `{}`: {e}", file.display())))?;
-        if !file.is_file() {
-            return Err(Diagnostic::global("fnt::io", format!("`{}` is not a file", file.display())));
-        }
-        let root = file.parent().map(Path::to_path_buf).unwrap_or_else(|| PathBuf::from("/"));
-        Ok(Confined { file, root })
+        let real = file.canonicalize().map_err(|e| {
+            let e = match e.kind() {
+                std::io::ErrorKind::NotFound => ReadError::NotFound(file.to_path_buf()),
+                _ => ReadError::Io { path: file.to_path_buf(), message: e.to_string() },
+            };
+            refused(file, &e)
+        })?;
+        let root = real.parent().map(Path::to_path_buf).unwrap_or_else(|| PathBuf::from("/"));
+        let place = Confined { file: real, root };
+        place.policy()?.check(&place.file).map_err(|e| refused(file, &e))?;
+        Ok(place)
     }
 
     /// The file's name as diagnostics show it.
@@ -70,25 +75,16 @@ impl Confined {
         self.file.file_name().map(|n| n.to_string_lossy().into_owned()).unwrap_or_default()
     }
 
+    /// A policy made for each read: a [`ReadPolicy`] remembers its answers, and the served
+    /// file may since have been replaced by a FIFO, a huge file or a link out of the folder.
+    fn policy(&self) -> Result<ReadPolicy, Diagnostic> {
+        ReadPolicy::new(&self.root, MAX_SOURCE_BYTES as u64).map_err(|e| refused(&self.root, &e))
+    }
+
     /// Reads the served file — the one file the server reads by itself (imports and assets
-    /// are read by the loader, relative to the root). Refuses a file that has grown past
-    /// [`MAX_SOURCE_BYTES`] or was replaced by a link out of the folder.
+    /// are read by the loader, relative to the root) — through the policy.
     pub fn read(&self) -> Result<String, Diagnostic> {
-        let real = self.file.canonicalize().map_err(|e| self.io("read", e))?;
-        if real.parent() != Some(self.root.as_path()) {
-            return Err(Diagnostic::global(
-                "fnt::io",
-                format!("`{}` now points out of its folder", self.file.display()),
-            ));
-        }
-        let meta = std::fs::metadata(&real).map_err(|e| self.io("read", e))?;
-        if meta.len() > MAX_SOURCE_BYTES as u64 {
-            return Err(Diagnostic::global(
-                "fnt::io",
-                format!("`{}` is larger than {} bytes", self.file.display(), MAX_SOURCE_BYTES),
-            ));
-        }
-        let bytes = std::fs::read(&real).map_err(|e| self.io("read", e))?;
+        let (_, bytes) = self.policy()?.read(&self.file).map_err(|e| refused(&self.file, &e))?;
         String::from_utf8(bytes)
             .map_err(|_| Diagnostic::global("fnt::io", format!("`{}` is not UTF-8 text", self.file.display())))
     }
@@ -119,6 +115,17 @@ impl Confined {
     fn io(&self, what: &str, e: std::io::Error) -> Diagnostic {
         Diagnostic::global("fnt::io", format!("cannot {what} `{}`: {e}", self.file.display()))
     }
+}
+
+fn refused(path: &Path, e: &ReadError) -> Diagnostic {
+    Diagnostic::global("fnt::io", format!("cannot read `{}`: {e}", path.display())).with_help_opt(match e {
+        // The command line's --root/--allow-read do not apply to the server.
+        ReadError::Outside { .. } => Some("the server reads only inside the served file's folder".to_string()),
+        ReadError::TooLarge { .. } => {
+            Some(format!("a rule file the server edits may have at most {MAX_SOURCE_BYTES} bytes"))
+        }
+        _ => None,
+    })
 }
 
 /// Compiles `text` as the served file; the diagnostics come back as JSON either way.
@@ -263,90 +270,6 @@ pub fn build_glb(c: &Compiled, q: &Query) -> Result<Built, BuildError> {
 /// The shape tree for `q` as JSON (what `fnt tree --json` prints).
 pub fn build_tree(c: &Compiled, q: &Query) -> Result<Value, BuildError> {
     Ok(crate::eval::report::to_json(&derive(c, q)?.tree))
-}
-
-/// The parameter panel of a rule file: every attr of the root module with its type,
-/// default, `@Enum` values, `@Range`, `@Description`, `@Group`, `@Order` and `@Hidden`;
-/// the presets with the values they set; and each rule's lines, for the source pane.
-///
-/// The `attrs` and `presets` fields are what `fnt params --json` prints; `order`,
-/// `hidden` and `rules` are read here from the annotations and spans.
-pub fn params_json(c: &Compiled) -> Value {
-    let rs = &c.ruleset;
-    let defaults = c.params(&Overrides::default()).ok();
-    let mut annotations = std::collections::HashMap::new();
-    if let Some(m) = c.program.modules.first() {
-        for item in &m.ast.items {
-            if let crate::ast::Item::Attr(a) = item {
-                let order = a.annotations.iter().find(|n| n.name.name == "Order").and_then(|n| match n.args.first() {
-                    Some(crate::ast::Expr { kind: crate::ast::ExprKind::Num(x), .. }) => Some(*x),
-                    _ => None,
-                });
-                let hidden = a.annotations.iter().any(|n| n.name.name == "Hidden");
-                annotations.insert(a.name.name.clone(), (order, hidden));
-            }
-        }
-    }
-    let attrs: Vec<Value> = rs
-        .attrs
-        .iter()
-        .enumerate()
-        .filter(|(_, a)| a.module == 0)
-        .map(|(i, a)| {
-            let (order, hidden) = annotations.get(&a.name).copied().unwrap_or((None, false));
-            let (ty, default) = match &defaults {
-                Some(p) => (json!(p.attrs[i].type_name()), p.attrs[i].to_json()),
-                None => (Value::Null, Value::Null),
-            };
-            json!({
-                "name": a.name,
-                "type": ty,
-                "default": default,
-                "enum": a.enum_values.as_ref().map(|v| v.iter().map(|x| x.to_json()).collect::<Vec<_>>()),
-                "range": a.range.map(|(lo, hi)| [lo, hi]),
-                "description": a.description,
-                "group": a.group,
-                "order": order,
-                "hidden": hidden,
-                "line": line_of(c, a.span),
-            })
-        })
-        .collect();
-    let presets: Vec<Value> = rs
-        .presets
-        .iter()
-        .map(|p| {
-            let sets: serde_json::Map<String, Value> = p
-                .assigns
-                .iter()
-                .map(|(i, e)| {
-                    let v = match &e.kind {
-                        crate::eval::ir::ExprKind::Const(v) => v.to_json(),
-                        _ => Value::String(c.program.sources.snippet(e.span).to_string()),
-                    };
-                    (rs.attrs[*i as usize].name.clone(), v)
-                })
-                .collect();
-            json!({"name": p.name, "set": sets})
-        })
-        .collect();
-    let root_file = c.program.modules.first().map(|m| m.file);
-    let rules: Vec<Value> = rs
-        .rules
-        .iter()
-        .filter(|r| Some(r.span.file) == root_file)
-        .filter_map(|r| {
-            let f = c.program.sources.get(r.span.file)?;
-            let (start, _) = f.line_col(r.span.start);
-            let (end, _) = f.line_col(r.span.end.saturating_sub(1).max(r.span.start));
-            Some(json!({"name": r.name, "line": start, "end_line": end}))
-        })
-        .collect();
-    json!({"attrs": attrs, "presets": presets, "rules": rules})
-}
-
-fn line_of(c: &Compiled, span: crate::span::Span) -> Option<usize> {
-    c.program.sources.get(span.file).map(|f| f.line_col(span.start).0)
 }
 
 /// Built models by (source version, query), newest last; bounded by count and bytes so a

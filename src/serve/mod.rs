@@ -3,8 +3,8 @@
 //!
 //! This module owns the HTTP side: routes, the embedded page, limits on requests, the
 //! build queue, live reload over server-sent events and the file watcher. [`build`] owns
-//! the pipeline calls and the state of the served file; [`watch`] the terminal rebuild
-//! loop. `docs/serve.md` documents the API.
+//! the pipeline calls and the state of the served file; [`panel`] the parameter panel
+//! (also `fnt params`'s writer); [`watch`] the terminal rebuild loop. `docs/serve.md` documents the API.
 //!
 //! What the server touches: it reads the served file (and the loader reads what that file
 //! imports, relative to its folder); it writes only the served file, atomically, and only
@@ -14,6 +14,7 @@
 
 pub mod build;
 mod page;
+pub mod panel;
 pub mod watch;
 
 use crate::diag::Diagnostic;
@@ -223,7 +224,7 @@ fn no_rules(snap: &Snapshot) -> Response {
 async fn params(State(app): State<App>) -> Response {
     let snap = app.snapshot();
     let Some((good, c)) = &snap.good else { return no_rules(&snap) };
-    let mut v = build::params_json(c);
+    let mut v = panel::to_json(c);
     v["version"] = json!(good);
     v["file"] = json!(app.place.name());
     axum::Json(v).into_response()
