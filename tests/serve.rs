@@ -612,7 +612,9 @@ fn a_served_file_swapped_for_something_hostile_is_not_read() {
         panic!("the event stream ended")
     };
     let mut version = next_version();
-    let swaps: [(&str, &dyn Fn(&Path)); 3] = [
+    // What replaces the file, and how.
+    type Swap<'a> = (&'a str, &'a dyn Fn(&Path));
+    let swaps: [Swap; 3] = [
         ("a link out of the folder", &|f| std::os::unix::fs::symlink(&secret, f).unwrap()),
         ("a FIFO", &|f| {
             assert!(std::process::Command::new("mkfifo").arg(f).status().unwrap().success());
