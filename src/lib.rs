@@ -16,6 +16,7 @@ pub mod export;
 pub mod fmt;
 pub mod fs;
 pub mod geom;
+pub mod lang;
 pub mod lsp;
 pub mod mesher;
 pub mod progress;

@@ -5,7 +5,7 @@
 //! carry their scope's world transform.
 
 use crate::diag::Diagnostic;
-use crate::eval::ops::{denormalize, ARCH_KINDS, DOME_PROFILES};
+use crate::eval::ops::denormalize;
 use crate::eval::tree::{flags, Geom, Plane, ShapeTree};
 use crate::geom::{self, Mesh};
 use crate::scene::{MaterialDef, Scene, SceneNode};
@@ -93,19 +93,14 @@ pub fn geometry_mesh(tree: &ShapeTree, geom: &Geom, size: Vec3, opts: &MeshOptio
         }
         Geom::Dome { poly, profile } => {
             let p = denormalize(&tree.poly(poly), size.x, size.z);
-            let prof = geom::dome::DomeProfile::from_name(DOME_PROFILES[profile as usize])
-                .unwrap_or(geom::dome::DomeProfile::Hemisphere);
-            geom::dome::dome(&p.outer, size.y, prof, opts.rings.max(2))
+            geom::dome::dome(&p.outer, size.y, profile, opts.rings.max(2))
         }
         Geom::Revolve { profile } => {
             let pts: Vec<(f32, f32)> =
                 tree.profiles[profile as usize].iter().map(|(r, y)| (r * size.x, y * size.y)).collect();
             geom::revolve::revolve(&pts, Vec2::new(size.x * 0.5, size.z * 0.5), seg)
         }
-        Geom::Arch { kind, rise } => {
-            let k = geom::arch::ArchKind::from_name(ARCH_KINDS[kind as usize]).unwrap_or(geom::arch::ArchKind::Round);
-            geom::arch::arch_panel(k, rise * size.y, size)
-        }
+        Geom::Arch { kind, rise } => geom::arch::arch_panel(kind, rise * size.y, size),
         Geom::Asset(i) => {
             let m = geom::asset::load_glb_in(
                 &tree.assets[i as usize],

@@ -172,17 +172,12 @@ impl<'a> Env<'a> for QueryEnv<'a> {
 }
 
 /// The start shape of a test's `on …` clause.
-fn start_shape(rs: &Ruleset, params: &Params, e: &Expr) -> Result<StartShape, Diagnostic> {
-    let ExprKind::Call(_, args) = &e.kind else {
-        return Err(Diagnostic::error("fnt::start_shape", e.span, "expected a start shape"));
-    };
-    let kind = match &args[0].kind {
-        ExprKind::Word(w) => w.to_string(),
-        _ => String::new(),
-    };
+fn start_shape(rs: &Ruleset, params: &Params, on: &eval::ir::StartShape) -> Result<StartShape, Diagnostic> {
+    use crate::lang::names::StartKind;
+    let args = &on.args;
     let mut env = QueryEnv { rs, params, tree: &ShapeTree::default(), node: None, steps: 0 };
     let mut nums = Vec::new();
-    for a in &args[1..] {
+    for a in args {
         let v = expr::num(a, &mut env, &[], 0)?;
         if !(v.is_finite() && v >= 0.0) {
             return Err(Diagnostic::error("fnt::negative_size", a.span, "a start shape's sizes must be numbers ≥ 0"));
@@ -196,28 +191,27 @@ fn start_shape(rs: &Ruleset, params: &Params, e: &Expr) -> Result<StartShape, Di
         }
         nums.push(v as f32);
     }
-    Ok(match kind.as_str() {
-        "box" => StartShape::Box(Vec3::new(nums[0], nums[1], nums[2])),
-        "rect" => StartShape::Rect(nums[0], nums[1]),
-        "ngon" => {
+    Ok(match on.kind {
+        StartKind::Box => StartShape::Box(Vec3::new(nums[0], nums[1], nums[2])),
+        StartKind::Rect => StartShape::Rect(nums[0], nums[1]),
+        StartKind::Ngon => {
             // The same limit as `ngon` in a rule: a start shape is a footprint too.
             let max = crate::eval::ops::MAX_SIDES;
             if !(3.0..=max as f32).contains(&nums[0]) || nums[0].fract() != 0.0 {
                 return Err(Diagnostic::error(
                     "fnt::start_shape",
-                    args[1].span,
+                    args[0].span,
                     format!("an ngon needs a whole number of sides from 3 to {max}, got {}", nums[0]),
                 ));
             }
             StartShape::Ngon(nums[0] as usize, nums[1])
         }
-        _ => StartShape::Circle(nums[0]),
+        StartKind::Circle => StartShape::Circle(nums[0]),
     })
 }
 
 /// The kind of a shape's geometry as test predicates see it.
 pub fn geometry_name(g: &crate::eval::Geom) -> String {
-    use crate::eval::ops::{ARCH_KINDS, DOME_PROFILES};
     use crate::eval::Geom;
     match g {
         Geom::None => "none".into(),
@@ -228,9 +222,9 @@ pub fn geometry_name(g: &crate::eval::Geom) -> String {
         Geom::Cylinder => "cylinder".into(),
         Geom::Sphere => "sphere".into(),
         Geom::Roof { .. } => "roof_pyramid".into(),
-        Geom::Dome { profile, .. } => format!("dome:{}", DOME_PROFILES[*profile as usize]),
+        Geom::Dome { profile, .. } => format!("dome:{}", profile.name()),
         Geom::Revolve { .. } => "revolve".into(),
-        Geom::Arch { kind, .. } => format!("arch:{}", ARCH_KINDS[*kind as usize]),
+        Geom::Arch { kind, .. } => format!("arch:{}", kind.name()),
         Geom::Asset(_) => "asset".into(),
     }
 }
@@ -253,79 +247,66 @@ pub fn run_tests(rs: &Ruleset, filter: Option<&str>) -> Vec<TestResult> {
     out
 }
 
-fn run_one(rs: &Ruleset, t: &eval::ir::Test) -> Vec<Diagnostic> {
+/// The attr values a test runs with, and the tree it derives.
+fn set_up_and_derive(rs: &Ruleset, t: &eval::ir::Test) -> Result<(Params, ShapeTree), Vec<Diagnostic>> {
     let base = Overrides { preset: t.preset.clone(), ..Overrides::default() };
-    let defaults = match eval::resolve(rs, &base) {
-        Ok(p) => p,
-        Err(d) => return d,
-    };
+    let defaults = eval::resolve(rs, &base)?;
     let mut env = QueryEnv { rs, params: &defaults, tree: &ShapeTree::default(), node: None, steps: 0 };
     let mut values = Vec::new();
     for (i, e) in &t.sets {
-        match expr::eval(e, &mut env, &[], 0) {
-            Ok(v) => values.push((*i, v)),
-            Err(d) => return vec![d],
-        }
+        let v = expr::eval(e, &mut env, &[], 0).map_err(|d| vec![d])?;
+        // Checked here, not in `resolve`, to point at the value that is wrong.
+        let v = eval::params::check_attr_value(rs, *i as usize, v).map_err(|msg| {
+            vec![Diagnostic::error("fnt::bad_value", e.span, format!("`{}` {msg}", rs.attrs[*i as usize].name))
+                .with_label("set here")]
+        })?;
+        values.push((*i, v));
     }
-    let params = match eval::resolve(rs, &Overrides { values, ..base }) {
-        Ok(p) => p,
-        Err(mut d) => {
-            for x in d.iter_mut() {
-                x.span = x.span.or(Some(t.span));
-            }
-            return d;
+    let params = eval::resolve(rs, &Overrides { values, ..base }).map_err(|mut d| {
+        for x in d.iter_mut() {
+            x.span = x.span.or(Some(t.span));
         }
-    };
+        d
+    })?;
     let mut opts = DeriveOptions::default();
     let mut env = QueryEnv { rs, params: &params, tree: &ShapeTree::default(), node: None, steps: 0 };
     if let Some(s) = &t.seed {
-        match expr::num(s, &mut env, &[], 0) {
-            Ok(v) => opts.seed = v as u64,
-            Err(d) => return vec![d],
-        }
+        opts.seed = expr::num(s, &mut env, &[], 0).map_err(|d| vec![d])? as u64;
     }
     if let Some((rule, args, on)) = &t.start {
         let mut vals = Vec::new();
         for a in args {
-            match expr::eval(a, &mut env, &[], 0) {
-                Ok(v) => vals.push(v),
-                Err(d) => return vec![d],
-            }
+            vals.push(expr::eval(a, &mut env, &[], 0).map_err(|d| vec![d])?);
         }
         opts.start = Some((*rule, vals));
         if let Some(on) = on {
-            match start_shape(rs, &params, on) {
-                Ok(s) => opts.start_shape = Some(s),
-                Err(d) => return vec![d],
-            }
+            opts.start_shape = Some(start_shape(rs, &params, on).map_err(|d| vec![d])?);
         }
     }
-    let expects_error: Vec<&TestExpect> = t.expects.iter().filter(|e| matches!(e, TestExpect::Error(..))).collect();
-    let derived = eval::derive(rs, &params, &opts);
-    let tree = match derived {
-        Ok(d) => {
-            if let Some(TestExpect::Error(text, span)) = expects_error.first() {
-                return vec![failure(
-                    *span,
-                    format!("expected the derivation to fail with \"{text}\", but it succeeded"),
-                )];
-            }
-            d.tree
+    let tree = eval::derive(rs, &params, &opts)?.tree;
+    Ok((params, tree))
+}
+
+fn run_one(rs: &Ruleset, t: &eval::ir::Test) -> Vec<Diagnostic> {
+    let expected = t.expects.iter().find_map(|e| match e {
+        TestExpect::Error(text, span) => Some((text.as_str(), *span)),
+        _ => None,
+    });
+    // Whatever goes wrong before the expectations — the test's own `set` values, its
+    // seed, its start, the derivation — is this test's error, which `expect error`
+    // may catch; the other tests run regardless.
+    let (params, tree) = match (set_up_and_derive(rs, t), expected) {
+        (Ok(done), None) => done,
+        (Ok(_), Some((text, span))) => {
+            return vec![failure(span, format!("expected the derivation to fail with \"{text}\", but it succeeded"))]
         }
-        Err(errs) => {
-            if let Some(TestExpect::Error(text, span)) = expects_error.first() {
-                if errs.iter().any(|e| {
-                    e.message.contains(text.as_str()) || e.help.as_deref().unwrap_or("").contains(text.as_str())
-                }) {
-                    return Vec::new();
-                }
-                let got: Vec<&str> = errs.iter().map(|e| e.message.as_str()).collect();
-                return vec![failure(
-                    *span,
-                    format!("expected an error containing \"{text}\", got: {}", got.join("; ")),
-                )];
+        (Err(errs), None) => return errs,
+        (Err(errs), Some((text, span))) => {
+            if errs.iter().any(|e| e.message.contains(text) || e.help.as_deref().unwrap_or("").contains(text)) {
+                return Vec::new();
             }
-            return errs;
+            let got: Vec<&str> = errs.iter().map(|e| e.message.as_str()).collect();
+            return vec![failure(span, format!("expected an error containing \"{text}\", got: {}", got.join("; ")))];
         }
     };
     let mut failures = Vec::new();

@@ -1,10 +1,11 @@
 //! Expressions: name resolution, calls, the types the checker can infer, and the
 //! evaluation of constant expressions (for weights, annotations, presets, choices).
 
-use super::ops::{self, BBOX_FIELDS, BLOCK_NAMES, PREDICATE_NAMES, RULE_QUERIES, SCOPE_FIELDS};
+use super::ops::{self, BBOX_FIELDS, RULE_QUERIES};
 use super::{did_you_mean, given, takes, Checker, Cx, Memo, Place, Ty, Value};
 use crate::ast::{BinOp, Expr, ExprKind, Ident, Item, UnOp};
 use crate::diag::Diagnostic;
+use crate::lang::names::{self, is_block_name, is_predicate_name, local, Local, PredicateName, ScopeField};
 use crate::span::Span;
 
 /// The span from the first to the last argument, or `fallback` when there are none.
@@ -195,18 +196,11 @@ impl<'p> Checker<'p> {
     /// A bare name in an expression.
     pub(crate) fn name(&mut self, id: &'p Ident, cx: Cx<'p>) -> Option<Ty> {
         let name = id.name.as_str();
-        if cx.has_param(name) {
-            return None;
-        }
-        if cx.in_pred {
-            match name {
-                "label" | "material" | "geometry" => return Some(Ty::Str),
-                "depth" => return Some(Ty::Num),
-                _ => {}
-            }
-        }
-        if cx.in_block && BLOCK_NAMES.contains(&name) {
-            return Some(Ty::Num);
+        match local(name, cx.params.iter().map(|p| p.name.as_str()), cx.in_pred, cx.in_block) {
+            Local::Param(_) => return None,
+            Local::Predicate(PredicateName::Depth) | Local::Block(_) => return Some(Ty::Num),
+            Local::Predicate(_) => return Some(Ty::Str),
+            Local::Global => {}
         }
         let syms = &self.syms[cx.module];
         if let Some(&item) = syms.attrs.get(name).or_else(|| syms.consts.get(name)) {
@@ -241,13 +235,13 @@ impl<'p> Checker<'p> {
                     Some("`scope` can be read in rules, in functions and in the predicate of `all`/`any`".into()),
                 )
             }
-        } else if BLOCK_NAMES.contains(&name) {
+        } else if is_block_name(name) {
             (
                 format!("`{name}` is only defined inside the entries of `split`, `repeat`, `radial` and `comp`"),
                 "not inside such a block",
                 None,
             )
-        } else if PREDICATE_NAMES.contains(&name) && cx.place == Place::Test {
+        } else if is_predicate_name(name) && cx.place == Place::Test {
             (
                 format!("`{name}` is only defined in the predicate of `all(Rule, …)` and `any(Rule, …)`"),
                 "not inside a predicate",
@@ -272,10 +266,10 @@ impl<'p> Checker<'p> {
             candidates.extend(syms.attrs.keys().map(String::as_str));
             candidates.extend(syms.consts.keys().map(String::as_str));
             if cx.in_block {
-                candidates.extend(BLOCK_NAMES);
+                candidates.extend(names::BLOCK_NAMES.iter().map(|(n, _)| *n));
             }
             if cx.in_pred {
-                candidates.extend(PREDICATE_NAMES);
+                candidates.extend(names::PREDICATE_NAMES.iter().map(|(n, _)| *n));
             }
             if cx.scope_ok() {
                 candidates.push("scope");
@@ -300,15 +294,15 @@ impl<'p> Checker<'p> {
             if bn == "scope" && !shadowed {
                 if !cx.scope_ok() {
                     self.unknown_name(b, cx);
-                } else if !SCOPE_FIELDS.contains(&field.name.as_str()) {
+                } else if ScopeField::from_name(&field.name).is_none() {
                     self.report(
                         Diagnostic::error(
                             "fnt::unknown_name",
                             field.span,
                             format!("`scope` has no field `{}`", field.name),
                         )
-                        .with_label("expected sx, sy or sz")
-                        .with_help_opt(did_you_mean(&field.name, SCOPE_FIELDS.iter().copied())),
+                        .with_label("expected sx, sy, sz (size) or tx, ty, tz (origin)")
+                        .with_help_opt(did_you_mean(&field.name, names::SCOPE_FIELDS.iter().map(|(n, _)| *n))),
                     );
                 }
                 return Some(Ty::Num);
@@ -334,7 +328,7 @@ impl<'p> Checker<'p> {
                 );
                 return None;
             }
-            let bound = (cx.in_block && BLOCK_NAMES.contains(&bn)) || (cx.in_pred && PREDICATE_NAMES.contains(&bn));
+            let bound = (cx.in_block && is_block_name(bn)) || (cx.in_pred && is_predicate_name(bn));
             if !shadowed && !bound {
                 // `arhces.rise`: more likely a misspelt import than an unknown value.
                 let aliases = self.declared_aliases[cx.module].iter().copied();
@@ -439,6 +433,9 @@ impl<'p> Checker<'p> {
             return None;
         };
         self.arity_check(n, min, max, None, name.span, args, span);
+        if n == "rand" && cx.place == Place::Global {
+            self.report(not_global(span, "`rand` draws a number per shape"));
+        }
         if ops::TEST_QUERIES.contains(&n) {
             return self.query(n, name, args, cx);
         }
@@ -481,6 +478,12 @@ impl<'p> Checker<'p> {
         };
         if m != cx.module || item != cx.item {
             self.used[m][item] = true;
+        }
+        if cx.place == Place::Global {
+            if let Some(at) = self.shape_read_in(m, item) {
+                let d = not_global(span, format!("`{}` reads the shape", name.name));
+                self.report(d.with_secondary(at, "read here"));
+            }
         }
         let n = f.params.len();
         if args.len() != n {
@@ -695,10 +698,7 @@ impl<'p> Checker<'p> {
             ExprKind::Bool(b) => Value::Bool(*b),
             ExprKind::Name(id) => {
                 let n = id.name.as_str();
-                if cx.has_param(n)
-                    || (cx.in_block && BLOCK_NAMES.contains(&n))
-                    || (cx.in_pred && PREDICATE_NAMES.contains(&n))
-                {
+                if local(n, cx.params.iter().map(|p| p.name.as_str()), cx.in_pred, cx.in_block) != Local::Global {
                     return None;
                 }
                 let item = *self.syms[cx.module].consts.get(n)?;
@@ -771,24 +771,30 @@ impl<'p> Checker<'p> {
     }
 }
 
+/// An attr, const or preset value that reads the shape: its value is fixed before any
+/// shape exists. The interpreter refuses it with the same code.
+fn not_global(span: Span, label: impl Into<String>) -> Diagnostic {
+    Diagnostic::error("fnt::not_global", span, "attrs and consts cannot read the shape (scope, index, rand, …)")
+        .with_label(label)
+        .with_help("compute it in a rule or a rule parameter; a test can fix a value with `set`")
+}
+
+/// `a op b` as the interpreter computes it ([`crate::lang::builtins::arith`]), or `None`
+/// where the run would fail (a type mismatch, a division by zero) or leave the finite
+/// numbers: the interpreter reports those, with the values it sees.
 fn binary_value(op: BinOp, a: Value, b: Value) -> Option<Value> {
+    use crate::lang::builtins::{arith, Scalar};
     use Value::*;
     let v = match (op, a, b) {
         (BinOp::Add, Str(a), Str(b)) => Str(a + &b),
-        (BinOp::Add, Num(a), Num(b)) => Num(a + b),
-        (BinOp::Sub, Num(a), Num(b)) => Num(a - b),
-        (BinOp::Mul, Num(a), Num(b)) => Num(a * b),
-        (BinOp::Div, Num(a), Num(b)) => Num(a / b),
-        (BinOp::Rem, Num(a), Num(b)) => Num(a % b),
-        (BinOp::Pow, Num(a), Num(b)) => Num(a.powf(b)),
-        (BinOp::Lt, Num(a), Num(b)) => Bool(a < b),
-        (BinOp::Le, Num(a), Num(b)) => Bool(a <= b),
-        (BinOp::Gt, Num(a), Num(b)) => Bool(a > b),
-        (BinOp::Ge, Num(a), Num(b)) => Bool(a >= b),
         (BinOp::Eq, a, b) => Bool(a.same(&b)),
         (BinOp::Ne, a, b) => Bool(!a.same(&b)),
         (BinOp::And, Bool(a), Bool(b)) => Bool(a && b),
         (BinOp::Or, Bool(a), Bool(b)) => Bool(a || b),
+        (op, Num(p), Num(q)) => match arith(op, p, q)?.ok()? {
+            Scalar::Num(n) => Num(n),
+            Scalar::Bool(b) => Bool(b),
+        },
         _ => return None,
     };
     match v {
@@ -797,30 +803,15 @@ fn binary_value(op: BinOp, a: Value, b: Value) -> Option<Value> {
     }
 }
 
-/// The pure built-in functions, for constant folding (trigonometry in degrees).
+/// The pure built-in function `name` at `x`, as the interpreter computes it; `None` for
+/// `rand`, a wrong count (reported elsewhere) or an argument outside the domain.
 fn builtin_value(name: &str, x: &[f64]) -> Option<f64> {
-    let one = || if x.len() == 1 { Some(x[0]) } else { None };
-    let v = match name {
-        "sin" => one()?.to_radians().sin(),
-        "cos" => one()?.to_radians().cos(),
-        "tan" => one()?.to_radians().tan(),
-        "asin" => one()?.asin().to_degrees(),
-        "acos" => one()?.acos().to_degrees(),
-        "atan" => one()?.atan().to_degrees(),
-        "atan2" if x.len() == 2 => x[0].atan2(x[1]).to_degrees(),
-        "sqrt" => one()?.sqrt(),
-        "abs" => one()?.abs(),
-        "floor" => one()?.floor(),
-        "ceil" => one()?.ceil(),
-        "round" => one()?.round(),
-        "exp" => one()?.exp(),
-        "ln" | "log" => one()?.ln(),
-        "min" if x.len() >= 2 => x.iter().copied().fold(f64::INFINITY, f64::min),
-        "max" if x.len() >= 2 => x.iter().copied().fold(f64::NEG_INFINITY, f64::max),
-        "clamp" if x.len() == 3 => x[0].max(x[1]).min(x[2]),
-        "pow" if x.len() == 2 => x[0].powf(x[1]),
-        _ => return None,
-    };
+    let spec = crate::lang::Builtin::from_name(name)?;
+    let arity_ok = x.len() >= spec.min_args && spec.max_args.is_none_or(|m| x.len() <= m);
+    if !arity_ok || !spec.builtin.is_pure() || spec.builtin == crate::lang::Builtin::Approx {
+        return None;
+    }
+    let v = crate::lang::builtins::apply(spec.builtin, x).ok()?;
     v.is_finite().then_some(v)
 }
 
@@ -837,6 +828,11 @@ mod tests {
         assert_eq!(builtin_value("max", &[1.0, 5.0, 3.0]), Some(5.0));
         assert!((builtin_value("sin", &[90.0]).unwrap() - 1.0).abs() < 1e-12);
         assert_eq!(builtin_value("rand", &[]), None);
+        assert_eq!(builtin_value("sqrt", &[-1.0]), None);
+        // `%` as at run time: the Euclidean remainder.
+        assert_eq!(binary_value(BinOp::Rem, Value::Num(-1.0), Value::Num(3.0)), Some(Value::Num(2.0)));
+        // `==` as at run time: exact.
+        assert_eq!(binary_value(BinOp::Eq, Value::Num(0.1 + 0.2), Value::Num(0.3)), Some(Value::Bool(false)));
     }
 
     #[test]

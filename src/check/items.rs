@@ -147,7 +147,7 @@ impl<'p> Checker<'p> {
                                 .with_help("keep one of the two"),
                             );
                         }
-                        self.assign(m, i, a, "a preset");
+                        self.assign(m, i, a, "a preset", None);
                     }
                 }
                 Item::Rule(r) => {
@@ -421,8 +421,10 @@ impl<'p> Checker<'p> {
     }
 
     /// `name = value` in a preset or after `set` in a test: the attr must exist, and a
-    /// constant value must fit its type, `@Range` and `@Enum`.
-    fn assign(&mut self, m: usize, item: usize, a: &'p Assign, whose: &str) {
+    /// constant value must fit its type, `@Range` and `@Enum`. A test's value outside the
+    /// `@Range`/`@Enum` is that test's failure, not the file's: `in_test` says whether the
+    /// test expects an error (then nothing is said here) or not (then a warning).
+    fn assign(&mut self, m: usize, item: usize, a: &'p Assign, whose: &str, in_test: Option<bool>) {
         let cx = Cx::new(m, item, Place::Global, &[]);
         let t = self.expr(&a.value, cx);
         let syms = &self.syms[m];
@@ -465,9 +467,10 @@ impl<'p> Checker<'p> {
         let Some(rules) = self.attr_rules[m].get(&attr).cloned() else {
             return;
         };
+        let mut bad = Vec::new();
         if let (Some((lo, hi)), Value::Num(x)) = (rules.range, &v) {
             if *x < lo || *x > hi {
-                self.report(
+                bad.push(
                     Diagnostic::error(
                         "fnt::range",
                         a.value.span,
@@ -481,7 +484,7 @@ impl<'p> Checker<'p> {
         if let Some(values) = &rules.enumeration {
             if !values.iter().any(|x| x.same(&v)) {
                 let shown: Vec<String> = values.iter().map(Value::show).collect();
-                self.report(
+                bad.push(
                     Diagnostic::error(
                         "fnt::enum",
                         a.value.span,
@@ -495,6 +498,17 @@ impl<'p> Checker<'p> {
                 );
             }
         }
+        for d in bad {
+            match in_test {
+                None => self.report(d),
+                Some(true) => {}
+                Some(false) => {
+                    let d = Diagnostic { severity: crate::diag::Severity::Warning, ..d }
+                        .with_help("this test fails with this error; add `expect error` if that is what it checks");
+                    self.report(d);
+                }
+            }
+        }
     }
 
     /// The `test` blocks of module `m`.
@@ -503,9 +517,13 @@ impl<'p> Checker<'p> {
             let Item::Test(t) = item else { continue };
             let cx = Cx::new(m, i, Place::Test, &[]);
             let mut started = false;
+            let expects_error = t
+                .stmts
+                .iter()
+                .any(|s| matches!(s, TestStmt::Expect(e) if matches!(e.kind, crate::ast::ExpectKind::Error(..))));
             for stmt in &t.stmts {
                 match stmt {
-                    TestStmt::Set(a) => self.assign(m, i, a, "a test"),
+                    TestStmt::Set(a) => self.assign(m, i, a, "a test", Some(expects_error)),
                     TestStmt::Seed(e, _) => {
                         let ty = self.expr(e, cx);
                         self.expect_ty(ty, Ty::Num, e.span, "`seed` expects");
@@ -623,7 +641,7 @@ impl<'p> Checker<'p> {
             let shapes = super::ops::START_SHAPES;
             match &on.kind {
                 ExprKind::Call { module: None, name, args } => match shapes.iter().find(|x| x.0 == name.name) {
-                    Some(&(n, count, form)) => {
+                    Some(&(n, _, count, form)) => {
                         if args.len() != count {
                             self.report(
                                 Diagnostic::error(
@@ -648,7 +666,7 @@ impl<'p> Checker<'p> {
     }
 
     fn bad_start_shape(&mut self, span: Span, name: Option<&str>) {
-        let forms: Vec<&str> = super::ops::START_SHAPES.iter().map(|x| x.2).collect();
+        let forms: Vec<&str> = super::ops::START_SHAPES.iter().map(|x| x.3).collect();
         let help = name.and_then(|n| did_you_mean(n, super::ops::START_SHAPES.iter().map(|x| x.0)));
         self.report(
             Diagnostic::error(

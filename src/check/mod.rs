@@ -12,13 +12,17 @@
 //!
 //! Every problem is collected; the checker never stops at the first one.
 
-pub mod ops;
+/// The operation table, which lives in [`crate::lang`]; kept under this path for its readers.
+pub use crate::lang::ops;
 mod symbols;
 
 mod bodies;
+#[cfg(test)]
+mod differential;
 mod exprs;
 mod items;
 mod order;
+mod purity;
 mod suggest;
 mod usage;
 
@@ -75,6 +79,11 @@ pub const CODES: &[(&str, Severity, &str)] = &[
         "a block entry with the wrong kind of head (size, selector, none) or a misplaced repeat",
     ),
     ("fnt::duplicate", Severity::Error, "a name defined twice"),
+    (
+        "fnt::not_global",
+        Severity::Error,
+        "an attr, const or preset value draws `rand` or calls a function that reads the shape",
+    ),
     ("fnt::annotation", Severity::Error, "an annotation with wrong arguments, on the wrong item, or written twice"),
     ("fnt::enum", Severity::Error, "`@Enum` values of mixed types, or a value that is not among them"),
     ("fnt::range", Severity::Error, "`@Range` upside down, on a non-number, or a value outside it"),
@@ -154,9 +163,10 @@ impl Value {
             Value::Bool(b) => b.to_string(),
         }
     }
+    /// Equality as `==` and `@Enum` have it at run time: exact.
     fn same(&self, other: &Value) -> bool {
         match (self, other) {
-            (Value::Num(a), Value::Num(b)) => (a - b).abs() <= 1e-9 * a.abs().max(b.abs()).max(1.0),
+            (Value::Num(a), Value::Num(b)) => crate::lang::builtins::num_eq(*a, *b),
             _ => self == other,
         }
     }
@@ -249,6 +259,8 @@ struct Checker<'p> {
     terminals: Vec<(usize, &'p str, Span)>,
     /// Every shape name a query may find: rule names, terminals, labels.
     shape_names: HashSet<Cow<'p, str>>,
+    /// The user functions that read the shape, and where (found on first need).
+    shape_readers: Option<HashMap<(usize, usize), Span>>,
 }
 
 impl<'p> Checker<'p> {
@@ -284,6 +296,7 @@ impl<'p> Checker<'p> {
             roots: Vec::new(),
             terminals: Vec::new(),
             shape_names: HashSet::default(),
+            shape_readers: None,
         }
     }
 
@@ -396,8 +409,13 @@ mod tests {
 
     #[test]
     fn every_code_emitted_is_listed() {
-        let sources =
-            [include_str!("bodies.rs"), include_str!("exprs.rs"), include_str!("items.rs"), include_str!("usage.rs")];
+        let sources = [
+            include_str!("bodies.rs"),
+            include_str!("exprs.rs"),
+            include_str!("items.rs"),
+            include_str!("usage.rs"),
+            include_str!("purity.rs"),
+        ];
         for src in sources {
             for (i, _) in src.match_indices("\"fnt::") {
                 let code = &src[i + 1..][..src[i + 1..].find('"').unwrap()];

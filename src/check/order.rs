@@ -16,40 +16,19 @@ impl<'p> Checker<'p> {
     /// marked in progress before the others are computed, so a value cycle is reported
     /// and a recursive function cut exactly as the on-demand recursion would.
     pub(crate) fn definitions_in_order(&mut self) {
-        let mut state: Vec<Vec<u8>> = self.program.modules.iter().map(|m| vec![0u8; m.ast.items.len()]).collect();
-        let mut order: Vec<Def> = Vec::new();
-        let mut heads: HashSet<Def> = HashSet::default();
+        // One number per item across modules, for the walk's marks.
+        let mut offset = Vec::with_capacity(self.program.modules.len());
+        let mut total = 0;
         for m in 0..self.program.modules.len() {
-            for i in 0..self.items_of(m).len() {
-                if state[m][i] != 0 || !is_definition(&self.items_of(m)[i]) {
-                    continue;
-                }
-                // (definition, what it names, how many of those are done)
-                let mut stack: Vec<(Def, Vec<Def>, usize)> = vec![((m, i), self.names_in((m, i)), 0)];
-                state[m][i] = 1;
-                while let Some((def, deps, next)) = stack.last_mut() {
-                    if let Some(&d) = deps.get(*next) {
-                        *next += 1;
-                        match state[d.0][d.1] {
-                            0 => {
-                                state[d.0][d.1] = 1;
-                                let names = self.names_in(d);
-                                stack.push((d, names, 0));
-                            }
-                            1 => {
-                                heads.insert(d);
-                            }
-                            _ => {}
-                        }
-                    } else {
-                        let def = *def;
-                        state[def.0][def.1] = 2;
-                        order.push(def);
-                        stack.pop();
-                    }
-                }
-            }
+            offset.push(total);
+            total += self.items_of(m).len();
         }
+        let roots: Vec<Def> = (0..self.program.modules.len())
+            .flat_map(|m| (0..self.items_of(m).len()).map(move |i| (m, i)))
+            .filter(|&(m, i)| is_definition(&self.items_of(m)[i]))
+            .collect();
+        let walk = crate::lang::order::post_order(roots, total, |(m, i)| offset[m] + i, |d| self.names_in(d));
+        let (order, heads): (Vec<Def>, HashSet<Def>) = (walk.order, walk.heads.into_iter().collect());
         for &(m, i) in &heads {
             self.decl_ty[m].insert(i, Memo::InProgress);
             if matches!(self.items_of(m)[i], Item::Const(_)) {

@@ -10,6 +10,7 @@ use super::ops::{describe, normalize};
 use super::tree::*;
 use crate::diag::Diagnostic;
 use crate::geom::Polygon;
+use crate::lang::words::{CompKind, Word};
 use glam::{Mat3, Quat, Vec2, Vec3};
 
 /// Which way a face points, relative to its shape's scope.
@@ -76,14 +77,11 @@ fn area_around(ring: &[Vec3], n: Vec3) -> f32 {
 
 impl<'r> Deriver<'r> {
     pub(super) fn comp(&mut self, op: &'r Op, st: &State, fr: Frame) -> Result<(), Diagnostic> {
-        let kind = match &op.args[0].kind {
-            ExprKind::Word(w) => w.as_ref(),
-            _ => "f",
-        };
-        let comps = match kind {
-            "f" => self.faces(st, op)?,
-            "e" => self.edges(st, op, false)?,
-            _ => self.edges(st, op, true)?,
+        let comps = match Self::word(&op.args[0])? {
+            Word::Comp(CompKind::Faces) => self.faces(st, op)?,
+            Word::Comp(CompKind::Edges) => self.edges(st, op, false)?,
+            Word::Comp(CompKind::Vertices) => self.edges(st, op, true)?,
+            _ => return Err(Diagnostic::error("fnt::operation", op.args[0].span, "comp takes f, e or v")),
         };
         let entries = op.block.as_deref().unwrap_or(&[]);
         let mut taken = vec![false; comps.len()];

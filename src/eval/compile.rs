@@ -7,6 +7,7 @@ use super::ir::*;
 use super::Value;
 use crate::ast;
 use crate::diag::{nearest, Diagnostic};
+use crate::lang::ops::BlockUse;
 use crate::span::{SourceMap, Span};
 use crate::syntax::Program;
 use std::collections::HashMap;
@@ -356,18 +357,13 @@ impl Cx<'_> {
         test
     }
 
-    /// `box(w, h, d)`, `rect(w, d)`, `ngon(n, r)`, `circle(r)` as a test's start shape:
-    /// kept as a call of the matching operation name in a `Word`-tagged call.
-    fn start_shape(&mut self, e: &ast::Expr) -> Option<Expr> {
+    /// `box(w, h, d)`, `rect(w, d)`, `ngon(n, r)`, `circle(r)` as a test's start shape.
+    fn start_shape(&mut self, e: &ast::Expr) -> Option<StartShape> {
         let plain = Where { module: 0, params: &[], in_block: false, in_test: false, in_pred: false };
         if let ast::ExprKind::Call { module: None, name, args } = &e.kind {
-            if matches!(name.name.as_str(), "box" | "rect" | "ngon" | "circle") {
+            if let Some(kind) = crate::lang::names::StartKind::from_name(&name.name) {
                 let args: Vec<Expr> = args.iter().map(|a| self.expr(a, plain)).collect();
-                let want = match name.name.as_str() {
-                    "box" => 3,
-                    "rect" | "ngon" => 2,
-                    _ => 1,
-                };
+                let want = kind.arity();
                 if args.len() != want {
                     let d = self.err(
                         "fnt::arity",
@@ -377,9 +373,7 @@ impl Cx<'_> {
                     self.diags.push(d);
                     return None;
                 }
-                let mut all = vec![Expr { kind: ExprKind::Word(Arc::from(name.name.as_str())), span: name.span }];
-                all.extend(args);
-                return Some(Expr { kind: ExprKind::Call(Builtin::Min, all), span: e.span });
+                return Some(StartShape { kind, args, span: e.span });
             }
         }
         let d = self
@@ -457,7 +451,7 @@ impl Cx<'_> {
                     Target::Rule(id) => self.check_rule_arity(id, args.len(), succ.span),
                     Target::Terminal(_) if succ.args.is_some() => {
                         let name = &succ.rule.name.name;
-                        let ops = crate::syntax::OPERATIONS;
+                        let ops = crate::lang::ops::OP_NAMES;
                         let help = nearest(name, ops.iter().copied(), 2)
                             .map(|n| format!("did you mean the operation `{n}`?"))
                             .or_else(|| {
@@ -511,8 +505,8 @@ impl Cx<'_> {
         for (i, a) in op.args.iter().enumerate() {
             if i == 0 {
                 if let (Some(words), ast::ExprKind::Name(id)) = (kind.words(), &a.kind) {
-                    if words.contains(&id.name.as_str()) {
-                        args.push(Expr { kind: ExprKind::Word(Arc::from(id.name.as_str())), span: a.span });
+                    if let Some(word) = crate::lang::words::Word::parse(kind, &id.name) {
+                        args.push(Expr { kind: ExprKind::Word(word), span: a.span });
                         continue;
                     }
                     let d = self
@@ -525,12 +519,12 @@ impl Cx<'_> {
             args.push(self.expr(a, w));
         }
         let block = match (&op.block, kind.block()) {
-            (Some(_), Some(false)) => {
+            (Some(_), BlockUse::Forbidden) => {
                 let d = self.err("fnt::block", op.span, format!("`{}` takes no block", op.name.name));
                 self.diags.push(d);
                 return None;
             }
-            (None, Some(true)) => {
+            (None, BlockUse::Required) => {
                 let d = self
                     .err("fnt::block", op.span, format!("`{}` needs a block", op.name.name))
                     .with_help(format!("write `{}(…) {{ … }}`", op.name.name));
@@ -584,34 +578,31 @@ impl Cx<'_> {
             ast::ExprKind::Str(s) => ExprKind::Const(Value::Str(Arc::from(s.as_str()))),
             ast::ExprKind::Bool(b) => ExprKind::Const(Value::Bool(*b)),
             ast::ExprKind::Name(id) => {
-                if let Some(i) = w.params.iter().position(|p| p.name == id.name) {
-                    ExprKind::Param(i as u16)
-                } else if let Some(&c) = self.mods[w.module].consts.get(&id.name) {
-                    ExprKind::ConstRef(c)
-                } else if let Some(&a) = self.mods[w.module].attrs.get(&id.name) {
-                    ExprKind::Attr(a)
-                } else if w.in_pred && id.name == "label" {
-                    ExprKind::ShapeLabel
-                } else if w.in_pred && id.name == "material" {
-                    ExprKind::ShapeMaterial
-                } else if w.in_pred && id.name == "depth" {
-                    ExprKind::ShapeDepth
-                } else if w.in_pred && id.name == "geometry" {
-                    ExprKind::ShapeGeometry
-                } else if matches!(id.name.as_str(), "index" | "count" | "angle") {
-                    if !w.in_block {
-                        let d = self
-                            .err("fnt::no_index", id.span, format!("`{}` is only defined inside a block", id.name))
-                            .with_help("use it inside `split`, `repeat`, `radial` or `comp` entries");
-                        self.diags.push(d);
+                use crate::lang::names::{local, BlockName, Local, PredicateName, BLOCK_NAMES};
+                match local(&id.name, w.params.iter().map(|p| p.name.as_str()), w.in_pred, w.in_block) {
+                    Local::Param(i) => ExprKind::Param(i as u16),
+                    Local::Predicate(PredicateName::Label) => ExprKind::ShapeLabel,
+                    Local::Predicate(PredicateName::Material) => ExprKind::ShapeMaterial,
+                    Local::Predicate(PredicateName::Depth) => ExprKind::ShapeDepth,
+                    Local::Predicate(PredicateName::Geometry) => ExprKind::ShapeGeometry,
+                    Local::Block(BlockName::Index) => ExprKind::Index,
+                    Local::Block(BlockName::Count) => ExprKind::Count,
+                    Local::Block(BlockName::Angle) => ExprKind::Angle,
+                    Local::Global => {
+                        if let Some(&c) = self.mods[w.module].consts.get(&id.name) {
+                            ExprKind::ConstRef(c)
+                        } else if let Some(&a) = self.mods[w.module].attrs.get(&id.name) {
+                            ExprKind::Attr(a)
+                        } else if BLOCK_NAMES.iter().any(|(n, _)| *n == id.name) {
+                            let d = self
+                                .err("fnt::no_index", id.span, format!("`{}` is only defined inside a block", id.name))
+                                .with_help("use it inside `split`, `repeat`, `radial` or `comp` entries");
+                            self.diags.push(d);
+                            ExprKind::Const(Value::Num(0.0))
+                        } else {
+                            return self.unknown_name(id, w);
+                        }
                     }
-                    match id.name.as_str() {
-                        "index" => ExprKind::Index,
-                        "count" => ExprKind::Count,
-                        _ => ExprKind::Angle,
-                    }
-                } else {
-                    return self.unknown_name(id, w);
                 }
             }
             ast::ExprKind::Field(base, field) => return self.field(base, field, span, w),
@@ -636,15 +627,11 @@ impl Cx<'_> {
     fn field(&mut self, base: &ast::Expr, field: &ast::Ident, span: Span, w: Where) -> Expr {
         if let ast::ExprKind::Name(id) = &base.kind {
             if id.name == "scope" && !w.params.iter().any(|p| p.name == "scope") {
-                let f = match field.name.as_str() {
-                    "sx" => ScopeField::Sx,
-                    "sy" => ScopeField::Sy,
-                    "sz" => ScopeField::Sz,
-                    "tx" => ScopeField::Tx,
-                    "ty" => ScopeField::Ty,
-                    "tz" => ScopeField::Tz,
-                    _ => {
-                        let help = nearest(&field.name, ["sx", "sy", "sz", "tx", "ty", "tz"], 2)
+                let f = match ScopeField::from_name(&field.name) {
+                    Some(f) => f,
+                    None => {
+                        let names = crate::lang::names::SCOPE_FIELDS.iter().map(|(n, _)| *n);
+                        let help = nearest(&field.name, names, 2)
                             .map(|n| format!("did you mean `scope.{n}`?"))
                             .unwrap_or_else(|| "scope has sx, sy, sz (size) and tx, ty, tz (position)".into());
                         let d = self
@@ -790,7 +777,8 @@ impl Cx<'_> {
             return Expr { kind: ExprKind::User(id, cargs), span };
         }
         if module.is_none() {
-            if let Some((b, lo, hi)) = Builtin::from_name(&name.name) {
+            if let Some(spec) = Builtin::from_name(&name.name) {
+                let (b, lo, hi) = (spec.builtin, spec.min_args, spec.max_args.unwrap_or(usize::MAX));
                 if cargs.len() < lo || cargs.len() > hi {
                     let d = self.err("fnt::arity", span, format!("`{}` takes {lo}–{hi} arguments", name.name));
                     self.diags.push(d);
@@ -798,10 +786,7 @@ impl Cx<'_> {
                 return Expr { kind: ExprKind::Call(b, cargs), span };
             }
         }
-        let builtins = [
-            "sin", "cos", "tan", "asin", "acos", "atan", "atan2", "sqrt", "abs", "min", "max", "floor", "ceil",
-            "round", "clamp", "rand", "pow", "exp", "ln",
-        ];
+        let builtins = crate::lang::builtins::BUILTINS.iter().map(|b| b.name).filter(|n| *n != "approx");
         let m = &self.mods[fmod];
         let help = nearest(&name.name, m.funcs.keys().map(|s| s.as_str()).chain(builtins), 2)
             .map(|n| format!("did you mean `{n}`?"));

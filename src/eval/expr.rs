@@ -7,6 +7,7 @@ use super::ir::{Builtin, Expr, ExprKind};
 use super::Value;
 use crate::ast::BinOp;
 use crate::diag::Diagnostic;
+use crate::lang::builtins::{self, arith, num_eq, DivZero, Scalar};
 use std::sync::Arc;
 
 /// Deepest user-function recursion before it is reported as a runaway.
@@ -71,7 +72,7 @@ pub fn eval<'r, E: Env<'r> + ?Sized>(e: &Expr, env: &mut E, params: &[Value], de
     Ok(match &e.kind {
         ExprKind::Const(v) => v.clone(),
         ExprKind::Param(i) => params.get(*i as usize).cloned().unwrap_or(Value::Num(0.0)),
-        ExprKind::Word(w) => Value::Str(w.clone()),
+        ExprKind::Word(w) => Value::Str(Arc::from(w.name())),
         ExprKind::Neg(x) => Value::Num(-num(x, env, params, depth)?),
         ExprKind::Not(x) => Value::Bool(!boolean(x, env, params, depth)?),
         ExprKind::Rel(x) => eval(x, env, params, depth)?,
@@ -145,26 +146,15 @@ fn binary<'r, E: Env<'r> + ?Sized>(
             }
             Value::Str(Arc::from(format!("{l}{r}").as_str()))
         }
-        (_, Value::Num(p), Value::Num(q)) => {
-            let (p, q) = (*p, *q);
-            match op {
-                BinOp::Add => Value::Num(p + q),
-                BinOp::Sub => Value::Num(p - q),
-                BinOp::Mul => Value::Num(p * q),
-                BinOp::Div | BinOp::Rem if q == 0.0 => {
-                    return Err(Diagnostic::error("fnt::div_zero", whole.span, "division by zero")
-                        .with_secondary(b.span, "this is 0"))
-                }
-                BinOp::Div => Value::Num(p / q),
-                BinOp::Rem => Value::Num(p.rem_euclid(q)),
-                BinOp::Pow => Value::Num(p.powf(q)),
-                BinOp::Lt => Value::Bool(p < q),
-                BinOp::Le => Value::Bool(p <= q),
-                BinOp::Gt => Value::Bool(p > q),
-                BinOp::Ge => Value::Bool(p >= q),
-                _ => unreachable!("handled above"),
+        (_, Value::Num(p), Value::Num(q)) => match arith(op, *p, *q) {
+            Some(Ok(Scalar::Num(n))) => Value::Num(n),
+            Some(Ok(Scalar::Bool(t))) => Value::Bool(t),
+            Some(Err(DivZero)) => {
+                return Err(Diagnostic::error("fnt::div_zero", whole.span, "division by zero")
+                    .with_secondary(b.span, "this is 0"))
             }
-        }
+            None => unreachable!("== != && || are handled above"),
+        },
         (BinOp::Lt | BinOp::Le | BinOp::Gt | BinOp::Ge, Value::Str(p), Value::Str(q)) => Value::Bool(match op {
             BinOp::Lt => p < q,
             BinOp::Le => p <= q,
@@ -192,7 +182,7 @@ fn plain(v: &Value) -> String {
 
 fn values_eq(x: &Value, y: &Value) -> bool {
     match (x, y) {
-        (Value::Num(a), Value::Num(b)) => a == b,
+        (Value::Num(a), Value::Num(b)) => num_eq(*a, *b),
         _ => x == y,
     }
 }
@@ -207,60 +197,35 @@ fn builtin<'r, E: Env<'r> + ?Sized>(
 ) -> Result<Value, Diagnostic> {
     use Builtin::*;
     let mut n = [0.0f64; 3];
-    let fixed = match f {
-        Min | Max => 0,
-        _ => args.len().min(3),
-    };
-    for i in 0..fixed {
-        n[i] = num(&args[i], env, params, depth)?;
-    }
-    let domain = |ok: bool, what: &str| -> Result<(), Diagnostic> {
-        if ok {
-            Ok(())
-        } else {
-            Err(Diagnostic::error("fnt::domain", whole.span, format!("{what} is not defined here"))
-                .with_label(format!("argument {}", super::value::fmt_num(n[0]))))
-        }
-    };
     let r = match f {
-        Sin => n[0].to_radians().sin(),
-        Cos => n[0].to_radians().cos(),
-        Tan => n[0].to_radians().tan(),
-        Asin => {
-            domain((-1.0..=1.0).contains(&n[0]), "asin")?;
-            n[0].asin().to_degrees()
-        }
-        Acos => {
-            domain((-1.0..=1.0).contains(&n[0]), "acos")?;
-            n[0].acos().to_degrees()
-        }
-        Atan => n[0].atan().to_degrees(),
-        Atan2 => n[0].atan2(n[1]).to_degrees(),
-        Sqrt => {
-            domain(n[0] >= 0.0, "the square root of a negative number")?;
-            n[0].sqrt()
-        }
-        Abs => n[0].abs(),
-        Floor => n[0].floor(),
-        Ceil => n[0].ceil(),
-        Round => n[0].round(),
-        Clamp => n[0].max(n[1]).min(n[2]),
-        Pow => n[0].powf(n[1]),
-        Exp => n[0].exp(),
-        Ln => {
-            domain(n[0] > 0.0, "the logarithm of a number ≤ 0")?;
-            n[0].ln()
-        }
-        Approx => return Ok(Value::Bool((n[0] - n[1]).abs() <= n[2])),
         Min | Max => {
+            // Pairwise, as the arguments are evaluated: no list of them is built.
             let mut acc = num(&args[0], env, params, depth)?;
             for a in &args[1..] {
                 let v = num(a, env, params, depth)?;
-                acc = if f == Min { acc.min(v) } else { acc.max(v) };
+                acc = builtins::apply(f, &[acc, v]).expect("min and max are total");
             }
             acc
         }
         Rand => unreachable!("rand is looked up in the environment"),
+        _ => {
+            let fixed = args.len().min(3);
+            for i in 0..fixed {
+                n[i] = num(&args[i], env, params, depth)?;
+            }
+            match builtins::apply(f, &n) {
+                Ok(v) if f == Approx => return Ok(Value::Bool(v != 0.0)),
+                Ok(v) => v,
+                Err(d) => {
+                    return Err(Diagnostic::error(
+                        "fnt::domain",
+                        whole.span,
+                        format!("{} is not defined here", d.what()),
+                    )
+                    .with_label(format!("argument {}", super::value::fmt_num(n[0]))))
+                }
+            }
+        }
     };
     Ok(Value::Num(r))
 }

@@ -6,182 +6,9 @@ use crate::ast::{BinOp, SizeKind};
 use crate::span::Span;
 use std::sync::Arc;
 
-/// A built-in operation.
-#[derive(Debug, Clone, Copy, PartialEq, Eq)]
-#[allow(missing_docs)]
-pub enum OpKind {
-    Rect,
-    Ngon,
-    Circle,
-    Insert,
-    Translate,
-    Scale,
-    Rotate,
-    Center,
-    Extrude,
-    Taper,
-    RoofPyramid,
-    Dome,
-    Revolve,
-    Arch,
-    Split,
-    Repeat,
-    Radial,
-    Comp,
-    Offset,
-    Subtract,
-    Color,
-    Material,
-    Uv,
-    Label,
-    Print,
-}
-
-impl OpKind {
-    /// Looks an operation up by the name written in a rule file.
-    pub fn from_name(name: &str) -> Option<OpKind> {
-        Some(match name {
-            "rect" => OpKind::Rect,
-            "ngon" => OpKind::Ngon,
-            "circle" => OpKind::Circle,
-            "i" | "insert" => OpKind::Insert,
-            "t" | "translate" => OpKind::Translate,
-            "s" => OpKind::Scale,
-            "r" | "rotate" => OpKind::Rotate,
-            "center" => OpKind::Center,
-            "extrude" => OpKind::Extrude,
-            "taper" => OpKind::Taper,
-            "roof_pyramid" => OpKind::RoofPyramid,
-            "dome" => OpKind::Dome,
-            "revolve" => OpKind::Revolve,
-            "arch" => OpKind::Arch,
-            "split" => OpKind::Split,
-            "repeat" => OpKind::Repeat,
-            "radial" => OpKind::Radial,
-            "comp" => OpKind::Comp,
-            "offset" => OpKind::Offset,
-            "subtract" => OpKind::Subtract,
-            "color" => OpKind::Color,
-            "material" => OpKind::Material,
-            "uv" => OpKind::Uv,
-            "label" => OpKind::Label,
-            "print" => OpKind::Print,
-            _ => return None,
-        })
-    }
-    /// Allowed argument counts (min, max) — the first argument of split, repeat,
-    /// comp and center is a bare word and counts.
-    pub fn arity(self) -> (usize, usize) {
-        match self {
-            OpKind::Rect => (2, 2),
-            OpKind::Ngon => (2, 2),
-            OpKind::Circle => (1, 2),
-            OpKind::Insert => (1, 1),
-            OpKind::Translate | OpKind::Scale | OpKind::Rotate => (3, 3),
-            OpKind::Center => (1, 1),
-            OpKind::Extrude => (1, 1),
-            OpKind::Taper => (2, 2),
-            OpKind::RoofPyramid => (1, 1),
-            OpKind::Dome => (1, 2),
-            OpKind::Revolve => (4, usize::MAX),
-            OpKind::Arch => (2, 2),
-            OpKind::Split => (1, 1),
-            OpKind::Repeat => (2, 2),
-            OpKind::Radial => (1, 2),
-            OpKind::Comp => (1, 1),
-            OpKind::Offset => (1, 1),
-            OpKind::Subtract => (2, 3),
-            OpKind::Color => (1, 3),
-            OpKind::Material => (1, 2),
-            OpKind::Uv | OpKind::Label | OpKind::Print => (1, 1),
-        }
-    }
-    /// Whether a `{ … }` block is required (Some(true)), optional (None) or forbidden (Some(false)).
-    pub fn block(self) -> Option<bool> {
-        match self {
-            OpKind::Split | OpKind::Repeat | OpKind::Radial | OpKind::Comp => Some(true),
-            OpKind::Offset => None,
-            _ => Some(false),
-        }
-    }
-    /// Bare words allowed as the first argument.
-    pub fn words(self) -> Option<&'static [&'static str]> {
-        match self {
-            OpKind::Split | OpKind::Repeat => Some(&["x", "y", "z", "angle"]),
-            OpKind::Comp => Some(&["f", "e", "v"]),
-            OpKind::Center => Some(&["x", "y", "z", "xy", "xz", "yz", "xyz"]),
-            _ => None,
-        }
-    }
-}
-
-/// Fields of `scope.*`.
-#[derive(Debug, Clone, Copy, PartialEq, Eq)]
-#[allow(missing_docs)]
-pub enum ScopeField {
-    Sx,
-    Sy,
-    Sz,
-    Tx,
-    Ty,
-    Tz,
-}
-
-/// Built-in functions.
-#[derive(Debug, Clone, Copy, PartialEq, Eq)]
-#[allow(missing_docs)]
-pub enum Builtin {
-    Sin,
-    Cos,
-    Tan,
-    Asin,
-    Acos,
-    Atan,
-    Atan2,
-    Sqrt,
-    Abs,
-    Min,
-    Max,
-    Floor,
-    Ceil,
-    Round,
-    Clamp,
-    Rand,
-    Pow,
-    Exp,
-    Ln,
-    Approx,
-}
-
-impl Builtin {
-    /// Looks a built-in function up by name, with its (min, max) arity.
-    pub fn from_name(name: &str) -> Option<(Builtin, usize, usize)> {
-        use Builtin::*;
-        Some(match name {
-            "sin" => (Sin, 1, 1),
-            "cos" => (Cos, 1, 1),
-            "tan" => (Tan, 1, 1),
-            "asin" => (Asin, 1, 1),
-            "acos" => (Acos, 1, 1),
-            "atan" => (Atan, 1, 1),
-            "atan2" => (Atan2, 2, 2),
-            "sqrt" => (Sqrt, 1, 1),
-            "abs" => (Abs, 1, 1),
-            "min" => (Min, 2, usize::MAX),
-            "max" => (Max, 2, usize::MAX),
-            "floor" => (Floor, 1, 1),
-            "ceil" => (Ceil, 1, 1),
-            "round" => (Round, 1, 1),
-            "clamp" => (Clamp, 3, 3),
-            "rand" => (Rand, 0, 2),
-            "pow" => (Pow, 2, 2),
-            "exp" => (Exp, 1, 1),
-            "ln" | "log" => (Ln, 1, 1),
-            "approx" => (Approx, 3, 3),
-            _ => return None,
-        })
-    }
-}
+pub use crate::lang::names::ScopeField;
+pub use crate::lang::ops::Op as OpKind;
+pub use crate::lang::Builtin;
 
 /// Which part of a bounding box a test query reads.
 #[derive(Debug, Clone, Copy, PartialEq, Eq)]
@@ -230,7 +57,7 @@ pub enum ExprKind {
     Angle,
     Scope(ScopeField),
     /// A bare word such as an axis (`x`, `xz`) or selector.
-    Word(Arc<str>),
+    Word(crate::lang::words::Word),
     Call(Builtin, Vec<Expr>),
     User(u32, Vec<Expr>),
     Neg(Box<Expr>),
@@ -408,10 +235,21 @@ pub struct Test {
     /// `preset name`
     pub preset: Option<String>,
     /// `start Rule(args) on shape`
-    pub start: Option<(u32, Vec<Expr>, Option<Expr>)>,
+    pub start: Option<(u32, Vec<Expr>, Option<StartShape>)>,
     /// The expects, in order.
     pub expects: Vec<TestExpect>,
     /// The whole test.
+    pub span: Span,
+}
+
+/// The shape a test starts on: `box(w, h, d)`, `rect(w, d)`, `ngon(n, r)`, `circle(r)`.
+#[derive(Debug, Clone)]
+pub struct StartShape {
+    /// Which shape.
+    pub kind: crate::lang::names::StartKind,
+    /// Its sizes, as many as [`crate::lang::names::StartKind::arity`] says.
+    pub args: Vec<Expr>,
+    /// The whole call.
     pub span: Span,
 }
 

@@ -9,7 +9,10 @@ use super::tree::*;
 use super::Value;
 use crate::ast::SizeKind;
 use crate::diag::Diagnostic;
+use crate::geom::arch::ArchKind;
+use crate::geom::dome::DomeProfile;
 use crate::geom::Polygon;
+use crate::lang::words::Word;
 use crate::span::Span;
 use glam::{Quat, Vec2, Vec3};
 
@@ -24,11 +27,6 @@ pub const MAX_SIDES: usize = 4096;
 /// Most (radius, height) pairs in one `revolve` profile. Its mesh has a ring of
 /// vertices per point, so this bounds one mesh before it is built.
 pub const MAX_PROFILE_POINTS: usize = 4096;
-
-/// Names of dome profiles, in the order of `Geom::Dome::profile`.
-pub const DOME_PROFILES: &[&str] = &["hemisphere", "pointed", "onion", "cone"];
-/// Names of arch kinds, in the order of `Geom::Arch::kind`.
-pub const ARCH_KINDS: &[&str] = &["round", "pointed", "ogee", "horseshoe"];
 
 fn bad(span: Span, msg: impl Into<String>) -> Diagnostic {
     Diagnostic::error("fnt::operation", span, msg)
@@ -78,10 +76,11 @@ pub fn normalize(p: &Polygon, off: Vec2, w: f32, h: f32) -> Polygon {
 }
 
 impl<'r> Deriver<'r> {
-    fn word(e: &'r Expr) -> &'r str {
+    /// The bare first argument, which the compiler made a [`Word`] of the operation's kind.
+    pub(super) fn word(e: &Expr) -> Result<Word, Diagnostic> {
         match &e.kind {
-            ExprKind::Word(w) => w,
-            _ => "",
+            ExprKind::Word(w) => Ok(*w),
+            _ => Err(Diagnostic::error("fnt::operation", e.span, "expected a bare word here")),
         }
     }
 
@@ -173,11 +172,12 @@ impl<'r> Deriver<'r> {
             }
             OpKind::Insert => {
                 let what = self.string(&a[0], st, &fr)?;
-                st.geom = match what.as_str() {
-                    "box" | "cube" => Geom::Cuboid,
-                    "cylinder" => Geom::Cylinder,
-                    "sphere" => Geom::Sphere,
-                    path if path.ends_with(".glb") || path.ends_with(".gltf") => {
+                use crate::lang::names::{asset, Asset, BuiltinAsset};
+                st.geom = match (asset(&what), what.as_str()) {
+                    (Some(Asset::Builtin(BuiltinAsset::Box)), _) => Geom::Cuboid,
+                    (Some(Asset::Builtin(BuiltinAsset::Cylinder)), _) => Geom::Cylinder,
+                    (Some(Asset::Builtin(BuiltinAsset::Sphere)), _) => Geom::Sphere,
+                    (Some(Asset::File), path) => {
                         let full = match crate::fs::asset_path(&self.rs.sources, &self.rs.base_dir, path) {
                             Ok(full) => full,
                             Err(e) => return Err(crate::geom::asset::refused(path, &self.rs.base_dir, &e, a[0].span)),
@@ -191,7 +191,7 @@ impl<'r> Deriver<'r> {
                         };
                         Geom::Asset(id as u32)
                     }
-                    other => {
+                    (None, other) => {
                         return Err(Diagnostic::error("fnt::asset", a[0].span, format!("cannot insert `{other}`"))
                             .with_help("insert \"box\", \"cylinder\", \"sphere\" or a path to a .glb/.gltf file"))
                     }
@@ -222,12 +222,14 @@ impl<'r> Deriver<'r> {
                 st.scope.rot = (st.scope.rot * q).normalize();
             }
             OpKind::Center => {
-                let axes = Self::word(&a[0]);
+                let Word::Center(axes) = Self::word(&a[0])? else {
+                    return Err(bad(a[0].span, "center takes x, y, z, xy, xz, yz or xyz"));
+                };
                 let prev = fr.prev;
                 let offset = prev.center() - st.scope.center();
                 let pa = prev.axes();
-                for (i, c) in ['x', 'y', 'z'].iter().enumerate() {
-                    if axes.contains(*c) {
+                for (i, on) in axes.iter().enumerate() {
+                    if *on {
                         st.scope.origin += pa[i] * offset.dot(pa[i]);
                     }
                 }
@@ -285,12 +287,12 @@ impl<'r> Deriver<'r> {
                 let profile = match a.get(1) {
                     Some(e) => {
                         let p = self.string(e, st, &fr)?;
-                        DOME_PROFILES.iter().position(|n| *n == p).ok_or_else(|| {
+                        DomeProfile::from_name(&p).ok_or_else(|| {
                             bad(e.span, format!("unknown dome profile `{p}`"))
-                                .with_help(format!("profiles: {}", DOME_PROFILES.join(", ")))
+                                .with_help(format!("profiles: {}", crate::lang::ops::DOME_PROFILES.join(", ")))
                         })?
                     }
-                    None => 0,
+                    None => DomeProfile::Hemisphere,
                 };
                 let (_, plane, _) = self.need_footprint(st, op, "dome")?;
                 if plane != Plane::Xz {
@@ -298,7 +300,7 @@ impl<'r> Deriver<'r> {
                 }
                 st.scope.size.y = h;
                 let id = self.flat_poly_id(st);
-                st.geom = Geom::Dome { poly: id, profile: profile as u8 };
+                st.geom = Geom::Dome { poly: id, profile };
             }
             OpKind::Revolve => {
                 if a.len() % 2 != 0 {
@@ -335,9 +337,9 @@ impl<'r> Deriver<'r> {
             }
             OpKind::Arch => {
                 let kind = self.string(&a[0], st, &fr)?;
-                let k = ARCH_KINDS.iter().position(|n| *n == kind).ok_or_else(|| {
+                let k = ArchKind::from_name(&kind).ok_or_else(|| {
                     bad(a[0].span, format!("unknown arch kind `{kind}`"))
-                        .with_help(format!("kinds: {}", ARCH_KINDS.join(", ")))
+                        .with_help(format!("kinds: {}", crate::lang::ops::ARCH_KINDS.join(", ")))
                 })?;
                 let rise = non_negative(self.num(&a[1], st, &fr)?, a[1].span, "the rise")?;
                 let s = st.scope.size;
@@ -348,7 +350,7 @@ impl<'r> Deriver<'r> {
                     ))
                     .with_help("give the scope a depth first, e.g. s('1, '1, 0.4)"));
                 }
-                st.geom = Geom::Arch { kind: k as u8, rise: (rise / s.y).min(1.0) };
+                st.geom = Geom::Arch { kind: k, rise: (rise / s.y).min(1.0) };
             }
             OpKind::Subtract => {
                 let (poly, plane, round) = self.need_footprint(st, op, "subtract")?;
@@ -538,15 +540,12 @@ impl<'r> Deriver<'r> {
     }
 
     fn split(&mut self, op: &'r Op, st: &State, fr: Frame) -> Result<(), Diagnostic> {
-        let axis_word = Self::word(&op.args[0]);
+        let Word::Axis(axis) = Self::word(&op.args[0])? else {
+            return Err(bad(op.args[0].span, "split takes x, y, z or angle"));
+        };
         let entries = op.block.as_deref().unwrap_or(&[]);
-        if axis_word == "angle" {
+        let Some(axis) = axis.index() else {
             return self.split_angle(op, st, fr, entries);
-        }
-        let axis = match axis_word {
-            "x" => 0,
-            "y" => 1,
-            _ => 2,
         };
         let len = st.scope.size[axis];
         // repeat(axis, w) { A } is split(axis) { { ~w: A }* }

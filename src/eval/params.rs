@@ -181,6 +181,12 @@ fn parse_as(like: &Value, text: &str) -> Result<Value, String> {
     }
 }
 
+/// Checks a value against the `@Range` / `@Enum` of attr `i`; the error completes a
+/// sentence about the attr ("must be within 1 to 10, got 12").
+pub fn check_attr_value(rs: &Ruleset, i: usize, v: Value) -> Result<Value, String> {
+    check_value(rs, i, v)
+}
+
 /// Checks a value against an attr's `@Range` / `@Enum`.
 fn check_value(rs: &Ruleset, i: usize, v: Value) -> Result<Value, String> {
     let a = &rs.attrs[i];
@@ -201,7 +207,12 @@ fn check_value(rs: &Ruleset, i: usize, v: Value) -> Result<Value, String> {
     if let Some(vals) = &a.enum_values {
         if !vals.contains(&v) {
             let list: Vec<String> = vals.iter().map(|v| v.to_string()).collect();
-            return Err(format!("must be one of {}, got {v}", list.join(", ")));
+            // Membership is exact: `0.1 + 0.2` is not `0.3`, though both print as 0.3.
+            let got = match &v {
+                Value::Num(n) if list.contains(&v.to_string()) => format!("{n:?} (not exactly {v})"),
+                _ => v.to_string(),
+            };
+            return Err(format!("must be one of {}, got {got}", list.join(", ")));
         }
     }
     Ok(v)
@@ -330,13 +341,13 @@ impl<'a> super::expr::Env<'a> for Globals<'a> {
                 e.span,
                 "attrs and consts cannot read the shape (scope, index, rand, …)",
             )
-            .with_help("compute it in a rule, a rule parameter or a function instead")),
+            .with_help("compute it in a rule or a rule parameter; a test can fix a value with `set`")),
         }
     }
 }
 
 /// Every attr and const after the definitions it reads (through functions too), and the
-/// definitions where a cycle closes. Found on an explicit stack.
+/// definitions where a cycle closes, by the walk the checker uses too.
 fn dependency_order(rs: &Ruleset) -> (Vec<Global>, std::collections::HashSet<Global>) {
     let names_in = |g: Global| {
         let mut out = Vec::new();
@@ -353,39 +364,10 @@ fn dependency_order(rs: &Ruleset) -> (Vec<Global>, std::collections::HashSet<Glo
         Global::Const(i) => rs.attrs.len() + i as usize,
         Global::Func(i) => rs.attrs.len() + rs.consts.len() + i as usize,
     };
-    let mut state = vec![0u8; rs.attrs.len() + rs.consts.len() + rs.funcs.len()];
-    let mut order = Vec::new();
-    let mut heads = std::collections::HashSet::new();
     let roots = (0..rs.attrs.len() as u32).map(Global::Attr).chain((0..rs.consts.len() as u32).map(Global::Const));
-    for root in roots {
-        if state[index(root)] != 0 {
-            continue;
-        }
-        state[index(root)] = 1;
-        let mut stack = vec![(root, names_in(root), 0usize)];
-        while let Some((g, deps, next)) = stack.last_mut() {
-            if let Some(&d) = deps.get(*next) {
-                *next += 1;
-                match state[index(d)] {
-                    0 => {
-                        state[index(d)] = 1;
-                        let names = names_in(d);
-                        stack.push((d, names, 0));
-                    }
-                    1 => {
-                        heads.insert(d);
-                    }
-                    _ => {}
-                }
-            } else {
-                let g = *g;
-                state[index(g)] = 2;
-                order.push(g);
-                stack.pop();
-            }
-        }
-    }
-    (order, heads)
+    let len = rs.attrs.len() + rs.consts.len() + rs.funcs.len();
+    let walk = crate::lang::order::post_order(roots, len, index, names_in);
+    (walk.order, walk.heads.into_iter().collect())
 }
 
 /// The attrs, consts and functions an expression names. Recursive over the expression

@@ -109,8 +109,8 @@ pub enum Geom {
     Dome {
         /// The footprint (normalized).
         poly: PolyId,
-        /// Profile (index of `geom::dome::DomeProfile` by name order).
-        profile: u8,
+        /// The meridian profile.
+        profile: crate::geom::dome::DomeProfile,
     },
     /// A surface of revolution; profile in [`ShapeTree::profiles`], normalized to the scope.
     Revolve {
@@ -119,8 +119,8 @@ pub enum Geom {
     },
     /// An arch panel; rise as a fraction of the scope height.
     Arch {
-        /// 0 round, 1 pointed, 2 ogee, 3 horseshoe.
-        kind: u8,
+        /// The opening's shape.
+        kind: crate::geom::arch::ArchKind,
         /// Rise / sy.
         rise: f32,
     },

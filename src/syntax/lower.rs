@@ -2,15 +2,15 @@
 //! operator precedence is settled here by a [`PrattParser`] over the flat `expr` rule.
 //!
 //! Lowering also decides what the grammar leaves open: whether a call in a sequence is an
-//! operation or a successor ([`super::OPERATIONS`]), whether a block head is a size or a
+//! operation or a successor ([`crate::lang::ops::OPS`]), whether a block head is a size or a
 //! component selector, and it refuses trees deeper than [`MAX_DEPTH`]. It collects every
 //! problem it finds rather than stopping at the first.
 
 use super::grammar::{FntParser, Rule};
 use super::prescan::MAX_DEPTH;
-use super::OPERATIONS;
 use crate::ast::*;
 use crate::diag::{self, Diagnostic};
+use crate::lang::ops::{self as lang_ops, BlockUse, OPS};
 use crate::span::Span;
 use pest::iterators::{Pair, Pairs};
 use pest::pratt_parser::{Assoc, Op, PrattParser};
@@ -35,11 +35,6 @@ static PRATT: LazyLock<PrattParser<Rule>> = LazyLock::new(|| {
         .op(Op::infix(Rule::pow, Assoc::Right))
         .op(Op::postfix(Rule::field))
 });
-
-/// Operations whose block entries may be headed by a selector word (`top:`, `inside:`).
-const SELECTOR_OPS: &[&str] = &["comp", "offset"];
-/// Operations that take a block.
-const BLOCK_OPS: &[&str] = &["split", "repeat", "radial", "comp", "offset"];
 
 /// Why a lowering function gave up. The diagnostic is already recorded, except for
 /// `TooDeep`, which comes out of the Pratt closures that cannot reach the recorder.
@@ -585,9 +580,10 @@ impl Lower<'_> {
         };
         let name = ids.pop().expect("call has a name");
         let module = ids.pop();
-        if module.is_none() && OPERATIONS.contains(&name.name.as_str()) {
+        let op = if module.is_none() { lang_ops::Op::from_name(&name.name) } else { None };
+        if let Some(op) = op {
             let block = match block_pair {
-                Some(b) => Some(self.block(b, SELECTOR_OPS.contains(&name.name.as_str()))?),
+                Some(b) => Some(self.block(b, op.has_selectors())?),
                 None => None,
             };
             return Ok(Stmt::Op(OpCall { name, args: args.unwrap_or_default(), block, span }));
@@ -597,9 +593,10 @@ impl Lower<'_> {
                 Some(m) => format!("{}.{}", m.name, name.name),
                 None => name.name.clone(),
             };
-            let help = match diag::nearest(&name.name, BLOCK_OPS.iter().copied(), 2) {
+            let block_ops: Vec<&str> = OPS.iter().filter(|s| s.block != BlockUse::Forbidden).map(|s| s.name).collect();
+            let help = match diag::nearest(&name.name, block_ops.iter().copied(), 2) {
                 Some(op) if module.is_none() => format!("did you mean the operation `{op}`?"),
-                _ => format!("the operations that take a block are {}", quoted_list(BLOCK_OPS)),
+                _ => format!("the operations that take a block are {}", quoted_list(&block_ops)),
             };
             let block_span = self.span(&b);
             let d = Diagnostic::error(

@@ -54,51 +54,12 @@ use grammar::{FntParser, Rule};
 use pest::Parser;
 
 /// The names that the lowering treats as operations; any other name called in a sequence
-/// is a successor (a rule, or a terminal of that name). The checker and the interpreter
-/// use this list too, so that there is one place to add an operation.
-///
-/// | group | operations |
-/// |---|---|
-/// | create | `rect`, `ngon`, `circle`, `i` (= `insert`) |
-/// | transform | `t` (= `translate`), `s`, `r` (= `rotate`), `center` |
-/// | grow | `extrude`, `taper`, `roof_pyramid`, `dome`, `revolve`, `arch` |
-/// | divide (take a block) | `split`, `repeat`, `radial`, `comp`, `offset` |
-/// | footprint | `subtract` |
-/// | look | `color`, `material`, `uv`, `label` |
-/// | misc | `print` |
+/// is a successor (a rule, or a terminal of that name). They are the names of the
+/// operation table, [`crate::lang::ops::OPS`], which the checker and the compiler read too.
 ///
 /// In a `comp` or `offset` block a bare word before `:` is a selector (`top:`, `inside:`);
 /// in any other block it is a size expression.
-pub const OPERATIONS: &[&str] = &[
-    "rect",
-    "ngon",
-    "circle",
-    "i",
-    "insert",
-    "t",
-    "translate",
-    "s",
-    "r",
-    "rotate",
-    "center",
-    "extrude",
-    "taper",
-    "roof_pyramid",
-    "dome",
-    "revolve",
-    "arch",
-    "split",
-    "repeat",
-    "radial",
-    "comp",
-    "offset",
-    "subtract",
-    "color",
-    "material",
-    "uv",
-    "label",
-    "print",
-];
+pub const OPERATIONS: &[&str] = &crate::lang::ops::OP_NAMES;
 
 /// The comments of `text`, in order, as the parser skips them.
 pub fn comment_texts(text: &str) -> Vec<&str> {

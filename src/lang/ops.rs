@@ -1,11 +1,101 @@
-//! The one table of built-in operations and expression functions. The checker validates
-//! calls against it; the interpreter dispatches on the same names, so a new operation
-//! is added here first. Only the *shape* of a call lives here (arity, bare words, block,
-//! selectors, argument types); what an operation does belongs to the interpreter.
+//! The one table of built-in operations and expression functions: each operation's
+//! [`Op`], its names, arity, bare words, block, selectors, argument kinds and documented
+//! form. The parser (which names are operations), the checker (every call's shape), the
+//! compiler (lowering to [`Op`]) and the editor support all read it. Only the *shape* of a
+//! call lives here; what an operation does belongs to the interpreter (`eval::ops`).
 
-use super::FastHash;
 use std::collections::HashMap;
 use std::sync::OnceLock;
+
+/// A built-in operation.
+#[derive(Debug, Clone, Copy, PartialEq, Eq, Hash)]
+#[allow(missing_docs)]
+pub enum Op {
+    Rect,
+    Ngon,
+    Circle,
+    Insert,
+    Translate,
+    Scale,
+    Rotate,
+    Center,
+    Extrude,
+    Taper,
+    RoofPyramid,
+    Dome,
+    Revolve,
+    Arch,
+    Split,
+    Repeat,
+    Radial,
+    Comp,
+    Offset,
+    Subtract,
+    Color,
+    Material,
+    Uv,
+    Label,
+    Print,
+}
+
+impl Op {
+    /// The operation written `name` (an alias such as `i` or `t` included).
+    pub fn from_name(name: &str) -> Option<Op> {
+        op(name).map(|s| s.op)
+    }
+
+    /// The operation's spec under its first name in [`OPS`].
+    pub fn spec(self) -> &'static OpSig {
+        static BY_OP: OnceLock<HashMap<Op, &'static OpSig>> = OnceLock::new();
+        BY_OP.get_or_init(|| {
+            let mut m = HashMap::new();
+            for s in OPS {
+                m.entry(s.op).or_insert(s);
+            }
+            m
+        })[&self]
+    }
+
+    /// Allowed argument counts (min, max), a bare first word included; `usize::MAX` for
+    /// no limit.
+    pub fn arity(self) -> (usize, usize) {
+        let s = self.spec();
+        (s.min_args, s.max_args.unwrap_or(usize::MAX))
+    }
+
+    /// The bare words allowed as the first argument, if it takes one.
+    pub fn words(self) -> Option<&'static [&'static str]> {
+        self.spec().words
+    }
+
+    /// Whether a `{ … }` block follows.
+    pub fn block(self) -> BlockUse {
+        self.spec().block
+    }
+
+    /// True if block entries may be headed by a selector word (`top:`, `inside:`).
+    pub fn has_selectors(self) -> bool {
+        !self.spec().selectors.is_empty()
+    }
+}
+
+/// Every operation name, aliases included, in the order of [`OPS`].
+pub const OP_NAMES: [&str; OPS.len()] = names_of(OPS);
+
+const fn names_of<const N: usize>(ops: &[OpSig]) -> [&'static str; N] {
+    let mut out = [""; N];
+    let mut i = 0;
+    while i < N {
+        out[i] = ops[i].name;
+        i += 1;
+    }
+    out
+}
+
+/// True if `name`, called in a rule body, is an operation (and not a successor).
+pub fn is_operation(name: &str) -> bool {
+    op(name).is_some()
+}
 
 /// Whether an operation takes a `{ … }` block.
 #[derive(Debug, Clone, Copy, PartialEq, Eq)]
@@ -34,6 +124,8 @@ pub enum Arg {
 /// The signature of one built-in operation.
 #[derive(Debug, Clone, Copy, PartialEq, Eq)]
 pub struct OpSig {
+    /// The operation.
+    pub op: Op,
     /// The name as written.
     pub name: &'static str,
     /// Fewest arguments.
@@ -70,9 +162,9 @@ impl OpSig {
         if n < self.min_args || self.max_args.is_some_and(|m| n > m) {
             return false;
         }
-        match self.name {
-            "color" => n != 2,
-            "revolve" => n % 2 == 0,
+        match self.op {
+            Op::Color => n != 2,
+            Op::Revolve => n % 2 == 0,
             _ => true,
         }
     }
@@ -107,8 +199,16 @@ pub const SUBTRACT_KINDS: &[&str] = &["ngon", "circle", "rect"];
 
 const NONE: &[(usize, &[&str])] = &[];
 
-const fn sig(name: &'static str, min: usize, max: Option<usize>, args: &'static [Arg], summary: &'static str) -> OpSig {
+const fn sig(
+    op: Op,
+    name: &'static str,
+    min: usize,
+    max: Option<usize>,
+    args: &'static [Arg],
+    summary: &'static str,
+) -> OpSig {
     OpSig {
+        op,
         name,
         min_args: min,
         max_args: max,
@@ -154,49 +254,65 @@ use Arg::{Any, Num, Str, Word};
 /// Every built-in operation, in the order of the language reference.
 pub const OPS: &[OpSig] = &[
     // create
-    sig("rect", 2, Some(2), &[Num], "rect(w, d)"),
-    sig("ngon", 2, Some(2), &[Num], "ngon(n, r)"),
-    sig("circle", 1, Some(2), &[Num], "circle(r [, segments])"),
-    sig("i", 1, Some(1), &[Str], "i(\"box\" | \"cylinder\" | \"sphere\" | \"path/asset.glb\")"),
-    sig("insert", 1, Some(1), &[Str], "insert(\"box\" | \"cylinder\" | \"sphere\" | \"path/asset.glb\")"),
+    sig(Op::Rect, "rect", 2, Some(2), &[Num], "rect(w, d)"),
+    sig(Op::Ngon, "ngon", 2, Some(2), &[Num], "ngon(n, r)"),
+    sig(Op::Circle, "circle", 1, Some(2), &[Num], "circle(r [, segments])"),
+    sig(Op::Insert, "i", 1, Some(1), &[Str], "i(\"box\" | \"cylinder\" | \"sphere\" | \"path/asset.glb\")"),
+    sig(Op::Insert, "insert", 1, Some(1), &[Str], "insert(\"box\" | \"cylinder\" | \"sphere\" | \"path/asset.glb\")"),
     // transform
-    relative(sig("t", 3, Some(3), &[Num], "t(x, y, z)")),
-    relative(sig("translate", 3, Some(3), &[Num], "translate(x, y, z)")),
-    relative(sig("s", 3, Some(3), &[Num], "s(x, y, z)")),
-    sig("r", 3, Some(3), &[Num], "r(x, y, z)"),
-    sig("rotate", 3, Some(3), &[Num], "rotate(x, y, z)"),
-    with_words(sig("center", 1, Some(1), &[Word], "center(x | y | z | xy | xz | yz | xyz)"), CENTER_AXES, "an axis"),
+    relative(sig(Op::Translate, "t", 3, Some(3), &[Num], "t(x, y, z)")),
+    relative(sig(Op::Translate, "translate", 3, Some(3), &[Num], "translate(x, y, z)")),
+    relative(sig(Op::Scale, "s", 3, Some(3), &[Num], "s(x, y, z)")),
+    sig(Op::Rotate, "r", 3, Some(3), &[Num], "r(x, y, z)"),
+    sig(Op::Rotate, "rotate", 3, Some(3), &[Num], "rotate(x, y, z)"),
+    with_words(
+        sig(Op::Center, "center", 1, Some(1), &[Word], "center(x | y | z | xy | xz | yz | xyz)"),
+        CENTER_AXES,
+        "an axis",
+    ),
     // grow
-    sig("extrude", 1, Some(1), &[Num], "extrude(h)"),
-    sig("taper", 2, Some(2), &[Num], "taper(h, top_scale)"),
-    sig("roof_pyramid", 1, Some(1), &[Num], "roof_pyramid(angle)"),
-    with_choices(sig("dome", 1, Some(2), &[Num, Str], "dome(h [, profile])"), &[(1, DOME_PROFILES)]),
-    sig("revolve", 4, None, &[Num], "revolve(r0, y0, r1, y1, …)"),
-    with_choices(sig("arch", 2, Some(2), &[Str, Num], "arch(kind, rise)"), &[(0, ARCH_KINDS)]),
+    sig(Op::Extrude, "extrude", 1, Some(1), &[Num], "extrude(h)"),
+    sig(Op::Taper, "taper", 2, Some(2), &[Num], "taper(h, top_scale)"),
+    sig(Op::RoofPyramid, "roof_pyramid", 1, Some(1), &[Num], "roof_pyramid(angle)"),
+    with_choices(sig(Op::Dome, "dome", 1, Some(2), &[Num, Str], "dome(h [, profile])"), &[(1, DOME_PROFILES)]),
+    sig(Op::Revolve, "revolve", 4, None, &[Num], "revolve(r0, y0, r1, y1, …)"),
+    with_choices(sig(Op::Arch, "arch", 2, Some(2), &[Str, Num], "arch(kind, rise)"), &[(0, ARCH_KINDS)]),
     // split
     with_block(
-        with_words(sig("split", 1, Some(1), &[Word], "split(x | y | z | angle) { … }"), AXES, "an axis"),
+        with_words(sig(Op::Split, "split", 1, Some(1), &[Word], "split(x | y | z | angle) { … }"), AXES, "an axis"),
         BlockUse::Required,
     ),
     with_block(
-        with_words(sig("repeat", 2, Some(2), &[Word, Num], "repeat(x | y | z | angle, size) { … }"), AXES, "an axis"),
+        with_words(
+            sig(Op::Repeat, "repeat", 2, Some(2), &[Word, Num], "repeat(x | y | z | angle, size) { … }"),
+            AXES,
+            "an axis",
+        ),
         BlockUse::Required,
     ),
-    with_block(sig("radial", 1, Some(2), &[Num], "radial(n [, start_deg]) { … }"), BlockUse::Required),
+    with_block(sig(Op::Radial, "radial", 1, Some(2), &[Num], "radial(n [, start_deg]) { … }"), BlockUse::Required),
     // components and footprints
     with_block(
         with_selectors(
-            with_words(sig("comp", 1, Some(1), &[Word], "comp(f | e | v) { … }"), COMP_KINDS, "a component kind"),
+            with_words(
+                sig(Op::Comp, "comp", 1, Some(1), &[Word], "comp(f | e | v) { … }"),
+                COMP_KINDS,
+                "a component kind",
+            ),
             FACE_SELECTORS,
         ),
         BlockUse::Required,
     ),
     with_block(
-        with_selectors(sig("offset", 1, Some(1), &[Num], "offset(d) { inside: … | border: … }"), OFFSET_SELECTORS),
+        with_selectors(
+            sig(Op::Offset, "offset", 1, Some(1), &[Num], "offset(d) { inside: … | border: … }"),
+            OFFSET_SELECTORS,
+        ),
         BlockUse::Optional,
     ),
     with_choices(
         sig(
+            Op::Subtract,
             "subtract",
             2,
             Some(3),
@@ -206,26 +322,29 @@ pub const OPS: &[OpSig] = &[
         &[(0, SUBTRACT_KINDS)],
     ),
     // look
-    sig("color", 1, Some(3), &[Any, Num], "color(\"#rrggbb\") | color(r, g, b)"),
-    with_choices(sig("material", 1, Some(2), &[Str, Any], "material(name [, variant])"), &[(0, MATERIALS)]),
-    sig("uv", 1, Some(1), &[Num], "uv(scale)"),
+    sig(Op::Color, "color", 1, Some(3), &[Any, Num], "color(\"#rrggbb\") | color(r, g, b)"),
+    with_choices(
+        sig(Op::Material, "material", 1, Some(2), &[Str, Any], "material(name [, variant])"),
+        &[(0, MATERIALS)],
+    ),
+    sig(Op::Uv, "uv", 1, Some(1), &[Num], "uv(scale)"),
     // misc
-    sig("label", 1, Some(1), &[Str], "label(text)"),
-    sig("print", 1, Some(1), &[Any], "print(expr)"),
+    sig(Op::Label, "label", 1, Some(1), &[Str], "label(text)"),
+    sig(Op::Print, "print", 1, Some(1), &[Any], "print(expr)"),
 ];
 
 /// The signature of the operation `name`.
 pub fn op(name: &str) -> Option<&'static OpSig> {
     // Looked up for every call and every successor of a file: hashed, not scanned.
-    static INDEX: OnceLock<HashMap<&'static str, &'static OpSig, FastHash>> = OnceLock::new();
+    static INDEX: OnceLock<HashMap<&'static str, &'static OpSig>> = OnceLock::new();
     INDEX.get_or_init(|| OPS.iter().map(|s| (s.name, s)).collect()).get(name).copied()
 }
 
 /// The selectors allowed in a `comp(kind)` or `offset` block: faces have named sides,
 /// edges and vertices only `all` (and, like faces, numeric indices).
 pub fn selectors_for(sig: &OpSig, word: Option<&str>) -> &'static [&'static str] {
-    match (sig.name, word) {
-        ("comp", Some("e" | "v")) => ALL_SELECTOR,
+    match (sig.op, word) {
+        (Op::Comp, Some("e" | "v")) => ALL_SELECTOR,
         _ => sig.selectors,
     }
 }
@@ -242,8 +361,7 @@ pub fn subtract_arity(kind: &str) -> Option<(usize, &'static str)> {
 
 /// True if `asset` names something `i(…)` can insert: a built-in primitive or a glTF file.
 pub fn asset_ok(asset: &str) -> bool {
-    let lower = asset.to_ascii_lowercase();
-    BUILTIN_ASSETS.contains(&asset) || lower.ends_with(".glb") || lower.ends_with(".gltf")
+    crate::lang::names::asset(asset).is_some()
 }
 
 /// Built-in functions usable in expressions: name, fewest and most arguments (`None`: no limit).
@@ -288,29 +406,19 @@ pub const RULE_QUERIES: &[&str] = &["count", "exists", "bbox", "all", "any"];
 /// The fields of `bbox(Rule)`, each a vector with `x`, `y`, `z`.
 pub const BBOX_FIELDS: &[&str] = &["min", "max", "size", "center"];
 
-/// The fields of `scope`.
-pub const SCOPE_FIELDS: &[&str] = &["sx", "sy", "sz"];
-
-/// Names bound in the blocks of `split`, `repeat`, `radial` and `comp`.
-pub const BLOCK_NAMES: &[&str] = &["index", "count", "angle"];
-
-/// Names bound in the predicate of `all(Rule, pred)` / `any(Rule, pred)` besides `scope`.
-pub const PREDICATE_NAMES: &[&str] = &["label", "material", "depth", "geometry"];
-
-/// The shapes a test may `start … on`: name and exact argument count.
-pub const START_SHAPES: &[(&str, usize, &str)] =
-    &[("box", 3, "box(w, h, d)"), ("rect", 2, "rect(w, d)"), ("ngon", 2, "ngon(n, r)"), ("circle", 1, "circle(r)")];
+/// The shapes a test may `start … on`: name, kind, exact argument count, form.
+pub use super::names::START_SHAPES;
 
 /// The fewest and most arguments of the built-in function `name`.
 pub fn function(name: &str) -> Option<(usize, Option<usize>)> {
     type Arity = (usize, Option<usize>);
-    static INDEX: OnceLock<HashMap<&'static str, Arity, FastHash>> = OnceLock::new();
+    static INDEX: OnceLock<HashMap<&'static str, Arity>> = OnceLock::new();
     INDEX.get_or_init(|| FUNCTIONS.iter().map(|f| (f.0, (f.1, f.2))).collect()).get(name).copied()
 }
 
 /// True if an operation with this block use binds `index`, `count` and `angle` in its entries.
 pub fn binds_block_names(sig: &OpSig) -> bool {
-    matches!(sig.name, "split" | "repeat" | "radial" | "comp")
+    matches!(sig.op, Op::Split | Op::Repeat | Op::Radial | Op::Comp)
 }
 
 #[cfg(test)]
@@ -333,6 +441,19 @@ mod tests {
             assert_eq!(s.words.is_some(), !s.word_noun.is_empty(), "{}", s.name);
             assert_eq!(s.words.is_some(), s.arg(0) == Arg::Word, "{}", s.name);
             assert!(s.summary.starts_with(s.name), "{}", s.name);
+        }
+    }
+
+    #[test]
+    fn the_lists_here_are_the_languages() {
+        // Kept as string lists for the editor's completions; the language's own are in `lang`.
+        let assets: Vec<&str> = crate::lang::names::BUILTIN_ASSETS.iter().map(|a| a.0).collect();
+        assert_eq!(BUILTIN_ASSETS, assets.as_slice());
+        for b in crate::lang::builtins::BUILTINS {
+            assert_eq!(function(b.name), Some((b.min_args, b.max_args)), "{}", b.name);
+        }
+        for (name, ..) in FUNCTIONS.iter().filter(|f| !TEST_QUERIES.contains(&f.0) || f.0 == "approx") {
+            assert!(crate::lang::Builtin::from_name(name).is_some(), "{name}");
         }
     }
 

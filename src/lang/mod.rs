@@ -1,0 +1,70 @@
+//! The facts of the language that more than one phase needs, spelled once. The checker,
+//! the compiler and the interpreter read these instead of keeping their own copies, so
+//! `fnt check` and `fnt build` cannot disagree about them. Only plain data and pure
+//! functions live here: nothing in `lang` knows about shapes, scopes or diagnostics.
+
+pub mod builtins;
+pub mod names;
+pub mod ops;
+pub mod order;
+pub mod words;
+
+pub use builtins::{Builtin, Domain, Scalar};
+
+#[cfg(test)]
+mod tests {
+    /// The names the checker accepts are the ones the geometry knows.
+    #[test]
+    fn dome_and_arch_names_are_the_geometrys() {
+        let domes: Vec<&str> = crate::geom::dome::DomeProfile::ALL.iter().map(|p| p.name()).collect();
+        assert_eq!(super::ops::DOME_PROFILES, domes.as_slice());
+        let arches: Vec<&str> = crate::geom::arch::ArchKind::ALL.iter().map(|k| k.name()).collect();
+        assert_eq!(super::ops::ARCH_KINDS, arches.as_slice());
+    }
+
+    /// Every word of the registry is in the language reference, so that a new entry cannot
+    /// be added without a line of documentation.
+    #[test]
+    fn every_entry_is_documented() {
+        let doc = include_str!("../../docs/language.md");
+        let mut missing = Vec::new();
+        for s in super::ops::OPS {
+            if !doc.contains(&format!("`{}(", s.name)) && !doc.contains(&format!("(`{}`)", s.name)) {
+                missing.push(format!("operation {}", s.name));
+            }
+        }
+        for b in super::builtins::BUILTINS.iter().filter(|b| b.name != "approx" && b.name != "log") {
+            if !doc.contains(&format!(" {}", b.name)) && !doc.contains(&format!("`{}", b.name)) {
+                missing.push(format!("built-in {}", b.name));
+            }
+        }
+        for (name, _) in super::names::SCOPE_FIELDS {
+            if !doc.contains(&format!("scope.{name}")) {
+                missing.push(format!("scope field {name}"));
+            }
+        }
+        let words = super::names::BLOCK_NAMES.iter().map(|w| w.0);
+        let words = words.chain(super::names::PREDICATE_NAMES.iter().map(|w| w.0));
+        for w in words {
+            if !doc.contains(&format!("`{w}")) && !doc.contains(&format!(" {w} ")) {
+                missing.push(format!("name {w}"));
+            }
+        }
+        let quoted = super::names::BUILTIN_ASSETS
+            .iter()
+            .map(|a| a.0)
+            .chain(super::ops::DOME_PROFILES.iter().copied())
+            .chain(super::ops::ARCH_KINDS.iter().copied());
+        for w in quoted {
+            if !doc.contains(&format!("\"{w}\"")) {
+                missing.push(format!("string {w:?}"));
+            }
+        }
+        for m in super::ops::MATERIALS {
+            if !doc.contains(m) {
+                missing.push(format!("material {m}"));
+            }
+        }
+        assert!(missing.is_empty(), "not in docs/language.md: {missing:?}");
+    }
+}

@@ -1,0 +1,101 @@
+//! The layering that docs/ARCHITECTURE.md states, checked by reading the `crate::…` paths
+//! of every source file (outside comments and `#[cfg(test)]` modules), so that the
+//! document cannot silently go stale.
+
+use std::collections::{BTreeMap, BTreeSet};
+use std::path::Path;
+
+/// Top-level module → the top-level modules its non-test code names.
+fn dependencies() -> BTreeMap<String, BTreeSet<String>> {
+    let src = Path::new(env!("CARGO_MANIFEST_DIR")).join("src");
+    let mut deps: BTreeMap<String, BTreeSet<String>> = BTreeMap::new();
+    let mut stack = vec![src.clone()];
+    while let Some(dir) = stack.pop() {
+        for e in std::fs::read_dir(&dir).unwrap().flatten() {
+            let p = e.path();
+            if p.is_dir() {
+                stack.push(p);
+                continue;
+            }
+            if p.extension().is_none_or(|x| x != "rs") {
+                continue;
+            }
+            let rel = p.strip_prefix(&src).unwrap();
+            let first = rel.components().next().unwrap().as_os_str().to_string_lossy().into_owned();
+            let module = first.trim_end_matches(".rs").to_string();
+            if module == "lib" || module == "main" {
+                continue;
+            }
+            let entry = deps.entry(module.clone()).or_default();
+            let text = std::fs::read_to_string(&p).unwrap();
+            for line in code_lines(&text) {
+                for (i, _) in line.match_indices("crate::") {
+                    let rest = &line[i + "crate::".len()..];
+                    let name: String = rest.chars().take_while(|c| c.is_ascii_alphanumeric() || *c == '_').collect();
+                    if !name.is_empty() && name != module {
+                        entry.insert(name);
+                    }
+                }
+            }
+        }
+    }
+    deps
+}
+
+/// The lines of `text` before its first `#[cfg(test)]`, without comments.
+fn code_lines(text: &str) -> impl Iterator<Item = &str> {
+    text.lines()
+        .take_while(|l| !l.trim_start().starts_with("#[cfg(test)]"))
+        .filter(|l| !l.trim_start().starts_with("//"))
+        .map(|l| l.split("//").next().unwrap_or(""))
+}
+
+fn assert_only(deps: &BTreeMap<String, BTreeSet<String>>, module: &str, allowed: &[&str]) {
+    let got = deps.get(module).unwrap_or_else(|| panic!("no module {module}"));
+    let extra: Vec<&String> = got.iter().filter(|d| !allowed.contains(&d.as_str())).collect();
+    assert!(extra.is_empty(), "`{module}` may use only {allowed:?}, but it uses {extra:?}");
+}
+
+#[test]
+fn lang_depends_on_the_ast_only() {
+    assert_only(&dependencies(), "lang", &["ast"]);
+}
+
+#[test]
+fn syntax_knows_no_phase_after_it() {
+    // The parser reads the registry of words (`lang`) and the file system for imports;
+    // it never asks the checker, the interpreter or the geometry.
+    assert_only(&dependencies(), "syntax", &["ast", "diag", "span", "fs", "lang"]);
+}
+
+#[test]
+fn geom_is_a_leaf() {
+    // `scene` is for `TextureKind`, which belongs in `geom::texture` (see ARCHITECTURE.md).
+    assert_only(&dependencies(), "geom", &["diag", "span", "fs", "scene"]);
+}
+
+#[test]
+fn check_never_evaluates_shapes() {
+    assert_only(&dependencies(), "check", &["ast", "diag", "span", "syntax", "lang"]);
+}
+
+#[test]
+fn eval_never_imports_the_checker() {
+    let deps = dependencies();
+    // `scene` is for `TextureKind` only (see ARCHITECTURE.md).
+    assert_only(&deps, "eval", &["ast", "diag", "span", "syntax", "lang", "geom", "fs", "scene"]);
+    let eval = &deps["eval"];
+    for forbidden in ["check", "mesher", "export", "driver", "render", "serve", "lsp"] {
+        assert!(!eval.contains(forbidden), "eval uses {forbidden}");
+    }
+}
+
+#[test]
+fn the_mesher_reads_the_tree_and_the_geometry() {
+    assert_only(&dependencies(), "mesher", &["diag", "eval", "geom", "scene"]);
+}
+
+#[test]
+fn export_reads_only_the_scene() {
+    assert_only(&dependencies(), "export", &["diag", "geom", "scene", "fs", "span"]);
+}
