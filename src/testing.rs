@@ -302,7 +302,10 @@ fn run_one(rs: &Ruleset, t: &eval::ir::Test) -> Vec<Diagnostic> {
         }
         (Err(errs), None) => return errs,
         (Err(errs), Some((text, span))) => {
-            if errs.iter().any(|e| e.message.contains(text) || e.help.as_deref().unwrap_or("").contains(text)) {
+            let matches = |e: &Diagnostic| {
+                e.code == text || e.message.contains(text) || e.help.as_deref().unwrap_or("").contains(text)
+            };
+            if errs.iter().any(matches) {
                 return Vec::new();
             }
             let got: Vec<&str> = errs.iter().map(|e| e.message.as_str()).collect();

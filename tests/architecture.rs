@@ -28,6 +28,9 @@ fn dependencies() -> BTreeMap<String, BTreeSet<String>> {
             }
             let entry = deps.entry(module.clone()).or_default();
             let text = std::fs::read_to_string(&p).unwrap();
+            if text.contains("\n#![cfg(test)]") {
+                continue; // a test-only file
+            }
             for line in code_lines(&text) {
                 for (i, _) in line.match_indices("crate::") {
                     let rest = &line[i + "crate::".len()..];

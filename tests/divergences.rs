@@ -92,7 +92,7 @@ fn enum_membership_is_exact_in_check_and_build() {
     let out = d.join("o.glb");
     let set = fnt(&["build", &f, "-o", out.to_str().unwrap(), "--set", "e=0.30000000000000004"]);
     assert_eq!(set.code, 1, "{}", set.stderr);
-    assert!(set.stderr.contains("not exactly 0.3"), "the message must not read `got 0.3`:\n{}", set.stderr);
+    assert!(set.stderr.contains("got 0.30000000000000004"), "the message must not read `got 0.3`:\n{}", set.stderr);
 }
 
 #[test]
@@ -174,4 +174,29 @@ fn output_name_and_texture_size_are_refused_once_before_the_derive() {
         assert!(r.stderr.contains("fnt::output") && r.stderr.contains(want), "{}", r.stderr);
         assert!(!r.stderr.contains("fnt::budget"), "refused after the derive:\n{}", r.stderr);
     }
+}
+
+#[test]
+fn expect_error_matches_a_code() {
+    let text = "@Range(1, 30) attr floors = 3\n@StartRule\nLot --> rect(1, 1) extrude(floors) Mass\n\
+                Forever --> t(0, 1, 0) Forever\n\
+                test \"code\" { set floors = 40  expect error fnt::bad_value }\n\
+                test \"depth\" { start Forever on rect(1, 1)  expect error fnt::budget_depth }\n\
+                test \"wrong\" { set floors = 40  expect error fnt::range }\n";
+    let (check, test) = check_and_test("codes", text);
+    assert_eq!(check.code, 0, "{}", check.stderr);
+    assert!(test.stdout.contains("codes::code ... ok"), "{}", test.stdout);
+    assert!(test.stdout.contains("codes::depth ... ok"), "{}", test.stdout);
+    assert!(test.stdout.contains("codes::wrong ... FAILED"), "{}", test.stdout);
+    // A code no diagnostic has is a mistake in the test, found by check.
+    let (check, _) = check_and_test(
+        "badcode",
+        "@StartRule\nLot --> rect(1, 1) Mass\ntest \"t\" { expect error fnt::budget_dept }\n",
+    );
+    assert_eq!(check.code, 1, "{}", check.stderr);
+    assert!(
+        check.stderr.contains("fnt::unknown_code") && check.stderr.contains("fnt::budget_depth"),
+        "{}",
+        check.stderr
+    );
 }

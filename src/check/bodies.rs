@@ -126,6 +126,18 @@ impl<'p> Checker<'p> {
             );
         } else if is_lower_initial(name) && s.args.is_some() {
             self.unknown_operation(id, cx);
+        } else if s.args.is_some() {
+            // A terminal takes no arguments: `C(1, 2)` names a rule, or is a mistake. The
+            // compiler refuses it too (found by the differential test, check/differential.rs).
+            let rules = self.syms[cx.module].rules.keys().map(String::as_str);
+            let help = did_you_mean(name, rules);
+            self.report(
+                Diagnostic::error("fnt::unknown_rule", id.span, format!("unknown rule `{name}`"))
+                    .with_label("called with arguments, but no rule has this name")
+                    .with_help(
+                        help.unwrap_or_else(|| format!("define it: `{name}(a, b) --> …`, or drop the arguments")),
+                    ),
+            );
         } else {
             self.terminals.push((cx.module, name, id.span));
             self.shape_names.insert(name.into());

@@ -3,6 +3,7 @@
 //! without an error, and every constant the checker folds equals the value the
 //! interpreter computes. This is what keeps `fnt check` and `fnt build` from drifting
 //! apart again (issue 11: `%`, `==`, `@Enum` once meant different things to each).
+#![cfg(test)]
 
 use super::{symbols, Checker, Value};
 use crate::ast::Item;

@@ -569,7 +569,21 @@ impl<'p> Checker<'p> {
                                 self.expect_ty(ty, Ty::Num, x.span, "`≈` compares numbers; it needs");
                             }
                         }
-                        crate::ast::ExpectKind::Error(..) => {}
+                        crate::ast::ExpectKind::Error(text, span) => {
+                            use crate::lang::codes::Code;
+                            if text.starts_with(crate::lang::codes::PREFIX) && Code::from_name(text).is_none() {
+                                let help = did_you_mean(text, Code::ALL.iter().map(|c| c.name()));
+                                self.report(
+                                    Diagnostic::error(
+                                        "fnt::unknown_code",
+                                        *span,
+                                        format!("no diagnostic has the code `{text}`"),
+                                    )
+                                    .with_label("not a code")
+                                    .with_help_opt(help),
+                                );
+                            }
+                        }
                     },
                 }
             }

@@ -17,7 +17,6 @@ pub use crate::lang::ops;
 mod symbols;
 
 mod bodies;
-#[cfg(test)]
 mod differential;
 mod exprs;
 mod items;
@@ -59,6 +58,7 @@ pub const CODES: &[(&str, Severity, &str)] = &[
     ("fnt::unknown_preset", Severity::Error, "a test's `preset` names no preset of the file"),
     ("fnt::unknown_selector", Severity::Error, "a `comp` or `offset` entry names a part that does not exist"),
     ("fnt::unknown_annotation", Severity::Error, "an annotation the language does not know"),
+    ("fnt::unknown_code", Severity::Error, "`expect error fnt::…` with a code that no diagnostic has"),
     ("fnt::unknown_target", Severity::Warning, "a test query names no rule, terminal or label, so it finds nothing"),
     (
         "fnt::arity",

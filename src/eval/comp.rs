@@ -10,7 +10,7 @@ use super::ops::{describe, normalize};
 use super::tree::*;
 use crate::diag::Diagnostic;
 use crate::geom::Polygon;
-use crate::lang::words::{CompKind, Word};
+use crate::lang::words::{CompKind, Selector, Word, SELECTORS};
 use glam::{Mat3, Quat, Vec2, Vec3};
 
 /// Which way a face points, relative to its shape's scope.
@@ -51,18 +51,18 @@ fn classify(n: Vec3) -> Facing {
     }
 }
 
-fn selects(sel: &str, f: Option<Facing>) -> bool {
+fn selects(sel: Selector, f: Option<Facing>) -> bool {
     use Facing::*;
     matches!(
         (sel, f),
-        ("all", _)
-            | ("top", Some(Top))
-            | ("bottom", Some(Bottom))
-            | ("front", Some(Front))
-            | ("back", Some(Back))
-            | ("left", Some(Left))
-            | ("right", Some(Right))
-            | ("side", Some(Front | Back | Left | Right))
+        (Selector::All, _)
+            | (Selector::Top, Some(Top))
+            | (Selector::Bottom, Some(Bottom))
+            | (Selector::Front, Some(Front))
+            | (Selector::Back, Some(Back))
+            | (Selector::Left, Some(Left))
+            | (Selector::Right, Some(Right))
+            | (Selector::Side, Some(Front | Back | Left | Right))
     )
 }
 
@@ -95,13 +95,17 @@ impl<'r> Deriver<'r> {
                 let hit = match head {
                     Head::None => true,
                     Head::Selector(s, sspan) => {
-                        let known = ["all", "top", "bottom", "side", "front", "back", "left", "right"];
-                        if !known.contains(&s.as_ref()) {
-                            let help = crate::diag::nearest(s, known, 2).map(|n| format!("did you mean `{n}`?"));
-                            return Err(Diagnostic::error("fnt::selector", *sspan, format!("unknown selector `{s}`"))
-                                .with_help_opt(help.or_else(|| Some(format!("selectors: {}", known.join(", "))))));
+                        if !s.is_face() {
+                            let known: Vec<&str> =
+                                SELECTORS.iter().filter(|(_, s)| s.is_face()).map(|(n, _)| *n).collect();
+                            return Err(Diagnostic::error(
+                                "fnt::selector",
+                                *sspan,
+                                format!("`comp` has no part `{}`", s.name()),
+                            )
+                            .with_help(format!("selectors: {}", known.join(", "))));
                         }
-                        selects(s, c.facing)
+                        selects(*s, c.facing)
                     }
                     Head::Size(_, ex) => {
                         let v = self.num(ex, st, &fr)?;

@@ -548,7 +548,14 @@ impl Cx<'_> {
                 ast::Entry::Item(item) => {
                     let head = match &item.head {
                         None => Head::None,
-                        Some(ast::Head::Selector(id)) => Head::Selector(Arc::from(id.name.as_str()), id.span),
+                        Some(ast::Head::Selector(id)) => match crate::lang::words::Selector::from_name(&id.name) {
+                            Some(s) => Head::Selector(s, id.span),
+                            None => {
+                                let d = self.err("fnt::selector", id.span, format!("unknown selector `{}`", id.name));
+                                self.diags.push(d);
+                                Head::None
+                            }
+                        },
                         Some(ast::Head::Size(k, e)) => Head::Size(*k, self.expr(e, w)),
                     };
                     Entry::Item { head, body: self.body(&item.body, w), span: item.span }

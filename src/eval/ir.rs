@@ -4,7 +4,6 @@
 
 use crate::ast::{BinOp, SizeKind};
 use crate::span::Span;
-use std::sync::Arc;
 
 pub use crate::lang::names::ScopeField;
 pub use crate::lang::ops::Op as OpKind;
@@ -151,7 +150,7 @@ pub enum Head {
     /// A split size or component index.
     Size(SizeKind, Expr),
     /// A selector word.
-    Selector(Arc<str>, Span),
+    Selector(crate::lang::words::Selector, Span),
 }
 
 /// A resolved rule.

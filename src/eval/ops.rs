@@ -12,7 +12,7 @@ use crate::diag::Diagnostic;
 use crate::geom::arch::ArchKind;
 use crate::geom::dome::DomeProfile;
 use crate::geom::Polygon;
-use crate::lang::words::Word;
+use crate::lang::words::{Selector, Word};
 use crate::span::Span;
 use glam::{Quat, Vec2, Vec3};
 
@@ -781,17 +781,25 @@ impl<'r> Deriver<'r> {
         };
         for e in entries {
             let Entry::Item { head, body, span } = e else { continue };
-            let sel: &str = match head {
-                Head::Selector(s, _) => s,
-                _ => "all",
+            let sel = match head {
+                Head::Selector(s, _) => *s,
+                _ => Selector::All,
             };
             let pieces = match sel {
-                "inside" => poly.offset(d),
-                "border" => poly.border(d),
-                _ => {
+                Selector::Inside => poly.offset(d),
+                Selector::Border => poly.border(d),
+                Selector::All => {
                     let mut all = poly.offset(d);
                     all.extend(poly.border(d));
                     all
+                }
+                other => {
+                    return Err(Diagnostic::error(
+                        "fnt::selector",
+                        *span,
+                        format!("`offset` has no part `{}`", other.name()),
+                    )
+                    .with_help("offset's parts are inside, border and all"))
                 }
             };
             let count = pieces.len() as f64;

@@ -4,6 +4,7 @@
 //! functions live here: nothing in `lang` knows about shapes, scopes or diagnostics.
 
 pub mod builtins;
+pub mod codes;
 pub mod names;
 pub mod ops;
 pub mod order;
@@ -33,8 +34,15 @@ mod tests {
                 missing.push(format!("operation {}", s.name));
             }
         }
+        let has_word = |w: &str| {
+            doc.match_indices(w).any(|(i, _)| {
+                let before = doc[..i].chars().next_back().is_none_or(|c| !c.is_alphanumeric() && c != '_');
+                let after = doc[i + w.len()..].chars().next().is_none_or(|c| !c.is_alphanumeric() && c != '_');
+                before && after
+            })
+        };
         for b in super::builtins::BUILTINS.iter().filter(|b| b.name != "approx" && b.name != "log") {
-            if !doc.contains(&format!(" {}", b.name)) && !doc.contains(&format!("`{}", b.name)) {
+            if !has_word(b.name) {
                 missing.push(format!("built-in {}", b.name));
             }
         }
@@ -46,7 +54,7 @@ mod tests {
         let words = super::names::BLOCK_NAMES.iter().map(|w| w.0);
         let words = words.chain(super::names::PREDICATE_NAMES.iter().map(|w| w.0));
         for w in words {
-            if !doc.contains(&format!("`{w}")) && !doc.contains(&format!(" {w} ")) {
+            if !has_word(w) {
                 missing.push(format!("name {w}"));
             }
         }

@@ -87,9 +87,58 @@ impl Word {
             Word::Comp(CompKind::Vertices) => "v",
             Word::Center(axes) => {
                 const NAMES: [&str; 8] = ["", "x", "y", "xy", "z", "xz", "yz", "xyz"];
-                NAMES[axes[0] as usize | (axes[1] as usize) << 1 | (axes[2] as usize) << 2]
+                NAMES[(axes[0] as usize) | ((axes[1] as usize) << 1) | ((axes[2] as usize) << 2)]
             }
         }
+    }
+}
+
+/// The name before `:` in a `comp` or `offset` entry.
+#[derive(Debug, Clone, Copy, PartialEq, Eq)]
+#[allow(missing_docs)]
+pub enum Selector {
+    All,
+    Top,
+    Bottom,
+    Side,
+    Front,
+    Back,
+    Left,
+    Right,
+    /// `offset`'s inset polygon.
+    Inside,
+    /// `offset`'s ring between the outline and the inset.
+    Border,
+}
+
+/// Every selector by name.
+pub const SELECTORS: &[(&str, Selector)] = &[
+    ("all", Selector::All),
+    ("top", Selector::Top),
+    ("bottom", Selector::Bottom),
+    ("side", Selector::Side),
+    ("front", Selector::Front),
+    ("back", Selector::Back),
+    ("left", Selector::Left),
+    ("right", Selector::Right),
+    ("inside", Selector::Inside),
+    ("border", Selector::Border),
+];
+
+impl Selector {
+    /// The selector called `name`.
+    pub fn from_name(name: &str) -> Option<Selector> {
+        SELECTORS.iter().find(|s| s.0 == name).map(|s| s.1)
+    }
+
+    /// The selector as written.
+    pub fn name(self) -> &'static str {
+        SELECTORS.iter().find(|s| s.1 == self).map_or("", |s| s.0)
+    }
+
+    /// True for the sides of a face (`comp(f)`); `offset`'s parts are not.
+    pub fn is_face(self) -> bool {
+        !matches!(self, Selector::Inside | Selector::Border)
     }
 }
 
@@ -108,6 +157,13 @@ mod tests {
             }
         }
         assert_eq!(Word::parse(Op::Split, "xy"), None);
+        for s in OPS {
+            for sel in s.selectors {
+                let parsed = Selector::from_name(sel).unwrap_or_else(|| panic!("{}: {sel}", s.name));
+                assert_eq!(parsed.name(), *sel);
+                assert_eq!(parsed.is_face(), s.op == Op::Comp || *sel == "all", "{sel}");
+            }
+        }
         assert_eq!(Word::parse(Op::Extrude, "x"), None);
     }
 }

@@ -399,8 +399,14 @@ impl Lower<'_> {
 
     fn expect_error(&mut self, pair: Pair<'_, Rule>) -> LResult<TestStmt> {
         let span = self.span(&pair);
-        let s = pair.into_inner().find(|p| p.as_rule() == Rule::string).expect("expect error has a text");
-        let (text, text_span) = self.string(s)?;
+        let s = pair
+            .into_inner()
+            .find(|p| matches!(p.as_rule(), Rule::string | Rule::error_code))
+            .expect("expect error has a text or a code");
+        // `expect error fnt::range` is kept as the text `fnt::range`, which the test
+        // runner compares with the codes of the errors (a message never holds one).
+        let (text, text_span) =
+            if s.as_rule() == Rule::error_code { (s.as_str().to_string(), self.span(&s)) } else { self.string(s)? };
         Ok(TestStmt::Expect(Expect { kind: ExpectKind::Error(text, text_span), span }))
     }
 

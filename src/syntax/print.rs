@@ -383,6 +383,9 @@ impl Printer<'_> {
                     ExpectKind::Approx { left, right, tol } => {
                         let _ = write!(self.out, "expect {} ≈ {} within {}", expr(left), expr(right), expr(tol));
                     }
+                    ExpectKind::Error(text, _) if crate::lang::codes::Code::from_name(text).is_some() => {
+                        let _ = write!(self.out, "expect error {text}");
+                    }
                     ExpectKind::Error(text, _) => {
                         let _ = write!(self.out, "expect error {}", string(text));
                     }
