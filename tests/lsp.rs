@@ -358,3 +358,92 @@ fn hostile_input_gets_answers_not_crashes() {
     assert!(r["error"].is_null(), "{r}");
     c.shutdown();
 }
+
+/// A library imported by a rule file: references and rename reach from the file that uses
+/// `lib.Arch` into the library that defines `Arch`, and from the library into every open
+/// file that imports it, with each file's own (unsaved) text.
+#[test]
+fn references_and_rename_cross_imports() {
+    let dir = std::env::temp_dir().join(format!("fnt-lsp-imports-{}", std::process::id()));
+    std::fs::create_dir_all(dir.join("lib")).unwrap();
+    let lib = "attr arch_h = 2\n\nArch --> extrude(arch_h) Stone\n\nPier --> Arch\n";
+    let main = "import \"lib/arches.fnt\" as lib\n\n@StartRule\nLot --> split(x) { ~1: lib.Arch | ~1: Gap | ~1: lib.Arch | ~1: lib.Pier }\n\nGap --> extrude(lib.arch_h / 2) Stone\n";
+    let other = "import \"lib/arches.fnt\" as a\n\n@StartRule\nStart --> a.Arch\n";
+    std::fs::write(dir.join("lib/arches.fnt"), lib).unwrap();
+    std::fs::write(dir.join("main.fnt"), main).unwrap();
+    std::fs::write(dir.join("other.fnt"), other).unwrap();
+    let canon = std::fs::canonicalize(&dir).unwrap();
+    let uri = |f: &str| format!("file://{}/{f}", canon.display());
+    let (main_uri, lib_uri, other_uri) = (uri("main.fnt"), uri("lib/arches.fnt"), uri("other.fnt"));
+
+    let mut c = Client::start();
+    let d = c.open(&main_uri, main);
+    assert_eq!(d["diagnostics"], json!([]), "{d}");
+
+    // From a qualified use in main.fnt: the definition and the other use in the library,
+    // and both uses in main.fnt.
+    let r = c.at(
+        "textDocument/references",
+        &main_uri,
+        pos(main, "lib.Arch", 0, 5),
+        json!({"context": {"includeDeclaration": true}}),
+    );
+    let locs = r["result"].as_array().unwrap_or_else(|| panic!("references: {r}"));
+    let count = |u: &str| locs.iter().filter(|l| l["uri"] == json!(u)).count();
+    assert_eq!((count(&main_uri), count(&lib_uri)), (2, 2), "{r}");
+    let def = locs.iter().find(|l| l["uri"] == json!(lib_uri) && l["range"]["start"]["line"] == 2);
+    assert!(def.is_some_and(|l| l["range"]["start"]["character"] == 0), "the definition in the library: {r}");
+
+    // An attr read through the alias.
+    let r = c.at(
+        "textDocument/references",
+        &main_uri,
+        pos(main, "lib.arch_h", 0, 5),
+        json!({"context": {"includeDeclaration": false}}),
+    );
+    let locs = r["result"].as_array().expect("references");
+    assert_eq!(locs.len(), 2, "one use in each file: {r}");
+
+    // Rename from the library, with other.fnt open too (and edited, unsaved): every file
+    // gets its edits, at the positions of its own text.
+    let other_edited = format!("# unsaved edit\n{other}");
+    c.open(&other_uri, &other_edited);
+    c.open(&lib_uri, lib);
+    let r = c.at("textDocument/rename", &lib_uri, pos(lib, "Arch -->", 0, 1), json!({"newName": "Vault"}));
+    let changes = &r["result"]["changes"];
+    assert_eq!(changes[&lib_uri].as_array().map(Vec::len), Some(2), "{r}");
+    assert_eq!(changes[&main_uri].as_array().map(Vec::len), Some(2), "{r}");
+    let o = changes[&other_uri].as_array().unwrap_or_else(|| panic!("no edit in other.fnt: {r}"));
+    assert_eq!(o.len(), 1);
+    assert_eq!(o[0]["range"]["start"], json!({"line": 4, "character": 12}), "the unsaved text's position: {r}");
+
+    // Applying the edits gives files that still check clean.
+    let apply = |text: &str, edits: &Value| {
+        let mut out = text.to_string();
+        let mut es: Vec<&Value> = edits.as_array().unwrap().iter().collect();
+        es.sort_by_key(|e| std::cmp::Reverse((e["range"]["start"]["line"].as_u64(), e["range"]["start"]["character"].as_u64())));
+        for e in es {
+            let (l, ch) = (e["range"]["start"]["line"].as_u64().unwrap() as usize, e["range"]["start"]["character"].as_u64().unwrap() as usize);
+            let (l2, ch2) = (e["range"]["end"]["line"].as_u64().unwrap() as usize, e["range"]["end"]["character"].as_u64().unwrap() as usize);
+            let off = |l: usize, c: usize| out.split_inclusive('\n').take(l).map(str::len).sum::<usize>() + c;
+            let (a, b) = (off(l, ch), off(l2, ch2));
+            out.replace_range(a..b, e["newText"].as_str().unwrap());
+        }
+        out
+    };
+    let (lib2, main2) = (apply(lib, &changes[&lib_uri]), apply(main, &changes[&main_uri]));
+    assert!(lib2.contains("Vault --> extrude") && lib2.contains("Pier --> Vault"), "{lib2}");
+    assert!(main2.contains("lib.Vault | ~1: Gap | ~1: lib.Vault | ~1: lib.Pier"), "{main2}");
+    std::fs::write(dir.join("lib/arches.fnt"), &lib2).unwrap();
+    let d = c.change(&main_uri, 2, &main2);
+    assert_eq!(d["diagnostics"], json!([]), "main.fnt checks clean after the rename: {d}");
+    let d = c.change(&main_uri, 3, main);
+    let unknown = d["diagnostics"].as_array().expect("diagnostics");
+    assert!(unknown.iter().any(|d| d["severity"] == 1), "and the old name is gone from the library: {d}");
+
+    // A name defined nowhere cannot be renamed.
+    let r = c.at("textDocument/rename", &main_uri, pos(main, "Stone", 0, 1), json!({"newName": "Rock"}));
+    assert!(!r["error"].is_null(), "{r}");
+    c.shutdown();
+    let _ = std::fs::remove_dir_all(&dir);
+}

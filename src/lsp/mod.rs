@@ -270,26 +270,85 @@ impl Server {
         self.location(&pp.text_document.uri, g, m, def.name_span).map(lt::GotoDefinitionResponse::Scalar)
     }
 
-    /// Every occurrence, in the document, of what the name at `pos` refers to.
-    fn uses(&self, doc: &Doc, pos: lt::Position) -> Option<(Kind, Vec<Occ>)> {
+    /// Every place where what the name at `pos` of `doc` refers to is written: in the file
+    /// that defines it (unqualified) and in every file that imports that one (qualified with
+    /// the import's alias), across this document's program and every other open document's.
+    /// An open file's places come from its document, not from the disk, so unsaved edits
+    /// are what the ranges index. `None` when the name is an operation or is not a name.
+    fn uses(&self, doc_uri: &lt::Uri, doc: &Doc, pos: lt::Position) -> Option<Uses> {
         let g = doc.good.as_ref().filter(|g| g.current)?;
         let (name, kind, alias) = self.target(doc, pos)?;
-        if alias.is_some() || kind == Kind::Op {
+        if kind == Kind::Op {
             return None;
         }
-        let occs = g.occs.iter().filter(|o| o.name == name && o.kind == kind && o.module.is_none()).cloned().collect();
-        Some((kind, occs))
+        let Some((home, _)) = self.resolve(g, &name, kind, alias.as_deref()) else {
+            if alias.is_some() {
+                return None;
+            }
+            // A name with no definition (a rule used as a terminal): its uses here.
+            let places = g
+                .occs
+                .iter()
+                .filter(|o| o.name == name && o.kind == kind && o.module.is_none())
+                .map(|o| Place { uri: doc_uri.clone(), range: g.lines.range(&g.text, o.span), is_def: o.is_def })
+                .collect();
+            return Some(Uses { name, kind, places, home: None });
+        };
+        let home_key = module_key(doc_uri, g, home);
+        let open: Vec<PathBuf> = self.docs.keys().filter_map(|u| u.parse().ok()).filter_map(|u| doc_key(&u)).collect();
+        let mut places: Vec<Place> = Vec::new();
+        let others = self.docs.iter().filter(|(u, _)| u.as_str() != doc_uri.as_str());
+        for (uri, d) in std::iter::once((doc_uri.clone(), doc)).chain(others.filter_map(|(u, d)| Some((u.parse().ok()?, d)))) {
+            let Some(pg) = d.good.as_ref().filter(|g| g.current) else { continue };
+            let target = if uri.as_str() == doc_uri.as_str() {
+                home
+            } else {
+                let Some(key) = &home_key else { continue };
+                match (0..pg.program.modules.len()).find(|&k| module_key(&uri, pg, k).as_ref() == Some(key)) {
+                    Some(k) => k,
+                    None => continue,
+                }
+            };
+            for (k, unit) in pg.program.modules.iter().enumerate() {
+                let key = module_key(&uri, pg, k);
+                if k > 0 && key.as_ref().is_some_and(|p| open.contains(p)) {
+                    continue; // its own document answers for it
+                }
+                let aliases: Vec<&str> =
+                    unit.imports.iter().filter(|(_, i)| *i == target).map(|(a, _)| a.as_str()).collect();
+                if k != target && aliases.is_empty() {
+                    continue;
+                }
+                let occs = if k == 0 { pg.occs.clone() } else { analysis::occurrences(&unit.ast) };
+                let hits = occs.into_iter().filter(|o| {
+                    o.name == name
+                        && o.kind == kind
+                        && match &o.module {
+                            None => k == target,
+                            Some(a) => aliases.contains(&a.as_str()),
+                        }
+                });
+                for o in hits {
+                    let Some(loc) = self.location(&uri, pg, k, o.span) else { continue };
+                    if !places.iter().any(|p| p.uri.as_str() == loc.uri.as_str() && p.range == loc.range) {
+                        places.push(Place { uri: loc.uri, range: loc.range, is_def: o.is_def });
+                    }
+                }
+            }
+        }
+        let defs = if home == 0 { g.defs.clone() } else { analysis::defs(&g.program.modules[home].ast) };
+        Some(Uses { name, kind, places, home: Some(defs) })
     }
 
     fn references(&self, p: lt::ReferenceParams) -> Option<Vec<lt::Location>> {
         let pp = p.text_document_position;
         let doc = self.doc(&pp.text_document.uri)?;
-        let (_, occs) = self.uses(doc, pp.position)?;
-        let g = doc.good.as_ref()?;
+        let uses = self.uses(&pp.text_document.uri, doc, pp.position)?;
         Some(
-            occs.iter()
+            uses.places
+                .into_iter()
                 .filter(|o| p.context.include_declaration || !o.is_def)
-                .map(|o| lt::Location { uri: pp.text_document.uri.clone(), range: g.lines.range(&g.text, o.span) })
+                .map(|o| lt::Location { uri: o.uri, range: o.range })
                 .collect(),
         )
     }
@@ -299,26 +358,21 @@ impl Server {
     fn rename(&self, p: lt::RenameParams) -> Result<Option<lt::WorkspaceEdit>, String> {
         let pp = p.text_document_position;
         let Some(doc) = self.doc(&pp.text_document.uri) else { return Ok(None) };
-        let Some((kind, occs)) = self.uses(doc, pp.position) else { return Ok(None) };
-        if !matches!(kind, Kind::Rule | Kind::Value | Kind::Func) {
+        let Some(uses) = self.uses(&pp.text_document.uri, doc, pp.position) else { return Ok(None) };
+        if !matches!(uses.kind, Kind::Rule | Kind::Value | Kind::Func) {
             return Err("only a rule, attr, const or function can be renamed".into());
         }
-        if !occs.iter().any(|o| o.is_def) {
-            return Err("this name is not defined in this file".into());
-        }
+        let Some(home_defs) = uses.home else { return Err(format!("`{}` is not defined in any file", uses.name)) };
         if !analysis::valid_name(&p.new_name) {
             return Err(format!("`{}` is not a name fnt accepts", p.new_name));
         }
-        let Some(g) = doc.good.as_ref() else { return Ok(None) };
-        if g.defs.iter().any(|d| d.name == p.new_name && d.kind == kind) {
+        if home_defs.iter().any(|d| d.name == p.new_name && d.kind == uses.kind) {
             return Err(format!("`{}` is already defined", p.new_name));
         }
-        let edits = occs
-            .iter()
-            .map(|o| lt::TextEdit { range: g.lines.range(&g.text, o.span), new_text: p.new_name.clone() })
-            .collect();
-        let mut changes = HashMap::new();
-        changes.insert(pp.text_document.uri.clone(), edits);
+        let mut changes: HashMap<lt::Uri, Vec<lt::TextEdit>> = HashMap::new();
+        for place in uses.places {
+            changes.entry(place.uri).or_default().push(lt::TextEdit { range: place.range, new_text: p.new_name.clone() });
+        }
         Ok(Some(lt::WorkspaceEdit { changes: Some(changes), ..Default::default() }))
     }
 
@@ -563,6 +617,38 @@ impl Lines {
     fn range(&self, text: &str, span: crate::span::Span) -> lt::Range {
         lt::Range { start: self.position(text, span.start as usize), end: self.position(text, span.end as usize) }
     }
+}
+
+/// Where a name is written.
+struct Place {
+    uri: lt::Uri,
+    range: lt::Range,
+    is_def: bool,
+}
+
+/// What [`Server::uses`] found.
+struct Uses {
+    name: String,
+    kind: Kind,
+    places: Vec<Place>,
+    /// The definitions of the module that defines the name; `None` when nothing does.
+    home: Option<Vec<Def>>,
+}
+
+/// The file behind a document, as one spelling of its path (symlinks and `..` resolved
+/// where the file exists), so that a file is recognised whichever program loaded it.
+fn doc_key(uri: &lt::Uri) -> Option<PathBuf> {
+    let p = uri_to_path(uri)?;
+    Some(std::fs::canonicalize(&p).unwrap_or(p))
+}
+
+/// The file of module `k` of the program of the document at `uri`.
+fn module_key(uri: &lt::Uri, g: &Good, k: usize) -> Option<PathBuf> {
+    if k == 0 {
+        return doc_key(uri);
+    }
+    let p = g.program.sources.file(g.program.modules.get(k)?.file).path.clone()?;
+    Some(std::fs::canonicalize(&p).unwrap_or(p))
 }
 
 /// A `file://` URI's path, percent-decoded.
