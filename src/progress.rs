@@ -8,8 +8,14 @@ use std::sync::atomic::{AtomicBool, Ordering};
 use std::sync::Arc;
 use std::time::Duration;
 
-/// How long a build runs before the spinner shows.
-const DELAY: Duration = Duration::from_secs(1);
+/// How long a build runs before the spinner shows: a second, or `FNT_PROGRESS_DELAY_MS`
+/// milliseconds (for tests, which cannot count on a build taking a second).
+fn delay() -> Duration {
+    std::env::var("FNT_PROGRESS_DELAY_MS")
+        .ok()
+        .and_then(|v| v.parse::<u64>().ok())
+        .map_or(Duration::from_secs(1), |ms| Duration::from_millis(ms.min(60_000)))
+}
 
 /// A stage spinner; [`Progress::finish`] (or dropping it) clears it.
 pub struct Progress {
@@ -29,9 +35,9 @@ impl Progress {
         }
         bar.set_message(first.to_string());
         let done = Arc::new(AtomicBool::new(false));
-        let (b, d) = (bar.clone(), done.clone());
+        let (b, d, wait) = (bar.clone(), done.clone(), delay());
         std::thread::spawn(move || {
-            std::thread::sleep(DELAY);
+            std::thread::sleep(wait);
             if !d.load(Ordering::Acquire) {
                 b.set_draw_target(ProgressDrawTarget::stderr());
                 b.enable_steady_tick(Duration::from_millis(120));

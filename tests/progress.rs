@@ -1,0 +1,64 @@
+//! The build spinner as a user sees it: on a terminal (a pseudo-terminal made by util-linux
+//! `script`) it names the stage running and is cleared before the report line; with
+//! `--quiet`, or when stderr is a pipe, nothing of it is printed.
+
+use std::path::Path;
+use std::process::Command;
+
+fn fnt() -> &'static str {
+    env!("CARGO_BIN_EXE_fnt")
+}
+
+fn quote(s: &str) -> String {
+    format!("'{}'", s.replace('\'', r"'\''"))
+}
+
+/// Runs `fnt ARGS` on a pseudo-terminal; everything the terminal received.
+fn on_a_terminal(args: &[&str]) -> String {
+    let cmd = std::iter::once(fnt()).chain(args.iter().copied()).map(quote).collect::<Vec<_>>().join(" ");
+    let out = Command::new("script")
+        .args(["-q", "-e", "-c", &cmd, "/dev/null"])
+        .env("FNT_PROGRESS_DELAY_MS", "0")
+        .output()
+        .expect("util-linux `script` runs (it makes the pseudo-terminal)");
+    assert!(out.status.success(), "{}", String::from_utf8_lossy(&out.stdout));
+    String::from_utf8_lossy(&out.stdout).into_owned()
+}
+
+fn city_out(name: &str) -> (String, String) {
+    let dir = std::env::temp_dir().join(format!("fnt-progress-{}-{name}", std::process::id()));
+    std::fs::create_dir_all(&dir).unwrap();
+    let city = Path::new(env!("CARGO_MANIFEST_DIR")).join("examples/city.fnt");
+    (city.display().to_string(), dir.join("city.glb").display().to_string())
+}
+
+const STAGES: [&str; 3] = ["deriving", "meshing", "writing"];
+
+#[test]
+fn a_build_on_a_terminal_names_its_stages_then_clears_the_line() {
+    let (city, out) = city_out("tty");
+    let screen = on_a_terminal(&["build", &city, "-o", &out]);
+    let shown: Vec<&str> = STAGES.iter().copied().filter(|s| screen.contains(s)).collect();
+    assert!(!shown.is_empty(), "no stage named on the terminal:\n{screen:?}");
+    // indicatif clears its line (ESC[2K or CR + erase) before the report is printed.
+    let last_stage = STAGES.iter().filter_map(|s| screen.rfind(s)).max().unwrap();
+    let report = screen.rfind("city.glb").expect("the report line names the output");
+    assert!(report > last_stage, "the report comes after the spinner:\n{screen:?}");
+    assert!(screen[last_stage..report].contains("\x1b["), "the spinner line is erased:\n{screen:?}");
+    assert!(Path::new(&out).exists());
+}
+
+#[test]
+fn quiet_or_a_pipe_prints_no_spinner() {
+    let (city, out) = city_out("quiet");
+    let screen = on_a_terminal(&["build", &city, "-o", &out, "--quiet"]);
+    assert!(STAGES.iter().all(|s| !screen.contains(s)), "--quiet still spun:\n{screen:?}");
+    let piped = Command::new(fnt())
+        .args(["build", &city, "-o", &out])
+        .env("FNT_PROGRESS_DELAY_MS", "0")
+        .output()
+        .unwrap();
+    assert!(piped.status.success());
+    let err = String::from_utf8_lossy(&piped.stderr);
+    assert!(STAGES.iter().all(|s| !err.contains(s)) && !err.contains("\x1b["), "a pipe got the spinner: {err:?}");
+}
