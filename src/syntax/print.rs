@@ -39,7 +39,28 @@ pub fn print(module: &Module) -> String {
 
 /// Pretty-prints `module`, parsed from `src`, keeping the comments of `src`.
 pub fn format_source(module: &Module, src: &str) -> String {
-    print_with(module, Trivia { src, list: trivia::comments(src), next: 0, last_end: 0 })
+    SOURCE.with(|s| *s.borrow_mut() = src.to_string());
+    let out = print_with(module, Trivia { src, list: trivia::comments(src), next: 0, last_end: 0 });
+    SOURCE.with(|s| s.borrow_mut().clear());
+    out
+}
+
+thread_local! {
+    /// The source [`format_source`] is formatting, so that a number keeps the spelling its
+    /// author gave it (`9.0`, `1e3`) where that spelling reads back as the same value. The
+    /// expression printers are free functions; this saves threading the text through each.
+    static SOURCE: std::cell::RefCell<String> = const { std::cell::RefCell::new(String::new()) };
+}
+
+/// The number as written at `span` of the source being formatted, if it is a plain literal
+/// of value `v`.
+fn written_num(span: crate::span::Span, v: f64) -> Option<String> {
+    SOURCE.with(|s| {
+        let s = s.borrow();
+        let text = s.get(span.start as usize..span.end as usize)?;
+        let plain = !text.is_empty() && text.bytes().all(|b| b.is_ascii_digit() || b".eE+-_".contains(&b));
+        (plain && text.parse::<f64>().ok()? == v).then(|| text.to_string())
+    })
 }
 
 fn print_with(module: &Module, trivia: Trivia<'_>) -> String {
@@ -318,13 +339,26 @@ impl Printer<'_> {
         self.newline(0);
     }
 
+    /// An item's annotations on one line above it when they fit (CGA's own habit:
+    /// `@Group("Size") @Range(3, 30)`), otherwise one a line.
     fn annotations(&mut self, anns: &[Annotation]) {
-        for a in anns {
-            self.out.push('@');
-            self.out.push_str(&a.name.name);
-            if !a.args.is_empty() {
-                self.out.push_str(&args(&a.args));
-            }
+        if anns.is_empty() {
+            return;
+        }
+        let texts: Vec<String> = anns
+            .iter()
+            .map(|a| if a.args.is_empty() { format!("@{}", a.name.name) } else { format!("@{}{}", a.name.name, args(&a.args)) })
+            .collect();
+        let flat = texts.join(" ");
+        // Comments are not anchored between annotations (one inside them trails the item
+        // either way), so only the width decides; otherwise a second run would differ.
+        if self.col() + flat.chars().count() <= WIDTH {
+            self.out.push_str(&flat);
+            self.newline(0);
+            return;
+        }
+        for t in texts {
+            self.out.push_str(&t);
             self.newline(0);
         }
     }
@@ -699,7 +733,7 @@ fn head(h: &Head) -> String {
 
 fn weight(e: &Expr) -> String {
     match e.kind {
-        ExprKind::Num(v) => num(v),
+        ExprKind::Num(v) => written_num(e.span, v).unwrap_or_else(|| num(v)),
         _ => format!("({})", expr(e)),
     }
 }
@@ -751,7 +785,7 @@ fn write_expr(s: &mut String, e: &Expr, min: u8) {
         return;
     }
     match &e.kind {
-        ExprKind::Num(v) => s.push_str(&num(*v)),
+        ExprKind::Num(v) => s.push_str(&written_num(e.span, *v).unwrap_or_else(|| num(*v))),
         ExprKind::Str(v) => s.push_str(&string(v)),
         ExprKind::Bool(b) => s.push_str(if *b { "true" } else { "false" }),
         ExprKind::Name(id) => s.push_str(&id.name),
