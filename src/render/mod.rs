@@ -458,11 +458,65 @@ fn sun_camera(lights: &Lights, (lo, hi): (Vec3, Vec3)) -> Camera {
 }
 
 struct Buffers {
-    depth: Vec<f32>,
     id: Vec<u32>,
     /// The transparent layer (nearest BLEND surface in front of the opaque one), if any.
     glass: Option<(Vec<f32>, Vec<u32>)>,
     shadow: Option<(Camera, Vec<f32>)>,
+    /// The opaque depth keys at half the output resolution, for ambient occlusion.
+    ao: AoDepth,
+}
+
+/// Side of the square tiles the shadow map is stored in: 4×4 keys are one 64-byte cache
+/// line, so a 2×2 filter tap usually reads one line and neighbouring pixels share lines.
+/// Stored row by row, the 16 MB map missed the cache on nearly every lookup.
+const TILE: usize = 4;
+
+/// `map` (`w`×`h`, row-major) in [`TILE`]×[`TILE`] tiles, row-major tiles; see [`tile_index`].
+fn tiled(map: &[f32], w: usize, h: usize) -> Vec<f32> {
+    let across = w.div_ceil(TILE);
+    let mut out = vec![f32::NEG_INFINITY; across * TILE * h.div_ceil(TILE) * TILE];
+    // One band of tiles per task: TILE rows of the map.
+    out.par_chunks_mut(across * TILE * TILE).enumerate().for_each(|(ty, band)| {
+        for y in ty * TILE..(ty * TILE + TILE).min(h) {
+            for x in 0..w {
+                band[(x / TILE) * TILE * TILE + (y % TILE) * TILE + x % TILE] = map[y * w + x];
+            }
+        }
+    });
+    out
+}
+
+fn tile_index(x: usize, y: usize, w: usize) -> usize {
+    let tiles_across = w.div_ceil(TILE);
+    ((y / TILE) * tiles_across + x / TILE) * TILE * TILE + (y % TILE) * TILE + x % TILE
+}
+
+/// The depth buffer as ambient occlusion reads it: one key (1/z, or 0 where nothing was
+/// drawn) per `cell`×`cell` block of samples. AO is low-frequency, and its taps land all
+/// over a radius of up to 32 pixels; read from the full supersampled buffer (12 MB at
+/// 1024×768×4) nearly every tap missed the cache, which made AO most of a frame's time.
+/// At half the output resolution the buffer stays in the L2 cache.
+struct AoDepth {
+    keys: Vec<f32>,
+    w: usize,
+    h: usize,
+    cell: usize,
+}
+
+impl AoDepth {
+    fn new(depth: &[f32], id: &[u32], w: usize, h: usize, s: usize) -> AoDepth {
+        let cell = 2 * s;
+        let (aw, ah) = (w.div_ceil(cell), h.div_ceil(cell));
+        let mut keys = vec![0.0; aw * ah];
+        keys.par_chunks_mut(aw).enumerate().for_each(|(cy, row)| {
+            let y = (cy * cell + cell / 2).min(h - 1);
+            for (cx, k) in row.iter_mut().enumerate() {
+                let i = y * w + (cx * cell + cell / 2).min(w - 1);
+                *k = if id[i] == NONE { 0.0 } else { depth[i] };
+            }
+        });
+        AoDepth { keys, w: aw, h: ah, cell }
+    }
 }
 
 fn draw(model: &Model, bounds: (Vec3, Vec3), cam: &Camera, opts: &Options, s: usize) -> Image {
@@ -482,9 +536,11 @@ fn draw(model: &Model, bounds: (Vec3, Vec3), cam: &Camera, opts: &Options, s: us
         let sc = sun_camera(&lights, bounds);
         // Transparent surfaces cast no shadow (water should not darken the basin).
         let t = raster::setup(&sc, &model.positions, &model.tris, |i| !blend(i), |_| false);
-        (sc, raster::raster_all(&t, sc.w, sc.h, None, f32::NEG_INFINITY).0)
+        let map = raster::raster_all(&t, sc.w, sc.h, None, f32::NEG_INFINITY).0;
+        (sc, tiled(&map, sc.w, sc.h))
     });
-    let bufs = Buffers { depth, id, glass, shadow };
+    let ao = AoDepth::new(&depth, &id, cam.w, cam.h, s);
+    let bufs = Buffers { id, glass, shadow, ao };
     let radius = ((bounds.1 - bounds.0).length() * 0.5).max(1e-3);
     let ctx = Ctx {
         model,
@@ -656,13 +712,13 @@ impl Ctx<'_> {
         let (x, y, key) = sc.project(p);
         let bias = texel * 1.0;
         let (fx, fy) = (x - 0.5, y - 0.5);
-        let (x0, y0) = (fx.floor(), fy.floor());
+        let (x0, y0) = (shade::floor(fx), shade::floor(fy));
         let (tx, ty) = (fx - x0, fy - y0);
         let lit = |xi: i64, yi: i64| -> f32 {
             if xi < 0 || yi < 0 || xi >= sc.w as i64 || yi >= sc.h as i64 {
                 return 1.0;
             }
-            (key >= map[yi as usize * sc.w + xi as usize] - bias) as u8 as f32
+            (key >= map[tile_index(xi as usize, yi as usize, sc.w)] - bias) as u8 as f32
         };
         let (x0, y0) = (x0 as i64, y0 as i64);
         let top = lit(x0, y0) * (1.0 - tx) + lit(x0 + 1, y0) * tx;
@@ -683,7 +739,7 @@ impl Ctx<'_> {
             return 1.0;
         }
         // Interleaved gradient noise on the pixel grid rotates the spiral per pixel.
-        let (pxl, pyl) = ((at.x / self.s as f32).floor(), (at.y / self.s as f32).floor());
+        let (pxl, pyl) = (shade::floor(at.x / self.s as f32), shade::floor(at.y / self.s as f32));
         let noise = (52.982_918 * (0.067_110_56 * pxl + 0.005_837_15 * pyl).fract()).fract();
         let (rs, rc) = (noise * std::f32::consts::TAU).sin_cos();
         let (cx, cy) = (w as f32 * 0.5, h as f32 * 0.5);
@@ -694,16 +750,20 @@ impl Ctx<'_> {
             if sx < 0.0 || sy < 0.0 || sx >= w as f32 || sy >= h as f32 {
                 continue;
             }
-            let i = sy as usize * w + sx as usize;
-            let key = self.bufs.depth[i];
-            if self.bufs.id[i] == NONE || key <= 0.0 {
+            let ao = &self.bufs.ao;
+            let (ax, ay) = (sx as usize / ao.cell, sy as usize / ao.cell);
+            let key = ao.keys[ay.min(ao.h - 1) * ao.w + ax.min(ao.w - 1)];
+            if key <= 0.0 {
                 continue;
             }
             let zq = 1.0 / key;
+            // The sample the key was read at (the cell's centre sample).
+            let (qx, qy) = (
+                ((ax * ao.cell + ao.cell / 2).min(w - 1)) as f32 + 0.5,
+                ((ay * ao.cell + ao.cell / 2).min(h - 1)) as f32 + 0.5,
+            );
             let q = self.cam.origin
-                + (self.cam.right * ((sx.floor() + 0.5 - cx) / f) - self.cam.up * ((sy.floor() + 0.5 - cy) / f)
-                    + self.cam.fwd)
-                    * zq;
+                + (self.cam.right * ((qx - cx) / f) - self.cam.up * ((qy - cy) / f) + self.cam.fwd) * zq;
             let d = q - pos;
             let len = d.length();
             if len < 1e-6 {
@@ -737,7 +797,9 @@ pub fn encode_png(frames: &[Image]) -> Result<Vec<u8>, Diagnostic> {
         let mut enc = png::Encoder::new(&mut out, first.width, first.height);
         enc.set_color(png::ColorType::Rgba);
         enc.set_depth(png::BitDepth::Eight);
-        enc.set_compression(png::Compression::Balanced);
+        // Balanced (miniz) took a sixth of a 1024×768 render (cachegrind: 519 M of 3.2 G
+        // instructions); Fast (fdeflate) costs next to nothing for files 18 % larger.
+        enc.set_compression(png::Compression::Fast);
         if frames.len() > 1 {
             enc.set_animated(frames.len() as u32, 0).map_err(e)?;
             enc.set_frame_delay(1, 12).map_err(e)?;

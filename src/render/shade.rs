@@ -129,7 +129,7 @@ impl Texture {
 
 /// `x.floor()` without the libm call (the build targets baseline x86-64, which has no
 /// rounding instruction); exact for |x| < 2^31, and huge UVs only need to stay finite.
-fn floor(x: f32) -> f32 {
+pub(super) fn floor(x: f32) -> f32 {
     if x.abs() >= 2.0e9 {
         return x.floor();
     }
