@@ -257,3 +257,21 @@ fn streamed_tree_json_is_the_pretty_printed_document() {
     let v: serde_json::Value = serde_json::from_slice(&out.stdout).expect("valid JSON");
     assert!(v["children"].as_array().is_some_and(|c| !c.is_empty()));
 }
+
+/// A small step budget is shared between subtree derivers, so a model that needs a
+/// fraction of it passes on two threads as on one, and one that needs more fails on both.
+/// (The first deriver used to reserve all of a budget under 65 536 calls, and the second
+/// failed at its first call.)
+#[test]
+fn a_small_step_budget_gives_the_same_answer_on_one_thread_and_two() {
+    // 200 × 50 shapes, one user-function call each: 10 000 calls.
+    let p = file(
+        "steps_threads.fnt",
+        "f(x) = x + 1\n@StartRule\nA --> rect(200, 50) split(x) { { ~1: B }* }\nB --> split(z) { { ~1: s('1, f(1), '1) X }* }\n",
+    );
+    let p = p.to_str().unwrap();
+    for threads in ["1", "2"] {
+        succeeds(run(&["tree", p, "--stats", "--max-steps", "20000", "--threads", threads]));
+        fails_with(run(&["tree", p, "--stats", "--max-steps", "5000", "--threads", threads]), "fnt::budget_steps", &["5000"]);
+    }
+}

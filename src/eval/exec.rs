@@ -137,6 +137,16 @@ const BUDGET_CHUNK: usize = 1024;
 /// User-function calls a deriver takes from the shared step budget at a time.
 const STEP_CHUNK: u64 = 1 << 16;
 
+/// What a deriver takes from a shared budget with `left` remaining: a whole `chunk` while
+/// the budget is large, a sixteenth of what is left near its end. Taking a whole chunk
+/// there let the first subtree deriver reserve all of a small budget, so a second one
+/// failed though the two together used a fraction of it: whether a model passed
+/// `--max-steps 20000` depended on the thread count. With shrinking grants, what other
+/// derivers hold unused when one runs dry is a small part of the budget.
+fn grant(left: u64, chunk: u64) -> u64 {
+    chunk.min((left / 16).max(1)).min(left)
+}
+
 /// Marks a label interned by a subtree deriver in its own table (mapped into the tree's
 /// table when the subtree is stitched in).
 const LOCAL: u32 = 1 << 31;
@@ -836,10 +846,11 @@ impl<'r> Deriver<'r> {
         }
         self.charge_memory(span)?;
         let max = self.budget.max_shapes;
-        let take = |n: usize| (n < max).then(|| n + BUDGET_CHUNK.min(max - n));
+        let g = |n: usize| grant((max - n) as u64, BUDGET_CHUNK as u64) as usize;
+        let take = |n: usize| (n < max).then(|| n + g(n));
         match self.shared.shapes.fetch_update(Ordering::Relaxed, Ordering::Relaxed, take) {
             Ok(n) => {
-                self.limit = self.tree.nodes.len() + BUDGET_CHUNK.min(max - n);
+                self.limit = self.tree.nodes.len() + g(n);
                 Ok(())
             }
             Err(_) => Err(Diagnostic::error(
@@ -918,10 +929,10 @@ impl<'r> Deriver<'r> {
     #[cold]
     fn refill_steps(&mut self, call: &Expr, func: &str) -> Result<(), Diagnostic> {
         let max = self.budget.max_steps;
-        let take = |n: u64| (n < max).then(|| n + STEP_CHUNK.min(max - n));
+        let take = |n: u64| (n < max).then(|| n + grant(max - n, STEP_CHUNK));
         match self.shared.steps.fetch_update(Ordering::Relaxed, Ordering::Relaxed, take) {
             Ok(n) => {
-                self.steps_left = STEP_CHUNK.min(max - n);
+                self.steps_left = grant(max - n, STEP_CHUNK);
                 Ok(())
             }
             Err(_) => {
