@@ -143,8 +143,9 @@ enum Command {
     },
     /// Rewrite rule files in the canonical layout, keeping every comment.
     Fmt {
-        /// A rule file, or a directory searched for `.fnt` files.
-        path: PathBuf,
+        /// Rule files, or directories searched for `.fnt` files.
+        #[arg(required = true)]
+        paths: Vec<PathBuf>,
         /// Write nothing: print a unified diff and exit 1 when a file is not formatted.
         #[arg(long)]
         check: bool,
@@ -452,7 +453,7 @@ fn run(out: &Out, cmd: Command) -> Result<(), ExitCode> {
             print_params(&c, &params, json);
         }
         Command::Test { path, filter } => return run_tests(out, &path, filter.as_deref()),
-        Command::Fmt { path, check } => return run_fmt(out, &path, check),
+        Command::Fmt { paths, check } => return run_fmt(out, &paths, check),
         Command::Lsp => {
             if let Err(e) = fnt::lsp::run() {
                 eprintln!("error: fnt lsp: {e}");
@@ -585,13 +586,13 @@ fn run_tests(out: &Out, path: &Path, filter: Option<&str>) -> Result<(), ExitCod
     Ok(())
 }
 
-fn run_fmt(out: &Out, path: &Path, check: bool) -> Result<(), ExitCode> {
-    if !path.exists() {
-        eprintln!("error: `{}` does not exist", path.display());
+fn run_fmt(out: &Out, paths: &[PathBuf], check: bool) -> Result<(), ExitCode> {
+    if let Some(missing) = paths.iter().find(|p| !p.exists()) {
+        eprintln!("error: `{}` does not exist", missing.display());
         return Err(ExitCode::from(1));
     }
     let (mut changed, mut failed) = (0usize, 0usize);
-    for f in fnt::fmt::fnt_files(path) {
+    for f in paths.iter().flat_map(|p| fnt::fmt::fnt_files(p)) {
         match fnt::fmt::format_file(&f, check) {
             Ok(fnt::fmt::Outcome::Unchanged) => {}
             Ok(fnt::fmt::Outcome::Changed(diff)) => {
@@ -612,7 +613,8 @@ fn run_fmt(out: &Out, path: &Path, check: bool) -> Result<(), ExitCode> {
         eprintln!("error: {failed} file{} could not be formatted", plural(failed));
     }
     if check && changed > 0 {
-        eprintln!("error: {changed} file{} not formatted (run `fnt fmt {}`)", plural(changed), path.display());
+        let names: Vec<String> = paths.iter().map(|p| p.display().to_string()).collect();
+        eprintln!("error: {changed} file{} not formatted (run `fnt fmt {}`)", plural(changed), names.join(" "));
     }
     if failed > 0 || (check && changed > 0) {
         return Err(ExitCode::from(1));

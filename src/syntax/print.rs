@@ -339,26 +339,26 @@ impl Printer<'_> {
         self.newline(0);
     }
 
-    /// An item's annotations on one line above it when they fit (CGA's own habit:
-    /// `@Group("Size") @Range(3, 30)`), otherwise one a line.
+    /// An item's annotations above it, as many to a line as fit (CGA's own habit:
+    /// `@Group("Size") @Range(3, 30)`), a long one alone on its line. Only the width
+    /// decides: comments are not anchored between annotations (one inside them trails the
+    /// item either way), so a second run lays them out the same.
     fn annotations(&mut self, anns: &[Annotation]) {
-        if anns.is_empty() {
-            return;
+        let mut on_line = false;
+        for a in anns {
+            let text =
+                if a.args.is_empty() { format!("@{}", a.name.name) } else { format!("@{}{}", a.name.name, args(&a.args)) };
+            if on_line && self.col() + 1 + text.chars().count() > WIDTH {
+                self.newline(0);
+                on_line = false;
+            }
+            if on_line {
+                self.out.push(' ');
+            }
+            self.out.push_str(&text);
+            on_line = true;
         }
-        let texts: Vec<String> = anns
-            .iter()
-            .map(|a| if a.args.is_empty() { format!("@{}", a.name.name) } else { format!("@{}{}", a.name.name, args(&a.args)) })
-            .collect();
-        let flat = texts.join(" ");
-        // Comments are not anchored between annotations (one inside them trails the item
-        // either way), so only the width decides; otherwise a second run would differ.
-        if self.col() + flat.chars().count() <= WIDTH {
-            self.out.push_str(&flat);
-            self.newline(0);
-            return;
-        }
-        for t in texts {
-            self.out.push_str(&t);
+        if on_line {
             self.newline(0);
         }
     }
