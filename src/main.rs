@@ -54,8 +54,9 @@ struct Cli {
     /// When to colour diagnostics.
     #[arg(long, value_enum, default_value = "auto", global = true)]
     color: ColorChoice,
-    /// The folder a rule file, its imports and its assets may read (default: the rule file's
-    /// folder). Symlinks are resolved before the check; see docs/security.md.
+    /// The folder a rule file, its imports and its assets (or a model given to `render`, and
+    /// its buffers and images) may read (default: that file's folder). Symlinks are resolved
+    /// before the check; see docs/security.md.
     #[arg(long, global = true, value_name = "DIR")]
     root: Option<PathBuf>,
     /// Also allow reading inside DIR (repeatable).
@@ -459,7 +460,9 @@ fn run(out: &Out, cmd: Command) -> Result<(), ExitCode> {
                 return Err(ExitCode::from(1));
             }
         }
-        Command::Render(args) => return fnt::render::cli::run(&args, out.style).map_err(|()| ExitCode::from(1)),
+        Command::Render(args) => {
+            return fnt::render::cli::run(&args, out.style, &out.read).map_err(|()| ExitCode::from(1))
+        }
         Command::Serve { file, port, bind, open } => {
             fnt::serve::run(&file, std::net::SocketAddr::new(bind, port), open)
                 .map_err(|d| out.failure(&Failure { sources: SourceMap::default(), diagnostics: vec![d] }))?;

@@ -102,7 +102,7 @@ fn temp_dir(name: &str) -> PathBuf {
     dir
 }
 
-/// A side file's name without its content tag (`NAME.<16 hex digits>.bin` → `NAME.bin`).
+/// A side file's name without its content tag (`k.gltf.<16 hex digits>.bin` → `k.gltf.bin`).
 fn untagged(name: &str) -> String {
     let parts: Vec<&str> = name.split('.').collect();
     match parts.as_slice() {
@@ -326,8 +326,8 @@ fn gltf_writes_bin_and_pngs_beside_it() {
     let path = dir.join("embedded.gltf");
     let stats = export::write(&scene, &path, &ExportOptions::default()).unwrap();
     // Side files carry a content tag, so an old `.gltf` never meets a new `.bin`.
-    assert_eq!(list(&dir).iter().map(|n| untagged(n)).collect::<Vec<_>>(), ["embedded.bin", "embedded.gltf"]);
-    tagged(&dir, "embedded.bin");
+    assert_eq!(list(&dir).iter().map(|n| untagged(n)).collect::<Vec<_>>(), ["embedded.gltf", "embedded.gltf.bin"]);
+    tagged(&dir, "embedded.gltf.bin");
     let l = load(&path);
     check_sample(&l, &scene, &stats, true);
     // External: one PNG per texture.
@@ -353,21 +353,21 @@ fn gltf_writes_bin_and_pngs_beside_it() {
     assert_eq!(
         uris.iter().map(|u| untagged(u)).collect::<Vec<_>>(),
         [
-            "my%20model_stone1.png",
-            "my%20model_marble1.png",
-            "my%20model_wood1.png",
-            "my%20model_lead1.png",
-            "my%20model_bronze1.png"
+            "my%20model.gltf.stone1.png",
+            "my%20model.gltf.marble1.png",
+            "my%20model.gltf.wood1.png",
+            "my%20model.gltf.lead1.png",
+            "my%20model.gltf.bronze1.png"
         ]
     );
     for name in ["stone1", "marble1", "wood1", "lead1", "bronze1"] {
-        let png = std::fs::read(tagged(&dir, &format!("my model_{name}.png"))).unwrap();
+        let png = std::fs::read(tagged(&dir, &format!("my model.gltf.{name}.png"))).unwrap();
         image::load_from_memory(&png).unwrap();
     }
     // A .glb with external textures.
     let path = dir.join("ext.glb");
     export::write(&scene, &path, &ext).unwrap();
-    assert!(tagged(&dir, "ext_wood1.png").exists());
+    assert!(tagged(&dir, "ext.glb.wood1.png").exists());
     std::fs::remove_dir_all(&dir).unwrap();
 }
 
@@ -400,7 +400,10 @@ fn output_is_deterministic() {
         export::write(&scene, &two, &opts).unwrap();
         let text = |p: &Path| std::fs::read_to_string(p).unwrap().replace("two", "one");
         assert_eq!(text(&one), text(&two));
-        assert_eq!(std::fs::read(tagged(&dir, "one.bin")).unwrap(), std::fs::read(tagged(&dir, "two.bin")).unwrap());
+        assert_eq!(
+            std::fs::read(tagged(&dir, "one.gltf.bin")).unwrap(),
+            std::fs::read(tagged(&dir, "two.gltf.bin")).unwrap()
+        );
     }
     std::fs::remove_dir_all(&dir).unwrap();
 }

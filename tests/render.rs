@@ -317,11 +317,11 @@ fn bad_input_is_refused_with_a_clear_error() {
     let escape = d.join("escape.gltf");
     std::fs::write(&escape, br#"{"asset":{"version":"2.0"},"buffers":[{"uri":"..%2Fsecret.bin","byteLength":4}]}"#)
         .expect("writes");
-    fails(&[s(&escape), "-o", s(&o)], "leaves the model's folder");
+    fails(&[s(&escape), "-o", s(&o)], "outside the folder fnt may read");
     let absolute = d.join("absolute.gltf");
     std::fs::write(&absolute, br#"{"asset":{"version":"2.0"},"buffers":[{"uri":"/etc/passwd","byteLength":4}]}"#)
         .expect("writes");
-    fails(&[s(&absolute), "-o", s(&o)], "only relative paths");
+    fails(&[s(&absolute), "-o", s(&o)], "outside the folder fnt may read");
     // A buffer shorter than an accessor says: refused, not read out of bounds.
     let short = d.join("short.gltf");
     std::fs::write(

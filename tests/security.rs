@@ -332,6 +332,121 @@ fn a_gltf_set_is_replaced_as_a_whole() {
     std::fs::remove_dir_all(&d).unwrap();
 }
 
+/// The side files `main` (a `.glb` or `.gltf`) names by URI.
+fn side_files_of(main: &Path) -> Vec<String> {
+    let bytes = std::fs::read(main).unwrap();
+    if !bytes.starts_with(b"glTF") {
+        return side_files(main);
+    }
+    let len = u32::from_le_bytes(bytes[12..16].try_into().unwrap()) as usize;
+    let v: serde_json::Value = serde_json::from_slice(&bytes[20..20 + len]).unwrap();
+    v["images"].as_array().into_iter().flatten().filter_map(|i| i["uri"].as_str().map(String::from)).collect()
+}
+
+/// Runs the Khronos validator (tools/validate.mjs) on `files`, when it is installed.
+fn khronos_clean(files: &[PathBuf]) {
+    let root = Path::new(env!("CARGO_MANIFEST_DIR"));
+    if !root.join("tools/node_modules/gltf-validator").exists() {
+        println!("note: Khronos validator not installed (run `npm ci --prefix tools`); skipped");
+        return;
+    }
+    let out = Command::new("node").arg(root.join("tools/validate.mjs")).args(files).output().expect("node runs");
+    let stdout = String::from_utf8_lossy(&out.stdout);
+    assert!(out.status.success(), "the validator found errors or warnings:\n{stdout}");
+    for line in stdout.lines().filter(|l| l.starts_with("  ")) {
+        let code = line.split_whitespace().nth(1).unwrap_or("");
+        assert_eq!(code, "URI_GLB", "unexpected validator remark: {line}");
+    }
+}
+
+#[test]
+fn a_glb_and_a_gltf_of_one_stem_keep_their_own_side_files() {
+    let d = temp("samestem");
+    let kiosk = crate_path("examples/kiosk.fnt");
+    let build = |out: &str, size: &str| {
+        let r = fnt_in(&d, &["build", &kiosk, "-o", out, "--textures", "external", "--texture-size", size]);
+        assert_eq!(r.code, 0, "{}", r.stderr);
+    };
+    // The same model twice, so the PNGs have the same content: once they had the same names.
+    build("k.glb", "16");
+    build("k.gltf", "16");
+    let glb_sides = side_files_of(&d.join("k.glb"));
+    let gltf_sides = side_files_of(&d.join("k.gltf"));
+    assert!(glb_sides.iter().any(|f| f.ends_with(".png")), "{glb_sides:?}");
+    assert!(glb_sides.iter().all(|f| !gltf_sides.contains(f)), "shared side files: {glb_sides:?} {gltf_sides:?}");
+    // Rebuilding one of them (other textures, so its old side files are removed) leaves the
+    // other whole.
+    build("k.gltf", "32");
+    build("k.glb", "64");
+    let mut expected: Vec<String> = side_files_of(&d.join("k.glb"));
+    expected.extend(side_files_of(&d.join("k.gltf")));
+    expected.extend(["k.glb".to_string(), "k.gltf".to_string()]);
+    expected.sort();
+    assert_eq!(names(&d), expected, "each model's files, nothing else");
+    for main in ["k.glb", "k.gltf"] {
+        for side in side_files_of(&d.join(main)) {
+            assert!(d.join(&side).is_file(), "{main} names {side}, which is gone");
+        }
+        let r = fnt_in(&d, &["render", main, "-o", &format!("{main}.png"), "--size", "64x48", "--samples", "1"]);
+        assert_eq!(r.code, 0, "{main}: {}", r.stderr);
+        std::fs::remove_file(d.join(format!("{main}.png"))).unwrap();
+    }
+    khronos_clean(&[d.join("k.glb"), d.join("k.gltf")]);
+    std::fs::remove_dir_all(&d).unwrap();
+}
+
+#[test]
+fn fnt_render_reads_a_model_through_the_same_read_root() {
+    let d = temp("render-root");
+    std::fs::create_dir_all(d.join("proj")).unwrap();
+    std::fs::create_dir_all(d.join("shared")).unwrap();
+    let kiosk = crate_path("examples/kiosk.fnt");
+    let r = fnt_in(&d, &["build", &kiosk, "-o", "proj/k.gltf", "--texture-size", "16"]);
+    assert_eq!(r.code, 0, "{}", r.stderr);
+    // Move the buffer out of the model's folder and point the model at it.
+    let bin = side_files(&d.join("proj/k.gltf")).into_iter().find(|f| f.ends_with(".bin")).unwrap();
+    std::fs::rename(d.join("proj").join(&bin), d.join("shared").join(&bin)).unwrap();
+    let json = std::fs::read_to_string(d.join("proj/k.gltf")).unwrap();
+    std::fs::write(d.join("proj/k.gltf"), json.replace(&format!("\"{bin}\""), &format!("\"../shared/{bin}\"")))
+        .unwrap();
+    let render = |extra: &[&str]| {
+        let mut args = vec!["render", "proj/k.gltf", "-o", "k.png", "--size", "64x48", "--samples", "1"];
+        args.extend_from_slice(extra);
+        fnt_in(&d, &args)
+    };
+    let r = render(&[]);
+    assert_eq!(r.code, 1, "{}", r.stderr);
+    assert!(r.stderr.contains("outside the folder fnt may read") && r.stderr.contains("--allow-read"), "{}", r.stderr);
+    assert!(!d.join("k.png").exists());
+    assert_eq!(render(&["--allow-read", "shared"]).code, 0);
+    assert_eq!(render(&["--root", "."]).code, 0);
+    let r = render(&["--root", ".", "--max-read-bytes", "1000"]);
+    assert_eq!(r.code, 1, "{}", r.stderr);
+    assert!(r.stderr.contains("larger than the read limit of 1000 bytes"), "{}", r.stderr);
+    // The model itself must be inside the root, and a symlink is judged by its target.
+    let r = render(&["--root", "shared"]);
+    assert_eq!(r.code, 1, "{}", r.stderr);
+    assert!(r.stderr.contains("outside the folder fnt may read"), "{}", r.stderr);
+    #[cfg(unix)]
+    {
+        std::os::unix::fs::symlink(d.join("shared").join(&bin), d.join("proj/link.bin")).unwrap();
+        let json = std::fs::read_to_string(d.join("proj/k.gltf")).unwrap();
+        std::fs::write(d.join("proj/k.gltf"), json.replace(&format!("../shared/{bin}"), "link.bin")).unwrap();
+        let r = render(&[]);
+        assert_eq!(r.code, 1, "{}", r.stderr);
+        assert!(r.stderr.contains("outside the folder fnt may read"), "{}", r.stderr);
+        assert_eq!(render(&["--allow-read", "shared"]).code, 0);
+    }
+    // A FIFO as a buffer neither hangs nor is read.
+    mkfifo(&d.join("proj/pipe.bin"));
+    let json = std::fs::read_to_string(d.join("proj/k.gltf")).unwrap();
+    std::fs::write(d.join("proj/k.gltf"), json.replace("link.bin", "pipe.bin")).unwrap();
+    let r = render(&[]);
+    assert_eq!(r.code, 1, "{}", r.stderr);
+    assert!(r.stderr.contains("a FIFO, not a regular file"), "{}", r.stderr);
+    std::fs::remove_dir_all(&d).unwrap();
+}
+
 #[test]
 fn leftover_temp_files_of_killed_builds_are_removed() {
     let d = temp("temps");

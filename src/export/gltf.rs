@@ -29,10 +29,10 @@ pub(crate) const CODE: &str = "fnt::export";
 pub(crate) enum Images<'a> {
     /// Into the binary buffer, referenced by bufferView.
     InBuffer,
-    /// Into files `{stem}_{kind}{variant}.png` beside the main file, referenced by URI.
+    /// Into files `{prefix}.{kind}{variant}.{tag}.png` beside the main file, referenced by URI.
     Files {
-        /// The main file's name without extension.
-        stem: &'a str,
+        /// The main file's name, extension included.
+        prefix: &'a str,
     },
 }
 
@@ -307,10 +307,11 @@ pub(crate) fn uri_for(name: &str) -> String {
     percent_encode(name)
 }
 
-/// The file name of a texture written beside the main file: named by its content too, so
-/// that a new model never overwrites a side file an older `.gltf` still refers to.
-pub(crate) fn image_file_name(stem: &str, kind: TextureKind, variant: u32, png: &[u8]) -> String {
-    format!("{stem}_{}{variant}.{}.png", kind.name(), super::content_tag(png))
+/// The file name of a texture written beside the main file `prefix` (its whole file name):
+/// named by its content too, so that a new model never overwrites a side file an older
+/// `.gltf` still refers to, and by the extension, so `k.glb` and `k.gltf` never share one.
+pub(crate) fn image_file_name(prefix: &str, kind: TextureKind, variant: u32, png: &[u8]) -> String {
+    format!("{prefix}.{}{variant}.{}.png", kind.name(), super::content_tag(png))
 }
 
 /// The nodes drawing with one material, for merging: (node, mesh) pairs, and the totals.
@@ -710,8 +711,8 @@ impl<'s> Builder<'s> {
                         extras: None,
                     }
                 }
-                Images::Files { stem } => {
-                    let file = image_file_name(stem, kind, variant, &png);
+                Images::Files { prefix } => {
+                    let file = image_file_name(prefix, kind, variant, &png);
                     let uri = Some(uri_for(&file));
                     image_files.push((file, png));
                     json::Image { buffer_view: None, mime_type: None, name, uri, extensions: None, extras: None }

@@ -7,16 +7,18 @@
 //! - `Embedded`: PNGs go into the binary buffer — the BIN chunk of a `.glb`, or the `.bin`
 //!   file of a `.gltf` (images referenced by bufferView). A `.glb` is then one
 //!   self-contained file.
-//! - `External`: PNGs are files `NAME_<kind><variant>.png` beside the output (for `.glb`
-//!   too, which the Khronos validator accepts with an informational `URI_GLB` note),
+//! - `External`: PNGs are files `FILE.<kind><variant>.<tag>.png` beside the output (for
+//!   `.glb` too, which the Khronos validator accepts with an informational `URI_GLB` note),
 //!   referenced by relative, percent-encoded URI.
 //! - `None`: no images; each textured material gets the average colour of its texture as
 //!   its base colour factor.
 //!
 //! Writes are atomic, and so is a `.gltf` with its side files as a set: every file goes to a
 //! temporary file in the output directory first; side files (`.bin`, `.png`) get new names
-//! derived from their content (`NAME.<tag>.bin`, `NAME_<kind><variant>.<tag>.png`), so they
-//! never overwrite a file the model being replaced still refers to; the main file is renamed
+//! derived from their content and from the output's whole file name, extension included
+//! (`FILE.<tag>.bin`, `FILE.<kind><variant>.<tag>.png`, where `FILE` is `k.gltf` or `k.glb`),
+//! so they never overwrite a file the model being replaced still refers to, and `k.glb` and
+//! `k.gltf` in one folder never share (and never remove) each other's; the main file is renamed
 //! into place last, which switches from the old model to the new one in one step. Only then
 //! are the old model's side files removed. On failure the temporary files and the new side
 //! files are removed and the old model is left whole. Temporary files of a build that was
@@ -160,9 +162,10 @@ pub(crate) fn content_tag(bytes: &[u8]) -> String {
 /// Writes `scene` to `path`, a `.glb` or `.gltf` file.
 ///
 /// A `.glb` holds the JSON and the binary buffer (and, with [`TextureMode::Embedded`], the
-/// PNGs). A `.gltf` is JSON (pretty-printed) with its buffer in `NAME.bin` beside it; with
-/// `Embedded` its PNGs are inside `NAME.bin`, with `External` they are `NAME_<kind><variant>.png`
-/// files (as for a `.glb` with `External`). Existing files of those names are replaced.
+/// PNGs). A `.gltf` is JSON (pretty-printed) with its buffer in `FILE.<tag>.bin` beside it
+/// (`FILE` being the output's file name, extension included); with `Embedded` its PNGs are
+/// inside that buffer, with `External` they are `FILE.<kind><variant>.<tag>.png` files (as for
+/// a `.glb` with `External`). Existing files of those names are replaced.
 ///
 /// One glTF node is written per scene node reachable from `scene.roots` (in index order, so
 /// when every node is reachable glTF node `i` is scene node `i`); unreachable nodes are left
@@ -176,9 +179,9 @@ pub(crate) fn content_tag(bytes: &[u8]) -> String {
 pub fn write(scene: &Scene, path: &Path, opts: &ExportOptions) -> Result<WriteStats, Diagnostic> {
     let format = format_of(path)?;
     check_texture_size(opts)?;
-    let stem = path.file_stem().map(|s| s.to_string_lossy().into_owned()).unwrap_or_default();
+    let file_name = path.file_name().map(|s| s.to_string_lossy().into_owned()).unwrap_or_default();
     let images = match opts.textures {
-        TextureMode::External => gltf::Images::Files { stem: &stem },
+        TextureMode::External => gltf::Images::Files { prefix: &file_name },
         TextureMode::Embedded | TextureMode::None => gltf::Images::InBuffer,
     };
     let mut doc = gltf::build(scene, opts, images)?;
@@ -200,7 +203,7 @@ pub fn write(scene: &Scene, path: &Path, opts: &ExportOptions) -> Result<WriteSt
         Format::Gltf => {
             let bin = std::mem::take(&mut doc.bin);
             if let Some(buffer) = doc.root.buffers.first_mut() {
-                let name = format!("{stem}.{}.bin", content_tag(&bin));
+                let name = format!("{file_name}.{}.bin", content_tag(&bin));
                 buffer.uri = Some(gltf::uri_for(&name));
                 files.push((dir.join(name), vec![bin]));
             }
@@ -322,12 +325,14 @@ fn clean_stale_temps(dir: &Path, main: &Path) {
 }
 
 /// The side files the model now at `main` refers to, as far as they are files this module
-/// names (`STEM.<tag>.bin`, `STEM_….<tag>.png` in the same folder): only those may be removed
-/// when the model is replaced, whatever URIs a foreign file at that path lists.
+/// names for that very output (`FILE.<tag>.bin`, `FILE.<kind><variant>.<tag>.png` in the same
+/// folder, `FILE` being `main`'s file name): only those may be removed when the model is
+/// replaced, whatever URIs a foreign file at that path lists, and never the side files of a
+/// sibling output such as `k.glb` beside `k.gltf`.
 fn own_side_files(main: &Path) -> Vec<PathBuf> {
     let Some(json) = read_json_part(main) else { return Vec::new() };
     let Ok(root) = serde_json::from_slice::<serde_json::Value>(&json) else { return Vec::new() };
-    let stem = main.file_stem().map(|s| s.to_string_lossy().into_owned()).unwrap_or_default();
+    let file_name = main.file_name().map(|s| s.to_string_lossy().into_owned()).unwrap_or_default();
     let dir = main.parent().unwrap_or(Path::new(""));
     let uris = ["buffers", "images"]
         .iter()
@@ -337,21 +342,26 @@ fn own_side_files(main: &Path) -> Vec<PathBuf> {
     let mut out = Vec::new();
     for uri in uris {
         let name = crate::geom::asset::percent_decode(uri);
-        if is_own_side_file(&stem, &name) {
+        if is_own_side_file(&file_name, &name) {
             out.push(dir.join(name));
         }
     }
     out
 }
 
-fn is_own_side_file(stem: &str, name: &str) -> bool {
-    if name.contains(['/', '\\']) || name.starts_with('.') {
+fn is_own_side_file(main_name: &str, name: &str) -> bool {
+    let is_tag = |t: &str| t.len() == 16 && t.bytes().all(|b| b.is_ascii_hexdigit());
+    if main_name.is_empty() || name.contains(['/', '\\']) || name.starts_with('.') {
         return false;
     }
-    let Some(rest) = name.strip_suffix(".bin").or_else(|| name.strip_suffix(".png")) else { return false };
-    let Some((base, tag)) = rest.rsplit_once('.') else { return false };
-    let tagged = tag.len() == 16 && tag.bytes().all(|b| b.is_ascii_hexdigit());
-    tagged && (base == stem || base.strip_prefix(stem).is_some_and(|r| r.starts_with('_')))
+    let Some(rest) = name.strip_prefix(main_name).and_then(|r| r.strip_prefix('.')) else { return false };
+    if let Some(tag) = rest.strip_suffix(".bin") {
+        return is_tag(tag);
+    }
+    // `<kind><variant>.<tag>.png`: the part has no dot, so `k.gltf` does not claim the files
+    // of an output named `k.gltf.x.glb`.
+    let Some((part, tag)) = rest.strip_suffix(".png").and_then(|r| r.split_once('.')) else { return false };
+    !part.is_empty() && part.bytes().all(|b| b.is_ascii_alphanumeric()) && is_tag(tag)
 }
 
 /// The JSON of an existing `.gltf`, or the JSON chunk of a `.glb`; `None` when there is no

@@ -4,6 +4,7 @@
 use super::{Background, Image, Options, View};
 use crate::diag::{self, Diagnostic, Style};
 use crate::eval::{Budget, DeriveOptions, Overrides};
+use crate::fs::ReadOptions;
 use crate::span::SourceMap;
 use std::path::{Path, PathBuf};
 
@@ -66,7 +67,7 @@ pub struct RenderArgs {
 /// Runs `fnt render`; diagnostics are printed to stderr. `Err` means exit status 1.
 // The error carries nothing: its diagnostics are already printed when it is returned.
 #[allow(clippy::result_unit_err)]
-pub fn run(args: &RenderArgs, style: Style) -> Result<(), ()> {
+pub fn run(args: &RenderArgs, style: Style, read: &ReadOptions) -> Result<(), ()> {
     let report = |sources: &SourceMap, diags: &[Diagnostic]| {
         for d in diags {
             eprint!("{}", diag::render(d, sources, style));
@@ -103,7 +104,7 @@ pub fn run(args: &RenderArgs, style: Style) -> Result<(), ()> {
             return Err(());
         }
         opts.check().map_err(|d| fail(&none, &[d]))?;
-        let model = load(args).map_err(|(sources, diags)| fail(&sources, &diags))?;
+        let model = load(args, read).map_err(|(sources, diags)| fail(&sources, &diags))?;
         let frames: Vec<Image> = match args.turntable {
             None => vec![super::render(&model, &opts).map_err(|d| fail(&none, &[d]))?],
             Some(n) => super::turntable(&model, &opts, n).map_err(|d| fail(&none, &[d]))?,
@@ -136,7 +137,7 @@ pub fn run(args: &RenderArgs, style: Style) -> Result<(), ()> {
 
 /// The model of `args.file`: read as glTF, or a rule file built to `.glb` bytes in memory
 /// (so the render goes through the exporter too).
-fn load(args: &RenderArgs) -> Result<super::Model, (SourceMap, Vec<Diagnostic>)> {
+fn load(args: &RenderArgs, read: &ReadOptions) -> Result<super::Model, (SourceMap, Vec<Diagnostic>)> {
     let file = &args.file;
     let ext = file.extension().and_then(|e| e.to_str()).map(str::to_ascii_lowercase);
     if matches!(ext.as_deref(), Some("glb" | "gltf")) {
@@ -144,14 +145,14 @@ fn load(args: &RenderArgs) -> Result<super::Model, (SourceMap, Vec<Diagnostic>)>
             let d = Diagnostic::global("fnt::render", "--preset and --set apply to rule files, not to glTF models");
             return Err((SourceMap::default(), vec![d]));
         }
-        return super::gltf::read_file(file).map_err(|d| (SourceMap::default(), vec![d]));
+        return super::gltf::read_file_with(file, read).map_err(|d| (SourceMap::default(), vec![d]));
     }
-    let glb = build_glb(file, args)?;
+    let glb = build_glb(file, args, read)?;
     super::gltf::from_bytes(&glb, None).map_err(|d| (SourceMap::default(), vec![d]))
 }
 
-fn build_glb(file: &Path, args: &RenderArgs) -> Result<Vec<u8>, (SourceMap, Vec<Diagnostic>)> {
-    let c = crate::driver::compile_file(file).map_err(|f| (f.sources, f.diagnostics))?;
+fn build_glb(file: &Path, args: &RenderArgs, read: &ReadOptions) -> Result<Vec<u8>, (SourceMap, Vec<Diagnostic>)> {
+    let c = crate::driver::compile_file_with(file, read).map_err(|f| (f.sources, f.diagnostics))?;
     let style_free = |d: Vec<Diagnostic>| (c.program.sources.clone(), d);
     let mut sets = Vec::new();
     for s in &args.sets {

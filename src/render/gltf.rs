@@ -12,15 +12,13 @@
 
 use super::{Material, Model, Texture};
 use crate::diag::Diagnostic;
+use crate::fs::{ReadError, ReadOptions, ReadPolicy};
 use glam::{Mat3, Mat4, Vec2, Vec3, Vec4};
 use gltf::accessor::{DataType, Dimensions};
-use std::io::Read;
 use std::path::{Path, PathBuf};
 
 const CODE: &str = "fnt::render::input";
 
-/// Largest model file, buffer or image file read.
-const MAX_FILE_BYTES: u64 = 1 << 30;
 /// Most triangles drawn (counting every instance) and vertices kept.
 const MAX_TRIANGLES: usize = 40_000_000;
 /// Largest texture side and deepest node hierarchy.
@@ -31,24 +29,52 @@ fn err(message: impl Into<String>) -> Diagnostic {
     Diagnostic::global(CODE, message)
 }
 
-/// Reads a `.glb` or `.gltf` file. Buffers and images outside a `.glb` must be relative
-/// files inside the glTF's own folder (or `data:` URIs).
+/// A file the read policy refused, with what the user can do about it.
+fn refused(path: &Path, e: &ReadError) -> Diagnostic {
+    let d = err(format!("cannot read `{}`: {e}", path.display()));
+    match e.help() {
+        Some(h) => d.with_help(h),
+        None => d,
+    }
+}
+
+/// Reads a `.glb` or `.gltf` file with the default read policy: the model, and the buffers
+/// and images it names, must be regular files inside the model's own folder.
 pub fn read_file(path: &Path) -> Result<Model, Diagnostic> {
-    let bytes =
-        read_regular_file(path, MAX_FILE_BYTES).map_err(|e| err(format!("cannot read `{}`: {e}", path.display())))?;
+    read_file_with(path, &ReadOptions::default())
+}
+
+/// [`read_file`] with a chosen read root, extra folders and size cap (`fnt render`'s
+/// `--root`, `--allow-read` and `--max-read-bytes`); every file goes through [`ReadPolicy`].
+pub fn read_file_with(path: &Path, read: &ReadOptions) -> Result<Model, Diagnostic> {
     let dir = match path.parent() {
         Some(p) if !p.as_os_str().is_empty() => p.to_path_buf(),
         _ => PathBuf::from("."),
     };
-    from_bytes(&bytes, Some(&dir)).map_err(|d| {
+    let policy = read.policy_for(&dir).map_err(|e| {
+        let shown = read.root.as_deref().unwrap_or(&dir);
+        err(format!("cannot use `{}` as the read root: {e}", shown.display()))
+    })?;
+    let (_, bytes) = policy.read(path).map_err(|e| refused(path, &e))?;
+    parse(&bytes, Some((&dir, &policy))).map_err(|d| {
         let msg = format!("`{}`: {}", path.display(), d.message);
         Diagnostic { message: msg, ..d }
     })
 }
 
-/// Reads a model from `.glb` or `.gltf` bytes; `dir` is where relative URIs point (none:
-/// only embedded data is allowed).
+/// Reads a model from `.glb` or `.gltf` bytes; `dir` is where relative URIs point, and the
+/// read root for them (none: only embedded data is allowed).
 pub fn from_bytes(bytes: &[u8], dir: Option<&Path>) -> Result<Model, Diagnostic> {
+    let Some(dir) = dir else { return parse(bytes, None) };
+    let policy = ReadOptions::default()
+        .policy_for(dir)
+        .map_err(|e| err(format!("cannot use `{}` as the read root: {e}", dir.display())))?;
+    parse(bytes, Some((dir, &policy)))
+}
+
+/// The model in `bytes`; `files` is the folder relative URIs start from and the policy that
+/// every file they name is read through.
+fn parse(bytes: &[u8], files: Option<(&Path, &ReadPolicy)>) -> Result<Model, Diagnostic> {
     let gltf = gltf::Gltf::from_slice(bytes).map_err(|e| err(format!("not a valid glTF file: {e}")))?;
     let doc = &gltf.document;
     let buffers: Vec<Vec<u8>> = doc
@@ -58,7 +84,7 @@ pub fn from_bytes(bytes: &[u8], dir: Option<&Path>) -> Result<Model, Diagnostic>
                 gltf::buffer::Source::Bin => {
                     gltf.blob.clone().ok_or_else(|| err("a buffer refers to the BIN chunk but the file has none"))?
                 }
-                gltf::buffer::Source::Uri(uri) => load_uri(uri, dir)?,
+                gltf::buffer::Source::Uri(uri) => load_uri(uri, files)?,
             };
             if (data.len() as u64) < b.length() as u64 {
                 return Err(err(format!(
@@ -82,7 +108,7 @@ pub fn from_bytes(bytes: &[u8], dir: Option<&Path>) -> Result<Model, Diagnostic>
         }
         let bytes = match image.source() {
             gltf::image::Source::View { view, .. } => reader.view(&view)?.to_vec(),
-            gltf::image::Source::Uri { uri, .. } => load_uri(uri, dir)?,
+            gltf::image::Source::Uri { uri, .. } => load_uri(uri, files)?,
         };
         let t = decode_image(&bytes).map_err(|e| err(format!("image {}: {e}", image.index())))?;
         textures.push(t);
@@ -367,8 +393,10 @@ fn decode_image(bytes: &[u8]) -> Result<Texture, String> {
     Ok(Texture::new(rgba.width(), rgba.height(), rgba.into_raw()))
 }
 
-/// The bytes a buffer or image URI names: a `data:` URI, or a relative path inside `dir`.
-fn load_uri(uri: &str, dir: Option<&Path>) -> Result<Vec<u8>, Diagnostic> {
+/// The bytes a buffer or image URI names: a `data:` URI, or a path relative to the model's
+/// folder that the read policy allows (so `../x` or a symlink is judged by where it leads,
+/// as for `fnt build`'s assets).
+fn load_uri(uri: &str, files: Option<(&Path, &ReadPolicy)>) -> Result<Vec<u8>, Diagnostic> {
     if let Some(rest) = uri.strip_prefix("data:") {
         let (head, data) = rest.split_once(',').ok_or_else(|| err("a data: URI has no comma"))?;
         if !head.ends_with(";base64") {
@@ -376,17 +404,18 @@ fn load_uri(uri: &str, dir: Option<&Path>) -> Result<Vec<u8>, Diagnostic> {
         }
         return base64(data).ok_or_else(|| err("a data: URI is not valid base64"));
     }
-    let Some(dir) = dir else {
+    let Some((dir, policy)) = files else {
         return Err(err(format!("the file refers to `{uri}`, but embedded data has no folder to read it from")));
     };
-    let rel = confined_path(uri).map_err(|why| err(format!("refusing the URI `{uri}`: {why}")))?;
+    let rel = uri_path(uri).map_err(|why| err(format!("refusing the URI `{uri}`: {why}")))?;
     let path = dir.join(rel);
-    read_regular_file(&path, MAX_FILE_BYTES).map_err(|e| err(format!("cannot read `{}`: {e}", path.display())))
+    policy.read(&path).map(|(_, bytes)| bytes).map_err(|e| refused(&path, &e))
 }
 
-/// A URI as a relative path that stays inside its folder: percent-decoded, no scheme, not
-/// absolute, no `..`, no backslashes or NUL.
-fn confined_path(uri: &str) -> Result<PathBuf, &'static str> {
+/// A URI as a file path: percent-decoded (before the policy sees it, so `%2e%2e/` is the
+/// `../` it stands for), with no scheme, backslash or NUL. Where it leads is for the read
+/// policy to judge.
+fn uri_path(uri: &str) -> Result<PathBuf, &'static str> {
     let bytes = uri.as_bytes();
     let mut out = Vec::with_capacity(bytes.len());
     let mut i = 0;
@@ -405,31 +434,10 @@ fn confined_path(uri: &str) -> Result<PathBuf, &'static str> {
     if s.is_empty() || s.contains('\0') || s.contains('\\') {
         return Err("an empty name, a NUL or a backslash");
     }
-    if s.starts_with('/') || s.split('/').next().is_some_and(|first| first.contains(':')) {
-        return Err("only relative paths inside the model's folder are read");
-    }
-    if s.split('/').any(|c| c == "..") {
-        return Err("`..` leaves the model's folder");
+    if s.split('/').next().is_some_and(|first| first.contains(':')) {
+        return Err("only files are read, not URLs");
     }
     Ok(PathBuf::from(s))
-}
-
-/// The one place the renderer opens files: regular files only (a symlink is followed only
-/// to a regular file), at most `cap` bytes, checked before reading.
-pub(crate) fn read_regular_file(path: &Path, cap: u64) -> Result<Vec<u8>, String> {
-    let meta = std::fs::metadata(path).map_err(|e| e.to_string())?;
-    if !meta.is_file() {
-        return Err("not a regular file".into());
-    }
-    if meta.len() > cap {
-        return Err(format!("it is {} bytes, more than the {cap} allowed", meta.len()));
-    }
-    let mut out = Vec::with_capacity(meta.len() as usize);
-    std::fs::File::open(path).and_then(|f| f.take(cap + 1).read_to_end(&mut out)).map_err(|e| e.to_string())?;
-    if out.len() as u64 > cap {
-        return Err(format!("it grew past the {cap} bytes allowed while being read"));
-    }
-    Ok(out)
 }
 
 fn base64(s: &str) -> Option<Vec<u8>> {
@@ -461,12 +469,36 @@ mod tests {
     use super::*;
 
     #[test]
-    fn uris_stay_inside_the_folder() {
-        assert_eq!(confined_path("tex%20a.png").unwrap(), PathBuf::from("tex a.png"));
-        assert!(confined_path("sub/a.bin").is_ok());
-        for bad in ["/etc/passwd", "../a.bin", "a/%2E%2E/b", "http://x/a.png", "file:///a", "C:/a", "a\\b", "%zz", ""] {
-            assert!(confined_path(bad).is_err(), "{bad}");
+    fn uris_are_decoded_and_urls_refused() {
+        assert_eq!(uri_path("tex%20a.png").unwrap(), PathBuf::from("tex a.png"));
+        assert_eq!(uri_path("a/%2E%2E/b").unwrap(), PathBuf::from("a/../b"));
+        assert!(uri_path("sub/a.bin").is_ok());
+        for bad in ["http://x/a.png", "file:///a", "C:/a", "a\\b", "%zz", "a%00b", ""] {
+            assert!(uri_path(bad).is_err(), "{bad}");
         }
+    }
+
+    #[test]
+    fn uris_stay_inside_the_read_root() {
+        let d = std::env::temp_dir().join(format!("fnt-render-uris-{}", std::process::id()));
+        let _ = std::fs::remove_dir_all(&d);
+        std::fs::create_dir_all(d.join("model/sub")).unwrap();
+        std::fs::write(d.join("secret.bin"), [7u8; 4]).unwrap();
+        std::fs::write(d.join("model/sub/ok.bin"), [7u8; 4]).unwrap();
+        let policy = ReadPolicy::new(&d.join("model"), 1 << 20).unwrap();
+        let files = Some((d.join("model"), &policy));
+        let files = files.as_ref().map(|(p, pol)| (p.as_path(), *pol));
+        assert_eq!(load_uri("sub/ok.bin", files).unwrap(), [7u8; 4]);
+        assert_eq!(load_uri("sub/%2e%2e/sub/ok.bin", files).unwrap(), [7u8; 4]);
+        let abs = d.join("secret.bin").to_string_lossy().into_owned();
+        for bad in ["../secret.bin", "%2e%2e/secret.bin", "sub/../../secret.bin", abs.as_str(), "/etc/passwd"] {
+            let e = load_uri(bad, files).unwrap_err();
+            assert!(e.message.contains("outside the folder fnt may read"), "{bad}: {}", e.message);
+        }
+        let mut wide = ReadPolicy::new(&d.join("model"), 1 << 20).unwrap();
+        wide.allow(&d).unwrap();
+        assert!(load_uri("../secret.bin", Some((&d.join("model"), &wide))).is_ok());
+        std::fs::remove_dir_all(&d).unwrap();
     }
 
     #[test]
