@@ -207,6 +207,17 @@ fn mesh_bytes(m: &Mesh) -> usize {
     m.positions.len() * 32 + m.indices.len() * 4 + std::mem::size_of::<Mesh>()
 }
 
+/// Bytes a terminal's mesh takes at least, known before it is built: exact for a box, a
+/// revolve's predicted rings, the bare mesh otherwise.
+fn least_mesh_bytes(tree: &ShapeTree, geom: &Geom, size: Vec3, opts: &MeshOptions) -> usize {
+    let empty = std::mem::size_of::<Mesh>();
+    match *geom {
+        Geom::Cuboid if size.is_finite() && size.min_element() > 0.0 => empty + 24 * 32 + 36 * 4,
+        Geom::Revolve { .. } => empty + predicted_vertices(tree, geom, opts) * 32,
+        _ => empty,
+    }
+}
+
 /// The vertices a terminal's mesh will have, when that can be known before building it
 /// and may be large: a revolve has a ring of vertices per profile point.
 fn predicted_vertices(tree: &ShapeTree, geom: &Geom, opts: &MeshOptions) -> usize {
@@ -240,7 +251,6 @@ pub fn mesh(tree: &ShapeTree, opts: &MeshOptions) -> Result<(Scene, MeshStats), 
     if tree.nodes.is_empty() {
         return Ok((scene, stats));
     }
-    let mut mesh_ids: HashMap<Vec<u32>, u32> = HashMap::new();
     // The tree is held while the scene is made, so it counts against the same budget.
     let mut bytes = tree.nodes.len() * std::mem::size_of::<crate::eval::Node>()
         + tree.polys.iter().map(|p| 8 * p.outer.len() + std::mem::size_of_val(p)).sum::<usize>();
@@ -255,44 +265,72 @@ pub fn mesh(tree: &ShapeTree, opts: &MeshOptions) -> Result<(Scene, MeshStats), 
         tree.walk(|id, _| v.push(id));
         v
     };
+    let drawn =
+        |n: &crate::eval::Node| n.is_terminal() && n.flags & flags::DELETED == 0 && !matches!(n.geom, Geom::None);
+    // First, which terminals share a mesh, charging each distinct mesh what it takes at
+    // least: a model of too many different meshes stops here, in one cheap pass, before
+    // any of them is built (building them first took 15 s to reach the budget).
+    let mut mesh_index = vec![u32::MAX; tree.nodes.len()];
+    let mut least = Vec::new();
+    {
+        let mut mesh_ids: HashMap<Vec<u32>, u32> = HashMap::new();
+        for &id in &order {
+            let n = &tree.nodes[id as usize];
+            if !drawn(n) {
+                continue;
+            }
+            key(&mut k, tree, &n.geom, n.scope.size, tree.looks[n.look as usize].uv_scale);
+            mesh_index[id as usize] = match mesh_ids.get(k.as_slice()) {
+                Some(&m) => m,
+                None => {
+                    let m = least.len() as u32;
+                    // Its key in the table, and what writing it takes: the buffer holds
+                    // the mesh again and the JSON its accessors and views.
+                    let at_least = least_mesh_bytes(tree, &n.geom, n.scope.size, opts);
+                    bytes += 2 * at_least + 4 * k.len() + 1024;
+                    if bytes > opts.max_memory {
+                        return Err(memory_spent(tree, id, opts, "unique meshes"));
+                    }
+                    least.push(at_least);
+                    mesh_ids.insert(k.clone(), m);
+                    m
+                }
+            };
+        }
+    }
     for &id in &order {
         let n = &tree.nodes[id as usize];
-        if !n.is_terminal() || n.flags & flags::DELETED != 0 || matches!(n.geom, Geom::None) {
+        if !drawn(n) {
             continue;
         }
         let uv = tree.looks[n.look as usize].uv_scale;
-        key(&mut k, tree, &n.geom, n.scope.size, uv);
-        let mi = match mesh_ids.get(k.as_slice()) {
-            Some(&m) => m,
-            None => {
-                if stats.vertices + predicted_vertices(tree, &n.geom, opts) > opts.max_vertices {
-                    return Err(Diagnostic::error(
-                        "fnt::budget_vertices",
-                        n.span,
-                        format!("the model would have more than {} vertices", opts.max_vertices),
-                    )
-                    .with_help(format!(
-                        "rule chain: {}; raise the limit with --max-vertices if this is intended",
-                        tree.chain(id)
-                    )));
-                }
-                let mut m = geometry_mesh(tree, &n.geom, n.scope.size, opts)
-                    .map_err(|e| Diagnostic::error("fnt::asset", n.span, format!("cannot read the asset: {e}")))?;
-                if uv != 1.0 {
-                    m.scale_uvs(1.0 / uv);
-                }
-                // The mesh, its key in the table, and what writing it takes: the
-                // buffer holds the mesh again and the JSON its accessors and views.
-                bytes += 2 * mesh_bytes(&m) + 4 * k.len() + 1024;
-                if bytes > opts.max_memory {
-                    return Err(memory_spent(tree, id, opts, "unique meshes"));
-                }
-                let idx = scene.meshes.len() as u32;
-                scene.meshes.push(m);
-                mesh_ids.insert(k.clone(), idx);
-                idx
+        let mi = mesh_index[id as usize];
+        if mi as usize >= scene.meshes.len() {
+            if stats.vertices + predicted_vertices(tree, &n.geom, opts) > opts.max_vertices {
+                return Err(Diagnostic::error(
+                    "fnt::budget_vertices",
+                    n.span,
+                    format!("the model would have more than {} vertices", opts.max_vertices),
+                )
+                .with_help(format!(
+                    "rule chain: {}; raise the limit with --max-vertices if this is intended",
+                    tree.chain(id)
+                )));
             }
-        };
+            let mut m = geometry_mesh(tree, &n.geom, n.scope.size, opts)
+                .map_err(|e| Diagnostic::error("fnt::asset", n.span, format!("cannot read the asset: {e}")))?;
+            if uv != 1.0 {
+                m.scale_uvs(1.0 / uv);
+            }
+            // Now what it really takes (the least was counted already); meshes are
+            // made in the order the first pass numbered them.
+            bytes = bytes - 2 * least[mi as usize] + 2 * mesh_bytes(&m);
+            if bytes > opts.max_memory {
+                return Err(memory_spent(tree, id, opts, "unique meshes"));
+            }
+            debug_assert_eq!(mi as usize, scene.meshes.len());
+            scene.meshes.push(m);
+        }
         let mesh = &scene.meshes[mi as usize];
         if mesh.is_empty() {
             continue;
