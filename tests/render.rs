@@ -314,6 +314,8 @@ fn bad_input_is_refused_with_a_clear_error() {
     let empty = d.join("empty.gltf");
     std::fs::write(&empty, br#"{"asset":{"version":"2.0"},"scenes":[{"nodes":[0]}],"nodes":[{}]}"#).expect("writes");
     fails(&[s(&empty), "-o", s(&o)], "no triangles");
+    // A file that exists beside the model's folder, so the refusal is for where it is.
+    std::fs::write(d.join("../secret.bin"), b"1234").expect("writes");
     let escape = d.join("escape.gltf");
     std::fs::write(&escape, br#"{"asset":{"version":"2.0"},"buffers":[{"uri":"..%2Fsecret.bin","byteLength":4}]}"#)
         .expect("writes");

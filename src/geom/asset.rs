@@ -40,7 +40,7 @@ pub fn load_glb_in(path: &Path, policy: Option<&ReadPolicy>) -> Result<Mesh, Str
         }
     };
     let (_, bytes) = policy.read(path).map_err(|e| fail(e.to_string()))?;
-    let gltf::Gltf { document: gltf, mut blob } = gltf::Gltf::from_slice(&bytes).map_err(|e| fail(e.to_string()))?;
+    let gltf::Gltf { document: gltf, mut blob } = parse_gltf(&bytes).map_err(|e| fail(e.to_string()))?;
 
     let mut buffers: Vec<Vec<u8>> = Vec::new();
     for buffer in gltf.buffers() {
@@ -99,6 +99,27 @@ pub fn load_glb_in(path: &Path, policy: Option<&ReadPolicy>) -> Result<Mesh, Str
         stack.extend(children.into_iter().rev().map(|c| (c, world)));
     }
     Ok(out)
+}
+
+/// `gltf::Gltf::from_slice` without its panic: gltf-json 1.4's validation indexes a
+/// primitive's POSITION accessor unchecked, so an index past the accessors panics instead of
+/// failing. Every attribute's accessor index is checked first, then the crate validates.
+pub(crate) fn parse_gltf(bytes: &[u8]) -> Result<gltf::Gltf, String> {
+    let gltf::Gltf { document, blob } = gltf::Gltf::from_slice_without_validation(bytes).map_err(|e| e.to_string())?;
+    let root = document.into_json();
+    let accessors = root.accessors.len();
+    for (m, mesh) in root.meshes.iter().enumerate() {
+        for (p, primitive) in mesh.primitives.iter().enumerate() {
+            if let Some(bad) = primitive.attributes.values().find(|a| a.value() >= accessors) {
+                return Err(format!(
+                    "mesh {m} primitive {p} uses accessor {}, but the file has {accessors}",
+                    bad.value()
+                ));
+            }
+        }
+    }
+    let document = gltf::Document::from_json(root).map_err(|e| e.to_string())?;
+    Ok(gltf::Gltf { document, blob })
 }
 
 /// Reads a buffer URI: a base64 `data:` URI or a (percent-encoded) path relative to `dir`.

@@ -75,7 +75,7 @@ pub fn from_bytes(bytes: &[u8], dir: Option<&Path>) -> Result<Model, Diagnostic>
 /// The model in `bytes`; `files` is the folder relative URIs start from and the policy that
 /// every file they name is read through.
 fn parse(bytes: &[u8], files: Option<(&Path, &ReadPolicy)>) -> Result<Model, Diagnostic> {
-    let gltf = gltf::Gltf::from_slice(bytes).map_err(|e| err(format!("not a valid glTF file: {e}")))?;
+    let gltf = crate::geom::asset::parse_gltf(bytes).map_err(|e| err(format!("not a valid glTF file: {e}")))?;
     let doc = &gltf.document;
     let buffers: Vec<Vec<u8>> = doc
         .buffers()
