@@ -101,9 +101,10 @@ pub fn load_glb_in(path: &Path, policy: Option<&ReadPolicy>) -> Result<Mesh, Str
     Ok(out)
 }
 
-/// `gltf::Gltf::from_slice` without its panic: gltf-json 1.4's validation indexes a
+/// `gltf::Gltf::from_slice` without its panics: gltf-json 1.4's validation indexes a
 /// primitive's POSITION accessor unchecked, so an index past the accessors panics instead of
-/// failing. Every attribute's accessor index is checked first, then the crate validates.
+/// failing, and `Image::source` unwraps an image's `uri` (or a view's `mimeType`) that
+/// validation does not require. Those are checked first, then the crate validates.
 pub(crate) fn parse_gltf(bytes: &[u8]) -> Result<gltf::Gltf, String> {
     let gltf::Gltf { document, blob } = gltf::Gltf::from_slice_without_validation(bytes).map_err(|e| e.to_string())?;
     let root = document.into_json();
@@ -116,6 +117,16 @@ pub(crate) fn parse_gltf(bytes: &[u8]) -> Result<gltf::Gltf, String> {
                     bad.value()
                 ));
             }
+        }
+    }
+    // `Image::source` unwraps these two, which validation leaves unchecked as well.
+    for (i, image) in root.images.iter().enumerate() {
+        let ok = match image.buffer_view {
+            Some(_) => image.mime_type.is_some(),
+            None => image.uri.is_some(),
+        };
+        if !ok {
+            return Err(format!("image {i} needs a uri, or a bufferView with a mimeType"));
         }
     }
     let document = gltf::Document::from_json(root).map_err(|e| e.to_string())?;
