@@ -285,7 +285,11 @@ impl Reader<'_> {
         if !fits {
             return Err(err(format!("accessor {} reads past the end of bufferView {}", acc.index(), view.index())));
         }
-        Ok((&data[acc.offset()..], stride))
+        // With no elements nothing above bounds the offset.
+        let rest = data.get(acc.offset()..).ok_or_else(|| {
+            err(format!("accessor {} starts past the end of bufferView {}", acc.index(), view.index()))
+        })?;
+        Ok((rest, stride))
     }
 }
 
