@@ -145,7 +145,11 @@ try {
   });
   check(!mark.hidden && mark.line === picked.line, `the source pane marks line ${picked.line}`);
   check(mark.top >= 0 && mark.top < mark.height, `and has scrolled it into view (${Math.round(mark.top)} px from the top)`);
-  check(picked.line >= columnLine && picked.line < columnLine + 12, `near the Column rule at line ${columnLine}`);
+  // The marked line is where a rule of the picked shape's chain made it (the line numbers
+  // move when the file is edited or formatted; the rule names do not).
+  const lineText = original.split('\n')[picked.line - 1] || '';
+  const inChain = picked.chain.filter((r) => new RegExp(`\\b${r}\\b`).test(lineText));
+  check(columnLine > 0 && inChain.length > 0, `line ${picked.line} is a rule of the pick's chain (${inChain.join(', ')}): ${lineText.trim()}`);
 
   // 4. A slider (size), after the pick: the camera stays where it was, as for a photo.
   n = await frames();
