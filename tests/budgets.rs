@@ -272,6 +272,10 @@ fn a_small_step_budget_gives_the_same_answer_on_one_thread_and_two() {
     let p = p.to_str().unwrap();
     for threads in ["1", "2"] {
         succeeds(run(&["tree", p, "--stats", "--max-steps", "20000", "--threads", threads]));
-        fails_with(run(&["tree", p, "--stats", "--max-steps", "5000", "--threads", threads]), "fnt::budget_steps", &["5000"]);
+        fails_with(
+            run(&["tree", p, "--stats", "--max-steps", "5000", "--threads", threads]),
+            "fnt::budget_steps",
+            &["5000"],
+        );
     }
 }

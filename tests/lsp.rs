@@ -421,10 +421,18 @@ fn references_and_rename_cross_imports() {
     let apply = |text: &str, edits: &Value| {
         let mut out = text.to_string();
         let mut es: Vec<&Value> = edits.as_array().unwrap().iter().collect();
-        es.sort_by_key(|e| std::cmp::Reverse((e["range"]["start"]["line"].as_u64(), e["range"]["start"]["character"].as_u64())));
+        es.sort_by_key(|e| {
+            std::cmp::Reverse((e["range"]["start"]["line"].as_u64(), e["range"]["start"]["character"].as_u64()))
+        });
         for e in es {
-            let (l, ch) = (e["range"]["start"]["line"].as_u64().unwrap() as usize, e["range"]["start"]["character"].as_u64().unwrap() as usize);
-            let (l2, ch2) = (e["range"]["end"]["line"].as_u64().unwrap() as usize, e["range"]["end"]["character"].as_u64().unwrap() as usize);
+            let (l, ch) = (
+                e["range"]["start"]["line"].as_u64().unwrap() as usize,
+                e["range"]["start"]["character"].as_u64().unwrap() as usize,
+            );
+            let (l2, ch2) = (
+                e["range"]["end"]["line"].as_u64().unwrap() as usize,
+                e["range"]["end"]["character"].as_u64().unwrap() as usize,
+            );
             let off = |l: usize, c: usize| out.split_inclusive('\n').take(l).map(str::len).sum::<usize>() + c;
             let (a, b) = (off(l, ch), off(l2, ch2));
             out.replace_range(a..b, e["newText"].as_str().unwrap());

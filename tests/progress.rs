@@ -53,11 +53,8 @@ fn quiet_or_a_pipe_prints_no_spinner() {
     let (city, out) = city_out("quiet");
     let screen = on_a_terminal(&["build", &city, "-o", &out, "--quiet"]);
     assert!(STAGES.iter().all(|s| !screen.contains(s)), "--quiet still spun:\n{screen:?}");
-    let piped = Command::new(fnt())
-        .args(["build", &city, "-o", &out])
-        .env("FNT_PROGRESS_DELAY_MS", "0")
-        .output()
-        .unwrap();
+    let piped =
+        Command::new(fnt()).args(["build", &city, "-o", &out]).env("FNT_PROGRESS_DELAY_MS", "0").output().unwrap();
     assert!(piped.status.success());
     let err = String::from_utf8_lossy(&piped.stderr);
     assert!(STAGES.iter().all(|s| !err.contains(s)) && !err.contains("\x1b["), "a pipe got the spinner: {err:?}");

@@ -298,7 +298,9 @@ impl Server {
         let open: Vec<PathBuf> = self.docs.keys().filter_map(|u| u.parse().ok()).filter_map(|u| doc_key(&u)).collect();
         let mut places: Vec<Place> = Vec::new();
         let others = self.docs.iter().filter(|(u, _)| u.as_str() != doc_uri.as_str());
-        for (uri, d) in std::iter::once((doc_uri.clone(), doc)).chain(others.filter_map(|(u, d)| Some((u.parse().ok()?, d)))) {
+        for (uri, d) in
+            std::iter::once((doc_uri.clone(), doc)).chain(others.filter_map(|(u, d)| Some((u.parse().ok()?, d))))
+        {
             let Some(pg) = d.good.as_ref().filter(|g| g.current) else { continue };
             let target = if uri.as_str() == doc_uri.as_str() {
                 home
@@ -371,7 +373,10 @@ impl Server {
         }
         let mut changes: HashMap<lt::Uri, Vec<lt::TextEdit>> = HashMap::new();
         for place in uses.places {
-            changes.entry(place.uri).or_default().push(lt::TextEdit { range: place.range, new_text: p.new_name.clone() });
+            changes
+                .entry(place.uri)
+                .or_default()
+                .push(lt::TextEdit { range: place.range, new_text: p.new_name.clone() });
         }
         Ok(Some(lt::WorkspaceEdit { changes: Some(changes), ..Default::default() }))
     }

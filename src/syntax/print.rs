@@ -346,8 +346,11 @@ impl Printer<'_> {
     fn annotations(&mut self, anns: &[Annotation]) {
         let mut on_line = false;
         for a in anns {
-            let text =
-                if a.args.is_empty() { format!("@{}", a.name.name) } else { format!("@{}{}", a.name.name, args(&a.args)) };
+            let text = if a.args.is_empty() {
+                format!("@{}", a.name.name)
+            } else {
+                format!("@{}{}", a.name.name, args(&a.args))
+            };
             if on_line && self.col() + 1 + text.chars().count() > WIDTH {
                 self.newline(0);
                 on_line = false;
