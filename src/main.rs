@@ -465,6 +465,17 @@ fn run(out: &Out, cmd: Command) -> Result<(), ExitCode> {
             return fnt::render::cli::run(&args, out.style, &out.read).map_err(|()| ExitCode::from(1))
         }
         Command::Serve { file, port, bind, open } => {
+            // The read flags are global, so `fnt serve --help` lists them; the server has its
+            // own fixed policy, and silently ignoring them would be a lie.
+            let r = &out.read;
+            if r.root.is_some() || !r.allow.is_empty() || r.max_bytes != fnt::fs::DEFAULT_MAX_READ_BYTES {
+                let d = Diagnostic::global(
+                    "fnt::serve",
+                    "--root, --allow-read and --max-read-bytes do not apply to fnt serve: it reads only inside \
+                     the served file's folder, each file up to 1 MiB (see docs/serve.md)",
+                );
+                return Err(out.failure(&Failure { sources: SourceMap::default(), diagnostics: vec![d] }));
+            }
             fnt::serve::run(&file, std::net::SocketAddr::new(bind, port), open)
                 .map_err(|d| out.failure(&Failure { sources: SourceMap::default(), diagnostics: vec![d] }))?;
         }

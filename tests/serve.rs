@@ -661,3 +661,21 @@ fn serving_something_that_is_not_a_rule_file_is_an_error() {
     }
     let _ = std::fs::remove_dir_all(&dir);
 }
+
+/// The read flags are global (so `--help` lists them under every command), but the server
+/// has its own fixed policy: it refuses them instead of ignoring them.
+#[test]
+fn serve_refuses_read_flags_it_would_ignore() {
+    let dir = std::env::temp_dir().join(format!("fnt-serve-flags-{}", std::process::id()));
+    std::fs::create_dir_all(&dir).unwrap();
+    let f = dir.join("a.fnt");
+    std::fs::write(&f, "@StartRule\nA --> rect(1, 1) X\n").unwrap();
+    for flags in [&["--root", "/"][..], &["--allow-read", "/tmp"], &["--max-read-bytes", "10"]] {
+        let mut args = vec!["serve", f.to_str().unwrap(), "--port", "0"];
+        args.extend_from_slice(flags);
+        let out = std::process::Command::new(env!("CARGO_BIN_EXE_fnt")).args(&args).output().unwrap();
+        assert_eq!(out.status.code(), Some(1), "{flags:?}");
+        let err = String::from_utf8_lossy(&out.stderr);
+        assert!(err.contains("do not apply to fnt serve"), "{flags:?}: {err}");
+    }
+}
