@@ -59,3 +59,19 @@ fn quiet_or_a_pipe_prints_no_spinner() {
     let err = String::from_utf8_lossy(&piped.stderr);
     assert!(STAGES.iter().all(|s| !err.contains(s)) && !err.contains("\x1b["), "a pipe got the spinner: {err:?}");
 }
+
+#[test]
+fn a_render_on_a_terminal_names_its_stages_and_quiet_hides_them() {
+    let dir = std::env::temp_dir().join(format!("fnt-progress-{}-render", std::process::id()));
+    std::fs::create_dir_all(&dir).unwrap();
+    let kiosk = Path::new(env!("CARGO_MANIFEST_DIR")).join("examples/kiosk.fnt").display().to_string();
+    let png = dir.join("spin.png").display().to_string();
+    let args = ["render", &kiosk, "-o", &png, "--size", "64x48", "--samples", "1", "--turntable", "3"];
+    let screen = on_a_terminal(&args);
+    assert!(screen.contains("rendering frame"), "no render stage on the terminal:\n{screen:?}");
+    let last = screen.rfind("rendering frame").unwrap();
+    let report = screen.rfind("spin.png").expect("the report line names the output");
+    assert!(report > last && screen[last..report].contains("\x1b["), "the spinner is erased first:\n{screen:?}");
+    let quiet = on_a_terminal(&[&args[..], &["--quiet"]].concat());
+    assert!(!quiet.contains("rendering") && !quiet.contains("building"), "--quiet still spun:\n{quiet:?}");
+}

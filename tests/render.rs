@@ -266,6 +266,48 @@ fn turntables_are_animated_pngs_or_contact_sheets() {
 }
 
 #[test]
+fn turntables_can_be_animated_gifs() {
+    use image::AnimationDecoder;
+    let d = out_dir("gif");
+    let (gif, png) = (d.join("spin.gif"), d.join("spin.png"));
+    let args = ["--size", "120x90", "--samples", "1", "--turntable", "4"];
+    render(&[&["examples/kiosk.fnt", "-o", s(&gif)], &args[..]].concat());
+    render(&[&["examples/kiosk.fnt", "-o", s(&png)], &args[..]].concat());
+    let bytes = std::fs::read(&gif).expect("reads the GIF");
+    assert!(bytes.starts_with(b"GIF89a"), "a GIF file");
+    let dec = image::codecs::gif::GifDecoder::new(std::io::Cursor::new(bytes)).expect("a GIF");
+    let frames: Vec<image::Frame> = dec.into_frames().collect::<Result<_, _>>().expect("decodes every frame");
+    assert_eq!(frames.len(), 4);
+    let (num, den) = frames[0].delay().numer_denom_ms();
+    assert!((f64::from(num) / f64::from(den) - 1000.0 / 12.0).abs() < 10.0, "12 frames a second: {num}/{den} ms");
+    // Each frame is the APNG's frame in 256 colours: close to it, pixel for pixel.
+    let a = read_png(&png);
+    let first = frames[0].buffer();
+    assert_eq!(first.dimensions(), (120, 90));
+    let far = first
+        .as_raw()
+        .chunks_exact(4)
+        .zip(a.rgba.chunks_exact(4))
+        .filter(|(p, q)| p[..3].iter().zip(&q[..3]).any(|(x, y)| x.abs_diff(*y) > 40))
+        .count();
+    assert!(far < 120 * 90 / 50, "{far} pixels of the GIF's first frame are far from the PNG's");
+    // The frames turn: the last is not the first.
+    assert_ne!(frames[0].buffer().as_raw(), frames[3].buffer().as_raw());
+}
+
+#[test]
+fn a_rule_files_warnings_and_prints_are_shown_when_it_is_rendered() {
+    let d = out_dir("prints");
+    let rules = d.join("p.fnt");
+    std::fs::write(&rules, "@StartRule\nLot --> rect(4, 3) print(\"lot of \" + scope.sx) extrude(2) Mass\nMass --> color(\"#aa5533\")\nUnused --> NIL\n")
+        .expect("writes");
+    let out = render(&[s(&rules), "-o", s(&d.join("p.png")), "--size", "80x60", "--samples", "1"]);
+    let err = String::from_utf8_lossy(&out.stderr);
+    assert!(err.contains("print: ") && err.contains("p.fnt:2:20: lot of 4"), "the print line:\n{err}");
+    assert!(err.contains("Unused"), "the unused-rule warning:\n{err}");
+}
+
+#[test]
 fn eye_level_views_stand_at_a_persons_height() {
     let d = out_dir("eye");
     let png = d.join("eye.png");
@@ -309,7 +351,14 @@ fn bad_input_is_refused_with_a_clear_error() {
     fails(&["examples/kiosk.fnt", "-o", s(&o), "--size", "16000x16000"], "more than the");
     fails(&["examples/kiosk.fnt", "-o", s(&o), "--turntable", "0"], "1 to 720 frames");
     fails(&["examples/kiosk.fnt", "-o", s(&o), "--samples", "3"], "--samples must be");
-    fails(&["examples/kiosk.fnt", "-o", s(&d.join("o.jpg"))], "must end in .png");
+    fails(&["examples/kiosk.fnt", "-o", s(&d.join("o.jpg"))], "must end in .png or .gif");
+    // Turntables too large to hold are refused before a frame is drawn.
+    let big = ["--size", "4000x4000", "--samples", "1", "--turntable", "720"];
+    fails(
+        &[&["examples/kiosk.fnt", "-o", s(&o)], &big[..], &["--sheet"]].concat(),
+        "sheet of 4000x4000 frames is too large",
+    );
+    fails(&[&["examples/kiosk.fnt", "-o", s(&o)], &big[..]].concat(), "more than the 268435456 an animation may have");
     fails(&[s(&d.join("missing.glb")), "-o", s(&o)], "cannot read");
     let empty = d.join("empty.gltf");
     std::fs::write(&empty, br#"{"asset":{"version":"2.0"},"scenes":[{"nodes":[0]}],"nodes":[{}]}"#).expect("writes");

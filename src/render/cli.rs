@@ -1,7 +1,7 @@
 //! The `fnt render` command: its arguments and what it does with them, so that
 //! `src/main.rs` only registers it.
 
-use super::{Background, Image, Options, View};
+use super::{Background, Encoder, Format, Options, Sheet, View};
 use crate::diag::{self, Diagnostic, Style};
 use crate::eval::{Budget, DeriveOptions, Overrides};
 use crate::fs::ReadOptions;
@@ -13,7 +13,8 @@ use std::path::{Path, PathBuf};
 pub struct RenderArgs {
     /// A rule file (.fnt, built in memory as `fnt build` would) or a glTF model (.glb, .gltf).
     pub file: PathBuf,
-    /// The PNG to write (an animated PNG with --turntable, unless --sheet).
+    /// The image to write: `.png`, or `.gif`. With --turntable an animated PNG (APNG) or GIF,
+    /// unless --sheet.
     #[arg(short, long)]
     pub output: PathBuf,
     /// Start from a preset defined in the rule file.
@@ -62,6 +63,9 @@ pub struct RenderArgs {
     /// Threads (0: one per core). The image is the same for any number.
     #[arg(long, default_value_t = 0)]
     pub threads: usize,
+    /// No progress spinner (it shows on a terminal when a render takes over a second).
+    #[arg(long, short)]
+    pub quiet: bool,
 }
 
 /// Runs `fnt render`; diagnostics are printed to stderr. `Err` means exit status 1.
@@ -96,38 +100,69 @@ pub fn run(args: &RenderArgs, style: Style, read: &ReadOptions) -> Result<(), ()
             shadows: !args.no_shadows,
             ao: !args.no_ao,
         };
-        let ext = args.output.extension().and_then(|e| e.to_str()).map(str::to_ascii_lowercase);
-        if ext.as_deref() != Some("png") {
-            let d =
-                Diagnostic::global("fnt::render", format!("the output `{}` must end in .png", args.output.display()));
+        let Some(format) = Format::of(&args.output) else {
+            let d = Diagnostic::global(
+                "fnt::render",
+                format!("the output `{}` must end in .png or .gif", args.output.display()),
+            );
             fail(&none, &[d]);
             return Err(());
-        }
+        };
         opts.check().map_err(|d| fail(&none, &[d]))?;
-        let model = load(args, read).map_err(|(sources, diags)| fail(&sources, &diags))?;
-        let frames: Vec<Image> = match args.turntable {
-            None => vec![super::render(&model, &opts).map_err(|d| fail(&none, &[d]))?],
-            Some(n) => super::turntable(&model, &opts, n).map_err(|d| fail(&none, &[d]))?,
+        // Before any work, so that a turntable too large to hold fails at once.
+        let frames = args.turntable.unwrap_or(1);
+        let mut sheet = None;
+        if args.sheet {
+            sheet = Some(Sheet::new(frames, width, height, opts.background).map_err(|d| fail(&none, &[d]))?);
+        } else if frames > 1 {
+            super::check_animation(width, height, frames).map_err(|d| fail(&none, &[d]))?;
+        }
+        let progress = crate::progress::Progress::start(!args.quiet, "building");
+        let model = load(args, read, style).map_err(|(sources, diags)| fail(&sources, &diags))?;
+        progress.stage("rendering");
+        let mut bytes = Vec::new();
+        let (w, h) = match &sheet {
+            Some(s) => (s.width(), s.height()),
+            None => (width, height),
         };
-        let frames = if args.sheet {
-            vec![super::contact_sheet(&frames, opts.background).map_err(|d| fail(&none, &[d]))?]
-        } else {
-            frames
-        };
+        let mut enc = Encoder::new(&mut bytes, format, w, h, if sheet.is_some() { 1 } else { frames })
+            .map_err(|d| fail(&none, &[d]))?;
+        match args.turntable {
+            None => enc.push(super::render(&model, &opts).map_err(|d| fail(&none, &[d]))?),
+            Some(n) => {
+                let mut k = 0;
+                super::turntable_each(&model, &opts, n, |img| {
+                    k += 1;
+                    progress.stage(&format!("rendering frame {k} of {n}"));
+                    match &mut sheet {
+                        Some(s) => {
+                            s.put(k - 1, &img);
+                            Ok(())
+                        }
+                        None => enc.push(img),
+                    }
+                })
+                .and_then(|()| sheet.take().map_or(Ok(()), |s| enc.push(s.finish())))
+            }
+        }
+        .map_err(|d| fail(&none, &[d]))?;
+        progress.stage("writing");
+        enc.finish().map_err(|d| fail(&none, &[d]))?;
         if let Some(path) = &args.camera_json {
             let json = super::camera_json(&model, &opts).map_err(|d| fail(&none, &[d]))?;
             let text = serde_json::to_string_pretty(&json).unwrap_or_default();
             write_atomically(path, text.as_bytes()).map_err(|d| fail(&none, &[d]))?;
         }
-        let png = super::encode_png(&frames).map_err(|d| fail(&none, &[d]))?;
-        write_atomically(&args.output, &png).map_err(|d| fail(&none, &[d]))?;
+        write_atomically(&args.output, &bytes).map_err(|d| fail(&none, &[d]))?;
+        progress.finish();
+        let shown = if args.sheet { 1 } else { frames };
         eprintln!(
             "wrote {} ({}x{}, {} frame{}, {} triangles) in {:.0} ms",
             args.output.display(),
-            frames[0].width,
-            frames[0].height,
-            frames.len(),
-            if frames.len() == 1 { "" } else { "s" },
+            w,
+            h,
+            shown,
+            if shown == 1 { "" } else { "s" },
             model.tris.len(),
             t0.elapsed().as_secs_f64() * 1e3
         );
@@ -137,7 +172,7 @@ pub fn run(args: &RenderArgs, style: Style, read: &ReadOptions) -> Result<(), ()
 
 /// The model of `args.file`: read as glTF, or a rule file built to `.glb` bytes in memory
 /// (so the render goes through the exporter too).
-fn load(args: &RenderArgs, read: &ReadOptions) -> Result<super::Model, (SourceMap, Vec<Diagnostic>)> {
+fn load(args: &RenderArgs, read: &ReadOptions, style: Style) -> Result<super::Model, (SourceMap, Vec<Diagnostic>)> {
     let file = &args.file;
     let ext = file.extension().and_then(|e| e.to_str()).map(str::to_ascii_lowercase);
     if matches!(ext.as_deref(), Some("glb" | "gltf")) {
@@ -147,11 +182,18 @@ fn load(args: &RenderArgs, read: &ReadOptions) -> Result<super::Model, (SourceMa
         }
         return super::gltf::read_file_with(file, read).map_err(|d| (SourceMap::default(), vec![d]));
     }
-    let glb = build_glb(file, args, read)?;
+    let glb = build_glb(file, args, read, style)?;
     super::gltf::from_bytes(&glb, None).map_err(|d| (SourceMap::default(), vec![d]))
 }
 
-fn build_glb(file: &Path, args: &RenderArgs, read: &ReadOptions) -> Result<Vec<u8>, (SourceMap, Vec<Diagnostic>)> {
+/// Builds the rule file as `fnt build` would, printing its warnings and `print` lines to
+/// stderr as `fnt build` does.
+fn build_glb(
+    file: &Path,
+    args: &RenderArgs,
+    read: &ReadOptions,
+    style: Style,
+) -> Result<Vec<u8>, (SourceMap, Vec<Diagnostic>)> {
     let c = crate::driver::compile_file_with(file, read).map_err(|f| (f.sources, f.diagnostics))?;
     let style_free = |d: Vec<Diagnostic>| (c.program.sources.clone(), d);
     let mut sets = Vec::new();
@@ -167,6 +209,12 @@ fn build_glb(file: &Path, args: &RenderArgs, read: &ReadOptions) -> Result<Vec<u
     let opts =
         DeriveOptions { seed: args.seed, budget: Budget::default(), threads: args.threads, ..Default::default() };
     let d = c.derive(&params, &opts).map_err(|f| (f.sources, f.diagnostics))?;
+    for w in c.warnings.iter().chain(&d.warnings) {
+        eprint!("{}", diag::render(w, &c.program.sources, style));
+    }
+    for p in &d.tree.printed {
+        eprintln!("print: {p}");
+    }
     let (scene, _) =
         crate::mesher::mesh(&d.tree, &crate::mesher::MeshOptions::default()).map_err(|e| style_free(vec![e]))?;
     crate::export::to_glb_bytes(&scene, &crate::export::ExportOptions::default()).map_err(|e| style_free(vec![e]))

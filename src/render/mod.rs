@@ -330,9 +330,30 @@ pub fn camera_json(model: &Model, opts: &Options) -> Result<serde_json::Value, D
     }))
 }
 
+/// Most pixels an animation may have in all its frames together. Frames are rendered and
+/// encoded one at a time, but the encoded file is held until it is written: this bounds it
+/// (and the time) before any frame is drawn.
+pub const MAX_ANIMATION_PIXELS: u64 = 1 << 28;
+
 /// Renders `frames` frames turning once around the model (the view's azimuth advancing),
 /// all with the same camera distance so the model does not pump.
 pub fn turntable(model: &Model, opts: &Options, frames: u32) -> Result<Vec<Image>, Diagnostic> {
+    let mut out = Vec::new();
+    turntable_each(model, opts, frames, |img| {
+        out.push(img);
+        Ok(())
+    })?;
+    Ok(out)
+}
+
+/// As [`turntable`], handing each frame to `each` as soon as it is drawn, so that only one
+/// frame is in memory at a time.
+pub fn turntable_each(
+    model: &Model,
+    opts: &Options,
+    frames: u32,
+    mut each: impl FnMut(Image) -> Result<(), Diagnostic>,
+) -> Result<(), Diagnostic> {
     opts.check()?;
     if frames == 0 || frames > 720 {
         return Err(Diagnostic::global(CODE, format!("--turntable needs 1 to 720 frames, got {frames}")));
@@ -344,13 +365,27 @@ pub fn turntable(model: &Model, opts: &Options, frames: u32) -> Result<Vec<Image
     let distance = opts.distance.unwrap_or_else(|| {
         views.iter().map(|&v| frame(model, bounds, v, opts.fov, None, w, h).distance).fold(0.0, f32::max)
     });
-    Ok(views
-        .iter()
-        .map(|&v| {
-            let cam = frame(model, bounds, v, opts.fov, Some(distance), w, h);
-            draw(model, bounds, &cam.cam, opts, s)
-        })
-        .collect())
+    for &v in &views {
+        let cam = frame(model, bounds, v, opts.fov, Some(distance), w, h);
+        each(draw(model, bounds, &cam.cam, opts, s))?;
+    }
+    Ok(())
+}
+
+/// Checks that an animation of `frames` frames of `width`×`height` fits
+/// [`MAX_ANIMATION_PIXELS`].
+pub fn check_animation(width: u32, height: u32, frames: u32) -> Result<(), Diagnostic> {
+    let total = width as u64 * height as u64 * frames as u64;
+    if total > MAX_ANIMATION_PIXELS {
+        return Err(Diagnostic::global(
+            CODE,
+            format!(
+                "{frames} frames of {width}x{height} are {total} pixels, more than the {MAX_ANIMATION_PIXELS} an animation may have"
+            ),
+        )
+        .with_help("use a smaller --size, fewer --turntable frames, or --sheet"));
+    }
+    Ok(())
 }
 
 /// A placed camera and the distance it was placed at.
@@ -788,56 +823,192 @@ fn spiral() -> &'static [(f32, f32); AO_TAPS] {
     })
 }
 
+/// The image formats `fnt render` writes, chosen by the output file's extension.
+#[derive(Debug, Clone, Copy, PartialEq, Eq)]
+pub enum Format {
+    /// PNG; an animated PNG (APNG) for several frames.
+    Png,
+    /// GIF (256 colours a frame); animated for several frames.
+    Gif,
+}
+
+impl Format {
+    /// The format of a file named `path`, if fnt can write it.
+    pub fn of(path: &std::path::Path) -> Option<Format> {
+        match path.extension()?.to_str()?.to_ascii_lowercase().as_str() {
+            "png" => Some(Format::Png),
+            "gif" => Some(Format::Gif),
+            _ => None,
+        }
+    }
+}
+
+/// Frames per second of an animation.
+const FPS: u16 = 12;
+
+/// Encodes frames one at a time into `out`, so that an animation never holds more than one
+/// drawn frame: a still, an animated PNG (APNG) or an animated GIF, 12 frames a second,
+/// looping.
+pub struct Encoder<'a> {
+    kind: EncoderKind<'a>,
+    size: (u32, u32),
+}
+
+enum EncoderKind<'a> {
+    Png(png::Writer<&'a mut Vec<u8>>),
+    Gif(image::codecs::gif::GifEncoder<&'a mut Vec<u8>>),
+}
+
+impl<'a> Encoder<'a> {
+    /// An encoder of `frames` frames of `width`×`height` pixels.
+    pub fn new(out: &'a mut Vec<u8>, format: Format, width: u32, height: u32, frames: u32) -> Result<Self, Diagnostic> {
+        let kind = match format {
+            Format::Png => {
+                let e = |x: png::EncodingError| Diagnostic::global(CODE, format!("cannot encode the PNG: {x}"));
+                let mut enc = png::Encoder::new(out, width, height);
+                enc.set_color(png::ColorType::Rgba);
+                enc.set_depth(png::BitDepth::Eight);
+                // Balanced (miniz) took a sixth of a 1024×768 render (cachegrind: 519 M of 3.2 G
+                // instructions); Fast (fdeflate) costs next to nothing for files 18 % larger.
+                enc.set_compression(png::Compression::Fast);
+                if frames > 1 {
+                    enc.set_animated(frames, 0).map_err(e)?;
+                    enc.set_frame_delay(1, FPS).map_err(e)?;
+                }
+                EncoderKind::Png(enc.write_header().map_err(e)?)
+            }
+            Format::Gif => {
+                // Speed 10 of 1–30: NeuQuant's own default balance of palette quality and time.
+                let mut enc = image::codecs::gif::GifEncoder::new_with_speed(out, 10);
+                if frames > 1 {
+                    enc.set_repeat(image::codecs::gif::Repeat::Infinite).map_err(gif_error)?;
+                }
+                EncoderKind::Gif(enc)
+            }
+        };
+        Ok(Encoder { kind, size: (width, height) })
+    }
+
+    /// Adds the next frame, which must have the encoder's size.
+    pub fn push(&mut self, img: Image) -> Result<(), Diagnostic> {
+        if (img.width, img.height) != self.size {
+            return Err(Diagnostic::global(CODE, "frames of an animation must all have one size"));
+        }
+        match &mut self.kind {
+            EncoderKind::Png(w) => w
+                .write_image_data(&img.rgba)
+                .map_err(|x| Diagnostic::global(CODE, format!("cannot encode the PNG: {x}"))),
+            EncoderKind::Gif(g) => {
+                let buf = image::RgbaImage::from_raw(img.width, img.height, img.rgba)
+                    .ok_or_else(|| Diagnostic::global(CODE, "a frame's pixels do not match its size"))?;
+                let delay = image::Delay::from_numer_denom_ms(1000, u32::from(FPS));
+                g.encode_frame(image::Frame::from_parts(buf, 0, 0, delay)).map_err(gif_error)
+            }
+        }
+    }
+
+    /// Ends the file.
+    pub fn finish(self) -> Result<(), Diagnostic> {
+        match self.kind {
+            EncoderKind::Png(w) => {
+                w.finish().map_err(|x| Diagnostic::global(CODE, format!("cannot encode the PNG: {x}")))
+            }
+            // The GIF trailer is written when the encoder is dropped.
+            EncoderKind::Gif(g) => {
+                drop(g);
+                Ok(())
+            }
+        }
+    }
+}
+
+fn gif_error(x: image::ImageError) -> Diagnostic {
+    Diagnostic::global(CODE, format!("cannot encode the GIF: {x}"))
+}
+
 /// The frames as a PNG: one still, or an animated PNG (APNG, 12 frames a second, looping).
 pub fn encode_png(frames: &[Image]) -> Result<Vec<u8>, Diagnostic> {
+    encode(frames, Format::Png)
+}
+
+/// The frames in `format`: one still, or an animation (12 frames a second, looping).
+pub fn encode(frames: &[Image], format: Format) -> Result<Vec<u8>, Diagnostic> {
     let first = frames.first().ok_or_else(|| Diagnostic::global(CODE, "no frames to write"))?;
-    let e = |x: png::EncodingError| Diagnostic::global(CODE, format!("cannot encode the PNG: {x}"));
     let mut out = Vec::new();
-    {
-        let mut enc = png::Encoder::new(&mut out, first.width, first.height);
-        enc.set_color(png::ColorType::Rgba);
-        enc.set_depth(png::BitDepth::Eight);
-        // Balanced (miniz) took a sixth of a 1024×768 render (cachegrind: 519 M of 3.2 G
-        // instructions); Fast (fdeflate) costs next to nothing for files 18 % larger.
-        enc.set_compression(png::Compression::Fast);
-        if frames.len() > 1 {
-            enc.set_animated(frames.len() as u32, 0).map_err(e)?;
-            enc.set_frame_delay(1, 12).map_err(e)?;
-        }
-        let mut w = enc.write_header().map_err(e)?;
-        for f in frames {
-            w.write_image_data(&f.rgba).map_err(e)?;
-        }
-        w.finish().map_err(e)?;
+    let mut enc = Encoder::new(&mut out, format, first.width, first.height, frames.len() as u32)?;
+    for f in frames {
+        enc.push(f.clone())?;
     }
+    enc.finish()?;
     Ok(out)
+}
+
+/// A contact sheet being filled: frames side by side in a grid (as square as it can be), left
+/// to right, top down. Its size is checked before any frame is drawn.
+pub struct Sheet {
+    img: Image,
+    cols: usize,
+    frame: (usize, usize),
+}
+
+impl Sheet {
+    /// A sheet for `frames` frames of `width`×`height`, filled with the background.
+    pub fn new(frames: u32, width: u32, height: u32, background: Background) -> Result<Sheet, Diagnostic> {
+        let n = frames.max(1) as usize;
+        let cols = (n as f64).sqrt().ceil() as usize;
+        let rows = n.div_ceil(cols);
+        let (fw, fh) = (width as usize, height as usize);
+        let (w, h) = (fw * cols, fh * rows);
+        if w > MAX_SIDE as usize || h > MAX_SIDE as usize || (w * h) as u64 > MAX_SAMPLES {
+            return Err(Diagnostic::global(CODE, format!("a {cols}×{rows} sheet of {fw}x{fh} frames is too large"))
+                .with_help("use a smaller --size or fewer --turntable frames"));
+        }
+        let fill = match background {
+            Background::Transparent => [0, 0, 0, 0],
+            Background::Colour([r, g, b]) => [r, g, b, 255],
+        };
+        let img = Image { width: w as u32, height: h as u32, rgba: fill.repeat(w * h) };
+        Ok(Sheet { img, cols, frame: (fw, fh) })
+    }
+
+    /// Puts frame `k` (counting from 0) in its place.
+    pub fn put(&mut self, k: usize, f: &Image) {
+        let (fw, fh) = self.frame;
+        let w = self.img.width as usize;
+        let (ox, oy) = ((k % self.cols) * fw, (k / self.cols) * fh);
+        if (f.width as usize, f.height as usize) != (fw, fh) || oy + fh > self.img.height as usize {
+            return;
+        }
+        for y in 0..fh {
+            let dst = ((oy + y) * w + ox) * 4;
+            self.img.rgba[dst..dst + fw * 4].copy_from_slice(&f.rgba[y * fw * 4..(y + 1) * fw * 4]);
+        }
+    }
+
+    /// The sheet's width in pixels.
+    pub fn width(&self) -> u32 {
+        self.img.width
+    }
+
+    /// The sheet's height in pixels.
+    pub fn height(&self) -> u32 {
+        self.img.height
+    }
+
+    /// The finished sheet.
+    pub fn finish(self) -> Image {
+        self.img
+    }
 }
 
 /// The frames side by side in a grid (as square as it can be), left to right, top down.
 pub fn contact_sheet(frames: &[Image], background: Background) -> Result<Image, Diagnostic> {
     let first = frames.first().ok_or_else(|| Diagnostic::global(CODE, "no frames to lay out"))?;
-    let n = frames.len();
-    let cols = (n as f64).sqrt().ceil() as usize;
-    let rows = n.div_ceil(cols);
-    let (fw, fh) = (first.width as usize, first.height as usize);
-    let (w, h) = (fw * cols, fh * rows);
-    if w > MAX_SIDE as usize || h > MAX_SIDE as usize || (w * h) as u64 > MAX_SAMPLES {
-        return Err(Diagnostic::global(CODE, format!("a {cols}×{rows} sheet of {fw}x{fh} frames is too large"))
-            .with_help("use a smaller --size or fewer --turntable frames"));
-    }
-    let fill = match background {
-        Background::Transparent => [0, 0, 0, 0],
-        Background::Colour([r, g, b]) => [r, g, b, 255],
-    };
-    let mut rgba = fill.repeat(w * h);
+    let mut sheet = Sheet::new(frames.len() as u32, first.width, first.height, background)?;
     for (k, f) in frames.iter().enumerate() {
-        let (ox, oy) = ((k % cols) * fw, (k / cols) * fh);
-        for y in 0..fh {
-            let dst = ((oy + y) * w + ox) * 4;
-            rgba[dst..dst + fw * 4].copy_from_slice(&f.rgba[y * fw * 4..(y + 1) * fw * 4]);
-        }
+        sheet.put(k, f);
     }
-    Ok(Image { width: w as u32, height: h as u32, rgba })
+    Ok(sheet.finish())
 }
 
 #[cfg(test)]
