@@ -20,7 +20,7 @@ pub use shade::Texture;
 
 use crate::diag::Diagnostic;
 use glam::{Vec2, Vec3, Vec4};
-use raster::{Camera, Proj, NONE};
+use raster::{tile_index, Camera, Proj, NONE};
 use rayon::prelude::*;
 use shade::{Lights, Surface};
 
@@ -501,31 +501,6 @@ struct Buffers {
     ao: AoDepth,
 }
 
-/// Side of the square tiles the shadow map is stored in: 4×4 keys are one 64-byte cache
-/// line, so a 2×2 filter tap usually reads one line and neighbouring pixels share lines.
-/// Stored row by row, the 16 MB map missed the cache on nearly every lookup.
-const TILE: usize = 4;
-
-/// `map` (`w`×`h`, row-major) in [`TILE`]×[`TILE`] tiles, row-major tiles; see [`tile_index`].
-fn tiled(map: &[f32], w: usize, h: usize) -> Vec<f32> {
-    let across = w.div_ceil(TILE);
-    let mut out = vec![f32::NEG_INFINITY; across * TILE * h.div_ceil(TILE) * TILE];
-    // One band of tiles per task: TILE rows of the map.
-    out.par_chunks_mut(across * TILE * TILE).enumerate().for_each(|(ty, band)| {
-        for y in ty * TILE..(ty * TILE + TILE).min(h) {
-            for x in 0..w {
-                band[(x / TILE) * TILE * TILE + (y % TILE) * TILE + x % TILE] = map[y * w + x];
-            }
-        }
-    });
-    out
-}
-
-fn tile_index(x: usize, y: usize, w: usize) -> usize {
-    let tiles_across = w.div_ceil(TILE);
-    ((y / TILE) * tiles_across + x / TILE) * TILE * TILE + (y % TILE) * TILE + x % TILE
-}
-
 /// The depth buffer as ambient occlusion reads it: one key (1/z, or 0 where nothing was
 /// drawn) per `cell`×`cell` block of samples. AO is low-frequency, and its taps land all
 /// over a radius of up to 32 pixels; read from the full supersampled buffer (12 MB at
@@ -536,6 +511,8 @@ struct AoDepth {
     w: usize,
     h: usize,
     cell: usize,
+    /// `1 / cell`: a multiply per tap instead of an integer division.
+    inv_cell: f32,
 }
 
 impl AoDepth {
@@ -550,7 +527,7 @@ impl AoDepth {
                 *k = if id[i] == NONE { 0.0 } else { depth[i] };
             }
         });
-        AoDepth { keys, w: aw, h: ah, cell }
+        AoDepth { keys, w: aw, h: ah, cell, inv_cell: 1.0 / cell as f32 }
     }
 }
 
@@ -571,8 +548,7 @@ fn draw(model: &Model, bounds: (Vec3, Vec3), cam: &Camera, opts: &Options, s: us
         let sc = sun_camera(&lights, bounds);
         // Transparent surfaces cast no shadow (water should not darken the basin).
         let t = raster::setup(&sc, &model.positions, &model.tris, |i| !blend(i), |_| false);
-        let map = raster::raster_all(&t, sc.w, sc.h, None, f32::NEG_INFINITY).0;
-        (sc, tiled(&map, sc.w, sc.h))
+        (sc, raster::raster_depth_tiled(&t, sc.w, sc.h, f32::NEG_INFINITY))
     });
     let ao = AoDepth::new(&depth, &id, cam.w, cam.h, s);
     let bufs = Buffers { id, glass, shadow, ao };
@@ -596,22 +572,39 @@ fn draw(model: &Model, bounds: (Vec3, Vec3), cam: &Camera, opts: &Options, s: us
         let mut groups: Vec<(u32, u32, u32, Vec2)> = Vec::with_capacity(16);
         for px in 0..width {
             groups.clear();
-            for sy in 0..s {
-                for sx in 0..s {
-                    let (x, y) = (px * s + sx, py * s + sy);
-                    let i = y * cam.w + x;
-                    let oid = bufs.id[i];
-                    let gid = bufs.glass.as_ref().map_or(NONE, |g| g.1[i]);
-                    if oid == NONE && gid == NONE {
-                        continue;
-                    }
-                    let at = Vec2::new(x as f32 + 0.5, y as f32 + 0.5);
-                    match groups.iter_mut().find(|g| g.0 == oid && g.1 == gid) {
-                        Some(g) => {
-                            g.2 += 1;
-                            g.3 += at;
+            // Most pixels see one surface in all their samples: one group at the pixel's
+            // centre (which is the mean of its sample points, exactly, as below).
+            let first = py * s * cam.w + px * s;
+            let (oid0, gid0) = (bufs.id[first], bufs.glass.as_ref().map_or(NONE, |g| g.1[first]));
+            let uniform = (0..s).all(|sy| {
+                let row = first + sy * cam.w;
+                bufs.id[row..row + s].iter().all(|&o| o == oid0)
+                    && bufs.glass.as_ref().is_none_or(|g| g.1[row..row + s].iter().all(|&o| o == gid0))
+            });
+            if uniform {
+                if oid0 != NONE || gid0 != NONE {
+                    let n = (s * s) as u32;
+                    let c = ((px * s) as f32 + s as f32 * 0.5, (py * s) as f32 + s as f32 * 0.5);
+                    groups.push((oid0, gid0, n, Vec2::new(c.0, c.1) * n as f32));
+                }
+            } else {
+                for sy in 0..s {
+                    for sx in 0..s {
+                        let (x, y) = (px * s + sx, py * s + sy);
+                        let i = y * cam.w + x;
+                        let oid = bufs.id[i];
+                        let gid = bufs.glass.as_ref().map_or(NONE, |g| g.1[i]);
+                        if oid == NONE && gid == NONE {
+                            continue;
                         }
-                        None => groups.push((oid, gid, 1, at)),
+                        let at = Vec2::new(x as f32 + 0.5, y as f32 + 0.5);
+                        match groups.iter_mut().find(|g| g.0 == oid && g.1 == gid) {
+                            Some(g) => {
+                                g.2 += 1;
+                                g.3 += at;
+                            }
+                            None => groups.push((oid, gid, 1, at)),
+                        }
                     }
                 }
             }
@@ -779,14 +772,14 @@ impl Ctx<'_> {
         let (rs, rc) = (noise * std::f32::consts::TAU).sin_cos();
         let (cx, cy) = (w as f32 * 0.5, h as f32 * 0.5);
         let mut occ = 0.0;
-        for (k, &(dx, dy)) in spiral().iter().enumerate() {
-            let rr = r_px * ((k as f32 + 0.5) / AO_TAPS as f32).sqrt();
+        for &(dx, dy, share) in spiral() {
+            let rr = r_px * share;
             let (sx, sy) = (at.x + (dx * rc - dy * rs) * rr, at.y + (dx * rs + dy * rc) * rr);
             if sx < 0.0 || sy < 0.0 || sx >= w as f32 || sy >= h as f32 {
                 continue;
             }
             let ao = &self.bufs.ao;
-            let (ax, ay) = (sx as usize / ao.cell, sy as usize / ao.cell);
+            let (ax, ay) = ((sx * ao.inv_cell) as usize, (sy * ao.inv_cell) as usize);
             let key = ao.keys[ay.min(ao.h - 1) * ao.w + ax.min(ao.w - 1)];
             if key <= 0.0 {
                 continue;
@@ -812,13 +805,14 @@ impl Ctx<'_> {
     }
 }
 
-/// Unit directions of the AO taps: a golden-angle spiral.
-fn spiral() -> &'static [(f32, f32); AO_TAPS] {
-    static DIRS: std::sync::OnceLock<[(f32, f32); AO_TAPS]> = std::sync::OnceLock::new();
+/// The AO taps: unit directions on a golden-angle spiral, and each tap's distance as a share
+/// of the radius (`sqrt((k + 0.5) / taps)`, so the taps cover the disc evenly).
+fn spiral() -> &'static [(f32, f32, f32); AO_TAPS] {
+    static DIRS: std::sync::OnceLock<[(f32, f32, f32); AO_TAPS]> = std::sync::OnceLock::new();
     DIRS.get_or_init(|| {
         std::array::from_fn(|k| {
             let (s, c) = (k as f32 * 2.399_963).sin_cos();
-            (c, s)
+            (c, s, ((k as f32 + 0.5) / AO_TAPS as f32).sqrt())
         })
     })
 }

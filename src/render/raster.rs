@@ -219,21 +219,17 @@ pub(super) fn bin(tris: &[RasterTri], h: usize) -> Vec<Vec<u32>> {
     bins
 }
 
-/// Rasterizes band `band` (rows `band*BAND ..`) of a `w`-wide grid: `depth` and `id` are
-/// that band's rows. A sample is written when its key is larger than the one stored and,
-/// with `behind`, larger than `behind`'s (used for the transparent layer, which must lie in
-/// front of the opaque one).
-pub(super) fn raster_band(
+/// Walks the samples that the triangles `list` cover in band `band` (`rows` rows from
+/// `band*BAND`), in triangle order: `put(row in the band, x, depth key, triangle id)`.
+fn raster_rows(
     tris: &[RasterTri],
     list: &[u32],
     band: usize,
-    w: usize,
-    depth: &mut [f32],
-    id: &mut [u32],
-    behind: Option<&[f32]>,
+    rows: usize,
+    mut put: impl FnMut(usize, usize, f32, u32),
 ) {
     let row0 = (band * BAND) as i32;
-    let rows = (depth.len() / w) as i32;
+    let rows = rows as i32;
     for &ti in list {
         let t = &tris[ti as usize];
         let (ya, yb) = (t.y0.max(row0), t.y1.min(row0 + rows));
@@ -272,18 +268,69 @@ pub(super) fn raster_band(
             if k0 > k1 {
                 continue;
             }
-            let row = ((yy - row0) as usize) * w;
+            let r = (yy - row0) as usize;
             let fy = yy as f64 + 0.5;
             for xx in (t.x0 as i64 + k0) as i32..=(t.x0 as i64 + k1) as i32 {
                 let key = (a * (xx as f64 + 0.5) + b * fy + c) as f32;
-                let s = row + xx as usize;
-                if key > depth[s] && behind.is_none_or(|o| key > o[s]) {
-                    depth[s] = key;
-                    id[s] = t.id;
-                }
+                put(r, xx as usize, key, t.id);
             }
         }
     }
+}
+
+/// Rasterizes band `band` (rows `band*BAND ..`) of a `w`-wide grid: `depth` and `id` are
+/// that band's rows. A sample is written when its key is larger than the one stored and,
+/// with `behind`, larger than `behind`'s (used for the transparent layer, which must lie in
+/// front of the opaque one).
+pub(super) fn raster_band(
+    tris: &[RasterTri],
+    list: &[u32],
+    band: usize,
+    w: usize,
+    depth: &mut [f32],
+    id: &mut [u32],
+    behind: Option<&[f32]>,
+) {
+    raster_rows(tris, list, band, depth.len() / w, |r, x, key, tid| {
+        let s = r * w + x;
+        if key > depth[s] && behind.is_none_or(|o| key > o[s]) {
+            depth[s] = key;
+            id[s] = tid;
+        }
+    });
+}
+
+/// Side of the square tiles a depth-only map (the sun's shadow map) is stored in: 4×4 keys
+/// are one 64-byte cache line, so a 2×2 filter tap usually reads one line and neighbouring
+/// pixels share lines. Stored row by row, the 16 MB map missed the cache on nearly every
+/// lookup.
+pub(super) const TILE: usize = 4;
+
+/// Where sample (x, y) of a `w`-wide map is in the tiled layout: tiles row by row, each
+/// tile's keys row by row. A band of [`BAND`] rows is a whole number of tile rows, so the
+/// index of a band's sample relative to the band's start is `tile_index(x, y - band start)`.
+pub(super) fn tile_index(x: usize, y: usize, w: usize) -> usize {
+    let tiles_across = w.div_ceil(TILE);
+    ((y / TILE) * tiles_across + x / TILE) * TILE * TILE + (y % TILE) * TILE + x % TILE
+}
+
+/// Rasterizes the depth keys alone (no triangle ids) of a `w`×`h` grid straight into the
+/// tiled layout of [`tile_index`]; samples no triangle covers keep `empty_key`.
+pub(super) fn raster_depth_tiled(tris: &[RasterTri], w: usize, h: usize, empty_key: f32) -> Vec<f32> {
+    const { assert!(BAND % TILE == 0) };
+    let bins = bin(tris, h);
+    let band_len = w.div_ceil(TILE) * TILE * BAND;
+    let mut depth = vec![empty_key; band_len * h.div_ceil(BAND)];
+    depth.par_chunks_mut(band_len).enumerate().for_each(|(band, d)| {
+        let rows = BAND.min(h - band * BAND);
+        raster_rows(tris, &bins[band], band, rows, |r, x, key, _| {
+            let s = tile_index(x, r, w);
+            if key > d[s] {
+                d[s] = key;
+            }
+        });
+    });
+    depth
 }
 
 /// Rasterizes every band of a `w`×`h` grid in parallel into fresh buffers.

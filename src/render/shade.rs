@@ -105,7 +105,16 @@ impl Texture {
         let l = &self.levels[level];
         let lut = srgb_lut();
         let fetch = |x: i64, y: i64| {
-            let p = l.px[y.rem_euclid(l.h as i64) as usize * l.w + x.rem_euclid(l.w as i64) as usize];
+            // Texel coordinates are at most one texel outside the level: the division of
+            // `rem_euclid` (most of this function's time) only at its edges.
+            let wrap = |x: i64, n: usize| {
+                if (0..n as i64).contains(&x) {
+                    x as usize
+                } else {
+                    x.rem_euclid(n as i64) as usize
+                }
+            };
+            let p = l.px[wrap(y, l.h) * l.w + wrap(x, l.w)];
             if srgb {
                 Vec4::new(lut[p[0] as usize], lut[p[1] as usize], lut[p[2] as usize], p[3] as f32 / 255.0)
             } else {
