@@ -9,10 +9,10 @@
 // 2. The files that parse (rules/, examples/, tests/snippets/syntax/valid/) have no token
 //    scoped `invalid`.
 // 3. Known words of rules/shadirvan.fnt get the scopes the highlighting relies on.
-// 4. A 1 MB file tokenizes. The time is printed next to that of a one-regex grammar on the
-//    same text (the tokenizer's own cost on this machine); the check is only that the
-//    grammar is not more than 10 times slower than that, so a catastrophic regex fails it
-//    whatever the machine's load.
+// 4. A 1 MB file tokenizes as an editor tokenizes it (tokenizeLine2, cold and then warm).
+//    The time is printed next to that of a one-regex grammar on the same text (the
+//    tokenizer's own cost on this machine); the check is only that the grammar is not more
+//    than 10 times slower than that, so a catastrophic regex fails it whatever the load.
 // 5. The copy in the VS Code extension is the same grammar.
 // Exits 1 on any failure.
 
@@ -109,6 +109,11 @@ async function main() {
     if (!shad.some((t) => t.text === text && t.scopes.includes(scope)))
       failures.push(`rules/shadirvan.fnt: no \`${text}\` scoped ${scope}`);
   }
+  const codes = tokenize(grammar, readFileSync(path.join(root, 'tests', 'snippets', 'syntax', 'valid', 'tests_block.fnt'), 'utf8'));
+  for (const code of ['fnt::budget_depth', 'fnt::render::input']) {
+    if (!codes.some((t) => t.text === code && t.scopes.includes('constant.other.diagnostic-code.fnt')))
+      failures.push(`tests_block.fnt: \`${code}\` is not one diagnostic-code token`);
+  }
   const comment = shad.find((t) => t.text.startsWith('# The Ottoman'));
   if (!comment || !comment.scopes.includes('comment.line.number-sign.fnt'))
     failures.push('rules/shadirvan.fnt: the first line is not a comment');
@@ -117,20 +122,31 @@ async function main() {
   const hash = shad.find((t) => t.text.includes('3d6e8a'));
   if (!hash || hash.scopes.some((s) => s.startsWith('comment'))) failures.push('rules/shadirvan.fnt: "#3d6e8a" is taken for a comment');
 
-  // A 1 MB file: the şadırvan, repeated.
+  // A 1 MB file: the şadırvan, repeated, tokenized as an editor does it: line by line with
+  // `tokenizeLine2` (the binary tokens VS Code asks for), the first pass cold and then warm
+  // (an editor is a long-running process: its regexes are compiled and its JIT is warm).
   const base = readFileSync(path.join(root, 'rules', 'shadirvan.fnt'), 'utf8');
   let big = '';
   while (big.length < 1 << 20) big += base;
-  const t0 = performance.now();
-  const n = tokenize(grammar, big).length;
-  const ms = performance.now() - t0;
+  const lines = big.split(/\r?\n/);
+  const pass = (g) => {
+    let stack = vsctm.INITIAL;
+    const t0 = performance.now();
+    for (const line of lines) stack = g.tokenizeLine2(line, stack).ruleStack;
+    return performance.now() - t0;
+  };
   const baseline = await loadGrammar(path.join(root, 'tools', 'baseline.tmLanguage.json'));
-  const t1 = performance.now();
-  tokenize(baseline, big);
-  const base_ms = performance.now() - t1;
+  const cold = pass(grammar);
+  const base_cold = pass(baseline);
+  let [ms, base_ms] = [Infinity, Infinity];
+  for (let i = 0; i < 3; i++) {
+    ms = Math.min(ms, pass(grammar));
+    base_ms = Math.min(base_ms, pass(baseline));
+  }
+  const n = tokenize(grammar, big).length;
   console.log(
-    `1 MB file (${big.length} bytes, ${n} tokens) tokenized in ${ms.toFixed(0)} ms; ` +
-      `a one-regex grammar takes ${base_ms.toFixed(0)} ms`,
+    `1 MB file (${big.length} bytes, ${lines.length} lines, ${n} tokens): ${ms.toFixed(0)} ms warm ` +
+      `(${cold.toFixed(0)} ms cold); a one-regex grammar takes ${base_ms.toFixed(0)} ms warm (${base_cold.toFixed(0)} ms cold)`,
   );
   if (ms > 10 * base_ms + 1000) failures.push(`a 1 MB file took ${ms.toFixed(0)} ms, over 10 × ${base_ms.toFixed(0)} ms`);
 
