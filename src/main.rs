@@ -123,6 +123,11 @@ enum Command {
         /// No progress spinner (it shows on a terminal when a build takes over a second).
         #[arg(long, short)]
         quiet: bool,
+        /// Neither read nor write the texture cache: draw every texture. The cache is in
+        /// $FNT_CACHE_DIR, or `fnt` in the user's cache directory ($XDG_CACHE_HOME or
+        /// ~/.cache on Linux); the model is the same bytes with it or without.
+        #[arg(long)]
+        no_cache: bool,
     },
     /// List the attrs (the parameter panel) and presets of a rule file.
     Params {
@@ -393,7 +398,7 @@ fn run(out: &Out, cmd: Command) -> Result<(), ExitCode> {
                 out!("{}", fnt::eval::report::to_text(&d.tree));
             }
         }
-        Command::Build { run, output, textures, texture_size, merge, max_vertices, timings, quiet } => {
+        Command::Build { run, output, textures, texture_size, merge, max_vertices, timings, quiet, no_cache } => {
             let t0 = Instant::now();
             let path =
                 output.unwrap_or_else(|| PathBuf::from(run.file.file_stem().unwrap_or_default()).with_extension("glb"));
@@ -406,6 +411,7 @@ fn run(out: &Out, cmd: Command) -> Result<(), ExitCode> {
                 texture_size,
                 merge,
                 generator: format!("fnt {}", env!("CARGO_PKG_VERSION")),
+                cache: (!no_cache).then(|| std::sync::Arc::new(fnt::export::TextureCache::from_env())),
             };
             // Before the derive, which may take long: a wrong name should fail at once.
             fnt::export::check_output(&path, &eopts).map_err(|d| out.failure(&Failure::global(d)))?;
@@ -437,6 +443,10 @@ fn run(out: &Out, cmd: Command) -> Result<(), ExitCode> {
                     t_mesh * 1e3,
                     t2.elapsed().as_secs_f64() * 1e3
                 );
+                if let Some(cache) = &eopts.cache {
+                    let s = cache.stats();
+                    errln!("textures: {} from the cache, {} drawn", s.disk_hits + s.memory_hits, s.drawn);
+                }
             }
             errln!(
                 "wrote {} ({} nodes, {} meshes, {} triangles, {} bytes) in {:.0} ms",

@@ -18,8 +18,8 @@ use crate::scene::{MaterialDef, Scene, TextureKind};
 use glam::{Affine3A, Mat3A, Vec2, Vec3, Vec3A};
 use gltf_json as json;
 use json::validation::{Checked::Valid, USize64};
-use rayon::prelude::*;
 use std::collections::{BTreeMap, BTreeSet};
+use std::sync::Arc;
 
 /// Code of diagnostics about a scene that cannot be written (a bug upstream, not the user's).
 pub(crate) const CODE: &str = "fnt::export";
@@ -73,10 +73,9 @@ pub(crate) fn build(scene: &Scene, opts: &ExportOptions, images: Images) -> Resu
     }
     let size = opts.texture_size;
     let (pngs, built) = rayon::join(
-        || -> Vec<Vec<u8>> {
-            keys.par_iter()
-                .map(|&(kind, variant)| texture::encode_png(&texture::base_color(kind, variant, size)))
-                .collect()
+        || match opts.cache.as_deref() {
+            Some(cache) => cache.pngs(&keys, size),
+            None => super::TextureCache::disabled().pngs(&keys, size),
         },
         || {
             if opts.merge {
@@ -91,7 +90,7 @@ pub(crate) fn build(scene: &Scene, opts: &ExportOptions, images: Images) -> Resu
 }
 
 /// Generous upper bound of a PNG of `size`² RGBA pixels (deflate can expand data a little).
-fn png_bound(size: u32) -> usize {
+pub(super) fn png_bound(size: u32) -> usize {
     let raw = (size as usize * 4 + 1) * size as usize;
     raw + raw / 64 + 4096
 }
@@ -683,14 +682,14 @@ impl<'s> Builder<'s> {
         mut self,
         images: Images,
         candidates: &[(TextureKind, u32)],
-        pngs: Vec<Vec<u8>>,
+        pngs: Vec<Arc<[u8]>>,
     ) -> Result<Document, Diagnostic> {
         let scene = self.scene;
         let mode = self.opts.textures;
         // Distinct textures of the materials in use, sorted.
         let used: BTreeSet<(TextureKind, u32)> =
             self.materials.keys().filter_map(|&m| texture_key(&scene.materials[m as usize], mode)).collect();
-        let (keys, pngs): (Vec<(TextureKind, u32)>, Vec<Vec<u8>>) =
+        let (keys, pngs): (Vec<(TextureKind, u32)>, Vec<Arc<[u8]>>) =
             candidates.iter().copied().zip(pngs).filter(|(k, _)| used.contains(k)).unzip();
 
         let mut json_images = Vec::with_capacity(keys.len());
@@ -714,7 +713,7 @@ impl<'s> Builder<'s> {
                 Images::Files { prefix } => {
                     let file = image_file_name(prefix, kind, variant, &png);
                     let uri = Some(uri_for(&file));
-                    image_files.push((file, png));
+                    image_files.push((file, png.to_vec()));
                     json::Image { buffer_view: None, mime_type: None, name, uri, extensions: None, extras: None }
                 }
             };

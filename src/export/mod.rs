@@ -13,6 +13,9 @@
 //! - `None`: no images; each textured material gets the average colour of its texture as
 //!   its base colour factor.
 //!
+//! Generated PNGs may come from a [`TextureCache`] (in memory, on disk): the bytes are the
+//! same either way, so the cache never changes a model.
+//!
 //! Writes are atomic, and so is a `.gltf` with its side files as a set: every file goes to a
 //! temporary file in the output directory first; side files (`.bin`, `.png`) get new names
 //! derived from their content and from the output's whole file name, extension included
@@ -28,6 +31,9 @@
 #![allow(clippy::result_large_err)]
 
 mod gltf;
+mod texcache;
+
+pub use texcache::{CacheStats, TextureCache, DEFAULT_MEMORY_BYTES, DIR_ENV, MAX_DISK_BYTES};
 
 use crate::diag::Diagnostic;
 use crate::scene::Scene;
@@ -35,6 +41,7 @@ use std::fs;
 use std::io::Write;
 use std::path::{Path, PathBuf};
 use std::sync::atomic::{AtomicU64, Ordering};
+use std::sync::Arc;
 
 /// What to do with the procedural textures of materials.
 #[derive(Debug, Clone, Copy, PartialEq, Eq, Default)]
@@ -60,6 +67,9 @@ pub struct ExportOptions {
     pub merge: bool,
     /// `asset.generator` of the file (default `fnt <version>`); empty to leave it out.
     pub generator: String,
+    /// Where generated texture PNGs are looked up and kept (default: nowhere, every texture
+    /// is drawn). The output is the same bytes with any cache or none.
+    pub cache: Option<Arc<TextureCache>>,
 }
 
 impl Default for ExportOptions {
@@ -69,6 +79,7 @@ impl Default for ExportOptions {
             texture_size: 512,
             merge: false,
             generator: concat!("fnt ", env!("CARGO_PKG_VERSION")).to_string(),
+            cache: None,
         }
     }
 }
@@ -87,6 +98,11 @@ impl ExportOptions {
     /// Sets whether to merge all geometry per material.
     pub fn with_merge(mut self, merge: bool) -> ExportOptions {
         self.merge = merge;
+        self
+    }
+    /// Sets the texture cache.
+    pub fn with_cache(mut self, cache: Option<Arc<TextureCache>>) -> ExportOptions {
+        self.cache = cache;
         self
     }
     /// Sets `asset.generator`.

@@ -5,7 +5,7 @@
 use crate::diag::{self, Diagnostic};
 use crate::driver::{self, Compiled, Failure};
 use crate::eval::{Budget, DeriveOptions, Overrides};
-use crate::export::{ExportOptions, TextureMode};
+use crate::export::{ExportOptions, TextureCache, TextureMode, DEFAULT_MEMORY_BYTES};
 use crate::fs::{ReadError, ReadPolicy};
 use crate::mesher::MeshOptions;
 use serde_json::Value;
@@ -262,9 +262,17 @@ pub fn build_glb(c: &Compiled, q: &Query) -> Result<Built, BuildError> {
     .map_err(fail)?;
     let opts = ExportOptions::default()
         .with_textures(if q.textures_none { TextureMode::None } else { TextureMode::Embedded })
-        .with_texture_size(q.texture_size);
+        .with_texture_size(q.texture_size)
+        .with_cache(Some(textures()));
     let glb = crate::export::to_glb_bytes(&scene, &opts).map_err(fail)?;
     Ok(Built { glb, nodes: scene.nodes.len(), triangles: stats.triangles, ms: t0.elapsed().as_secs_f64() * 1e3 })
+}
+
+/// The server's texture cache: in memory (a page asks for the same few textures on every
+/// slider step), in front of the disk cache the command line uses.
+fn textures() -> Arc<TextureCache> {
+    static CACHE: std::sync::OnceLock<Arc<TextureCache>> = std::sync::OnceLock::new();
+    CACHE.get_or_init(|| Arc::new(TextureCache::from_env().with_memory(DEFAULT_MEMORY_BYTES))).clone()
 }
 
 /// The shape tree for `q` as JSON (what `fnt tree --json` prints).
