@@ -18,7 +18,8 @@
 //! from integer hashing, never from a random-number generator; the shading uses only
 //! `+ − × ÷`, comparisons, `abs`, `sqrt` and conversions, which IEEE 754 defines exactly (and
 //! which Rust never fuses or widens), and never the platform maths library (`sin`, `powf`,
-//! `exp`, whose last bits vary). The image is filled on one thread, in a fixed order.
+//! `exp`, whose last bits vary). Bands of rows are filled in parallel, but no pixel depends on
+//! another or on the order of the bands, so the pixels are the same for any thread count.
 //!
 //! Colours are authored and mixed in sRGB, and the images are sRGB, as glTF expects of a
 //! base-colour texture.
@@ -130,13 +131,16 @@ pub fn pbr(kind: TextureKind, variant: u32) -> Pbr {
 
 /// PNG bytes of an image, deterministic: fixed compression and filter settings and no
 /// metadata chunks (no timestamp, text or colour profile), so the same pixels give the same
-/// bytes for a given build (the bytes may change when the `png` crate is upgraded).
+/// bytes for a given build (the bytes may change when the `png` or `fdeflate` crate is
+/// upgraded; the texture cache's fingerprint covers that).
 pub fn encode_png(img: &RgbaImage) -> Vec<u8> {
     use image::codecs::png::{CompressionType, FilterType, PngEncoder};
     use image::{ExtendedColorType, ImageEncoder};
     let mut out = Vec::new();
-    // zlib level 3: within about 8 % of the default level's size at a quarter of its time.
-    PngEncoder::new_with_quality(&mut out, CompressionType::Level(3), FilterType::Adaptive)
+    // `Fast` is fdeflate: about 9x faster than zlib level 3 on these textures (2-3 ms instead
+    // of 23-37 ms at 512 px) for files 3-26 % larger (a preset's .glb about a fifth larger).
+    // Encoding was half of a cold preset build.
+    PngEncoder::new_with_quality(&mut out, CompressionType::Fast, FilterType::Adaptive)
         .write_image(img.as_raw(), img.width(), img.height(), ExtendedColorType::Rgba8)
         .expect("encoding a PNG into memory cannot fail");
     out
@@ -362,6 +366,7 @@ fn wave(x: f32) -> f32 {
 /// down), so no column of cell edges stays bare, as it would if specks kept to their cells.
 ///
 /// Pixels are asked for row by row, so the specks of the current row of cells are kept.
+#[derive(Clone)]
 struct Dots {
     seed: u32,
     /// Cells across and down the tile.
@@ -454,28 +459,49 @@ impl Dots {
     }
 }
 
-/// Fills a `size`×`size` image by calling `shade(u, v, f)` at every pixel centre, with `u`
-/// across and `v` down in `[0, 1)` and `f` the values of `fields` there. The pixel centres of
-/// the last and first columns are one pixel apart across the wrap, as interior neighbours are.
-fn paint<const N: usize>(size: u32, fields: [&Fbm; N], mut shade: impl FnMut(f32, f32, [f32; N]) -> Rgb) -> RgbaImage {
+/// Rows per band of [`paint`]: small enough that the bands of one texture keep both cores
+/// busy, large enough that the per-band set-up (scratch rows, state) is noise.
+const BAND_ROWS: usize = 16;
+
+/// Fills a `size`×`size` image by calling `shade(state, u, v, f)` at every pixel centre, with
+/// `u` across and `v` down in `[0, 1)` and `f` the values of `fields` there. The pixel centres
+/// of the last and first columns are one pixel apart across the wrap, as interior neighbours
+/// are.
+///
+/// Bands of rows are filled in parallel, each with its own copy of `state` (a cache such as
+/// [`Dots`]' row of specks): a pixel's value depends only on its coordinates, so the image is
+/// the same for any number of threads and any order of the bands.
+fn paint<const N: usize, S: Clone + Send + Sync>(
+    size: u32,
+    fields: [&Fbm; N],
+    state: S,
+    shade: impl Fn(&mut S, f32, f32, [f32; N]) -> Rgb + Sync,
+) -> RgbaImage {
+    use rayon::prelude::*;
     let mut img = RgbaImage::new(size, size);
     let inv = 1.0 / size as f32;
-    let mut rows = [(); N].map(|_| vec![0.0f32; size as usize]);
-    let mut coef = Vec::new();
-    for (y, line) in img.chunks_exact_mut(4 * size as usize).enumerate() {
-        let v = (y as f32 + 0.5) * inv;
-        for (field, row) in fields.iter().zip(&mut rows) {
-            field.row(v, &mut coef, row);
-        }
-        for (x, px) in line.chunks_exact_mut(4).enumerate() {
-            let u = (x as f32 + 0.5) * inv;
-            let c = shade(u, v, std::array::from_fn(|i| rows[i][x]));
-            for (o, c) in px.iter_mut().zip(c) {
-                *o = (c.clamp(0.0, 1.0) * 255.0 + 0.5) as u8;
+    let row_bytes = 4 * size as usize;
+    let pixels: &mut [u8] = &mut img;
+    pixels.par_chunks_mut(BAND_ROWS * row_bytes).enumerate().for_each(|(band, lines)| {
+        let mut state = state.clone();
+        let mut rows = [(); N].map(|_| vec![0.0f32; size as usize]);
+        let mut coef = Vec::new();
+        for (k, line) in lines.chunks_exact_mut(row_bytes).enumerate() {
+            let y = band * BAND_ROWS + k;
+            let v = (y as f32 + 0.5) * inv;
+            for (field, row) in fields.iter().zip(&mut rows) {
+                field.row(v, &mut coef, row);
             }
-            px[3] = 255;
+            for (x, px) in line.chunks_exact_mut(4).enumerate() {
+                let u = (x as f32 + 0.5) * inv;
+                let c = shade(&mut state, u, v, std::array::from_fn(|i| rows[i][x]));
+                for (o, c) in px.iter_mut().zip(c) {
+                    *o = (c.clamp(0.0, 1.0) * 255.0 + 0.5) as u8;
+                }
+                px[3] = 255;
+            }
         }
-    }
+    });
     img
 }
 
@@ -555,10 +581,10 @@ fn stone(variant: u32, seed: u32, size: u32) -> RgbaImage {
     let grain = Fbm::new(seed ^ 3, [32, 32], 3, 0.6, size);
     let sand = Fbm::new(seed ^ 4, [128, 128], 2, 0.5, size);
     let edge = Fbm::new(seed ^ 5, [16, 16], 3, 0.5, size);
-    let mut specks = Dots::new(seed ^ 8, [128, 128], look.speck_density, [0.0022; 2], size);
+    let specks = Dots::new(seed ^ 8, [128, 128], look.speck_density, [0.0022; 2], size);
     let offsets: Vec<f32> = (0..COURSES).map(|c| unit(hash2(seed ^ 6, c))).collect();
     let fields = [&mottle, &patches, &grain, &sand, &edge];
-    paint(size, fields, |u, v, [m, patch, g, s, e]| {
+    paint(size, fields, specks, |specks, u, v, [m, patch, g, s, e]| {
         // Course joints sit half a course off the tile edge, at v = (k + ½) / COURSES; each
         // course shifts its head joints by its own random offset.
         let cv = v * COURSES as f32 + 0.5;
@@ -691,7 +717,7 @@ fn marble(variant: u32, seed: u32, size: u32) -> RgbaImage {
     let spacing_px = px * (k * k + m * m).sqrt();
     let fine_spacing_px = px * (fk * fk + fm * fm).sqrt();
     let fields = [&cloud, &warp, &turb, &width, &fine_warp, &presence, &grain];
-    paint(size, fields, |u, v, [cl, w, t, wd, fw, pr, g]| {
+    paint(size, fields, (), |_, u, v, [cl, w, t, wd, fw, pr, g]| {
         let mut c = mix(look.base, look.cloud, smoothstep(-0.3, 0.5, cl));
 
         // Main veins: distance to the nearest warped level line of k·u + m·v, in spacings.
@@ -730,10 +756,10 @@ fn wood(variant: u32, seed: u32, size: u32) -> RgbaImage {
     let fibre = Fbm::new(seed ^ 3, [2, 64], 3, 0.6, size);
     // Pores: short dark dashes along the grain, placed at random (a thresholded noise
     // field would line them up on its lattice).
-    let mut pore = Dots::new(seed ^ 4, [32, 160], 0.6, [0.012, 0.0016], size);
+    let pore = Dots::new(seed ^ 4, [32, 160], 0.6, [0.012, 0.0016], size);
     let tone = Fbm::new(seed ^ 5, [1, 4], 4, 0.6, size);
     let fields = [&bend, &wobble, &fibre, &tone];
-    paint(size, fields, |u, v, [b, w, f, t]| {
+    paint(size, fields, pore, |pore, u, v, [b, w, f, t]| {
         let r = v * rings as f32 + 2.5 * b + 0.4 * w;
         let ring = floor_i(r);
         let f_ring = r - ring as f32;
@@ -785,7 +811,7 @@ fn seamed_sheet(seed: u32, size: u32, sheet: Rgb, oxide: Rgb, oxidation: f32) ->
     let streak = Fbm::new(seed ^ 2, [16, 2], 4, 0.6, size);
     let fine = Fbm::new(seed ^ 3, [32, 32], 3, 0.5, size);
     let offsets: Vec<f32> = (0..BAYS).map(|b| unit(hash2(seed ^ 4, b))).collect();
-    paint(size, [&ox, &streak, &fine], |u, v, [o, st, fi]| {
+    paint(size, [&ox, &streak, &fine], (), |_, u, v, [o, st, fi]| {
         let x = u * BAYS as f32 - 0.5;
         let xf = floor_i(x);
         let bay = xf.rem_euclid(BAYS as i32) as u32;
@@ -835,7 +861,7 @@ fn bronze(variant: u32, seed: u32, size: u32) -> RgbaImage {
     let blotch = Fbm::new(seed ^ 2, [4, 4], 6, 0.55, size);
     let fine = Fbm::new(seed ^ 3, [32, 32], 3, 0.55, size);
     let shade = Fbm::new(seed ^ 4, [16, 16], 2, 0.5, size);
-    paint(size, [&metal, &blotch, &fine, &shade], |_, _, [m, b, f, sh]| {
+    paint(size, [&metal, &blotch, &fine, &shade], (), |_, _, _, [m, b, f, sh]| {
         let mut c = mix(dark, light, smoothstep(-0.6, 0.6, m));
         c = scale(c, 1.0 + 0.05 * sh);
         let p = b + 0.2 * m + 0.15 * f;
@@ -898,6 +924,18 @@ mod tests {
     fn same_arguments_give_same_pixels() {
         for (kind, variant) in every_texture() {
             assert_eq!(base_color(kind, variant, 64), base_color(kind, variant, 64));
+        }
+    }
+
+    #[test]
+    fn the_pixels_do_not_depend_on_the_thread_count() {
+        let one = rayon::ThreadPoolBuilder::new().num_threads(1).build().unwrap();
+        let three = rayon::ThreadPoolBuilder::new().num_threads(3).build().unwrap();
+        for (kind, variant) in every_texture() {
+            // 128 rows: eight bands, shared out between the threads.
+            let a = one.install(|| base_color(kind, variant, 128));
+            let b = three.install(|| base_color(kind, variant, 128));
+            assert!(a == b, "{kind:?} {variant}");
         }
     }
 
