@@ -245,8 +245,12 @@ struct Fbm {
 struct Layer {
     lattice: Lattice,
     amp: f32,
-    /// Per image column: lattice cell, position in the cell and its fade weight.
-    cols: Vec<(usize, f32, f32)>,
+    /// Per image column: position in its lattice cell and its fade weight.
+    tx: Vec<f32>,
+    sx: Vec<f32>,
+    /// Runs of image columns in one lattice cell: (cell, first column, end column), so the
+    /// inner loop reads the cell's coefficients once and runs over plain arrays.
+    runs: Vec<(usize, usize, usize)>,
 }
 
 impl Fbm {
@@ -258,16 +262,21 @@ impl Fbm {
             let (px, py) = (period[0] << k, period[1] << k);
             if 2 * px.max(py) <= size {
                 let lattice = Lattice::new(hash2(seed, k), px, py);
-                let cols = (0..size)
-                    .map(|x| {
-                        let u = (x as f32 + 0.5) / size as f32;
-                        let t = (u + lattice.offset[0]) * px as f32;
-                        let i = floor_i(t);
-                        let tx = t - i as f32;
-                        ((i as u32 & (px - 1)) as usize, tx, fade(tx))
-                    })
-                    .collect();
-                layers.push(Layer { lattice, amp, cols });
+                let (mut tx, mut sx, mut runs) = (Vec::new(), Vec::new(), Vec::<(usize, usize, usize)>::new());
+                for x in 0..size as usize {
+                    let u = (x as f32 + 0.5) / size as f32;
+                    let t = (u + lattice.offset[0]) * px as f32;
+                    let i = floor_i(t);
+                    let f = t - i as f32;
+                    tx.push(f);
+                    sx.push(fade(f));
+                    let cell = (i as u32 & (px - 1)) as usize;
+                    match runs.last_mut() {
+                        Some(run) if run.0 == cell => run.2 = x + 1,
+                        _ => runs.push((cell, x, x + 1)),
+                    }
+                }
+                layers.push(Layer { lattice, amp, tx, sx, runs });
             }
             total += amp;
             amp *= gain;
@@ -306,12 +315,27 @@ impl Fbm {
             ));
             coef.push(coef[0]);
             let k = layer.amp * std::f32::consts::SQRT_2;
-            for (o, &(i, tx, sx)) in out.iter_mut().zip(&layer.cols) {
-                let (c0, c1) = (coef[i], coef[i + 1]);
+            if self.turbulent {
+                layer.add_row::<true>(coef, k, out);
+            } else {
+                layer.add_row::<false>(coef, k, out);
+            }
+        }
+    }
+}
+
+impl Layer {
+    /// Adds this octave's values along a row, given the row's per-cell coefficients (the
+    /// same arithmetic per pixel in any case; the runs only let it vectorise).
+    #[inline]
+    fn add_row<const ABS: bool>(&self, coef: &[[f32; 2]], k: f32, out: &mut [f32]) {
+        for &(i, start, end) in &self.runs {
+            let (c0, c1) = (coef[i], coef[i + 1]);
+            for ((o, &tx), &sx) in out[start..end].iter_mut().zip(&self.tx[start..end]).zip(&self.sx[start..end]) {
                 let left = c0[0] * tx + c0[1];
                 let right = c1[0] * (tx - 1.0) + c1[1];
                 let n = (left + (right - left) * sx) * k;
-                *o += if self.turbulent { n.abs() } else { n };
+                *o += if ABS { n.abs() } else { n };
             }
         }
     }
