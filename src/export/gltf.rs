@@ -257,6 +257,9 @@ fn put_vec3(out: &mut [u8], v: Vec3) {
     out[8..12].copy_from_slice(&v.z.to_le_bytes());
 }
 
+/// A texture: its kind and (1-based) variant.
+type TextureKey = (TextureKind, u32);
+
 /// Which (kind, variant) a material's texture is, when textures are written.
 fn texture_key(def: &MaterialDef, mode: TextureMode) -> Option<(TextureKind, u32)> {
     match mode {
@@ -689,7 +692,7 @@ impl<'s> Builder<'s> {
         // Distinct textures of the materials in use, sorted.
         let used: BTreeSet<(TextureKind, u32)> =
             self.materials.keys().filter_map(|&m| texture_key(&scene.materials[m as usize], mode)).collect();
-        let (keys, pngs): (Vec<(TextureKind, u32)>, Vec<Arc<[u8]>>) =
+        let (keys, pngs): (Vec<TextureKey>, Vec<Arc<[u8]>>) =
             candidates.iter().copied().zip(pngs).filter(|(k, _)| used.contains(k)).unzip();
 
         let mut json_images = Vec::with_capacity(keys.len());
