@@ -23,7 +23,7 @@
 //!
 //! Entries are written to a temporary file in the same folder and renamed into place, so a
 //! reader sees a whole entry or none; the folder is kept under [`MAX_DISK_BYTES`] by removing
-//! the least recently used entries. Nothing here fails a build: a cache folder that cannot
+//! the least recently written entries. Nothing here fails a build: a cache folder that cannot
 //! be created, read or written means no disk cache.
 
 use crate::geom::texture;
@@ -37,7 +37,7 @@ use std::sync::atomic::{AtomicU64, AtomicUsize, Ordering};
 use std::sync::{Arc, Mutex, OnceLock};
 use std::time::{Duration, SystemTime};
 
-/// Most bytes the disk cache's folder may hold; past it, the least recently used entries go.
+/// Most bytes the disk cache's folder may hold; past it, the least recently written entries go.
 pub const MAX_DISK_BYTES: u64 = 256 << 20;
 /// The in-memory layer's size for a long-running process (`fnt serve`).
 pub const DEFAULT_MEMORY_BYTES: usize = 64 << 20;
