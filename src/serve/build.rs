@@ -268,9 +268,10 @@ pub fn build_glb(c: &Compiled, q: &Query) -> Result<Built, BuildError> {
     Ok(Built { glb, nodes: scene.nodes.len(), triangles: stats.triangles, ms: t0.elapsed().as_secs_f64() * 1e3 })
 }
 
-/// The server's texture cache: in memory (a page asks for the same few textures on every
-/// slider step), in front of the disk cache the command line uses.
-fn textures() -> Arc<TextureCache> {
+/// The texture cache of `fnt serve` and `fnt watch`: in memory (a page asks for the same few
+/// textures on every slider step, a save for the same ones again), in front of the disk
+/// cache the command line uses.
+pub(crate) fn textures() -> Arc<TextureCache> {
     static CACHE: std::sync::OnceLock<Arc<TextureCache>> = std::sync::OnceLock::new();
     CACHE.get_or_init(|| Arc::new(TextureCache::from_env().with_memory(DEFAULT_MEMORY_BYTES))).clone()
 }

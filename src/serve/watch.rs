@@ -114,7 +114,9 @@ fn build_once(opts: &WatchOptions) {
         let d = c.derive(&params, &DeriveOptions { seed: opts.seed, ..DeriveOptions::default() })?;
         print(&c.program.sources, &d.warnings, opts.style);
         let (scene, _) = crate::mesher::mesh(&d.tree, &Default::default()).map_err(|e| c.fail(vec![e]))?;
-        let ws = crate::export::write(&scene, &opts.output, &Default::default()).map_err(|e| c.fail(vec![e]))?;
+        // The server's texture cache: a rebuild on save needs the same textures again.
+        let eopts = crate::export::ExportOptions::default().with_cache(Some(super::build::textures()));
+        let ws = crate::export::write(&scene, &opts.output, &eopts).map_err(|e| c.fail(vec![e]))?;
         Ok::<_, driver::Failure>(ws)
     })();
     match result {
