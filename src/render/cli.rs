@@ -66,6 +66,10 @@ pub struct RenderArgs {
     /// No progress spinner (it shows on a terminal when a render takes over a second).
     #[arg(long, short)]
     pub quiet: bool,
+    /// Neither read nor write the texture cache when building a rule file (as `fnt build
+    /// --no-cache`): draw every texture. The picture is the same with it or without.
+    #[arg(long)]
+    pub no_cache: bool,
 }
 
 /// Runs `fnt render`; diagnostics are printed to stderr. `Err` means exit status 1.
@@ -217,7 +221,9 @@ fn build_glb(
     }
     let (scene, _) =
         crate::mesher::mesh(&d.tree, &crate::mesher::MeshOptions::default()).map_err(|e| style_free(vec![e]))?;
-    crate::export::to_glb_bytes(&scene, &crate::export::ExportOptions::default()).map_err(|e| style_free(vec![e]))
+    let cache = (!args.no_cache).then(|| std::sync::Arc::new(crate::export::TextureCache::from_env()));
+    let eopts = crate::export::ExportOptions::default().with_cache(cache);
+    crate::export::to_glb_bytes(&scene, &eopts).map_err(|e| style_free(vec![e]))
 }
 
 /// Writes to a temporary sibling and renames it into place, so a failed write leaves no
