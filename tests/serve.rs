@@ -55,6 +55,31 @@ impl Server {
     }
 }
 
+/// The server's event stream (`/api/events`), read a version at a time.
+struct Events(std::io::Lines<BufReader<TcpStream>>);
+
+impl Events {
+    /// The version number of the next `data:` line (a new model or source).
+    fn next_version(&mut self) -> u64 {
+        for line in self.0.by_ref() {
+            if let Some(v) = line.unwrap().strip_prefix("data: ") {
+                return v.trim().parse().unwrap();
+            }
+        }
+        panic!("the event stream ended")
+    }
+}
+
+impl Server {
+    /// Opens `/api/events` (a read waits up to 20 s for the next event).
+    fn events(&self) -> Events {
+        let mut events = TcpStream::connect(self.addr()).unwrap();
+        events.set_read_timeout(Some(Duration::from_secs(20))).unwrap();
+        write!(events, "GET /api/events HTTP/1.1\r\nHost: x\r\n\r\n").unwrap();
+        Events(BufReader::new(events).lines())
+    }
+}
+
 fn temp_dir(tag: &str) -> PathBuf {
     static N: AtomicU64 = AtomicU64::new(0);
     let d = std::env::temp_dir().join(format!(
@@ -383,19 +408,8 @@ fn a_saved_preset_builds_from_the_cli() {
 #[test]
 fn edits_on_disk_reach_the_page() {
     let s = serve("reload", "small.fnt", SMALL);
-    let mut events = TcpStream::connect(s.addr()).unwrap();
-    events.set_read_timeout(Some(Duration::from_secs(20))).unwrap();
-    write!(events, "GET /api/events HTTP/1.1\r\nHost: x\r\n\r\n").unwrap();
-    let mut lines = BufReader::new(events).lines();
-    let mut next_version = || -> u64 {
-        for line in lines.by_ref() {
-            let line = line.unwrap();
-            if let Some(v) = line.strip_prefix("data: ") {
-                return v.trim().parse().unwrap();
-            }
-        }
-        panic!("the event stream ended")
-    };
+    let mut events = s.events();
+    let mut next_version = || events.next_version();
     let first = next_version();
     let edited = SMALL.replace("attr width = 4.0", "attr width = 7.0");
     std::fs::write(&s.file, &edited).unwrap();
@@ -599,18 +613,8 @@ fn a_served_file_swapped_for_something_hostile_is_not_read() {
     let outside = temp_dir("hostile-outside");
     let secret = outside.join("secret.fnt");
     std::fs::write(&secret, SMALL.replace("attr width = 4.0", "attr width = 3.0 # top secret")).unwrap();
-    let mut events = TcpStream::connect(s.addr()).unwrap();
-    events.set_read_timeout(Some(Duration::from_secs(20))).unwrap();
-    write!(events, "GET /api/events HTTP/1.1\r\nHost: x\r\n\r\n").unwrap();
-    let mut lines = BufReader::new(events).lines();
-    let mut next_version = || -> u64 {
-        for line in lines.by_ref() {
-            if let Some(v) = line.unwrap().strip_prefix("data: ") {
-                return v.trim().parse().unwrap();
-            }
-        }
-        panic!("the event stream ended")
-    };
+    let mut events = s.events();
+    let mut next_version = || events.next_version();
     let mut version = next_version();
     // What replaces the file, and how.
     type Swap<'a> = (&'a str, &'a dyn Fn(&Path));
