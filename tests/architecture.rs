@@ -102,3 +102,108 @@ fn the_mesher_reads_the_tree_and_the_geometry() {
 fn export_reads_only_the_scene() {
     assert_only(&dependencies(), "export", &["diag", "geom", "scene", "fs", "span"]);
 }
+
+/// Every `.rs` file under `src/<dir>`, with its text.
+fn sources_under(dir: &str) -> Vec<(std::path::PathBuf, String)> {
+    let root = Path::new(env!("CARGO_MANIFEST_DIR")).join("src").join(dir);
+    let mut out = Vec::new();
+    let mut stack = vec![root];
+    while let Some(dir) = stack.pop() {
+        for e in std::fs::read_dir(&dir).unwrap().flatten() {
+            let p = e.path();
+            if p.is_dir() {
+                stack.push(p);
+            } else if p.extension().is_some_and(|x| x == "rs") {
+                let text = std::fs::read_to_string(&p).unwrap();
+                out.push((p, text));
+            }
+        }
+    }
+    out.sort();
+    out
+}
+
+/// The functions of a rustfmt-formatted file as (name, first line, length in lines): a
+/// function runs from its `fn` line to the `}` at the same indentation. Declarations
+/// without a body (trait methods) are left out.
+fn functions(text: &str) -> Vec<(String, usize, usize)> {
+    let lines: Vec<&str> = text.lines().collect();
+    let mut out = Vec::new();
+    for (i, line) in lines.iter().enumerate() {
+        let t = line.trim_start();
+        let Some(at) = t.find("fn ") else { continue };
+        let before = &t[..at];
+        let words_ok = before
+            .split_whitespace()
+            .all(|w| matches!(w, "pub" | "const" | "async" | "unsafe" | "extern" | "default") || w.starts_with("pub("));
+        if !words_ok || t.starts_with("//") {
+            continue;
+        }
+        let name: String = t[at + 3..].chars().take_while(|c| c.is_alphanumeric() || *c == '_').collect();
+        if name.is_empty() {
+            continue;
+        }
+        let indent = &line[..line.len() - t.len()];
+        let close = format!("{indent}}}");
+        let mut end = None;
+        for (j, l) in lines.iter().enumerate().skip(i) {
+            if l.trim_end().ends_with(';') && !lines[i..j].iter().any(|x| x.trim_end().ends_with('{')) {
+                break; // a declaration
+            }
+            if j == i && l.contains('{') && l.trim_end().ends_with('}') {
+                end = Some(j);
+                break;
+            }
+            if j > i && *l == close {
+                end = Some(j);
+                break;
+            }
+        }
+        if let Some(j) = end {
+            out.push((name, i + 1, j - i + 1));
+        }
+    }
+    out
+}
+
+#[test]
+fn no_function_in_eval_is_over_80_lines() {
+    let mut long = Vec::new();
+    let mut seen = 0;
+    for (path, text) in sources_under("eval") {
+        for (name, line, len) in functions(&text) {
+            seen += 1;
+            if len > 80 {
+                long.push(format!("{}:{line} `{name}` has {len} lines", path.display()));
+            }
+        }
+    }
+    assert!(seen > 100, "found only {seen} functions in src/eval: the counter is broken");
+    assert!(long.is_empty(), "functions in src/eval over 80 lines (split them):\n{}", long.join("\n"));
+}
+
+#[test]
+fn the_counter_finds_a_long_function() {
+    let body: String = (0..81).map(|i| format!("    let x{i} = {i};\n")).collect();
+    let text = format!("trait T {{\n    fn decl(&self) -> u32;\n}}\n\nfn long() {{\n{body}}}\n\nfn one() {{}}\n");
+    let fs = functions(&text);
+    assert_eq!(fs, vec![("long".to_string(), 5, 83), ("one".to_string(), 89, 1)]);
+}
+
+#[test]
+fn the_operations_know_nothing_of_the_scheduler() {
+    // eval/exec.rs (the scheduler) calls the interpreter core and the operations; the
+    // operations see only their context (`ops::Ctx`), so there is no import circle.
+    let files = sources_under("eval/ops");
+    assert!(files.len() >= 5, "eval/ops/ holds one file per operation family");
+    for (path, text) in files {
+        for line in code_lines(&text) {
+            for forbidden in ["exec", "interp", "Deriver", "rayon", "Work"] {
+                let hit = line
+                    .match_indices(forbidden)
+                    .any(|(i, _)| !line[..i].ends_with(|c: char| c.is_alphanumeric() || c == '_'));
+                assert!(!hit, "{} names `{forbidden}`: {line}", path.display());
+            }
+        }
+    }
+}

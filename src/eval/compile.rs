@@ -734,41 +734,7 @@ impl Cx<'_> {
         if module.is_none() {
             let q = matches!(name.name.as_str(), "count" | "exists" | "all" | "any");
             if q || name.name == "bbox" {
-                if !w.in_test {
-                    let d = self
-                        .err("fnt::query_outside_test", span, format!("`{}` is a test query", name.name))
-                        .with_help("queries over the derived tree are only available inside `test` blocks");
-                    self.diags.push(d);
-                    return placeholder(span);
-                }
-                let want = if matches!(name.name.as_str(), "all" | "any") { 2 } else { 1 };
-                if args.len() != want {
-                    let d = self.err("fnt::arity", span, format!("`{}` takes {want} arguments", name.name));
-                    self.diags.push(d);
-                    return placeholder(span);
-                }
-                let Some(sym) = self.query_name(args, span) else { return placeholder(span) };
-                let kind = match name.name.as_str() {
-                    "count" => ExprKind::Query(Query::Count(sym)),
-                    "exists" => ExprKind::Query(Query::Exists(sym)),
-                    "bbox" => {
-                        let d = self
-                            .err("fnt::bbox", span, "a bounding box is read one number at a time")
-                            .with_help("write e.g. `bbox(Dome).min.y`");
-                        self.diags.push(d);
-                        return placeholder(span);
-                    }
-                    other => {
-                        let pw = Where { in_pred: true, in_block: true, ..w };
-                        let pred = Box::new(self.expr(&args[1], pw));
-                        if other == "all" {
-                            ExprKind::Query(Query::All(sym, pred))
-                        } else {
-                            ExprKind::Query(Query::Any(sym, pred))
-                        }
-                    }
-                };
-                return Expr { kind, span };
+                return self.query(name, args, span, w);
             }
         }
         let cargs: Vec<Expr> = args.iter().map(|a| self.expr(a, w)).collect();
@@ -802,6 +768,45 @@ impl Cx<'_> {
             .with_help_opt(help);
         self.diags.push(d);
         placeholder(span)
+    }
+
+    /// A test query: `count(R)`, `exists(R)`, `all(R, pred)`, `any(R, pred)`, `bbox(R)…`.
+    fn query(&mut self, name: &ast::Ident, args: &[ast::Expr], span: Span, w: Where) -> Expr {
+        if !w.in_test {
+            let d = self
+                .err("fnt::query_outside_test", span, format!("`{}` is a test query", name.name))
+                .with_help("queries over the derived tree are only available inside `test` blocks");
+            self.diags.push(d);
+            return placeholder(span);
+        }
+        let want = if matches!(name.name.as_str(), "all" | "any") { 2 } else { 1 };
+        if args.len() != want {
+            let d = self.err("fnt::arity", span, format!("`{}` takes {want} arguments", name.name));
+            self.diags.push(d);
+            return placeholder(span);
+        }
+        let Some(sym) = self.query_name(args, span) else { return placeholder(span) };
+        let kind = match name.name.as_str() {
+            "count" => ExprKind::Query(Query::Count(sym)),
+            "exists" => ExprKind::Query(Query::Exists(sym)),
+            "bbox" => {
+                let d = self
+                    .err("fnt::bbox", span, "a bounding box is read one number at a time")
+                    .with_help("write e.g. `bbox(Dome).min.y`");
+                self.diags.push(d);
+                return placeholder(span);
+            }
+            other => {
+                let pw = Where { in_pred: true, in_block: true, ..w };
+                let pred = Box::new(self.expr(&args[1], pw));
+                if other == "all" {
+                    ExprKind::Query(Query::All(sym, pred))
+                } else {
+                    ExprKind::Query(Query::Any(sym, pred))
+                }
+            }
+        };
+        Expr { kind, span }
     }
 }
 

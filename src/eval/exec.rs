@@ -1,16 +1,21 @@
 //! The derivation: runs rules on shapes and grows the [`ShapeTree`]. An explicit
 //! work stack (no recursion over the tree, so deep derivations cannot overflow the
 //! stack); budgets on depth, shape count and vertices stop runaways with the rule
-//! chain that caused them. Operations are in [`super::ops`]. Past the first levels the
-//! subtrees are independent, so they can derive on several threads (see [`derive()`]).
+//! chain that caused them. This is the scheduler: it owns the work items, the nodes they
+//! make, the shared budgets and the threads; running a rule's body is the interpreter
+//! core's ([`super::interp`]) and the operations are in [`super::ops`], which know
+//! nothing of this file. Past the first levels the subtrees are independent, so they can
+//! derive on several threads (see [`derive()`]).
 
 use super::compile::Ruleset;
-use super::expr::{self, Env};
+use super::expr;
 use super::ir::*;
+use super::ops::{self, Frame, State};
 use super::params::Params;
 use super::tree::*;
 use super::Value;
 use crate::diag::Diagnostic;
+use crate::geom::Polygon;
 use crate::span::Span;
 use glam::Vec3;
 use std::collections::{HashMap, VecDeque};
@@ -81,39 +86,6 @@ pub struct Derivation {
     pub tree: ShapeTree,
     /// Warnings (deduplicated by place).
     pub warnings: Vec<Diagnostic>,
-}
-
-/// The state of the shape a rule is working on.
-#[derive(Debug, Clone, Copy)]
-pub struct State {
-    /// Its scope.
-    pub scope: Scope,
-    /// Its geometry.
-    pub geom: Geom,
-    /// Its look.
-    pub look: u32,
-    /// Its label.
-    pub label: u32,
-}
-
-/// Bindings visible while a body runs.
-#[derive(Debug, Clone, Copy)]
-pub struct Frame<'a> {
-    /// The rule's arguments.
-    pub args: &'a [Value],
-    /// `index` inside a block.
-    pub index: f64,
-    /// `count` inside a block.
-    pub count: f64,
-    /// `angle` inside a block.
-    pub angle: f64,
-    /// The scope when the rule (or the innermost `[ ]`) began, for `center`.
-    pub prev: Scope,
-    /// The enclosing rule's name, for pieces left without a successor.
-    pub rule_sym: u32,
-    /// True while the rule's own shape is the current shape (not a block piece or a
-    /// `[ ]` copy), so `NIL` deletes the node itself.
-    pub own: bool,
 }
 
 /// How a derivation is shared out. Constants, never the thread count, so that every
@@ -211,7 +183,7 @@ pub struct Deriver<'r> {
     limit: usize,
     /// User-function calls this deriver may still make before taking more from
     /// `shared.steps`.
-    steps_left: u64,
+    pub(super) steps_left: u64,
     /// Bytes of labels and prints this deriver added (nodes and polygons are counted
     /// from the arena's lengths).
     pub(super) extra_bytes: usize,
@@ -219,7 +191,7 @@ pub struct Deriver<'r> {
     reported_bytes: usize,
     warnings: Vec<Diagnostic>,
     warned: HashMap<(u32, u32, &'static str), usize>,
-    look_ids: HashMap<[u32; 5], u32>,
+    pub(super) look_ids: HashMap<[u32; 5], u32>,
     /// Set for a subtree deriver.
     fork: Option<Fork<'r>>,
     /// Highest local label symbol (subtree derivers).
@@ -275,59 +247,14 @@ fn derive_split(
         bytes: AtomicUsize::new(0),
         first_err: AtomicUsize::new(usize::MAX),
     };
-    let mut d = Deriver {
-        rs,
-        params,
-        tree: ShapeTree {
-            symbols: rs.symbols.clone(),
-            looks: vec![Look::default()],
-            sources: Some(std::sync::Arc::new(rs.sources.clone())),
-            ..ShapeTree::default()
-        },
-        work: Vec::new(),
-        budget: opts.budget,
-        shared: &shared,
-        limit: 0,
-        steps_left: 0,
-        extra_bytes: 0,
-        reported_bytes: 0,
-        warnings: Vec::new(),
-        warned: HashMap::new(),
-        look_ids: HashMap::new(),
-        fork: None,
-        local_labels: 0,
-        current: 0,
-        hash: 0,
-        rng: 0,
+    let tree = ShapeTree {
+        symbols: rs.symbols.clone(),
+        looks: vec![Look::default()],
+        sources: Some(std::sync::Arc::new(rs.sources.clone())),
+        ..ShapeTree::default()
     };
-    let mut st = State { scope: Scope::default(), geom: Geom::None, look: 0, label: 0 };
-    match opts.start_shape {
-        None => {}
-        Some(StartShape::Box(size)) => {
-            st.scope = Scope { origin: Vec3::new(-size.x * 0.5, 0.0, -size.z * 0.5), size, ..Scope::default() };
-            st.geom = Geom::Cuboid;
-        }
-        Some(StartShape::Rect(w, dd)) => d.create(&mut st, crate::geom::Polygon::rect(w, dd), false),
-        Some(StartShape::Ngon(n, r)) => d.create(&mut st, crate::geom::Polygon::regular(n, r), false),
-        Some(StartShape::Circle(r)) => {
-            d.create(&mut st, crate::geom::Polygon::regular(super::ops::CIRCLE_SEGMENTS as usize, r), true)
-        }
-    }
-    let (scope, geom) = (st.scope, st.geom);
-    let r = &rs.rules[rule as usize];
-    d.tree.nodes.push(Node {
-        name: r.sym,
-        label: 0,
-        look: 0,
-        parent: u32::MAX,
-        first_child: 0,
-        child_count: 0,
-        span: r.span,
-        depth: 0,
-        flags: flags::RULE,
-        scope,
-        geom,
-    });
+    let mut d = Deriver::new(rs, params, opts.budget, &shared, tree, HashMap::new(), None);
+    d.root(rule, opts.start_shape);
     // Phase 1: breadth first, until the frontier is wide enough to share out (or the
     // derivation is done).
     let mut queue = VecDeque::from([Work { node: 0, rule, args, hash: mix(opts.seed) }]);
@@ -339,45 +266,119 @@ fn derive_split(
         }
     }
     d.release();
-    // Phase 2: the subtrees under the pending items, depth first, one after the other in
-    // pending order. On several threads, groups of them derive into arenas of their own,
-    // stitched in pending order; on one, each goes straight into the tree, which lays it
-    // out exactly as stitching would.
     if !queue.is_empty() {
         let threads = match opts.threads {
             0 => rayon::current_num_threads(),
             n => n,
         };
-        let pending: Vec<Work> = queue.into();
+        d.phase_two(queue.into(), threads, split).map_err(|e| vec![e])?;
+    }
+    Ok(d.finish())
+}
+
+impl<'r> Deriver<'r> {
+    /// A deriver with nothing run yet, growing `tree`.
+    fn new(
+        rs: &'r Ruleset,
+        params: &'r Params,
+        budget: Budget,
+        shared: &'r Shared,
+        tree: ShapeTree,
+        look_ids: HashMap<[u32; 5], u32>,
+        fork: Option<Fork<'r>>,
+    ) -> Deriver<'r> {
+        Deriver {
+            rs,
+            params,
+            tree,
+            work: Vec::new(),
+            budget,
+            shared,
+            limit: 0,
+            steps_left: 0,
+            extra_bytes: 0,
+            reported_bytes: 0,
+            warnings: Vec::new(),
+            warned: HashMap::new(),
+            look_ids,
+            fork,
+            local_labels: 0,
+            current: 0,
+            hash: 0,
+            rng: 0,
+        }
+    }
+
+    /// Makes the root node: the start rule on the start shape (an empty scope at the
+    /// origin when none is given).
+    fn root(&mut self, rule: u32, shape: Option<StartShape>) {
+        let mut st = State { scope: Scope::default(), geom: Geom::None, look: 0, label: 0 };
+        match shape {
+            None => {}
+            Some(StartShape::Box(size)) => {
+                st.scope = Scope { origin: Vec3::new(-size.x * 0.5, 0.0, -size.z * 0.5), size, ..Scope::default() };
+                st.geom = Geom::Cuboid;
+            }
+            Some(StartShape::Rect(w, d)) => ops::create::create(self, &mut st, Polygon::rect(w, d), false),
+            Some(StartShape::Ngon(n, r)) => ops::create::create(self, &mut st, Polygon::regular(n, r), false),
+            Some(StartShape::Circle(r)) => {
+                let poly = Polygon::regular(ops::CIRCLE_SEGMENTS as usize, r);
+                ops::create::create(self, &mut st, poly, true)
+            }
+        }
+        let r = &self.rs.rules[rule as usize];
+        self.tree.nodes.push(Node {
+            name: r.sym,
+            label: 0,
+            look: 0,
+            parent: u32::MAX,
+            first_child: 0,
+            child_count: 0,
+            span: r.span,
+            depth: 0,
+            flags: flags::RULE,
+            scope: st.scope,
+            geom: st.geom,
+        });
+    }
+
+    /// Phase 2: the subtrees under the pending items, depth first, one after the other
+    /// in pending order. On several threads, groups of them derive into arenas of their
+    /// own, stitched in pending order; on one, each goes straight into the tree, which
+    /// lays it out exactly as stitching would.
+    fn phase_two(&mut self, pending: Vec<Work>, threads: usize, split: Split) -> Result<(), Diagnostic> {
         if threads <= 1 || pending.len() <= 1 {
             for w in pending {
-                d.work.push(w);
-                while let Some(w) = d.work.pop() {
-                    d.run(w).map_err(|e| vec![e])?;
+                self.work.push(w);
+                while let Some(w) = self.work.pop() {
+                    self.run(w)?;
                 }
             }
-            d.release();
-        } else {
-            let groups: Vec<&[Work]> = pending.chunks(pending.len().div_ceil(split.max_groups)).collect();
-            in_pool(threads, || {
-                let subs = d.derive_groups(&groups)?;
-                d.stitch(&groups, subs);
-                Ok(())
-            })
-            .map_err(|e| vec![e])?;
+            self.release();
+            return Ok(());
         }
+        let groups: Vec<&[Work]> = pending.chunks(pending.len().div_ceil(split.max_groups)).collect();
+        in_pool(threads, || {
+            let subs = self.derive_groups(&groups)?;
+            self.stitch(&groups, subs);
+            Ok(())
+        })
     }
-    let mut warnings = d.warnings;
-    // Sorted by place: the order met depends on how the derivation was shared out.
-    warnings.sort_by_key(warn_key);
-    for w in warnings.iter_mut() {
-        if let Some(&n) = d.warned.get(&warn_key(w)) {
-            if n > 1 {
-                w.message = format!("{} ({n} times)", w.message);
+
+    /// The tree and its warnings, sorted by place (the order met depends on how the
+    /// derivation was shared out), each counted once with how often it was met.
+    fn finish(self) -> Derivation {
+        let mut warnings = self.warnings;
+        warnings.sort_by_key(warn_key);
+        for w in warnings.iter_mut() {
+            if let Some(&n) = self.warned.get(&warn_key(w)) {
+                if n > 1 {
+                    w.message = format!("{} ({n} times)", w.message);
+                }
             }
         }
+        Derivation { tree: self.tree, warnings }
     }
-    Ok(Derivation { tree: d.tree, warnings })
 }
 
 /// Runs `f` on a rayon pool of `threads` threads: the current one when it has that
@@ -496,26 +497,8 @@ impl<'r> Deriver<'r> {
             );
             tree.nodes.push(n);
         }
-        let mut d = Deriver {
-            rs: self.rs,
-            params: self.params,
-            tree,
-            work: Vec::new(),
-            budget: self.budget,
-            shared: self.shared,
-            limit: 0,
-            steps_left: 0,
-            extra_bytes: 0,
-            reported_bytes: 0,
-            warnings: Vec::new(),
-            warned: HashMap::new(),
-            look_ids: self.look_ids.clone(),
-            fork: Some(Fork { base, roots, index }),
-            local_labels: 0,
-            current: 0,
-            hash: 0,
-            rng: 0,
-        };
+        let fork = Some(Fork { base, roots, index });
+        let mut d = Deriver::new(self.rs, self.params, self.budget, self.shared, tree, self.look_ids.clone(), fork);
         for (i, w) in roots.iter().enumerate() {
             d.work.push(Work { node: i as u32, ..w.clone() });
             while let Some(w) = d.work.pop() {
@@ -682,98 +665,6 @@ impl<'r> Deriver<'r> {
         Ok(())
     }
 
-    /// Runs a body; returns whether the shape was consumed (by a successor, a block
-    /// operation or NIL).
-    pub(super) fn body(&mut self, body: &'r Body, st: &mut State, fr: Frame) -> Result<bool, Diagnostic> {
-        match body {
-            Body::Seq(stmts) => self.seq(stmts, st, fr),
-            Body::Case(branches, otherwise) => {
-                for (cond, b) in branches {
-                    match self.eval(cond, st, &fr)? {
-                        Value::Bool(true) => return self.body(b, st, fr),
-                        Value::Bool(false) => {}
-                        other => {
-                            return Err(Diagnostic::error(
-                                "fnt::type",
-                                cond.span,
-                                format!("a case condition must be true or false, found {other}"),
-                            ))
-                        }
-                    }
-                }
-                match otherwise {
-                    Some(b) => self.body(b, st, fr),
-                    None => Ok(false),
-                }
-            }
-            Body::Stoch(branches, otherwise, span) => {
-                let draw = self.next_rand() * 100.0;
-                let mut acc = 0.0;
-                for (w, b) in branches {
-                    let weight = self.num(w, st, &fr)?;
-                    if !(0.0..=100.0).contains(&weight) {
-                        return Err(Diagnostic::error(
-                            "fnt::weight",
-                            w.span,
-                            format!(
-                                "a stochastic weight must be within 0 to 100 %, got {}",
-                                super::value::fmt_num(weight)
-                            ),
-                        ));
-                    }
-                    acc += weight;
-                    if draw < acc {
-                        return self.body(b, st, fr);
-                    }
-                }
-                if acc > 100.0 + 1e-9 {
-                    return Err(Diagnostic::error(
-                        "fnt::weight",
-                        *span,
-                        "stochastic weights add up to more than 100 %",
-                    ));
-                }
-                match otherwise {
-                    Some(b) => self.body(b, st, fr),
-                    None => Ok(false),
-                }
-            }
-        }
-    }
-
-    pub(super) fn seq(&mut self, stmts: &'r [Stmt], st: &mut State, fr: Frame) -> Result<bool, Diagnostic> {
-        let mut consumed = false;
-        for s in stmts {
-            match s {
-                Stmt::Nil(_) => {
-                    consumed = true;
-                    if fr.own {
-                        self.tree.nodes[self.current as usize].flags |= flags::DELETED;
-                    }
-                }
-                Stmt::Push(inner) => {
-                    let mut copy = *st;
-                    let fr2 = Frame { prev: st.scope, own: false, ..fr };
-                    self.seq(inner, &mut copy, fr2)?;
-                }
-                Stmt::Succ { target, args, span } => {
-                    let mut vals = Vec::with_capacity(args.len());
-                    for a in args {
-                        vals.push(self.eval(a, st, &fr)?);
-                    }
-                    self.emit(st, *target, vals, *span)?;
-                    consumed = true;
-                }
-                Stmt::Op(op) => {
-                    if self.op(op, st, fr)? {
-                        consumed = true;
-                    }
-                }
-            }
-        }
-        Ok(consumed)
-    }
-
     /// Makes a child node of the current node from a shape state.
     pub(super) fn emit(&mut self, st: &State, target: Target, args: Vec<Value>, span: Span) -> Result<(), Diagnostic> {
         let parent = self.current;
@@ -927,7 +818,7 @@ impl<'r> Deriver<'r> {
 
     /// Takes more user-function calls from the shared step budget.
     #[cold]
-    fn refill_steps(&mut self, call: &Expr, func: &str) -> Result<(), Diagnostic> {
+    pub(super) fn refill_steps(&mut self, call: &Expr, func: &str) -> Result<(), Diagnostic> {
         let max = self.budget.max_steps;
         let take = |n: u64| (n < max).then(|| n + grant(max - n, STEP_CHUNK));
         match self.shared.steps.fetch_update(Ordering::Relaxed, Ordering::Relaxed, take) {
@@ -969,89 +860,6 @@ impl<'r> Deriver<'r> {
     pub(super) fn next_rand(&mut self) -> f64 {
         self.rng = mix(self.rng);
         (self.rng >> 11) as f64 / (1u64 << 53) as f64
-    }
-
-    /// Evaluates an expression in the context of a shape.
-    pub(super) fn eval(&mut self, e: &Expr, st: &State, fr: &Frame) -> Result<Value, Diagnostic> {
-        let mut env = ShapeEnv { d: self, st, fr };
-        expr::eval(e, &mut env, fr.args, 0)
-    }
-
-    /// Evaluates to a number.
-    pub(super) fn num(&mut self, e: &Expr, st: &State, fr: &Frame) -> Result<f64, Diagnostic> {
-        let mut env = ShapeEnv { d: self, st, fr };
-        expr::num(e, &mut env, fr.args, 0)
-    }
-
-    /// Interns a look.
-    pub(super) fn look_id(&mut self, look: Look) -> u32 {
-        let key = [
-            look.color[0].to_bits(),
-            look.color[1].to_bits(),
-            look.color[2].to_bits(),
-            look.texture.map(|(k, v)| (k as u32) << 16 | v).unwrap_or(u32::MAX),
-            look.uv_scale.to_bits(),
-        ];
-        if let Some(&id) = self.look_ids.get(&key) {
-            return id;
-        }
-        let id = self.tree.looks.len() as u32;
-        self.tree.looks.push(look);
-        self.look_ids.insert(key, id);
-        id
-    }
-}
-
-struct ShapeEnv<'a, 'r> {
-    d: &'a mut Deriver<'r>,
-    st: &'a State,
-    fr: &'a Frame<'a>,
-}
-
-impl<'r> Env<'r> for ShapeEnv<'_, 'r> {
-    fn ruleset(&self) -> &'r Ruleset {
-        self.d.rs
-    }
-    fn call_step(&mut self, call: &Expr, func: &str) -> Result<(), Diagnostic> {
-        if self.d.steps_left == 0 {
-            self.d.refill_steps(call, func)?;
-        }
-        self.d.steps_left -= 1;
-        Ok(())
-    }
-    fn lookup(&mut self, e: &Expr) -> Result<Value, Diagnostic> {
-        Ok(match &e.kind {
-            ExprKind::Attr(i) => self.d.params.attrs[*i as usize].clone(),
-            ExprKind::ConstRef(i) => self.d.params.consts[*i as usize].clone(),
-            ExprKind::Index => Value::Num(self.fr.index),
-            ExprKind::Count => Value::Num(self.fr.count),
-            ExprKind::Angle => Value::Num(self.fr.angle),
-            ExprKind::Scope(f) => {
-                let s = &self.st.scope;
-                Value::Num(match f {
-                    ScopeField::Sx => s.size.x,
-                    ScopeField::Sy => s.size.y,
-                    ScopeField::Sz => s.size.z,
-                    ScopeField::Tx => s.origin.x,
-                    ScopeField::Ty => s.origin.y,
-                    ScopeField::Tz => s.origin.z,
-                } as f64)
-            }
-            ExprKind::Call(Builtin::Rand, args) => {
-                let (lo, hi) = match args.len() {
-                    0 => (0.0, 1.0),
-                    1 => (0.0, expr::num(&args[0], self, self.fr.args, 0)?),
-                    _ => {
-                        let lo = expr::num(&args[0], self, self.fr.args, 0)?;
-                        (lo, expr::num(&args[1], self, self.fr.args, 0)?)
-                    }
-                };
-                Value::Num(lo + (hi - lo) * self.d.next_rand())
-            }
-            _ => {
-                return Err(Diagnostic::error("fnt::not_here", e.span, "this can only be used inside a test"));
-            }
-        })
     }
 }
 

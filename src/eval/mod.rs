@@ -3,10 +3,10 @@
 //! the rules into a [`ShapeTree`]. Semantics follow CityEngine's CGA where the
 //! language brief is silent; `docs/language.md` writes every choice down.
 
-pub mod comp;
 pub mod compile;
 pub mod exec;
 pub mod expr;
+mod interp;
 pub mod ir;
 pub mod layout;
 pub mod ops;

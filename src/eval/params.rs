@@ -42,65 +42,8 @@ enum Slot {
 pub fn resolve(rs: &Ruleset, ov: &Overrides) -> Result<Params, Vec<Diagnostic>> {
     let mut errors = Vec::new();
     let mut fixed: Vec<Option<Value>> = vec![None; rs.attrs.len()];
-    let mut pending: Vec<(u32, &Expr)> = Vec::new();
-    if let Some(name) = &ov.preset {
-        match rs.presets.iter().find(|p| &p.name == name) {
-            Some(p) => pending.extend(p.assigns.iter().map(|(i, e)| (*i, e))),
-            None => {
-                let names: Vec<&str> = rs.presets.iter().map(|p| p.name.as_str()).collect();
-                let help = match nearest(name, names.iter().copied(), 3) {
-                    Some(n) => format!("did you mean `{n}`?"),
-                    None if names.is_empty() => "this file defines no presets".into(),
-                    None => format!("presets: {}", names.join(", ")),
-                };
-                errors.push(
-                    Diagnostic::global("fnt::unknown_preset", format!("unknown preset `{name}`")).with_help(help),
-                );
-            }
-        }
-    }
-    let mut ev = Globals::new(rs, &fixed);
-    // Preset values are expressions over defaults.
-    let mut preset_vals = Vec::new();
-    for (i, e) in pending {
-        match ev.expr(e) {
-            Ok(v) => preset_vals.push((i, v, e.span)),
-            Err(d) => errors.push(d),
-        }
-    }
-    for (i, v, span) in preset_vals {
-        match check_value(rs, i as usize, v) {
-            Ok(v) => fixed[i as usize] = Some(v),
-            Err(msg) => {
-                let a = &rs.attrs[i as usize];
-                errors.push(Diagnostic::error("fnt::bad_value", span, format!("preset sets `{}` {msg}", a.name)))
-            }
-        }
-    }
-    for (name, text) in &ov.sets {
-        let Some(i) = rs.attr_index(name) else {
-            let help = nearest(name, rs.attrs.iter().map(|a| a.name.as_str()), 3)
-                .map(|n| format!("did you mean `{n}`?"))
-                .unwrap_or_else(|| "run `fnt params FILE` to list the attrs".into());
-            errors
-                .push(Diagnostic::global("fnt::unknown_attr", format!("--set: unknown attr `{name}`")).with_help(help));
-            continue;
-        };
-        let v = match parse_as(&default_type(rs, i, &fixed), text) {
-            Ok(v) => v,
-            Err(msg) => {
-                errors.push(Diagnostic::global("fnt::bad_value", format!("--set {name}={text}: {msg}")));
-                continue;
-            }
-        };
-        match check_value(rs, i, v) {
-            Ok(v) => fixed[i] = Some(v),
-            Err(msg) => errors.push(
-                Diagnostic::global("fnt::bad_value", format!("--set {name}={text}: `{name}` {msg}"))
-                    .with_help_opt(allowed(rs, i)),
-            ),
-        }
-    }
+    preset_values(rs, ov, &mut fixed, &mut errors);
+    set_values(rs, ov, &mut fixed, &mut errors);
     for (i, v) in &ov.values {
         match check_value(rs, *i as usize, v.clone()) {
             Ok(v) => fixed[*i as usize] = Some(v),
@@ -134,6 +77,73 @@ pub fn resolve(rs: &Ruleset, ov: &Overrides) -> Result<Params, Vec<Diagnostic>> 
         let mut seen = std::collections::HashSet::new();
         errors.retain(|d| seen.insert((d.code, d.span.map(|s| (s.file, s.start, s.end)), d.message.clone())));
         Err(errors)
+    }
+}
+
+/// Fixes the attrs the chosen preset sets (expressions over the defaults).
+fn preset_values(rs: &Ruleset, ov: &Overrides, fixed: &mut [Option<Value>], errors: &mut Vec<Diagnostic>) {
+    let mut pending: Vec<(u32, &Expr)> = Vec::new();
+    if let Some(name) = &ov.preset {
+        match rs.presets.iter().find(|p| &p.name == name) {
+            Some(p) => pending.extend(p.assigns.iter().map(|(i, e)| (*i, e))),
+            None => {
+                let names: Vec<&str> = rs.presets.iter().map(|p| p.name.as_str()).collect();
+                let help = match nearest(name, names.iter().copied(), 3) {
+                    Some(n) => format!("did you mean `{n}`?"),
+                    None if names.is_empty() => "this file defines no presets".into(),
+                    None => format!("presets: {}", names.join(", ")),
+                };
+                errors.push(
+                    Diagnostic::global("fnt::unknown_preset", format!("unknown preset `{name}`")).with_help(help),
+                );
+            }
+        }
+    }
+    let mut ev = Globals::new(rs, fixed);
+    // Preset values are expressions over defaults.
+    let mut preset_vals = Vec::new();
+    for (i, e) in pending {
+        match ev.expr(e) {
+            Ok(v) => preset_vals.push((i, v, e.span)),
+            Err(d) => errors.push(d),
+        }
+    }
+    for (i, v, span) in preset_vals {
+        match check_value(rs, i as usize, v) {
+            Ok(v) => fixed[i as usize] = Some(v),
+            Err(msg) => {
+                let a = &rs.attrs[i as usize];
+                errors.push(Diagnostic::error("fnt::bad_value", span, format!("preset sets `{}` {msg}", a.name)))
+            }
+        }
+    }
+}
+
+/// Fixes the attrs given with `--set name=value`, parsed as the default's type.
+fn set_values(rs: &Ruleset, ov: &Overrides, fixed: &mut [Option<Value>], errors: &mut Vec<Diagnostic>) {
+    for (name, text) in &ov.sets {
+        let Some(i) = rs.attr_index(name) else {
+            let help = nearest(name, rs.attrs.iter().map(|a| a.name.as_str()), 3)
+                .map(|n| format!("did you mean `{n}`?"))
+                .unwrap_or_else(|| "run `fnt params FILE` to list the attrs".into());
+            errors
+                .push(Diagnostic::global("fnt::unknown_attr", format!("--set: unknown attr `{name}`")).with_help(help));
+            continue;
+        };
+        let v = match parse_as(&default_type(rs, i, fixed), text) {
+            Ok(v) => v,
+            Err(msg) => {
+                errors.push(Diagnostic::global("fnt::bad_value", format!("--set {name}={text}: {msg}")));
+                continue;
+            }
+        };
+        match check_value(rs, i, v) {
+            Ok(v) => fixed[i] = Some(v),
+            Err(msg) => errors.push(
+                Diagnostic::global("fnt::bad_value", format!("--set {name}={text}: `{name}` {msg}"))
+                    .with_help_opt(allowed(rs, i)),
+            ),
+        }
     }
 }
 

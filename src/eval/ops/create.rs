@@ -1,0 +1,103 @@
+//! New shapes in the scope: footprints (`rect`, `ngon`, `circle`), centred on the
+//! scope's floor, and inserted shapes (`i("box")`, `i("model.glb")`) fitted to it.
+
+use super::{bad, non_negative, normalize, string, Ctx, Frame, State};
+use crate::diag::Diagnostic;
+use crate::eval::ir::*;
+use crate::eval::tree::*;
+use crate::geom::Polygon;
+use crate::lang::names::{asset, Asset, BuiltinAsset};
+use glam::Vec3;
+
+/// Segments of a `circle` footprint when none are given.
+pub const CIRCLE_SEGMENTS: u32 = 48;
+
+/// Most sides of an `ngon`, segments of a `circle` (in rules, in `comp`/`offset`
+/// cutters and in a test's start shape): a footprint is a handful of points, and this
+/// bounds what one shape may allocate.
+pub const MAX_SIDES: usize = 4096;
+
+/// `rect(w, d)`
+pub(super) fn rect<'r>(cx: &mut impl Ctx<'r>, op: &'r Op, st: &mut State, fr: Frame) -> Result<(), Diagnostic> {
+    let a = &op.args;
+    let w = non_negative(cx.num(&a[0], st, &fr)?, a[0].span, "the width")?;
+    let d = non_negative(cx.num(&a[1], st, &fr)?, a[1].span, "the depth")?;
+    let c = Vec3::new(st.scope.size.x * 0.5, 0.0, st.scope.size.z * 0.5);
+    st.scope.origin = st.scope.to_world(c - Vec3::new(w * 0.5, 0.0, d * 0.5));
+    st.scope.size = Vec3::new(w, 0.0, d);
+    st.geom = Geom::Poly { poly: FULL, plane: Plane::Xz, round: false };
+    Ok(())
+}
+
+/// `ngon(n, r)` and `circle(r[, segments])`
+pub(super) fn ngon<'r>(cx: &mut impl Ctx<'r>, op: &'r Op, st: &mut State, fr: Frame) -> Result<(), Diagnostic> {
+    let a = &op.args;
+    let (n, r, round) = if op.kind == OpKind::Ngon {
+        let n = cx.num(&a[0], st, &fr)?;
+        if !(3.0..=MAX_SIDES as f64).contains(&n) || n.fract() != 0.0 {
+            return Err(bad(
+                a[0].span,
+                format!(
+                    "an ngon needs a whole number of sides from 3 to {MAX_SIDES}, got {}",
+                    crate::eval::value::fmt_num(n)
+                ),
+            ));
+        }
+        (n as usize, cx.num(&a[1], st, &fr)?, false)
+    } else {
+        let n = match a.get(1) {
+            Some(e) => cx.num(e, st, &fr)?,
+            None => CIRCLE_SEGMENTS as f64,
+        };
+        if !(3.0..=MAX_SIDES as f64).contains(&n) {
+            return Err(bad(op.span, format!("a circle needs 3 to {MAX_SIDES} segments")));
+        }
+        (n as usize, cx.num(&a[0], st, &fr)?, true)
+    };
+    let r = non_negative(r, op.span, "the radius")?;
+    let poly = Polygon::regular(n, r);
+    create(cx, st, poly, round);
+    Ok(())
+}
+
+/// `i("box" | "cylinder" | "sphere" | path)`
+pub(super) fn insert<'r>(cx: &mut impl Ctx<'r>, op: &'r Op, st: &mut State, fr: Frame) -> Result<(), Diagnostic> {
+    let a = &op.args;
+    let what = string(cx, &a[0], st, &fr)?;
+    st.geom = match (asset(&what), what.as_str()) {
+        (Some(Asset::Builtin(BuiltinAsset::Box)), _) => Geom::Cuboid,
+        (Some(Asset::Builtin(BuiltinAsset::Cylinder)), _) => Geom::Cylinder,
+        (Some(Asset::Builtin(BuiltinAsset::Sphere)), _) => Geom::Sphere,
+        (Some(Asset::File), path) => {
+            let rs = cx.ruleset();
+            let full = match crate::fs::asset_path(&rs.sources, &rs.base_dir, path) {
+                Ok(full) => full,
+                Err(e) => return Err(crate::geom::asset::refused(path, &rs.base_dir, &e, a[0].span)),
+            };
+            Geom::Asset(cx.asset_id(full))
+        }
+        (None, other) => {
+            return Err(Diagnostic::error("fnt::asset", a[0].span, format!("cannot insert `{other}`"))
+                .with_help("insert \"box\", \"cylinder\", \"sphere\" or a path to a .glb/.gltf file"))
+        }
+    };
+    Ok(())
+}
+
+/// Replaces the shape by a new footprint centred on the scope's centre (at its floor).
+pub fn create<'r>(cx: &mut impl Ctx<'r>, st: &mut State, poly: Polygon, round: bool) {
+    let (lo, hi) = poly.bounds();
+    let size = hi - lo;
+    let c = Vec3::new(st.scope.size.x * 0.5, 0.0, st.scope.size.z * 0.5);
+    st.scope.origin = st.scope.to_world(c + Vec3::new(lo.x, 0.0, lo.y));
+    st.scope.size = Vec3::new(size.x, 0.0, size.y);
+    let is_rect = poly.outer.len() == 4
+        && poly.holes.is_empty()
+        && (poly.area() - size.x * size.y).abs() <= 1e-6 * (size.x * size.y).max(1e-12);
+    st.geom = if is_rect {
+        Geom::Poly { poly: FULL, plane: Plane::Xz, round }
+    } else {
+        let id = cx.add_poly(normalize(&poly, lo, size.x, size.y));
+        Geom::Poly { poly: id, plane: Plane::Xz, round }
+    };
+}

@@ -1,0 +1,112 @@
+//! What a shape looks like and says: `color`, `material`, `uv` set its look (interned,
+//! so equal looks share an id), `label` names it, `print` writes a line.
+
+use super::{bad, string, Ctx, Frame, State};
+use crate::diag::Diagnostic;
+use crate::eval::ir::*;
+use crate::eval::Value;
+
+/// `color("#rrggbb")` or `color(r, g, b)` with 0..1 components.
+pub(super) fn color<'r>(cx: &mut impl Ctx<'r>, op: &'r Op, st: &mut State, fr: Frame) -> Result<(), Diagnostic> {
+    let a = &op.args;
+    let mut look = cx.tree().looks[st.look as usize].clone();
+    look.color = if a.len() == 3 {
+        let mut c = [0.0; 3];
+        for i in 0..3 {
+            c[i] = cx.num(&a[i], st, &fr)?.clamp(0.0, 1.0) as f32;
+        }
+        c
+    } else if a.len() == 1 {
+        let s = string(cx, &a[0], st, &fr)?;
+        parse_hex(&s).ok_or_else(|| {
+            Diagnostic::error("fnt::color", a[0].span, format!("`{s}` is not a colour"))
+                .with_help("write a colour as \"#rrggbb\" or as color(r, g, b) with 0..1 components")
+        })?
+    } else {
+        return Err(bad(op.span, "color takes \"#rrggbb\" or three numbers"));
+    };
+    st.look = cx.look_id(look);
+    Ok(())
+}
+
+/// `material("marble2")` or `material("marble", 2)`: a procedural texture and variant.
+pub(super) fn material<'r>(cx: &mut impl Ctx<'r>, op: &'r Op, st: &mut State, fr: Frame) -> Result<(), Diagnostic> {
+    let a = &op.args;
+    let full = string(cx, &a[0], st, &fr)?;
+    // "marble2" is material("marble", 2).
+    let digits = full.len() - full.trim_end_matches(|c: char| c.is_ascii_digit()).len();
+    let (name, suffix) = full.split_at(full.len() - digits);
+    let kind = crate::scene::TextureKind::from_name(name).ok_or_else(|| {
+        Diagnostic::error("fnt::material", a[0].span, format!("unknown material `{full}`"))
+            .with_help("materials: stone, marble, wood, lead, bronze, with an optional variant (\"marble2\")")
+    })?;
+    let variant = match a.get(1) {
+        None if !suffix.is_empty() => suffix.parse::<u32>().unwrap_or(1).max(1),
+        Some(e) => {
+            let v = cx.num(e, st, &fr)?;
+            if v < 1.0 || v.fract() != 0.0 || v > 64.0 {
+                return Err(Diagnostic::error(
+                    "fnt::material",
+                    e.span,
+                    format!("a material variant is a whole number from 1, got {}", crate::eval::value::fmt_num(v)),
+                ));
+            }
+            v as u32
+        }
+        None => 1,
+    };
+    let mut look = cx.tree().looks[st.look as usize].clone();
+    look.texture = Some((kind, variant));
+    look.color = [1.0, 1.0, 1.0];
+    st.look = cx.look_id(look);
+    Ok(())
+}
+
+/// `uv(metres per tile)`
+pub(super) fn uv<'r>(cx: &mut impl Ctx<'r>, op: &'r Op, st: &mut State, fr: Frame) -> Result<(), Diagnostic> {
+    let a = &op.args;
+    let s = cx.num(&a[0], st, &fr)?;
+    if !(s > 0.0 && s.is_finite()) {
+        return Err(bad(a[0].span, "uv scale must be a positive number of metres per texture tile"));
+    }
+    let mut look = cx.tree().looks[st.look as usize].clone();
+    look.uv_scale = s as f32;
+    st.look = cx.look_id(look);
+    Ok(())
+}
+
+/// `label("name")`
+pub(super) fn label<'r>(cx: &mut impl Ctx<'r>, op: &'r Op, st: &mut State, fr: Frame) -> Result<(), Diagnostic> {
+    let s = string(cx, &op.args[0], st, &fr)?;
+    st.label = cx.intern_label(&s, op.span)?;
+    Ok(())
+}
+
+/// `print(value)`: a line `file:line:col: value`.
+pub(super) fn print<'r>(cx: &mut impl Ctx<'r>, op: &'r Op, st: &mut State, fr: Frame) -> Result<(), Diagnostic> {
+    let v = cx.eval(&op.args[0], st, &fr)?;
+    let place = match cx.ruleset().sources.get(op.span.file) {
+        Some(f) => {
+            let (l, c) = f.line_col(op.span.start);
+            format!("{}:{l}:{c}", f.name)
+        }
+        None => String::new(),
+    };
+    let text = match &v {
+        Value::Str(s) => s.to_string(),
+        other => other.to_string(),
+    };
+    cx.print(format!("{place}: {text}"), op.span)
+}
+
+/// Parses `#rgb` / `#rrggbb` into sRGB components.
+pub fn parse_hex(s: &str) -> Option<[f32; 3]> {
+    let h = s.strip_prefix('#')?;
+    let digits: Vec<u32> = h.chars().map(|c| c.to_digit(16)).collect::<Option<_>>()?;
+    let (r, g, b) = match digits.len() {
+        3 => (digits[0] * 17, digits[1] * 17, digits[2] * 17),
+        6 => (digits[0] * 16 + digits[1], digits[2] * 16 + digits[3], digits[4] * 16 + digits[5]),
+        _ => return None,
+    };
+    Some([r as f32 / 255.0, g as f32 / 255.0, b as f32 / 255.0])
+}
