@@ -4,22 +4,8 @@
 
 mod common;
 
+use common::{fnt, Run};
 use std::path::{Path, PathBuf};
-
-struct Run {
-    code: i32,
-    stdout: String,
-    stderr: String,
-}
-
-fn fnt(args: &[&str]) -> Run {
-    let out = common::run_fnt(args);
-    Run {
-        code: out.status.code().unwrap_or(-1),
-        stdout: String::from_utf8_lossy(&out.stdout).into_owned(),
-        stderr: String::from_utf8_lossy(&out.stderr).into_owned(),
-    }
-}
 
 fn temp(name: &str) -> PathBuf {
     let d = std::env::temp_dir().join(format!("fnt-div-{}-{name}", std::process::id()));
@@ -199,4 +185,33 @@ fn expect_error_matches_a_code() {
         "{}",
         check.stderr
     );
+}
+
+#[test]
+fn an_alias_field_is_an_attr_or_const_of_that_module_only() {
+    // One resolver: `lib.index` inside a block entry once compiled to the block's index
+    // while `fnt check` refused it; `lib.w` reaches the module's const in both.
+    let d = temp("alias");
+    write(&d, "lib.fnt", "const w = 3\n");
+    let good = write(
+        &d,
+        "good.fnt",
+        "import \"lib.fnt\" as lib\n@StartRule\nLot --> rect(1, 1) extrude(lib.w) Mass\n\
+         test \"w\" { expect bbox(Mass).size.y ≈ 3 within 1e-9 }\n",
+    );
+    assert_eq!(fnt(&["check", &good]).code, 0);
+    let t = fnt(&["test", &good]);
+    assert_eq!(t.code, 0, "{}{}", t.stdout, t.stderr);
+    let bad = write(
+        &d,
+        "bad.fnt",
+        "import \"lib.fnt\" as lib\n@StartRule\nLot --> rect(4, 1) split(x) { { ~1: extrude(lib.index + 1) Mass }* }\n",
+    );
+    let check = fnt(&["check", &bad]);
+    let out = d.join("bad.glb");
+    let build = fnt(&["build", &bad, "-o", out.to_str().unwrap()]);
+    assert_ne!(check.code, 0, "check accepted `lib.index`");
+    assert_ne!(build.code, 0, "build accepted `lib.index`");
+    assert!(build.stderr.contains("index"), "{}", build.stderr);
+    assert!(!out.exists());
 }

@@ -9,7 +9,7 @@ use super::{symbols, Checker, Value};
 use crate::ast::Item;
 use crate::eval::{self, Overrides};
 use crate::syntax::{self, Program};
-use std::path::{Path, PathBuf};
+use std::path::Path;
 
 /// The root module's consts as the checker folds them (`None`: not constant to it).
 fn folded(program: &Program) -> Vec<(String, Option<Value>)> {
@@ -62,25 +62,12 @@ fn agree(what: &str, program: &Program) -> usize {
     compared
 }
 
-fn fnt_files(dir: &Path, out: &mut Vec<PathBuf>) {
-    let Ok(entries) = std::fs::read_dir(dir) else { return };
-    let mut entries: Vec<_> = entries.flatten().map(|e| e.path()).collect();
-    entries.sort();
-    for p in entries {
-        if p.is_dir() {
-            fnt_files(&p, out);
-        } else if p.extension().is_some_and(|e| e == "fnt") {
-            out.push(p);
-        }
-    }
-}
-
 #[test]
 fn every_file_of_the_repository() {
     let root = Path::new(env!("CARGO_MANIFEST_DIR"));
     let mut files = Vec::new();
     for d in ["rules", "examples", "tests"] {
-        fnt_files(&root.join(d), &mut files);
+        files.extend(crate::fmt::fnt_files(&root.join(d)));
     }
     assert!(files.len() > 50, "found only {} files", files.len());
     let mut compared = 0;

@@ -6,6 +6,7 @@ use super::{did_you_mean, given, takes, Checker, Cx, Memo, Place, Ty, Value};
 use crate::ast::{BinOp, Expr, ExprKind, Ident, Item, UnOp};
 use crate::diag::Diagnostic;
 use crate::lang::names::{self, is_block_name, is_predicate_name, local, Local, PredicateName, ScopeField};
+use crate::lang::symbols::{Resolved, Value as Named};
 use crate::span::Span;
 
 /// The span from the first to the last argument, or `fallback` when there are none.
@@ -196,18 +197,17 @@ impl<'p> Checker<'p> {
     /// A bare name in an expression.
     pub(crate) fn name(&mut self, id: &'p Ident, cx: Cx<'p>) -> Option<Ty> {
         let name = id.name.as_str();
-        match local(name, cx.params.iter().map(|p| p.name.as_str()), cx.in_pred, cx.in_block) {
-            Local::Param(_) => return None,
-            Local::Predicate(PredicateName::Depth) | Local::Block(_) => return Some(Ty::Num),
-            Local::Predicate(_) => return Some(Ty::Str),
-            Local::Global => {}
+        let params = cx.params.iter().map(|p| p.name.as_str());
+        match self.syms[cx.module].resolve(name, params, cx.in_pred, cx.in_block) {
+            Resolved::Local(Local::Param(_)) => None,
+            Resolved::Local(Local::Predicate(PredicateName::Depth) | Local::Block(_)) => Some(Ty::Num),
+            Resolved::Local(Local::Predicate(_)) => Some(Ty::Str),
+            Resolved::Value(Named::Attr(item) | Named::Const(item)) => self.use_value(cx.module, item, cx, id.span),
+            Resolved::Local(Local::Global) | Resolved::BlockOutside(_) | Resolved::Unknown => {
+                self.unknown_name(id, cx);
+                None
+            }
         }
-        let syms = &self.syms[cx.module];
-        if let Some(&item) = syms.attrs.get(name).or_else(|| syms.consts.get(name)) {
-            return self.use_value(cx.module, item, cx, id.span);
-        }
-        self.unknown_name(id, cx);
-        None
     }
 
     /// Marks a value (attr or const) as read and returns its type.
@@ -312,7 +312,7 @@ impl<'p> Checker<'p> {
                     return None; // the import failed to load; load() said so
                 };
                 let syms = &self.syms[m];
-                if let Some(&item) = syms.attrs.get(&field.name).or_else(|| syms.consts.get(&field.name)) {
+                if let Some(Named::Attr(item) | Named::Const(item)) = syms.value(&field.name) {
                     return self.use_value(m, item, cx, field.span);
                 }
                 let candidates = syms.attrs.keys().chain(syms.consts.keys()).map(String::as_str);

@@ -6,6 +6,7 @@
 
 use super::{Checker, HashSet, Memo};
 use crate::ast::{Expr, ExprKind, Ident, Item};
+use crate::lang::symbols::{Resolved, Value as Named};
 
 /// A definition: (module, item index).
 type Def = (usize, usize);
@@ -76,10 +77,12 @@ impl<'p> Checker<'p> {
         match &e.kind {
             ExprKind::Num(_) | ExprKind::Str(_) | ExprKind::Bool(_) => {}
             ExprKind::Name(id) => {
-                if !is_param(&id.name) {
-                    if let Some(&item) = syms.attrs.get(&id.name).or_else(|| syms.consts.get(&id.name)) {
-                        out.push((m, item));
-                    }
+                // No shape here: no predicate or block names, only parameters and values.
+                let names = params.iter().map(|p| p.name.as_str());
+                if let Resolved::Value(Named::Attr(item) | Named::Const(item)) =
+                    syms.resolve(&id.name, names, false, false)
+                {
+                    out.push((m, item));
                 }
             }
             ExprKind::Field(base, field) => {
@@ -87,7 +90,7 @@ impl<'p> Checker<'p> {
                     if !is_param(&alias.name) && !syms.has_value(&alias.name) {
                         if let Some(&m2) = syms.imports.get(&alias.name) {
                             let s2 = &self.syms[m2];
-                            if let Some(&item) = s2.attrs.get(&field.name).or_else(|| s2.consts.get(&field.name)) {
+                            if let Some(Named::Attr(item) | Named::Const(item)) = s2.value(&field.name) {
                                 out.push((m2, item));
                             }
                         }

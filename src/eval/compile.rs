@@ -8,6 +8,7 @@ use super::Value;
 use crate::ast;
 use crate::diag::{nearest, Diagnostic};
 use crate::lang::ops::BlockUse;
+use crate::lang::symbols::{ModuleSymbols, Resolved, Value as Named};
 use crate::span::{SourceMap, Span};
 use crate::syntax::Program;
 use std::collections::HashMap;
@@ -91,13 +92,44 @@ impl Ruleset {
     }
 }
 
-#[derive(Default)]
+/// One module's names as the one resolver ([`ModuleSymbols`], which the checker uses
+/// too) finds them, and the IR slot each defining item was given.
 struct ModNames {
-    rules: HashMap<String, (u32, usize)>,
-    attrs: HashMap<String, u32>,
-    consts: HashMap<String, u32>,
-    funcs: HashMap<String, (u32, usize)>,
-    imports: HashMap<String, usize>,
+    syms: ModuleSymbols,
+    /// By item index: the rule, attr, const or function slot; [`NO_SLOT`] for other items
+    /// and for a second definition of a name (the first one wins, as in the checker).
+    slots: Vec<u32>,
+}
+
+const NO_SLOT: u32 = u32::MAX;
+
+impl ModNames {
+    fn slot(&self, item: usize) -> Option<u32> {
+        self.slots.get(item).copied().filter(|&s| s != NO_SLOT)
+    }
+    /// A rule's slot and parameter count.
+    fn rule(&self, name: &str) -> Option<(u32, usize)> {
+        let r = self.syms.rules.get(name)?;
+        Some((self.slot(r.item)?, r.params))
+    }
+    /// A user function's slot and arity.
+    fn func(&self, name: &str) -> Option<(u32, usize)> {
+        let f = self.syms.functions.get(name)?;
+        Some((self.slot(f.item)?, f.arity))
+    }
+    fn attr(&self, name: &str) -> Option<u32> {
+        self.slot(*self.syms.attrs.get(name)?)
+    }
+    fn import(&self, alias: &str) -> Option<usize> {
+        self.syms.imports.get(alias).copied()
+    }
+    /// An attr or const as an expression.
+    fn value(&self, v: Named) -> Option<ExprKind> {
+        match v {
+            Named::Attr(item) => self.slot(item).map(ExprKind::Attr),
+            Named::Const(item) => self.slot(item).map(ExprKind::ConstRef),
+        }
+    }
 }
 
 struct Cx<'a> {
@@ -174,35 +206,14 @@ impl Cx<'_> {
         let program = self.program;
         for (mi, unit) in program.modules.iter().enumerate() {
             let pre = prefix(program, mi);
-            let mut names = ModNames::default();
-            for (alias, idx) in &unit.imports {
-                names.imports.insert(alias.clone(), *idx);
-            }
-            for item in &unit.ast.items {
-                match item {
-                    ast::Item::Rule(r) => {
-                        if names.rules.contains_key(&r.name.name) {
-                            continue;
-                        }
-                        let full = format!("{pre}{}", r.name.name);
-                        let sym = self.out.symbols.intern(&full);
-                        let id = self.out.rules.len() as u32;
-                        self.out.rules.push(Rule {
-                            name: full,
-                            sym,
-                            params: r.params.len(),
-                            body: Body::Seq(Vec::new()),
-                            span: r.span,
-                        });
-                        names.rules.insert(r.name.name.clone(), (id, r.params.len()));
-                        if mi == 0 && r.is_start() && self.out.start.is_none() {
-                            self.out.start = Some(id);
-                        }
+            let syms = ModuleSymbols::of(&unit.ast, &unit.imports);
+            let mut slots = vec![NO_SLOT; unit.ast.items.len()];
+            for (i, item) in unit.ast.items.iter().enumerate() {
+                slots[i] = match item {
+                    ast::Item::Rule(r) if syms.rules.get(&r.name.name).is_some_and(|s| s.item == i) => {
+                        self.declare_rule(r, &pre, mi)
                     }
-                    ast::Item::Attr(a) => {
-                        if names.attrs.contains_key(&a.name.name) {
-                            continue;
-                        }
+                    ast::Item::Attr(a) if syms.attrs.get(&a.name.name) == Some(&i) => {
                         let id = self.out.attrs.len() as u32;
                         let (range, enum_values, description, group) = annotations(&a.annotations);
                         self.out.attrs.push(Attr {
@@ -215,73 +226,71 @@ impl Cx<'_> {
                             span: a.span,
                             module: mi,
                         });
-                        names.attrs.insert(a.name.name.clone(), id);
+                        id
                     }
-                    ast::Item::Const(c) => {
-                        if names.consts.contains_key(&c.name.name) {
-                            continue;
-                        }
+                    ast::Item::Const(c) if syms.consts.get(&c.name.name) == Some(&i) => {
                         let id = self.out.consts.len() as u32;
                         self.out.consts.push(Const {
                             name: format!("{pre}{}", c.name.name),
                             value: placeholder(c.span),
                             span: c.span,
                         });
-                        names.consts.insert(c.name.name.clone(), id);
+                        id
                     }
-                    ast::Item::Func(f) => {
-                        if names.funcs.contains_key(&f.name.name) {
-                            continue;
-                        }
+                    ast::Item::Func(f) if syms.functions.get(&f.name.name).is_some_and(|s| s.item == i) => {
                         let id = self.out.funcs.len() as u32;
                         self.out.funcs.push(Func {
                             name: format!("{pre}{}", f.name.name),
                             params: f.params.len(),
                             body: placeholder(f.span),
                         });
-                        names.funcs.insert(f.name.name.clone(), (id, f.params.len()));
+                        id
                     }
-                    _ => {}
-                }
+                    _ => NO_SLOT,
+                };
             }
-            self.mods.push(names);
+            self.mods.push(ModNames { syms, slots });
         }
+    }
+
+    /// Gives a rule its slot (its body is lowered later, once every name is known).
+    fn declare_rule(&mut self, r: &ast::RuleDecl, pre: &str, mi: usize) -> u32 {
+        let full = format!("{pre}{}", r.name.name);
+        let sym = self.out.symbols.intern(&full);
+        let id = self.out.rules.len() as u32;
+        self.out.rules.push(Rule {
+            name: full,
+            sym,
+            params: r.params.len(),
+            body: Body::Seq(Vec::new()),
+            span: r.span,
+        });
+        if mi == 0 && r.is_start() && self.out.start.is_none() {
+            self.out.start = Some(id);
+        }
+        id
     }
 
     fn resolve(&mut self) {
         let program = self.program;
         for (mi, unit) in program.modules.iter().enumerate() {
-            for item in &unit.ast.items {
+            for (i, item) in unit.ast.items.iter().enumerate() {
                 let top = Where { module: mi, params: &[], in_block: false, in_test: false, in_pred: false };
-                match item {
-                    ast::Item::Rule(r) => {
-                        let Some(&(id, _)) = self.mods[mi].rules.get(&r.name.name) else { continue };
-                        if !self.out.rules[id as usize].span.same_place(&r.span) {
-                            continue;
-                        }
+                let slot = self.mods[mi].slot(i);
+                match (item, slot) {
+                    (ast::Item::Rule(r), Some(id)) => {
                         let w = Where { params: &r.params, ..top };
                         let body = self.body(&r.body, w);
                         self.out.rules[id as usize].body = body;
                     }
-                    ast::Item::Attr(a) => {
-                        let id = self.mods[mi].attrs[&a.name.name];
-                        if self.out.attrs[id as usize].span.same_place(&a.span) {
-                            self.out.attrs[id as usize].default = self.expr(&a.value, top);
-                        }
-                    }
-                    ast::Item::Const(c) => {
-                        let id = self.mods[mi].consts[&c.name.name];
-                        if self.out.consts[id as usize].span.same_place(&c.span) {
-                            self.out.consts[id as usize].value = self.expr(&c.value, top);
-                        }
-                    }
-                    ast::Item::Func(f) => {
-                        let (id, _) = self.mods[mi].funcs[&f.name.name];
+                    (ast::Item::Attr(a), Some(id)) => self.out.attrs[id as usize].default = self.expr(&a.value, top),
+                    (ast::Item::Const(c), Some(id)) => self.out.consts[id as usize].value = self.expr(&c.value, top),
+                    (ast::Item::Func(f), Some(id)) => {
                         let w = Where { params: &f.params, ..top };
                         let body = self.expr(&f.body, w);
                         self.out.funcs[id as usize].body = body;
                     }
-                    ast::Item::Preset(p) if mi == 0 => {
+                    (ast::Item::Preset(p), _) if mi == 0 => {
                         let mut assigns = Vec::new();
                         for a in &p.assigns {
                             if let Some(id) = self.attr_ref(&a.name, 0) {
@@ -290,7 +299,7 @@ impl Cx<'_> {
                         }
                         self.out.presets.push(Preset { name: p.name.name.clone(), assigns, span: p.span });
                     }
-                    ast::Item::Test(t) if mi == 0 => {
+                    (ast::Item::Test(t), _) if mi == 0 => {
                         let test = self.test(t);
                         self.out.tests.push(test);
                     }
@@ -301,10 +310,10 @@ impl Cx<'_> {
     }
 
     fn attr_ref(&mut self, name: &ast::Ident, module: usize) -> Option<u32> {
-        if let Some(&id) = self.mods[module].attrs.get(&name.name) {
+        if let Some(id) = self.mods[module].attr(&name.name) {
             return Some(id);
         }
-        let help = nearest(&name.name, self.mods[module].attrs.keys().map(|s| s.as_str()), 2)
+        let help = nearest(&name.name, self.mods[module].syms.attrs.keys().map(|s| s.as_str()), 2)
             .map(|n| format!("did you mean `{n}`?"));
         let d = self
             .err("fnt::unknown_attr", name.span, format!("unknown attr `{}`", name.name))
@@ -386,8 +395,8 @@ impl Cx<'_> {
     fn rule_ref(&mut self, r: &ast::RuleRef, module: usize, must_exist: bool) -> Option<Target> {
         let target_mod = match &r.module {
             None => module,
-            Some(alias) => match self.mods[module].imports.get(&alias.name) {
-                Some(&m) => m,
+            Some(alias) => match self.mods[module].import(&alias.name) {
+                Some(m) => m,
                 None => {
                     let d = self
                         .err("fnt::unknown_import", alias.span, format!("unknown import alias `{}`", alias.name))
@@ -397,11 +406,11 @@ impl Cx<'_> {
                 }
             },
         };
-        if let Some(&(id, _)) = self.mods[target_mod].rules.get(&r.name.name) {
+        if let Some((id, _)) = self.mods[target_mod].rule(&r.name.name) {
             return Some(Target::Rule(id));
         }
         if must_exist || r.module.is_some() {
-            let help = nearest(&r.name.name, self.mods[target_mod].rules.keys().map(|s| s.as_str()), 2)
+            let help = nearest(&r.name.name, self.mods[target_mod].syms.rules.keys().map(|s| s.as_str()), 2)
                 .map(|n| format!("did you mean `{n}`?"));
             let d =
                 self.err("fnt::unknown_rule", r.span, format!("unknown rule `{}`", r.display())).with_help_opt(help);
@@ -456,7 +465,7 @@ impl Cx<'_> {
                             .map(|n| format!("did you mean the operation `{n}`?"))
                             .or_else(|| {
                                 let m = &self.mods[w.module];
-                                nearest(name, m.rules.keys().map(|s| s.as_str()), 2)
+                                nearest(name, m.syms.rules.keys().map(|s| s.as_str()), 2)
                                     .map(|n| format!("did you mean the rule `{n}`?"))
                             });
                         let d = self
@@ -566,7 +575,7 @@ impl Cx<'_> {
 
     fn unknown_name(&mut self, id: &ast::Ident, w: Where) -> Expr {
         let m = &self.mods[w.module];
-        let mut cands: Vec<&str> = m.attrs.keys().chain(m.consts.keys()).map(|s| s.as_str()).collect();
+        let mut cands: Vec<&str> = m.syms.attrs.keys().chain(m.syms.consts.keys()).map(|s| s.as_str()).collect();
         cands.extend(w.params.iter().map(|p| p.name.as_str()));
         cands.extend(["index", "count", "angle"]);
         let help = nearest(&id.name, cands, 2).map(|n| format!("did you mean `{n}`?"));
@@ -584,34 +593,7 @@ impl Cx<'_> {
             ast::ExprKind::Num(n) => ExprKind::Const(Value::Num(*n)),
             ast::ExprKind::Str(s) => ExprKind::Const(Value::Str(Arc::from(s.as_str()))),
             ast::ExprKind::Bool(b) => ExprKind::Const(Value::Bool(*b)),
-            ast::ExprKind::Name(id) => {
-                use crate::lang::names::{local, BlockName, Local, PredicateName, BLOCK_NAMES};
-                match local(&id.name, w.params.iter().map(|p| p.name.as_str()), w.in_pred, w.in_block) {
-                    Local::Param(i) => ExprKind::Param(i as u16),
-                    Local::Predicate(PredicateName::Label) => ExprKind::ShapeLabel,
-                    Local::Predicate(PredicateName::Material) => ExprKind::ShapeMaterial,
-                    Local::Predicate(PredicateName::Depth) => ExprKind::ShapeDepth,
-                    Local::Predicate(PredicateName::Geometry) => ExprKind::ShapeGeometry,
-                    Local::Block(BlockName::Index) => ExprKind::Index,
-                    Local::Block(BlockName::Count) => ExprKind::Count,
-                    Local::Block(BlockName::Angle) => ExprKind::Angle,
-                    Local::Global => {
-                        if let Some(&c) = self.mods[w.module].consts.get(&id.name) {
-                            ExprKind::ConstRef(c)
-                        } else if let Some(&a) = self.mods[w.module].attrs.get(&id.name) {
-                            ExprKind::Attr(a)
-                        } else if BLOCK_NAMES.iter().any(|(n, _)| *n == id.name) {
-                            let d = self
-                                .err("fnt::no_index", id.span, format!("`{}` is only defined inside a block", id.name))
-                                .with_help("use it inside `split`, `repeat`, `radial` or `comp` entries");
-                            self.diags.push(d);
-                            ExprKind::Const(Value::Num(0.0))
-                        } else {
-                            return self.unknown_name(id, w);
-                        }
-                    }
-                }
-            }
+            ast::ExprKind::Name(id) => return self.name(id, span, w),
             ast::ExprKind::Field(base, field) => return self.field(base, field, span, w),
             ast::ExprKind::Call { module, name, args } => return self.call(module.as_ref(), name, args, span, w),
             ast::ExprKind::Unary(op, x) => {
@@ -627,6 +609,35 @@ impl Cx<'_> {
                 branches.iter().map(|(c, v)| (self.expr(c, w), self.expr(v, w))).collect(),
                 Box::new(self.expr(otherwise, w)),
             ),
+        };
+        Expr { kind, span }
+    }
+
+    /// A bare name, as [`ModuleSymbols::resolve`] finds it.
+    fn name(&mut self, id: &ast::Ident, span: Span, w: Where) -> Expr {
+        use crate::lang::names::{BlockName, Local, PredicateName};
+        let params = w.params.iter().map(|p| p.name.as_str());
+        let kind = match self.mods[w.module].syms.resolve(&id.name, params, w.in_pred, w.in_block) {
+            Resolved::Local(Local::Param(i)) => ExprKind::Param(i as u16),
+            Resolved::Local(Local::Predicate(PredicateName::Label)) => ExprKind::ShapeLabel,
+            Resolved::Local(Local::Predicate(PredicateName::Material)) => ExprKind::ShapeMaterial,
+            Resolved::Local(Local::Predicate(PredicateName::Depth)) => ExprKind::ShapeDepth,
+            Resolved::Local(Local::Predicate(PredicateName::Geometry)) => ExprKind::ShapeGeometry,
+            Resolved::Local(Local::Block(BlockName::Index)) => ExprKind::Index,
+            Resolved::Local(Local::Block(BlockName::Count)) => ExprKind::Count,
+            Resolved::Local(Local::Block(BlockName::Angle)) => ExprKind::Angle,
+            Resolved::Value(v) => match self.mods[w.module].value(v) {
+                Some(kind) => kind,
+                None => return self.unknown_name(id, w),
+            },
+            Resolved::BlockOutside(_) => {
+                let d = self
+                    .err("fnt::no_index", id.span, format!("`{}` is only defined inside a block", id.name))
+                    .with_help("use it inside `split`, `repeat`, `radial` or `comp` entries");
+                self.diags.push(d);
+                ExprKind::Const(Value::Num(0.0))
+            }
+            Resolved::Local(Local::Global) | Resolved::Unknown => return self.unknown_name(id, w),
         };
         Expr { kind, span }
     }
@@ -650,10 +661,13 @@ impl Cx<'_> {
                 };
                 return Expr { kind: ExprKind::Scope(f), span };
             }
-            if let Some(&m) = self.mods[w.module].imports.get(&id.name) {
-                let inner = Where { module: m, params: &[], ..w };
-                let e = ast::Expr { kind: ast::ExprKind::Name(field.clone()), span };
-                return self.expr(&e, inner);
+            if let Some(m) = self.mods[w.module].import(&id.name) {
+                // `alias.name`: an attr or const of that module, nothing nearer.
+                if let Some(kind) = self.mods[m].syms.value(&field.name).and_then(|v| self.mods[m].value(v)) {
+                    return Expr { kind, span };
+                }
+                return self
+                    .unknown_name(field, Where { module: m, params: &[], in_block: false, in_pred: false, ..w });
             }
         }
         // bbox(X).part.axis
@@ -721,8 +735,8 @@ impl Cx<'_> {
     ) -> Expr {
         let fmod = match module {
             None => w.module,
-            Some(alias) => match self.mods[w.module].imports.get(&alias.name) {
-                Some(&m) => m,
+            Some(alias) => match self.mods[w.module].import(&alias.name) {
+                Some(m) => m,
                 None => {
                     let d =
                         self.err("fnt::unknown_import", alias.span, format!("unknown import alias `{}`", alias.name));
@@ -738,7 +752,7 @@ impl Cx<'_> {
             }
         }
         let cargs: Vec<Expr> = args.iter().map(|a| self.expr(a, w)).collect();
-        if let Some(&(id, n)) = self.mods[fmod].funcs.get(&name.name) {
+        if let Some((id, n)) = self.mods[fmod].func(&name.name) {
             if n != cargs.len() {
                 let d = self.err(
                     "fnt::arity",
@@ -761,7 +775,7 @@ impl Cx<'_> {
         }
         let builtins = crate::lang::builtins::BUILTINS.iter().map(|b| b.name).filter(|n| *n != "approx");
         let m = &self.mods[fmod];
-        let help = nearest(&name.name, m.funcs.keys().map(|s| s.as_str()).chain(builtins), 2)
+        let help = nearest(&name.name, m.syms.functions.keys().map(|s| s.as_str()).chain(builtins), 2)
             .map(|n| format!("did you mean `{n}`?"));
         let d = self
             .err("fnt::unknown_function", name.span, format!("unknown function `{}`", name.name))

@@ -8,6 +8,7 @@ pub mod codes;
 pub mod names;
 pub mod ops;
 pub mod order;
+pub mod symbols;
 pub mod words;
 
 pub use builtins::{Builtin, Domain, Scalar};
