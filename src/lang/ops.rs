@@ -19,6 +19,7 @@ pub enum Op {
     Scale,
     Rotate,
     Center,
+    Mirror,
     Extrude,
     Taper,
     RoofPyramid,
@@ -267,6 +268,11 @@ pub const OPS: &[OpSig] = &[
     sig(Op::Rotate, "rotate", 3, Some(3), &[Num], "rotate(x, y, z)"),
     with_words(
         sig(Op::Center, "center", 1, Some(1), &[Word], "center(x | y | z | xy | xz | yz | xyz)"),
+        CENTER_AXES,
+        "an axis",
+    ),
+    with_words(
+        sig(Op::Mirror, "mirror", 1, Some(1), &[Word], "mirror(x | y | z | xy | xz | yz | xyz)"),
         CENTER_AXES,
         "an axis",
     ),

@@ -46,8 +46,8 @@ pub enum CompKind {
 pub enum Word {
     /// `split(x)`, `repeat(angle, …)`.
     Axis(Axis),
-    /// `center(xz)`: the axes to centre along.
-    Center([bool; 3]),
+    /// `center(xz)`, `mirror(x)`: a set of the scope's axes (x, y, z).
+    Axes([bool; 3]),
     /// `comp(f)`.
     Comp(CompKind),
 }
@@ -70,7 +70,7 @@ impl Word {
                 "e" => CompKind::Edges,
                 _ => CompKind::Vertices,
             }),
-            Op::Center => Word::Center([name.contains('x'), name.contains('y'), name.contains('z')]),
+            Op::Center | Op::Mirror => Word::Axes([name.contains('x'), name.contains('y'), name.contains('z')]),
             _ => return None,
         })
     }
@@ -85,7 +85,7 @@ impl Word {
             Word::Comp(CompKind::Faces) => "f",
             Word::Comp(CompKind::Edges) => "e",
             Word::Comp(CompKind::Vertices) => "v",
-            Word::Center(axes) => {
+            Word::Axes(axes) => {
                 const NAMES: [&str; 8] = ["", "x", "y", "xy", "z", "xz", "yz", "xyz"];
                 NAMES[(axes[0] as usize) | ((axes[1] as usize) << 1) | ((axes[2] as usize) << 2)]
             }

@@ -6,7 +6,7 @@
 //! interpreter (`super::interp`) implements [`Ctx`] and calls [`run`].
 //!
 //! - [`create`]: new footprints and inserted shapes (`rect`, `ngon`, `circle`, `i`);
-//! - [`transform`]: the scope (`t`, `s`, `r`, `center`);
+//! - [`transform`]: the scope (`t`, `s`, `r`, `center`) and a reflection in it (`mirror`);
 //! - [`grow`]: masses raised on a footprint (`extrude`, `taper`, `roof_pyramid`, `dome`,
 //!   `revolve`, `arch`);
 //! - [`footprint`]: reshaping a footprint (`subtract`, `offset`);
@@ -110,6 +110,7 @@ pub fn run<'r>(cx: &mut impl Ctx<'r>, op: &'r Op, st: &mut State, fr: Frame) -> 
         OpKind::Scale => transform::scale(cx, op, st, fr)?,
         OpKind::Rotate => transform::rotate(cx, op, st, fr)?,
         OpKind::Center => transform::center(op, st, fr)?,
+        OpKind::Mirror => transform::mirror(cx, op, st)?,
         OpKind::Extrude | OpKind::Taper => grow::extrude(cx, op, st, fr)?,
         OpKind::RoofPyramid => grow::roof_pyramid(cx, op, st, fr)?,
         OpKind::Dome => grow::dome(cx, op, st, fr)?,
