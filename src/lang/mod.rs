@@ -22,6 +22,8 @@ mod tests {
         assert_eq!(super::ops::DOME_PROFILES, domes.as_slice());
         let arches: Vec<&str> = crate::geom::arch::ArchKind::ALL.iter().map(|k| k.name()).collect();
         assert_eq!(super::ops::ARCH_KINDS, arches.as_slice());
+        let cutters: Vec<&str> = super::names::CUTTERS.iter().map(|(n, _)| *n).collect();
+        assert_eq!(super::ops::SUBTRACT_KINDS, cutters.as_slice());
     }
 
     /// Every word of the registry is in the language reference, so that a new entry cannot

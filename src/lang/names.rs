@@ -150,6 +150,36 @@ pub fn asset(name: &str) -> Option<Asset> {
     (lower.ends_with(".glb") || lower.ends_with(".gltf")).then_some(Asset::File)
 }
 
+/// The shape `subtract` cuts out of a footprint: `subtract("ngon", n, r)`,
+/// `subtract("circle", r)`, `subtract("rect", w, d)`.
+#[derive(Debug, Clone, Copy, PartialEq, Eq)]
+pub enum Cutter {
+    /// A regular n-gon of circumradius r.
+    Ngon,
+    /// A circle of radius r.
+    Circle,
+    /// A w × d rectangle.
+    Rect,
+}
+
+/// The cutters by name, in the order of [`super::ops::SUBTRACT_KINDS`].
+pub const CUTTERS: &[(&str, Cutter)] = &[("ngon", Cutter::Ngon), ("circle", Cutter::Circle), ("rect", Cutter::Rect)];
+
+impl Cutter {
+    /// The cutter called `name`.
+    pub fn from_name(name: &str) -> Option<Cutter> {
+        CUTTERS.iter().find(|(n, _)| *n == name).map(|(_, c)| *c)
+    }
+
+    /// How many numbers follow its name.
+    pub fn numbers(self) -> usize {
+        match self {
+            Cutter::Ngon | Cutter::Rect => 2,
+            Cutter::Circle => 1,
+        }
+    }
+}
+
 /// The shapes a test may `start … on`.
 #[derive(Debug, Clone, Copy, PartialEq, Eq)]
 pub enum StartKind {

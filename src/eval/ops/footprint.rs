@@ -7,6 +7,7 @@ use crate::diag::Diagnostic;
 use crate::eval::ir::*;
 use crate::eval::tree::*;
 use crate::geom::Polygon;
+use crate::lang::names::Cutter;
 use crate::lang::words::Selector;
 use glam::Vec2;
 
@@ -22,24 +23,25 @@ pub(super) fn subtract<'r>(cx: &mut impl Ctx<'r>, op: &'r Op, st: &mut State, fr
         Plane::Xy => (s.x, s.y),
     };
     let c = Vec2::new(w * 0.5, h * 0.5);
-    let cutter = match kind.as_str() {
-        "ngon" if a.len() == 3 => {
+    let numbers = a.len().saturating_sub(1);
+    let cutter = match Cutter::from_name(&kind).filter(|c| c.numbers() == numbers) {
+        Some(Cutter::Ngon) => {
             let n = cx.num(&a[1], st, &fr)?;
             if !(3.0..=MAX_SIDES as f64).contains(&n) {
                 return Err(bad(a[1].span, format!("an ngon needs 3 to {MAX_SIDES} sides")));
             }
             Polygon::regular(n as usize, non_negative(cx.num(&a[2], st, &fr)?, a[2].span, "the radius")?)
         }
-        "circle" if a.len() == 2 => {
+        Some(Cutter::Circle) => {
             Polygon::regular(CIRCLE_SEGMENTS as usize, non_negative(cx.num(&a[1], st, &fr)?, a[1].span, "the radius")?)
         }
-        "rect" if a.len() == 3 => {
+        Some(Cutter::Rect) => {
             let rw = non_negative(cx.num(&a[1], st, &fr)?, a[1].span, "the width")?;
             let rd = non_negative(cx.num(&a[2], st, &fr)?, a[2].span, "the depth")?;
             Polygon::rect(rw, rd).translated(Vec2::new(-rw * 0.5, -rd * 0.5))
         }
-        _ => {
-            return Err(bad(op.span, format!("cannot subtract `{kind}` with {} numbers", a.len() - 1))
+        None => {
+            return Err(bad(op.span, format!("cannot subtract `{kind}` with {numbers} numbers"))
                 .with_help("write subtract(\"ngon\", n, r), subtract(\"circle\", r) or subtract(\"rect\", w, d)"))
         }
     };
