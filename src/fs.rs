@@ -64,10 +64,13 @@ pub struct ReadPolicy {
 pub enum ReadError {
     /// Nothing at that path (or a dangling symlink).
     NotFound(PathBuf),
-    /// The file resolves to a place outside every allowed folder.
+    /// The file lies outside every allowed folder, whether or not it exists there.
     Outside {
-        /// Where the path led, symlinks resolved.
-        resolved: PathBuf,
+        /// The path as written, made absolute, with `.` and `..` taken away by spelling
+        /// alone: nothing outside the root was looked at to make it.
+        shown: PathBuf,
+        /// The spelling stays inside the root, but a symbolic link in it leads out.
+        via_link: bool,
         /// The read root.
         root: PathBuf,
     },
@@ -99,12 +102,12 @@ impl fmt::Display for ReadError {
     fn fmt(&self, f: &mut fmt::Formatter<'_>) -> fmt::Result {
         match self {
             ReadError::NotFound(_) => write!(f, "there is no such file"),
-            ReadError::Outside { resolved, root } => write!(
-                f,
-                "it resolves to `{}`, outside the folder fnt may read (`{}`)",
-                resolved.display(),
-                root.display()
-            ),
+            ReadError::Outside { root, via_link: true, .. } => {
+                write!(f, "a symbolic link on the way leads outside the folder fnt may read (`{}`)", root.display())
+            }
+            ReadError::Outside { shown, root, .. } => {
+                write!(f, "it is `{}`, outside the folder fnt may read (`{}`)", shown.display(), root.display())
+            }
             ReadError::NotRegular { kind, .. } => write!(f, "it is {kind}, not a regular file"),
             ReadError::TooLarge { max, .. } => write!(f, "it is larger than the read limit of {max} bytes"),
             ReadError::Io { message, .. } => write!(f, "{message}"),
@@ -160,13 +163,30 @@ impl ReadPolicy {
         answer
     }
 
+    /// Whether a resolved path is inside an allowed folder.
+    fn allows(&self, resolved: &Path) -> bool {
+        self.roots.iter().any(|r| resolved.starts_with(r))
+    }
+
+    /// A path outside every allowed folder is refused as outside before anything is said
+    /// about its existence: "no such file" for a missing file and "outside" for a present
+    /// one would let a rule file probe which files exist outside its root. The answer and
+    /// its message depend only on the spelling and on what lies inside the root.
     fn check_uncached(&self, path: &Path) -> Result<PathBuf, ReadError> {
-        let canonical = std::fs::canonicalize(path).map_err(|e| match e.kind() {
-            std::io::ErrorKind::NotFound => ReadError::NotFound(path.to_path_buf()),
-            _ => ReadError::Io { path: path.to_path_buf(), message: e.to_string() },
-        })?;
-        if !self.roots.iter().any(|r| canonical.starts_with(r)) {
-            return Err(ReadError::Outside { resolved: canonical, root: self.root().to_path_buf() });
+        let canonical = match std::fs::canonicalize(path) {
+            Ok(c) => c,
+            Err(e) => {
+                if !self.allows(&resolve_best_effort(path)) {
+                    return Err(self.outside(path));
+                }
+                return Err(match e.kind() {
+                    std::io::ErrorKind::NotFound => ReadError::NotFound(path.to_path_buf()),
+                    _ => ReadError::Io { path: path.to_path_buf(), message: e.to_string() },
+                });
+            }
+        };
+        if !self.allows(&canonical) {
+            return Err(self.outside(path));
         }
         let meta = std::fs::metadata(&canonical)
             .map_err(|e| ReadError::Io { path: path.to_path_buf(), message: e.to_string() })?;
@@ -175,6 +195,11 @@ impl ReadPolicy {
             return Err(ReadError::TooLarge { path: path.to_path_buf(), max: self.max_bytes });
         }
         Ok(canonical)
+    }
+
+    fn outside(&self, path: &Path) -> ReadError {
+        let shown = lexical(path);
+        ReadError::Outside { via_link: self.allows(&shown), shown, root: self.root().to_path_buf() }
     }
 
     /// Reads a whole file after [`ReadPolicy::check`]; returns its canonical path and bytes.
@@ -201,6 +226,83 @@ impl ReadPolicy {
             .collect();
         parts.join("/")
     }
+}
+
+fn absolute(path: &Path) -> PathBuf {
+    if path.is_absolute() {
+        return path.to_path_buf();
+    }
+    std::env::current_dir().map(|d| d.join(path)).unwrap_or_else(|_| path.to_path_buf())
+}
+
+/// `path` made absolute, with `.` and `..` applied to the spelling alone (no file is
+/// looked at).
+fn lexical(path: &Path) -> PathBuf {
+    let mut out = PathBuf::new();
+    for c in absolute(path).components() {
+        match c {
+            Component::CurDir => {}
+            Component::ParentDir => {
+                out.pop();
+            }
+            other => out.push(other.as_os_str()),
+        }
+    }
+    out
+}
+
+/// Where `path` leads when some part of it is missing (or is not a folder): symbolic links
+/// are followed as the system would, as far as they exist, and the rest is applied to the
+/// spelling. For a path that exists this is its canonical form.
+fn resolve_best_effort(path: &Path) -> PathBuf {
+    use std::ffi::OsString;
+    enum Step {
+        Root(OsString),
+        Up,
+        Name(OsString),
+    }
+    fn steps(p: &Path) -> impl DoubleEndedIterator<Item = Step> + '_ {
+        p.components().filter_map(|c| match c {
+            Component::Prefix(_) | Component::RootDir => Some(Step::Root(c.as_os_str().to_owned())),
+            Component::CurDir => None,
+            Component::ParentDir => Some(Step::Up),
+            Component::Normal(n) => Some(Step::Name(n.to_owned())),
+        })
+    }
+    // The system's own limit on links in one lookup (Linux's MAXSYMLINKS).
+    const MAX_LINKS: u32 = 40;
+    let abs = absolute(path);
+    let mut todo: Vec<Step> = steps(&abs).rev().collect();
+    let mut cur = PathBuf::new();
+    let (mut links, mut missing) = (0, false);
+    while let Some(step) = todo.pop() {
+        match step {
+            // Pushing a root or a prefix replaces what is there.
+            Step::Root(r) => cur.push(r),
+            Step::Up => {
+                cur.pop();
+            }
+            Step::Name(n) => {
+                let next = cur.join(&n);
+                if !missing {
+                    match std::fs::symlink_metadata(&next) {
+                        Ok(m) if m.file_type().is_symlink() && links < MAX_LINKS => {
+                            links += 1;
+                            if let Ok(target) = std::fs::read_link(&next) {
+                                todo.extend(steps(&target).rev().collect::<Vec<_>>());
+                                continue;
+                            }
+                            missing = true;
+                        }
+                        Ok(m) => missing = m.file_type().is_symlink() || (!m.is_dir() && !todo.is_empty()),
+                        Err(_) => missing = true,
+                    }
+                }
+                cur = next;
+            }
+        }
+    }
+    cur
 }
 
 fn canonical_dir(dir: &Path) -> Result<PathBuf, ReadError> {
@@ -309,6 +411,19 @@ mod tests {
             assert!(matches!(p.check(Path::new("/etc/passwd")), Err(ReadError::Outside { .. })));
         }
         assert!(matches!(p.check(&d.join("root/nope")), Err(ReadError::NotFound(_))));
+        // Outside the root, a missing file is refused as outside, like a present one.
+        for missing in ["root/../nope", "nope/x", "secret.txt/x", "root/nope/../../nope"] {
+            let e = p.check(&d.join(missing)).unwrap_err();
+            assert!(matches!(e, ReadError::Outside { via_link: false, .. }), "{missing}: {e:?}");
+        }
+        #[cfg(unix)]
+        {
+            std::os::unix::fs::symlink(d.join("gone"), d.join("root/dangling.fnt")).unwrap();
+            let e = p.check(&d.join("root/dangling.fnt")).unwrap_err();
+            assert!(matches!(e, ReadError::Outside { via_link: true, .. }), "{e:?}");
+            std::os::unix::fs::symlink("sub", d.join("root/in")).unwrap();
+            assert!(matches!(p.check(&d.join("root/in/nope")), Err(ReadError::NotFound(_))));
+        }
         assert!(matches!(p.check(&d.join("root/sub")), Err(ReadError::NotRegular { kind: "a directory", .. })));
         std::fs::write(d.join("root/big"), [0u8; 101]).unwrap();
         assert!(matches!(p.read(&d.join("root/big")), Err(ReadError::TooLarge { max: 100, .. })));

@@ -104,6 +104,48 @@ fn imports_outside_the_root_are_refused_and_never_echoed() {
     std::fs::remove_dir_all(&d).unwrap();
 }
 
+/// A missing file outside the root gets the same answer as a present one, word for word, so
+/// a rule file cannot probe which files exist outside its root: through an import, an asset,
+/// a buffer URI inside an asset, or a symbolic link in the root.
+#[test]
+fn outside_the_root_a_missing_file_and_a_present_one_are_refused_alike() {
+    let d = layout("probe");
+    let proj = d.join("proj");
+    write(&d.join("secret.gltf"), &gltf_with_buffer_uri("secret.bin", 36));
+    // `secret` exists outside the root, `absent` (as long, so the carets line up) does not.
+    let same = |what: &str, run: &mut dyn FnMut(&str) -> Run| {
+        let present = run("secret");
+        let missing = run("absent");
+        assert_eq!(present.code, 1, "{what}: {}", present.stderr);
+        assert!(present.stderr.contains("outside the folder fnt may read"), "{what}: {}", present.stderr);
+        assert_eq!(missing.code, 1, "{what}: {}", missing.stderr);
+        assert_eq!(missing.stderr.replace("absent", "secret"), present.stderr, "{what}: the answers differ");
+        assert!(!proj.join("a.glb").exists(), "{what}");
+    };
+    let build = |rules: &str| {
+        write(&proj.join("a.fnt"), rules);
+        fnt_in(&proj, &["build", "a.fnt", "-o", "a.glb"])
+    };
+    let abs = format!("{}/{{}}.fnt", d.display());
+    for spelled in ["../{}.fnt", abs.as_str(), "sub/../../{}.fnt", "../{}.txt/x.fnt", "../{}.gltf/../x.fnt"] {
+        same(spelled, &mut |name| build(&import_rules(&spelled.replace("{}", name))));
+    }
+    same("asset", &mut |name| build(&format!("@StartRule\nA --> s(1, 1, 1) i(\"../{name}.gltf\") X\n")));
+    same("buffer uri", &mut |name| {
+        write(&proj.join("probe.gltf"), &gltf_with_buffer_uri(&format!("../{name}.bin"), 36));
+        build("@StartRule\nA --> s(1, 1, 1) i(\"probe.gltf\") X\n")
+    });
+    same("symlink in the root", &mut |name| {
+        let _ = std::fs::remove_file(proj.join("link.fnt"));
+        std::os::unix::fs::symlink(d.join(format!("{name}.fnt")), proj.join("link.fnt")).unwrap();
+        build(&import_rules("link.fnt"))
+    });
+    // Inside the root, a missing file is still reported as missing.
+    let r = build(&import_rules("absent.fnt"));
+    assert!(r.stderr.contains("cannot find the imported file"), "{}", r.stderr);
+    std::fs::remove_dir_all(&d).unwrap();
+}
+
 #[test]
 fn an_import_that_is_not_a_rule_file_shows_none_of_its_lines() {
     let d = layout("notfnt");
