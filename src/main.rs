@@ -281,11 +281,18 @@ fn compile(out: &Out, run: &RunArgs) -> Result<Compiled, ExitCode> {
 
 fn derive(out: &Out, run: &RunArgs) -> Result<(Compiled, fnt::eval::Derivation, f64), ExitCode> {
     let c = compile(out, run)?;
-    let (d, dt) = derive_compiled(out, run, &c)?;
+    let (d, dt) = derive_compiled(out, run, &c, false)?;
     Ok((c, d, dt))
 }
 
-fn derive_compiled(out: &Out, run: &RunArgs, c: &Compiled) -> Result<(fnt::eval::Derivation, f64), ExitCode> {
+/// `meshed`: the tree will be meshed, so its distinct meshes count against the memory
+/// budget while it is derived.
+fn derive_compiled(
+    out: &Out,
+    run: &RunArgs,
+    c: &Compiled,
+    meshed: bool,
+) -> Result<(fnt::eval::Derivation, f64), ExitCode> {
     let ov = overrides(run).map_err(|d| out.failure(&c.fail(vec![d])))?;
     let params = c.params(&ov).map_err(|f| out.failure(&f))?;
     let opts = DeriveOptions {
@@ -297,15 +304,15 @@ fn derive_compiled(out: &Out, run: &RunArgs, c: &Compiled) -> Result<(fnt::eval:
             max_memory: run.max_memory,
         },
         threads: run.threads,
+        // Streamed as the derivation makes them, so they are never all held at once.
+        printer: Some(fnt::eval::exec::Printer(std::sync::Arc::new(|line: &str| errln!("print: {line}")))),
+        count_meshes: meshed,
         ..DeriveOptions::default()
     };
     let t0 = Instant::now();
     let d = c.derive(&params, &opts).map_err(|f| out.failure(&f))?;
     let dt = t0.elapsed().as_secs_f64();
     out.report(&c.program.sources, &d.warnings);
-    for p in &d.tree.printed {
-        errln!("print: {p}");
-    }
     Ok((d, dt))
 }
 
@@ -419,7 +426,7 @@ fn run(out: &Out, cmd: Command) -> Result<(), ExitCode> {
                 .with_help("choose another output name with -o");
                 return Err(out.failure(&c.fail(vec![d])));
             }
-            let (d, t_derive) = derive_compiled(out, &run, &c)?;
+            let (d, t_derive) = derive_compiled(out, &run, &c, true)?;
             progress.stage("meshing");
             let t1 = Instant::now();
             let opts = fnt::mesher::MeshOptions { max_vertices, max_memory: run.max_memory, ..Default::default() };

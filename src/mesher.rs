@@ -111,10 +111,61 @@ pub fn geometry_mesh(tree: &ShapeTree, geom: &Geom, size: Vec3, opts: &MeshOptio
     })
 }
 
+/// The first words of the key of a geometry that needs no polygon or profile (a box, a
+/// cylinder, a sphere, an arch), and how many of the three there are.
+fn simple_key(geom: &Geom) -> Option<([u32; 3], usize)> {
+    Some(match *geom {
+        Geom::Cuboid => ([3, 0, 0], 1),
+        Geom::Cylinder => ([4, 0, 0], 1),
+        Geom::Sphere => ([5, 0, 0], 1),
+        Geom::Arch { kind, rise } => ([9, kind as u32, rise.to_bits()], 3),
+        _ => return None,
+    })
+}
+
+/// What a distinct mesh is charged against the memory budget in the first pass: its key
+/// in the table, and (twice its least size) the buffer holding the mesh again and the
+/// JSON its accessors and views.
+fn unique_charge(least: usize, key_words: usize) -> usize {
+    2 * least + 4 * key_words + 1024
+}
+
+/// For a terminal whose mesh needs no polygon (a box, cylinder, sphere or arch): a 64-bit
+/// fingerprint of its mesh key and what [`mesh`] charges it as a distinct mesh. The
+/// derivation adds these up as it goes when the tree is to be meshed: different keys may
+/// share a fingerprint but equal keys never differ, so the sum is at most what the mesher
+/// counts, and a model of too many distinct meshes stops during the derive (1.99 M boxes of
+/// random heights derived to the end first, then failed here) while one the mesher would
+/// take never does.
+pub fn simple_mesh_charge(geom: &Geom, size: Vec3, uv: f32) -> Option<(u64, usize)> {
+    let (head, n) = simple_key(geom)?;
+    let mut h = 0x243F_6A88_85A3_08D3u64;
+    for w in head[..n].iter().chain(&[size.x.to_bits(), size.y.to_bits(), size.z.to_bits(), uv.to_bits()]) {
+        // splitmix64's finaliser over each word.
+        let mut x = (h ^ *w as u64).wrapping_add(0x9E37_79B9_7F4A_7C15);
+        x = (x ^ (x >> 30)).wrapping_mul(0xBF58_476D_1CE4_E5B9);
+        x = (x ^ (x >> 27)).wrapping_mul(0x94D0_49BB_1331_11EB);
+        h = x ^ (x >> 31);
+    }
+    let least = match geom {
+        Geom::Cuboid if size.is_finite() && size.min_element() > 0.0 => CUBOID_BYTES,
+        _ => std::mem::size_of::<Mesh>(),
+    };
+    Some((h, unique_charge(least, n + 4)))
+}
+
+/// A box's mesh: 24 vertices and 36 indices.
+const CUBOID_BYTES: usize = std::mem::size_of::<Mesh>() + 24 * 32 + 36 * 4;
+
 /// Writes the identity of a terminal's mesh into `k` (cleared first): two terminals
 /// with equal keys get the same mesh.
 fn key(k: &mut Vec<u32>, tree: &ShapeTree, geom: &Geom, size: Vec3, uv: f32) {
     k.clear();
+    if let Some((head, n)) = simple_key(geom) {
+        k.extend_from_slice(&head[..n]);
+        k.extend([size.x.to_bits(), size.y.to_bits(), size.z.to_bits(), uv.to_bits()]);
+        return;
+    }
     let poly_bits = |k: &mut Vec<u32>, id: u32| {
         if id == crate::eval::tree::FULL {
             k.push(u32::MAX);
@@ -142,9 +193,8 @@ fn key(k: &mut Vec<u32>, tree: &ShapeTree, geom: &Geom, size: Vec3, uv: f32) {
             k.extend([2, plane as u32, top.to_bits(), round as u32]);
             poly_bits(k, poly);
         }
-        Geom::Cuboid => k.push(3),
-        Geom::Cylinder => k.push(4),
-        Geom::Sphere => k.push(5),
+        // Keyed by `simple_key` above.
+        Geom::Cuboid | Geom::Cylinder | Geom::Sphere | Geom::Arch { .. } => {}
         Geom::Roof { poly, angle } => {
             k.extend([6, angle.to_bits()]);
             poly_bits(k, poly);
@@ -159,7 +209,6 @@ fn key(k: &mut Vec<u32>, tree: &ShapeTree, geom: &Geom, size: Vec3, uv: f32) {
                 k.extend([r.to_bits(), y.to_bits()]);
             }
         }
-        Geom::Arch { kind, rise } => k.extend([9, kind as u32, rise.to_bits()]),
         Geom::Asset(i) => k.extend([10, i]),
     }
     k.extend([size.x.to_bits(), size.y.to_bits(), size.z.to_bits(), uv.to_bits()]);
@@ -207,7 +256,7 @@ fn mesh_bytes(m: &Mesh) -> usize {
 fn least_mesh_bytes(tree: &ShapeTree, geom: &Geom, size: Vec3, opts: &MeshOptions) -> usize {
     let empty = std::mem::size_of::<Mesh>();
     match *geom {
-        Geom::Cuboid if size.is_finite() && size.min_element() > 0.0 => empty + 24 * 32 + 36 * 4,
+        Geom::Cuboid if size.is_finite() && size.min_element() > 0.0 => CUBOID_BYTES,
         Geom::Revolve { .. } => empty + predicted_vertices(tree, geom, opts) * 32,
         _ => empty,
     }
@@ -279,10 +328,8 @@ pub fn mesh(tree: &ShapeTree, opts: &MeshOptions) -> Result<(Scene, MeshStats), 
                 Some(&m) => m,
                 None => {
                     let m = least.len() as u32;
-                    // Its key in the table, and what writing it takes: the buffer holds
-                    // the mesh again and the JSON its accessors and views.
                     let at_least = least_mesh_bytes(tree, &n.geom, n.scope.size, opts);
-                    bytes += 2 * at_least + 4 * k.len() + 1024;
+                    bytes += unique_charge(at_least, k.len());
                     if bytes > opts.max_memory {
                         return Err(memory_spent(tree, id, opts, "unique meshes"));
                     }

@@ -186,7 +186,7 @@ fn long_labels_on_many_shapes_stop_at_the_memory_budget() {
 }
 
 #[test]
-fn long_prints_on_many_shapes_stop_at_the_memory_budget() {
+fn long_prints_on_many_shapes_stop_at_the_print_cap() {
     let long = "x".repeat(10_000);
     let p = file(
         "prints.fnt",
@@ -199,6 +199,107 @@ fn long_prints_on_many_shapes_stop_at_the_memory_budget() {
         "fnt::budget_memory",
         &["prints"],
     );
+}
+
+/// The `print:` lines of a run's stderr, in order.
+fn prints(err: &str) -> Vec<&str> {
+    err.lines().filter(|l| l.starts_with("print: ")).collect()
+}
+
+/// Prints stream as the derivation makes them (the first, breadth-first phase, then each
+/// subtree in pending order): the same lines in the same order on one thread and on two.
+#[test]
+fn prints_stream_in_the_same_order_on_one_and_two_threads() {
+    let p = file(
+        "print_order.fnt",
+        "@StartRule\nLot --> print(\"lot\") rect(40, 40) split(x) { { 1: Row(index) }* }\n\
+         Row(i) --> print(\"row \" + i) split(z) { { 1: Cell(i, index) }* }\n\
+         Cell(i, j) --> print(\"cell \" + i + \" \" + j) extrude(1) X\n",
+    );
+    let (rc1, one) = build(&p, &["--threads", "1"]);
+    let (rc2, two) = build(&p, &["--threads", "2"]);
+    assert_eq!((rc1, rc2), (0, 0), "{one}\n{two}");
+    let (one, two) = (prints(&one), prints(&two));
+    assert_eq!(one.len(), 1 + 40 + 1600, "every print is written once");
+    assert_eq!(one, two, "prints differ between 1 and 2 threads");
+    assert!(one[0].ends_with(": lot") && one[1].ends_with(": row 0"), "{:?}", &one[..2]);
+    // Depth first below the first phase: a row's cells follow one another.
+    let row: Vec<usize> = (0..one.len()).filter(|&i| one[i].contains(": cell 39 ")).collect();
+    assert_eq!(row.len(), 40);
+    assert_eq!(row[39] - row[0], 39, "the cells of row 39 are not together");
+}
+
+/// Streamed prints are out before a later failure stops the derivation (held until the
+/// end, they were never shown).
+#[test]
+fn prints_made_before_a_failure_are_written() {
+    let p = file("print_fail.fnt", "@StartRule\nA --> print(\"first\") B\nB --> s('1, '1, '1) B\n");
+    let (rc, err) = build(&p, &[]);
+    assert_eq!(rc, 1, "{err}");
+    assert!(err.contains("fnt::budget_depth"), "{err}");
+    assert_eq!(prints(&err).len(), 1, "{err}");
+    assert!(prints(&err)[0].ends_with(": first"), "{err}");
+}
+
+/// The attack report's 10 KB `print` on 2 M shapes held every line until the end. Lines
+/// are now written as they come and their total is capped (a quarter of `--max-memory`),
+/// so the build ends at the cap under an address-space limit well below what holding the
+/// lines took, on one thread and on two. One thread writes the lines up to the cap; two
+/// write those of the subtree groups before the one that crossed it (lines of later
+/// groups were counted too), never more than the cap.
+#[test]
+fn a_big_print_on_two_million_shapes_ends_with_bounded_memory() {
+    use std::io::Read;
+    use std::os::unix::process::CommandExt;
+    let long = "x".repeat(10_000);
+    let p = file(
+        "print_bomb.fnt",
+        &format!(
+            "const L = \"{long}\"\n@StartRule\nA --> rect(1000, 1000) split(x) {{ {{ ~1: B }}* }}\n\
+             B --> split(z) {{ {{ ~0.5025: C }}* }}\nC --> print(L) X\n"
+        ),
+    );
+    for threads in ["1", "2"] {
+        let mut cmd = std::process::Command::new(env!("CARGO_BIN_EXE_fnt"));
+        cmd.args(["build", p.to_str().unwrap(), "-o", p.with_extension("glb").to_str().unwrap()])
+            .args(["--threads", threads])
+            .env("NO_COLOR", "1")
+            .stdout(std::process::Stdio::null())
+            .stderr(std::process::Stdio::piped());
+        // 768 MiB of address space: threads and allocator arenas included, the old code
+        // needed over 1 GiB for the held lines alone.
+        unsafe {
+            cmd.pre_exec(|| {
+                let lim = libc::rlimit { rlim_cur: 768 << 20, rlim_max: 768 << 20 };
+                if libc::setrlimit(libc::RLIMIT_AS, &lim) != 0 {
+                    return Err(std::io::Error::last_os_error());
+                }
+                Ok(())
+            });
+        }
+        let mut child = cmd.spawn().expect("runs fnt");
+        let (mut bytes, mut tail, mut buf) = (0usize, Vec::new(), vec![0u8; 1 << 16]);
+        let mut err = child.stderr.take().unwrap();
+        loop {
+            let n = err.read(&mut buf).expect("reads stderr");
+            if n == 0 {
+                break;
+            }
+            bytes += n;
+            tail.extend_from_slice(&buf[..n]);
+            if tail.len() > 1 << 20 {
+                tail.drain(..tail.len() - (64 << 10));
+            }
+        }
+        let status = child.wait().unwrap();
+        let tail = String::from_utf8_lossy(&tail);
+        let last: Vec<&str> = tail.lines().rev().take(12).collect();
+        assert_eq!(status.code(), Some(1), "{threads} threads: {status:?}\n{last:?}");
+        assert!(tail.contains("fnt::budget_memory") && tail.contains("prints add up to more than 256 MiB"), "{last:?}");
+        assert!(tail.contains("rule chain: A → B → C"), "{last:?}");
+        let least = if threads == "1" { 255 << 20 } else { 16 << 20 };
+        assert!(bytes > least && bytes < 257 << 20, "{threads} threads wrote {bytes} bytes");
+    }
 }
 
 #[test]

@@ -25,8 +25,9 @@ pub struct Budget {
     pub max_shapes: usize,
     /// Most user-function calls, all expressions of the derivation together.
     pub max_steps: u64,
-    /// Most bytes the derivation may hold: nodes, polygons, labels and buffered prints
-    /// (the mesher counts its meshes against the same figure).
+    /// Most bytes the derivation may hold: nodes, polygons and labels (the mesher counts
+    /// its meshes against the same figure). Prints are not held but streamed (see
+    /// [`DeriveOptions::printer`]); all of them together may be at most a quarter of it.
     pub max_memory: usize,
 }
 
@@ -59,6 +60,56 @@ pub struct DeriveOptions {
     /// the calling thread; any other count builds a pool for the call. The tree is the
     /// same for every value.
     pub threads: usize,
+    /// Where `print(…)` lines go as they are made, in the same order for any thread
+    /// count; `None` keeps them in [`ShapeTree::printed`].
+    pub printer: Option<Printer>,
+    /// The tree is to be meshed: count the distinct meshes of its simple terminals
+    /// (boxes, cylinders, spheres, arches) against the memory budget as they are made,
+    /// so that a model of too many of them stops during the derive rather than after it
+    /// (see [`crate::mesher::simple_mesh_charge`]).
+    pub count_meshes: bool,
+}
+
+/// A hasher for keys that are already well-mixed 64-bit fingerprints.
+#[derive(Default)]
+struct Fingerprint(u64);
+
+impl std::hash::Hasher for Fingerprint {
+    fn finish(&self) -> u64 {
+        self.0
+    }
+    fn write(&mut self, bytes: &[u8]) {
+        for &b in bytes {
+            self.0 = (self.0 << 8) | b as u64;
+        }
+    }
+    fn write_u64(&mut self, x: u64) {
+        self.0 = x;
+    }
+}
+
+type Fingerprints = std::collections::HashSet<u64, std::hash::BuildHasherDefault<Fingerprint>>;
+
+/// The distinct simple meshes of a derivation so far, for [`DeriveOptions::count_meshes`].
+#[derive(Default)]
+struct MeshCount {
+    seen: std::sync::Mutex<Fingerprints>,
+    /// What the mesher will charge for them at least.
+    bytes: AtomicUsize,
+}
+
+/// Receives the lines `print(…)` makes: those of the first, breadth-first phase at once,
+/// then each subtree's in pending order, on one thread as they are made and on several
+/// as each group of subtrees is stitched in. Lines are written, not held, so they do not
+/// count against the memory budget; their total is capped (see [`Budget::max_memory`]),
+/// the same on any thread count.
+#[derive(Clone)]
+pub struct Printer(pub std::sync::Arc<dyn Fn(&str) + Send + Sync>);
+
+impl std::fmt::Debug for Printer {
+    fn fmt(&self, f: &mut std::fmt::Formatter<'_>) -> std::fmt::Result {
+        f.write_str("Printer")
+    }
 }
 
 /// A shape to start a derivation on (a test's `start Rule on …`), centred at the origin.
@@ -162,6 +213,10 @@ struct Shared {
     /// The lowest index of a subtree group whose derivation failed (`usize::MAX` = none);
     /// groups after it stop early, since only the first error in order is reported.
     first_err: AtomicUsize,
+    /// Bytes of `print(…)` lines made so far (all derivers), written or waiting to be.
+    printed: AtomicUsize,
+    /// Set when the tree is to be meshed.
+    meshes: Option<MeshCount>,
 }
 
 /// Where a subtree deriver's roots are: the first-phase tree (read-only while subtrees
@@ -222,6 +277,12 @@ pub struct Deriver<'r> {
     look_ids: HashMap<[u32; 5], u32>,
     /// Set for a subtree deriver.
     fork: Option<Fork<'r>>,
+    /// Where the main deriver writes prints (a subtree deriver keeps its own until it is
+    /// stitched in).
+    printer: Option<&'r Printer>,
+    /// Fingerprints of the simple meshes this deriver has met (checked before the shared
+    /// set, so most terminals take no lock).
+    meshes_seen: Fingerprints,
     /// Highest local label symbol (subtree derivers).
     local_labels: u32,
     /// The node whose rule is running (its children are being made).
@@ -274,6 +335,8 @@ fn derive_split(
         steps: AtomicU64::new(0),
         bytes: AtomicUsize::new(0),
         first_err: AtomicUsize::new(usize::MAX),
+        printed: AtomicUsize::new(0),
+        meshes: opts.count_meshes.then(MeshCount::default),
     };
     let mut d = Deriver {
         rs,
@@ -295,6 +358,8 @@ fn derive_split(
         warned: HashMap::new(),
         look_ids: HashMap::new(),
         fork: None,
+        printer: opts.printer.as_ref(),
+        meshes_seen: Fingerprints::default(),
         local_labels: 0,
         current: 0,
         hash: 0,
@@ -449,7 +514,8 @@ impl Remap<'_> {
 
 impl<'r> Deriver<'r> {
     /// Derives the groups of pending subtrees in parallel; the first error in pending
-    /// order wins.
+    /// order wins, after the prints one thread would have written before it: those of the
+    /// groups before it, then its own up to the error.
     fn derive_groups(&self, groups: &[&'r [Work]]) -> Result<Vec<Sub>, Diagnostic> {
         use rayon::prelude::*;
         let results: Vec<_> = groups
@@ -463,13 +529,26 @@ impl<'r> Deriver<'r> {
                 r
             })
             .collect();
-        results.into_iter().collect()
+        let mut subs = Vec::with_capacity(results.len());
+        for r in results {
+            match r {
+                Ok(sub) => subs.push(sub),
+                Err((e, printed)) => {
+                    if let Some(p) = self.printer {
+                        subs.iter().flat_map(|s| &s.tree.printed).chain(&printed).for_each(|l| (p.0)(l));
+                    }
+                    return Err(e);
+                }
+            }
+        }
+        Ok(subs)
     }
 
-    /// Derives the subtrees under one group of pending items into a fresh arena.
-    fn derive_group<'s>(&'s self, index: usize, roots: &'s [Work]) -> Result<Sub, Diagnostic> {
+    /// Derives the subtrees under one group of pending items into a fresh arena. A failed
+    /// group returns the prints it made before the error with it.
+    fn derive_group<'s>(&'s self, index: usize, roots: &'s [Work]) -> Result<Sub, (Diagnostic, Vec<String>)> {
         if self.shared.first_err.load(Ordering::Relaxed) < index {
-            return Err(cancelled());
+            return Err((cancelled(), Vec::new()));
         }
         let base = &self.tree;
         let mut tree = ShapeTree { looks: base.looks.clone(), ..ShapeTree::default() };
@@ -511,19 +590,26 @@ impl<'r> Deriver<'r> {
             warned: HashMap::new(),
             look_ids: self.look_ids.clone(),
             fork: Some(Fork { base, roots, index }),
+            printer: None,
+            meshes_seen: Fingerprints::default(),
             local_labels: 0,
             current: 0,
             hash: 0,
             rng: 0,
         };
-        for (i, w) in roots.iter().enumerate() {
-            d.work.push(Work { node: i as u32, ..w.clone() });
-            while let Some(w) = d.work.pop() {
-                d.run(w)?;
+        let ran = (|| {
+            for (i, w) in roots.iter().enumerate() {
+                d.work.push(Work { node: i as u32, ..w.clone() });
+                while let Some(w) = d.work.pop() {
+                    d.run(w)?;
+                }
             }
+            // What the group holds stays held until the end: count it in full.
+            d.charge_memory(d.tree.nodes[0].span)
+        })();
+        if let Err(e) = ran {
+            return Err((e, std::mem::take(&mut d.tree.printed)));
         }
-        // What the group holds stays held until the end: count it in full.
-        d.charge_memory(d.tree.nodes[0].span)?;
         d.release();
         Ok(Sub {
             tree: d.tree,
@@ -613,7 +699,7 @@ impl<'r> Deriver<'r> {
         };
         self.tree.polys.extend(std::mem::take(&mut t.polys).into_iter().skip(np));
         self.tree.profiles.extend(std::mem::take(&mut t.profiles).into_iter().skip(nq));
-        self.tree.printed.append(&mut t.printed);
+        self.write_prints(std::mem::take(&mut t.printed));
         for w in std::mem::take(&mut sub.warnings) {
             let key = warn_key(&w);
             let n = sub.warned.get(&key).copied().unwrap_or(1);
@@ -626,6 +712,40 @@ impl<'r> Deriver<'r> {
             }
         }
         map
+    }
+
+    /// Writes the prints of a group being stitched in, or keeps them.
+    fn write_prints(&mut self, lines: Vec<String>) {
+        match self.printer {
+            Some(p) => lines.iter().for_each(|l| (p.0)(l)),
+            None => self.tree.printed.extend(lines),
+        }
+    }
+
+    /// A line `print(…)` made: written at once by the main deriver, kept by a subtree
+    /// deriver until its group is stitched in. What waits is bounded by the cap on all
+    /// prints, which is counted here for every line so that it fails alike on any thread
+    /// count.
+    pub(super) fn print_line(&mut self, line: String, span: Span) -> Result<(), Diagnostic> {
+        let cap = self.budget.max_memory / 4;
+        let n = line.len() + 1;
+        if self.shared.printed.fetch_add(n, Ordering::Relaxed) + n > cap {
+            return Err(Diagnostic::error(
+                "fnt::budget_memory",
+                span,
+                format!("the prints add up to more than {}", fmt_bytes(cap)),
+            )
+            .with_label("while printing this")
+            .with_help(format!(
+                "rule chain: {}; prints may take a quarter of --max-memory; raise it if this is intended",
+                self.chain(self.current)
+            )));
+        }
+        match (self.fork.is_none(), self.printer) {
+            (true, Some(p)) => (p.0)(&line),
+            _ => self.tree.printed.push(line),
+        }
+        Ok(())
     }
 
     /// Interns a label: into the tree's table, or for a subtree deriver into its own
@@ -678,6 +798,34 @@ impl<'r> Deriver<'r> {
         n.label = st.label;
         if !consumed {
             n.flags |= flags::TERMINAL;
+            self.note_mesh(w.node)?;
+        }
+        Ok(())
+    }
+
+    /// Counts a terminal's mesh, if it is simple and new, against the memory budget.
+    fn note_mesh(&mut self, id: u32) -> Result<(), Diagnostic> {
+        let Some(count) = &self.shared.meshes else { return Ok(()) };
+        let n = &self.tree.nodes[id as usize];
+        let uv = self.tree.looks[n.look as usize].uv_scale;
+        let Some((fp, bytes)) = crate::mesher::simple_mesh_charge(&n.geom, n.scope.size, uv) else { return Ok(()) };
+        if !self.meshes_seen.insert(fp) || !count.seen.lock().unwrap_or_else(|e| e.into_inner()).insert(fp) {
+            return Ok(());
+        }
+        // Its fingerprint is held too (16 bytes, less than the node the mesher counts).
+        let total = count.bytes.fetch_add(bytes + 16, Ordering::Relaxed) + bytes + 16;
+        if total > self.budget.max_memory {
+            return Err(Diagnostic::error(
+                "fnt::budget_memory",
+                n.span,
+                format!("the model needs more than {} of memory (unique meshes)", fmt_bytes(self.budget.max_memory)),
+            )
+            .with_label("while making this shape")
+            .with_help(format!(
+                "rule chain: {}; shapes of many different sizes each need a mesh of their own; \
+                 raise the limit with --max-memory if this is intended",
+                self.chain(id)
+            )));
         }
         Ok(())
     }
@@ -827,9 +975,12 @@ impl<'r> Deriver<'r> {
             scope: st.scope,
             geom: st.geom,
         });
-        if let Target::Rule(r) = target {
-            let hash = mix(self.hash ^ mix(((ordinal as u64) << 32) | name as u64));
-            self.work.push(Work { node: id, rule: r, args, hash });
+        match target {
+            Target::Rule(r) => {
+                let hash = mix(self.hash ^ mix(((ordinal as u64) << 32) | name as u64));
+                self.work.push(Work { node: id, rule: r, args, hash });
+            }
+            Target::Terminal(_) => self.note_mesh(id)?,
         }
         Ok(())
     }

@@ -472,9 +472,7 @@ impl<'r> Deriver<'r> {
                     Value::Str(s) => s.to_string(),
                     other => other.to_string(),
                 };
-                let line = format!("{place}: {text}");
-                self.note_bytes(line.len() + 24, op.span)?;
-                self.tree.printed.push(line);
+                self.print_line(format!("{place}: {text}"), op.span)?;
             }
             OpKind::Split | OpKind::Repeat => return self.split(op, st, fr).map(|_| true),
             OpKind::Radial => return self.radial(op, st, fr).map(|_| true),

@@ -229,8 +229,9 @@ pub struct ShapeTree {
     pub looks: Vec<Look>,
     /// Names (rules, terminals, labels).
     pub symbols: super::compile::Symbols,
-    /// What `print(…)` printed: the first, breadth-first phase of the derivation, then
-    /// each shared-out subtree in turn (the same order on any number of threads).
+    /// What `print(…)` printed, when the derivation had no printer to stream it to: the
+    /// first, breadth-first phase of the derivation, then each shared-out subtree in turn
+    /// (the same order on any number of threads).
     pub printed: Vec<String>,
     /// The sources, for `file:line` of nodes.
     pub sources: Option<std::sync::Arc<crate::span::SourceMap>>,
