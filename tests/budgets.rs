@@ -241,6 +241,29 @@ fn prints_made_before_a_failure_are_written() {
     assert!(prints(&err)[0].ends_with(": first"), "{err}");
 }
 
+/// A derivation that fails below the first phase writes what one thread would have: on two
+/// threads the prints of the subtree groups before the failing one, then the failing one's
+/// up to the error.
+#[test]
+fn a_failure_in_a_subtree_writes_the_same_prints_on_one_and_two_threads() {
+    let p = file(
+        "print_subtree_fail.fnt",
+        "@StartRule\nLot --> rect(40, 40) split(x) { { 1: Row(index) }* }\n\
+         Row(i) --> split(z) { { 1: Cell(i, index) }* }\n\
+         Cell(i, j) --> print(\"cell \" + i + \" \" + j) Next(i, j)\n\
+         Next(i, j) --> case i == 30 && j == 5: Deep else: X\n\
+         Deep --> s('1, '1, '1) Deep\n",
+    );
+    let (rc1, one) = build(&p, &["--threads", "1"]);
+    let (rc2, two) = build(&p, &["--threads", "2"]);
+    assert_eq!((rc1, rc2), (1, 1), "{one}\n{two}");
+    assert!(one.contains("fnt::budget_depth") && two.contains("fnt::budget_depth"), "{one}\n{two}");
+    let (one, two) = (prints(&one), prints(&two));
+    assert_eq!(one, two, "prints differ between 1 and 2 threads");
+    assert!(one.len() > 1000 && one.len() < 1600, "{} prints", one.len());
+    assert!(one.last().unwrap().ends_with(": cell 30 5"), "{:?}", one.last());
+}
+
 /// The attack report's 10 KB `print` on 2 M shapes held every line until the end. Lines
 /// are now written as they come and their total is capped (a quarter of `--max-memory`),
 /// so the build ends at the cap under an address-space limit well below what holding the
