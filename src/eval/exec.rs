@@ -267,7 +267,7 @@ pub struct Deriver<'r> {
     /// User-function calls this deriver may still make before taking more from
     /// `shared.steps`.
     steps_left: u64,
-    /// Bytes of labels and prints this deriver added (nodes and polygons are counted
+    /// Bytes of labels this deriver added (nodes and polygons are counted
     /// from the arena's lengths).
     pub(super) extra_bytes: usize,
     /// What this deriver last added to `shared.bytes`.
@@ -626,7 +626,7 @@ impl<'r> Deriver<'r> {
     /// Stitches derived groups into the tree, in pending order: the nodes of each after
     /// those of the ones before (copied in parallel), its roots' final state into the
     /// pending nodes, its geometry, looks and labels mapped to the tree's ids, its
-    /// warnings and prints after the existing ones.
+    /// warnings after the existing ones, its prints written (or kept) after the earlier ones.
     fn stitch(&mut self, groups: &[&[Work]], mut subs: Vec<Sub>) {
         use rayon::prelude::*;
         let base = self.tree.nodes.len();
@@ -1027,8 +1027,8 @@ impl<'r> Deriver<'r> {
         self.steps_left = 0;
     }
 
-    /// The bytes this deriver's arena holds: nodes, polygons (their points), labels and
-    /// prints. An estimate from lengths, cheap enough to take every [`BUDGET_CHUNK`]
+    /// The bytes this deriver's arena holds: nodes, polygons (their points) and labels
+    /// (prints are capped on their own). An estimate from lengths, cheap enough to take every [`BUDGET_CHUNK`]
     /// shapes.
     fn bytes_held(&self) -> usize {
         let t = &self.tree;
@@ -1052,7 +1052,7 @@ impl<'r> Deriver<'r> {
                 "fnt::budget_memory",
                 span,
                 format!(
-                    "the derivation needs more than {} of memory (shapes, polygons, labels and prints)",
+                    "the derivation needs more than {} of memory (shapes, polygons and labels)",
                     fmt_bytes(self.budget.max_memory)
                 ),
             )
@@ -1065,7 +1065,7 @@ impl<'r> Deriver<'r> {
         Ok(())
     }
 
-    /// Counts `n` bytes of labels or prints; checks the budget once they add up to
+    /// Counts `n` bytes of labels; checks the budget once they add up to
     /// 64 KiB since the last check (nodes check it every [`BUDGET_CHUNK`] shapes). Small,
     /// because a subtree deriver may make only a few shapes.
     pub(super) fn note_bytes(&mut self, n: usize, span: Span) -> Result<(), Diagnostic> {
