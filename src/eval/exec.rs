@@ -30,8 +30,9 @@ pub struct Budget {
     pub max_shapes: usize,
     /// Most user-function calls, all expressions of the derivation together.
     pub max_steps: u64,
-    /// Most bytes the derivation may hold: nodes, polygons, labels and buffered prints
-    /// (the mesher counts its meshes against the same figure).
+    /// Most bytes the derivation may hold: nodes, polygons and labels (the mesher counts
+    /// its meshes against the same figure). Prints are not held but streamed (see
+    /// [`DeriveOptions::printer`]); all of them together may be at most a quarter of it.
     pub max_memory: usize,
 }
 
@@ -64,6 +65,56 @@ pub struct DeriveOptions {
     /// the calling thread; any other count builds a pool for the call. The tree is the
     /// same for every value.
     pub threads: usize,
+    /// Where `print(…)` lines go as they are made, in the same order for any thread
+    /// count; `None` keeps them in [`ShapeTree::printed`].
+    pub printer: Option<Printer>,
+    /// The tree is to be meshed: count the distinct meshes of its simple terminals
+    /// (boxes, cylinders, spheres, arches) against the memory budget as they are made,
+    /// so that a model of too many of them stops during the derive rather than after it
+    /// (see [`crate::mesher::simple_mesh_charge`]).
+    pub count_meshes: bool,
+}
+
+/// A hasher for keys that are already well-mixed 64-bit fingerprints.
+#[derive(Default)]
+struct Fingerprint(u64);
+
+impl std::hash::Hasher for Fingerprint {
+    fn finish(&self) -> u64 {
+        self.0
+    }
+    fn write(&mut self, bytes: &[u8]) {
+        for &b in bytes {
+            self.0 = (self.0 << 8) | b as u64;
+        }
+    }
+    fn write_u64(&mut self, x: u64) {
+        self.0 = x;
+    }
+}
+
+type Fingerprints = std::collections::HashSet<u64, std::hash::BuildHasherDefault<Fingerprint>>;
+
+/// The distinct simple meshes of a derivation so far, for [`DeriveOptions::count_meshes`].
+#[derive(Default)]
+struct MeshCount {
+    seen: std::sync::Mutex<Fingerprints>,
+    /// What the mesher will charge for them at least.
+    bytes: AtomicUsize,
+}
+
+/// Receives the lines `print(…)` makes: those of the first, breadth-first phase at once,
+/// then each subtree's in pending order, on one thread as they are made and on several
+/// as each group of subtrees is stitched in. Lines are written, not held, so they do not
+/// count against the memory budget; their total is capped (see [`Budget::max_memory`]),
+/// the same on any thread count.
+#[derive(Clone)]
+pub struct Printer(pub std::sync::Arc<dyn Fn(&str) + Send + Sync>);
+
+impl std::fmt::Debug for Printer {
+    fn fmt(&self, f: &mut std::fmt::Formatter<'_>) -> std::fmt::Result {
+        f.write_str("Printer")
+    }
 }
 
 /// A shape to start a derivation on (a test's `start Rule on …`), centred at the origin.
@@ -134,6 +185,10 @@ struct Shared {
     /// The lowest index of a subtree group whose derivation failed (`usize::MAX` = none);
     /// groups after it stop early, since only the first error in order is reported.
     first_err: AtomicUsize,
+    /// Bytes of `print(…)` lines made so far (all derivers), written or waiting to be.
+    printed: AtomicUsize,
+    /// Set when the tree is to be meshed.
+    meshes: Option<MeshCount>,
 }
 
 /// Where a subtree deriver's roots are: the first-phase tree (read-only while subtrees
@@ -184,7 +239,7 @@ pub struct Deriver<'r> {
     /// User-function calls this deriver may still make before taking more from
     /// `shared.steps`.
     pub(super) steps_left: u64,
-    /// Bytes of labels and prints this deriver added (nodes and polygons are counted
+    /// Bytes of labels this deriver added (nodes and polygons are counted
     /// from the arena's lengths).
     pub(super) extra_bytes: usize,
     /// What this deriver last added to `shared.bytes`.
@@ -194,6 +249,12 @@ pub struct Deriver<'r> {
     pub(super) look_ids: HashMap<[u32; 5], u32>,
     /// Set for a subtree deriver.
     fork: Option<Fork<'r>>,
+    /// Where the main deriver writes prints (a subtree deriver keeps its own until it is
+    /// stitched in).
+    printer: Option<&'r Printer>,
+    /// Fingerprints of the simple meshes this deriver has met (checked before the shared
+    /// set, so most terminals take no lock).
+    meshes_seen: Fingerprints,
     /// Highest local label symbol (subtree derivers).
     local_labels: u32,
     /// The node whose rule is running (its children are being made).
@@ -246,6 +307,8 @@ fn derive_split(
         steps: AtomicU64::new(0),
         bytes: AtomicUsize::new(0),
         first_err: AtomicUsize::new(usize::MAX),
+        printed: AtomicUsize::new(0),
+        meshes: opts.count_meshes.then(MeshCount::default),
     };
     let tree = ShapeTree {
         symbols: rs.symbols.clone(),
@@ -254,6 +317,7 @@ fn derive_split(
         ..ShapeTree::default()
     };
     let mut d = Deriver::new(rs, params, opts.budget, &shared, tree, HashMap::new(), None);
+    d.printer = opts.printer.as_ref();
     d.root(rule, opts.start_shape);
     // Phase 1: breadth first, until the frontier is wide enough to share out (or the
     // derivation is done).
@@ -302,6 +366,8 @@ impl<'r> Deriver<'r> {
             warned: HashMap::new(),
             look_ids,
             fork,
+            printer: None,
+            meshes_seen: Fingerprints::default(),
             local_labels: 0,
             current: 0,
             hash: 0,
@@ -450,7 +516,8 @@ impl Remap<'_> {
 
 impl<'r> Deriver<'r> {
     /// Derives the groups of pending subtrees in parallel; the first error in pending
-    /// order wins.
+    /// order wins, after the prints one thread would have written before it: those of the
+    /// groups before it, then its own up to the error.
     fn derive_groups(&self, groups: &[&'r [Work]]) -> Result<Vec<Sub>, Diagnostic> {
         use rayon::prelude::*;
         let results: Vec<_> = groups
@@ -464,13 +531,26 @@ impl<'r> Deriver<'r> {
                 r
             })
             .collect();
-        results.into_iter().collect()
+        let mut subs = Vec::with_capacity(results.len());
+        for r in results {
+            match r {
+                Ok(sub) => subs.push(sub),
+                Err((e, printed)) => {
+                    if let Some(p) = self.printer {
+                        subs.iter().flat_map(|s| &s.tree.printed).chain(&printed).for_each(|l| (p.0)(l));
+                    }
+                    return Err(e);
+                }
+            }
+        }
+        Ok(subs)
     }
 
-    /// Derives the subtrees under one group of pending items into a fresh arena.
-    fn derive_group<'s>(&'s self, index: usize, roots: &'s [Work]) -> Result<Sub, Diagnostic> {
+    /// Derives the subtrees under one group of pending items into a fresh arena. A failed
+    /// group returns the prints it made before the error with it.
+    fn derive_group<'s>(&'s self, index: usize, roots: &'s [Work]) -> Result<Sub, (Diagnostic, Vec<String>)> {
         if self.shared.first_err.load(Ordering::Relaxed) < index {
-            return Err(cancelled());
+            return Err((cancelled(), Vec::new()));
         }
         let base = &self.tree;
         let mut tree = ShapeTree { looks: base.looks.clone(), ..ShapeTree::default() };
@@ -499,14 +579,19 @@ impl<'r> Deriver<'r> {
         }
         let fork = Some(Fork { base, roots, index });
         let mut d = Deriver::new(self.rs, self.params, self.budget, self.shared, tree, self.look_ids.clone(), fork);
-        for (i, w) in roots.iter().enumerate() {
-            d.work.push(Work { node: i as u32, ..w.clone() });
-            while let Some(w) = d.work.pop() {
-                d.run(w)?;
+        let ran = (|| {
+            for (i, w) in roots.iter().enumerate() {
+                d.work.push(Work { node: i as u32, ..w.clone() });
+                while let Some(w) = d.work.pop() {
+                    d.run(w)?;
+                }
             }
+            // What the group holds stays held until the end: count it in full.
+            d.charge_memory(d.tree.nodes[0].span)
+        })();
+        if let Err(e) = ran {
+            return Err((e, std::mem::take(&mut d.tree.printed)));
         }
-        // What the group holds stays held until the end: count it in full.
-        d.charge_memory(d.tree.nodes[0].span)?;
         d.release();
         Ok(Sub {
             tree: d.tree,
@@ -523,7 +608,7 @@ impl<'r> Deriver<'r> {
     /// Stitches derived groups into the tree, in pending order: the nodes of each after
     /// those of the ones before (copied in parallel), its roots' final state into the
     /// pending nodes, its geometry, looks and labels mapped to the tree's ids, its
-    /// warnings and prints after the existing ones.
+    /// warnings after the existing ones, its prints written (or kept) after the earlier ones.
     fn stitch(&mut self, groups: &[&[Work]], mut subs: Vec<Sub>) {
         use rayon::prelude::*;
         let base = self.tree.nodes.len();
@@ -596,7 +681,7 @@ impl<'r> Deriver<'r> {
         };
         self.tree.polys.extend(std::mem::take(&mut t.polys).into_iter().skip(np));
         self.tree.profiles.extend(std::mem::take(&mut t.profiles).into_iter().skip(nq));
-        self.tree.printed.append(&mut t.printed);
+        self.write_prints(std::mem::take(&mut t.printed));
         for w in std::mem::take(&mut sub.warnings) {
             let key = warn_key(&w);
             let n = sub.warned.get(&key).copied().unwrap_or(1);
@@ -609,6 +694,40 @@ impl<'r> Deriver<'r> {
             }
         }
         map
+    }
+
+    /// Writes the prints of a group being stitched in, or keeps them.
+    fn write_prints(&mut self, lines: Vec<String>) {
+        match self.printer {
+            Some(p) => lines.iter().for_each(|l| (p.0)(l)),
+            None => self.tree.printed.extend(lines),
+        }
+    }
+
+    /// A line `print(…)` made: written at once by the main deriver, kept by a subtree
+    /// deriver until its group is stitched in. What waits is bounded by the cap on all
+    /// prints, which is counted here for every line so that it fails alike on any thread
+    /// count.
+    pub(super) fn print_line(&mut self, line: String, span: Span) -> Result<(), Diagnostic> {
+        let cap = self.budget.max_memory / 4;
+        let n = line.len() + 1;
+        if self.shared.printed.fetch_add(n, Ordering::Relaxed) + n > cap {
+            return Err(Diagnostic::error(
+                "fnt::budget_memory",
+                span,
+                format!("the prints add up to more than {}", fmt_bytes(cap)),
+            )
+            .with_label("while printing this")
+            .with_help(format!(
+                "rule chain: {}; prints may take a quarter of --max-memory; raise it if this is intended",
+                self.chain(self.current)
+            )));
+        }
+        match (self.fork.is_none(), self.printer) {
+            (true, Some(p)) => (p.0)(&line),
+            _ => self.tree.printed.push(line),
+        }
+        Ok(())
     }
 
     /// Interns a label: into the tree's table, or for a subtree deriver into its own
@@ -661,6 +780,34 @@ impl<'r> Deriver<'r> {
         n.label = st.label;
         if !consumed {
             n.flags |= flags::TERMINAL;
+            self.note_mesh(w.node)?;
+        }
+        Ok(())
+    }
+
+    /// Counts a terminal's mesh, if it is simple and new, against the memory budget.
+    fn note_mesh(&mut self, id: u32) -> Result<(), Diagnostic> {
+        let Some(count) = &self.shared.meshes else { return Ok(()) };
+        let n = &self.tree.nodes[id as usize];
+        let uv = self.tree.looks[n.look as usize].uv_scale;
+        let Some((fp, bytes)) = crate::mesher::simple_mesh_charge(&n.geom, n.scope.size, uv) else { return Ok(()) };
+        if !self.meshes_seen.insert(fp) || !count.seen.lock().unwrap_or_else(|e| e.into_inner()).insert(fp) {
+            return Ok(());
+        }
+        // Its fingerprint is held too (16 bytes, less than the node the mesher counts).
+        let total = count.bytes.fetch_add(bytes + 16, Ordering::Relaxed) + bytes + 16;
+        if total > self.budget.max_memory {
+            return Err(Diagnostic::error(
+                "fnt::budget_memory",
+                n.span,
+                format!("the model needs more than {} of memory (unique meshes)", fmt_bytes(self.budget.max_memory)),
+            )
+            .with_label("while making this shape")
+            .with_help(format!(
+                "rule chain: {}; shapes of many different sizes each need a mesh of their own; \
+                 raise the limit with --max-memory if this is intended",
+                self.chain(id)
+            )));
         }
         Ok(())
     }
@@ -718,9 +865,12 @@ impl<'r> Deriver<'r> {
             scope: st.scope,
             geom: st.geom,
         });
-        if let Target::Rule(r) = target {
-            let hash = mix(self.hash ^ mix(((ordinal as u64) << 32) | name as u64));
-            self.work.push(Work { node: id, rule: r, args, hash });
+        match target {
+            Target::Rule(r) => {
+                let hash = mix(self.hash ^ mix(((ordinal as u64) << 32) | name as u64));
+                self.work.push(Work { node: id, rule: r, args, hash });
+            }
+            Target::Terminal(_) => self.note_mesh(id)?,
         }
         Ok(())
     }
@@ -767,8 +917,8 @@ impl<'r> Deriver<'r> {
         self.steps_left = 0;
     }
 
-    /// The bytes this deriver's arena holds: nodes, polygons (their points), labels and
-    /// prints. An estimate from lengths, cheap enough to take every [`BUDGET_CHUNK`]
+    /// The bytes this deriver's arena holds: nodes, polygons (their points) and labels
+    /// (prints are capped on their own). An estimate from lengths, cheap enough to take every [`BUDGET_CHUNK`]
     /// shapes.
     fn bytes_held(&self) -> usize {
         let t = &self.tree;
@@ -792,7 +942,7 @@ impl<'r> Deriver<'r> {
                 "fnt::budget_memory",
                 span,
                 format!(
-                    "the derivation needs more than {} of memory (shapes, polygons, labels and prints)",
+                    "the derivation needs more than {} of memory (shapes, polygons and labels)",
                     fmt_bytes(self.budget.max_memory)
                 ),
             )
@@ -805,7 +955,7 @@ impl<'r> Deriver<'r> {
         Ok(())
     }
 
-    /// Counts `n` bytes of labels or prints; checks the budget once they add up to
+    /// Counts `n` bytes of labels; checks the budget once they add up to
     /// 64 KiB since the last check (nodes check it every [`BUDGET_CHUNK`] shapes). Small,
     /// because a subtree deriver may make only a few shapes.
     pub(super) fn note_bytes(&mut self, n: usize, span: Span) -> Result<(), Diagnostic> {

@@ -233,9 +233,7 @@ impl<'r> Ctx<'r> for Deriver<'r> {
         Deriver::intern_label(self, name, span)
     }
     fn print(&mut self, line: String, span: Span) -> Result<(), Diagnostic> {
-        self.note_bytes(line.len() + 24, span)?;
-        self.tree.printed.push(line);
-        Ok(())
+        Deriver::print_line(self, line, span)
     }
     fn warn(&mut self, d: Diagnostic) {
         Deriver::warn(self, d)
