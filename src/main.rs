@@ -253,15 +253,18 @@ struct Out {
 
 impl Out {
     fn report(&self, sources: &SourceMap, diags: &[Diagnostic]) {
-        for d in diags {
-            err!("{}", diag::render(d, sources, self.style));
-        }
+        // Above a spinner that may be showing, not over it.
+        fnt::progress::above(|| {
+            for d in diags {
+                err!("{}", diag::render(d, sources, self.style));
+            }
+        })
     }
     fn failure(&self, f: &Failure) -> ExitCode {
         self.report(&f.sources, &f.diagnostics);
         let n = f.diagnostics.iter().filter(|d| d.is_error()).count();
         if n > 0 {
-            errln!("error: {n} error{} found", if n == 1 { "" } else { "s" });
+            fnt::progress::above(|| errln!("error: {n} error{} found", if n == 1 { "" } else { "s" }));
         }
         ExitCode::from(1)
     }
@@ -310,7 +313,9 @@ fn derive_compiled(
         },
         threads: run.threads,
         // Streamed as the derivation makes them, so they are never all held at once.
-        printer: Some(fnt::eval::exec::Printer(std::sync::Arc::new(|line: &str| errln!("print: {line}")))),
+        printer: Some(fnt::eval::exec::Printer(std::sync::Arc::new(|line: &str| {
+            fnt::progress::above(|| errln!("print: {line}"))
+        }))),
         count_meshes: meshed,
         ..DeriveOptions::default()
     };

@@ -5,7 +5,7 @@
 
 use indicatif::{ProgressBar, ProgressDrawTarget, ProgressStyle};
 use std::sync::atomic::{AtomicBool, Ordering};
-use std::sync::Arc;
+use std::sync::{Arc, Mutex};
 use std::time::Duration;
 
 /// How long a build runs before the spinner shows: a second, or `FNT_PROGRESS_DELAY_MS`
@@ -15,6 +15,20 @@ fn delay() -> Duration {
         .ok()
         .and_then(|v| v.parse::<u64>().ok())
         .map_or(Duration::from_secs(1), |ms| Duration::from_millis(ms.min(60_000)))
+}
+
+/// The spinner running now, if any, so that lines printed meanwhile go above it.
+static RUNNING: Mutex<Option<ProgressBar>> = Mutex::new(None);
+
+/// Runs `f` (which writes a line to stderr, such as a rule file's `print`) with the spinner
+/// cleared, and draws the spinner again after it: the line stands above it instead of being
+/// written over by it.
+pub fn above<R>(f: impl FnOnce() -> R) -> R {
+    let bar = RUNNING.lock().ok().and_then(|b| b.clone());
+    match bar {
+        Some(b) => b.suspend(f),
+        None => f(),
+    }
 }
 
 /// A stage spinner; [`Progress::finish`] (or dropping it) clears it.
@@ -43,6 +57,9 @@ impl Progress {
                 b.enable_steady_tick(Duration::from_millis(120));
             }
         });
+        if let Ok(mut running) = RUNNING.lock() {
+            *running = Some(bar.clone());
+        }
         Progress { bar: Some((bar, done)) }
     }
 
@@ -57,6 +74,9 @@ impl Progress {
     pub fn finish(&self) {
         if let Some((bar, done)) = &self.bar {
             done.store(true, Ordering::Release);
+            if let Ok(mut running) = RUNNING.lock() {
+                *running = None;
+            }
             bar.finish_and_clear();
         }
     }

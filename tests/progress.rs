@@ -75,3 +75,28 @@ fn a_render_on_a_terminal_names_its_stages_and_quiet_hides_them() {
     let quiet = on_a_terminal(&[&args[..], &["--quiet"]].concat());
     assert!(!quiet.contains("rendering") && !quiet.contains("building"), "--quiet still spun:\n{quiet:?}");
 }
+
+#[test]
+fn prints_and_errors_stand_above_the_spinner() {
+    let dir = std::env::temp_dir().join(format!("fnt-progress-{}-prints", std::process::id()));
+    std::fs::create_dir_all(&dir).unwrap();
+    let rules = dir.join("p.fnt");
+    std::fs::write(
+        &rules,
+        "@StartRule\nLot --> rect(20, 20) repeat(x, 1) { Row }\nRow --> print(\"row\") repeat(z, 0.1) { Cell }\n\
+         Cell --> extrude(1)\n",
+    )
+    .unwrap();
+    let out = dir.join("p.glb").display().to_string();
+    let screen = on_a_terminal(&["build", &rules.display().to_string(), "-o", &out]);
+    // Each print line starts a line of its own: the spinner's line was erased (ESC[2K)
+    // before it, so no print follows spinner text on one line.
+    let prints = screen.matches("print: ").count();
+    assert_eq!(prints, 20, "{screen:?}");
+    for line in screen.split('\n') {
+        if let Some(at) = line.find("print: ") {
+            let before = &line[..at];
+            assert!(!before.contains("deriving") || before.ends_with("\x1b[2K"), "a print over the spinner: {line:?}");
+        }
+    }
+}

@@ -199,6 +199,9 @@ fn build_glb(
     style: Style,
 ) -> Result<Vec<u8>, (SourceMap, Vec<Diagnostic>)> {
     let c = crate::driver::compile_file_with(file, read).map_err(|f| (f.sources, f.diagnostics))?;
+    for w in &c.warnings {
+        eprint!("{}", diag::render(w, &c.program.sources, style));
+    }
     let style_free = |d: Vec<Diagnostic>| (c.program.sources.clone(), d);
     let mut sets = Vec::new();
     for s in &args.sets {
@@ -210,14 +213,22 @@ fn build_glb(
     }
     let ov = Overrides { preset: args.preset.clone(), sets, values: Vec::new() };
     let params = c.params(&ov).map_err(|f| (f.sources, f.diagnostics))?;
-    let opts =
-        DeriveOptions { seed: args.seed, budget: Budget::default(), threads: args.threads, ..Default::default() };
+    // Prints are written as they happen, as `fnt build` writes them.
+    let printer = crate::eval::exec::Printer(std::sync::Arc::new(|line: &str| {
+        crate::progress::above(|| eprintln!("print: {line}"))
+    }));
+    let opts = DeriveOptions {
+        seed: args.seed,
+        budget: Budget::default(),
+        threads: args.threads,
+        printer: Some(printer),
+        // It is meshed next: count distinct meshes against the memory budget as it derives.
+        count_meshes: true,
+        ..Default::default()
+    };
     let d = c.derive(&params, &opts).map_err(|f| (f.sources, f.diagnostics))?;
-    for w in c.warnings.iter().chain(&d.warnings) {
+    for w in &d.warnings {
         eprint!("{}", diag::render(w, &c.program.sources, style));
-    }
-    for p in &d.tree.printed {
-        eprintln!("print: {p}");
     }
     let (scene, _) =
         crate::mesher::mesh(&d.tree, &crate::mesher::MeshOptions::default()).map_err(|e| style_free(vec![e]))?;
