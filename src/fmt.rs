@@ -78,6 +78,12 @@ pub fn format_file(path: &Path, check: bool) -> Result<Outcome, (SourceMap, Vec<
 
 /// The `.fnt` files at `path`: the file itself, or every `.fnt` below a directory, sorted.
 pub fn fnt_files(path: &Path) -> Vec<PathBuf> {
+    files_with_extension(path, "fnt")
+}
+
+/// The files at `path` whose extension is `ext`: the file itself, or every such file below
+/// a directory (unreadable folders are skipped), sorted.
+pub fn files_with_extension(path: &Path, ext: &str) -> Vec<PathBuf> {
     if path.is_file() {
         return vec![path.to_path_buf()];
     }
@@ -88,7 +94,7 @@ pub fn fnt_files(path: &Path) -> Vec<PathBuf> {
         for p in rd.filter_map(|e| e.ok().map(|e| e.path())) {
             if p.is_dir() {
                 stack.push(p);
-            } else if p.extension().is_some_and(|e| e == "fnt") {
+            } else if p.extension().is_some_and(|e| e == ext) {
                 out.push(p);
             }
         }

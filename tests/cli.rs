@@ -3,22 +3,9 @@
 
 mod common;
 
+use common::fnt;
+
 use std::path::{Path, PathBuf};
-
-struct Run {
-    code: i32,
-    stdout: String,
-    stderr: String,
-}
-
-fn fnt(args: &[&str]) -> Run {
-    let out = common::run_fnt(args);
-    Run {
-        code: out.status.code().unwrap_or(-1),
-        stdout: String::from_utf8_lossy(&out.stdout).into_owned(),
-        stderr: String::from_utf8_lossy(&out.stderr).into_owned(),
-    }
-}
 
 fn temp(name: &str) -> PathBuf {
     let d = std::env::temp_dir().join(format!("fnt-cli-{}-{name}", std::process::id()));

@@ -71,7 +71,7 @@ pub struct DeriveOptions {
     /// The tree is to be meshed: count the distinct meshes of its simple terminals
     /// (boxes, cylinders, spheres, arches) against the memory budget as they are made,
     /// so that a model of too many of them stops during the derive rather than after it
-    /// (see [`crate::mesher::simple_mesh_charge`]).
+    /// (see [`super::charge::simple_mesh_charge`]).
     pub count_meshes: bool,
 }
 
@@ -790,7 +790,7 @@ impl<'r> Deriver<'r> {
         let Some(count) = &self.shared.meshes else { return Ok(()) };
         let n = &self.tree.nodes[id as usize];
         let uv = self.tree.looks[n.look as usize].uv_scale;
-        let Some((fp, bytes)) = crate::mesher::simple_mesh_charge(&n.geom, n.scope.size, uv) else { return Ok(()) };
+        let Some((fp, bytes)) = super::charge::simple_mesh_charge(&n.geom, n.scope.size, uv) else { return Ok(()) };
         if !self.meshes_seen.insert(fp) || !count.seen.lock().unwrap_or_else(|e| e.into_inner()).insert(fp) {
             return Ok(());
         }

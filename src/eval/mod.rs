@@ -3,6 +3,7 @@
 //! the rules into a [`ShapeTree`]. Semantics follow CityEngine's CGA where the
 //! language brief is silent; `docs/language.md` writes every choice down.
 
+pub mod charge;
 pub mod compile;
 pub mod exec;
 pub mod expr;

@@ -146,27 +146,15 @@ mod tests {
     #[test]
     fn every_code_in_the_sources_is_listed() {
         let src = std::path::Path::new(env!("CARGO_MANIFEST_DIR")).join("src");
-        let mut stack = vec![src];
         let mut seen = 0;
-        while let Some(dir) = stack.pop() {
-            for e in std::fs::read_dir(&dir).unwrap().flatten() {
-                let p = e.path();
-                if p.is_dir() {
-                    stack.push(p);
-                    continue;
-                }
-                if p.extension().is_none_or(|x| x != "rs") {
-                    continue;
-                }
-                let text = std::fs::read_to_string(&p).unwrap();
-                for (i, _) in text.match_indices("\"fnt::") {
-                    let code = &text[i + 1..][..text[i + 1..].find('"').unwrap()];
-                    // Prose in docs and help lines names codes too; only whole codes count.
-                    if code.len() > PREFIX.len() && code.chars().all(|c| c.is_ascii_lowercase() || c == '_' || c == ':')
-                    {
-                        assert!(Code::from_name(code).is_some(), "{code} ({}) is not in lang::codes", p.display());
-                        seen += 1;
-                    }
+        for p in crate::fmt::files_with_extension(&src, "rs") {
+            let text = std::fs::read_to_string(&p).unwrap();
+            for (i, _) in text.match_indices("\"fnt::") {
+                let code = &text[i + 1..][..text[i + 1..].find('"').unwrap()];
+                // Prose in docs and help lines names codes too; only whole codes count.
+                if code.len() > PREFIX.len() && code.chars().all(|c| c.is_ascii_lowercase() || c == '_' || c == ':') {
+                    assert!(Code::from_name(code).is_some(), "{code} ({}) is not in lang::codes", p.display());
+                    seen += 1;
                 }
             }
         }
