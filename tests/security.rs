@@ -582,9 +582,24 @@ fn test_runs_each_file_once_through_symlink_loops() {
     std::fs::remove_dir_all(&d).unwrap();
 }
 
+/// The write end of a pipe whose read end is already closed.
+fn closed_pipe() -> Stdio {
+    use std::os::fd::{FromRawFd, OwnedFd};
+    let mut fds = [0; 2];
+    // SAFETY: `pipe` fills two new descriptors, which are owned here and nowhere else.
+    assert_eq!(unsafe { libc::pipe(fds.as_mut_ptr()) }, 0, "pipe()");
+    let (read, write) = unsafe { (OwnedFd::from_raw_fd(fds[0]), OwnedFd::from_raw_fd(fds[1])) };
+    drop(read);
+    Stdio::from(write)
+}
+
 /// Runs fnt with stdout and stderr going where the test says; returns the exit code and stderr.
 fn run_with(args: &[&str], stdout: Stdio, stderr: Stdio, close_early: bool) -> (i32, String) {
-    let mut child = Command::new(env!("CARGO_BIN_EXE_fnt"))
+    // The reader is gone before fnt writes (`fnt tree … | head -0`): a pipe whose read end
+    // is closed before fnt starts, so no write can land in the pipe's buffer first (closing
+    // it after the spawn raced with a fast child under load).
+    let stdout = if close_early { closed_pipe() } else { stdout };
+    let child = Command::new(env!("CARGO_BIN_EXE_fnt"))
         .args(args)
         .current_dir(env!("CARGO_MANIFEST_DIR"))
         .env("NO_COLOR", "1")
@@ -592,10 +607,6 @@ fn run_with(args: &[&str], stdout: Stdio, stderr: Stdio, close_early: bool) -> (
         .stderr(stderr)
         .spawn()
         .unwrap();
-    if close_early {
-        // The reader goes away before fnt writes: `fnt tree … | head -0`.
-        drop(child.stdout.take());
-    }
     let out = child.wait_with_output().unwrap();
     (out.status.code().unwrap_or(-1), String::from_utf8_lossy(&out.stderr).into_owned())
 }
