@@ -3,6 +3,7 @@
 //! a primary span with labels and an optional help line. Rendering (graphical, plain
 //! or JSON) goes through miette here; the stages only build diagnostics.
 
+use crate::lang::codes::Code;
 use crate::span::{SourceMap, Span};
 use miette::{GraphicalReportHandler, GraphicalTheme, LabeledSpan, NamedSource, SourceSpan};
 use std::fmt;
@@ -20,7 +21,7 @@ pub enum Severity {
 #[derive(Debug, Clone, PartialEq)]
 pub struct Diagnostic {
     /// Stable machine-readable code, e.g. `fnt::unknown_rule`.
-    pub code: &'static str,
+    pub code: Code,
     /// Error or warning.
     pub severity: Severity,
     /// One sentence, lower case, no trailing full stop.
@@ -37,7 +38,7 @@ pub struct Diagnostic {
 
 impl Diagnostic {
     /// An error at `span`.
-    pub fn error(code: &'static str, span: Span, message: impl Into<String>) -> Diagnostic {
+    pub fn error(code: Code, span: Span, message: impl Into<String>) -> Diagnostic {
         Diagnostic {
             code,
             severity: Severity::Error,
@@ -49,11 +50,11 @@ impl Diagnostic {
         }
     }
     /// A warning at `span`.
-    pub fn warning(code: &'static str, span: Span, message: impl Into<String>) -> Diagnostic {
+    pub fn warning(code: Code, span: Span, message: impl Into<String>) -> Diagnostic {
         Diagnostic { severity: Severity::Warning, ..Diagnostic::error(code, span, message) }
     }
     /// An error with no place in a source file (command-line input, I/O).
-    pub fn global(code: &'static str, message: impl Into<String>) -> Diagnostic {
+    pub fn global(code: Code, message: impl Into<String>) -> Diagnostic {
         Diagnostic { span: None, ..Diagnostic::error(code, Span::default(), message) }
     }
     /// Sets the label shown under the primary span.
@@ -116,7 +117,7 @@ fn source_span(span: Span) -> SourceSpan {
 
 impl miette::Diagnostic for Bound<'_> {
     fn code<'b>(&'b self) -> Option<Box<dyn fmt::Display + 'b>> {
-        Some(Box::new(self.diag.code))
+        Some(Box::new(self.diag.code.name()))
     }
     fn severity(&self) -> Option<miette::Severity> {
         Some(match self.diag.severity {
@@ -185,7 +186,7 @@ pub fn to_json(diag: &Diagnostic, sources: &SourceMap) -> serde_json::Value {
         "column": column,
         "end_line": end_line,
         "end_column": end_column,
-        "code": diag.code,
+        "code": diag.code.name(),
         "severity": match diag.severity { Severity::Error => "error", Severity::Warning => "warning" },
         "message": diag.message,
         "label": diag.label,

@@ -4,6 +4,7 @@
 //! `--check` writes nothing and shows a unified diff of what would change.
 
 use crate::diag::Diagnostic;
+use crate::lang::codes::Code;
 use crate::span::{SourceMap, Span};
 use crate::syntax;
 use std::path::{Path, PathBuf};
@@ -29,7 +30,7 @@ pub fn format_text(text: &str) -> Result<String, Vec<Diagnostic>> {
 }
 
 fn internal(what: &str) -> Diagnostic {
-    Diagnostic::error("fnt::fmt", Span::new(0, 0, 0), format!("internal error: {what}"))
+    Diagnostic::error(Code::Fmt, Span::new(0, 0, 0), format!("internal error: {what}"))
         .with_help("the file is left as it is; please report it with the file attached")
 }
 
@@ -51,15 +52,12 @@ pub fn format_file(path: &Path, check: bool) -> Result<Outcome, (SourceMap, Vec<
             Err(_) => {
                 return Err((
                     sources,
-                    vec![Diagnostic::global("fnt::io", format!("`{}` is not UTF-8 text", path.display()))],
+                    vec![Diagnostic::global(Code::Io, format!("`{}` is not UTF-8 text", path.display()))],
                 ))
             }
         },
         Err(e) => {
-            return Err((
-                sources,
-                vec![Diagnostic::global("fnt::io", format!("cannot read `{}`: {e}", path.display()))],
-            ))
+            return Err((sources, vec![Diagnostic::global(Code::Io, format!("cannot read `{}`: {e}", path.display()))]))
         }
     };
     // The only file of the map: index 0, the file `format_text` parses as.

@@ -6,6 +6,7 @@ use clap::{Args, Parser, Subcommand, ValueEnum};
 use fnt::diag::{self, Diagnostic, Style};
 use fnt::driver::{self, Compiled, Failure};
 use fnt::eval::{Budget, DeriveOptions, Overrides};
+use fnt::lang::codes::Code;
 use fnt::span::SourceMap;
 use std::io::IsTerminal;
 use std::path::{Path, PathBuf};
@@ -274,7 +275,7 @@ fn overrides(run: &RunArgs) -> Result<Overrides, Diagnostic> {
     let mut sets = Vec::new();
     for s in &run.sets {
         let Some((k, v)) = s.split_once('=') else {
-            return Err(Diagnostic::global("fnt::bad_set", format!("--set `{s}` is not of the form name=value")));
+            return Err(Diagnostic::global(Code::BadSet, format!("--set `{s}` is not of the form name=value")));
         };
         sets.push((k.trim().to_string(), v.to_string()));
     }
@@ -492,7 +493,7 @@ fn run(out: &Out, cmd: Command) -> Result<(), ExitCode> {
             let r = &out.read;
             if r.root.is_some() || !r.allow.is_empty() || r.max_bytes != fnt::fs::DEFAULT_MAX_READ_BYTES {
                 let d = Diagnostic::global(
-                    "fnt::serve",
+                    Code::Serve,
                     "--root, --allow-read and --max-read-bytes do not apply to fnt serve: it reads only inside \
                      the served file's folder, each file up to 1 MiB (see docs/serve.md)",
                 );

@@ -9,6 +9,7 @@ use crate::eval::charge::{simple_key, unique_charge, CUBOID_BYTES};
 use crate::eval::ops::denormalize;
 use crate::eval::tree::{flags, Geom, Plane, ShapeTree};
 use crate::geom::{self, Mesh};
+use crate::lang::codes::Code;
 use crate::scene::{MaterialDef, Scene, SceneNode};
 use glam::{Vec2, Vec3};
 use std::collections::HashMap;
@@ -231,7 +232,7 @@ fn predicted_vertices(tree: &ShapeTree, geom: &Geom, opts: &MeshOptions) -> usiz
 /// The memory budget's error: names the rule chain of the shape being meshed.
 fn memory_spent(tree: &ShapeTree, id: u32, opts: &MeshOptions, what: &str) -> Diagnostic {
     Diagnostic::error(
-        "fnt::budget_memory",
+        Code::BudgetMemory,
         tree.nodes[id as usize].span,
         format!("the model needs more than {} of memory ({what})", crate::eval::exec::fmt_bytes(opts.max_memory)),
     )
@@ -305,7 +306,7 @@ pub fn mesh(tree: &ShapeTree, opts: &MeshOptions) -> Result<(Scene, MeshStats), 
         if mi as usize >= scene.meshes.len() {
             if stats.vertices + predicted_vertices(tree, &n.geom, opts) > opts.max_vertices {
                 return Err(Diagnostic::error(
-                    "fnt::budget_vertices",
+                    Code::BudgetVertices,
                     n.span,
                     format!("the model would have more than {} vertices", opts.max_vertices),
                 )
@@ -315,7 +316,7 @@ pub fn mesh(tree: &ShapeTree, opts: &MeshOptions) -> Result<(Scene, MeshStats), 
                 )));
             }
             let mut m = geometry_mesh(tree, &n.geom, n.scope.size, opts)
-                .map_err(|e| Diagnostic::error("fnt::asset", n.span, format!("cannot read the asset: {e}")))?;
+                .map_err(|e| Diagnostic::error(Code::Asset, n.span, format!("cannot read the asset: {e}")))?;
             if uv != 1.0 {
                 m.scale_uvs(1.0 / uv);
             }
@@ -337,7 +338,7 @@ pub fn mesh(tree: &ShapeTree, opts: &MeshOptions) -> Result<(Scene, MeshStats), 
         stats.vertices += mesh.vertex_count();
         if stats.vertices > opts.max_vertices {
             return Err(Diagnostic::error(
-                "fnt::budget_vertices",
+                Code::BudgetVertices,
                 n.span,
                 format!("the model has more than {} vertices", opts.max_vertices),
             )

@@ -8,6 +8,7 @@ use crate::eval::expr::{self, Env};
 use crate::eval::ir::{BoxPart, Expr, ExprKind, Query, TestExpect};
 use crate::eval::tree::{flags, ShapeTree};
 use crate::eval::{self, Overrides, Params, Ruleset, Value};
+use crate::lang::codes::Code;
 use crate::span::Span;
 use glam::Vec3;
 
@@ -92,7 +93,7 @@ impl<'a> Env<'a> for QueryEnv<'a> {
                     let name = tree.symbols.name(*s);
                     let Some((lo, hi)) = bbox(tree, name) else {
                         return Err(Diagnostic::error(
-                            "fnt::empty_query",
+                            Code::EmptyQuery,
                             e.span,
                             format!("no shape `{name}` was derived, so it has no bounding box"),
                         ));
@@ -117,7 +118,7 @@ impl<'a> Env<'a> for QueryEnv<'a> {
                             Value::Bool(b) => b,
                             other => {
                                 return Err(Diagnostic::error(
-                                    "fnt::type",
+                                    Code::Type,
                                     pred.span,
                                     format!("a predicate must be true or false, found {other}"),
                                 ))
@@ -162,7 +163,7 @@ impl<'a> Env<'a> for QueryEnv<'a> {
             }
             _ => {
                 return Err(Diagnostic::error(
-                    "fnt::not_here",
+                    Code::NotHere,
                     e.span,
                     "this name has no value in a test outside a predicate",
                 ))
@@ -180,11 +181,11 @@ fn start_shape(rs: &Ruleset, params: &Params, on: &eval::ir::StartShape) -> Resu
     for a in args {
         let v = expr::num(a, &mut env, &[], 0)?;
         if !(v.is_finite() && v >= 0.0) {
-            return Err(Diagnostic::error("fnt::negative_size", a.span, "a start shape's sizes must be numbers ≥ 0"));
+            return Err(Diagnostic::error(Code::NegativeSize, a.span, "a start shape's sizes must be numbers ≥ 0"));
         }
         if !(v as f32).is_finite() {
             return Err(Diagnostic::error(
-                "fnt::non_finite",
+                Code::NonFinite,
                 a.span,
                 "this size is beyond what a model can hold (±3.4e38)",
             ));
@@ -199,7 +200,7 @@ fn start_shape(rs: &Ruleset, params: &Params, on: &eval::ir::StartShape) -> Resu
             let max = crate::eval::ops::MAX_SIDES;
             if !(3.0..=max as f32).contains(&nums[0]) || nums[0].fract() != 0.0 {
                 return Err(Diagnostic::error(
-                    "fnt::start_shape",
+                    Code::StartShape,
                     args[0].span,
                     format!("an ngon needs a whole number of sides from 3 to {max}, got {}", nums[0]),
                 ));
@@ -230,7 +231,7 @@ pub fn geometry_name(g: &crate::eval::Geom) -> String {
 }
 
 fn failure(span: Span, msg: String) -> Diagnostic {
-    Diagnostic::error("fnt::test_failed", span, msg)
+    Diagnostic::error(Code::TestFailed, span, msg)
 }
 
 /// Runs every test block of a ruleset whose name contains `filter`.
@@ -257,7 +258,7 @@ fn set_up_and_derive(rs: &Ruleset, t: &eval::ir::Test) -> Result<(Params, ShapeT
         let v = expr::eval(e, &mut env, &[], 0).map_err(|d| vec![d])?;
         // Checked here, not in `resolve`, to point at the value that is wrong.
         let v = eval::params::check_attr_value(rs, *i as usize, v).map_err(|msg| {
-            vec![Diagnostic::error("fnt::bad_value", e.span, format!("`{}` {msg}", rs.attrs[*i as usize].name))
+            vec![Diagnostic::error(Code::BadValue, e.span, format!("`{}` {msg}", rs.attrs[*i as usize].name))
                 .with_label("set here")]
         })?;
         values.push((*i, v));
@@ -303,7 +304,7 @@ fn run_one(rs: &Ruleset, t: &eval::ir::Test) -> Vec<Diagnostic> {
         (Err(errs), None) => return errs,
         (Err(errs), Some((text, span))) => {
             let matches = |e: &Diagnostic| {
-                e.code == text || e.message.contains(text) || e.help.as_deref().unwrap_or("").contains(text)
+                e.code.name() == text || e.message.contains(text) || e.help.as_deref().unwrap_or("").contains(text)
             };
             if errs.iter().any(matches) {
                 return Vec::new();

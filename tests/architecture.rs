@@ -63,7 +63,7 @@ fn syntax_knows_no_phase_after_it() {
 #[test]
 fn geom_is_a_leaf() {
     // `scene` is for `TextureKind`, which belongs in `geom::texture` (see ARCHITECTURE.md).
-    assert_only(&dependencies(), "geom", &["diag", "span", "fs", "scene"]);
+    assert_only(&dependencies(), "geom", &["diag", "span", "fs", "scene", "lang"]);
 }
 
 #[test]
@@ -84,12 +84,12 @@ fn eval_never_imports_the_checker() {
 
 #[test]
 fn the_mesher_reads_the_tree_and_the_geometry() {
-    assert_only(&dependencies(), "mesher", &["diag", "eval", "geom", "scene"]);
+    assert_only(&dependencies(), "mesher", &["diag", "eval", "geom", "scene", "lang"]);
 }
 
 #[test]
 fn export_reads_only_the_scene() {
-    assert_only(&dependencies(), "export", &["diag", "geom", "scene", "fs", "span"]);
+    assert_only(&dependencies(), "export", &["diag", "geom", "scene", "fs", "span", "lang"]);
 }
 
 /// Every `.rs` file under `src/<dir>`, with its text.

@@ -66,13 +66,13 @@ fn snippets_match_their_expected_diagnostics() {
 fn codes_of(text: &str) -> Vec<&'static str> {
     let (program, mut diags) = syntax::load_str("<test>", text, Path::new(DIR));
     diags.extend(check::check(&program));
-    diags.iter().map(|d| d.code).collect()
+    diags.iter().map(|d| d.code.name()).collect()
 }
 
 #[test]
 fn every_mistake_is_reported_not_just_the_first() {
     let (_, diags) = diagnose(&Path::new(DIR).join("five_mistakes.fnt"));
-    let codes: Vec<&str> = diags.iter().map(|d| d.code).collect();
+    let codes: Vec<&str> = diags.iter().map(|d| d.code.name()).collect();
     for code in
         ["fnt::unknown_operation", "fnt::bad_word", "fnt::unknown_name", "fnt::near_rule", "fnt::weight", "fnt::arity"]
     {

@@ -526,7 +526,7 @@ fn large_meshes_use_u32_indices() {
 
 fn assert_export_error(result: Result<WriteStats, Diagnostic>, code: &str, needle: &str) -> Diagnostic {
     let d = result.expect_err("the write should fail");
-    assert_eq!(d.code, code, "{d:?}");
+    assert_eq!(d.code.name(), code, "{d:?}");
     assert!(d.message.contains(needle), "`{}` should mention `{needle}`", d.message);
     d
 }

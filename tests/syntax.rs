@@ -382,7 +382,7 @@ fn load_reports_missing_imports_cycles_and_duplicate_aliases() {
     std::fs::write(d.join("a.fnt"), "import \"b.fnt\" as b\nimport \"nope.fnt\" as n\nA --> b.B\n").unwrap();
     std::fs::write(d.join("b.fnt"), "import \"a.fnt\" as a\nimport \"a.fnt\" as a\nB --> NIL\n").unwrap();
     let (prog, diags) = load(&d.join("a.fnt"));
-    let codes: Vec<&str> = diags.iter().map(|d| d.code).collect();
+    let codes: Vec<&str> = diags.iter().map(|d| d.code.name()).collect();
     assert_eq!(codes, ["fnt::import_cycle", "fnt::duplicate_alias", "fnt::import"], "{diags:?}");
     assert!(
         diags[0].message.contains("a.fnt → ")
@@ -406,14 +406,14 @@ fn load_reports_missing_imports_cycles_and_duplicate_aliases() {
     // An unreadable root.
     let (prog, diags) = load(&d.join("missing.fnt"));
     assert!(prog.modules.is_empty());
-    assert_eq!(diags[0].code, "fnt::io");
+    assert_eq!(diags[0].code.name(), "fnt::io");
     let _ = std::fs::remove_dir_all(&d);
 }
 
 // ---------------------------------------------------------------- stress
 
 fn first_code(text: &str) -> Option<&'static str> {
-    parse(0, text).err().map(|d| d[0].code)
+    parse(0, text).err().map(|d| d[0].code.name())
 }
 
 #[test]

@@ -6,6 +6,7 @@ use super::ops::{self, Arg, BlockUse, OpSig};
 use super::{did_you_mean, given, is_lower_initial, or_list, plural, takes, Checker, Cx, Ty, Value};
 use crate::ast::{Block, Body, Entry, Expr, ExprKind, Head, Ident, Item, OpCall, Seq, SizeKind, Stmt, Successor};
 use crate::diag::Diagnostic;
+use crate::lang::codes::Code;
 use crate::span::Span;
 
 /// The rule whose body is being walked: its successors become edges from it.
@@ -48,7 +49,7 @@ impl<'p> Checker<'p> {
                             if w < 0.0 {
                                 self.report(
                                     Diagnostic::error(
-                                        "fnt::weight",
+                                        Code::Weight,
                                         br.weight.span,
                                         format!("a weight cannot be negative, but this one is {} %", super::fmt_num(w)),
                                     )
@@ -62,7 +63,7 @@ impl<'p> Checker<'p> {
                                     over = true;
                                     self.report(
                                         Diagnostic::error(
-                                            "fnt::weight",
+                                            Code::Weight,
                                             br.weight.span,
                                             "the weights of this choice add up to more than 100 %",
                                         )
@@ -120,7 +121,7 @@ impl<'p> Checker<'p> {
         if let Some(sig) = ops::op(name) {
             // The parser lowers calls of operations to `Stmt::Op`; a bare `extrude` lands here.
             self.report(
-                Diagnostic::error("fnt::arity", s.span, format!("operation `{name}` needs its arguments"))
+                Diagnostic::error(Code::Arity, s.span, format!("operation `{name}` needs its arguments"))
                     .with_label("written without arguments")
                     .with_help(write_as(sig.summary)),
             );
@@ -132,7 +133,7 @@ impl<'p> Checker<'p> {
             let rules = self.syms[cx.module].rules.keys().map(String::as_str);
             let help = did_you_mean(name, rules);
             self.report(
-                Diagnostic::error("fnt::unknown_rule", id.span, format!("unknown rule `{name}`"))
+                Diagnostic::error(Code::UnknownRule, id.span, format!("unknown rule `{name}`"))
                     .with_label("called with arguments, but no rule has this name")
                     .with_help(
                         help.unwrap_or_else(|| format!("define it: `{name}(a, b) --> …`, or drop the arguments")),
@@ -149,15 +150,15 @@ impl<'p> Checker<'p> {
         let name = id.name.as_str();
         let syms = &self.syms[cx.module];
         let d = if syms.functions.contains_key(name) || ops::function(name).is_some() {
-            Diagnostic::error("fnt::unknown_operation", id.span, format!("`{name}` is a function, not an operation"))
+            Diagnostic::error(Code::UnknownOperation, id.span, format!("`{name}` is a function, not an operation"))
                 .with_label("functions compute values inside expressions")
                 .with_help(format!("use its value as an argument, e.g. `extrude({name}(…))`"))
         } else if let Some(help) = did_you_mean(name, ops::OPS.iter().map(|o| o.name)) {
-            Diagnostic::error("fnt::unknown_operation", id.span, format!("unknown operation `{name}`"))
+            Diagnostic::error(Code::UnknownOperation, id.span, format!("unknown operation `{name}`"))
                 .with_label("no operation has this name")
                 .with_help(help)
         } else {
-            Diagnostic::error("fnt::unknown_operation", id.span, format!("unknown operation or rule `{name}`"))
+            Diagnostic::error(Code::UnknownOperation, id.span, format!("unknown operation or rule `{name}`"))
                 .with_label("no operation or rule has this name")
                 .with_help_opt(did_you_mean(name, syms.rules.keys().map(String::as_str)).or_else(|| {
                     Some("define a rule of this name, or see the list of operations in the language reference".into())
@@ -204,7 +205,7 @@ impl<'p> Checker<'p> {
         let help =
             if want == 0 { format!("write `{}` alone", s.rule.display()) } else { format!("pass them as in `{form}`") };
         self.report(
-            Diagnostic::error("fnt::arity", span, message)
+            Diagnostic::error(Code::Arity, span, message)
                 .with_label(label)
                 .with_secondary(r.name.span, "defined here")
                 .with_help(help),
@@ -250,7 +251,7 @@ impl<'p> Checker<'p> {
             if t == Some(Ty::Num) {
                 self.report(
                     Diagnostic::error(
-                        "fnt::type",
+                        Code::Type,
                         o.args[0].span,
                         "`color` with one argument expects a hex string, but this is a number",
                     )
@@ -262,14 +263,14 @@ impl<'p> Checker<'p> {
         match (sig.block, &o.block) {
             (BlockUse::Required, None) => {
                 self.report(
-                    Diagnostic::error("fnt::missing_block", o.span, format!("`{name}` needs a block of entries"))
+                    Diagnostic::error(Code::MissingBlock, o.span, format!("`{name}` needs a block of entries"))
                         .with_label("no `{ … }` after it")
                         .with_help(format!("for example `{}`", block_example(name))),
                 );
             }
             (BlockUse::Forbidden, Some(b)) => {
                 self.report(
-                    Diagnostic::error("fnt::unexpected_block", b.span, format!("`{name}` takes no block"))
+                    Diagnostic::error(Code::UnexpectedBlock, b.span, format!("`{name}` takes no block"))
                         .with_label("unexpected block")
                         .with_help(format!(
                             "only split, repeat, radial, comp and offset have blocks; write the successors after the call: `{} A`",
@@ -305,7 +306,7 @@ impl<'p> Checker<'p> {
                         };
                         self.report(
                             Diagnostic::error(
-                                "fnt::arity",
+                                Code::Arity,
                                 span,
                                 format!(
                                     "`subtract(\"{kind}\", …)` takes {}, but {}",
@@ -340,7 +341,7 @@ impl<'p> Checker<'p> {
             _ => "wrong number of arguments",
         };
         self.report(
-            Diagnostic::error("fnt::arity", span, format!("`{}` takes {expected}, but {}", sig.name, given(n)))
+            Diagnostic::error(Code::Arity, span, format!("`{}` takes {expected}, but {}", sig.name, given(n)))
                 .with_label(label)
                 .with_help(write_as(sig.summary)),
         );
@@ -361,13 +362,9 @@ impl<'p> Checker<'p> {
         let help = found.filter(|w| w.chars().count() >= 3).and_then(|w| did_you_mean(w, words.iter().copied()));
         let help = help.or_else(|| Some(write_as(sig.summary)));
         self.report(
-            Diagnostic::error(
-                "fnt::bad_word",
-                a.span,
-                format!("expected {}: {}", sig.word_noun, or_list(words, false)),
-            )
-            .with_label(label)
-            .with_help_opt(help),
+            Diagnostic::error(Code::BadWord, a.span, format!("expected {}: {}", sig.word_noun, or_list(words, false)))
+                .with_label(label)
+                .with_help_opt(help),
         );
         None
     }
@@ -387,7 +384,7 @@ impl<'p> Checker<'p> {
             if !choices.contains(&s.as_str()) {
                 let help = did_you_mean(&s, choices.iter().copied()).map(|h| h.replace('`', "\""));
                 self.report(
-                    Diagnostic::error("fnt::bad_value", a.span, format!("`{}` does not know {s:?}", sig.name))
+                    Diagnostic::error(Code::BadValue, a.span, format!("`{}` does not know {s:?}", sig.name))
                         .with_label(format!("expected {}", or_list(choices, true)))
                         .with_help_opt(help),
                 );
@@ -396,14 +393,14 @@ impl<'p> Checker<'p> {
             if !ops::asset_ok(&s) {
                 let help = did_you_mean(&s, ops::BUILTIN_ASSETS.iter().copied()).map(|h| h.replace('`', "\""));
                 self.report(
-                    Diagnostic::error("fnt::bad_value", a.span, format!("`{}` cannot insert {s:?}", sig.name))
+                    Diagnostic::error(Code::BadValue, a.span, format!("`{}` cannot insert {s:?}", sig.name))
                         .with_label("expected \"box\", \"cylinder\", \"sphere\" or a path ending in .glb or .gltf")
                         .with_help_opt(help),
                 );
             }
         } else if sig.name == "color" && n == 1 && !hex_color_ok(&s) {
             self.report(
-                Diagnostic::error("fnt::bad_value", a.span, format!("{s:?} is not a colour"))
+                Diagnostic::error(Code::BadValue, a.span, format!("{s:?} is not a colour"))
                     .with_label("expected a hex colour such as \"#eeeeee\"")
                     .with_help(
                         "write `color(\"#rrggbb\")`, `color(\"#rgb\")` or `color(r, g, b)` with values from 0 to 1",
@@ -427,13 +424,9 @@ impl<'p> Checker<'p> {
                 Entry::Repeat(group) => {
                     if let Some(sig) = sig.filter(|s| s.name != "split") {
                         self.report(
-                            Diagnostic::error(
-                                "fnt::entry",
-                                group.span,
-                                format!("`{}` cannot repeat entries", sig.name),
-                            )
-                            .with_label("a repeat group `{ … }*`")
-                            .with_help("only `split` fills its scope by repeating entries"),
+                            Diagnostic::error(Code::Entry, group.span, format!("`{}` cannot repeat entries", sig.name))
+                                .with_label("a repeat group `{ … }*`")
+                                .with_help("only `split` fills its scope by repeating entries"),
                         );
                     }
                     self.entries(sig, word, &group.entries, outer, from);
@@ -461,7 +454,7 @@ impl<'p> Checker<'p> {
                     self.expect_ty(t, Ty::Num, id.span, "a size must be");
                 }
                 None => self.report(
-                    Diagnostic::error("fnt::entry", entry, "a `split` entry needs a size")
+                    Diagnostic::error(Code::Entry, entry, "a `split` entry needs a size")
                         .with_label("no size before the piece")
                         .with_help("write `2: A` (metres), `~1: A` (stretch to fill) or `'0.5: A` (a fraction)"),
                 ),
@@ -479,7 +472,7 @@ impl<'p> Checker<'p> {
                     };
                     self.report(
                         Diagnostic::error(
-                            "fnt::entry",
+                            Code::Entry,
                             span,
                             format!("the entries of `{}` take no size or selector", sig.name),
                         )
@@ -499,7 +492,7 @@ impl<'p> Checker<'p> {
                             if n.fract() != 0.0 || *n < 0.0 {
                                 self.report(
                                     Diagnostic::error(
-                                        "fnt::entry",
+                                        Code::Entry,
                                         e.span,
                                         "a component index must be a whole number, 0 or more",
                                     )
@@ -531,7 +524,7 @@ impl<'p> Checker<'p> {
                 .then(|| "named sides exist only for faces: `comp(f) { … }`".to_string())
         });
         self.report(
-            Diagnostic::error("fnt::unknown_selector", id.span, format!("`{call}` has no selector `{}`", id.name))
+            Diagnostic::error(Code::UnknownSelector, id.span, format!("`{call}` has no selector `{}`", id.name))
                 .with_label(format!("expected {}", selector_list(sig, allowed)))
                 .with_help_opt(help),
         );
@@ -541,7 +534,7 @@ impl<'p> Checker<'p> {
         let call = describe_call(sig, word);
         self.report(
             Diagnostic::error(
-                "fnt::entry",
+                Code::Entry,
                 span,
                 format!("{} `{call}` entry needs a selector", if call.starts_with('o') { "an" } else { "a" }),
             )

@@ -5,6 +5,7 @@ use super::ops::{self, BBOX_FIELDS, RULE_QUERIES};
 use super::{did_you_mean, given, takes, Checker, Cx, Memo, Place, Ty, Value};
 use crate::ast::{BinOp, Expr, ExprKind, Ident, Item, UnOp};
 use crate::diag::Diagnostic;
+use crate::lang::codes::Code;
 use crate::lang::names::{self, is_block_name, is_predicate_name, local, Local, PredicateName, ScopeField};
 use crate::lang::symbols::{Resolved, Value as Named};
 use crate::span::Span;
@@ -45,7 +46,7 @@ impl<'p> Checker<'p> {
                 if !cx.relative_ok {
                     self.report(
                         Diagnostic::error(
-                            "fnt::relative",
+                            Code::Relative,
                             e.span,
                             "a relative value `'x` is only allowed in the arguments of `t` and `s`",
                         )
@@ -98,7 +99,7 @@ impl<'p> Checker<'p> {
     /// Reports a branch that can never be taken because an earlier condition is `true`.
     pub(crate) fn unreachable(&mut self, span: Span, always: Span, what: &str) {
         self.report(
-            Diagnostic::warning("fnt::unreachable", span, format!("this {what} can never be taken"))
+            Diagnostic::warning(Code::Unreachable, span, format!("this {what} can never be taken"))
                 .with_label("unreachable")
                 .with_secondary(always, "this condition is always true")
                 .with_help("remove the branches after the `true` case, or change its condition"),
@@ -111,7 +112,7 @@ impl<'p> Checker<'p> {
             if t != Ty::Bool {
                 self.report(
                     Diagnostic::error(
-                        "fnt::type",
+                        Code::Type,
                         span,
                         format!("a condition must be a boolean, but this is {}", t.noun()),
                     )
@@ -127,7 +128,7 @@ impl<'p> Checker<'p> {
         if let Some(t) = t {
             if t != want {
                 self.report(
-                    Diagnostic::error("fnt::type", span, format!("{who} {}, but this is {}", want.noun(), t.noun()))
+                    Diagnostic::error(Code::Type, span, format!("{who} {}, but this is {}", want.noun(), t.noun()))
                         .with_label(format!("this is {}", t.noun())),
                 );
             }
@@ -172,7 +173,7 @@ impl<'p> Checker<'p> {
                     if a != b {
                         self.report(
                             Diagnostic::error(
-                                "fnt::type",
+                                Code::Type,
                                 sa.to(sb),
                                 format!("`{sym}` compares {} with {}", a.noun(), b.noun()),
                             )
@@ -283,7 +284,7 @@ impl<'p> Checker<'p> {
                 did_you_mean(name, candidates),
             )
         };
-        self.report(Diagnostic::error("fnt::unknown_name", id.span, message).with_label(label).with_help_opt(help));
+        self.report(Diagnostic::error(Code::UnknownName, id.span, message).with_label(label).with_help_opt(help));
     }
 
     /// `base.field`: `scope.sx`, `alias.attr`, `bbox(R).min.y`.
@@ -297,7 +298,7 @@ impl<'p> Checker<'p> {
                 } else if ScopeField::from_name(&field.name).is_none() {
                     self.report(
                         Diagnostic::error(
-                            "fnt::unknown_name",
+                            Code::UnknownName,
                             field.span,
                             format!("`scope` has no field `{}`", field.name),
                         )
@@ -319,7 +320,7 @@ impl<'p> Checker<'p> {
                 let help = did_you_mean(&field.name, candidates);
                 self.report(
                     Diagnostic::error(
-                        "fnt::unknown_name",
+                        Code::UnknownName,
                         field.span,
                         format!("module `{bn}` has no attr or const `{}`", field.name),
                     )
@@ -334,7 +335,7 @@ impl<'p> Checker<'p> {
                 let aliases = self.declared_aliases[cx.module].iter().copied();
                 if let Some(help) = did_you_mean(bn, aliases) {
                     self.report(
-                        Diagnostic::error("fnt::unknown_import", b.span, format!("unknown import `{bn}`"))
+                        Diagnostic::error(Code::UnknownImport, b.span, format!("unknown import `{bn}`"))
                             .with_label("no import has this alias")
                             .with_help(help),
                     );
@@ -348,7 +349,7 @@ impl<'p> Checker<'p> {
             Ty::Vec3 => (&["x", "y", "z"], Ty::Num),
             other => {
                 self.report(
-                    Diagnostic::error("fnt::type", field.span, format!("{} has no fields", other.noun()))
+                    Diagnostic::error(Code::Type, field.span, format!("{} has no fields", other.noun()))
                         .with_label(format!("`.{}` on {}", field.name, other.noun()))
                         .with_help("fields exist on `scope`, `bbox(Rule)` and its corners, and on import aliases"),
                 );
@@ -357,13 +358,9 @@ impl<'p> Checker<'p> {
         };
         if !fields.contains(&field.name.as_str()) {
             self.report(
-                Diagnostic::error(
-                    "fnt::unknown_name",
-                    field.span,
-                    format!("{} has no field `{}`", t.noun(), field.name),
-                )
-                .with_label(format!("expected {}", super::or_list(fields, false)))
-                .with_help_opt(did_you_mean(&field.name, fields.iter().copied())),
+                Diagnostic::error(Code::UnknownName, field.span, format!("{} has no field `{}`", t.noun(), field.name))
+                    .with_label(format!("expected {}", super::or_list(fields, false)))
+                    .with_help_opt(did_you_mean(&field.name, fields.iter().copied())),
             );
         }
         Some(result)
@@ -389,7 +386,7 @@ impl<'p> Checker<'p> {
                 let help = did_you_mean(n, syms.functions.keys().map(String::as_str));
                 self.report(
                     Diagnostic::error(
-                        "fnt::unknown_function",
+                        Code::UnknownFunction,
                         name.span,
                         format!("module `{}` has no function `{n}`", alias.name),
                     )
@@ -427,7 +424,7 @@ impl<'p> Checker<'p> {
                 )
             };
             self.report(
-                Diagnostic::error("fnt::unknown_function", name.span, message).with_label(label).with_help_opt(help),
+                Diagnostic::error(Code::UnknownFunction, name.span, message).with_label(label).with_help_opt(help),
             );
             self.exprs(args, cx);
             return None;
@@ -456,7 +453,7 @@ impl<'p> Checker<'p> {
             let help = did_you_mean(&alias.name, self.declared_aliases[module].iter().copied())
                 .unwrap_or_else(|| format!("import a file first: `import \"path.fnt\" as {}`", alias.name));
             self.report(
-                Diagnostic::error("fnt::unknown_import", alias.span, format!("unknown import `{}`", alias.name))
+                Diagnostic::error(Code::UnknownImport, alias.span, format!("unknown import `{}`", alias.name))
                     .with_label("no import has this alias")
                     .with_help(help),
             );
@@ -525,7 +522,7 @@ impl<'p> Checker<'p> {
         let what = if form.is_some() { "function" } else { "built-in function" };
         self.report(
             Diagnostic::error(
-                "fnt::arity",
+                Code::Arity,
                 span,
                 format!("{what} `{name}` takes {}, but {}", takes(min, max), given(n)),
             )
@@ -540,7 +537,7 @@ impl<'p> Checker<'p> {
         if cx.place != Place::Test {
             self.report(
                 Diagnostic::error(
-                    "fnt::test_only",
+                    Code::TestOnly,
                     name.span,
                     format!("`{n}(…)` can only be used inside a `test` block"),
                 )
@@ -596,7 +593,7 @@ impl<'p> Checker<'p> {
         let help = did_you_mean(&id.name, self.shape_names.iter().map(|s| s.as_ref()));
         self.report(
             Diagnostic::warning(
-                "fnt::unknown_target",
+                Code::UnknownTarget,
                 id.span,
                 format!("no rule, terminal or label is named `{}`", id.name),
             )
@@ -607,7 +604,7 @@ impl<'p> Checker<'p> {
 
     fn bad_query_target(&mut self, n: &str, e: &Expr) {
         self.report(
-            Diagnostic::error("fnt::query", e.span, format!("the first argument of `{n}` must be a rule name"))
+            Diagnostic::error(Code::Query, e.span, format!("the first argument of `{n}` must be a rule name"))
                 .with_label("not a rule name")
                 .with_help(format!(
                     "name the shapes to look at, e.g. `{n}(Column{})`",
@@ -620,13 +617,9 @@ impl<'p> Checker<'p> {
     pub(crate) fn unknown_rule_in(&mut self, alias: &Ident, m: usize, id: &Ident) {
         let help = did_you_mean(&id.name, self.syms[m].rules.keys().map(String::as_str));
         self.report(
-            Diagnostic::error(
-                "fnt::unknown_rule",
-                id.span,
-                format!("module `{}` has no rule `{}`", alias.name, id.name),
-            )
-            .with_label("not defined there")
-            .with_help_opt(help),
+            Diagnostic::error(Code::UnknownRule, id.span, format!("module `{}` has no rule `{}`", alias.name, id.name))
+                .with_label("not defined there")
+                .with_help_opt(help),
         );
     }
 
@@ -663,7 +656,7 @@ impl<'p> Checker<'p> {
             _ => return,
         };
         let d =
-            Diagnostic::error("fnt::cycle", name.span, format!("{kind} `{}` is defined in terms of itself", name.name))
+            Diagnostic::error(Code::Cycle, name.span, format!("{kind} `{}` is defined in terms of itself", name.name))
                 .with_label("its value needs itself")
                 .with_secondary(at, "used here")
                 .with_help("break the cycle by writing one of the values out");
@@ -774,7 +767,7 @@ impl<'p> Checker<'p> {
 /// An attr, const or preset value that reads the shape: its value is fixed before any
 /// shape exists. The interpreter refuses it with the same code.
 fn not_global(span: Span, label: impl Into<String>) -> Diagnostic {
-    Diagnostic::error("fnt::not_global", span, "attrs and consts cannot read the shape (scope, index, rand, …)")
+    Diagnostic::error(Code::NotGlobal, span, "attrs and consts cannot read the shape (scope, index, rand, …)")
         .with_label(label)
         .with_help("compute it in a rule or a rule parameter; a test can fix a value with `set`")
 }

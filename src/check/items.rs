@@ -5,6 +5,7 @@ use super::HashMap;
 use super::{did_you_mean, given, or_list, takes, Checker, Cx, Place, Ty, Value};
 use crate::ast::{Annotation, Assign, ExprKind, Ident, Item, TestStmt};
 use crate::diag::Diagnostic;
+use crate::lang::codes::Code;
 use crate::span::Span;
 
 /// An annotation the language knows.
@@ -68,7 +69,7 @@ impl<'p> Checker<'p> {
                     };
                     if first_kind != kind {
                         self.report(
-                            Diagnostic::error("fnt::duplicate", span, what)
+                            Diagnostic::error(Code::Duplicate, span, what)
                                 .with_label("defined again here")
                                 .with_secondary(first, "first defined here")
                                 .with_help("attrs and consts share one set of names; rename one of them"),
@@ -86,7 +87,7 @@ impl<'p> Checker<'p> {
 
     fn duplicate(&mut self, what: &str, span: Span, first: Span) {
         self.report(
-            Diagnostic::error("fnt::duplicate", span, format!("{what} is defined twice"))
+            Diagnostic::error(Code::Duplicate, span, format!("{what} is defined twice"))
                 .with_label("defined again here")
                 .with_secondary(first, "first defined here")
                 .with_help("rename one of them, or remove it"),
@@ -138,7 +139,7 @@ impl<'p> Checker<'p> {
                         if let Some(first) = seen.insert(a.name.name.as_str(), a.name.span) {
                             self.report(
                                 Diagnostic::error(
-                                    "fnt::duplicate",
+                                    Code::Duplicate,
                                     a.name.span,
                                     format!("preset `{}` sets `{}` twice", p.name.name, a.name.name),
                                 )
@@ -156,7 +157,7 @@ impl<'p> Checker<'p> {
                         let ps: Vec<&str> = r.params.iter().map(|p| p.name.as_str()).collect();
                         self.report(
                             Diagnostic::error(
-                                "fnt::start_rule",
+                                Code::StartRule,
                                 r.name.span,
                                 format!("the start rule `{}` cannot take parameters", r.name.name),
                             )
@@ -186,7 +187,7 @@ impl<'p> Checker<'p> {
                         )
                     });
                 self.report(
-                    Diagnostic::error("fnt::unknown_annotation", a.name.span, format!("unknown annotation `@{n}`"))
+                    Diagnostic::error(Code::UnknownAnnotation, a.name.span, format!("unknown annotation `@{n}`"))
                         .with_label("not an annotation")
                         .with_help(help),
                 );
@@ -194,7 +195,7 @@ impl<'p> Checker<'p> {
             };
             if let Some(first) = seen.insert(n, a.span) {
                 self.report(
-                    Diagnostic::error("fnt::annotation", a.span, format!("`@{n}` is written twice on this {kind}"))
+                    Diagnostic::error(Code::Annotation, a.span, format!("`@{n}` is written twice on this {kind}"))
                         .with_label("again here")
                         .with_secondary(first, "first here")
                         .with_help("keep one of them"),
@@ -203,7 +204,7 @@ impl<'p> Checker<'p> {
             }
             if !places.contains(&kind) {
                 self.report(
-                    Diagnostic::error("fnt::annotation", a.span, format!("`@{n}` does not apply to a {kind}"))
+                    Diagnostic::error(Code::Annotation, a.span, format!("`@{n}` does not apply to a {kind}"))
                         .with_label(format!("on a {kind}"))
                         .with_help(format!(
                             "`@{n}` applies to {}",
@@ -226,7 +227,7 @@ impl<'p> Checker<'p> {
                 let span = if n_args == 0 { a.span } else { a.args[0].span.to(a.args[n_args - 1].span) };
                 self.report(
                     Diagnostic::error(
-                        "fnt::annotation",
+                        Code::Annotation,
                         span,
                         format!("`@{n}` takes {}, but {}", takes(min, max), given(n_args)),
                     )
@@ -244,7 +245,7 @@ impl<'p> Checker<'p> {
                     None => {
                         self.report(
                             Diagnostic::error(
-                                "fnt::annotation",
+                                Code::Annotation,
                                 arg.span,
                                 format!("the arguments of `@{n}` must be constants"),
                             )
@@ -269,7 +270,7 @@ impl<'p> Checker<'p> {
                         ok = false;
                         self.report(
                             Diagnostic::error(
-                                "fnt::annotation",
+                                Code::Annotation,
                                 a.args[i].span,
                                 format!("`@{n}` expects {} here, but this is {}", w.noun(), v.ty().noun()),
                             )
@@ -291,7 +292,7 @@ impl<'p> Checker<'p> {
                     if lo > hi {
                         self.report(
                             Diagnostic::error(
-                                "fnt::range",
+                                Code::Range,
                                 a.args[0].span.to(a.args[1].span),
                                 format!("`@Range` goes from {} down to {}", super::fmt_num(*lo), super::fmt_num(*hi)),
                             )
@@ -314,7 +315,7 @@ impl<'p> Checker<'p> {
                             same = false;
                             self.report(
                                 Diagnostic::error(
-                                    "fnt::enum",
+                                    Code::Enum,
                                     a.args[i].span,
                                     format!(
                                         "the values of `@Enum` must all be of one type, but this one is {}",
@@ -351,7 +352,7 @@ impl<'p> Checker<'p> {
             if let Some(t) = t.filter(|t| *t != Ty::Num) {
                 self.report(
                     Diagnostic::error(
-                        "fnt::range",
+                        Code::Range,
                         a.value.span,
                         format!(
                             "attr `{}` has a `@Range`, so its value must be a number, but it is {}",
@@ -366,7 +367,7 @@ impl<'p> Checker<'p> {
                 if v < lo || v > hi {
                     self.report(
                         Diagnostic::error(
-                            "fnt::range",
+                            Code::Range,
                             a.value.span,
                             format!("the default of `{}` is outside its `@Range`", a.name.name),
                         )
@@ -386,7 +387,7 @@ impl<'p> Checker<'p> {
             if let Some(t) = t.filter(|t| *t != et) {
                 self.report(
                     Diagnostic::error(
-                        "fnt::enum",
+                        Code::Enum,
                         ann_span("Enum"),
                         format!(
                             "the `@Enum` of `{}` lists {}s, but its value is {}",
@@ -404,7 +405,7 @@ impl<'p> Checker<'p> {
                     let shown: Vec<String> = values.iter().map(Value::show).collect();
                     self.report(
                         Diagnostic::error(
-                            "fnt::enum",
+                            Code::Enum,
                             a.value.span,
                             format!("the default of `{}` is not one of its `@Enum` values", a.name.name),
                         )
@@ -436,7 +437,7 @@ impl<'p> Checker<'p> {
             };
             let help = did_you_mean(&a.name.name, syms.attrs.keys().map(String::as_str));
             self.report(
-                Diagnostic::error("fnt::unknown_attr", a.name.span, message).with_label(label).with_help_opt(help),
+                Diagnostic::error(Code::UnknownAttr, a.name.span, message).with_label(label).with_help_opt(help),
             );
             return;
         };
@@ -453,7 +454,7 @@ impl<'p> Checker<'p> {
             if t != d {
                 self.report(
                     Diagnostic::error(
-                        "fnt::type",
+                        Code::Type,
                         a.value.span,
                         format!("`{}` is {}, but this is {}", a.name.name, d.noun(), t.noun()),
                     )
@@ -472,7 +473,7 @@ impl<'p> Checker<'p> {
             if *x < lo || *x > hi {
                 bad.push(
                     Diagnostic::error(
-                        "fnt::range",
+                        Code::Range,
                         a.value.span,
                         format!("{} is outside the `@Range` of `{}`", super::fmt_num(*x), a.name.name),
                     )
@@ -486,7 +487,7 @@ impl<'p> Checker<'p> {
                 let shown: Vec<String> = values.iter().map(Value::show).collect();
                 bad.push(
                     Diagnostic::error(
-                        "fnt::enum",
+                        Code::Enum,
                         a.value.span,
                         format!("{} is not one of the `@Enum` values of `{}`", v.show(), a.name.name),
                     )
@@ -535,12 +536,8 @@ impl<'p> Checker<'p> {
                                 .map(|n| format!("did you mean `{n}`?"))
                                 .unwrap_or_else(|| "define it with `preset name { … }`".into());
                             self.report(
-                                Diagnostic::error(
-                                    "fnt::unknown_preset",
-                                    p.span,
-                                    format!("unknown preset `{}`", p.name),
-                                )
-                                .with_help(help),
+                                Diagnostic::error(Code::UnknownPreset, p.span, format!("unknown preset `{}`", p.name))
+                                    .with_help(help),
                             );
                         }
                     }
@@ -554,7 +551,7 @@ impl<'p> Checker<'p> {
                             if let Some(t) = ty.filter(|t| *t != Ty::Bool) {
                                 self.report(
                                     Diagnostic::error(
-                                        "fnt::type",
+                                        Code::Type,
                                         c.span,
                                         format!("`expect` needs a condition, but this is {}", t.noun()),
                                     )
@@ -575,7 +572,7 @@ impl<'p> Checker<'p> {
                                 let help = did_you_mean(text, Code::ALL.iter().map(|c| c.name()));
                                 self.report(
                                     Diagnostic::error(
-                                        "fnt::unknown_code",
+                                        Code::UnknownCode,
                                         *span,
                                         format!("no diagnostic has the code `{text}`"),
                                     )
@@ -613,7 +610,7 @@ impl<'p> Checker<'p> {
                 None => {
                     let help = did_you_mean(&id.name, self.syms[m].rules.keys().map(String::as_str));
                     self.report(
-                        Diagnostic::error("fnt::unknown_rule", id.span, format!("unknown rule `{}`", id.name))
+                        Diagnostic::error(Code::UnknownRule, id.span, format!("unknown rule `{}`", id.name))
                             .with_label("a test starts from a rule, and no rule has this name")
                             .with_help_opt(help),
                     );
@@ -630,7 +627,7 @@ impl<'p> Checker<'p> {
                     let ps: Vec<&str> = r.params.iter().map(|p| p.name.as_str()).collect();
                     self.report(
                         Diagnostic::error(
-                            "fnt::arity",
+                            Code::Arity,
                             s.rule.span.to(super::exprs::args_span(s.args.as_deref().unwrap_or(&[]), s.rule.span)),
                             format!(
                                 "rule `{}` takes {}, but {}",
@@ -659,7 +656,7 @@ impl<'p> Checker<'p> {
                         if args.len() != count {
                             self.report(
                                 Diagnostic::error(
-                                    "fnt::arity",
+                                    Code::Arity,
                                     on.span,
                                     format!("`{n}` takes {}, but {}", takes(count, Some(count)), given(args.len())),
                                 )
@@ -683,13 +680,9 @@ impl<'p> Checker<'p> {
         let forms: Vec<&str> = super::ops::START_SHAPES.iter().map(|x| x.3).collect();
         let help = name.and_then(|n| did_you_mean(n, super::ops::START_SHAPES.iter().map(|x| x.0)));
         self.report(
-            Diagnostic::error(
-                "fnt::unknown_function",
-                span,
-                "a test starts on a box, a rectangle, an n-gon or a circle",
-            )
-            .with_label(format!("expected {}", or_list(&forms, false)))
-            .with_help_opt(help),
+            Diagnostic::error(Code::UnknownFunction, span, "a test starts on a box, a rectangle, an n-gon or a circle")
+                .with_label(format!("expected {}", or_list(&forms, false)))
+                .with_help_opt(help),
         );
     }
 
@@ -722,7 +715,7 @@ impl<'p> Checker<'p> {
         }
         match starts.as_slice() {
             [] => self.report(
-                Diagnostic::error("fnt::no_start_rule", first_rule, "this file has rules but no start rule")
+                Diagnostic::error(Code::NoStartRule, first_rule, "this file has rules but no start rule")
                     .with_label("the derivation could start here, but nothing says so")
                     .with_help("mark the rule to start from with @StartRule"),
             ),
@@ -731,7 +724,7 @@ impl<'p> Checker<'p> {
                 self.roots.push((0, *i));
                 for (_, span) in rest {
                     self.report(
-                        Diagnostic::error("fnt::start_rule", *span, "more than one rule is marked @StartRule")
+                        Diagnostic::error(Code::StartRule, *span, "more than one rule is marked @StartRule")
                             .with_label("another start rule")
                             .with_secondary(*first, "the first start rule")
                             .with_help("keep @StartRule on one rule only"),

@@ -13,6 +13,7 @@
 //! Every problem is collected; the checker never stops at the first one.
 
 /// The operation table, which lives in [`crate::lang`]; kept under this path for its readers.
+use crate::lang::codes::Code;
 pub use crate::lang::ops;
 mod symbols;
 
@@ -40,67 +41,67 @@ type HashSet<K> = StdHashSet<K, FastHash>;
 
 /// Every diagnostic code the checker emits, whether it is an error or a warning, and
 /// what it means (for the reference and for `--explain`-style help).
-pub const CODES: &[(&str, Severity, &str)] = &[
-    ("fnt::unknown_operation", Severity::Error, "a lowercase call in a rule body names no operation or rule"),
-    ("fnt::unknown_function", Severity::Error, "a call in an expression names no built-in or user function"),
+pub const CODES: &[(Code, Severity, &str)] = &[
+    (Code::UnknownOperation, Severity::Error, "a lowercase call in a rule body names no operation or rule"),
+    (Code::UnknownFunction, Severity::Error, "a call in an expression names no built-in or user function"),
     (
-        "fnt::unknown_name",
+        Code::UnknownName,
         Severity::Error,
         "a name in an expression is no parameter, attr, const or bound name; or a field that does not exist",
     ),
     (
-        "fnt::unknown_rule",
+        Code::UnknownRule,
         Severity::Error,
         "`alias.Rule` where the module has no such rule, or a test starts from a missing rule",
     ),
-    ("fnt::unknown_import", Severity::Error, "`alias.…` where no import has that alias"),
-    ("fnt::unknown_attr", Severity::Error, "a preset or a test's `set` assigns something that is not an attr"),
-    ("fnt::unknown_preset", Severity::Error, "a test's `preset` names no preset of the file"),
-    ("fnt::unknown_selector", Severity::Error, "a `comp` or `offset` entry names a part that does not exist"),
-    ("fnt::unknown_annotation", Severity::Error, "an annotation the language does not know"),
-    ("fnt::unknown_code", Severity::Error, "`expect error fnt::…` with a code that no diagnostic has"),
-    ("fnt::unknown_target", Severity::Warning, "a test query names no rule, terminal or label, so it finds nothing"),
+    (Code::UnknownImport, Severity::Error, "`alias.…` where no import has that alias"),
+    (Code::UnknownAttr, Severity::Error, "a preset or a test's `set` assigns something that is not an attr"),
+    (Code::UnknownPreset, Severity::Error, "a test's `preset` names no preset of the file"),
+    (Code::UnknownSelector, Severity::Error, "a `comp` or `offset` entry names a part that does not exist"),
+    (Code::UnknownAnnotation, Severity::Error, "an annotation the language does not know"),
+    (Code::UnknownCode, Severity::Error, "`expect error fnt::…` with a code that no diagnostic has"),
+    (Code::UnknownTarget, Severity::Warning, "a test query names no rule, terminal or label, so it finds nothing"),
     (
-        "fnt::arity",
+        Code::Arity,
         Severity::Error,
         "an operation, function, rule or start shape called with the wrong number of arguments",
     ),
     (
-        "fnt::bad_word",
+        Code::BadWord,
         Severity::Error,
         "the first argument of split, repeat, center or comp is not one of its bare words",
     ),
-    ("fnt::bad_value", Severity::Error, "a constant string argument that the operation does not accept"),
-    ("fnt::missing_block", Severity::Error, "split, repeat, radial or comp without its `{ … }`"),
-    ("fnt::unexpected_block", Severity::Error, "a `{ … }` after an operation that takes none"),
+    (Code::BadValue, Severity::Error, "a constant string argument that the operation does not accept"),
+    (Code::MissingBlock, Severity::Error, "split, repeat, radial or comp without its `{ … }`"),
+    (Code::UnexpectedBlock, Severity::Error, "a `{ … }` after an operation that takes none"),
     (
-        "fnt::entry",
+        Code::Entry,
         Severity::Error,
         "a block entry with the wrong kind of head (size, selector, none) or a misplaced repeat",
     ),
-    ("fnt::duplicate", Severity::Error, "a name defined twice"),
+    (Code::Duplicate, Severity::Error, "a name defined twice"),
     (
-        "fnt::not_global",
+        Code::NotGlobal,
         Severity::Error,
         "an attr, const or preset value draws `rand` or calls a function that reads the shape",
     ),
-    ("fnt::annotation", Severity::Error, "an annotation with wrong arguments, on the wrong item, or written twice"),
-    ("fnt::enum", Severity::Error, "`@Enum` values of mixed types, or a value that is not among them"),
-    ("fnt::range", Severity::Error, "`@Range` upside down, on a non-number, or a value outside it"),
-    ("fnt::type", Severity::Error, "a value of the wrong type where the checker can tell"),
-    ("fnt::relative", Severity::Error, "a relative value `'x` outside the arguments of `t` and `s`"),
-    ("fnt::weight", Severity::Error, "a negative stochastic weight, or constant weights over 100 %"),
-    ("fnt::cycle", Severity::Error, "an attr or const whose value needs itself"),
-    ("fnt::no_start_rule", Severity::Error, "the root file has rules but none is marked `@StartRule`"),
-    ("fnt::start_rule", Severity::Error, "more than one `@StartRule`, or a start rule with parameters"),
-    ("fnt::test_only", Severity::Error, "a test query (`count`, `bbox`, …) outside a `test` block"),
-    ("fnt::query", Severity::Error, "a test query whose first argument is not a rule name"),
-    ("fnt::unused_rule", Severity::Warning, "a rule that the start rule and the tests never reach"),
-    ("fnt::unused_attr", Severity::Warning, "an attr of the root file that nothing reads"),
-    ("fnt::unused_const", Severity::Warning, "a const of the root file that nothing reads"),
-    ("fnt::unused_function", Severity::Warning, "a function of the root file that nothing calls"),
-    ("fnt::near_rule", Severity::Warning, "a terminal whose name is one or two edits from a rule's"),
-    ("fnt::unreachable", Severity::Warning, "a case branch after a branch whose condition is `true`"),
+    (Code::Annotation, Severity::Error, "an annotation with wrong arguments, on the wrong item, or written twice"),
+    (Code::Enum, Severity::Error, "`@Enum` values of mixed types, or a value that is not among them"),
+    (Code::Range, Severity::Error, "`@Range` upside down, on a non-number, or a value outside it"),
+    (Code::Type, Severity::Error, "a value of the wrong type where the checker can tell"),
+    (Code::Relative, Severity::Error, "a relative value `'x` outside the arguments of `t` and `s`"),
+    (Code::Weight, Severity::Error, "a negative stochastic weight, or constant weights over 100 %"),
+    (Code::Cycle, Severity::Error, "an attr or const whose value needs itself"),
+    (Code::NoStartRule, Severity::Error, "the root file has rules but none is marked `@StartRule`"),
+    (Code::StartRule, Severity::Error, "more than one `@StartRule`, or a start rule with parameters"),
+    (Code::TestOnly, Severity::Error, "a test query (`count`, `bbox`, …) outside a `test` block"),
+    (Code::Query, Severity::Error, "a test query whose first argument is not a rule name"),
+    (Code::UnusedRule, Severity::Warning, "a rule that the start rule and the tests never reach"),
+    (Code::UnusedAttr, Severity::Warning, "an attr of the root file that nothing reads"),
+    (Code::UnusedConst, Severity::Warning, "a const of the root file that nothing reads"),
+    (Code::UnusedFunction, Severity::Warning, "a function of the root file that nothing calls"),
+    (Code::NearRule, Severity::Warning, "a terminal whose name is one or two edits from a rule's"),
+    (Code::Unreachable, Severity::Warning, "a case branch after a branch whose condition is `true`"),
 ];
 
 /// Checks a loaded program; returns every problem found (errors and warnings), sorted by
@@ -416,12 +417,22 @@ mod tests {
             include_str!("usage.rs"),
             include_str!("purity.rs"),
         ];
+        let mut seen = 0;
         for src in sources {
-            for (i, _) in src.match_indices("\"fnt::") {
-                let code = &src[i + 1..][..src[i + 1..].find('"').unwrap()];
-                assert!(CODES.iter().any(|c| c.0 == code), "{code} is not in CODES");
+            for (i, _) in src.match_indices("Code::") {
+                let name: String =
+                    src[i + "Code::".len()..].chars().take_while(|c| c.is_ascii_alphanumeric()).collect();
+                // `Code::from_name`, `Code::ALL`: not a variant (variants are CamelCase).
+                if !name.starts_with(|c: char| c.is_ascii_uppercase()) || name == "ALL" {
+                    continue;
+                }
+                let code = Code::ALL.iter().find(|c| format!("{c:?}") == name);
+                let code = code.unwrap_or_else(|| panic!("Code::{name} is not a code"));
+                assert!(CODES.iter().any(|c| c.0 == *code), "{code} is not in CODES");
+                seen += 1;
             }
         }
+        assert!(seen > 30, "found only {seen} codes in the checker");
         for (i, c) in CODES.iter().enumerate() {
             assert!(CODES[i + 1..].iter().all(|d| d.0 != c.0), "{} twice", c.0);
         }

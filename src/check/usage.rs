@@ -6,6 +6,7 @@ use super::Checker;
 use super::HashMap;
 use crate::ast::Item;
 use crate::diag::Diagnostic;
+use crate::lang::codes::Code;
 
 impl Checker<'_> {
     /// Unused definitions: rules of any module that the start rule and the tests do not
@@ -44,23 +45,17 @@ impl Checker<'_> {
                         }
                         None => "not reachable from any test".to_string(),
                     };
-                    Diagnostic::warning(
-                        "fnt::unused_rule",
-                        r.name.span,
-                        format!("rule `{}` is never used", r.name.name),
-                    )
-                    .with_label(label)
-                    .with_help("name it as a successor of a rule that is used, or remove it")
+                    Diagnostic::warning(Code::UnusedRule, r.name.span, format!("rule `{}` is never used", r.name.name))
+                        .with_label(label)
+                        .with_help("name it as a successor of a rule that is used, or remove it")
                 }
-                Item::Attr(a) if !self.used[0][i] && syms.attrs.get(&a.name.name) == Some(&i) => Diagnostic::warning(
-                    "fnt::unused_attr",
-                    a.name.span,
-                    format!("attr `{}` is never read", a.name.name),
-                )
-                .with_label("no rule, function, const or test reads it")
-                .with_help("use it in an expression, or remove it"),
+                Item::Attr(a) if !self.used[0][i] && syms.attrs.get(&a.name.name) == Some(&i) => {
+                    Diagnostic::warning(Code::UnusedAttr, a.name.span, format!("attr `{}` is never read", a.name.name))
+                        .with_label("no rule, function, const or test reads it")
+                        .with_help("use it in an expression, or remove it")
+                }
                 Item::Const(c) if !self.used[0][i] && syms.consts.get(&c.name.name) == Some(&i) => Diagnostic::warning(
-                    "fnt::unused_const",
+                    Code::UnusedConst,
                     c.name.span,
                     format!("const `{}` is never used", c.name.name),
                 )
@@ -68,7 +63,7 @@ impl Checker<'_> {
                 .with_help("use it in an expression, or remove it"),
                 Item::Func(f) if !self.used[0][i] && syms.functions.get(&f.name.name).is_some_and(|s| s.item == i) => {
                     Diagnostic::warning(
-                        "fnt::unused_function",
+                        Code::UnusedFunction,
                         f.name.span,
                         format!("function `{}` is never called", f.name.name),
                     )
@@ -97,13 +92,9 @@ impl Checker<'_> {
                     None => "an imported rule is used when the program names it".to_string(),
                 };
                 warnings.push(
-                    Diagnostic::warning(
-                        "fnt::unused_rule",
-                        r.name.span,
-                        format!("rule `{}` is never used", r.name.name),
-                    )
-                    .with_label("no rule or test of this program reaches it")
-                    .with_help(help),
+                    Diagnostic::warning(Code::UnusedRule, r.name.span, format!("rule `{}` is never used", r.name.name))
+                        .with_label("no rule or test of this program reaches it")
+                        .with_help(help),
                 );
             }
         }
@@ -134,7 +125,7 @@ impl Checker<'_> {
                 meant.push((m, self.syms[m].rules[rule].item));
                 warnings.push(
                     Diagnostic::warning(
-                        "fnt::near_rule",
+                        Code::NearRule,
                         span,
                         format!("`{name}` matches no rule, so it stays a terminal"),
                     )

@@ -7,6 +7,7 @@ use super::ir::*;
 use super::Value;
 use crate::ast;
 use crate::diag::{nearest, Diagnostic};
+use crate::lang::codes::Code;
 use crate::lang::ops::BlockUse;
 use crate::lang::symbols::{ModuleSymbols, Resolved, Value as Named};
 use crate::span::{SourceMap, Span};
@@ -198,7 +199,7 @@ fn prefix(program: &Program, module: usize) -> String {
 }
 
 impl Cx<'_> {
-    fn err(&mut self, code: &'static str, span: Span, msg: impl Into<String>) -> Diagnostic {
+    fn err(&mut self, code: Code, span: Span, msg: impl Into<String>) -> Diagnostic {
         Diagnostic::error(code, span, msg)
     }
 
@@ -316,7 +317,7 @@ impl Cx<'_> {
         let help = nearest(&name.name, self.mods[module].syms.attrs.keys().map(|s| s.as_str()), 2)
             .map(|n| format!("did you mean `{n}`?"));
         let d = self
-            .err("fnt::unknown_attr", name.span, format!("unknown attr `{}`", name.name))
+            .err(Code::UnknownAttr, name.span, format!("unknown attr `{}`", name.name))
             .with_label("no attr of this name")
             .with_help_opt(help);
         self.diags.push(d);
@@ -375,7 +376,7 @@ impl Cx<'_> {
                 let want = kind.arity();
                 if args.len() != want {
                     let d = self.err(
-                        "fnt::arity",
+                        Code::Arity,
                         e.span,
                         format!("`{}` as a start shape takes {want} arguments, not {}", name.name, args.len()),
                     );
@@ -386,7 +387,7 @@ impl Cx<'_> {
             }
         }
         let d = self
-            .err("fnt::start_shape", e.span, "expected a start shape")
+            .err(Code::StartShape, e.span, "expected a start shape")
             .with_help("write `on box(w, h, d)`, `on rect(w, d)`, `on ngon(n, r)` or `on circle(r)`");
         self.diags.push(d);
         None
@@ -399,7 +400,7 @@ impl Cx<'_> {
                 Some(m) => m,
                 None => {
                     let d = self
-                        .err("fnt::unknown_import", alias.span, format!("unknown import alias `{}`", alias.name))
+                        .err(Code::UnknownImport, alias.span, format!("unknown import alias `{}`", alias.name))
                         .with_help("import a module with `import \"file.fnt\" as name`");
                     self.diags.push(d);
                     return None;
@@ -412,8 +413,7 @@ impl Cx<'_> {
         if must_exist || r.module.is_some() {
             let help = nearest(&r.name.name, self.mods[target_mod].syms.rules.keys().map(|s| s.as_str()), 2)
                 .map(|n| format!("did you mean `{n}`?"));
-            let d =
-                self.err("fnt::unknown_rule", r.span, format!("unknown rule `{}`", r.display())).with_help_opt(help);
+            let d = self.err(Code::UnknownRule, r.span, format!("unknown rule `{}`", r.display())).with_help_opt(help);
             self.diags.push(d);
             return None;
         }
@@ -424,7 +424,7 @@ impl Cx<'_> {
         let rule = &self.out.rules[id as usize];
         if rule.params != n {
             let msg = format!("rule `{}` takes {} arguments, but {} were given", rule.name, rule.params, n);
-            let d = self.err("fnt::arity", span, msg);
+            let d = self.err(Code::Arity, span, msg);
             self.diags.push(d);
         }
     }
@@ -469,11 +469,7 @@ impl Cx<'_> {
                                     .map(|n| format!("did you mean the rule `{n}`?"))
                             });
                         let d = self
-                            .err(
-                                "fnt::unknown_operation",
-                                succ.rule.span,
-                                format!("unknown operation or rule `{name}`"),
-                            )
+                            .err(Code::UnknownOperation, succ.rule.span, format!("unknown operation or rule `{name}`"))
                             .with_label("called here with arguments, but nothing has this name")
                             .with_help_opt(help);
                         self.diags.push(d);
@@ -489,7 +485,7 @@ impl Cx<'_> {
 
     fn op(&mut self, op: &ast::OpCall, w: Where) -> Option<Op> {
         let Some(kind) = OpKind::from_name(&op.name.name) else {
-            let d = self.err("fnt::unknown_operation", op.name.span, format!("unknown operation `{}`", op.name.name));
+            let d = self.err(Code::UnknownOperation, op.name.span, format!("unknown operation `{}`", op.name.name));
             self.diags.push(d);
             return None;
         };
@@ -503,7 +499,7 @@ impl Cx<'_> {
                 format!("{lo} to {hi}")
             };
             let d = self.err(
-                "fnt::arity",
+                Code::Arity,
                 op.span,
                 format!("`{}` takes {want} arguments, but {} were given", op.name.name, op.args.len()),
             );
@@ -519,7 +515,7 @@ impl Cx<'_> {
                         continue;
                     }
                     let d = self
-                        .err("fnt::bad_word", a.span, format!("`{}` is not allowed here", id.name))
+                        .err(Code::BadWord, a.span, format!("`{}` is not allowed here", id.name))
                         .with_help(format!("`{}` takes one of: {}", op.name.name, words.join(", ")));
                     self.diags.push(d);
                     return None;
@@ -529,13 +525,13 @@ impl Cx<'_> {
         }
         let block = match (&op.block, kind.block()) {
             (Some(_), BlockUse::Forbidden) => {
-                let d = self.err("fnt::block", op.span, format!("`{}` takes no block", op.name.name));
+                let d = self.err(Code::Block, op.span, format!("`{}` takes no block", op.name.name));
                 self.diags.push(d);
                 return None;
             }
             (None, BlockUse::Required) => {
                 let d = self
-                    .err("fnt::block", op.span, format!("`{}` needs a block", op.name.name))
+                    .err(Code::Block, op.span, format!("`{}` needs a block", op.name.name))
                     .with_help(format!("write `{}(…) {{ … }}`", op.name.name));
                 self.diags.push(d);
                 return None;
@@ -560,7 +556,7 @@ impl Cx<'_> {
                         Some(ast::Head::Selector(id)) => match crate::lang::words::Selector::from_name(&id.name) {
                             Some(s) => Head::Selector(s, id.span),
                             None => {
-                                let d = self.err("fnt::selector", id.span, format!("unknown selector `{}`", id.name));
+                                let d = self.err(Code::Selector, id.span, format!("unknown selector `{}`", id.name));
                                 self.diags.push(d);
                                 Head::None
                             }
@@ -580,7 +576,7 @@ impl Cx<'_> {
         cands.extend(["index", "count", "angle"]);
         let help = nearest(&id.name, cands, 2).map(|n| format!("did you mean `{n}`?"));
         let d = self
-            .err("fnt::unknown_name", id.span, format!("unknown name `{}`", id.name))
+            .err(Code::UnknownName, id.span, format!("unknown name `{}`", id.name))
             .with_label("not an attr, const or parameter")
             .with_help_opt(help);
         self.diags.push(d);
@@ -632,7 +628,7 @@ impl Cx<'_> {
             },
             Resolved::BlockOutside(_) => {
                 let d = self
-                    .err("fnt::no_index", id.span, format!("`{}` is only defined inside a block", id.name))
+                    .err(Code::NoIndex, id.span, format!("`{}` is only defined inside a block", id.name))
                     .with_help("use it inside `split`, `repeat`, `radial` or `comp` entries");
                 self.diags.push(d);
                 ExprKind::Const(Value::Num(0.0))
@@ -653,7 +649,7 @@ impl Cx<'_> {
                             .map(|n| format!("did you mean `scope.{n}`?"))
                             .unwrap_or_else(|| "scope has sx, sy, sz (size) and tx, ty, tz (position)".into());
                         let d = self
-                            .err("fnt::unknown_field", field.span, format!("scope has no field `{}`", field.name))
+                            .err(Code::UnknownField, field.span, format!("scope has no field `{}`", field.name))
                             .with_help(help);
                         self.diags.push(d);
                         return placeholder(span);
@@ -694,13 +690,13 @@ impl Cx<'_> {
                     return Expr { kind: ExprKind::Query(Query::BBox(sym, part, axis)), span };
                 }
                 let d = self
-                    .err("fnt::bbox", span, "a bounding box is read one number at a time")
+                    .err(Code::Bbox, span, "a bounding box is read one number at a time")
                     .with_help("write e.g. `bbox(Dome).min.y`; parts are min, max, size, center and axes x, y, z");
                 self.diags.push(d);
                 return placeholder(span);
             }
         }
-        let d = self.err("fnt::unknown_field", field.span, format!("no field `{}` here", field.name)).with_help(
+        let d = self.err(Code::UnknownField, field.span, format!("no field `{}` here", field.name)).with_help(
             "fields exist on `scope` (scope.sx), import aliases (alias.attr) and bbox queries (bbox(X).min.y)",
         );
         self.diags.push(d);
@@ -718,7 +714,7 @@ impl Cx<'_> {
                 }
             }
             _ => {
-                let d = self.err("fnt::query", span, "a query names a rule or label, e.g. `count(Column)`");
+                let d = self.err(Code::Query, span, "a query names a rule or label, e.g. `count(Column)`");
                 self.diags.push(d);
                 None
             }
@@ -738,8 +734,7 @@ impl Cx<'_> {
             Some(alias) => match self.mods[w.module].import(&alias.name) {
                 Some(m) => m,
                 None => {
-                    let d =
-                        self.err("fnt::unknown_import", alias.span, format!("unknown import alias `{}`", alias.name));
+                    let d = self.err(Code::UnknownImport, alias.span, format!("unknown import alias `{}`", alias.name));
                     self.diags.push(d);
                     return placeholder(span);
                 }
@@ -755,7 +750,7 @@ impl Cx<'_> {
         if let Some((id, n)) = self.mods[fmod].func(&name.name) {
             if n != cargs.len() {
                 let d = self.err(
-                    "fnt::arity",
+                    Code::Arity,
                     span,
                     format!("function `{}` takes {n} arguments, but {} were given", name.name, cargs.len()),
                 );
@@ -767,7 +762,7 @@ impl Cx<'_> {
             if let Some(spec) = Builtin::from_name(&name.name) {
                 let (b, lo, hi) = (spec.builtin, spec.min_args, spec.max_args.unwrap_or(usize::MAX));
                 if cargs.len() < lo || cargs.len() > hi {
-                    let d = self.err("fnt::arity", span, format!("`{}` takes {lo}–{hi} arguments", name.name));
+                    let d = self.err(Code::Arity, span, format!("`{}` takes {lo}–{hi} arguments", name.name));
                     self.diags.push(d);
                 }
                 return Expr { kind: ExprKind::Call(b, cargs), span };
@@ -777,9 +772,8 @@ impl Cx<'_> {
         let m = &self.mods[fmod];
         let help = nearest(&name.name, m.syms.functions.keys().map(|s| s.as_str()).chain(builtins), 2)
             .map(|n| format!("did you mean `{n}`?"));
-        let d = self
-            .err("fnt::unknown_function", name.span, format!("unknown function `{}`", name.name))
-            .with_help_opt(help);
+        let d =
+            self.err(Code::UnknownFunction, name.span, format!("unknown function `{}`", name.name)).with_help_opt(help);
         self.diags.push(d);
         placeholder(span)
     }
@@ -788,14 +782,14 @@ impl Cx<'_> {
     fn query(&mut self, name: &ast::Ident, args: &[ast::Expr], span: Span, w: Where) -> Expr {
         if !w.in_test {
             let d = self
-                .err("fnt::query_outside_test", span, format!("`{}` is a test query", name.name))
+                .err(Code::QueryOutsideTest, span, format!("`{}` is a test query", name.name))
                 .with_help("queries over the derived tree are only available inside `test` blocks");
             self.diags.push(d);
             return placeholder(span);
         }
         let want = if matches!(name.name.as_str(), "all" | "any") { 2 } else { 1 };
         if args.len() != want {
-            let d = self.err("fnt::arity", span, format!("`{}` takes {want} arguments", name.name));
+            let d = self.err(Code::Arity, span, format!("`{}` takes {want} arguments", name.name));
             self.diags.push(d);
             return placeholder(span);
         }
@@ -805,7 +799,7 @@ impl Cx<'_> {
             "exists" => ExprKind::Query(Query::Exists(sym)),
             "bbox" => {
                 let d = self
-                    .err("fnt::bbox", span, "a bounding box is read one number at a time")
+                    .err(Code::Bbox, span, "a bounding box is read one number at a time")
                     .with_help("write e.g. `bbox(Dome).min.y`");
                 self.diags.push(d);
                 return placeholder(span);

@@ -16,6 +16,7 @@ use super::tree::*;
 use super::Value;
 use crate::diag::Diagnostic;
 use crate::geom::Polygon;
+use crate::lang::codes::Code;
 use crate::span::Span;
 use glam::Vec3;
 use std::collections::{HashMap, VecDeque};
@@ -206,7 +207,7 @@ struct Fork<'r> {
 struct Sub {
     tree: ShapeTree,
     warnings: Vec<Diagnostic>,
-    warned: HashMap<(u32, u32, &'static str), usize>,
+    warned: HashMap<(u32, u32, Code), usize>,
     seed_polys: Vec<u32>,
     seed_profiles: Vec<u32>,
     seed_assets: Vec<u32>,
@@ -245,7 +246,7 @@ pub struct Deriver<'r> {
     /// What this deriver last added to `shared.bytes`.
     reported_bytes: usize,
     warnings: Vec<Diagnostic>,
-    warned: HashMap<(u32, u32, &'static str), usize>,
+    warned: HashMap<(u32, u32, Code), usize>,
     pub(super) look_ids: HashMap<[u32; 5], u32>,
     /// Set for a subtree deriver.
     fork: Option<Fork<'r>>,
@@ -297,7 +298,7 @@ fn derive_split(
         None => match rs.start {
             Some(r) => (r, Vec::new()),
             None => {
-                return Err(vec![Diagnostic::global("fnt::no_start", "the rule file has no @StartRule")
+                return Err(vec![Diagnostic::global(Code::NoStart, "the rule file has no @StartRule")
                     .with_help("mark the rule to start from with @StartRule")])
             }
         },
@@ -460,14 +461,14 @@ fn in_pool<T: Send>(threads: usize, f: impl FnOnce() -> T + Send) -> T {
 }
 
 /// The place a warning is counted by.
-fn warn_key(d: &Diagnostic) -> (u32, u32, &'static str) {
+fn warn_key(d: &Diagnostic) -> (u32, u32, Code) {
     d.span.map(|s| (s.file, s.start, d.code)).unwrap_or((0, 0, d.code))
 }
 
 /// The error a subtree deriver stops with when an earlier group already failed (never
 /// reported: the earlier error is).
 fn cancelled() -> Diagnostic {
-    Diagnostic::global("fnt::cancelled", "stopped: an earlier subtree failed")
+    Diagnostic::global(Code::Cancelled, "stopped: an earlier subtree failed")
 }
 
 /// How the ids of a derived group map to the tree's.
@@ -713,7 +714,7 @@ impl<'r> Deriver<'r> {
         let n = line.len() + 1;
         if self.shared.printed.fetch_add(n, Ordering::Relaxed) + n > cap {
             return Err(Diagnostic::error(
-                "fnt::budget_memory",
+                Code::BudgetMemory,
                 span,
                 format!("the prints add up to more than {}", fmt_bytes(cap)),
             )
@@ -798,7 +799,7 @@ impl<'r> Deriver<'r> {
         let total = count.bytes.fetch_add(bytes + 16, Ordering::Relaxed) + bytes + 16;
         if total > self.budget.max_memory {
             return Err(Diagnostic::error(
-                "fnt::budget_memory",
+                Code::BudgetMemory,
                 n.span,
                 format!("the model needs more than {} of memory (unique meshes)", fmt_bytes(self.budget.max_memory)),
             )
@@ -822,7 +823,7 @@ impl<'r> Deriver<'r> {
         }
         if pdepth + 1 > self.budget.max_depth {
             return Err(Diagnostic::error(
-                "fnt::budget_depth",
+                Code::BudgetDepth,
                 span,
                 format!("the shape tree grew deeper than {} levels", self.budget.max_depth),
             )
@@ -834,7 +835,7 @@ impl<'r> Deriver<'r> {
         }
         if !fits_f32(&st.scope) {
             return Err(Diagnostic::error(
-                "fnt::non_finite",
+                Code::NonFinite,
                 span,
                 "this shape's position, size or area is beyond what a model can hold (±3.4e38 in f32)",
             )
@@ -895,7 +896,7 @@ impl<'r> Deriver<'r> {
                 Ok(())
             }
             Err(_) => Err(Diagnostic::error(
-                "fnt::budget_shapes",
+                Code::BudgetShapes,
                 span,
                 format!("the derivation made more than {} shapes", self.budget.max_shapes),
             )
@@ -939,7 +940,7 @@ impl<'r> Deriver<'r> {
         self.reported_bytes = now;
         if total > self.budget.max_memory {
             return Err(Diagnostic::error(
-                "fnt::budget_memory",
+                Code::BudgetMemory,
                 span,
                 format!(
                     "the derivation needs more than {} of memory (shapes, polygons and labels)",

@@ -8,6 +8,7 @@ use super::Value;
 use crate::ast::BinOp;
 use crate::diag::Diagnostic;
 use crate::lang::builtins::{self, arith, num_eq, DivZero, Scalar};
+use crate::lang::codes::Code;
 use std::sync::Arc;
 
 /// Deepest user-function recursion before it is reported as a runaway.
@@ -32,7 +33,7 @@ pub const DEFAULT_MAX_STEPS: u64 = 2_000_000;
 /// The error when the step budget is spent, for every [`Env`].
 pub fn steps_spent(call: &Expr, func: &str, max: u64, context: &str) -> Diagnostic {
     Diagnostic::error(
-        "fnt::budget_steps",
+        Code::BudgetSteps,
         call.span,
         format!("evaluation made more than {max} user-function calls (calling `{func}`)"),
     )
@@ -48,7 +49,7 @@ pub fn steps_spent(call: &Expr, func: &str, max: u64, context: &str) -> Diagnost
 pub const MAX_STRING_BYTES: usize = 16 << 20;
 
 fn type_err(e: &Expr, want: &str, got: &Value) -> Diagnostic {
-    Diagnostic::error("fnt::type", e.span, format!("expected a {want}, found a {}", got.type_name()))
+    Diagnostic::error(Code::Type, e.span, format!("expected a {want}, found a {}", got.type_name()))
         .with_label(format!("this is {got}"))
 }
 
@@ -91,7 +92,7 @@ pub fn eval<'r, E: Env<'r> + ?Sized>(e: &Expr, env: &mut E, params: &[Value], de
             if depth >= MAX_CALL_DEPTH {
                 let name = &env.ruleset().funcs[*id as usize].name;
                 return Err(Diagnostic::error(
-                    "fnt::recursion",
+                    Code::Recursion,
                     e.span,
                     format!("user-function calls nested more than {MAX_CALL_DEPTH} deep (calling `{name}`)"),
                 )
@@ -137,7 +138,7 @@ fn binary<'r, E: Env<'r> + ?Sized>(
                 if matches!(x, Value::Str(_)) { (s.to_string(), plain(other)) } else { (plain(other), s.to_string()) };
             if l.len() + r.len() > MAX_STRING_BYTES {
                 return Err(Diagnostic::error(
-                    "fnt::budget_string",
+                    Code::BudgetString,
                     whole.span,
                     format!("this string would be {} bytes long, more than {MAX_STRING_BYTES}", l.len() + r.len()),
                 )
@@ -150,7 +151,7 @@ fn binary<'r, E: Env<'r> + ?Sized>(
             Some(Ok(Scalar::Num(n))) => Value::Num(n),
             Some(Ok(Scalar::Bool(t))) => Value::Bool(t),
             Some(Err(DivZero)) => {
-                return Err(Diagnostic::error("fnt::div_zero", whole.span, "division by zero")
+                return Err(Diagnostic::error(Code::DivZero, whole.span, "division by zero")
                     .with_secondary(b.span, "this is 0"))
             }
             None => unreachable!("== != && || are handled above"),
@@ -164,7 +165,7 @@ fn binary<'r, E: Env<'r> + ?Sized>(
         _ => {
             let bad = if matches!(x, Value::Num(_)) { (b, &y) } else { (a, &x) };
             return Err(Diagnostic::error(
-                "fnt::type",
+                Code::Type,
                 bad.0.span,
                 format!("`{}` needs numbers, found a {}", op.symbol(), bad.1.type_name()),
             )
@@ -218,7 +219,7 @@ fn builtin<'r, E: Env<'r> + ?Sized>(
                 Ok(v) => v,
                 Err(d) => {
                     return Err(Diagnostic::error(
-                        "fnt::domain",
+                        Code::Domain,
                         whole.span,
                         format!("{} is not defined here", d.what()),
                     )

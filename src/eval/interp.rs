@@ -13,6 +13,7 @@ use super::tree::*;
 use super::Value;
 use crate::diag::Diagnostic;
 use crate::geom::Polygon;
+use crate::lang::codes::Code;
 use crate::span::Span;
 
 impl<'r> Deriver<'r> {
@@ -28,7 +29,7 @@ impl<'r> Deriver<'r> {
                         Value::Bool(false) => {}
                         other => {
                             return Err(Diagnostic::error(
-                                "fnt::type",
+                                Code::Type,
                                 cond.span,
                                 format!("a case condition must be true or false, found {other}"),
                             ))
@@ -47,7 +48,7 @@ impl<'r> Deriver<'r> {
                     let weight = self.num(w, st, &fr)?;
                     if !(0.0..=100.0).contains(&weight) {
                         return Err(Diagnostic::error(
-                            "fnt::weight",
+                            Code::Weight,
                             w.span,
                             format!(
                                 "a stochastic weight must be within 0 to 100 %, got {}",
@@ -61,11 +62,7 @@ impl<'r> Deriver<'r> {
                     }
                 }
                 if acc > 100.0 + 1e-9 {
-                    return Err(Diagnostic::error(
-                        "fnt::weight",
-                        *span,
-                        "stochastic weights add up to more than 100 %",
-                    ));
+                    return Err(Diagnostic::error(Code::Weight, *span, "stochastic weights add up to more than 100 %"));
                 }
                 match otherwise {
                     Some(b) => self.body(b, st, fr),
@@ -186,7 +183,7 @@ impl<'r> Env<'r> for ShapeEnv<'_, 'r> {
                 Value::Num(lo + (hi - lo) * self.d.next_rand())
             }
             _ => {
-                return Err(Diagnostic::error("fnt::not_here", e.span, "this can only be used inside a test"));
+                return Err(Diagnostic::error(Code::NotHere, e.span, "this can only be used inside a test"));
             }
         })
     }

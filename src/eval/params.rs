@@ -7,6 +7,7 @@ use super::expr::{steps_spent, DEFAULT_MAX_STEPS};
 use super::ir::{Expr, ExprKind};
 use super::Value;
 use crate::diag::{nearest, Diagnostic};
+use crate::lang::codes::Code;
 use std::sync::Arc;
 
 /// The values of every attr and const for one derivation.
@@ -48,7 +49,7 @@ pub fn resolve(rs: &Ruleset, ov: &Overrides) -> Result<Params, Vec<Diagnostic>> 
         match check_value(rs, *i as usize, v.clone()) {
             Ok(v) => fixed[*i as usize] = Some(v),
             Err(msg) => {
-                errors.push(Diagnostic::global("fnt::bad_value", format!("`{}` {msg}", rs.attrs[*i as usize].name)))
+                errors.push(Diagnostic::global(Code::BadValue, format!("`{}` {msg}", rs.attrs[*i as usize].name)))
             }
         }
     }
@@ -93,9 +94,8 @@ fn preset_values(rs: &Ruleset, ov: &Overrides, fixed: &mut [Option<Value>], erro
                     None if names.is_empty() => "this file defines no presets".into(),
                     None => format!("presets: {}", names.join(", ")),
                 };
-                errors.push(
-                    Diagnostic::global("fnt::unknown_preset", format!("unknown preset `{name}`")).with_help(help),
-                );
+                errors
+                    .push(Diagnostic::global(Code::UnknownPreset, format!("unknown preset `{name}`")).with_help(help));
             }
         }
     }
@@ -113,7 +113,7 @@ fn preset_values(rs: &Ruleset, ov: &Overrides, fixed: &mut [Option<Value>], erro
             Ok(v) => fixed[i as usize] = Some(v),
             Err(msg) => {
                 let a = &rs.attrs[i as usize];
-                errors.push(Diagnostic::error("fnt::bad_value", span, format!("preset sets `{}` {msg}", a.name)))
+                errors.push(Diagnostic::error(Code::BadValue, span, format!("preset sets `{}` {msg}", a.name)))
             }
         }
     }
@@ -126,21 +126,20 @@ fn set_values(rs: &Ruleset, ov: &Overrides, fixed: &mut [Option<Value>], errors:
             let help = nearest(name, rs.attrs.iter().map(|a| a.name.as_str()), 3)
                 .map(|n| format!("did you mean `{n}`?"))
                 .unwrap_or_else(|| "run `fnt params FILE` to list the attrs".into());
-            errors
-                .push(Diagnostic::global("fnt::unknown_attr", format!("--set: unknown attr `{name}`")).with_help(help));
+            errors.push(Diagnostic::global(Code::UnknownAttr, format!("--set: unknown attr `{name}`")).with_help(help));
             continue;
         };
         let v = match parse_as(&default_type(rs, i, fixed), text) {
             Ok(v) => v,
             Err(msg) => {
-                errors.push(Diagnostic::global("fnt::bad_value", format!("--set {name}={text}: {msg}")));
+                errors.push(Diagnostic::global(Code::BadValue, format!("--set {name}={text}: {msg}")));
                 continue;
             }
         };
         match check_value(rs, i, v) {
             Ok(v) => fixed[i] = Some(v),
             Err(msg) => errors.push(
-                Diagnostic::global("fnt::bad_value", format!("--set {name}={text}: `{name}` {msg}"))
+                Diagnostic::global(Code::BadValue, format!("--set {name}={text}: `{name}` {msg}"))
                     .with_help_opt(allowed(rs, i)),
             ),
         }
@@ -296,7 +295,7 @@ impl<'a> Globals<'a> {
             Slot::Failed(d) => return Err((**d).clone()),
             Slot::Busy => {
                 let a = &self.rs.attrs[i];
-                return Err(Diagnostic::error("fnt::cycle", a.span, format!("attr `{}` depends on itself", a.name)));
+                return Err(Diagnostic::error(Code::Cycle, a.span, format!("attr `{}` depends on itself", a.name)));
             }
             Slot::Todo => {}
         }
@@ -314,7 +313,7 @@ impl<'a> Globals<'a> {
             Slot::Failed(d) => return Err((**d).clone()),
             Slot::Busy => {
                 let c = &self.rs.consts[i];
-                return Err(Diagnostic::error("fnt::cycle", c.span, format!("const `{}` depends on itself", c.name)));
+                return Err(Diagnostic::error(Code::Cycle, c.span, format!("const `{}` depends on itself", c.name)));
             }
             Slot::Todo => {}
         }
@@ -347,7 +346,7 @@ impl<'a> super::expr::Env<'a> for Globals<'a> {
             ExprKind::Attr(i) => self.attr(*i as usize),
             ExprKind::ConstRef(i) => self.konst(*i as usize),
             _ => Err(Diagnostic::error(
-                "fnt::not_global",
+                Code::NotGlobal,
                 e.span,
                 "attrs and consts cannot read the shape (scope, index, rand, …)",
             )

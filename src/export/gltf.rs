@@ -14,6 +14,7 @@
 use super::{ExportOptions, TextureMode, WriteStats};
 use crate::diag::Diagnostic;
 use crate::geom::{texture, Mesh};
+use crate::lang::codes::Code;
 use crate::scene::{MaterialDef, Scene, TextureKind};
 use glam::{Affine3A, Mat3A, Vec2, Vec3, Vec3A};
 use gltf_json as json;
@@ -22,7 +23,7 @@ use std::collections::{BTreeMap, BTreeSet};
 use std::sync::Arc;
 
 /// Code of diagnostics about a scene that cannot be written (a bug upstream, not the user's).
-pub(crate) const CODE: &str = "fnt::export";
+pub(crate) const CODE: Code = Code::Export;
 
 /// Where the texture PNGs go.
 #[derive(Clone, Copy)]

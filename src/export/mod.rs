@@ -30,6 +30,7 @@
 // `Diagnostic` is the crate's one error type and is returned as is; errors are cold here.
 #![allow(clippy::result_large_err)]
 
+use crate::lang::codes::Code;
 mod gltf;
 mod texcache;
 
@@ -135,7 +136,7 @@ enum Format {
 }
 
 /// The code of every problem with the output's name or options (found before any work).
-pub const OUTPUT_CODE: &str = "fnt::output";
+pub const OUTPUT_CODE: Code = Code::Output;
 
 fn format_of(path: &Path) -> Result<Format, Diagnostic> {
     let ext = path.extension().and_then(|e| e.to_str()).map(str::to_ascii_lowercase);
@@ -290,7 +291,7 @@ impl Drop for Temps {
 }
 
 fn io_error(path: &Path, e: std::io::Error) -> Diagnostic {
-    Diagnostic::global("fnt::io", format!("cannot write `{}`: {e}", path.display()))
+    Diagnostic::global(Code::Io, format!("cannot write `{}`: {e}", path.display()))
 }
 
 /// Writes one file atomically (a temporary sibling renamed over it), for `fnt fmt`.

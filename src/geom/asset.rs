@@ -9,6 +9,7 @@
 use super::Mesh;
 use crate::diag::Diagnostic;
 use crate::fs::{ReadError, ReadPolicy, DEFAULT_MAX_READ_BYTES};
+use crate::lang::codes::Code;
 use crate::span::Span;
 use glam::{Mat3, Mat4, Vec2, Vec3};
 use std::path::Path;
@@ -153,10 +154,10 @@ fn read_uri(dir: &Path, uri: &str, policy: &ReadPolicy) -> Result<Vec<u8>, Strin
 /// The diagnostic for an `i("…")` asset that may not be read.
 pub fn refused(name: &str, base_dir: &Path, e: &ReadError, span: Span) -> Diagnostic {
     let d = match e {
-        ReadError::NotFound(_) => Diagnostic::error("fnt::asset", span, format!("asset `{name}` not found"))
+        ReadError::NotFound(_) => Diagnostic::error(Code::Asset, span, format!("asset `{name}` not found"))
             .with_label(format!("looked for {}", base_dir.join(name).display()))
             .with_help("asset paths are relative to the rule file"),
-        _ => Diagnostic::error("fnt::asset", span, format!("cannot use the asset `{name}`: {e}")),
+        _ => Diagnostic::error(Code::Asset, span, format!("cannot use the asset `{name}`: {e}")),
     };
     match e.help() {
         Some(h) => d.with_help(h),

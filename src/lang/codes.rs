@@ -33,6 +33,20 @@ macro_rules! codes {
     };
 }
 
+/// Codes order by their text, as they did when they were strings (warnings are sorted by
+/// place, then code).
+impl Ord for Code {
+    fn cmp(&self, other: &Code) -> std::cmp::Ordering {
+        self.name().cmp(other.name())
+    }
+}
+
+impl PartialOrd for Code {
+    fn partial_cmp(&self, other: &Code) -> Option<std::cmp::Ordering> {
+        Some(self.cmp(other))
+    }
+}
+
 codes! {
     // Reading and parsing.
     Io = "fnt::io": "a file cannot be read or written",
@@ -142,32 +156,29 @@ impl std::fmt::Display for Code {
 mod tests {
     use super::*;
 
-    /// Every code written in the sources is in the table, and the table has no code twice.
+    /// Diagnostics name their code as a [`Code`], never as text the table might not list;
+    /// and the table has no code twice.
     #[test]
-    fn every_code_in_the_sources_is_listed() {
+    fn no_code_is_written_as_text_and_none_twice() {
         let src = std::path::Path::new(env!("CARGO_MANIFEST_DIR")).join("src");
-        let mut seen = 0;
         for p in crate::fmt::files_with_extension(&src, "rs") {
+            if p.ends_with("lang/codes.rs") {
+                continue;
+            }
             let text = std::fs::read_to_string(&p).unwrap();
-            for (i, _) in text.match_indices("\"fnt::") {
-                let code = &text[i + 1..][..text[i + 1..].find('"').unwrap()];
-                // Prose in docs and help lines names codes too; only whole codes count.
-                if code.len() > PREFIX.len() && code.chars().all(|c| c.is_ascii_lowercase() || c == '_' || c == ':') {
-                    assert!(Code::from_name(code).is_some(), "{code} ({}) is not in lang::codes", p.display());
-                    seen += 1;
+            for line in text.lines().filter(|l| !l.trim_start().starts_with("//")) {
+                for (i, _) in line.match_indices("\"fnt::") {
+                    let Some(end) = line[i + 1..].find('"') else { continue };
+                    let code = &line[i + 1..][..end];
+                    // Prose in help lines names codes too; only a whole code is a code.
+                    let whole = code.len() > PREFIX.len()
+                        && code.chars().all(|c| c.is_ascii_lowercase() || c == '_' || c == ':');
+                    assert!(!whole || Code::from_name(code).is_none(), "{code} is written as text in {}", p.display());
                 }
             }
         }
-        assert!(seen > 100, "found only {seen} codes in the sources");
         for (i, c) in Code::ALL.iter().enumerate() {
             assert!(Code::ALL[i + 1..].iter().all(|d| d.name() != c.name()), "{c} twice");
-        }
-    }
-
-    #[test]
-    fn the_checkers_codes_are_codes() {
-        for (name, ..) in crate::check::CODES {
-            assert!(Code::from_name(name).is_some(), "{name}");
         }
     }
 }

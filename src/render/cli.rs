@@ -5,6 +5,7 @@ use super::{Background, Encoder, Format, Options, Sheet, View};
 use crate::diag::{self, Diagnostic, Style};
 use crate::eval::{Budget, DeriveOptions, Overrides};
 use crate::fs::ReadOptions;
+use crate::lang::codes::Code;
 use crate::span::SourceMap;
 use std::path::{Path, PathBuf};
 
@@ -88,7 +89,7 @@ pub fn run(args: &RenderArgs, style: Style, read: &ReadOptions) -> Result<(), ()
     };
     let none = SourceMap::default();
     let pool = rayon::ThreadPoolBuilder::new().num_threads(args.threads).build().map_err(|e| {
-        fail(&none, &[Diagnostic::global("fnt::render", format!("cannot start {} threads: {e}", args.threads))])
+        fail(&none, &[Diagnostic::global(Code::Render, format!("cannot start {} threads: {e}", args.threads))])
     })?;
     pool.install(|| {
         let t0 = std::time::Instant::now();
@@ -106,7 +107,7 @@ pub fn run(args: &RenderArgs, style: Style, read: &ReadOptions) -> Result<(), ()
         };
         let Some(format) = Format::of(&args.output) else {
             let d = Diagnostic::global(
-                "fnt::render",
+                Code::Render,
                 format!("the output `{}` must end in .png or .gif", args.output.display()),
             );
             fail(&none, &[d]);
@@ -181,7 +182,7 @@ fn load(args: &RenderArgs, read: &ReadOptions, style: Style) -> Result<super::Mo
     let ext = file.extension().and_then(|e| e.to_str()).map(str::to_ascii_lowercase);
     if matches!(ext.as_deref(), Some("glb" | "gltf")) {
         if args.preset.is_some() || !args.sets.is_empty() {
-            let d = Diagnostic::global("fnt::render", "--preset and --set apply to rule files, not to glTF models");
+            let d = Diagnostic::global(Code::Render, "--preset and --set apply to rule files, not to glTF models");
             return Err((SourceMap::default(), vec![d]));
         }
         return super::gltf::read_file_with(file, read).map_err(|d| (SourceMap::default(), vec![d]));
@@ -206,7 +207,7 @@ fn build_glb(
     let mut sets = Vec::new();
     for s in &args.sets {
         let Some((k, v)) = s.split_once('=') else {
-            let d = Diagnostic::global("fnt::bad_set", format!("--set `{s}` is not of the form name=value"));
+            let d = Diagnostic::global(Code::BadSet, format!("--set `{s}` is not of the form name=value"));
             return Err(style_free(vec![d]));
         };
         sets.push((k.trim().to_string(), v.to_string()));
@@ -243,7 +244,7 @@ fn write_atomically(path: &Path, bytes: &[u8]) -> Result<(), Diagnostic> {
     use std::io::Write;
     let name = path.file_name().map(|n| n.to_string_lossy().into_owned()).unwrap_or_default();
     let temp = path.with_file_name(format!(".{name}.{}.tmp", std::process::id()));
-    let io = |e: std::io::Error| Diagnostic::global("fnt::io", format!("cannot write `{}`: {e}", path.display()));
+    let io = |e: std::io::Error| Diagnostic::global(Code::Io, format!("cannot write `{}`: {e}", path.display()));
     let result = std::fs::File::create(&temp)
         .and_then(|mut f| f.write_all(bytes).and_then(|()| f.sync_all()))
         .and_then(|()| std::fs::rename(&temp, path));

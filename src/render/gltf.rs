@@ -13,11 +13,12 @@
 use super::{Material, Model, Texture};
 use crate::diag::Diagnostic;
 use crate::fs::{ReadError, ReadOptions, ReadPolicy};
+use crate::lang::codes::Code;
 use glam::{Mat3, Mat4, Vec2, Vec3, Vec4};
 use gltf::accessor::{DataType, Dimensions};
 use std::path::{Path, PathBuf};
 
-const CODE: &str = "fnt::render::input";
+const CODE: Code = Code::RenderInput;
 
 /// Most triangles drawn (counting every instance) and vertices kept.
 const MAX_TRIANGLES: usize = 40_000_000;

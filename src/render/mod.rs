@@ -11,6 +11,7 @@
 //! A `.fnt` is rendered through the same reader, from the `.glb` bytes the exporter writes,
 //! so a render also shows what the export got wrong.
 
+use crate::lang::codes::Code;
 pub mod cli;
 pub mod gltf;
 mod raster;
@@ -24,7 +25,7 @@ use raster::{tile_index, Camera, Proj, NONE};
 use rayon::prelude::*;
 use shade::{Lights, Surface};
 
-const CODE: &str = "fnt::render";
+const CODE: Code = Code::Render;
 /// Largest image side, in pixels.
 pub const MAX_SIDE: u32 = 16384;
 /// Most samples (pixels × samples per pixel) in one frame: bounds the buffers at a few

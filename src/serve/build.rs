@@ -7,6 +7,7 @@ use crate::driver::{self, Compiled, Failure};
 use crate::eval::{Budget, DeriveOptions, Overrides};
 use crate::export::{ExportOptions, TextureCache, TextureMode, DEFAULT_MEMORY_BYTES};
 use crate::fs::{ReadError, ReadPolicy};
+use crate::lang::codes::Code;
 use crate::mesher::MeshOptions;
 use serde_json::Value;
 use std::collections::VecDeque;
@@ -86,7 +87,7 @@ impl Confined {
     pub fn read(&self) -> Result<String, Diagnostic> {
         let (_, bytes) = self.policy()?.read(&self.file).map_err(|e| refused(&self.file, &e))?;
         String::from_utf8(bytes)
-            .map_err(|_| Diagnostic::global("fnt::io", format!("`{}` is not UTF-8 text", self.file.display())))
+            .map_err(|_| Diagnostic::global(Code::Io, format!("`{}` is not UTF-8 text", self.file.display())))
     }
 
     /// Replaces the served file's contents atomically: a temporary sibling is written and
@@ -113,12 +114,12 @@ impl Confined {
     }
 
     fn io(&self, what: &str, e: std::io::Error) -> Diagnostic {
-        Diagnostic::global("fnt::io", format!("cannot {what} `{}`: {e}", self.file.display()))
+        Diagnostic::global(Code::Io, format!("cannot {what} `{}`: {e}", self.file.display()))
     }
 }
 
 fn refused(path: &Path, e: &ReadError) -> Diagnostic {
-    Diagnostic::global("fnt::io", format!("cannot read `{}`: {e}", path.display())).with_help_opt(match e {
+    Diagnostic::global(Code::Io, format!("cannot read `{}`: {e}", path.display())).with_help_opt(match e {
         // The command line's --root/--allow-read do not apply to the server.
         ReadError::Outside { .. } => Some("the server reads only inside the served file's folder".to_string()),
         ReadError::TooLarge { .. } => {

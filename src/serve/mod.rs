@@ -12,6 +12,7 @@
 //! header, which a cross-site page cannot send without a CORS preflight the server never
 //! grants.
 
+use crate::lang::codes::Code;
 pub mod build;
 mod page;
 pub mod panel;
@@ -127,9 +128,9 @@ pub fn spawn(file: &Path, addr: SocketAddr) -> Result<Handle, Diagnostic> {
     let place = Confined::new(file)?;
     let text = place.read()?;
     let listener = std::net::TcpListener::bind(addr)
-        .map_err(|e| Diagnostic::global("fnt::serve", format!("cannot listen on {addr}: {e}")))?;
-    let addr = listener.local_addr().map_err(|e| Diagnostic::global("fnt::serve", e.to_string()))?;
-    listener.set_nonblocking(true).map_err(|e| Diagnostic::global("fnt::serve", e.to_string()))?;
+        .map_err(|e| Diagnostic::global(Code::Serve, format!("cannot listen on {addr}: {e}")))?;
+    let addr = listener.local_addr().map_err(|e| Diagnostic::global(Code::Serve, e.to_string()))?;
+    listener.set_nonblocking(true).map_err(|e| Diagnostic::global(Code::Serve, e.to_string()))?;
     let cores = std::thread::available_parallelism().map(|n| n.get()).unwrap_or(2);
     let (events, _) = broadcast::channel(16);
     let shared = Arc::new(Shared {
@@ -157,7 +158,7 @@ pub fn spawn(file: &Path, addr: SocketAddr) -> Result<Handle, Diagnostic> {
         .max_blocking_threads(cores + 2)
         .enable_all()
         .build()
-        .map_err(|e| Diagnostic::global("fnt::serve", format!("cannot start the server: {e}")))?;
+        .map_err(|e| Diagnostic::global(Code::Serve, format!("cannot start the server: {e}")))?;
     let thread = std::thread::Builder::new()
         .name("fnt-serve".into())
         .spawn(move || {
@@ -173,7 +174,7 @@ pub fn spawn(file: &Path, addr: SocketAddr) -> Result<Handle, Diagnostic> {
             });
             runtime.shutdown_timeout(Duration::from_secs(1));
         })
-        .map_err(|e| Diagnostic::global("fnt::serve", format!("cannot start the server: {e}")))?;
+        .map_err(|e| Diagnostic::global(Code::Serve, format!("cannot start the server: {e}")))?;
     Ok(Handle { addr, stop: Some(stop), thread: Some(thread) })
 }
 

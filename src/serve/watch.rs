@@ -5,6 +5,7 @@ use super::build::Confined;
 use crate::diag::{self, Diagnostic, Style};
 use crate::driver;
 use crate::eval::{DeriveOptions, Overrides};
+use crate::lang::codes::Code;
 use notify::{EventKind, RecursiveMode, Watcher};
 use std::path::PathBuf;
 use std::sync::mpsc;
@@ -32,7 +33,7 @@ pub fn watch_folder(place: &Confined, changed: impl Fn() + Send + 'static) -> Re
                 changed();
             }
         })
-        .map_err(|e| Diagnostic::global("fnt::watch", format!("cannot start the file watcher: {e}")))?;
+        .map_err(|e| Diagnostic::global(Code::Watch, format!("cannot start the file watcher: {e}")))?;
     Ok(FolderWatch { _watcher: watcher })
 }
 
@@ -52,10 +53,10 @@ fn changes(place: &Confined) -> Result<(notify::RecommendedWatcher, mpsc::Receiv
             let _ = tx.send(());
         }
     })
-    .map_err(|e| Diagnostic::global("fnt::watch", format!("cannot watch files: {e}")))?;
+    .map_err(|e| Diagnostic::global(Code::Watch, format!("cannot watch files: {e}")))?;
     watcher
         .watch(&place.root, RecursiveMode::NonRecursive)
-        .map_err(|e| Diagnostic::global("fnt::watch", format!("cannot watch `{}`: {e}", place.root.display())))?;
+        .map_err(|e| Diagnostic::global(Code::Watch, format!("cannot watch `{}`: {e}", place.root.display())))?;
     Ok((watcher, rx))
 }
 

@@ -6,6 +6,7 @@
 use super::grammar::Rule;
 use super::prescan::{Brackets, MAX_DEPTH};
 use crate::diag::Diagnostic;
+use crate::lang::codes::Code;
 use crate::span::{SourceFile, Span};
 use pest::error::{Error, ErrorVariant, InputLocation};
 
@@ -136,7 +137,7 @@ pub(crate) fn syntax_error(file: u32, text: &str, clean: &str, brackets: &Bracke
             // pest's own stack or call budget ran out: only deep nesting does that.
             let end = (pos + 1).min(text.len()).max(pos);
             return Diagnostic::error(
-                "fnt::too_deep",
+                Code::TooDeep,
                 Span::new(file, pos, floor(text, end)),
                 format!("nesting deeper than {MAX_DEPTH} levels"),
             )
@@ -297,7 +298,7 @@ pub(crate) fn syntax_error(file: u32, text: &str, clean: &str, brackets: &Bracke
         format!("unexpected {}", found.trim_start_matches("the "))
     };
     let mut d =
-        Diagnostic::error("fnt::parse", Span::new(file, start, end), message).with_label(label).with_help_opt(help);
+        Diagnostic::error(Code::Parse, Span::new(file, start, end), message).with_label(label).with_help_opt(help);
     if let Some((s, l)) = secondary {
         d = d.with_secondary(s, l);
     }

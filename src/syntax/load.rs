@@ -7,6 +7,7 @@ use super::prescan::MAX_DEPTH;
 use crate::ast::{self, Item};
 use crate::diag::Diagnostic;
 use crate::fs::{ReadError, ReadOptions};
+use crate::lang::codes::Code;
 use crate::span::{SourceMap, Span};
 use std::collections::HashMap;
 use std::path::{Path, PathBuf};
@@ -55,7 +56,7 @@ pub fn load_with(path: &Path, opts: &ReadOptions) -> (Program, Vec<Diagnostic>) 
         Err(e) => {
             let root = opts.root.as_deref().unwrap_or(&dir);
             let shown = if root.as_os_str().is_empty() { Path::new(".") } else { root };
-            let d = Diagnostic::global("fnt::io", format!("cannot use `{}` as the read root: {e}", shown.display()));
+            let d = Diagnostic::global(Code::Io, format!("cannot use `{}` as the read root: {e}", shown.display()));
             l.diags.push(d);
             return l.finish();
         }
@@ -69,7 +70,7 @@ pub fn load_with(path: &Path, opts: &ReadOptions) -> (Program, Vec<Diagnostic>) 
             l.load_file(file, &dir);
         }
         Err((help, why)) => {
-            let mut d = Diagnostic::global("fnt::io", format!("cannot read `{}`: {why}", path.display()));
+            let mut d = Diagnostic::global(Code::Io, format!("cannot read `{}`: {why}", path.display()));
             if let Some(h) = help {
                 d = d.with_help(h);
             }
@@ -152,7 +153,7 @@ impl Loader {
             if let Some(first) = seen.get(&imp.alias.name) {
                 self.diags.push(
                     Diagnostic::error(
-                        "fnt::duplicate_alias",
+                        Code::DuplicateAlias,
                         imp.alias.span,
                         format!("the alias `{}` is used by two imports", imp.alias.name),
                     )
@@ -186,7 +187,7 @@ impl Loader {
                 let shown = if dir.as_os_str().is_empty() { ".".into() } else { dir.display().to_string() };
                 self.diags.push(
                     Diagnostic::error(
-                        "fnt::import",
+                        Code::Import,
                         imp.path_span,
                         format!("cannot find the imported file `{}`", imp.path),
                     )
@@ -206,13 +207,9 @@ impl Loader {
                     self.stack[pos..].iter().map(|&f| self.sources.file(f).name.clone()).collect();
                 chain.push(self.sources.file(file).name.clone());
                 self.diags.push(
-                    Diagnostic::error(
-                        "fnt::import_cycle",
-                        imp.path_span,
-                        format!("import cycle: {}", chain.join(" → ")),
-                    )
-                    .with_label("this import leads back to a file that is still being loaded")
-                    .with_help("move what the files share into a file of its own that each of them imports"),
+                    Diagnostic::error(Code::ImportCycle, imp.path_span, format!("import cycle: {}", chain.join(" → ")))
+                        .with_label("this import leads back to a file that is still being loaded")
+                        .with_help("move what the files share into a file of its own that each of them imports"),
                 );
                 return None;
             }
@@ -221,7 +218,7 @@ impl Loader {
         if self.stack.len() >= MAX_DEPTH {
             self.diags.push(
                 Diagnostic::error(
-                    "fnt::too_deep",
+                    Code::TooDeep,
                     imp.path_span,
                     format!("imports nested deeper than {MAX_DEPTH} files"),
                 )
@@ -258,7 +255,7 @@ impl Loader {
 
     /// An import that may not be read: the diagnostic names the path, never its contents.
     fn refuse(&mut self, imp: &ast::Import, joined: &Path, why: String, help: Option<&str>) {
-        let mut d = Diagnostic::error("fnt::io", imp.path_span, format!("cannot import `{}`: {why}", joined.display()))
+        let mut d = Diagnostic::error(Code::Io, imp.path_span, format!("cannot import `{}`: {why}", joined.display()))
             .with_label("imported here");
         if let Some(h) = help {
             d = d.with_help(h);

@@ -10,6 +10,7 @@ use super::grammar::{FntParser, Rule};
 use super::prescan::MAX_DEPTH;
 use crate::ast::*;
 use crate::diag::{self, Diagnostic};
+use crate::lang::codes::Code;
 use crate::lang::ops::{self as lang_ops, BlockUse, OPS};
 use crate::span::Span;
 use pest::iterators::{Pair, Pairs};
@@ -109,7 +110,7 @@ fn skip_spaces(text: &str, mut pos: usize) -> usize {
 }
 
 fn too_deep_diag(span: Span) -> Diagnostic {
-    Diagnostic::error("fnt::too_deep", span, format!("nesting deeper than {MAX_DEPTH} levels"))
+    Diagnostic::error(Code::TooDeep, span, format!("nesting deeper than {MAX_DEPTH} levels"))
         .with_label("this is nested too deeply")
         .with_help("give parts of it a name of their own: a `const`, a function or a rule")
 }
@@ -285,7 +286,7 @@ impl Lower<'_> {
                     let body = self.expr(p)?;
                     if params.is_empty() {
                         let d = Diagnostic::error(
-                            "fnt::parse",
+                            Code::Parse,
                             params_span.unwrap_or(name.span),
                             format!("the function `{}` has no parameters", name.name),
                         )
@@ -606,7 +607,7 @@ impl Lower<'_> {
             };
             let block_span = self.span(&b);
             let d = Diagnostic::error(
-                "fnt::parse",
+                Code::Parse,
                 block_span,
                 format!("a block can only follow an operation, and `{shown}` is a successor"),
             )
@@ -878,7 +879,7 @@ impl Lower<'_> {
         match text.parse::<f64>() {
             Ok(v) if v.is_finite() => Ok(Deep { expr: Expr { kind: ExprKind::Num(v), span }, depth: 1 }),
             _ => {
-                let d = Diagnostic::error("fnt::parse", span, format!("the number `{text}` is too large"))
+                let d = Diagnostic::error(Code::Parse, span, format!("the number `{text}` is too large"))
                     .with_label("not a finite number")
                     .with_help("numbers must be below about 1.8e308");
                 Err(self.error(d))
@@ -917,7 +918,7 @@ impl Lower<'_> {
             }
         }
         if let Some((at, c)) = bad {
-            let d = Diagnostic::error("fnt::parse", at, format!("unknown escape `\\{c}` in a string"))
+            let d = Diagnostic::error(Code::Parse, at, format!("unknown escape `\\{c}` in a string"))
                 .with_label("not an escape")
                 .with_help("the escapes are `\\\"`, `\\\\`, `\\n` and `\\t`; write `\\\\` for a backslash");
             return Err(self.error(d));

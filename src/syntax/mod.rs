@@ -32,6 +32,7 @@
 //!   byte-order mark at the start is ignored. Annotations stand only before `attr`, `const`,
 //!   a rule or a function.
 
+use crate::lang::codes::Code;
 mod errors;
 mod grammar;
 mod load;
@@ -72,7 +73,7 @@ pub fn comment_texts(text: &str) -> Vec<&str> {
 /// without parameters, an unknown string escape, a tree nested too deeply, …).
 pub fn parse(file: u32, text: &str) -> Result<ast::Module, Vec<Diagnostic>> {
     if text.len() > u32::MAX as usize {
-        return Err(vec![Diagnostic::error("fnt::io", Span::new(file, 0, 0), "the file is larger than 4 GiB")]);
+        return Err(vec![Diagnostic::error(Code::Io, Span::new(file, 0, 0), "the file is larger than 4 GiB")]);
     }
     let brackets = prescan::scan(file, text).map_err(|d| vec![*d])?;
     if let Some(result) = parse_parallel(file, text, &brackets) {
@@ -165,7 +166,7 @@ fn parse_scanned(file: u32, source: &str, brackets: &prescan::Brackets) -> Resul
         Err(()) => match FntParser::parse(Rule::file, text) {
             Err(e) => Err(vec![errors::syntax_error(file, source, text, brackets, e)]),
             Ok(_) => Err(vec![Diagnostic::error(
-                "fnt::parse",
+                Code::Parse,
                 Span::new(file, 0, 0),
                 "internal error: the file parses whole but not item by item",
             )]),

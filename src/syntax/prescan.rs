@@ -8,6 +8,7 @@
 //! of the line, `/* … */` without nesting, `"…"` on one line with `\` escapes.
 
 use crate::diag::Diagnostic;
+use crate::lang::codes::Code;
 use crate::span::Span;
 
 /// The deepest bracket nesting, and the deepest expression tree, that is accepted.
@@ -93,7 +94,7 @@ pub(crate) fn scan(file: u32, text: &str) -> Result<Brackets, Box<Diagnostic>> {
                 }
                 None => {
                     return Err(Box::new(
-                        Diagnostic::error("fnt::parse", Span::new(file, i, i + 2), "unterminated block comment")
+                        Diagnostic::error(Code::Parse, Span::new(file, i, i + 2), "unterminated block comment")
                             .with_label("this comment is never closed")
                             .with_help("close it with `*/` (block comments do not nest)"),
                     ));
@@ -115,7 +116,7 @@ pub(crate) fn scan(file: u32, text: &str) -> Result<Brackets, Box<Diagnostic>> {
                                 end -= 1;
                             }
                             let end = floor_boundary(text, end).max(start + 1);
-                            return Err(Box::new(Diagnostic::error("fnt::parse", Span::new(file, start, end), "unterminated string")
+                            return Err(Box::new(Diagnostic::error(Code::Parse, Span::new(file, start, end), "unterminated string")
                                 .with_label("this string is never closed")
                                 .with_help(
                                     "end it with `\"` on the same line; a string cannot span lines (write `\\n` for a line break)",
@@ -131,7 +132,7 @@ pub(crate) fn scan(file: u32, text: &str) -> Result<Brackets, Box<Diagnostic>> {
                 if stack.len() > MAX_DEPTH {
                     return Err(Box::new(
                         Diagnostic::error(
-                            "fnt::too_deep",
+                            Code::TooDeep,
                             Span::new(file, i, i + 1),
                             format!("nesting deeper than {MAX_DEPTH} levels"),
                         )
@@ -226,7 +227,7 @@ mod tests {
     #[test]
     fn refuses_deep_nesting_and_open_strings() {
         let deep = "(".repeat(MAX_DEPTH + 1);
-        assert_eq!(scan(0, &deep).unwrap_err().code, "fnt::too_deep");
+        assert_eq!(scan(0, &deep).unwrap_err().code, Code::TooDeep);
         assert!(scan(0, &"(".repeat(MAX_DEPTH)).is_ok());
         let e = scan(0, "A --> color(\"red) B\n").unwrap_err();
         assert_eq!((e.message.as_str(), e.span.unwrap().start), ("unterminated string", 12));

@@ -9,6 +9,7 @@ use crate::diag::Diagnostic;
 use crate::eval::ir::*;
 use crate::eval::tree::*;
 use crate::geom::Polygon;
+use crate::lang::codes::Code;
 use crate::lang::words::{CompKind, Selector, Word, SELECTORS};
 use glam::{Mat3, Quat, Vec2, Vec3};
 
@@ -80,7 +81,7 @@ pub(super) fn comp<'r>(cx: &mut impl Ctx<'r>, op: &'r Op, st: &State, fr: Frame)
         Word::Comp(CompKind::Faces) => faces(cx, st, op)?,
         Word::Comp(CompKind::Edges) => edges(cx, st, op, false)?,
         Word::Comp(CompKind::Vertices) => edges(cx, st, op, true)?,
-        _ => return Err(Diagnostic::error("fnt::operation", op.args[0].span, "comp takes f, e or v")),
+        _ => return Err(Diagnostic::error(Code::Operation, op.args[0].span, "comp takes f, e or v")),
     };
     let entries = op.block.as_deref().unwrap_or(&[]);
     let mut taken = vec![false; comps.len()];
@@ -97,7 +98,7 @@ pub(super) fn comp<'r>(cx: &mut impl Ctx<'r>, op: &'r Op, st: &State, fr: Frame)
                     if !s.is_face() {
                         let known: Vec<&str> = SELECTORS.iter().filter(|(_, s)| s.is_face()).map(|(n, _)| *n).collect();
                         return Err(Diagnostic::error(
-                            "fnt::selector",
+                            Code::Selector,
                             *sspan,
                             format!("`comp` has no part `{}`", s.name()),
                         )
@@ -224,7 +225,7 @@ fn faces<'r>(cx: &mut impl Ctx<'r>, st: &State, op: &Op) -> Result<Vec<Comp>, Di
     }
     let Some((outer, holes, up, h, top)) = solid(cx.tree(), st) else {
         return Err(Diagnostic::error(
-            "fnt::operation",
+            Code::Operation,
             op.span,
             format!("comp(f) needs a mass or a flat shape, but this shape is {}", describe(&st.geom)),
         )
@@ -271,7 +272,7 @@ fn edges<'r>(cx: &mut impl Ctx<'r>, st: &State, op: &Op, vertices: bool) -> Resu
         (rings, up)
     } else {
         return Err(Diagnostic::error(
-            "fnt::operation",
+            Code::Operation,
             op.span,
             format!("comp(e) and comp(v) need a footprint or a mass, but this shape is {}", describe(&st.geom)),
         ));

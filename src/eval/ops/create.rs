@@ -6,6 +6,7 @@ use crate::diag::Diagnostic;
 use crate::eval::ir::*;
 use crate::eval::tree::*;
 use crate::geom::Polygon;
+use crate::lang::codes::Code;
 use crate::lang::names::{asset, Asset, BuiltinAsset};
 use glam::Vec3;
 
@@ -77,7 +78,7 @@ pub(super) fn insert<'r>(cx: &mut impl Ctx<'r>, op: &'r Op, st: &mut State, fr: 
             Geom::Asset(cx.asset_id(full))
         }
         (None, other) => {
-            return Err(Diagnostic::error("fnt::asset", a[0].span, format!("cannot insert `{other}`"))
+            return Err(Diagnostic::error(Code::Asset, a[0].span, format!("cannot insert `{other}`"))
                 .with_help("insert \"box\", \"cylinder\", \"sphere\" or a path to a .glb/.gltf file"))
         }
     };

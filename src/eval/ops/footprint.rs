@@ -7,6 +7,7 @@ use crate::diag::Diagnostic;
 use crate::eval::ir::*;
 use crate::eval::tree::*;
 use crate::geom::Polygon;
+use crate::lang::codes::Code;
 use crate::lang::names::Cutter;
 use crate::lang::words::Selector;
 use glam::Vec2;
@@ -85,7 +86,7 @@ pub(super) fn offset<'r>(cx: &mut impl Ctx<'r>, op: &'r Op, st: &mut State, fr: 
             }
             other => {
                 return Err(Diagnostic::error(
-                    "fnt::selector",
+                    Code::Selector,
                     *span,
                     format!("`offset` has no part `{}`", other.name()),
                 )

@@ -5,6 +5,7 @@ use super::{bad, string, Ctx, Frame, State};
 use crate::diag::Diagnostic;
 use crate::eval::ir::*;
 use crate::eval::Value;
+use crate::lang::codes::Code;
 
 /// `color("#rrggbb")` or `color(r, g, b)` with 0..1 components.
 pub(super) fn color<'r>(cx: &mut impl Ctx<'r>, op: &'r Op, st: &mut State, fr: Frame) -> Result<(), Diagnostic> {
@@ -19,7 +20,7 @@ pub(super) fn color<'r>(cx: &mut impl Ctx<'r>, op: &'r Op, st: &mut State, fr: F
     } else if a.len() == 1 {
         let s = string(cx, &a[0], st, &fr)?;
         parse_hex(&s).ok_or_else(|| {
-            Diagnostic::error("fnt::color", a[0].span, format!("`{s}` is not a colour"))
+            Diagnostic::error(Code::Color, a[0].span, format!("`{s}` is not a colour"))
                 .with_help("write a colour as \"#rrggbb\" or as color(r, g, b) with 0..1 components")
         })?
     } else {
@@ -37,7 +38,7 @@ pub(super) fn material<'r>(cx: &mut impl Ctx<'r>, op: &'r Op, st: &mut State, fr
     let digits = full.len() - full.trim_end_matches(|c: char| c.is_ascii_digit()).len();
     let (name, suffix) = full.split_at(full.len() - digits);
     let kind = crate::scene::TextureKind::from_name(name).ok_or_else(|| {
-        Diagnostic::error("fnt::material", a[0].span, format!("unknown material `{full}`"))
+        Diagnostic::error(Code::Material, a[0].span, format!("unknown material `{full}`"))
             .with_help("materials: stone, marble, wood, lead, bronze, with an optional variant (\"marble2\")")
     })?;
     let variant = match a.get(1) {
@@ -46,7 +47,7 @@ pub(super) fn material<'r>(cx: &mut impl Ctx<'r>, op: &'r Op, st: &mut State, fr
             let v = cx.num(e, st, &fr)?;
             if v < 1.0 || v.fract() != 0.0 || v > 64.0 {
                 return Err(Diagnostic::error(
-                    "fnt::material",
+                    Code::Material,
                     e.span,
                     format!("a material variant is a whole number from 1, got {}", crate::eval::value::fmt_num(v)),
                 ));

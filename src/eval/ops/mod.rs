@@ -14,6 +14,7 @@
 //! - [`comp`]: faces, edges and vertices as shapes (`comp`);
 //! - [`look`]: what a shape looks like and says (`color`, `material`, `uv`, `label`, `print`).
 
+use crate::lang::codes::Code;
 pub mod comp;
 pub mod create;
 pub mod footprint;
@@ -132,19 +133,19 @@ pub fn run<'r>(cx: &mut impl Ctx<'r>, op: &'r Op, st: &mut State, fr: Frame) -> 
 
 /// An operation's argument or shape is wrong (`fnt::operation`).
 pub(super) fn bad(span: Span, msg: impl Into<String>) -> Diagnostic {
-    Diagnostic::error("fnt::operation", span, msg)
+    Diagnostic::error(Code::Operation, span, msg)
 }
 
 /// A number as the model's f32, refused when not finite there.
 pub(super) fn finite(v: f64, span: Span, what: &str) -> Result<f32, Diagnostic> {
     if !v.is_finite() {
-        return Err(Diagnostic::error("fnt::non_finite", span, format!("{what} is not a finite number")));
+        return Err(Diagnostic::error(Code::NonFinite, span, format!("{what} is not a finite number")));
     }
     // The model holds f32: a value finite here but infinite there would be dropped.
     let x = v as f32;
     if !x.is_finite() {
         return Err(Diagnostic::error(
-            "fnt::non_finite",
+            Code::NonFinite,
             span,
             format!("{what} is {}, beyond what a model can hold (±3.4e38)", super::value::fmt_num(v)),
         ));
@@ -156,7 +157,7 @@ pub(super) fn finite(v: f64, span: Span, what: &str) -> Result<f32, Diagnostic> 
 pub(super) fn non_negative(v: f64, span: Span, what: &str) -> Result<f32, Diagnostic> {
     let v = finite(v, span, what)?;
     if v < 0.0 {
-        return Err(Diagnostic::error("fnt::negative_size", span, format!("{what} is negative ({v})"))
+        return Err(Diagnostic::error(Code::NegativeSize, span, format!("{what} is negative ({v})"))
             .with_help("sizes are lengths in metres and must be ≥ 0"));
     }
     Ok(v)
@@ -166,7 +167,7 @@ pub(super) fn non_negative(v: f64, span: Span, what: &str) -> Result<f32, Diagno
 pub(super) fn word(e: &Expr) -> Result<Word, Diagnostic> {
     match &e.kind {
         ExprKind::Word(w) => Ok(*w),
-        _ => Err(Diagnostic::error("fnt::operation", e.span, "expected a bare word here")),
+        _ => Err(Diagnostic::error(Code::Operation, e.span, "expected a bare word here")),
     }
 }
 
@@ -174,7 +175,7 @@ pub(super) fn word(e: &Expr) -> Result<Word, Diagnostic> {
 pub(super) fn string<'r>(cx: &mut impl Ctx<'r>, e: &Expr, st: &State, fr: &Frame) -> Result<String, Diagnostic> {
     match cx.eval(e, st, fr)? {
         Value::Str(s) => Ok(s.to_string()),
-        other => Err(Diagnostic::error("fnt::type", e.span, format!("expected a string, found {other}"))),
+        other => Err(Diagnostic::error(Code::Type, e.span, format!("expected a string, found {other}"))),
     }
 }
 

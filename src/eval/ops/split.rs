@@ -8,6 +8,7 @@ use crate::diag::Diagnostic;
 use crate::eval::ir::*;
 use crate::eval::layout::{self, Item, Size};
 use crate::eval::tree::*;
+use crate::lang::codes::Code;
 use crate::lang::words::Word;
 use crate::span::Span;
 use glam::{Quat, Vec2};
@@ -33,7 +34,7 @@ pub(super) fn split<'r>(cx: &mut impl Ctx<'r>, op: &'r Op, st: &State, fr: Frame
     if lay.overflow {
         cx.warn(
             Diagnostic::warning(
-                "fnt::split_overflow",
+                Code::SplitOverflow,
                 op.span,
                 format!("the fixed sizes of this split overflow its {len:.3} m"),
             )
@@ -106,7 +107,7 @@ fn items<'r>(
                         let v = cx.num(ex, st, fr)?;
                         if !v.is_finite() || v < 0.0 {
                             return Err(Diagnostic::error(
-                                "fnt::negative_size",
+                                Code::NegativeSize,
                                 ex.span,
                                 format!("a split size must be a number ≥ 0, got {}", crate::eval::value::fmt_num(v)),
                             ));
@@ -215,7 +216,7 @@ fn split_angle<'r>(
     let lay = layout::layout(360.0, &items);
     if lay.overflow {
         cx.warn(Diagnostic::warning(
-            "fnt::split_overflow",
+            Code::SplitOverflow,
             op.span,
             "the fixed angles of this split add up to more than 360°",
         ));
