@@ -77,15 +77,15 @@ pub struct RenderArgs {
 // The error carries nothing: its diagnostics are already printed when it is returned.
 #[allow(clippy::result_unit_err)]
 pub fn run(args: &RenderArgs, style: Style, read: &ReadOptions) -> Result<(), ()> {
-    let report = |sources: &SourceMap, diags: &[Diagnostic]| {
-        for d in diags {
-            eprint!("{}", diag::render(d, sources, style));
-        }
-    };
+    // Above the spinner, which may be showing.
     let fail = |sources: &SourceMap, diags: &[Diagnostic]| {
-        report(sources, diags);
-        let n = diags.iter().filter(|d| d.is_error()).count();
-        eprintln!("error: {n} error{} found", if n == 1 { "" } else { "s" });
+        crate::progress::above(|| {
+            for d in diags {
+                eprint!("{}", diag::render(d, sources, style));
+            }
+            let n = diags.iter().filter(|d| d.is_error()).count();
+            eprintln!("error: {n} error{} found", if n == 1 { "" } else { "s" });
+        })
     };
     let none = SourceMap::default();
     let pool = rayon::ThreadPoolBuilder::new().num_threads(args.threads).build().map_err(|e| {
@@ -200,9 +200,10 @@ fn build_glb(
     style: Style,
 ) -> Result<Vec<u8>, (SourceMap, Vec<Diagnostic>)> {
     let c = crate::driver::compile_file_with(file, read).map_err(|f| (f.sources, f.diagnostics))?;
-    for w in &c.warnings {
-        eprint!("{}", diag::render(w, &c.program.sources, style));
-    }
+    let warn = |ws: &[Diagnostic]| {
+        crate::progress::above(|| ws.iter().for_each(|w| eprint!("{}", diag::render(w, &c.program.sources, style))))
+    };
+    warn(&c.warnings);
     let style_free = |d: Vec<Diagnostic>| (c.program.sources.clone(), d);
     let mut sets = Vec::new();
     for s in &args.sets {
@@ -228,9 +229,7 @@ fn build_glb(
         ..Default::default()
     };
     let d = c.derive(&params, &opts).map_err(|f| (f.sources, f.diagnostics))?;
-    for w in &d.warnings {
-        eprint!("{}", diag::render(w, &c.program.sources, style));
-    }
+    warn(&d.warnings);
     let (scene, _) =
         crate::mesher::mesh(&d.tree, &crate::mesher::MeshOptions::default()).map_err(|e| style_free(vec![e]))?;
     let cache = (!args.no_cache).then(|| std::sync::Arc::new(crate::export::TextureCache::from_env()));

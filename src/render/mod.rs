@@ -337,18 +337,8 @@ pub fn camera_json(model: &Model, opts: &Options) -> Result<serde_json::Value, D
 pub const MAX_ANIMATION_PIXELS: u64 = 1 << 28;
 
 /// Renders `frames` frames turning once around the model (the view's azimuth advancing),
-/// all with the same camera distance so the model does not pump.
-pub fn turntable(model: &Model, opts: &Options, frames: u32) -> Result<Vec<Image>, Diagnostic> {
-    let mut out = Vec::new();
-    turntable_each(model, opts, frames, |img| {
-        out.push(img);
-        Ok(())
-    })?;
-    Ok(out)
-}
-
-/// As [`turntable`], handing each frame to `each` as soon as it is drawn, so that only one
-/// frame is in memory at a time.
+/// all with the same camera distance so the model does not pump, handing each frame to
+/// `each` as soon as it is drawn, so that only one frame is in memory at a time.
 pub fn turntable_each(
     model: &Model,
     opts: &Options,
@@ -921,23 +911,6 @@ fn gif_error(x: image::ImageError) -> Diagnostic {
     Diagnostic::global(CODE, format!("cannot encode the GIF: {x}"))
 }
 
-/// The frames as a PNG: one still, or an animated PNG (APNG, 12 frames a second, looping).
-pub fn encode_png(frames: &[Image]) -> Result<Vec<u8>, Diagnostic> {
-    encode(frames, Format::Png)
-}
-
-/// The frames in `format`: one still, or an animation (12 frames a second, looping).
-pub fn encode(frames: &[Image], format: Format) -> Result<Vec<u8>, Diagnostic> {
-    let first = frames.first().ok_or_else(|| Diagnostic::global(CODE, "no frames to write"))?;
-    let mut out = Vec::new();
-    let mut enc = Encoder::new(&mut out, format, first.width, first.height, frames.len() as u32)?;
-    for f in frames {
-        enc.push(f.clone())?;
-    }
-    enc.finish()?;
-    Ok(out)
-}
-
 /// A contact sheet being filled: frames side by side in a grid (as square as it can be), left
 /// to right, top down. Its size is checked before any frame is drawn.
 pub struct Sheet {
@@ -994,16 +967,6 @@ impl Sheet {
     pub fn finish(self) -> Image {
         self.img
     }
-}
-
-/// The frames side by side in a grid (as square as it can be), left to right, top down.
-pub fn contact_sheet(frames: &[Image], background: Background) -> Result<Image, Diagnostic> {
-    let first = frames.first().ok_or_else(|| Diagnostic::global(CODE, "no frames to lay out"))?;
-    let mut sheet = Sheet::new(frames.len() as u32, first.width, first.height, background)?;
-    for (k, f) in frames.iter().enumerate() {
-        sheet.put(k, f);
-    }
-    Ok(sheet.finish())
 }
 
 #[cfg(test)]
