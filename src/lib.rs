@@ -17,6 +17,7 @@ pub mod fmt;
 pub mod fs;
 pub mod geom;
 pub mod lang;
+pub mod lots;
 pub mod lsp;
 pub mod mesher;
 pub mod progress;

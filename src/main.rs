@@ -97,6 +97,8 @@ enum Command {
         /// Print node and terminal counts per rule and the derive time instead of the tree.
         #[arg(long)]
         stats: bool,
+        #[command(flatten)]
+        lots: LotsArgs,
     },
     /// Compile a rule file to a glTF 2.0 model (.glb or .gltf).
     Build {
@@ -129,6 +131,8 @@ enum Command {
         /// ~/.cache on Linux); the model is the same bytes with it or without.
         #[arg(long)]
         no_cache: bool,
+        #[command(flatten)]
+        lots: LotsArgs,
     },
     /// List the attrs (the parameter panel) and presets of a rule file.
     Params {
@@ -137,6 +141,10 @@ enum Command {
         /// Print JSON for tools.
         #[arg(long)]
         json: bool,
+        /// With --lots: also the attr values each lot's properties set, checked against
+        /// @Range and @Enum.
+        #[command(flatten)]
+        lots: LotsArgs,
     },
     /// Render a rule file or a glTF model to a PNG with fnt's own software renderer.
     Render(fnt::render::cli::RenderArgs),
@@ -194,6 +202,27 @@ enum Textures {
     Embedded,
     External,
     None,
+}
+
+/// GIS lots (docs/lots.md).
+#[derive(Args)]
+struct LotsArgs {
+    /// Apply the start rule to every polygon of a GeoJSON FeatureCollection (RFC 7946), as
+    /// CityEngine does its lots; a feature's properties named like attrs set them for that
+    /// lot. A lot that fails is reported and the others still build (exit status 1).
+    #[arg(long, value_name = "FILE")]
+    lots: Option<PathBuf>,
+    /// How the lots' coordinates are read: `wgs84` (longitude and latitude, projected onto
+    /// a plane about the collection's centre) or `metres` (metres east and north in a
+    /// projected CRS, such as UTM).
+    #[arg(long, value_enum, default_value = "wgs84", requires = "lots", value_name = "CRS")]
+    lots_crs: LotsCrs,
+}
+
+#[derive(Clone, Copy, ValueEnum)]
+enum LotsCrs {
+    Wgs84,
+    Metres,
 }
 
 #[derive(Args)]
@@ -304,7 +333,16 @@ fn derive_compiled(
 ) -> Result<(fnt::eval::Derivation, f64), ExitCode> {
     let ov = overrides(run).map_err(|d| out.failure(&c.fail(vec![d])))?;
     let params = c.params(&ov).map_err(|f| out.failure(&f))?;
-    let opts = DeriveOptions {
+    let opts = derive_options(run, meshed);
+    let t0 = Instant::now();
+    let d = c.derive(&params, &opts).map_err(|f| out.failure(&f))?;
+    let dt = t0.elapsed().as_secs_f64();
+    out.report(&c.program.sources, &d.warnings);
+    Ok((d, dt))
+}
+
+fn derive_options(run: &RunArgs, meshed: bool) -> DeriveOptions {
+    DeriveOptions {
         seed: run.seed,
         budget: Budget {
             max_depth: run.max_depth,
@@ -319,12 +357,97 @@ fn derive_compiled(
         }))),
         count_meshes: meshed,
         ..DeriveOptions::default()
+    }
+}
+
+/// The lots of `--lots`, each derived: the ones that built with their derivations, and
+/// how many failed (each failure and every distinct warning already reported).
+struct LotsRun {
+    lots: fnt::lots::Lots,
+    built: Vec<(usize, fnt::eval::Derivation)>,
+    failed: Vec<String>,
+    seconds: f64,
+}
+
+fn read_lots(out: &Out, la: &LotsArgs, path: &Path) -> Result<fnt::lots::Lots, ExitCode> {
+    let crs = match la.lots_crs {
+        LotsCrs::Wgs84 => fnt::lots::Crs::Wgs84,
+        LotsCrs::Metres => fnt::lots::Crs::Metres,
     };
+    fnt::lots::read(path, crs, out.read.max_bytes).map_err(|d| out.failure(&Failure::global(d)))
+}
+
+fn derive_lots(out: &Out, run: &RunArgs, c: &Compiled, la: &LotsArgs, meshed: bool) -> Result<LotsRun, ExitCode> {
+    let path = la.lots.as_deref().unwrap_or(Path::new(""));
+    let lots = read_lots(out, la, path)?;
+    let ov = overrides(run).map_err(|d| out.failure(&c.fail(vec![d])))?;
+    // Bad --set or --preset values are everybody's error, not one lot's.
+    c.params(&ov).map_err(|f| out.failure(&f))?;
     let t0 = Instant::now();
-    let d = c.derive(&params, &opts).map_err(|f| out.failure(&f))?;
-    let dt = t0.elapsed().as_secs_f64();
-    out.report(&c.program.sources, &d.warnings);
-    Ok((d, dt))
+    let results = fnt::lots::derive(c, &lots.lots, &ov, &derive_options(run, meshed));
+    let seconds = t0.elapsed().as_secs_f64();
+    // Failures in the file's order, whether the feature could not be read or not derived.
+    let mut failures: Vec<(usize, String, Vec<Diagnostic>)> =
+        lots.failed.iter().map(|(f, who, d)| (*f, who.clone(), vec![d.clone()])).collect();
+    let mut warnings: Vec<Diagnostic> = Vec::new();
+    let mut built = Vec::new();
+    for (i, r) in results.into_iter().enumerate() {
+        let lot = &lots.lots[i];
+        match r {
+            Ok(d) => {
+                for w in &d.warnings {
+                    if !warnings.contains(w) {
+                        warnings.push(w.clone());
+                    }
+                }
+                built.push((i, d));
+            }
+            Err(ds) => {
+                let name = lot.name();
+                let ds: Vec<Diagnostic> = ds
+                    .into_iter()
+                    .map(|mut d| {
+                        if !d.message.contains(&name) {
+                            d.message = format!("{name}: {}", d.message);
+                        }
+                        d
+                    })
+                    .collect();
+                failures.push((lot.feature, name, ds));
+            }
+        }
+    }
+    failures.sort_by_key(|f| f.0);
+    for (_, _, ds) in &failures {
+        out.report(&c.program.sources, ds);
+    }
+    let failed: Vec<String> = failures.into_iter().map(|f| f.1).collect();
+    out.report(&c.program.sources, &warnings);
+    if built.is_empty() {
+        let d = Diagnostic::global(
+            Code::Lots,
+            format!("no lot of `{}` could be built ({} failed)", lots.file, failed.len()),
+        );
+        return Err(out.failure(&Failure::global(d)));
+    }
+    Ok(LotsRun { lots, built, failed, seconds })
+}
+
+impl LotsRun {
+    /// Says which lots failed; the exit status then is 1.
+    fn finish(&self, out: &Out) -> Result<(), ExitCode> {
+        if self.failed.is_empty() {
+            return Ok(());
+        }
+        let total = self.lots.lots.len() + self.lots.failed.len();
+        let d = Diagnostic::global(
+            Code::Lots,
+            format!("{} of {total} lots of `{}` failed: {}", self.failed.len(), self.lots.file, self.failed.join("; ")),
+        )
+        .with_help("the other lots were built; fix the features named above");
+        out.report(&SourceMap::default(), &[d]);
+        Err(ExitCode::from(1))
+    }
 }
 
 /// The rule file (the input or an import) that writing `output` would replace, if any.
@@ -378,28 +501,50 @@ fn run(out: &Out, cmd: Command) -> Result<(), ExitCode> {
                 return Err(ExitCode::from(1));
             }
         }
-        Command::Tree { run, json, stats } => {
-            let (_, d, dt) = derive(out, &run)?;
+        Command::Tree { run, json, stats, lots } => {
+            // One tree, or one a lot (named) with --lots.
+            let (trees, dt, lots_run) = if lots.lots.is_some() {
+                let c = compile(out, &run)?;
+                let mut lr = derive_lots(out, &run, &c, &lots, false)?;
+                let trees: Vec<(Option<String>, fnt::eval::Derivation)> =
+                    std::mem::take(&mut lr.built).into_iter().map(|(i, d)| (Some(lr.lots.lots[i].name()), d)).collect();
+                let dt = lr.seconds;
+                (trees, dt, Some(lr))
+            } else {
+                let (_, d, dt) = derive(out, &run)?;
+                (vec![(None, d)], dt, None)
+            };
             if stats {
-                let st = fnt::eval::report::stats(&d.tree);
+                let mut st: std::collections::BTreeMap<String, (usize, usize)> = Default::default();
+                for (_, d) in &trees {
+                    for (name, (n, t)) in fnt::eval::report::stats(&d.tree) {
+                        let e = st.entry(name).or_default();
+                        e.0 += n;
+                        e.1 += t;
+                    }
+                }
                 outln!("{:<32} {:>10} {:>10}", "rule", "nodes", "terminals");
                 for (name, (n, t)) in &st {
                     outln!("{name:<32} {n:>10} {t:>10}");
                 }
                 let total_t: usize = st.values().map(|v| v.1).sum();
-                outln!("{:<32} {:>10} {:>10}", "total", d.tree.nodes.len(), total_t);
+                let nodes: usize = trees.iter().map(|(_, d)| d.tree.nodes.len()).sum();
+                outln!("{:<32} {:>10} {:>10}", "total", nodes, total_t);
                 outln!("derive time: {:.3} ms", dt * 1e3);
                 let node = std::mem::size_of::<fnt::eval::Node>();
-                let side: usize = d.tree.polys.iter().map(|p| std::mem::size_of_val(p) + 8 * p.outer.len()).sum();
+                let side: usize = trees
+                    .iter()
+                    .flat_map(|(_, d)| &d.tree.polys)
+                    .map(|p| std::mem::size_of_val(p) + 8 * p.outer.len())
+                    .sum();
                 outln!(
                     "memory: {node} bytes per node, {} bytes per node with polygons and looks",
-                    (node * d.tree.nodes.len() + side) / d.tree.nodes.len().max(1)
+                    (node * nodes + side) / nodes.max(1)
                 );
             } else if json {
                 // Streamed: a document of millions of nodes is never built in memory.
                 let mut w = std::io::BufWriter::new(std::io::stdout().lock());
-                let written =
-                    fnt::eval::report::write_json(&d.tree, &mut w).and_then(|_| std::io::Write::flush(&mut w));
+                let written = write_trees_json(&trees, &mut w).and_then(|_| std::io::Write::flush(&mut w));
                 if let Err(e) = written {
                     // As `outln!` does: say why, except to a reader that went away.
                     if e.kind() != std::io::ErrorKind::BrokenPipe {
@@ -408,10 +553,18 @@ fn run(out: &Out, cmd: Command) -> Result<(), ExitCode> {
                     return Err(ExitCode::from(1));
                 }
             } else {
-                out!("{}", fnt::eval::report::to_text(&d.tree));
+                for (name, d) in &trees {
+                    if let Some(name) = name {
+                        outln!("# {name}");
+                    }
+                    out!("{}", fnt::eval::report::to_text(&d.tree));
+                }
+            }
+            if let Some(lr) = lots_run {
+                lr.finish(out)?;
             }
         }
-        Command::Build { run, output, textures, texture_size, merge, max_vertices, timings, quiet, no_cache } => {
+        Command::Build { run, output, textures, texture_size, merge, max_vertices, timings, quiet, no_cache, lots } => {
             let t0 = Instant::now();
             let path =
                 output.unwrap_or_else(|| PathBuf::from(run.file.file_stem().unwrap_or_default()).with_extension("glb"));
@@ -438,12 +591,41 @@ fn run(out: &Out, cmd: Command) -> Result<(), ExitCode> {
                 .with_help("choose another output name with -o");
                 return Err(out.failure(&c.fail(vec![d])));
             }
-            let (d, t_derive) = derive_compiled(out, &run, &c, true)?;
-            progress.stage("meshing");
-            let t1 = Instant::now();
-            let opts = fnt::mesher::MeshOptions { max_vertices, max_memory: run.max_memory, ..Default::default() };
-            let (scene, stats) = fnt::mesher::mesh(&d.tree, &opts).map_err(|e| out.failure(&c.fail(vec![e])))?;
+            let mut opts = fnt::mesher::MeshOptions { max_vertices, max_memory: run.max_memory, ..Default::default() };
+            let (scene, stats, t_derive, t1, lots_run) = if lots.lots.is_some() {
+                let mut lr = derive_lots(out, &run, &c, &lots, true)?;
+                progress.stage("meshing");
+                let t1 = Instant::now();
+                // Each lot meshed on its own and hung under a node named after it; meshes and
+                // materials the lots have in common are shared.
+                let (mut scene, mut stats) = (fnt::scene::Scene::default(), fnt::mesher::MeshStats::default());
+                let mut shared = std::collections::HashMap::new();
+                for (i, d) in std::mem::take(&mut lr.built) {
+                    let (part, st) = fnt::mesher::mesh(&d.tree, &opts).map_err(|e| out.failure(&c.fail(vec![e])))?;
+                    // The budgets are the whole model's: what this lot took, the next cannot.
+                    opts.max_vertices = opts.max_vertices.saturating_sub(st.vertices);
+                    let held = part.meshes.iter().map(|m| 32 * m.positions.len() + 4 * m.indices.len()).sum::<usize>()
+                        + part.nodes.len() * std::mem::size_of::<fnt::scene::SceneNode>();
+                    opts.max_memory = opts.max_memory.saturating_sub(held);
+                    stats.terminals += st.terminals;
+                    stats.triangles += st.triangles;
+                    stats.vertices += st.vertices;
+                    fnt::lots::append(&mut scene, part, lr.lots.lots[i].node_name(), &mut shared);
+                }
+                stats.unique_meshes = scene.meshes.len();
+                let dt = lr.seconds;
+                (scene, stats, dt, t1, Some(lr))
+            } else {
+                let (d, t_derive) = derive_compiled(out, &run, &c, true)?;
+                progress.stage("meshing");
+                let t1 = Instant::now();
+                let (scene, stats) = fnt::mesher::mesh(&d.tree, &opts).map_err(|e| out.failure(&c.fail(vec![e])))?;
+                (scene, stats, t_derive, t1, None)
+            };
             let t_mesh = t1.elapsed().as_secs_f64();
+            if stats.triangles == 0 {
+                out.report(&c.program.sources, &[empty_model_warning(&c)]);
+            }
             let t2 = Instant::now();
             progress.stage("writing");
             let ws = fnt::export::write(&scene, &path, &eopts).map_err(|e| out.failure(&c.fail(vec![e])))?;
@@ -470,11 +652,17 @@ fn run(out: &Out, cmd: Command) -> Result<(), ExitCode> {
                 ws.bytes,
                 t0.elapsed().as_secs_f64() * 1e3
             );
+            if let Some(lr) = lots_run {
+                lr.finish(out)?;
+            }
         }
-        Command::Params { file, json } => {
+        Command::Params { file, json, lots } => {
             let c = driver::compile_file_with(&file, &out.read).map_err(|f| out.failure(&f))?;
             let params = c.params(&Overrides::default()).map_err(|f| out.failure(&f))?;
-            print_params(&c, &params, json);
+            match &lots.lots {
+                None => print_params(&c, &params, json),
+                Some(path) => return print_lot_params(out, &c, &params, &read_lots(out, &lots, path)?, json),
+            }
         }
         Command::Test { path, filter } => return run_tests(out, &path, filter.as_deref()),
         Command::Fmt { paths, check } => return run_fmt(out, &paths, check),
@@ -520,6 +708,45 @@ fn run(out: &Out, cmd: Command) -> Result<(), ExitCode> {
     Ok(())
 }
 
+/// A model with nothing to see is written, but never silently: most often the start rule
+/// works on the empty start shape without making a footprint first.
+fn empty_model_warning(c: &Compiled) -> Diagnostic {
+    let rule = c.ruleset.start.map(|r| &c.ruleset.rules[r as usize]);
+    let help = "the start rule begins on an empty scope at the origin: make a footprint or a shape first \
+                (`Lot --> rect(20, 30) extrude(10) …`, `i(\"box\")`), or build the rules on GIS lots with \
+                `--lots lots.geojson`";
+    match rule {
+        Some(r) => Diagnostic::warning(Code::EmptyModel, r.span, "the model has no geometry (0 triangles)")
+            .with_label("the start rule")
+            .with_help(help),
+        None => Diagnostic {
+            span: None,
+            ..Diagnostic::warning(Code::EmptyModel, Default::default(), "the model has no geometry (0 triangles)")
+        }
+        .with_help(help),
+    }
+}
+
+/// `fnt tree --json`: the tree, or with --lots `{"lots": [{"lot": name, "tree": …}, …]}`.
+fn write_trees_json(
+    trees: &[(Option<String>, fnt::eval::Derivation)],
+    w: &mut impl std::io::Write,
+) -> std::io::Result<()> {
+    if let [(None, d)] = trees {
+        return fnt::eval::report::write_json(&d.tree, w);
+    }
+    w.write_all(b"{\"lots\":[")?;
+    for (i, (name, d)) in trees.iter().enumerate() {
+        if i > 0 {
+            w.write_all(b",")?;
+        }
+        write!(w, "{{\"lot\":{},\"tree\":", serde_json::Value::from(name.clone().unwrap_or_default()))?;
+        fnt::eval::report::write_json(&d.tree, w)?;
+        w.write_all(b"}")?;
+    }
+    w.write_all(b"]}\n")
+}
+
 fn plural(n: usize) -> &'static str {
     if n == 1 {
         ""
@@ -534,6 +761,76 @@ fn print_params(c: &Compiled, params: &fnt::eval::Params, json: bool) {
         outln!("{}", serde_json::to_string_pretty(&fnt::serve::panel::to_json(c)).unwrap_or_default());
     } else {
         out!("{}", fnt::serve::panel::to_text(c, params));
+    }
+}
+
+/// `fnt params --lots`: the panel, then what each lot sets (`lots` in the JSON), each lot
+/// checked as a build would check it.
+fn print_lot_params(
+    out: &Out,
+    c: &Compiled,
+    params: &fnt::eval::Params,
+    lots: &fnt::lots::Lots,
+    json: bool,
+) -> Result<(), ExitCode> {
+    let mut rows = Vec::new();
+    let mut errors = Vec::new();
+    for (_, who, d) in &lots.failed {
+        rows.push(serde_json::json!({ "lot": who, "error": d.message }));
+        errors.push(d.clone());
+    }
+    for lot in &lots.lots {
+        let checked = fnt::lots::attr_values(lot, &c.ruleset, params).and_then(|vals| {
+            let ov = Overrides { values: vals.clone(), ..Overrides::default() };
+            fnt::eval::resolve(&c.ruleset, &ov).map(|_| vals).map_err(|mut ds| {
+                let mut d = ds.remove(0);
+                d.message = format!("{}: {}", lot.name(), d.message);
+                d
+            })
+        });
+        let mut row = serde_json::json!({ "lot": lot.name(), "feature": lot.feature, "polygon": lot.part,
+            "node": lot.node_name() });
+        match checked {
+            Ok(vals) => {
+                let set: serde_json::Map<String, serde_json::Value> =
+                    vals.iter().map(|(i, v)| (c.ruleset.attrs[*i as usize].name.clone(), v.to_json())).collect();
+                row["attrs"] = set.into();
+            }
+            Err(d) => {
+                row["error"] = d.message.clone().into();
+                errors.push(d);
+            }
+        }
+        rows.push(row);
+    }
+    if json {
+        let mut panel = fnt::serve::panel::to_json(c);
+        panel["lots"] = rows.into();
+        outln!("{}", serde_json::to_string_pretty(&panel).unwrap_or_default());
+    } else {
+        out!("{}", fnt::serve::panel::to_text(c, params));
+        outln!("\nlots of {} ({} of them):", lots.file, rows.len());
+        for r in &rows {
+            let what = match (&r["attrs"], &r["error"]) {
+                (serde_json::Value::Object(m), _) if m.is_empty() => "the defaults".to_string(),
+                (serde_json::Value::Object(m), _) => m
+                    .iter()
+                    .map(|(k, v)| match v.as_f64() {
+                        Some(n) => format!("{k} = {}", fnt::eval::value::fmt_num(n)),
+                        None => format!("{k} = {v}"),
+                    })
+                    .collect::<Vec<_>>()
+                    .join(", "),
+                (_, e) => format!("error: {}", e.as_str().unwrap_or_default()),
+            };
+            outln!("  {}: {what}", r["lot"].as_str().unwrap_or_default());
+        }
+    }
+    out.report(&SourceMap::default(), &errors);
+    if errors.is_empty() {
+        Ok(())
+    } else {
+        Err(ExitCode::from(1))
     }
 }
 

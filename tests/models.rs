@@ -140,6 +140,10 @@ fn every_ruleset_example_and_preset_builds_valid_geometry() {
     files.sort();
     assert!(files.len() >= 4, "rules/ and examples/ hold the shipped files");
     for f in &files {
+        if f.ends_with("district.fnt") {
+            // Built on its GIS lots (`--lots examples/lots.geojson`): tests/lots.rs.
+            continue;
+        }
         let c = compile(f);
         let mut runs = vec![Overrides::default()];
         for p in &c.ruleset.presets {

@@ -118,8 +118,9 @@ impl std::fmt::Debug for Printer {
     }
 }
 
-/// A shape to start a derivation on (a test's `start Rule on …`), centred at the origin.
-#[derive(Debug, Clone, Copy, PartialEq)]
+/// A shape to start a derivation on (a test's `start Rule on …`, centred at the origin, or
+/// a GIS lot where it lies).
+#[derive(Debug, Clone, PartialEq)]
 pub enum StartShape {
     /// `box(w, h, d)`: a solid box standing on the origin.
     Box(Vec3),
@@ -129,6 +130,9 @@ pub enum StartShape {
     Ngon(usize, f32),
     /// `circle(r)`: a round footprint.
     Circle(f32),
+    /// A footprint in world `(x, z)` (a lot of `--lots`), kept where it lies: the scope is
+    /// the world-aligned box around it.
+    Polygon(Polygon),
 }
 
 /// A derived tree and the warnings met on the way.
@@ -319,7 +323,7 @@ fn derive_split(
     };
     let mut d = Deriver::new(rs, params, opts.budget, &shared, tree, HashMap::new(), None);
     d.printer = opts.printer.as_ref();
-    d.root(rule, opts.start_shape);
+    d.root(rule, opts.start_shape.clone());
     // Phase 1: breadth first, until the frontier is wide enough to share out (or the
     // derivation is done).
     let mut queue = VecDeque::from([Work { node: 0, rule, args, hash: mix(opts.seed) }]);
@@ -392,6 +396,8 @@ impl<'r> Deriver<'r> {
                 let poly = Polygon::regular(ops::CIRCLE_SEGMENTS as usize, r);
                 ops::create::create(self, &mut st, poly, true)
             }
+            // The empty start scope sits at the origin, so the footprint stays in place.
+            Some(StartShape::Polygon(poly)) => ops::create::create(self, &mut st, poly, false),
         }
         let r = &self.rs.rules[rule as usize];
         self.tree.nodes.push(Node {

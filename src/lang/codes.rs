@@ -126,6 +126,7 @@ codes! {
     UnusedFunction = "fnt::unused_function": "a function of the root file that nothing calls",
     NearRule = "fnt::near_rule": "a terminal whose name is one or two edits from a rule's",
     Unreachable = "fnt::unreachable": "a case branch after a branch whose condition is `true`",
+    EmptyModel = "fnt::empty_model": "a build whose model has no triangles",
     // Output and tools.
     Output = "fnt::output": "an output name or export option refused before any work",
     Export = "fnt::export": "the scene cannot be written as glTF",
@@ -134,6 +135,7 @@ codes! {
     Serve = "fnt::serve": "the preview server cannot start",
     Watch = "fnt::watch": "the file watcher cannot start",
     Fmt = "fnt::fmt": "the formatter cannot format the file",
+    Lots = "fnt::lots": "a GIS lots file, or a lot of it, that cannot be built",
 }
 
 /// How every code begins.
