@@ -34,7 +34,9 @@ pub fn select(tree: &ShapeTree, name: &str) -> Vec<u32> {
     let Some(sym) = tree.symbols.get(name) else { return Vec::new() };
     let mut out = Vec::new();
     tree.walk(|id, n| {
-        if n.flags & flags::DELETED != 0 {
+        // A deleted shape counts only when it had children (`Entrance --> [ Door ] NIL`):
+        // it was there, and what it made still is.
+        if n.flags & flags::DELETED != 0 && n.child_count == 0 {
             return;
         }
         let parent_label = if n.parent == u32::MAX { 0 } else { tree.nodes[n.parent as usize].label };
@@ -208,6 +210,7 @@ fn start_shape(rs: &Ruleset, params: &Params, on: &eval::ir::StartShape) -> Resu
             StartShape::Ngon(nums[0] as usize, nums[1])
         }
         StartKind::Circle => StartShape::Circle(nums[0]),
+        StartKind::Face => StartShape::Face(nums[0], nums[1]),
     })
 }
 

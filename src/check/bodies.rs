@@ -153,6 +153,10 @@ impl<'p> Checker<'p> {
             Diagnostic::error(Code::UnknownOperation, id.span, format!("`{name}` is a function, not an operation"))
                 .with_label("functions compute values inside expressions")
                 .with_help(format!("use its value as an argument, e.g. `extrude({name}(…))`"))
+        } else if let Some(help) = crate::lang::cga::operation(name) {
+            Diagnostic::error(Code::UnknownOperation, id.span, format!("unknown operation `{name}`"))
+                .with_label("a CGA name")
+                .with_help(help)
         } else if let Some(help) = did_you_mean(name, ops::OPS.iter().map(|o| o.name)) {
             Diagnostic::error(Code::UnknownOperation, id.span, format!("unknown operation `{name}`"))
                 .with_label("no operation has this name")

@@ -303,7 +303,10 @@ impl<'p> Checker<'p> {
                             format!("`scope` has no field `{}`", field.name),
                         )
                         .with_label("expected sx, sy, sz (size) or tx, ty, tz (origin)")
-                        .with_help_opt(did_you_mean(&field.name, names::SCOPE_FIELDS.iter().map(|(n, _)| *n))),
+                        .with_help_opt(
+                            crate::lang::cga::field("scope", &field.name)
+                                .or_else(|| did_you_mean(&field.name, names::SCOPE_FIELDS.iter().map(|(n, _)| *n))),
+                        ),
                     );
                 }
                 return Some(Ty::Num);
@@ -330,6 +333,21 @@ impl<'p> Checker<'p> {
                 return None;
             }
             let bound = (cx.in_block && is_block_name(bn)) || (cx.in_pred && is_predicate_name(bn));
+            let alias = self.declared_aliases[cx.module].contains(bn);
+            if let Some(help) =
+                (!shadowed && !bound && !alias).then(|| crate::lang::cga::field(bn, &field.name)).flatten()
+            {
+                self.report(
+                    Diagnostic::error(
+                        Code::UnknownName,
+                        base.span.to(field.span),
+                        format!("unknown name `{bn}.{}`", field.name),
+                    )
+                    .with_label("a CGA name")
+                    .with_help(help),
+                );
+                return None;
+            }
             if !shadowed && !bound {
                 // `arhces.rise`: more likely a misspelt import than an unknown value.
                 let aliases = self.declared_aliases[cx.module].iter().copied();
@@ -450,6 +468,14 @@ impl<'p> Checker<'p> {
             return Some(m);
         }
         if !self.declared_aliases[module].contains(alias.name.as_str()) {
+            if let Some(help) = crate::lang::cga::field(&alias.name, "") {
+                self.report(
+                    Diagnostic::error(Code::UnknownName, alias.span, format!("unknown name `{}`", alias.name))
+                        .with_label("a CGA name")
+                        .with_help(help),
+                );
+                return None;
+            }
             let help = did_you_mean(&alias.name, self.declared_aliases[module].iter().copied())
                 .unwrap_or_else(|| format!("import a file first: `import \"path.fnt\" as {}`", alias.name));
             self.report(

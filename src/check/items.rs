@@ -680,9 +680,13 @@ impl<'p> Checker<'p> {
         let forms: Vec<&str> = super::ops::START_SHAPES.iter().map(|x| x.3).collect();
         let help = name.and_then(|n| did_you_mean(n, super::ops::START_SHAPES.iter().map(|x| x.0)));
         self.report(
-            Diagnostic::error(Code::UnknownFunction, span, "a test starts on a box, a rectangle, an n-gon or a circle")
-                .with_label(format!("expected {}", or_list(&forms, false)))
-                .with_help_opt(help),
+            Diagnostic::error(
+                Code::UnknownFunction,
+                span,
+                "a test starts on a box, a rectangle, an n-gon, a circle or a face",
+            )
+            .with_label(format!("expected {}", or_list(&forms, false)))
+            .with_help_opt(help),
         );
     }
 

@@ -130,6 +130,9 @@ pub enum StartShape {
     Ngon(usize, f32),
     /// `circle(r)`: a round footprint.
     Circle(f32),
+    /// `face(w, h)`: a vertical face in the scope's `(x, y)` plane facing +z, standing on
+    /// the origin like a façade that `comp(f)` made.
+    Face(f32, f32),
     /// A footprint in world `(x, z)` (a lot of `--lots`), kept where it lies: the scope is
     /// the world-aligned box around it.
     Polygon(Polygon),
@@ -395,6 +398,11 @@ impl<'r> Deriver<'r> {
             Some(StartShape::Circle(r)) => {
                 let poly = Polygon::regular(ops::CIRCLE_SEGMENTS as usize, r);
                 ops::create::create(self, &mut st, poly, true)
+            }
+            Some(StartShape::Face(w, h)) => {
+                st.scope =
+                    Scope { origin: Vec3::new(-w * 0.5, 0.0, 0.0), size: Vec3::new(w, h, 0.0), ..Scope::default() };
+                st.geom = Geom::Poly { poly: FULL, plane: Plane::Xy, round: false };
             }
             // The empty start scope sits at the origin, so the footprint stays in place.
             Some(StartShape::Polygon(poly)) => ops::create::create(self, &mut st, poly, false),

@@ -127,6 +127,7 @@ codes! {
     NearRule = "fnt::near_rule": "a terminal whose name is one or two edits from a rule's",
     Unreachable = "fnt::unreachable": "a case branch after a branch whose condition is `true`",
     EmptyModel = "fnt::empty_model": "a build whose model has no triangles",
+    NoEffect = "fnt::no_effect": "an operation that can change nothing where it stands",
     // Output and tools.
     Output = "fnt::output": "an output name or export option refused before any work",
     Export = "fnt::export": "the scene cannot be written as glTF",

@@ -4,6 +4,7 @@
 //! functions live here: nothing in `lang` knows about shapes, scopes or diagnostics.
 
 pub mod builtins;
+pub mod cga;
 pub mod codes;
 pub mod names;
 pub mod ops;

@@ -191,6 +191,8 @@ pub enum StartKind {
     Ngon,
     /// `circle(r)`: a round footprint.
     Circle,
+    /// `face(w, h)`: a vertical face, as `comp(f)` makes a façade.
+    Face,
 }
 
 /// The start shapes: name, kind, argument count, documented form.
@@ -199,6 +201,7 @@ pub const START_SHAPES: &[(&str, StartKind, usize, &str)] = &[
     ("rect", StartKind::Rect, 2, "rect(w, d)"),
     ("ngon", StartKind::Ngon, 2, "ngon(n, r)"),
     ("circle", StartKind::Circle, 1, "circle(r)"),
+    ("face", StartKind::Face, 2, "face(w, h)"),
 ];
 
 impl StartKind {

@@ -110,7 +110,7 @@ pub fn run<'r>(cx: &mut impl Ctx<'r>, op: &'r Op, st: &mut State, fr: Frame) -> 
         OpKind::Translate => transform::translate(cx, op, st, fr)?,
         OpKind::Scale => transform::scale(cx, op, st, fr)?,
         OpKind::Rotate => transform::rotate(cx, op, st, fr)?,
-        OpKind::Center => transform::center(op, st, fr)?,
+        OpKind::Center => transform::center(cx, op, st, fr)?,
         OpKind::Mirror => transform::mirror(cx, op, st)?,
         OpKind::Extrude | OpKind::Taper => grow::extrude(cx, op, st, fr)?,
         OpKind::RoofPyramid => grow::roof_pyramid(cx, op, st, fr)?,

@@ -48,12 +48,28 @@ pub(super) fn rotate<'r>(cx: &mut impl Ctx<'r>, op: &'r Op, st: &mut State, fr: 
 }
 
 /// `center(axes)`: onto the centre of the scope the rule (or `[ ]`) began with.
-pub(super) fn center(op: &Op, st: &mut State, fr: Frame) -> Result<(), Diagnostic> {
+pub(super) fn center<'r>(cx: &mut impl Ctx<'r>, op: &'r Op, st: &mut State, fr: Frame) -> Result<(), Diagnostic> {
     let a = &op.args;
     let Word::Axes(axes) = word(&a[0])? else {
         return Err(bad(a[0].span, "center takes x, y, z, xy, xz, yz or xyz"));
     };
     let prev = fr.prev;
+    if prev == st.scope {
+        // Centred on itself: the reference is the scope as the rule (or `[`, or entry)
+        // began, and nothing has changed it yet.
+        cx.warn(
+            Diagnostic::warning(
+                crate::lang::codes::Code::NoEffect,
+                op.span,
+                format!("center({}) moves nothing here", Word::Axes(axes).name()),
+            )
+            .with_label("the scope is still the one it would centre on")
+            .with_help(
+                "center(…) centres on the scope the rule, the innermost `[ ]` or the block entry began with; \
+                     change the size first (`s('0.5, '1, '0.5) center(xz)`), or centre in the parent's rule",
+            ),
+        );
+    }
     let offset = prev.center() - st.scope.center();
     let pa = prev.axes();
     for (i, on) in axes.iter().enumerate() {
