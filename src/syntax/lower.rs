@@ -572,21 +572,22 @@ impl Lower<'_> {
         let head = parts.next().expect("call has a head");
         let block_pair = parts.next();
         let pair = head;
-        let mut ids = Vec::with_capacity(1);
+        // `name` or `module.name`: the first name read is the module's if a second follows.
+        let mut module = None;
+        let mut name: Option<Ident> = None;
         let mut args = None;
         for p in pair.into_inner() {
             match p.as_rule() {
-                Rule::ident => ids.push(self.ident(p)),
+                Rule::ident => module = name.replace(self.ident(p)),
                 Rule::call_args => args = Some(self.call_args(p)?),
                 _ => {}
             }
         }
-        let name_span = match ids.first() {
-            Some(first) => first.span.to(ids[ids.len() - 1].span),
-            None => span,
+        let name = name.expect("call has a name");
+        let name_span = match &module {
+            Some(m) => m.span.to(name.span),
+            None => name.span,
         };
-        let name = ids.pop().expect("call has a name");
-        let module = ids.pop();
         let op = if module.is_none() { lang_ops::Op::from_name(&name.name) } else { None };
         if let Some(op) = op {
             let block = match block_pair {
@@ -816,12 +817,13 @@ impl Lower<'_> {
                 Ok(d)
             }
             Rule::call => {
-                let mut ids = Vec::new();
+                let mut module = None;
+                let mut name: Option<Ident> = None;
                 let mut args = None;
                 let mut depth = 0;
                 for p in pair.into_inner() {
                     match p.as_rule() {
-                        Rule::ident => ids.push(self.ident(p)),
+                        Rule::ident => module = name.replace(self.ident(p)),
                         Rule::call_args => {
                             let inner = p.into_inner();
                             let mut list = Vec::with_capacity(inner.len() / 2);
@@ -837,11 +839,10 @@ impl Lower<'_> {
                         _ => {}
                     }
                 }
-                let name = ids.pop().expect("call has a name");
+                let name = name.expect("call has a name");
                 let Some(args) = args else {
                     return Ok(Deep { expr: Expr { kind: ExprKind::Name(name), span }, depth: 1 });
                 };
-                let module = ids.pop();
                 self.checked(ExprKind::Call { module, name, args }, span, depth + 1)
             }
             _ => {
