@@ -102,3 +102,38 @@ test "a deleted shape that made children counts" {
     assert_eq!(r.code, 1);
     assert!(r.stderr.contains("write it as `face(w, h)`"), "{}", r.stderr);
 }
+
+/// `fnt check` on a whole file: (exit code, diagnostics on one line each).
+fn check_file(name: &str, text: &str) -> (i32, String) {
+    let p = file(name, text);
+    let r = fnt(&["check", p.to_str().unwrap()]);
+    (r.code, r.stderr.replace("\n  │ ", " ").replace("\n        ", " "))
+}
+
+#[test]
+fn cga_syntax_gets_help_or_works() {
+    for (text, wanted) in [
+        ("@Range(min=1, max=10)\nattr a = 3\n@StartRule\nLot --> rect(a, a) X\n", "`@Range(1, 10)`"),
+        ("attr p = 30\n@StartRule\nLot --> p%: A else: B\n", "`(p)%: A  else: B`"),
+        ("attr a = [1, 2, 3]\n@StartRule\nLot --> rect(1, 1) X\n", "`@Enum(1, 2, 3) attr a = 1`"),
+        ("@StartRule\nLot --> rect(9, 9) extrude(5) comp(f) { side = Wall }\n", "CGA's merge form"),
+    ] {
+        let (code, err) = check_file("syntax.fnt", text);
+        assert_eq!(code, 1, "{text}: {err}");
+        assert!(err.contains(wanted), "{text}: wanted {wanted:?} in\n{err}");
+    }
+    // CGA's repeat spelling: a block followed by `*` repeats all its entries.
+    let p = file("repeat.fnt", "@StartRule\nLot --> rect(10, 10) split(x) { ~2: Tile | 1: Gap }*\n\ntest \"cga\" {\n  expect count(Tile) == 3\n  expect count(Gap) == 3\n}\n");
+    let r = fnt(&["test", p.to_str().unwrap()]);
+    assert_eq!(r.code, 0, "{}{}", r.stdout, r.stderr);
+    let q = file("repeat2.fnt", "@StartRule\nLot --> rect(10, 10) split(x) { { ~2: Tile | 1: Gap }* }\n");
+    let a = fnt(&["tree", p.to_str().unwrap()]);
+    let b = fnt(&["tree", q.to_str().unwrap()]);
+    assert_eq!(a.stdout, b.stdout);
+    // `fnt fmt` writes it the fnt way; comp cannot repeat.
+    let r = fnt(&["fmt", "--check", p.to_str().unwrap()]);
+    assert!(r.stdout.contains("{ { ~2: Tile | 1: Gap }* }"), "{}", r.stdout);
+    let (code, err) = check_file("comp.fnt", "@StartRule\nLot --> rect(9, 9) extrude(3) comp(f) { side: Wall }*\n");
+    assert_eq!(code, 1);
+    assert!(err.contains("`comp` cannot repeat entries"), "{err}");
+}

@@ -204,7 +204,29 @@ pub(crate) fn syntax_error(file: u32, text: &str, clean: &str, brackets: &Bracke
 
     let mut help: Option<String> = None;
     let mut secondary: Option<(Span, String)> = None;
-    if found_str == "->" || found_str == "=>" {
+    let line_before = text[..start].rsplit('\n').next().unwrap_or("");
+    if found_str == "=" && line_before.trim_start().starts_with('@') && line_before.contains('(') {
+        // CGA's `@Range(min=1, max=10)`.
+        help = Some(
+            "fnt's annotations take their values in order, without names: `@Range(1, 10)`, `@Enum(\"a\", \"b\")`"
+                .into(),
+        );
+    } else if found_str == "=" && expects(Rule::head_colon) {
+        // CGA's merge form `comp(f) { side = Wall }`.
+        help = Some(
+            "CGA's merge form `sel = Rule` is not in fnt: write `side: Wall`, which hands each selected \
+             component to the rule as its own shape"
+                .into(),
+        );
+    } else if found_str == "%" {
+        help = Some("a weight that is a name or an expression goes in parentheses: `(p)%: A  else: B`".into());
+    } else if found_str == "[" && (expr_expected || expects(Rule::expr)) {
+        help = Some(
+            "fnt has no arrays: an attr holds one number, string or boolean; for a choice between values write \
+             `@Enum(1, 2, 3) attr a = 1`"
+                .into(),
+        );
+    } else if found_str == "->" || found_str == "=>" {
         help = Some("a rule is written `Name --> body`, with two dashes before the `>`".into());
     } else if found_str == "=" && !expects(Rule::assign_eq) {
         help = Some(

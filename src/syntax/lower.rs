@@ -635,7 +635,12 @@ impl Lower<'_> {
 
     fn block(&mut self, pair: Pair<'_, Rule>, selectors: bool) -> LResult<Block> {
         let span = self.span(&pair);
-        let entries = self.entries(pair.into_inner(), selectors)?;
+        let repeats = pair.clone().into_inner().any(|p| p.as_rule() == Rule::star);
+        let mut entries = self.entries(pair.into_inner(), selectors)?;
+        if repeats {
+            // CGA's `{ … }*`: the block is one repeat group of all its entries.
+            entries = vec![Entry::Repeat(RepeatGroup { entries, span })];
+        }
         Ok(Block { entries, span })
     }
 
