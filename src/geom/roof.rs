@@ -1,13 +1,16 @@
 //! Roofs over footprints: CGA's `roofPyramid` ([`roof_pyramid`], with its height from
-//! [`pyramid_height`]). The result is a closed faceted solid like the prisms of
+//! [`pyramid_height`]), and `roofHip`, `roofGable` and `roofShed` ([`roof_faces`] and
+//! [`roof_mesh`]). The result is a closed faceted solid like the prisms of
 //! [`crate::geom::prism`], whose cap and plane helpers it shares. Hip and gable roofs
-//! are not here.
+//! stand on the straight skeleton of [`crate::geom::skeleton`], so concave footprints get
+//! valleys; the same faces feed the mesh and `comp(f)`.
 
-use glam::{Vec2, Vec3};
+use glam::{DVec2, Vec2, Vec3};
 
 use super::mesh::Mesh;
 use super::polygon::{ring_centroid, Polygon};
 use super::prism::{push_cap, Plane, Tris};
+use super::skeleton::{skeleton, Skeleton, MAX_CONCAVE_POINTS};
 
 /// The apex position (2D) and height of the pyramid over a clean outer ring, or `None`
 /// when the angle is outside `(0°, 90°)` or the ring is degenerate.
@@ -95,6 +98,411 @@ pub fn roof_pyramid(poly: &Polygon, angle_deg: f32) -> Mesh {
     m
 }
 
+/// The kind of a roof.
+#[derive(Debug, Clone, Copy, PartialEq, Eq, Hash)]
+pub enum RoofKind {
+    /// `roof_pyramid(angle)`: one apex over the centroid.
+    Pyramid,
+    /// `roof_hip(angle [, overhang])`: a plane rising from every edge.
+    Hip,
+    /// `roof_gable(angle [, overhang_x, overhang_y])`: a hip roof whose end triangles
+    /// stand up as vertical gables.
+    Gable,
+    /// `roof_shed(angle [, edge_index])`: one plane rising from one edge.
+    Shed,
+}
+
+/// What a roof face is, for `comp(f)`: slopes are `top`, gables and shed walls are
+/// sides (by their normal), the underside is `bottom`.
+#[derive(Debug, Clone, Copy, PartialEq, Eq)]
+pub enum RoofPart {
+    /// A roof plane.
+    Slope,
+    /// A vertical face: a gable end or a shed roof's wall.
+    End,
+    /// The closing face underneath, facing down.
+    Bottom,
+}
+
+/// One planar face of a roof: its ring (local metres, y up), wound counter-clockwise
+/// seen from outside, and what it is.
+#[derive(Debug, Clone, PartialEq)]
+pub struct RoofFace {
+    /// The ring.
+    pub ring: Vec<Vec3>,
+    /// The part.
+    pub part: RoofPart,
+}
+
+/// A roof's parameters.
+#[derive(Debug, Clone, Copy, PartialEq)]
+pub struct RoofSpec {
+    /// The kind.
+    pub kind: RoofKind,
+    /// Slope in degrees, in (0, 90).
+    pub angle: f32,
+    /// Overhangs in metres: hip uses `[0]` all round; gable uses `[0]` at the eaves and
+    /// `[1]` past the gable ends.
+    pub overhang: [f32; 2],
+    /// A shed roof's low edge (counted counter-clockwise from the footprint's first corner).
+    pub edge: usize,
+}
+
+/// The footprint's outer ring, clean and counter-clockwise, keeping its first corner.
+pub fn ccw_ring(poly: &Polygon) -> Vec<Vec2> {
+    let mut r = poly.clean().into_owned().outer;
+    if crate::geom::polygon::ring_signed_area(&r) < 0.0 {
+        r[1..].reverse();
+    }
+    r
+}
+
+/// The faces of a roof over a footprint (2D `(x, z)`, its eaves at the footprint's edges,
+/// at `y = 0`), or why there is none. Holes are ignored, as for [`roof_pyramid`].
+pub fn roof_faces(poly: &Polygon, s: &RoofSpec) -> Result<Vec<RoofFace>, String> {
+    if !(s.angle > 0.0 && s.angle < 90.0) {
+        return Err(format!("a roof angle must be within 0 to 90 degrees, got {}", s.angle));
+    }
+    if !s.overhang.iter().all(|o| o.is_finite() && *o >= 0.0) {
+        return Err("an overhang must be a finite length ≥ 0".into());
+    }
+    let ring = ccw_ring(poly);
+    if ring.len() < 3 {
+        return Err("the footprint has no area".into());
+    }
+    let tan = (s.angle as f64).to_radians().tan();
+    let faces = match s.kind {
+        RoofKind::Pyramid => pyramid_faces(poly, s.angle),
+        RoofKind::Hip | RoofKind::Gable => skeleton_faces(&ring, s, tan),
+        RoofKind::Shed => shed_faces(&ring, s.edge, tan),
+    }?;
+    // Built counter-clockwise in plan (eave first); turned to face outward, eave first.
+    Ok(faces
+        .into_iter()
+        .map(|mut f| {
+            f.ring.reverse();
+            f.ring.rotate_right(2);
+            f
+        })
+        .collect())
+}
+
+fn pyramid_faces(poly: &Polygon, angle: f32) -> Result<Vec<RoofFace>, String> {
+    let p = poly.clean();
+    let (c, h) = apex(&p.outer, angle).ok_or("the footprint has no area")?;
+    let ring = ccw_ring(poly);
+    let top = Vec3::new(c.x, h, c.y);
+    let at = |q: Vec2| Vec3::new(q.x, 0.0, q.y);
+    let n = ring.len();
+    let mut out: Vec<RoofFace> = (0..n)
+        .map(|i| RoofFace { ring: vec![at(ring[i]), at(ring[(i + 1) % n]), top], part: RoofPart::Slope })
+        .collect();
+    out.push(RoofFace { ring: ring.iter().rev().map(|q| at(*q)).collect(), part: RoofPart::Bottom });
+    Ok(out)
+}
+
+/// Inward unit normals and line offsets (`n · x = c`) of a ring's edges.
+fn lines(ring: &[Vec2]) -> Vec<(DVec2, f64)> {
+    let n = ring.len();
+    (0..n)
+        .map(|i| {
+            let (a, b) = (ring[i].as_dvec2(), ring[(i + 1) % n].as_dvec2());
+            let nrm = (b - a).normalize_or_zero().perp();
+            (nrm, nrm.dot(a))
+        })
+        .collect()
+}
+
+/// The point on both lines `n · x = c`, if they cross.
+fn meet(a: (DVec2, f64), b: (DVec2, f64)) -> Option<DVec2> {
+    let det = a.0.perp_dot(b.0);
+    if det.abs() < 1e-12 {
+        return None;
+    }
+    Some(DVec2::new(a.1 * b.0.y - b.1 * a.0.y, a.0.x * b.1 - b.0.x * a.1) / det)
+}
+
+/// The ring with every edge moved outward by `o` (mitred corners), if it stays simple.
+fn grow(ring: &[Vec2], o: f32) -> Result<Vec<Vec2>, String> {
+    if o == 0.0 {
+        return Ok(ring.to_vec());
+    }
+    let ls = lines(ring);
+    let n = ring.len();
+    let out: Vec<Vec2> = (0..n)
+        .map(|i| {
+            let (a, b) = (ls[(i + n - 1) % n], ls[i]);
+            let off = |l: (DVec2, f64)| (l.0, l.1 - o as f64);
+            meet(off(a), off(b)).map_or(ring[i] - (b.0 * o as f64).as_vec2(), |p| p.as_vec2())
+        })
+        .collect();
+    let convex = crate::geom::polygon::convex_ccw(ring, false);
+    let turned = (0..n).any(|i| (out[(i + 1) % n] - out[i]).dot(ring[(i + 1) % n] - ring[i]) <= 0.0);
+    if !out.iter().all(|p| p.is_finite()) || turned || (!convex && self_intersects(&out)) {
+        return Err(format!("an overhang of {o} folds this footprint's eaves over themselves"));
+    }
+    Ok(out)
+}
+
+fn self_intersects(r: &[Vec2]) -> bool {
+    let n = r.len();
+    let cross = |a: Vec2, b: Vec2, c: Vec2| (b - a).perp_dot(c - a);
+    for i in 0..n {
+        let (a, b) = (r[i], r[(i + 1) % n]);
+        for j in i + 2..n {
+            if (j + 1) % n == i {
+                continue;
+            }
+            let (c, d) = (r[j], r[(j + 1) % n]);
+            let (d1, d2) = (cross(a, b, c), cross(a, b, d));
+            let (d3, d4) = (cross(c, d, a), cross(c, d, b));
+            if d1 * d2 < 0.0 && d3 * d4 < 0.0 {
+                return true;
+            }
+        }
+    }
+    crate::geom::polygon::ring_signed_area(r) <= 0.0
+}
+
+/// Hip and gable faces from the straight skeleton of the eave ring.
+fn skeleton_faces(ring: &[Vec2], s: &RoofSpec, tan: f64) -> Result<Vec<RoofFace>, String> {
+    let concave = !crate::geom::polygon::convex_ccw(ring, false);
+    if concave && ring.len() > MAX_CONCAVE_POINTS {
+        return Err(format!(
+            "a hip or gable roof over a concave footprint takes at most {MAX_CONCAVE_POINTS} corners, this one has {}",
+            ring.len()
+        ));
+    }
+    let ox = s.overhang[0];
+    let eave = grow(ring, ox)?;
+    let sk =
+        skeleton(&eave).ok_or("this footprint's straight skeleton could not be built (is it self-intersecting?)")?;
+    let base = if ox > 0.0 { -(ox as f64) * tan } else { 0.0 };
+    let mut pts: Vec<Vec3> =
+        sk.nodes.iter().map(|(p, t)| Vec3::new(p.x, (*t as f64 * tan + base) as f32, p.y)).collect();
+    let n = ring.len();
+    let mut faces: Vec<Vec<u32>> = sk.faces.clone();
+    let mut ends = Vec::new();
+    if s.kind == RoofKind::Gable {
+        gables(ring, &sk, s.overhang, tan, &mut pts, &mut faces, &mut ends);
+    }
+    let mut out: Vec<RoofFace> = faces
+        .iter()
+        .filter(|f| !f.is_empty())
+        .map(|f| RoofFace { ring: f.iter().map(|&k| pts[k as usize]).collect(), part: RoofPart::Slope })
+        .collect();
+    out.extend(ends);
+    out.push(RoofFace { ring: (0..n).rev().map(|k| pts[k]).collect(), part: RoofPart::Bottom });
+    Ok(out)
+}
+
+/// Turns the skeleton's end triangles into vertical gables: each chosen triangle's apex
+/// slides along the ridge (where its two neighbours' planes meet) to the gable wall, and
+/// its corners move to where the wall meets the neighbours' eaves. Triangles are chosen
+/// shortest edge first, never two side by side (a square gets two gables, not four).
+fn gables(
+    ring: &[Vec2],
+    sk: &Skeleton,
+    overhang: [f32; 2],
+    tan: f64,
+    pts: &mut Vec<Vec3>,
+    faces: &mut [Vec<u32>],
+    ends: &mut Vec<RoofFace>,
+) {
+    let n = ring.len();
+    let ls = lines(ring);
+    let (ox, oy) = (overhang[0] as f64, overhang[1] as f64);
+    let len = |e: usize| ring[e].distance(ring[(e + 1) % n]);
+    let mut order: Vec<usize> = (0..n).filter(|&e| sk.faces[e].len() == 3).collect();
+    order.sort_by(|a, b| len(*a).total_cmp(&len(*b)).then(a.cmp(b)));
+    let mut chosen = vec![false; n];
+    // (apex node, corner a, corner b, new apex id)
+    let mut moved: Vec<(u32, u32, u32, u32)> = Vec::new();
+    let mut corner_to = vec![u32::MAX; n];
+    let base = if ox > 0.0 { -ox * tan } else { 0.0 };
+    for e in order {
+        let (p, q) = ((e + n - 1) % n, (e + 1) % n);
+        if chosen[p] || chosen[q] {
+            continue;
+        }
+        let wall = (ls[e].0, ls[e].1 - oy);
+        let eave = |l: (DVec2, f64)| (l.0, l.1 - ox);
+        let (Some(a), Some(b)) = (meet(wall, eave(ls[p])), meet(wall, eave(ls[q]))) else { continue };
+        let ridge = (ls[p].0 - ls[q].0, ls[p].1 - ls[q].1);
+        let Some(top) = meet(wall, ridge) else { continue };
+        let h = (ls[p].0.dot(top) - ls[p].1) * tan;
+        if !(h > base + 1e-6) || !h.is_finite() {
+            continue;
+        }
+        chosen[e] = true;
+        let id = pts.len() as u32;
+        pts.push(Vec3::new(a.x as f32, base as f32, a.y as f32));
+        pts.push(Vec3::new(b.x as f32, base as f32, b.y as f32));
+        pts.push(Vec3::new(top.x as f32, h as f32, top.y as f32));
+        corner_to[e] = id;
+        corner_to[q] = id + 1;
+        moved.push((sk.faces[e][2], e as u32, q as u32, id + 2));
+        ends.push(RoofFace {
+            ring: vec![pts[id as usize], pts[id as usize + 1], pts[id as usize + 2]],
+            part: RoofPart::End,
+        });
+    }
+    for (f, face) in faces.iter_mut().enumerate() {
+        if chosen[f] {
+            face.clear();
+            continue;
+        }
+        let m = face.len();
+        let mut out = Vec::with_capacity(m + 2);
+        for k in 0..m {
+            let (prev, cur, next) = (face[(k + m - 1) % m], face[k], face[(k + 1) % m]);
+            if (cur as usize) < n {
+                out.push(if corner_to[cur as usize] != u32::MAX { corner_to[cur as usize] } else { cur });
+                continue;
+            }
+            let touching = |x: u32| moved.iter().find(|g| g.0 == cur && (g.1 == x || g.2 == x)).map(|g| g.3);
+            match (touching(prev), touching(next)) {
+                (None, None) => out.push(cur),
+                (a, b) => {
+                    out.extend(a);
+                    out.extend(b.filter(|b| Some(*b) != a));
+                }
+            }
+        }
+        *face = out;
+    }
+    for (k, t) in corner_to.iter().enumerate() {
+        if *t != u32::MAX {
+            pts[k] = pts[*t as usize];
+        }
+    }
+}
+
+/// A shed roof: the footprint lifted onto one plane that rises from edge `edge`, walls
+/// down from it to the footprint, and the bottom.
+fn shed_faces(ring: &[Vec2], edge: usize, tan: f64) -> Result<Vec<RoofFace>, String> {
+    let n = ring.len();
+    if edge >= n {
+        return Err(format!("this footprint has {n} edges (0 to {}), not edge {edge}", n - 1));
+    }
+    let (nrm, _) = lines(ring)[edge];
+    let low = ring.iter().map(|p| nrm.dot(p.as_dvec2())).fold(f64::INFINITY, f64::min);
+    let (lo, hi) = Polygon::new(ring.to_vec()).bounds();
+    let eps = 1e-5 * (hi - lo).max_element() as f64;
+    let h: Vec<f32> = ring
+        .iter()
+        .map(|p| {
+            let d = nrm.dot(p.as_dvec2()) - low;
+            if d <= eps {
+                0.0
+            } else {
+                (d * tan) as f32
+            }
+        })
+        .collect();
+    let at = |k: usize, y: f32| Vec3::new(ring[k].x, y, ring[k].y);
+    let mut out = vec![RoofFace { ring: (0..n).map(|k| at(k, h[k])).collect(), part: RoofPart::Slope }];
+    for i in 0..n {
+        let j = (i + 1) % n;
+        let mut w = vec![at(i, 0.0), at(j, 0.0)];
+        if h[j] > 0.0 {
+            w.push(at(j, h[j]));
+        }
+        if h[i] > 0.0 {
+            w.push(at(i, h[i]));
+        }
+        if w.len() >= 3 {
+            out.push(RoofFace { ring: w, part: RoofPart::End });
+        }
+    }
+    out.push(RoofFace { ring: (0..n).rev().map(|k| at(k, 0.0)).collect(), part: RoofPart::Bottom });
+    Ok(out)
+}
+
+/// The outward normal of a face ring (Newell's method), or `None` for a degenerate one.
+pub fn face_normal(ring: &[Vec3]) -> Option<Vec3> {
+    let mut n = Vec3::ZERO;
+    for i in 0..ring.len() {
+        let (a, b) = (ring[i], ring[(i + 1) % ring.len()]);
+        n += Vec3::new((a.y - b.y) * (a.z + b.z), (a.z - b.z) * (a.x + b.x), (a.x - b.x) * (a.y + b.y));
+    }
+    n.try_normalize()
+}
+
+/// Triangles of a planar ring counter-clockwise about `n`, keeping every point (a point
+/// on a straight stretch of the boundary is a corner of the face beside it, so dropping
+/// it would open a crack). Ear clipping for small faces; earcut for large ones.
+fn face_triangles(ring: &[Vec3], n: Vec3) -> Vec<[u32; 3]> {
+    let u = (ring[1] - ring[0]).reject_from(n).normalize_or(n.any_orthonormal_vector());
+    let v = n.cross(u);
+    let p2: Vec<Vec2> = ring.iter().map(|p| Vec2::new(p.dot(u), p.dot(v))).collect();
+    if p2.len() <= 64 {
+        if let Some(t) = ear_clip(&p2) {
+            return t;
+        }
+    }
+    let mut idx = Vec::new();
+    Polygon::new(p2).triangulate_clean_into(&mut idx);
+    idx.chunks_exact(3).map(|t| [t[0], t[1], t[2]]).collect()
+}
+
+fn ear_clip(p: &[Vec2]) -> Option<Vec<[u32; 3]>> {
+    let scale = p.iter().fold(0.0f32, |m, q| m.max(q.abs().max_element())).max(1e-6);
+    let eps = 1e-7 * scale * scale;
+    let mut idx: Vec<usize> = (0..p.len()).collect();
+    let mut out = Vec::with_capacity(p.len().saturating_sub(2));
+    let cross = |a: Vec2, b: Vec2, c: Vec2| (b - a).perp_dot(c - a);
+    while idx.len() > 3 {
+        let m = idx.len();
+        let ear = (0..m).find(|&k| {
+            let (a, b, c) = (p[idx[(k + m - 1) % m]], p[idx[k]], p[idx[(k + 1) % m]]);
+            if cross(a, b, c) <= eps {
+                return false;
+            }
+            idx.iter().all(|&j| {
+                let q = p[j];
+                q == a || q == b || q == c || cross(a, b, q) < -eps || cross(b, c, q) < -eps || cross(c, a, q) < -eps
+            })
+        })?;
+        out.push([idx[(ear + m - 1) % m] as u32, idx[ear] as u32, idx[(ear + 1) % m] as u32]);
+        idx.remove(ear);
+    }
+    let (a, b, c) = (p[idx[0]], p[idx[1]], p[idx[2]]);
+    if cross(a, b, c) <= eps {
+        return None;
+    }
+    out.push([idx[0] as u32, idx[1] as u32, idx[2] as u32]);
+    Some(out)
+}
+
+/// The mesh of a roof's faces: each face flat-shaded with its own vertices; UVs in metres
+/// in the face's plane, `u` along its first edge (the eave, for a slope), `v` across it.
+pub fn roof_mesh(faces: &[RoofFace]) -> Mesh {
+    let mut m = Mesh::new();
+    for f in faces {
+        if f.ring.len() < 3 {
+            continue;
+        }
+        let Some(n) = face_normal(&f.ring) else { continue };
+        let u = (f.ring[1] - f.ring[0]).reject_from(n).normalize_or(n.any_orthonormal_vector());
+        let v = n.cross(u);
+        let base = m.positions.len() as u32;
+        for p in &f.ring {
+            let d = *p - f.ring[0];
+            m.push_vertex(*p, n, Vec2::new(d.dot(u), d.dot(v)));
+        }
+        for t in face_triangles(&f.ring, n) {
+            m.push_triangle(base + t[0], base + t[1], base + t[2]);
+        }
+    }
+    m
+}
+
+/// The highest point of a roof's faces (0 for none).
+pub fn faces_height(faces: &[RoofFace]) -> f32 {
+    faces.iter().flat_map(|f| f.ring.iter()).map(|p| p.y).fold(0.0, f32::max)
+}
+
 #[cfg(test)]
 mod tests {
     use super::*;
@@ -154,6 +562,127 @@ mod tests {
         holed.holes.push(Polygon::regular(6, 1.0).translated(Vec2::splat(2.0)).outer);
         holed.holes[0].reverse();
         assert_eq!(roof_pyramid(&holed, 45.0).triangle_count(), 6);
+    }
+
+    fn spec(kind: RoofKind, angle: f32, overhang: [f32; 2], edge: usize) -> RoofSpec {
+        RoofSpec { kind, angle, overhang, edge }
+    }
+
+    fn solid_of(p: &Polygon, s: RoofSpec) -> (Mesh, Vec<RoofFace>) {
+        let faces = roof_faces(p, &s).unwrap();
+        let m = roof_mesh(&faces);
+        assert_valid(&m);
+        assert_watertight(&m);
+        (m, faces)
+    }
+
+    fn l_shape() -> Polygon {
+        Polygon::new(
+            [(0.0, 0.0), (6.0, 0.0), (6.0, 2.0), (2.0, 2.0), (2.0, 6.0), (0.0, 6.0)]
+                .map(|(x, z)| Vec2::new(x, z))
+                .to_vec(),
+        )
+    }
+
+    #[test]
+    fn hip_over_a_rectangle_is_a_ridge_roof() {
+        let (m, faces) = solid_of(&Polygon::rect(6.0, 2.0), spec(RoofKind::Hip, 45.0, [0.0; 2], 0));
+        // Two trapezoids and two triangles under a ridge 1 m up, plus the bottom.
+        assert_eq!(faces.len(), 5);
+        assert!(close(faces_height(&faces), 1.0, 1e-5));
+        // Volume: the 6 × 2 × 1 prism of the ridge section minus its two end pyramids' cut.
+        let want = 2.0 * 1.0 / 2.0 * 4.0 + 2.0 * 2.0 * 1.0 / 3.0;
+        assert!(close(m.volume(), want, 1e-4), "{}", m.volume());
+        for f in faces.iter().filter(|f| f.part == RoofPart::Slope) {
+            let n = face_normal(&f.ring).unwrap();
+            assert!(close(n.y, std::f32::consts::FRAC_1_SQRT_2, 1e-4), "{n}");
+        }
+    }
+
+    #[test]
+    fn hip_over_a_square_is_the_pyramid() {
+        let sq = Polygon::rect(4.0, 4.0);
+        let (m, _) = solid_of(&sq, spec(RoofKind::Hip, 45.0, [0.0; 2], 0));
+        assert!(close(m.volume(), assert_solid(&roof_pyramid(&sq, 45.0)), 1e-4));
+    }
+
+    #[test]
+    fn hip_over_concave_footprints_is_closed_and_rises_evenly() {
+        for p in [
+            l_shape(),
+            Polygon::new(
+                [(0.0, 0.0), (6.0, 0.0), (6.0, 5.0), (4.0, 5.0), (4.0, 2.0), (2.0, 2.0), (2.0, 5.0), (0.0, 5.0)]
+                    .map(|(x, z)| Vec2::new(x, z))
+                    .to_vec(),
+            ),
+        ] {
+            let (m, faces) = solid_of(&p, spec(RoofKind::Hip, 30.0, [0.0; 2], 0));
+            assert!(m.volume() > 0.0);
+            assert!(close(faces_height(&faces), 30f32.to_radians().tan(), 1e-4));
+            for f in faces.iter().filter(|f| f.part == RoofPart::Slope) {
+                assert!(face_normal(&f.ring).unwrap().y > 0.8);
+            }
+        }
+    }
+
+    #[test]
+    fn overhang_lowers_the_eaves_outside_the_footprint() {
+        let (m, faces) = solid_of(&l_shape(), spec(RoofKind::Hip, 45.0, [0.5, 0.0], 0));
+        let (lo, hi) = m.bounds().unwrap();
+        assert!(close(lo.y, -0.5, 1e-4) && close(lo.x, -0.5, 1e-4) && close(hi.x, 6.5, 1e-4), "{lo} {hi}");
+        // The ridge is where it was without the overhang.
+        assert!(close(faces_height(&faces), 1.0, 1e-4));
+    }
+
+    #[test]
+    fn gable_over_rectangle_square_and_l() {
+        let (m, faces) = solid_of(&Polygon::rect(6.0, 2.0), spec(RoofKind::Gable, 45.0, [0.0; 2], 0));
+        let ends: Vec<_> = faces.iter().filter(|f| f.part == RoofPart::End).collect();
+        assert_eq!(ends.len(), 2);
+        for e in &ends {
+            assert!(face_normal(&e.ring).unwrap().x.abs() > 0.999, "gables face ±x");
+        }
+        assert!(close(m.volume(), 6.0 * 1.0, 1e-4), "a prism of triangles 2 wide, 1 high: {}", m.volume());
+        let (_, faces) = solid_of(&Polygon::rect(4.0, 4.0), spec(RoofKind::Gable, 45.0, [0.0; 2], 0));
+        assert_eq!(faces.iter().filter(|f| f.part == RoofPart::End).count(), 2);
+        let (_, faces) = solid_of(&l_shape(), spec(RoofKind::Gable, 45.0, [0.0; 2], 0));
+        assert_eq!(faces.iter().filter(|f| f.part == RoofPart::End).count(), 2);
+        // Overhangs: eaves out 0.3 and down, gables out 0.5.
+        let (m, _) = solid_of(&Polygon::rect(6.0, 2.0), spec(RoofKind::Gable, 45.0, [0.3, 0.5], 0));
+        let (lo, hi) = m.bounds().unwrap();
+        assert!(
+            close(lo.x, -0.5, 1e-4) && close(hi.x, 6.5, 1e-4) && close(lo.z, -0.3, 1e-4) && close(lo.y, -0.3, 1e-4)
+        );
+    }
+
+    #[test]
+    fn shed_rises_from_its_edge() {
+        let (m, faces) = solid_of(&Polygon::rect(4.0, 2.0), spec(RoofKind::Shed, 45.0, [0.0; 2], 0));
+        assert!(close(faces_height(&faces), 2.0, 1e-5));
+        assert!(close(m.volume(), 4.0 * 2.0 * 2.0 / 2.0, 1e-4));
+        let (_, faces) = solid_of(&l_shape(), spec(RoofKind::Shed, 30.0, [0.0; 2], 1));
+        assert!(close(faces_height(&faces), 6.0 * 30f32.to_radians().tan(), 1e-4));
+        assert!(roof_faces(&l_shape(), &spec(RoofKind::Shed, 30.0, [0.0; 2], 6)).is_err());
+    }
+
+    #[test]
+    fn bad_roofs_are_errors_not_panics() {
+        let sq = Polygon::rect(2.0, 2.0);
+        for a in [0.0, 90.0, -1.0, f32::NAN] {
+            assert!(roof_faces(&sq, &spec(RoofKind::Hip, a, [0.0; 2], 0)).is_err());
+        }
+        assert!(roof_faces(&sq, &spec(RoofKind::Hip, 30.0, [-1.0, 0.0], 0)).is_err());
+        assert!(roof_faces(&Polygon::default(), &spec(RoofKind::Gable, 30.0, [0.0; 2], 0)).is_err());
+        // A bow tie is not a footprint.
+        let bow = Polygon::new([(0.0, 0.0), (2.0, 2.0), (2.0, 0.0), (0.0, 2.0)].map(|(x, z)| Vec2::new(x, z)).to_vec());
+        let _ = roof_faces(&bow, &spec(RoofKind::Hip, 30.0, [0.0; 2], 0));
+        // A huge overhang on a concave footprint folds its eaves.
+        let u = Polygon::new(
+            [(0.0, 0.0), (6.0, 0.0), (6.0, 5.0), (4.0, 5.0), (4.0, 2.0), (2.0, 2.0), (2.0, 5.0), (0.0, 5.0)]
+                .map(|(x, z)| Vec2::new(x, z))
+                .to_vec(),
+        );
+        assert!(roof_faces(&u, &spec(RoofKind::Hip, 30.0, [1.5, 0.0], 0)).is_err());
     }
 
     #[test]
