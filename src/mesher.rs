@@ -89,9 +89,13 @@ pub fn geometry_mesh(tree: &ShapeTree, geom: &Geom, size: Vec3, opts: &MeshOptio
         Geom::Cuboid => geom::prims::cuboid(size),
         Geom::Cylinder => geom::prims::cylinder(size, seg),
         Geom::Sphere => geom::prims::sphere(size, seg),
-        Geom::Roof { poly, angle } => {
+        Geom::Roof { poly, angle, kind, params } => {
             let p = denormalize(&tree.poly(poly), size.x, size.z);
-            geom::roof::roof_pyramid(&p, angle)
+            match kind {
+                geom::roof::RoofKind::Pyramid => geom::roof::roof_pyramid(&p, angle),
+                _ => geom::roof::roof_faces(&p, &tree.roof_spec(angle, kind, params))
+                    .map_or_else(|_| Mesh::new(), |f| geom::roof::roof_mesh(&f)),
+            }
         }
         Geom::Dome { poly, profile } => {
             let p = denormalize(&tree.poly(poly), size.x, size.z);
@@ -151,8 +155,11 @@ fn key(k: &mut Vec<u32>, tree: &ShapeTree, geom: &Geom, size: Vec3, uv: f32) {
         }
         // Keyed by `simple_key` above.
         Geom::Cuboid | Geom::Cylinder | Geom::Sphere | Geom::Arch { .. } => {}
-        Geom::Roof { poly, angle } => {
-            k.extend([6, angle.to_bits()]);
+        Geom::Roof { poly, angle, kind, params } => {
+            k.extend([6, angle.to_bits(), kind as u32]);
+            if let Some(p) = tree.profiles.get(params as usize) {
+                k.extend(p.iter().flat_map(|(a, b)| [a.to_bits(), b.to_bits()]));
+            }
             poly_bits(k, poly);
         }
         Geom::Dome { poly, profile } => {

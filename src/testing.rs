@@ -222,7 +222,7 @@ pub fn geometry_name(g: &crate::eval::Geom) -> String {
         Geom::Cuboid => "box".into(),
         Geom::Cylinder => "cylinder".into(),
         Geom::Sphere => "sphere".into(),
-        Geom::Roof { .. } => "roof_pyramid".into(),
+        Geom::Roof { kind, .. } => kind.name().into(),
         Geom::Dome { profile, .. } => format!("dome:{}", profile.name()),
         Geom::Revolve { .. } => "revolve".into(),
         Geom::Arch { kind, .. } => format!("arch:{}", kind.name()),

@@ -66,6 +66,9 @@ pub type PolyId = u32;
 /// The polygon that fills its scope's rectangle exactly (no storage needed).
 pub const FULL: PolyId = u32::MAX;
 
+/// A roof without overhangs or edge index.
+pub const NO_PARAMS: u32 = u32::MAX;
+
 /// What geometry a shape holds. Polygons are stored normalized to the unit square of
 /// their plane, so scaling the scope scales the geometry.
 #[derive(Debug, Clone, Copy, PartialEq)]
@@ -98,12 +101,17 @@ pub enum Geom {
     Cylinder,
     /// A sphere fitted to the scope.
     Sphere,
-    /// A pyramid roof over a footprint; angle in degrees.
+    /// A roof over a footprint; angle in degrees.
     Roof {
         /// The footprint (normalized).
         poly: PolyId,
         /// Roof angle.
         angle: f32,
+        /// Pyramid, hip, gable or shed.
+        kind: crate::geom::roof::RoofKind,
+        /// Index into [`ShapeTree::profiles`] of `[(overhang_x, overhang_y), (edge, 0)]`,
+        /// or [`NO_PARAMS`] (no overhang, edge 0). Kept out of line so a node stays small.
+        params: u32,
     },
     /// A dome over a footprint.
     Dome {
@@ -140,7 +148,12 @@ impl Geom {
         match self {
             Geom::Poly { poly, plane, round } => Geom::Poly { poly: p(poly), plane, round },
             Geom::Prism { poly, plane, top, round } => Geom::Prism { poly: p(poly), plane, top, round },
-            Geom::Roof { poly, angle } => Geom::Roof { poly: p(poly), angle },
+            Geom::Roof { poly, angle, kind, params } => Geom::Roof {
+                poly: p(poly),
+                angle,
+                kind,
+                params: if params == NO_PARAMS { params } else { profile(params) },
+            },
             Geom::Dome { poly, profile } => Geom::Dome { poly: p(poly), profile },
             Geom::Revolve { profile: id } => Geom::Revolve { profile: profile(id) },
             Geom::Asset(id) => Geom::Asset(asset(id)),
@@ -268,6 +281,13 @@ impl ShapeTree {
             f(id, n);
             stack.extend(n.children().rev());
         }
+    }
+    /// A roof's parameters, its overhangs and edge read from `profiles`.
+    pub fn roof_spec(&self, angle: f32, kind: crate::geom::roof::RoofKind, params: u32) -> crate::geom::roof::RoofSpec {
+        let p = self.profiles.get(params as usize);
+        let overhang = p.and_then(|p| p.first()).map_or([0.0; 2], |o| [o.0, o.1]);
+        let edge = p.and_then(|p| p.get(1)).map_or(0, |e| e.0 as usize);
+        crate::geom::roof::RoofSpec { kind, angle, overhang, edge }
     }
     /// The polygon a geometry refers to (the unit square for [`FULL`]).
     pub fn poly(&self, id: PolyId) -> std::borrow::Cow<'_, crate::geom::Polygon> {

@@ -205,6 +205,28 @@ pub(crate) fn convex_ccw(ring: &[Vec2], strict: bool) -> bool {
     sign_changes <= 2 && ring_signed_area(ring) > 0.0
 }
 
+/// True when two non-adjacent edges of a closed ring cross properly (O(n²); a footprint is
+/// a handful of points, and callers bound the count).
+pub fn ring_self_intersects(r: &[Vec2]) -> bool {
+    let n = r.len();
+    let cross = |a: Vec2, b: Vec2, c: Vec2| (b - a).perp_dot(c - a);
+    for i in 0..n {
+        let (a, b) = (r[i], r[(i + 1) % n]);
+        for j in i + 2..n {
+            if (j + 1) % n == i {
+                continue;
+            }
+            let (c, d) = (r[j], r[(j + 1) % n]);
+            let (d1, d2) = (cross(a, b, c), cross(a, b, d));
+            let (d3, d4) = (cross(c, d, a), cross(c, d, b));
+            if d1 * d2 < 0.0 && d3 * d4 < 0.0 {
+                return true;
+            }
+        }
+    }
+    false
+}
+
 impl Polygon {
     /// A polygon without holes. The ring is taken as given; see [`Polygon::normalized`].
     pub fn new(outer: Vec<Vec2>) -> Polygon {

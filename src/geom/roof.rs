@@ -112,6 +112,34 @@ pub enum RoofKind {
     Shed,
 }
 
+impl RoofKind {
+    /// The operation that makes it.
+    pub fn name(self) -> &'static str {
+        match self {
+            RoofKind::Pyramid => "roof_pyramid",
+            RoofKind::Hip => "roof_hip",
+            RoofKind::Gable => "roof_gable",
+            RoofKind::Shed => "roof_shed",
+        }
+    }
+}
+
+/// The edge of `after` (a reflection of `before` by `at`) that edge `edge` of `before`
+/// became, edges counted as [`RoofSpec::edge`] counts them.
+pub fn mirrored_edge(before: &Polygon, after: &Polygon, edge: usize, at: impl Fn(Vec2) -> Vec2) -> usize {
+    let (b, a) = (ccw_ring(before), ccw_ring(after));
+    if b.len() < 3 || a.len() < 3 || edge >= b.len() {
+        return edge;
+    }
+    let mid = at((b[edge] + b[(edge + 1) % b.len()]) * 0.5);
+    (0..a.len())
+        .min_by(|&i, &j| {
+            let d = |k: usize| ((a[k] + a[(k + 1) % a.len()]) * 0.5).distance_squared(mid);
+            d(i).total_cmp(&d(j))
+        })
+        .unwrap_or(edge)
+}
+
 /// What a roof face is, for `comp(f)`: slopes are `top`, gables and shed walls are
 /// sides (by their normal), the underside is `bottom`.
 #[derive(Debug, Clone, Copy, PartialEq, Eq)]
@@ -238,30 +266,15 @@ fn grow(ring: &[Vec2], o: f32) -> Result<Vec<Vec2>, String> {
         .collect();
     let convex = crate::geom::polygon::convex_ccw(ring, false);
     let turned = (0..n).any(|i| (out[(i + 1) % n] - out[i]).dot(ring[(i + 1) % n] - ring[i]) <= 0.0);
-    if !out.iter().all(|p| p.is_finite()) || turned || (!convex && self_intersects(&out)) {
+    if !out.iter().all(|p| p.is_finite())
+        || turned
+        || (!convex
+            && (crate::geom::polygon::ring_self_intersects(&out)
+                || crate::geom::polygon::ring_signed_area(&out) <= 0.0))
+    {
         return Err(format!("an overhang of {o} folds this footprint's eaves over themselves"));
     }
     Ok(out)
-}
-
-fn self_intersects(r: &[Vec2]) -> bool {
-    let n = r.len();
-    let cross = |a: Vec2, b: Vec2, c: Vec2| (b - a).perp_dot(c - a);
-    for i in 0..n {
-        let (a, b) = (r[i], r[(i + 1) % n]);
-        for j in i + 2..n {
-            if (j + 1) % n == i {
-                continue;
-            }
-            let (c, d) = (r[j], r[(j + 1) % n]);
-            let (d1, d2) = (cross(a, b, c), cross(a, b, d));
-            let (d3, d4) = (cross(c, d, a), cross(c, d, b));
-            if d1 * d2 < 0.0 && d3 * d4 < 0.0 {
-                return true;
-            }
-        }
-    }
-    crate::geom::polygon::ring_signed_area(r) <= 0.0
 }
 
 /// Hip and gable faces from the straight skeleton of the eave ring.

@@ -1,14 +1,14 @@
 //! New shapes in the scope: footprints (`rect`, `ngon`, `circle`), centred on the
 //! scope's floor, and inserted shapes (`i("box")`, `i("model.glb")`) fitted to it.
 
-use super::{bad, non_negative, normalize, string, Ctx, Frame, State};
+use super::{bad, finite, non_negative, normalize, string, Ctx, Frame, State};
 use crate::diag::Diagnostic;
 use crate::eval::ir::*;
 use crate::eval::tree::*;
 use crate::geom::Polygon;
 use crate::lang::codes::Code;
 use crate::lang::names::{asset, Asset, BuiltinAsset};
-use glam::Vec3;
+use glam::{Vec2, Vec3};
 
 /// Segments of a `circle` footprint when none are given.
 pub const CIRCLE_SEGMENTS: u32 = 48;
@@ -58,6 +58,50 @@ pub(super) fn ngon<'r>(cx: &mut impl Ctx<'r>, op: &'r Op, st: &mut State, fr: Fr
     let r = non_negative(r, op.span, "the radius")?;
     let poly = Polygon::regular(n, r);
     create(cx, st, poly, round);
+    Ok(())
+}
+
+/// `polygon(x0, z0, x1, z1, …)`: a footprint through the given points, in metres from the
+/// scope's origin corner on its floor (CGA's polygon creation). Concave is allowed; a ring
+/// that crosses itself or has no area is refused.
+pub(super) fn polygon<'r>(cx: &mut impl Ctx<'r>, op: &'r Op, st: &mut State, fr: Frame) -> Result<(), Diagnostic> {
+    let a = &op.args;
+    if a.len() % 2 != 0 {
+        return Err(bad(op.span, format!("polygon takes (x, z) pairs: an even number of arguments, got {}", a.len())));
+    }
+    if a.len() / 2 > MAX_SIDES {
+        return Err(bad(
+            a[2 * MAX_SIDES].span,
+            format!("polygon takes at most {MAX_SIDES} points, got {}", a.len() / 2),
+        ));
+    }
+    let mut ring = Vec::with_capacity(a.len() / 2);
+    for pair in a.chunks(2) {
+        let x = finite(cx.num(&pair[0], st, &fr)?, pair[0].span, "an x coordinate")?;
+        let z = finite(cx.num(&pair[1], st, &fr)?, pair[1].span, "a z coordinate")?;
+        ring.push(Vec2::new(x, z));
+    }
+    if crate::geom::polygon::ring_self_intersects(&ring) {
+        return Err(
+            bad(op.span, "this polygon crosses itself").with_help("list the corners in order around the outline")
+        );
+    }
+    let mut poly = Polygon::new(ring).clean().into_owned();
+    if poly.outer.len() < 3 || poly.area() <= 0.0 {
+        return Err(
+            bad(op.span, "this polygon has no area").with_help("give at least three corners that are not in a line")
+        );
+    }
+    if poly.signed_area() < 0.0 {
+        poly.outer[1..].reverse();
+    }
+    let (lo, hi) = poly.bounds();
+    let size = hi - lo;
+    st.scope.origin = st.scope.to_world(Vec3::new(lo.x, 0.0, lo.y));
+    st.scope.size = Vec3::new(size.x, 0.0, size.y);
+    let rect = poly.outer.len() == 4 && (poly.area() - size.x * size.y).abs() <= 1e-6 * (size.x * size.y).max(1e-12);
+    let id = if rect { FULL } else { cx.add_poly(normalize(&poly, lo, size.x, size.y)) };
+    st.geom = Geom::Poly { poly: id, plane: Plane::Xz, round: false };
     Ok(())
 }
 

@@ -2,12 +2,15 @@
 //! `roof_pyramid`, `dome`, `revolve` and `arch`. Each sets the scope's height and a
 //! geometry the mesher builds later.
 
+use super::MAX_SIDES;
 use super::{bad, finite, flat_poly_id, need_footprint, non_negative, string, Ctx, Frame, State};
 use crate::diag::Diagnostic;
 use crate::eval::ir::*;
 use crate::eval::tree::*;
+use crate::eval::value::fmt_num;
 use crate::geom::arch::ArchKind;
 use crate::geom::dome::DomeProfile;
+use crate::geom::roof::{faces_height, roof_faces, RoofKind, RoofSpec};
 use glam::Vec3;
 
 /// Most (radius, height) pairs in one `revolve` profile. Its mesh has a ring of
@@ -65,7 +68,60 @@ pub(super) fn roof_pyramid<'r>(cx: &mut impl Ctx<'r>, op: &'r Op, st: &mut State
     }
     let h = crate::geom::roof::pyramid_height(&poly, angle);
     st.scope.size.y = h;
-    st.geom = Geom::Roof { poly: flat_poly_id(st), angle };
+    st.geom = Geom::Roof { poly: flat_poly_id(st), angle, kind: RoofKind::Pyramid, params: NO_PARAMS };
+    Ok(())
+}
+
+/// `roof_hip(angle [, overhang])`, `roof_gable(angle [, overhang_x, overhang_y])` and
+/// `roof_shed(angle [, edge_index])`: the faces are built here once to refuse a footprint
+/// they cannot cover and to give the scope the roof's height; the mesher builds them again.
+pub(super) fn roof<'r>(cx: &mut impl Ctx<'r>, op: &'r Op, st: &mut State, fr: Frame) -> Result<(), Diagnostic> {
+    let a = &op.args;
+    let (kind, name) = match op.kind {
+        OpKind::RoofHip => (RoofKind::Hip, "roof_hip"),
+        OpKind::RoofGable => (RoofKind::Gable, "roof_gable"),
+        _ => (RoofKind::Shed, "roof_shed"),
+    };
+    let angle = finite(cx.num(&a[0], st, &fr)?, a[0].span, "the angle")?;
+    if !(angle > 0.0 && angle < 90.0) {
+        return Err(bad(a[0].span, format!("a roof angle must be between 0 and 90 degrees, got {angle}"))
+            .with_help("the angle is the slope of the roof planes from the horizontal, e.g. 30"));
+    }
+    let mut overhang = [0.0f32; 2];
+    let mut edge = 0usize;
+    if kind == RoofKind::Shed {
+        if let Some(e) = a.get(1) {
+            let v = cx.num(e, st, &fr)?;
+            if !(v >= 0.0 && v.fract() == 0.0 && v < MAX_SIDES as f64) {
+                return Err(bad(e.span, format!("an edge index is a whole number from 0, got {}", fmt_num(v))));
+            }
+            edge = v as usize;
+        }
+    } else {
+        for (k, e) in a.iter().enumerate().skip(1) {
+            overhang[k - 1] = non_negative(cx.num(e, st, &fr)?, e.span, "the overhang")?;
+        }
+        if a.len() == 2 {
+            overhang[1] = overhang[0];
+        }
+    }
+    let (poly, plane, _) = need_footprint(cx.tree(), st, op, name)?;
+    if plane != Plane::Xz {
+        return Err(bad(op.span, format!("{name} needs a horizontal footprint")));
+    }
+    let edges = crate::geom::roof::ccw_ring(&poly).len();
+    if kind == RoofKind::Shed && edges >= 3 && edge >= edges {
+        return Err(bad(a[1].span, format!("this footprint has {edges} edges (0 to {}), not edge {edge}", edges - 1)));
+    }
+    let spec = RoofSpec { kind, angle, overhang, edge };
+    let faces = roof_faces(&poly, &spec).map_err(|m| bad(op.span, format!("{name}: {m}")))?;
+    st.scope.size.y = faces_height(&faces);
+    let params = if overhang == [0.0; 2] && edge == 0 {
+        NO_PARAMS
+    } else {
+        cx.add_profile(vec![(overhang[0], overhang[1]), (edge as f32, 0.0)])
+    };
+    st.geom = Geom::Roof { poly: flat_poly_id(st), angle, kind, params };
     Ok(())
 }
 

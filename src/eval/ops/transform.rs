@@ -7,6 +7,7 @@ use super::{arg_rel, bad, describe, finite, non_negative, word, Ctx, Frame, Stat
 use crate::diag::Diagnostic;
 use crate::eval::ir::*;
 use crate::eval::tree::*;
+use crate::geom::roof::{mirrored_edge, RoofKind};
 use crate::geom::Polygon;
 use crate::lang::words::Word;
 use glam::{Quat, Vec2, Vec3};
@@ -92,7 +93,14 @@ pub(super) fn mirror<'r>(cx: &mut impl Ctx<'r>, op: &'r Op, st: &mut State) -> R
             Geom::Prism { poly: flip(cx, poly, plane, axes), plane, top, round }
         }
         Geom::Roof { .. } | Geom::Dome { .. } if axes[1] => return Err(refused("it would hang upside down")),
-        Geom::Roof { poly, angle } => Geom::Roof { poly: flip(cx, poly, Plane::Xz, axes), angle },
+        Geom::Roof { poly, angle, kind, params } => {
+            let flipped = flip(cx, poly, Plane::Xz, axes);
+            let params = match kind {
+                RoofKind::Shed => shed_edge(cx, poly, flipped, angle, params, axes),
+                _ => params,
+            };
+            Geom::Roof { poly: flipped, angle, kind, params }
+        }
         Geom::Dome { poly, profile } => Geom::Dome { poly: flip(cx, poly, Plane::Xz, axes), profile },
         // Symmetric about their vertical centre axis (revolve) or across width and depth.
         Geom::Revolve { .. } | Geom::Arch { .. } if axes[1] => return Err(refused("it would hang upside down")),
@@ -100,6 +108,24 @@ pub(super) fn mirror<'r>(cx: &mut impl Ctx<'r>, op: &'r Op, st: &mut State) -> R
         Geom::Asset(_) => return Err(refused("an inserted asset keeps its own orientation")),
     };
     Ok(())
+}
+
+/// A shed roof's low edge after a reflection: the edge of the reflected footprint it became.
+fn shed_edge<'r>(
+    cx: &mut impl Ctx<'r>,
+    before: PolyId,
+    after: PolyId,
+    angle: f32,
+    params: u32,
+    axes: [bool; 3],
+) -> u32 {
+    let spec = cx.tree().roof_spec(angle, RoofKind::Shed, params);
+    let at = |q: Vec2| Vec2::new(if axes[0] { 1.0 - q.x } else { q.x }, if axes[2] { 1.0 - q.y } else { q.y });
+    let edge = mirrored_edge(&cx.tree().poly(before), &cx.tree().poly(after), spec.edge, at);
+    if edge == spec.edge {
+        return params;
+    }
+    cx.add_profile(vec![(spec.overhang[0], spec.overhang[1]), (edge as f32, 0.0)])
 }
 
 /// A stored polygon reflected across the centre lines of its plane that `axes` names.
