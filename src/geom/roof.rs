@@ -294,11 +294,25 @@ fn skeleton_faces(ring: &[Vec2], s: &RoofSpec, tan: f64) -> Result<Vec<RoofFace>
     let mut pts: Vec<Vec3> =
         sk.nodes.iter().map(|(p, t)| Vec3::new(p.x, (*t as f64 * tan + base) as f32, p.y)).collect();
     let n = ring.len();
+    let hip = sk.faces.clone();
     let mut faces: Vec<Vec<u32>> = sk.faces.clone();
     let mut ends = Vec::new();
+    let corners: Vec<Vec3> = pts[..n].to_vec();
     if s.kind == RoofKind::Gable {
         gables(ring, &sk, s.overhang, tan, &mut pts, &mut faces, &mut ends);
+        let out = assemble(&faces, ends, &pts, n);
+        // Where standing a gable up would not close the roof (an apex shared oddly on an
+        // irregular footprint), the roof keeps its hips rather than tear.
+        if roof_mesh(&out).open_edges() == 0 {
+            return Ok(out);
+        }
+        pts[..n].copy_from_slice(&corners);
+        return Ok(assemble(&hip, Vec::new(), &pts, n));
     }
+    Ok(assemble(&faces, ends, &pts, n))
+}
+
+fn assemble(faces: &[Vec<u32>], ends: Vec<RoofFace>, pts: &[Vec3], n: usize) -> Vec<RoofFace> {
     let mut out: Vec<RoofFace> = faces
         .iter()
         .filter(|f| !f.is_empty())
@@ -306,7 +320,7 @@ fn skeleton_faces(ring: &[Vec2], s: &RoofSpec, tan: f64) -> Result<Vec<RoofFace>
         .collect();
     out.extend(ends);
     out.push(RoofFace { ring: (0..n).rev().map(|k| pts[k]).collect(), part: RoofPart::Bottom });
-    Ok(out)
+    out
 }
 
 /// Turns the skeleton's end triangles into vertical gables: each chosen triangle's apex
@@ -333,9 +347,18 @@ fn gables(
     let mut moved: Vec<(u32, u32, u32, u32)> = Vec::new();
     let mut corner_to = vec![u32::MAX; n];
     let base = if ox > 0.0 { -ox * tan } else { 0.0 };
+    let mut faces_at = vec![0u32; pts.len()];
+    for f in &sk.faces {
+        for &k in f {
+            faces_at[k as usize] += 1;
+        }
+    }
     for e in order {
         let (p, q) = ((e + n - 1) % n, (e + 1) % n);
-        if chosen[p] || chosen[q] {
+        // Only where the apex is the end of a ridge between the two neighbours (or the
+        // one apex of a four-sided roof): elsewhere moving it would tear a third face.
+        let apex = sk.faces[e][2] as usize;
+        if chosen[p] || chosen[q] || !(faces_at[apex] == 3 || (n == 4 && faces_at[apex] == 4)) {
             continue;
         }
         let wall = (ls[e].0, ls[e].1 - oy);

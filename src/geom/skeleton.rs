@@ -252,7 +252,7 @@ pub fn skeleton(ring: &[Vec2]) -> Option<Skeleton> {
         nodes: pts.iter().map(|p| (*p, 0.0)).collect(),
         arcs: Vec::new(),
         t: 0.0,
-        eps: 1e-7 * scale,
+        eps: 1e-5 * scale,
     };
     let first: Vec<Corner> = (0..n).map(|i| w.corner(pts[i], (i + n - 1) % n, i, i as u32)).collect();
     w.loops.push(first);
@@ -273,12 +273,38 @@ pub fn skeleton(ring: &[Vec2]) -> Option<Skeleton> {
     if !w.loops.is_empty() {
         return None;
     }
-    let faces = (0..n).map(|e| face(&w.arcs, e, n)).collect::<Option<Vec<_>>>()?;
+    let mut faces = (0..n).map(|e| face(&w.arcs, e, n)).collect::<Option<Vec<_>>>()?;
+    snap(&w.nodes, &mut faces, 1e-4 * scale);
     let sk = Skeleton { nodes: w.nodes.iter().map(|(p, t)| (p.as_vec2(), *t as f32)).collect(), faces };
     // The faces must tile the polygon: a failed simulation shows here, not as a torn roof.
     let total: f64 = sk.faces.iter().map(|f| ring_area(&sk, f)).sum();
     let want = crate::geom::polygon::ring_signed_area(ring) as f64;
     ((total - want).abs() <= 1e-4 * want).then_some(sk)
+}
+
+/// Nodes within `tol` of an earlier node (in position and time) become that node in every
+/// face, and a face drops the repeats that leaves: near-simultaneous events would
+/// otherwise leave slivers too thin to triangulate. Faces share node ids, so they stay
+/// matched edge for edge.
+fn snap(nodes: &[(DVec2, f64)], faces: &mut [Vec<u32>], tol: f64) {
+    let mut to: Vec<u32> = (0..nodes.len() as u32).collect();
+    for i in 0..nodes.len() {
+        let (p, t) = nodes[i];
+        if let Some(j) =
+            (0..i).find(|&j| to[j] == j as u32 && nodes[j].0.distance(p) <= tol && (nodes[j].1 - t).abs() <= tol)
+        {
+            to[i] = j as u32;
+        }
+    }
+    for f in faces.iter_mut() {
+        for k in f.iter_mut() {
+            *k = to[*k as usize];
+        }
+        f.dedup();
+        while f.len() > 1 && f.first() == f.last() {
+            f.pop();
+        }
+    }
 }
 
 fn ring_area(sk: &Skeleton, f: &[u32]) -> f64 {

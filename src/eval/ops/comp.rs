@@ -8,6 +8,7 @@ use super::{describe, footprint, normalize, word, Ctx, Frame, State};
 use crate::diag::Diagnostic;
 use crate::eval::ir::*;
 use crate::eval::tree::*;
+use crate::geom::roof::RoofPart;
 use crate::geom::Polygon;
 use crate::lang::codes::Code;
 use crate::lang::words::{CompKind, Selector, Word, SELECTORS};
@@ -132,11 +133,24 @@ fn world(st: &State, origin: Vec3, axes: [Vec3; 3]) -> (Vec3, Quat) {
 
 /// A face from a 3D ring (local metric coordinates) with outward normal `n`.
 fn face<'r>(cx: &mut impl Ctx<'r>, st: &State, ring: &[Vec3], holes: &[Vec<Vec3>], n: Vec3) -> Option<Comp> {
-    let facing = classify(n);
+    face_as(cx, st, ring, holes, n, classify(n), Vec3::X)
+}
+
+/// [`face`] with its facing given, and the direction its scope's x axis should follow
+/// when it gets a footprint scope (`along`, made perpendicular to `n`).
+fn face_as<'r>(
+    cx: &mut impl Ctx<'r>,
+    st: &State,
+    ring: &[Vec3],
+    holes: &[Vec<Vec3>],
+    n: Vec3,
+    facing: Facing,
+    along: Vec3,
+) -> Option<Comp> {
     let (x, y, z, plane) = match facing {
         Facing::Top | Facing::Bottom => {
             let y = n;
-            let mut x = Vec3::X - y * Vec3::X.dot(y);
+            let mut x = along - y * along.dot(y);
             if x.length_squared() < 1e-8 {
                 x = Vec3::Z - y * Vec3::Z.dot(y);
             }
@@ -214,7 +228,32 @@ fn solid(tree: &ShapeTree, st: &State) -> Option<Solid> {
     Some((outer, holes, up, h, top))
 }
 
+/// A roof's faces: its planes are `top` (whatever their slope, as in CGA), with the scope's
+/// x axis along the eave; gable ends and shed walls are sides by their normal; the
+/// underside is `bottom`.
+fn roof_faces<'r>(cx: &mut impl Ctx<'r>, st: &State, op: &Op) -> Result<Vec<Comp>, Diagnostic> {
+    let Geom::Roof { poly, angle, kind, params } = st.geom else { return Ok(Vec::new()) };
+    let s = st.scope.size;
+    let p = super::denormalize(&cx.tree().poly(poly), s.x, s.z);
+    let spec = cx.tree().roof_spec(angle, kind, params);
+    let faces = crate::geom::roof::roof_faces(&p, &spec).map_err(|m| super::bad(op.span, m))?;
+    let mut out = Vec::with_capacity(faces.len());
+    for f in &faces {
+        let Some(n) = crate::geom::roof::face_normal(&f.ring) else { continue };
+        let facing = match f.part {
+            RoofPart::Slope => Facing::Top,
+            RoofPart::End => classify(n),
+            RoofPart::Bottom => Facing::Bottom,
+        };
+        out.extend(face_as(cx, st, &f.ring, &[], n, facing, f.ring[1] - f.ring[0]));
+    }
+    Ok(out)
+}
+
 fn faces<'r>(cx: &mut impl Ctx<'r>, st: &State, op: &Op) -> Result<Vec<Comp>, Diagnostic> {
+    if let Geom::Roof { .. } = st.geom {
+        return roof_faces(cx, st, op);
+    }
     if let Geom::Poly { .. } | Geom::None = st.geom {
         if let Some((poly, plane, _)) = footprint(cx.tree(), st) {
             let n = if plane == Plane::Xz { Vec3::Y } else { Vec3::Z };
@@ -229,7 +268,7 @@ fn faces<'r>(cx: &mut impl Ctx<'r>, st: &State, op: &Op) -> Result<Vec<Comp>, Di
             op.span,
             format!("comp(f) needs a mass or a flat shape, but this shape is {}", describe(&st.geom)),
         )
-        .with_help("comp(f) works on extruded footprints, boxes and flat polygons"));
+        .with_help("comp(f) works on extruded footprints, roofs, boxes and flat polygons"));
     };
     let centroid = outer.iter().copied().sum::<Vec3>() / outer.len().max(1) as f32;
     let lift = |p: Vec3| centroid + (p - centroid) * top + up * h;
