@@ -367,7 +367,7 @@ fn gables(
         let ridge = (ls[p].0 - ls[q].0, ls[p].1 - ls[q].1);
         let Some(top) = meet(wall, ridge) else { continue };
         let h = (ls[p].0.dot(top) - ls[p].1) * tan;
-        if !(h > base + 1e-6) || !h.is_finite() {
+        if !h.is_finite() || h <= base + 1e-6 {
             continue;
         }
         chosen[e] = true;
