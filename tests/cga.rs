@@ -137,3 +137,14 @@ fn cga_syntax_gets_help_or_works() {
     assert_eq!(code, 1);
     assert!(err.contains("`comp` cannot repeat entries"), "{err}");
 }
+
+#[test]
+fn a_hip_roof_over_a_courtyard_is_refused_not_drawn_over_it() {
+    let (code, _) = check_file("hip.fnt", "@StartRule\nLot --> rect(20, 20) subtract(\"rect\", 8, 8) roof_hip(30) X\n");
+    assert_eq!(code, 0, "check cannot know the holes");
+    let p = file("hip.fnt", "@StartRule\nLot --> rect(20, 20) subtract(\"rect\", 8, 8) roof_hip(30) X\n");
+    let out = p.with_extension("glb");
+    let r = fnt(&["build", p.to_str().unwrap(), "-o", out.to_str().unwrap()]);
+    assert_eq!(r.code, 1);
+    assert!(r.stderr.contains("cannot roof a footprint with holes"), "{}", r.stderr);
+}

@@ -66,7 +66,9 @@ mod tests {
     /// Every fnt operation a help line names exists (or is one the CGA issue adds).
     #[test]
     fn the_help_names_real_operations() {
-        for name in ["roofPyramid", "primitiveCube", "primitiveQuad", "primitiveDisk"] {
+        for name in
+            ["roofHip", "roofGable", "roofShed", "roofPyramid", "primitiveCube", "primitiveQuad", "primitiveDisk"]
+        {
             let help = super::operation(name).unwrap();
             let fnt_name = help.split('`').nth(3).unwrap();
             let op = fnt_name.split('(').next().unwrap();

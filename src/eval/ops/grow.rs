@@ -109,6 +109,13 @@ pub(super) fn roof<'r>(cx: &mut impl Ctx<'r>, op: &'r Op, st: &mut State, fr: Fr
     if plane != Plane::Xz {
         return Err(bad(op.span, format!("{name} needs a horizontal footprint")));
     }
+    if !poly.holes.is_empty() {
+        // The roof planes rise from the outer ring only; over a courtyard they would
+        // cover it.
+        return Err(bad(op.span, format!("{name} cannot roof a footprint with holes (a courtyard)")).with_help(
+            "roof the ring around the courtyard as a flat roof (`offset`), or split the footprint into wings first",
+        ));
+    }
     let edges = crate::geom::roof::ccw_ring(&poly).len();
     if kind == RoofKind::Shed && edges >= 3 && edge >= edges {
         return Err(bad(a[1].span, format!("this footprint has {edges} edges (0 to {}), not edge {edge}", edges - 1)));
