@@ -115,6 +115,11 @@ enum Command {
         /// Merge all geometry by material (for very large scenes).
         #[arg(long)]
         merge: bool,
+        /// Write shapes that share a mesh as one node with EXT_mesh_gpu_instancing: `auto`
+        /// for groups of 4 or more, `always`, or `never` (one node per shape). Labelled shapes
+        /// always keep their own node.
+        #[arg(long, value_enum, default_value = "auto")]
+        instancing: InstancingArg,
         /// Most vertices the model may have.
         #[arg(long, default_value_t = 50_000_000)]
         max_vertices: usize,
@@ -187,6 +192,13 @@ enum Command {
 enum Format {
     Human,
     Json,
+}
+
+#[derive(Clone, Copy, ValueEnum)]
+enum InstancingArg {
+    Auto,
+    Always,
+    Never,
 }
 
 #[derive(Clone, Copy, ValueEnum)]
@@ -411,7 +423,18 @@ fn run(out: &Out, cmd: Command) -> Result<(), ExitCode> {
                 out!("{}", fnt::eval::report::to_text(&d.tree));
             }
         }
-        Command::Build { run, output, textures, texture_size, merge, max_vertices, timings, quiet, no_cache } => {
+        Command::Build {
+            run,
+            output,
+            textures,
+            texture_size,
+            merge,
+            instancing,
+            max_vertices,
+            timings,
+            quiet,
+            no_cache,
+        } => {
             let t0 = Instant::now();
             let path =
                 output.unwrap_or_else(|| PathBuf::from(run.file.file_stem().unwrap_or_default()).with_extension("glb"));
@@ -423,6 +446,11 @@ fn run(out: &Out, cmd: Command) -> Result<(), ExitCode> {
                 },
                 texture_size,
                 merge,
+                instancing: match instancing {
+                    InstancingArg::Auto => fnt::export::Instancing::Auto,
+                    InstancingArg::Always => fnt::export::Instancing::Always,
+                    InstancingArg::Never => fnt::export::Instancing::Never,
+                },
                 generator: format!("fnt {}", env!("CARGO_PKG_VERSION")),
                 cache: (!no_cache).then(|| std::sync::Arc::new(fnt::export::TextureCache::from_env())),
             };

@@ -373,7 +373,9 @@ pub fn mesh(tree: &ShapeTree, opts: &MeshOptions) -> Result<(Scene, MeshStats), 
             continue;
         }
         let n = &tree.nodes[id as usize];
-        let name = tree.label(id).unwrap_or_else(|| tree.name(id)).to_string();
+        let label = tree.label(id);
+        let labelled = label.is_some();
+        let name = label.unwrap_or_else(|| tree.name(id)).to_string();
         // A shape that is drawn and also has drawn children (`A --> [ … B ]` leaves A
         // as geometry) becomes a group at the identity with its own mesh as the first
         // child, so the children's world transforms are not composed with A's.
@@ -397,6 +399,7 @@ pub fn mesh(tree: &ShapeTree, opts: &MeshOptions) -> Result<(Scene, MeshStats), 
             mesh,
             children: Vec::new(),
             source: source.clone(),
+            labelled,
         });
         scene_id[id as usize] = sid;
         if n.parent == u32::MAX {
@@ -415,6 +418,7 @@ pub fn mesh(tree: &ShapeTree, opts: &MeshOptions) -> Result<(Scene, MeshStats), 
                 mesh: Some(m),
                 children: Vec::new(),
                 source,
+                labelled,
             });
             scene.nodes[sid as usize].children.push(own);
         }

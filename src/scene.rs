@@ -35,6 +35,9 @@ pub struct SceneNode {
     pub children: Vec<u32>,
     /// `file:line` of the rule that made the shape, kept in the node's `extras`.
     pub source: Option<String>,
+    /// The shape was labelled: it keeps a glTF node of its own (users pick it by name) and
+    /// is never folded into an instanced node.
+    pub labelled: bool,
 }
 
 /// The kinds of procedural texture.

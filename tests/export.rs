@@ -48,6 +48,7 @@ fn node(name: &str, t: Vec3, mesh: Option<(u32, u32)>, children: Vec<u32>) -> Sc
         mesh,
         children,
         source: Some(format!("test.fnt:{}", name.len())),
+        labelled: false,
     }
 }
 

@@ -25,6 +25,9 @@ use std::sync::Arc;
 /// Code of diagnostics about a scene that cannot be written (a bug upstream, not the user's).
 pub(crate) const CODE: Code = Code::Export;
 
+/// The extension instanced nodes use.
+pub(crate) const INSTANCING: &str = "EXT_mesh_gpu_instancing";
+
 /// Where the texture PNGs go.
 #[derive(Clone, Copy)]
 pub(crate) enum Images<'a> {
@@ -338,6 +341,8 @@ struct Builder<'s> {
     stats: WriteStats,
     /// Bytes to reserve in the buffer for the PNGs, which are encoded meanwhile.
     reserve_for_images: usize,
+    /// `extensionsUsed`.
+    extensions_used: Vec<String>,
 }
 
 impl<'s> Builder<'s> {
@@ -353,6 +358,7 @@ impl<'s> Builder<'s> {
             materials: BTreeMap::new(),
             stats: WriteStats::default(),
             reserve_for_images: 0,
+            extensions_used: Vec::new(),
         }
     }
 
@@ -374,7 +380,7 @@ impl<'s> Builder<'s> {
         count: usize,
         size: usize,
         items: impl Iterator<Item = T>,
-        target: json::buffer::Target,
+        target: Option<json::buffer::Target>,
         mut fill: impl FnMut(&mut [u8], T),
     ) -> json::Index<json::buffer::View> {
         let start = self.bin.data.len();
@@ -385,14 +391,14 @@ impl<'s> Builder<'s> {
             written += 1;
         }
         debug_assert_eq!(written, count, "the iterator yields `count` items");
-        self.bin.view(start, Some(target))
+        self.bin.view(start, target)
     }
 
     /// POSITION: `count` points, with the min/max the validator requires.
     fn positions(&mut self, count: usize, points: impl Iterator<Item = Vec3>) -> json::Index<json::Accessor> {
         let mut min = Vec3::splat(f32::INFINITY);
         let mut max = Vec3::splat(f32::NEG_INFINITY);
-        let view = self.elements(count, 12, points, json::buffer::Target::ArrayBuffer, |out, p| {
+        let view = self.elements(count, 12, points, Some(json::buffer::Target::ArrayBuffer), |out, p| {
             min = min.min(p);
             max = max.max(p);
             put_vec3(out, p);
@@ -405,7 +411,7 @@ impl<'s> Builder<'s> {
 
     /// NORMAL: `count` normals, made unit.
     fn normals(&mut self, count: usize, normals: impl Iterator<Item = Vec3>) -> json::Index<json::Accessor> {
-        let view = self.elements(count, 12, normals, json::buffer::Target::ArrayBuffer, |out, n| {
+        let view = self.elements(count, 12, normals, Some(json::buffer::Target::ArrayBuffer), |out, n| {
             // Renormalise only what the validator would call non-unit, so good data passes
             // through bit for bit; a zero normal (degenerate face) becomes +Y.
             let n = if (n.length_squared() - 1.0).abs() > 1e-5 { n.try_normalize().unwrap_or(Vec3::Y) } else { n };
@@ -416,7 +422,7 @@ impl<'s> Builder<'s> {
 
     /// TEXCOORD_0: `count` UVs, v flipped (glTF's v axis points down the image, ours up).
     fn uvs(&mut self, count: usize, uvs: impl Iterator<Item = Vec2>) -> json::Index<json::Accessor> {
-        let view = self.elements(count, 8, uvs, json::buffer::Target::ArrayBuffer, |out, uv| {
+        let view = self.elements(count, 8, uvs, Some(json::buffer::Target::ArrayBuffer), |out, uv| {
             out[0..4].copy_from_slice(&uv.x.to_le_bytes());
             out[4..8].copy_from_slice(&(0.0 - uv.y).to_le_bytes());
         });
@@ -431,7 +437,7 @@ impl<'s> Builder<'s> {
         triangles: usize,
         items: impl Iterator<Item = [u32; 3]>,
     ) -> json::Index<json::Accessor> {
-        let target = json::buffer::Target::ElementArrayBuffer;
+        let target = Some(json::buffer::Target::ElementArrayBuffer);
         let (view, component) = if vertices < 65536 {
             let view = self.elements(triangles, 6, items, target, |out, t| {
                 for (o, i) in out.chunks_exact_mut(2).zip(t) {
@@ -539,12 +545,19 @@ impl<'s> Builder<'s> {
             }
         }
 
+        let plan = self.opts.instancing.min_uses().map(|min| {
+            super::instancing::plan(scene, order, min, |pair| pairs.get(&pair).is_some_and(Option::is_some))
+        });
+        let kept: Vec<u32> = match &plan {
+            Some(plan) => order.iter().copied().filter(|&i| !plan.gone[i as usize]).collect(),
+            None => order.to_vec(),
+        };
         let mut remap = vec![u32::MAX; scene.nodes.len()];
-        for (new, &old) in order.iter().enumerate() {
+        for (new, &old) in kept.iter().enumerate() {
             remap[old as usize] = new as u32;
         }
-        self.nodes.reserve_exact(order.len());
-        for &i in order {
+        self.nodes.reserve_exact(kept.len() + plan.as_ref().map_or(0, |p| p.groups.len()));
+        for &i in &kept {
             let node = &scene.nodes[i as usize];
             let mesh = node.mesh.and_then(|pair| pairs[&pair]);
             if let Some(mesh) = mesh {
@@ -552,8 +565,12 @@ impl<'s> Builder<'s> {
             }
             let rotation = node.rotation.normalize();
             let identity = rotation.xyz() == Vec3::ZERO;
-            let children: Vec<json::Index<json::Node>> =
-                node.children.iter().map(|&c| json::Index::new(remap[c as usize])).collect();
+            let children: Vec<json::Index<json::Node>> = node
+                .children
+                .iter()
+                .filter(|&&c| remap[c as usize] != u32::MAX)
+                .map(|&c| json::Index::new(remap[c as usize]))
+                .collect();
             let extras = match &node.source {
                 Some(source) => Some(source_extras(source)?),
                 None => None,
@@ -569,8 +586,128 @@ impl<'s> Builder<'s> {
                 ..Default::default()
             });
         }
-        self.roots = scene.roots.iter().map(|&r| json::Index::new(remap[r as usize])).collect();
+        self.roots = scene
+            .roots
+            .iter()
+            .filter(|&&r| remap[r as usize] != u32::MAX)
+            .map(|&r| json::Index::new(remap[r as usize]))
+            .collect();
+        if let Some(plan) = plan {
+            self.instancing_nodes(&plan.groups, &pairs, &remap)?;
+        }
         Ok(())
+    }
+
+    /// One node per instanced group, with `EXT_mesh_gpu_instancing`: the shapes' transforms
+    /// in three views (all TRANSLATIONs, then the ROTATIONs and SCALEs of the groups that
+    /// need them), one accessor per group and attribute. Each node is named like its shapes,
+    /// carries their source and hangs under their labelled ancestor (or is a root).
+    fn instancing_nodes(
+        &mut self,
+        groups: &[super::instancing::Group],
+        pairs: &BTreeMap<(u32, u32), Option<json::Index<json::Mesh>>>,
+        remap: &[u32],
+    ) -> Result<(), Diagnostic> {
+        if groups.is_empty() {
+            return Ok(());
+        }
+        let scene = self.scene;
+        let node_of = |i: &u32| &scene.nodes[*i as usize];
+        // With the rotation on the node, every member has exactly it: no ROTATION accessor.
+        let rotates: Vec<bool> = groups
+            .iter()
+            .map(|g| {
+                g.rotation.is_none() && g.members.iter().any(|i| node_of(i).rotation.normalize().xyz() != Vec3::ZERO)
+            })
+            .collect();
+        let scales: Vec<bool> =
+            groups.iter().map(|g| g.members.iter().any(|i| node_of(i).scale != Vec3::ONE)).collect();
+        let count = |need: &[bool]| -> usize {
+            groups.iter().zip(need).filter(|(_, &n)| n).map(|(g, _)| g.members.len()).sum()
+        };
+        let all = vec![true; groups.len()];
+        let (nt, nr, ns) = (count(&all), count(&rotates), count(&scales));
+        self.bin.data.reserve(nt * 12 + nr * 16 + ns * 12);
+        let members = |need| members(scene, groups, need);
+        // Translations in the node's frame: rotated back (in f64, one rounding) when the
+        // rotation is on the node.
+        let translations = groups.iter().flat_map(|g| {
+            let back = g.rotation.map(|q| glam::DQuat::from_array(q.to_array().map(f64::from)).inverse());
+            g.members.iter().map(move |i| {
+                let t = scene.nodes[*i as usize].translation;
+                match back {
+                    Some(b) => (b * t.as_dvec3()).as_vec3(),
+                    None => t,
+                }
+            })
+        });
+        let t_view = self.elements(nt, 12, translations, None, put_vec3);
+        let r_view = (nr > 0).then(|| {
+            self.instance_view(nr, 16, members(&rotates), |out, n| {
+                for (o, c) in out.chunks_exact_mut(4).zip(n.rotation.normalize().to_array()) {
+                    o.copy_from_slice(&c.to_le_bytes());
+                }
+            })
+        });
+        let s_view = (ns > 0).then(|| self.instance_view(ns, 12, members(&scales), |out, n| put_vec3(out, n.scale)));
+
+        let (mut t_at, mut r_at, mut s_at) = (0usize, 0usize, 0usize);
+        for (g, (&rotate, &scale)) in groups.iter().zip(rotates.iter().zip(&scales)) {
+            let len = g.members.len();
+            let mut attributes = serde_json::Map::new();
+            let mut add = |name: &str, view, at: &mut usize, size: usize, type_| {
+                let mut acc = accessor(view, len, F32, type_);
+                acc.byte_offset = (*at > 0).then_some(USize64((*at * size) as u64));
+                *at += len;
+                let index = json::Index::push(&mut self.accessors, acc);
+                attributes.insert(name.to_string(), serde_json::Value::from(index.value()));
+            };
+            add("TRANSLATION", t_view, &mut t_at, 12, json::accessor::Type::Vec3);
+            if let (true, Some(view)) = (rotate, r_view) {
+                add("ROTATION", view, &mut r_at, 16, json::accessor::Type::Vec4);
+            }
+            if let (true, Some(view)) = (scale, s_view) {
+                add("SCALE", view, &mut s_at, 12, json::accessor::Type::Vec3);
+            }
+            let mesh = pairs[&g.pair].expect("only pairs with a mesh are instanced");
+            self.stats.triangles += self.meshes_triangles(mesh) * len;
+            let first = node_of(&g.members[0]);
+            let extras = match &first.source {
+                Some(source) => Some(source_extras(source)?),
+                None => None,
+            };
+            let mut others = serde_json::Map::new();
+            others.insert(INSTANCING.to_string(), serde_json::json!({ "attributes": attributes }));
+            let index = json::Index::push(
+                &mut self.nodes,
+                json::Node {
+                    extensions: Some(json::extensions::scene::Node { others, ..Default::default() }),
+                    extras,
+                    mesh: Some(mesh),
+                    name: (!first.name.is_empty()).then(|| first.name.clone()),
+                    rotation: g.rotation.map(|q| json::scene::UnitQuaternion(q.to_array())),
+                    ..Default::default()
+                },
+            );
+            match g.parent {
+                Some(p) => self.nodes[remap[p as usize] as usize].children.get_or_insert_with(Vec::new).push(index),
+                None => self.roots.push(index),
+            }
+        }
+        self.extensions_used.push(INSTANCING.to_string());
+        Ok(())
+    }
+
+    /// `count` instance attributes of `size` bytes in a view of their own (no target: they
+    /// are not vertex attributes).
+    fn instance_view<'n>(
+        &mut self,
+        count: usize,
+        size: usize,
+        items: impl Iterator<Item = &'n crate::scene::SceneNode>,
+        fill: impl FnMut(&mut [u8], &'n crate::scene::SceneNode),
+    ) -> json::Index<json::buffer::View> {
+        self.elements(count, size, items, None, fill)
     }
 
     fn meshes_triangles(&self, mesh: json::Index<json::Mesh>) -> usize {
@@ -823,6 +960,7 @@ impl<'s> Builder<'s> {
             },
             buffers,
             buffer_views: self.bin.views,
+            extensions_used: self.extensions_used,
             scene: scene_index,
             images: json_images,
             materials,
@@ -835,6 +973,19 @@ impl<'s> Builder<'s> {
         };
         Ok(Document { root, bin: self.bin.data, image_files, stats: self.stats })
     }
+}
+
+/// The shapes of the groups whose `need` is set, in order.
+fn members<'a>(
+    scene: &'a Scene,
+    groups: &'a [super::instancing::Group],
+    need: &'a [bool],
+) -> impl Iterator<Item = &'a crate::scene::SceneNode> + 'a {
+    groups
+        .iter()
+        .zip(need)
+        .filter(|(_, &n)| n)
+        .flat_map(move |(g, _)| g.members.iter().map(move |&i| &scene.nodes[i as usize]))
 }
 
 /// `{"source": "…"}` as a raw JSON value.

@@ -32,6 +32,7 @@
 
 use crate::lang::codes::Code;
 mod gltf;
+mod instancing;
 mod texcache;
 
 pub use texcache::{CacheStats, TextureCache, DEFAULT_MEMORY_BYTES, DIR_ENV, MAX_DISK_BYTES};
@@ -56,6 +57,49 @@ pub enum TextureMode {
     None,
 }
 
+/// Whether shapes that draw the same mesh are written as one node with
+/// `EXT_mesh_gpu_instancing` (a TRANSLATION/ROTATION/SCALE accessor per instanced node, in
+/// the binary buffer) instead of one JSON node each.
+///
+/// A shape is *instanceable* when it is a leaf that draws a mesh, is not labelled (a labelled
+/// shape keeps its own node: users pick it by name), and every node above it sits at the
+/// identity (its own transform is then its world transform; the mesher makes every group so).
+/// Instanceable shapes are grouped by their nearest labelled ancestor (or the scene), their
+/// (mesh, material) pair, their name and their source line: each group that is instanced
+/// becomes one node, a child of that ancestor (or a root), named like its shapes and with
+/// their `source`, so nothing a user can query is lost but the unlabelled groups between
+/// (which are dropped when nothing is left under them).
+///
+/// The extension is listed in `extensionsUsed` but not `extensionsRequired`, so every viewer
+/// loads the file; one that does not know it draws each instanced mesh once, at the node.
+/// three.js (GLTFLoader, r136+: `InstancedMesh`), Babylon.js (5.0+), Blender's importer
+/// (3.6+) and f3d 2.x (VTK 9.3+) know it; Debian 12's f3d 1.3.1 does not.
+#[derive(Debug, Clone, Copy, PartialEq, Eq, Default)]
+pub enum Instancing {
+    /// Instance a group of at least [`AUTO_MIN_USES`] shapes; smaller groups stay nodes
+    /// (below that, the accessors cost more bytes than the nodes they replace).
+    #[default]
+    Auto,
+    /// Instance every instanceable shape, even a group of one.
+    Always,
+    /// One glTF node per scene node, as before the extension was written.
+    Never,
+}
+
+/// The fewest shapes [`Instancing::Auto`] writes as one instanced node.
+pub const AUTO_MIN_USES: usize = 4;
+
+impl Instancing {
+    /// The fewest shapes a group needs to be instanced; `None` for [`Instancing::Never`].
+    pub(crate) fn min_uses(self) -> Option<usize> {
+        match self {
+            Instancing::Auto => Some(AUTO_MIN_USES),
+            Instancing::Always => Some(1),
+            Instancing::Never => None,
+        }
+    }
+}
+
 /// How to write a scene.
 #[derive(Debug, Clone, PartialEq)]
 pub struct ExportOptions {
@@ -66,6 +110,9 @@ pub struct ExportOptions {
     /// Bake every node's world transform into its mesh and write one mesh per material
     /// under a single root node, instead of one node per scene node (for very large scenes).
     pub merge: bool,
+    /// Whether shared meshes are written with `EXT_mesh_gpu_instancing` (not with `merge`,
+    /// which bakes every transform in).
+    pub instancing: Instancing,
     /// `asset.generator` of the file (default `fnt <version>`); empty to leave it out.
     pub generator: String,
     /// Where generated texture PNGs are looked up and kept (default: nowhere, every texture
@@ -79,6 +126,7 @@ impl Default for ExportOptions {
             textures: TextureMode::Embedded,
             texture_size: 512,
             merge: false,
+            instancing: Instancing::Auto,
             generator: concat!("fnt ", env!("CARGO_PKG_VERSION")).to_string(),
             cache: None,
         }
@@ -99,6 +147,11 @@ impl ExportOptions {
     /// Sets whether to merge all geometry per material.
     pub fn with_merge(mut self, merge: bool) -> ExportOptions {
         self.merge = merge;
+        self
+    }
+    /// Sets whether shared meshes are instanced.
+    pub fn with_instancing(mut self, instancing: Instancing) -> ExportOptions {
+        self.instancing = instancing;
         self
     }
     /// Sets the texture cache.
@@ -184,9 +237,11 @@ pub(crate) fn content_tag(bytes: &[u8]) -> String {
 /// inside that buffer, with `External` they are `FILE.<kind><variant>.<tag>.png` files (as for
 /// a `.glb` with `External`). Existing files of those names are replaced.
 ///
-/// One glTF node is written per scene node reachable from `scene.roots` (in index order, so
-/// when every node is reachable glTF node `i` is scene node `i`); unreachable nodes are left
-/// out. Nodes whose mesh is empty are kept, without a mesh.
+/// With [`Instancing::Never`], one glTF node is written per scene node reachable from
+/// `scene.roots` (in index order, so when every node is reachable glTF node `i` is scene node
+/// `i`); unreachable nodes are left out. Nodes whose mesh is empty are kept, without a mesh.
+/// Otherwise the instanced shapes' nodes are replaced as [`Instancing`] says; the other
+/// nodes keep their order, and the instanced nodes come after them.
 ///
 /// Atomic: everything is written to temporary files in the same directory and renamed into
 /// place only when all writes succeeded; on any failure no partial file is left and an

@@ -4,11 +4,12 @@
 //! used, because the file is untrusted.
 //!
 //! Supported: triangle lists, strips and fans; node matrices and TRS; shared meshes
-//! (instancing by nodes); POSITION, NORMAL (computed flat when missing), TEXCOORD_0,
+//! (instancing by nodes, and `EXT_mesh_gpu_instancing`: TRANSLATION, ROTATION, SCALE
+//! accessors, float or normalized integer); POSITION, NORMAL (computed flat when missing), TEXCOORD_0,
 //! COLOR_0; float and normalized integer accessors; base colour factor and texture,
 //! metallic/roughness factors and texture, emissive factor, alpha modes, double-sided.
 //! Not supported: sparse accessors, morph targets, skins, cameras and lights of the file,
-//! KHR extensions (a file that *requires* one is refused).
+//! other extensions (a file that *requires* one is refused).
 
 use super::{Material, Model, Texture};
 use crate::diag::Diagnostic;
@@ -173,9 +174,16 @@ fn parse(bytes: &[u8], files: Option<(&Path, &ReadPolicy)>) -> Result<Model, Dia
             return Err(err(format!("node {} has a non-finite transform", node.index())));
         }
         if let Some(mesh) = node.mesh() {
+            let worlds = match node.extension_value(INSTANCING) {
+                Some(ext) => instances(doc, &reader, node.index(), ext)?.into_iter().map(|m| world * m).collect(),
+                None => vec![world],
+            };
+            if worlds.iter().any(|w| !w.is_finite()) {
+                return Err(err(format!("node {} has a non-finite instance transform", node.index())));
+            }
             for p in mesh.primitives() {
                 let material = p.material().index().map_or(default_material, |i| i as u32);
-                add_primitive(&mut model, &reader, &p, world, material)?;
+                add_primitive(&mut model, &reader, &p, &worlds, material)?;
             }
         }
         for c in node.children().collect::<Vec<_>>().into_iter().rev() {
@@ -183,6 +191,64 @@ fn parse(bytes: &[u8], files: Option<(&Path, &ReadPolicy)>) -> Result<Model, Dia
         }
     }
     Ok(model)
+}
+
+/// The extension whose instances are drawn.
+const INSTANCING: &str = "EXT_mesh_gpu_instancing";
+
+/// The local matrices of the instances of node `node`, from its `EXT_mesh_gpu_instancing`
+/// object `ext`: every attribute an accessor of one count, TRANSLATION and SCALE of three
+/// components, ROTATION of four (a quaternion, made unit).
+fn instances(
+    doc: &gltf::Document,
+    reader: &Reader,
+    node: usize,
+    ext: &serde_json::Value,
+) -> Result<Vec<Mat4>, Diagnostic> {
+    let bad = |what: &str| err(format!("node {node}'s {INSTANCING} {what}"));
+    let attributes = ext.get("attributes").and_then(|a| a.as_object()).ok_or_else(|| bad("has no attributes"))?;
+    let read = |name: &str, dims: usize| -> Result<Option<Vec<[f32; 4]>>, Diagnostic> {
+        let Some(v) = attributes.get(name) else { return Ok(None) };
+        let acc = v
+            .as_u64()
+            .and_then(|i| usize::try_from(i).ok())
+            .and_then(|i| doc.accessors().nth(i))
+            .ok_or_else(|| bad(&format!("{name} is not an accessor of the file")))?;
+        let n = match acc.dimensions() {
+            Dimensions::Vec3 => 3,
+            Dimensions::Vec4 => 4,
+            _ => 0,
+        };
+        if n != dims {
+            return Err(bad(&format!("{name} is not a VEC{dims} accessor")));
+        }
+        if acc.count() > MAX_TRIANGLES {
+            return Err(bad(&format!("{name} has more than {MAX_TRIANGLES} instances")));
+        }
+        reader.floats(&acc).map(Some)
+    };
+    let t = read("TRANSLATION", 3)?;
+    let r = read("ROTATION", 4)?;
+    let s = read("SCALE", 3)?;
+    let counts: Vec<usize> = [&t, &r, &s].iter().filter_map(|a| a.as_ref().map(Vec::len)).collect();
+    let Some(&count) = counts.first() else { return Err(bad("has none of TRANSLATION, ROTATION, SCALE")) };
+    if counts.iter().any(|&c| c != count) {
+        return Err(bad("has attributes of different counts"));
+    }
+    let mut out = Vec::with_capacity(count);
+    for i in 0..count {
+        let translation = t.as_ref().map_or(Vec3::ZERO, |t| Vec3::new(t[i][0], t[i][1], t[i][2]));
+        let rotation = match &r {
+            Some(r) => {
+                let q = Vec4::from(r[i]).try_normalize();
+                glam::Quat::from_vec4(q.ok_or_else(|| bad(&format!("has a zero rotation at instance {i}")))?)
+            }
+            None => glam::Quat::IDENTITY,
+        };
+        let scale = s.as_ref().map_or(Vec3::ONE, |s| Vec3::new(s[i][0], s[i][1], s[i][2]));
+        out.push(Mat4::from_scale_rotation_translation(scale, rotation, translation));
+    }
+    Ok(out)
 }
 
 struct Reader<'a> {
@@ -298,7 +364,7 @@ fn add_primitive(
     model: &mut Model,
     reader: &Reader,
     p: &gltf::Primitive,
-    world: Mat4,
+    worlds: &[Mat4],
     material: u32,
 ) -> Result<(), Diagnostic> {
     use gltf::mesh::Mode;
@@ -313,7 +379,10 @@ fn add_primitive(
         Mode::Triangles => corners / 3,
         _ => corners.saturating_sub(2),
     };
-    if model.tris.len() + tris_here > MAX_TRIANGLES || model.positions.len() + count > 3 * MAX_TRIANGLES {
+    let copies = worlds.len();
+    let too_many = tris_here.checked_mul(copies).is_none_or(|t| model.tris.len() + t > MAX_TRIANGLES)
+        || count.checked_mul(copies).is_none_or(|v| model.positions.len() + v > 3 * MAX_TRIANGLES);
+    if too_many {
         return Err(err(format!("the model has more than {MAX_TRIANGLES} triangles, too many to render")));
     }
     let positions = reader.floats(&pos_acc)?;
@@ -347,15 +416,34 @@ fn add_primitive(
             }
         }
     }
+    for &world in worlds {
+        place(model, &positions, normals.as_deref(), uvs.as_deref(), colours.as_deref(), &tris, world, material);
+    }
+    Ok(())
+}
+
+/// Appends one copy of a decoded primitive under `world`.
+#[allow(clippy::too_many_arguments)]
+fn place(
+    model: &mut Model,
+    positions: &[[f32; 4]],
+    normals: Option<&[[f32; 4]]>,
+    uvs: Option<&[[f32; 4]]>,
+    colours: Option<&[[f32; 4]]>,
+    tris: &[[u32; 3]],
+    world: Mat4,
+    material: u32,
+) {
+    let count = positions.len();
     // A mirroring transform turns the front faces clockwise (glTF 3.7.2.1): swap so that
     // counter-clockwise in world space is always the front.
     let mirror = world.determinant() < 0.0;
     let normal_matrix = Mat3::from_mat4(world).inverse().transpose();
     let base = model.positions.len() as u32;
-    for v in &positions {
+    for v in positions {
         model.positions.push(world.transform_point3(Vec3::new(v[0], v[1], v[2])));
     }
-    match &normals {
+    match normals {
         Some(ns) => {
             for n in ns {
                 let n = normal_matrix * Vec3::new(n[0], n[1], n[2]);
@@ -365,20 +453,19 @@ fn add_primitive(
         // Zero normals make the shader use the face normal.
         None => model.normals.extend(std::iter::repeat_n(Vec3::ZERO, count)),
     }
-    match &uvs {
+    match uvs {
         Some(uv) => model.uvs.extend(uv.iter().map(|u| Vec2::new(u[0], u[1]))),
         None => model.uvs.extend(std::iter::repeat_n(Vec2::ZERO, count)),
     }
-    match &colours {
+    match colours {
         Some(c) => model.colours.extend(c.iter().map(|c| Vec4::from(*c))),
         None => model.colours.extend(std::iter::repeat_n(Vec4::ONE, count)),
     }
     for t in tris {
-        let t = if mirror { [t[0], t[2], t[1]] } else { t };
+        let t = if mirror { [t[0], t[2], t[1]] } else { *t };
         model.tris.push([base + t[0], base + t[1], base + t[2]]);
         model.tri_material.push(material);
     }
-    Ok(())
 }
 
 fn decode_image(bytes: &[u8]) -> Result<Texture, String> {
