@@ -498,6 +498,11 @@ fn run(out: &Out, cmd: Command) -> Result<(), ExitCode> {
                 ws.bytes,
                 t0.elapsed().as_secs_f64() * 1e3
             );
+            // The model is in place: nothing of the scene or the tree is needed any more, and
+            // freeing millions of nodes one by one takes longer than the system reclaiming
+            // the pages at exit (7 % of a 16x city build).
+            std::mem::forget(scene);
+            std::mem::forget(d);
         }
         Command::Params { file, json } => {
             let c = driver::compile_file_with(&file, &out.read).map_err(|f| out.failure(&f))?;

@@ -13,6 +13,7 @@ use crate::lang::codes::Code;
 use crate::scene::{MaterialDef, Scene, SceneNode};
 use glam::{Vec2, Vec3};
 use std::collections::HashMap;
+use std::sync::Arc;
 
 /// Mesher settings.
 #[derive(Debug, Clone, Copy)]
@@ -256,7 +257,8 @@ pub fn mesh(tree: &ShapeTree, opts: &MeshOptions) -> Result<(Scene, MeshStats), 
         + tree.polys.iter().map(|p| 8 * p.outer.len() + std::mem::size_of_val(p)).sum::<usize>();
     let mut mat_ids: HashMap<u32, u32> = HashMap::new();
     let mut k = Vec::with_capacity(16);
-    let mut sources: HashMap<(u32, u32), Option<String>> = HashMap::new();
+    let mut sources: HashMap<(u32, u32), Option<Arc<str>>> = HashMap::new();
+    let mut names: HashMap<(u32, bool), Arc<str>> = HashMap::new();
     // Which nodes have any geometry below them (children come after parents in the arena).
     let mut has_geom = vec![false; tree.nodes.len()];
     let mut mesh_of: Vec<Option<(u32, u32)>> = vec![None; tree.nodes.len()];
@@ -373,9 +375,11 @@ pub fn mesh(tree: &ShapeTree, opts: &MeshOptions) -> Result<(Scene, MeshStats), 
             continue;
         }
         let n = &tree.nodes[id as usize];
-        let label = tree.label(id);
-        let labelled = label.is_some();
-        let name = label.unwrap_or_else(|| tree.name(id)).to_string();
+        let labelled = n.label != 0;
+        let name = names
+            .entry(if labelled { (n.label, true) } else { (n.name, false) })
+            .or_insert_with(|| Arc::from(tree.label(id).unwrap_or_else(|| tree.name(id))))
+            .clone();
         // A shape that is drawn and also has drawn children (`A --> [ … B ]` leaves A
         // as geometry) becomes a group at the identity with its own mesh as the first
         // child, so the children's world transforms are not composed with A's.
@@ -384,9 +388,10 @@ pub fn mesh(tree: &ShapeTree, opts: &MeshOptions) -> Result<(Scene, MeshStats), 
             Some(m) if !grouped => (n.scope.origin, n.scope.rot, Some(m)),
             _ => (Vec3::ZERO, glam::Quat::IDENTITY, None),
         };
-        let source = sources.entry((n.span.file, n.span.start)).or_insert_with(|| tree.source_of(id)).clone();
+        let source =
+            sources.entry((n.span.file, n.span.start)).or_insert_with(|| tree.source_of(id).map(Arc::from)).clone();
         // The node, and its object in the written JSON.
-        bytes += std::mem::size_of::<SceneNode>() + 2 * (name.len() + source.as_ref().map_or(0, String::len)) + 256;
+        bytes += std::mem::size_of::<SceneNode>() + 2 * (name.len() + source.as_ref().map_or(0, |s| s.len())) + 256;
         if bytes > opts.max_memory {
             return Err(memory_spent(tree, id, opts, "scene nodes"));
         }

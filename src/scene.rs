@@ -4,6 +4,7 @@
 
 use crate::geom::Mesh;
 use glam::{Quat, Vec3};
+use std::sync::Arc;
 
 /// A whole scene ready for export.
 #[derive(Debug, Clone, Default)]
@@ -21,8 +22,9 @@ pub struct Scene {
 /// One node of the scene.
 #[derive(Debug, Clone, Default)]
 pub struct SceneNode {
-    /// The shape's label, or its rule name.
-    pub name: String,
+    /// The shape's label, or its rule name (shared: a city has millions of nodes and a few
+    /// dozen names).
+    pub name: Arc<str>,
     /// Translation relative to the parent node.
     pub translation: Vec3,
     /// Rotation relative to the parent node.
@@ -34,7 +36,7 @@ pub struct SceneNode {
     /// Child nodes.
     pub children: Vec<u32>,
     /// `file:line` of the rule that made the shape, kept in the node's `extras`.
-    pub source: Option<String>,
+    pub source: Option<Arc<str>>,
     /// The shape was labelled: it keeps a glTF node of its own (users pick it by name) and
     /// is never folded into an instanced node.
     pub labelled: bool,

@@ -579,7 +579,7 @@ impl<'s> Builder<'s> {
                 children: (!children.is_empty()).then_some(children),
                 extras,
                 mesh,
-                name: (!node.name.is_empty()).then(|| node.name.clone()),
+                name: (!node.name.is_empty()).then(|| node.name.to_string()),
                 rotation: (!identity).then_some(json::scene::UnitQuaternion(rotation.to_array())),
                 scale: (node.scale != Vec3::ONE).then_some(node.scale.to_array()),
                 translation: (node.translation != Vec3::ZERO).then_some(node.translation.to_array()),
@@ -684,7 +684,7 @@ impl<'s> Builder<'s> {
                     extensions: Some(json::extensions::scene::Node { others, ..Default::default() }),
                     extras,
                     mesh: Some(mesh),
-                    name: (!first.name.is_empty()).then(|| first.name.clone()),
+                    name: (!first.name.is_empty()).then(|| first.name.to_string()),
                     rotation: g.rotation.map(|q| json::scene::UnitQuaternion(q.to_array())),
                     ..Default::default()
                 },
@@ -806,7 +806,7 @@ impl<'s> Builder<'s> {
             ));
         }
         let name = match scene.roots.as_slice() {
-            [only] if !scene.nodes[*only as usize].name.is_empty() => scene.nodes[*only as usize].name.clone(),
+            [only] if !scene.nodes[*only as usize].name.is_empty() => scene.nodes[*only as usize].name.to_string(),
             _ => "scene".to_string(),
         };
         let root = json::Index::push(

@@ -76,7 +76,7 @@ pub(crate) fn plan(scene: &Scene, order: &[u32], min_uses: usize, drawn: impl Fn
         if node.labelled || !node.children.is_empty() || !clear_above[i as usize] || !drawn(pair) {
             continue;
         }
-        let key = (scope[i as usize], pair, node.name.as_str(), node.source.as_deref());
+        let key = (scope[i as usize], pair, &*node.name, node.source.as_deref());
         candidates.entry(key).or_default().push(i);
     }
 

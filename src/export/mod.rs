@@ -403,14 +403,23 @@ fn clean_stale_temps(dir: &Path, main: &Path) {
 /// sibling output such as `k.glb` beside `k.gltf`.
 fn own_side_files(main: &Path) -> Vec<PathBuf> {
     let Some(json) = read_json_part(main) else { return Vec::new() };
-    let Ok(root) = serde_json::from_slice::<serde_json::Value>(&json) else { return Vec::new() };
+    // Only the URIs are read: every other member is skipped without being built (the JSON
+    // of a model with a node per shape is tens of MB, as a `Value` ten times that).
+    #[derive(serde::Deserialize)]
+    struct Uri {
+        uri: Option<String>,
+    }
+    #[derive(serde::Deserialize)]
+    struct Refs {
+        #[serde(default)]
+        buffers: Vec<Uri>,
+        #[serde(default)]
+        images: Vec<Uri>,
+    }
+    let Ok(refs) = serde_json::from_slice::<Refs>(&json) else { return Vec::new() };
     let file_name = main.file_name().map(|s| s.to_string_lossy().into_owned()).unwrap_or_default();
     let dir = main.parent().unwrap_or(Path::new(""));
-    let uris = ["buffers", "images"]
-        .iter()
-        .filter_map(|k| root.get(k).and_then(|v| v.as_array()))
-        .flatten()
-        .filter_map(|item| item.get("uri").and_then(|u| u.as_str()));
+    let uris = refs.buffers.iter().chain(&refs.images).filter_map(|item| item.uri.as_deref());
     let mut out = Vec::new();
     for uri in uris {
         let name = crate::geom::asset::percent_decode(uri);
