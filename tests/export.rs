@@ -41,13 +41,13 @@ fn cuboid(s: Vec3) -> Mesh {
 
 fn node(name: &str, t: Vec3, mesh: Option<(u32, u32)>, children: Vec<u32>) -> SceneNode {
     SceneNode {
-        name: name.to_string(),
+        name: name.into(),
         translation: t,
         rotation: Quat::IDENTITY,
         scale: Vec3::ONE,
         mesh,
         children,
-        source: Some(format!("test.fnt:{}", name.len())),
+        source: Some(format!("test.fnt:{}", name.len()).into()),
         labelled: false,
     }
 }

@@ -88,15 +88,19 @@ pub(crate) fn plan(scene: &Scene, order: &[u32], min_uses: usize, drawn: impl Fn
             continue;
         }
         // Shapes that share a rotation (façades facing one way) are a group of their own with
-        // it on the node: 12 bytes an instance instead of 28. The rest share one group.
+        // it on the node: 12 bytes an instance instead of 28. The rest share one group, with
+        // a ROTATION accessor.
         let mut by_rotation: BTreeMap<[u32; 4], Vec<u32>> = BTreeMap::new();
         for &m in &members {
             let q = scene.nodes[m as usize].rotation.normalize();
             by_rotation.entry(q.to_array().map(f32::to_bits)).or_default().push(m);
         }
+        // A class of its own only when it is big enough to be worth a node under `auto`
+        // too: `always` would otherwise split a group into a node per rotation.
+        let class_min = min_uses.max(super::AUTO_MIN_USES);
         let mut rest = Vec::new();
         for (bits, class) in by_rotation {
-            if class.len() < min_uses {
+            if class.len() < class_min {
                 rest.extend(class);
                 continue;
             }
