@@ -217,7 +217,7 @@ fn check_sample(l: &Loaded, scene: &Scene, stats: &WriteStats, textures: bool) {
     assert_eq!(nodes.len(), scene.nodes.len());
     assert_eq!(stats.nodes, scene.nodes.len());
     for (n, s) in nodes.iter().zip(&scene.nodes) {
-        assert_eq!(n.name(), Some(s.name.as_str()));
+        assert_eq!(n.name(), Some(&*s.name));
         let children: Vec<u32> = n.children().map(|c| c.index() as u32).collect();
         assert_eq!(children, s.children);
         let (t, r, sc) = n.transform().decomposed();
@@ -721,7 +721,7 @@ fn city_scale_timing() {
                 node(&format!("window.{k}"), Vec3::new(k as f32 % 7.0, (k / 7) as f32 * 3.0, 0.0), None, vec![]);
             let serial = b * 49 + k;
             n.mesh = Some((serial % 50, serial % 10));
-            n.source = Some(format!("city.fnt:{}", 10 + k));
+            n.source = Some(format!("city.fnt:{}", 10 + k).into());
             nodes.push(n);
         }
     }
