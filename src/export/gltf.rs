@@ -681,7 +681,7 @@ impl<'s> Builder<'s> {
             let index = json::Index::push(
                 &mut self.nodes,
                 json::Node {
-                    extensions: Some(json::extensions::scene::Node { others, ..Default::default() }),
+                    extensions: Some(json::extensions::scene::Node { others }),
                     extras,
                     mesh: Some(mesh),
                     name: (!first.name.is_empty()).then(|| first.name.to_string()),
