@@ -472,6 +472,9 @@ fn run(out: &Out, cmd: Command) -> Result<(), ExitCode> {
             let opts = fnt::mesher::MeshOptions { max_vertices, max_memory: run.max_memory, ..Default::default() };
             let (scene, stats) = fnt::mesher::mesh(&d.tree, &opts).map_err(|e| out.failure(&c.fail(vec![e])))?;
             let t_mesh = t1.elapsed().as_secs_f64();
+            // The tree is not needed to write the scene: give its memory back while the
+            // export allocates its own (it was a third of the peak of a 16x city).
+            let freeing = std::thread::spawn(move || drop(d));
             let t2 = Instant::now();
             progress.stage("writing");
             let ws = fnt::export::write(&scene, &path, &eopts).map_err(|e| out.failure(&c.fail(vec![e])))?;
@@ -502,7 +505,7 @@ fn run(out: &Out, cmd: Command) -> Result<(), ExitCode> {
             // freeing millions of nodes one by one takes longer than the system reclaiming
             // the pages at exit (7 % of a 16x city build).
             std::mem::forget(scene);
-            std::mem::forget(d);
+            drop(freeing);
         }
         Command::Params { file, json } => {
             let c = driver::compile_file_with(&file, &out.read).map_err(|f| out.failure(&f))?;

@@ -368,6 +368,16 @@ pub fn mesh(tree: &ShapeTree, opts: &MeshOptions) -> Result<(Scene, MeshStats), 
         }
     }
     stats.unique_meshes = scene.meshes.len();
+    drop(mesh_index);
+    // Exactly as many scene nodes as will be made: a doubling vector of millions of nodes
+    // would hold up to twice that, and copy them at each step.
+    let grouped = |id: u32| tree.nodes[id as usize].children().any(|c| has_geom[c as usize]);
+    let wanted: usize = order
+        .iter()
+        .filter(|&&id| has_geom[id as usize])
+        .map(|&id| 1 + usize::from(mesh_of[id as usize].is_some() && grouped(id)))
+        .sum();
+    scene.nodes.reserve_exact(wanted);
     // Scene nodes in depth-first order, mirroring the tree.
     let mut scene_id = vec![u32::MAX; tree.nodes.len()];
     for &id in &order {
