@@ -261,7 +261,10 @@ pub fn build_glb(c: &Compiled, q: &Query) -> Result<Built, BuildError> {
         &MeshOptions { max_vertices: SERVE_MAX_VERTICES, max_memory: SERVE_MAX_MEMORY, ..Default::default() },
     )
     .map_err(fail)?;
+    // One node per shape: the page picks, highlights and counts shapes one by one (an
+    // instanced node would be picked as all its shapes at once).
     let opts = ExportOptions::default()
+        .with_instancing(crate::export::Instancing::Never)
         .with_textures(if q.textures_none { TextureMode::None } else { TextureMode::Embedded })
         .with_texture_size(q.texture_size)
         .with_cache(Some(textures()));
