@@ -34,8 +34,40 @@ fn glb(tree: &ShapeTree, textures: TextureMode) -> Vec<u8> {
     fnt::export::to_glb_bytes(&scene, &ExportOptions::default().with_textures(textures)).expect("exports")
 }
 
+/// The local matrices of a node's `EXT_mesh_gpu_instancing` instances (float accessors, as
+/// fnt writes them), or the identity alone for a node without the extension.
+fn instances(g: &gltf::Gltf, n: &gltf::Node) -> Vec<glam::Mat4> {
+    let Some(ext) = n.extension_value("EXT_mesh_gpu_instancing") else { return vec![glam::Mat4::IDENTITY] };
+    let blob = g.blob.as_deref().unwrap_or(&[]);
+    let read = |name: &str, k: usize| -> Option<Vec<Vec<f32>>> {
+        let acc = g.accessors().nth(ext["attributes"].get(name)?.as_u64()? as usize)?;
+        let view = acc.view()?;
+        let start = view.offset() + acc.offset();
+        let stride = view.stride().unwrap_or(4 * k);
+        Some(
+            (0..acc.count())
+                .map(|i| {
+                    let e = &blob[start + i * stride..];
+                    (0..k).map(|c| f32::from_le_bytes(e[4 * c..4 * c + 4].try_into().unwrap())).collect()
+                })
+                .collect(),
+        )
+    };
+    let (t, r, sc) = (read("TRANSLATION", 3), read("ROTATION", 4), read("SCALE", 3));
+    let count = [&t, &r, &sc].iter().find_map(|a| a.as_ref().map(Vec::len)).expect("an instance attribute");
+    (0..count)
+        .map(|i| {
+            glam::Mat4::from_scale_rotation_translation(
+                sc.as_ref().map_or(Vec3::ONE, |s| Vec3::from_slice(&s[i])),
+                r.as_ref().map_or(glam::Quat::IDENTITY, |r| glam::Quat::from_slice(&r[i])),
+                t.as_ref().map_or(Vec3::ZERO, |t| Vec3::from_slice(&t[i])),
+            )
+        })
+        .collect()
+}
+
 /// World bounds of a glTF scene: every node's mesh POSITION min/max box, through the
-/// node's composed transform.
+/// node's composed transform (and each of its instances').
 fn scene_bounds(g: &gltf::Gltf) -> (Vec3, Vec3) {
     let mut lo = Vec3::INFINITY;
     let mut hi = Vec3::NEG_INFINITY;
@@ -44,17 +76,20 @@ fn scene_bounds(g: &gltf::Gltf) -> (Vec3, Vec3) {
     while let Some((n, parent)) = stack.pop() {
         let m = parent * glam::Mat4::from_cols_array_2d(&n.transform().matrix());
         if let Some(mesh) = n.mesh() {
-            for p in mesh.primitives() {
-                let b = p.bounding_box();
-                for i in 0..8 {
-                    let c = Vec3::new(
-                        if i & 1 == 0 { b.min[0] } else { b.max[0] },
-                        if i & 2 == 0 { b.min[1] } else { b.max[1] },
-                        if i & 4 == 0 { b.min[2] } else { b.max[2] },
-                    );
-                    let w = m.transform_point3(c);
-                    lo = lo.min(w);
-                    hi = hi.max(w);
+            for inst in instances(g, &n) {
+                let m = m * inst;
+                for p in mesh.primitives() {
+                    let b = p.bounding_box();
+                    for i in 0..8 {
+                        let c = Vec3::new(
+                            if i & 1 == 0 { b.min[0] } else { b.max[0] },
+                            if i & 2 == 0 { b.min[1] } else { b.max[1] },
+                            if i & 4 == 0 { b.min[2] } else { b.max[2] },
+                        );
+                        let w = m.transform_point3(c);
+                        lo = lo.min(w);
+                        hi = hi.max(w);
+                    }
                 }
             }
         }
