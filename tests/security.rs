@@ -396,8 +396,16 @@ fn khronos_clean(files: &[PathBuf]) {
     let stdout = String::from_utf8_lossy(&out.stdout);
     assert!(out.status.success(), "the validator found errors or warnings:\n{stdout}");
     for line in stdout.lines().filter(|l| l.starts_with("  ")) {
-        let code = line.split_whitespace().nth(1).unwrap_or("");
-        assert_eq!(code, "URI_GLB", "unexpected validator remark: {line}");
+        let words: Vec<&str> = line.split_whitespace().collect();
+        // The validator does not know EXT_mesh_gpu_instancing: it says so, and lists the
+        // instance accessors as unused.
+        let instancing = match words.get(1..3) {
+            Some(["UNSUPPORTED_EXTENSION", _]) => line.contains("'EXT_mesh_gpu_instancing'"),
+            Some(["UNUSED_OBJECT", pointer]) => pointer.starts_with("/accessors/"),
+            _ => false,
+        };
+        let code = words.get(1).copied().unwrap_or("");
+        assert!(code == "URI_GLB" || instancing, "unexpected validator remark: {line}");
     }
 }
 
