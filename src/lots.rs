@@ -514,8 +514,10 @@ pub fn append(scene: &mut Scene, part: Scene, name: String, meshes: &mut HashMap
     let base = scene.nodes.len() as u32 + 1;
     let root = scene.nodes.len() as u32;
     scene.nodes.push(crate::scene::SceneNode {
-        name,
+        name: name.into(),
         scale: glam::Vec3::ONE,
+        // A lot keeps a node of its own, like a labelled shape: instancing groups within it.
+        labelled: true,
         children: part.roots.iter().map(|r| r + base).collect(),
         ..Default::default()
     });

@@ -117,6 +117,11 @@ enum Command {
         /// Merge all geometry by material (for very large scenes).
         #[arg(long)]
         merge: bool,
+        /// Write shapes that share a mesh as one node with EXT_mesh_gpu_instancing: `auto`
+        /// for groups of 4 or more, `always`, or `never` (one node per shape). Labelled shapes
+        /// always keep their own node.
+        #[arg(long, value_enum, default_value = "auto")]
+        instancing: InstancingArg,
         /// Most vertices the model may have.
         #[arg(long, default_value_t = 50_000_000)]
         max_vertices: usize,
@@ -195,6 +200,13 @@ enum Command {
 enum Format {
     Human,
     Json,
+}
+
+#[derive(Clone, Copy, ValueEnum)]
+enum InstancingArg {
+    Auto,
+    Always,
+    Never,
 }
 
 #[derive(Clone, Copy, ValueEnum)]
@@ -564,7 +576,19 @@ fn run(out: &Out, cmd: Command) -> Result<(), ExitCode> {
                 lr.finish(out)?;
             }
         }
-        Command::Build { run, output, textures, texture_size, merge, max_vertices, timings, quiet, no_cache, lots } => {
+        Command::Build {
+            run,
+            output,
+            textures,
+            texture_size,
+            merge,
+            instancing,
+            max_vertices,
+            timings,
+            quiet,
+            no_cache,
+            lots,
+        } => {
             let t0 = Instant::now();
             let path =
                 output.unwrap_or_else(|| PathBuf::from(run.file.file_stem().unwrap_or_default()).with_extension("glb"));
@@ -576,6 +600,11 @@ fn run(out: &Out, cmd: Command) -> Result<(), ExitCode> {
                 },
                 texture_size,
                 merge,
+                instancing: match instancing {
+                    InstancingArg::Auto => fnt::export::Instancing::Auto,
+                    InstancingArg::Always => fnt::export::Instancing::Always,
+                    InstancingArg::Never => fnt::export::Instancing::Never,
+                },
                 generator: format!("fnt {}", env!("CARGO_PKG_VERSION")),
                 cache: (!no_cache).then(|| std::sync::Arc::new(fnt::export::TextureCache::from_env())),
             };
@@ -592,7 +621,7 @@ fn run(out: &Out, cmd: Command) -> Result<(), ExitCode> {
                 return Err(out.failure(&c.fail(vec![d])));
             }
             let mut opts = fnt::mesher::MeshOptions { max_vertices, max_memory: run.max_memory, ..Default::default() };
-            let (scene, stats, t_derive, t1, lots_run) = if lots.lots.is_some() {
+            let (scene, stats, t_derive, t1, lots_run, trees) = if lots.lots.is_some() {
                 let mut lr = derive_lots(out, &run, &c, &lots, true)?;
                 progress.stage("meshing");
                 let t1 = Instant::now();
@@ -600,6 +629,7 @@ fn run(out: &Out, cmd: Command) -> Result<(), ExitCode> {
                 // materials the lots have in common are shared.
                 let (mut scene, mut stats) = (fnt::scene::Scene::default(), fnt::mesher::MeshStats::default());
                 let mut shared = std::collections::HashMap::new();
+                let mut trees = Vec::new();
                 for (i, d) in std::mem::take(&mut lr.built) {
                     let (part, st) = fnt::mesher::mesh(&d.tree, &opts).map_err(|e| out.failure(&c.fail(vec![e])))?;
                     // The budgets are the whole model's: what this lot took, the next cannot.
@@ -611,21 +641,25 @@ fn run(out: &Out, cmd: Command) -> Result<(), ExitCode> {
                     stats.triangles += st.triangles;
                     stats.vertices += st.vertices;
                     fnt::lots::append(&mut scene, part, lr.lots.lots[i].node_name(), &mut shared);
+                    trees.push(d);
                 }
                 stats.unique_meshes = scene.meshes.len();
                 let dt = lr.seconds;
-                (scene, stats, dt, t1, Some(lr))
+                (scene, stats, dt, t1, Some(lr), trees)
             } else {
                 let (d, t_derive) = derive_compiled(out, &run, &c, true)?;
                 progress.stage("meshing");
                 let t1 = Instant::now();
                 let (scene, stats) = fnt::mesher::mesh(&d.tree, &opts).map_err(|e| out.failure(&c.fail(vec![e])))?;
-                (scene, stats, t_derive, t1, None)
+                (scene, stats, t_derive, t1, None, vec![d])
             };
             let t_mesh = t1.elapsed().as_secs_f64();
             if stats.triangles == 0 {
                 out.report(&c.program.sources, &[empty_model_warning(&c)]);
             }
+            // The trees are not needed to write the scene: give their memory back while the
+            // export allocates its own (it was a third of the peak of a 16x city).
+            let freeing = std::thread::spawn(move || drop(trees));
             let t2 = Instant::now();
             progress.stage("writing");
             let ws = fnt::export::write(&scene, &path, &eopts).map_err(|e| out.failure(&c.fail(vec![e])))?;
@@ -652,6 +686,11 @@ fn run(out: &Out, cmd: Command) -> Result<(), ExitCode> {
                 ws.bytes,
                 t0.elapsed().as_secs_f64() * 1e3
             );
+            // The model is in place: nothing of the scene or the trees is needed any more, and
+            // freeing millions of nodes one by one takes longer than the system reclaiming
+            // the pages at exit (7 % of a 16x city build).
+            std::mem::forget(scene);
+            drop(freeing);
             if let Some(lr) = lots_run {
                 lr.finish(out)?;
             }
