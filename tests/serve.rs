@@ -392,13 +392,15 @@ fn a_saved_preset_builds_from_the_cli() {
     assert_eq!(s.text(), text);
     let out = s.dir.join("six.glb");
     let o = std::process::Command::new(env!("CARGO_BIN_EXE_fnt"))
-        .args(["build", s.file.to_str().unwrap(), "--preset", "six_round", "-o", out.to_str().unwrap()])
+        // One node per shape, so that the columns are nodes to count (instancing folds the
+        // nodes of unlabelled shapes into their meshes' instances).
+        .args(["build", s.file.to_str().unwrap(), "--preset", "six_round", "--instancing", "never", "-o"])
+        .arg(&out)
         .env("NO_COLOR", "1")
         .output()
         .unwrap();
     assert!(o.status.success(), "{}", String::from_utf8_lossy(&o.stderr));
-    let glb = gltf::Gltf::open(&out).unwrap();
-    assert_eq!(glb.nodes().filter(|n| n.name() == Some("Column")).count(), 6);
+    assert_eq!(gltf::Gltf::open(&out).unwrap().nodes().filter(|n| n.name() == Some("Column")).count(), 6);
     // The block alone, for pasting.
     let r = s.get("/api/preset.fnt?name=other&column_count=4");
     assert_eq!(r.status, 200);
@@ -461,7 +463,7 @@ fn watch_rebuilds_on_save_and_survives_errors() {
         panic!("no `{what}` in {seen:?}")
     };
     wait_for("waiting for changes");
-    let nodes = |p: &Path| gltf::Gltf::open(p).unwrap().nodes().filter(|n| n.name() == Some("Block")).count();
+    let nodes = |p: &Path| shapes_named(p, "Block");
     assert_eq!(nodes(&out), 4);
     std::fs::write(&file, SMALL.replace("attr width = 4.0", "attr width = 9.0")).unwrap();
     wait_for("wrote");
@@ -682,4 +684,20 @@ fn serve_refuses_read_flags_it_would_ignore() {
         let err = String::from_utf8_lossy(&out.stderr);
         assert!(err.contains("do not apply to fnt serve"), "{flags:?}: {err}");
     }
+}
+
+/// How many shapes of this name a model draws: a node each, or the instances of an
+/// instanced node (`EXT_mesh_gpu_instancing`, which `fnt build` and `fnt watch` write).
+fn shapes_named(path: &Path, name: &str) -> usize {
+    let g = gltf::Gltf::open(path).unwrap();
+    g.nodes()
+        .filter(|n| n.name() == Some(name))
+        .map(|n| match n.extension_value("EXT_mesh_gpu_instancing") {
+            Some(ext) => {
+                let t = ext["attributes"]["TRANSLATION"].as_u64().expect("TRANSLATION") as usize;
+                g.accessors().nth(t).expect("the accessor").count()
+            }
+            None => 1,
+        })
+        .sum()
 }

@@ -36,9 +36,15 @@ cells+=("![$first, eye level]($img/shadirvan-$first-eye.png)<br>\`--preset $firs
 cells+=("![ayasofya's basin]($img/shadirvan-ayasofya-basin.png)<br>\`--preset ayasofya --set pavilion=false --view 30,35 --distance 7\`")
 for f in examples/*.fnt; do
   name=$(basename "$f" .fnt)
+  [ "$name" = district ] && continue # built on its GIS lots, below
   "$fnt" render "$f" --size "$size" -o "$img/example-$name.png"
   cells+=("![$name]($img/example-$name.png)<br>\`$f\`")
 done
+district=$(mktemp --suffix .glb)
+"$fnt" build examples/district.fnt --lots examples/lots.geojson --quiet -o "$district"
+"$fnt" render "$district" --size "$size" --view 200,35 -o "$img/example-district.png"
+rm -f "$district"
+cells+=("![district]($img/example-district.png)<br>\`examples/district.fnt --lots examples/lots.geojson\`")
 
 # The README block: a table three pictures wide.
 block=$(mktemp)
