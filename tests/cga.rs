@@ -16,9 +16,7 @@ fn file(name: &str, text: &str) -> PathBuf {
 
 /// `fnt check` on a start rule with `body`: (exit code, diagnostics on one line each).
 fn check(name: &str, body: &str) -> (i32, String) {
-    let p = file(name, &format!("@StartRule\nLot --> {body}\n\nA(i) --> X\n"));
-    let r = fnt(&["check", p.to_str().unwrap()]);
-    (r.code, r.stderr.replace("\n  │ ", " ").replace("\n        ", " "))
+    check_file(name, &format!("@StartRule\nLot --> {body}\n\nA(i) --> X\n"))
 }
 
 #[test]
