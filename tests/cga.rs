@@ -146,3 +146,29 @@ fn a_hip_roof_over_a_courtyard_is_refused_not_drawn_over_it() {
     assert_eq!(r.code, 1);
     assert!(r.stderr.contains("cannot roof a footprint with holes"), "{}", r.stderr);
 }
+
+#[test]
+fn a_branch_that_makes_nothing_and_a_selector_that_selects_nothing_are_warnings() {
+    let (code, err) = check_file(
+        "branch.fnt",
+        "@StartRule\nLot --> rect(9, 9) [ t(0, 3, 0) i(\"sphere\") ] [ print(1) ] [ extrude(1) Mass ] Base\n",
+    );
+    assert_eq!(code, 0, "{err}");
+    assert_eq!(err.matches("this branch makes nothing").count(), 1, "{err}");
+    assert!(err.contains("fnt::no_effect") && err.contains("end it with a successor"), "{err}");
+    let (code, err) = check_file(
+        "selectors.fnt",
+        "@StartRule\nLot --> rect(9, 9) extrude(3) comp(f) { side: Wall | front: Door | top: Roof | top: Roof2 | all: Rest | bottom: NIL }\n",
+    );
+    assert_eq!(code, 0, "{err}");
+    for dead in ["`front` selects nothing here", "`top` selects nothing here", "`bottom` selects nothing here"] {
+        assert!(err.contains(dead), "{dead} missing in\n{err}");
+    }
+    assert!(!err.contains("`side` selects nothing") && !err.contains("`all` selects nothing"), "{err}");
+    // The narrower selector first is fine.
+    let (_, err) = check_file(
+        "ok.fnt",
+        "@StartRule\nLot --> rect(9, 9) extrude(3) comp(f) { front: Door | side: Wall | all: Rest }\n",
+    );
+    assert!(!err.contains("selects nothing"), "{err}");
+}

@@ -4,7 +4,9 @@
 use super::exprs::args_span;
 use super::ops::{self, Arg, BlockUse, OpSig};
 use super::{did_you_mean, given, is_lower_initial, or_list, plural, takes, Checker, Cx, Ty, Value};
-use crate::ast::{Block, Body, Entry, Expr, ExprKind, Head, Ident, Item, OpCall, Seq, SizeKind, Stmt, Successor};
+use crate::ast::{
+    Block, Body, Entry, EntryItem, Expr, ExprKind, Head, Ident, Item, OpCall, Seq, SizeKind, Stmt, Successor,
+};
 use crate::diag::Diagnostic;
 use crate::lang::codes::Code;
 use crate::span::Span;
@@ -89,9 +91,46 @@ impl<'p> Checker<'p> {
             match stmt {
                 Stmt::Op(o) => self.op_call(o, cx, from),
                 Stmt::Successor(s) => self.successor(s, cx, from),
-                Stmt::Push(inner) => self.seq(inner, cx, from),
+                Stmt::Push(inner) => {
+                    if !inner.stmts.is_empty() && !makes_something(inner) {
+                        self.report(
+                            Diagnostic::warning(Code::NoEffect, inner.span, "this branch makes nothing")
+                                .with_label("its statements end without a successor")
+                                .with_help(
+                                    "`[ … ]` works on a copy that is thrown away at `]`; end it with a successor to \
+                                     keep what it made: `[ t(0, 3, 0) i(\"sphere\") Crown ]`",
+                                ),
+                        );
+                    }
+                    self.seq(inner, cx, from)
+                }
                 Stmt::Nil(_) => {}
             }
+        }
+    }
+
+    /// A later `comp` or `offset` entry whose selector an earlier entry already takes
+    /// selects nothing: each component goes to the first entry that selects it.
+    fn unreachable_selectors(&mut self, entries: &'p [Entry]) {
+        let mut seen: Vec<&'p Ident> = Vec::new();
+        for entry in entries {
+            let Entry::Item(EntryItem { head: Some(Head::Selector(id)), .. }) = entry else { continue };
+            let covers = |earlier: &str, later: &str| {
+                earlier == later
+                    || earlier == "all"
+                    || (earlier == "side" && matches!(later, "front" | "back" | "left" | "right"))
+            };
+            if let Some(first) = seen.iter().find(|e| covers(&e.name, &id.name)) {
+                self.report(
+                    Diagnostic::warning(Code::Unreachable, id.span, format!("`{}` selects nothing here", id.name))
+                        .with_label("an earlier entry takes these components")
+                        .with_secondary(first.span, format!("`{}` takes them first", first.name))
+                        .with_help(
+                            "each component goes to the first entry that selects it: put the narrower selector first",
+                        ),
+                );
+            }
+            seen.push(id);
         }
     }
 
@@ -414,6 +453,9 @@ impl<'p> Checker<'p> {
     }
 
     fn block(&mut self, sig: &OpSig, word: Option<&'p str>, b: &'p Block, cx: Cx<'p>, from: RuleKey) {
+        if matches!(sig.name, "comp" | "offset") {
+            self.unreachable_selectors(&b.entries);
+        }
         self.entries(Some(sig), word, &b.entries, cx, from);
     }
 
@@ -604,4 +646,15 @@ fn write_as(summary: &str) -> String {
     let quoted: Vec<String> = forms.iter().map(|f| format!("`{f}`")).collect();
     let refs: Vec<&str> = quoted.iter().map(String::as_str).collect();
     format!("write it as {}", or_list(&refs, false))
+}
+
+/// Whether a sequence run on a copy (`[ … ]`) leaves anything: a successor, a block
+/// operation's pieces, a `print`, or a nested branch that does.
+fn makes_something(s: &Seq) -> bool {
+    s.stmts.iter().any(|st| match st {
+        Stmt::Successor(_) => true,
+        Stmt::Op(o) => o.block.is_some() || o.name.name == "print",
+        Stmt::Push(inner) => makes_something(inner),
+        Stmt::Nil(_) => false,
+    })
 }
