@@ -215,7 +215,7 @@ try {
   check(/\npreset e2e_six \{\n  pool_shape = "circle"\n  column_count = 6\n\}\n$/.test(saved), 'the preset block is at the end of the file');
   check(await page.evaluate(() => document.getElementById('text').value.includes('preset e2e_six {')), 'and in the source pane');
   const glb = path.join(shots, 'e2e_six.glb');
-  execFileSync(fnt, ['build', file, '--preset', 'e2e_six', '-o', glb, '--textures', 'none'], { stdio: 'inherit', timeout: WAIT });
+  execFileSync(fnt, ['build', file, '--preset', 'e2e_six', '--instancing', 'never', '-o', glb, '--textures', 'none'], { stdio: 'inherit', timeout: WAIT });
   const json = fs.readFileSync(glb).toString('latin1');
   check((json.match(/"name":"Column"/g) || []).length === 6, 'the CLI builds the preset with six columns');
 
