@@ -101,7 +101,12 @@ pub const CODES: &[(Code, Severity, &str)] = &[
     (Code::UnusedConst, Severity::Warning, "a const of the root file that nothing reads"),
     (Code::UnusedFunction, Severity::Warning, "a function of the root file that nothing calls"),
     (Code::NearRule, Severity::Warning, "a terminal whose name is one or two edits from a rule's"),
-    (Code::Unreachable, Severity::Warning, "a case branch after a branch whose condition is `true`"),
+    (
+        Code::Unreachable,
+        Severity::Warning,
+        "a case branch after a branch whose condition is `true`, or a comp/offset entry an earlier one takes",
+    ),
+    (Code::NoEffect, Severity::Warning, "a `[ … ]` branch that makes nothing"),
 ];
 
 /// Checks a loaded program; returns every problem found (errors and warnings), sorted by

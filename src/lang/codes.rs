@@ -125,7 +125,7 @@ codes! {
     UnusedConst = "fnt::unused_const": "a const of the root file that nothing reads",
     UnusedFunction = "fnt::unused_function": "a function of the root file that nothing calls",
     NearRule = "fnt::near_rule": "a terminal whose name is one or two edits from a rule's",
-    Unreachable = "fnt::unreachable": "a case branch after a branch whose condition is `true`",
+    Unreachable = "fnt::unreachable": "a case branch after a branch whose condition is `true`, or a comp/offset entry an earlier one takes",
     EmptyModel = "fnt::empty_model": "a build whose model has no triangles",
     NoEffect = "fnt::no_effect": "an operation that can change nothing where it stands",
     // Output and tools.
