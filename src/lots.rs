@@ -456,14 +456,7 @@ pub fn derive(
         let run = || -> Result<Derivation, Vec<Diagnostic>> {
             let mut ov = ov.clone();
             ov.values.extend(attr_values(lot, &c.ruleset, &defaults).map_err(|d| vec![d])?);
-            let params = crate::eval::resolve(&c.ruleset, &ov).map_err(|ds| {
-                ds.into_iter()
-                    .map(|mut d| {
-                        d.message = format!("{}: {}", lot.name(), d.message);
-                        d
-                    })
-                    .collect::<Vec<_>>()
-            })?;
+            let params = crate::eval::resolve(&c.ruleset, &ov)?;
             let o = DeriveOptions {
                 seed: lot_seed(opts.seed, lot),
                 budget,
@@ -472,7 +465,7 @@ pub fn derive(
             };
             crate::eval::derive(&c.ruleset, &params, &o)
         };
-        let r = run();
+        let r = run().map_err(|ds| named(lot, ds));
         if let Ok(d) = &r {
             let nodes = d.tree.nodes.len();
             budget.max_shapes = budget.max_shapes.saturating_sub(nodes);
@@ -483,9 +476,51 @@ pub fn derive(
     out
 }
 
+/// A lot's errors, each naming the lot (unless it already does).
+pub fn named(lot: &Lot, ds: Vec<Diagnostic>) -> Vec<Diagnostic> {
+    let name = lot.name();
+    ds.into_iter()
+        .map(|mut d| {
+            if !d.message.contains(&name) {
+                d.message = format!("{name}: {}", d.message);
+            }
+            d
+        })
+        .collect()
+}
+
+/// Meshes each derived lot (`(index into lots, derivation)`) and hangs it under a root
+/// node named after the lot, sharing the meshes and materials the lots have in common.
+/// The vertex and memory budgets of `opts` are the whole model's: what one lot took, the
+/// next cannot. Returns the scene, its counts and the trees (to be freed by the caller).
+pub fn mesh(
+    lots: &[Lot],
+    built: Vec<(usize, Derivation)>,
+    opts: &crate::mesher::MeshOptions,
+) -> Result<(Scene, crate::mesher::MeshStats, Vec<Derivation>), Diagnostic> {
+    let mut opts = *opts;
+    let (mut scene, mut stats) = (Scene::default(), crate::mesher::MeshStats::default());
+    let mut shared = HashMap::new();
+    let mut trees = Vec::with_capacity(built.len());
+    for (i, d) in built {
+        let (part, st) = crate::mesher::mesh(&d.tree, &opts)?;
+        opts.max_vertices = opts.max_vertices.saturating_sub(st.vertices);
+        let held = part.meshes.iter().map(crate::mesher::mesh_bytes).sum::<usize>()
+            + part.nodes.len() * std::mem::size_of::<crate::scene::SceneNode>();
+        opts.max_memory = opts.max_memory.saturating_sub(held);
+        stats.terminals += st.terminals;
+        stats.triangles += st.triangles;
+        stats.vertices += st.vertices;
+        append(&mut scene, part, lots[i].node_name(), &mut shared);
+        trees.push(d);
+    }
+    stats.unique_meshes = scene.meshes.len();
+    Ok((scene, stats, trees))
+}
+
 /// Appends `part` to `scene` under a new root node named `name`, sharing the meshes and
 /// materials the two have in common.
-pub fn append(scene: &mut Scene, part: Scene, name: String, meshes: &mut HashMap<u64, Vec<u32>>) {
+fn append(scene: &mut Scene, part: Scene, name: String, meshes: &mut HashMap<u64, Vec<u32>>) {
     let mesh_ids: Vec<u32> = part
         .meshes
         .into_iter()

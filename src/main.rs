@@ -414,19 +414,8 @@ fn derive_lots(out: &Out, run: &RunArgs, c: &Compiled, la: &LotsArgs, meshed: bo
                 }
                 built.push((i, d));
             }
-            Err(ds) => {
-                let name = lot.name();
-                let ds: Vec<Diagnostic> = ds
-                    .into_iter()
-                    .map(|mut d| {
-                        if !d.message.contains(&name) {
-                            d.message = format!("{name}: {}", d.message);
-                        }
-                        d
-                    })
-                    .collect();
-                failures.push((lot.feature, name, ds));
-            }
+            // Each error already names the lot (`fnt::lots::derive`).
+            Err(ds) => failures.push((lot.feature, lot.name(), ds)),
         }
     }
     failures.sort_by_key(|f| f.0);
@@ -620,30 +609,13 @@ fn run(out: &Out, cmd: Command) -> Result<(), ExitCode> {
                 .with_help("choose another output name with -o");
                 return Err(out.failure(&c.fail(vec![d])));
             }
-            let mut opts = fnt::mesher::MeshOptions { max_vertices, max_memory: run.max_memory, ..Default::default() };
+            let opts = fnt::mesher::MeshOptions { max_vertices, max_memory: run.max_memory, ..Default::default() };
             let (scene, stats, t_derive, t1, lots_run, trees) = if lots.lots.is_some() {
                 let mut lr = derive_lots(out, &run, &c, &lots, true)?;
                 progress.stage("meshing");
                 let t1 = Instant::now();
-                // Each lot meshed on its own and hung under a node named after it; meshes and
-                // materials the lots have in common are shared.
-                let (mut scene, mut stats) = (fnt::scene::Scene::default(), fnt::mesher::MeshStats::default());
-                let mut shared = std::collections::HashMap::new();
-                let mut trees = Vec::new();
-                for (i, d) in std::mem::take(&mut lr.built) {
-                    let (part, st) = fnt::mesher::mesh(&d.tree, &opts).map_err(|e| out.failure(&c.fail(vec![e])))?;
-                    // The budgets are the whole model's: what this lot took, the next cannot.
-                    opts.max_vertices = opts.max_vertices.saturating_sub(st.vertices);
-                    let held = part.meshes.iter().map(|m| 32 * m.positions.len() + 4 * m.indices.len()).sum::<usize>()
-                        + part.nodes.len() * std::mem::size_of::<fnt::scene::SceneNode>();
-                    opts.max_memory = opts.max_memory.saturating_sub(held);
-                    stats.terminals += st.terminals;
-                    stats.triangles += st.triangles;
-                    stats.vertices += st.vertices;
-                    fnt::lots::append(&mut scene, part, lr.lots.lots[i].node_name(), &mut shared);
-                    trees.push(d);
-                }
-                stats.unique_meshes = scene.meshes.len();
+                let (scene, stats, trees) = fnt::lots::mesh(&lr.lots.lots, std::mem::take(&mut lr.built), &opts)
+                    .map_err(|e| out.failure(&c.fail(vec![e])))?;
                 let dt = lr.seconds;
                 (scene, stats, dt, t1, Some(lr), trees)
             } else {
@@ -821,11 +793,7 @@ fn print_lot_params(
     for lot in &lots.lots {
         let checked = fnt::lots::attr_values(lot, &c.ruleset, params).and_then(|vals| {
             let ov = Overrides { values: vals.clone(), ..Overrides::default() };
-            fnt::eval::resolve(&c.ruleset, &ov).map(|_| vals).map_err(|mut ds| {
-                let mut d = ds.remove(0);
-                d.message = format!("{}: {}", lot.name(), d.message);
-                d
-            })
+            fnt::eval::resolve(&c.ruleset, &ov).map(|_| vals).map_err(|ds| fnt::lots::named(lot, ds).remove(0))
         });
         let mut row = serde_json::json!({ "lot": lot.name(), "feature": lot.feature, "polygon": lot.part,
             "node": lot.node_name() });

@@ -211,7 +211,7 @@ fn material(tree: &ShapeTree, look: u32) -> MaterialDef {
 }
 
 /// Bytes one mesh holds: positions, normals, uvs and indices.
-fn mesh_bytes(m: &Mesh) -> usize {
+pub(crate) fn mesh_bytes(m: &Mesh) -> usize {
     m.positions.len() * 32 + m.indices.len() * 4 + std::mem::size_of::<Mesh>()
 }
 
