@@ -140,7 +140,10 @@ fn bad_roof_and_polygon_arguments_are_diagnostics() {
         "@StartRule\nA --> polygon(0, 0, 9, 0, 9, 7, 6, 7, 6, 3, 3, 3, 3, 7, 0, 7) roof_hip(30, 2) X\n",
         &["folds"],
     );
-    refused("@StartRule\nA --> i(\"box\") roof_hip(30) X\n", &["roof_hip needs a flat shape"]);
+    refused(
+        "@StartRule\nA --> rect(4, 4) extrude(3) comp(f) { front: roof_hip(30) X }\n",
+        &["roof_hip needs a horizontal footprint"],
+    );
     refused("@StartRule\nA --> polygon(0, 0, 2, 2, 2, 0, 0, 2) X\n", &["crosses itself"]);
     refused("@StartRule\nA --> polygon(0, 0, 1, 1, 2, 2) X\n", &["no area"]);
     refused("@StartRule\nA --> polygon(0, 0, 1, 0, 1, 1, 0) X\n", &["even number"]);

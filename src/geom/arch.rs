@@ -190,10 +190,13 @@ pub fn opening_profile(kind: ArchKind, span: f32, rise: f32, segments: u32) -> V
 ///   backwards from outside); on the intrados, top and ends, u runs along the outline
 ///   and v = z.
 ///
-/// Empty when a side of `size` or `rise` is not positive.
+/// With a depth of 0 (the scope of a face) the panel is the one face at z = 0 facing
+/// +z, the opening cut out of it, as the faces of `comp(f)` face.
+///
+/// Empty when the width, the height or `rise` is not positive, or the depth is negative.
 pub fn arch_panel(kind: ArchKind, rise: f32, size: Vec3) -> Mesh {
     let mut m = Mesh::new();
-    if !(size.is_finite() && size.min_element() > 0.0 && rise > 0.0 && rise.is_finite()) {
+    if !(size.is_finite() && size.x > 0.0 && size.y > 0.0 && size.z >= 0.0 && rise > 0.0 && rise.is_finite()) {
         return m;
     }
     let (sx, sy, sz) = (size.x as f64, size.y as f64, size.z);
@@ -242,22 +245,31 @@ pub fn arch_panel(kind: ArchKind, rise: f32, size: Vec3) -> Mesh {
     let Ok(tris) = earcutr::earcut(&flat, &[], 2) else {
         return m;
     };
+    let face_only = sz == 0.0;
     for (z, normal) in [(0.0, Vec3::NEG_Z), (sz, Vec3::Z)] {
+        if face_only && normal == Vec3::NEG_Z {
+            continue;
+        }
+        let facing_z = normal == Vec3::Z;
         let base = m.vertex_count() as u32;
         for p in &pts {
-            let u = if z == 0.0 { size.x - p.x } else { p.x };
+            let u = if facing_z { p.x } else { size.x - p.x };
             m.push_vertex(Vec3::new(p.x, p.y, z), normal, Vec2::new(u, p.y));
         }
         for t in tris.chunks_exact(3) {
             let [a, b, c] = [t[0], t[1], t[2]];
             let ccw = (pts[b] - pts[a]).perp_dot(pts[c] - pts[a]) > 0.0;
             let [a, b, c] = [a, b, c].map(|i| base + i as u32);
-            if ccw == (z != 0.0) {
+            if ccw == facing_z {
                 m.push_triangle(a, b, c);
             } else {
                 m.push_triangle(a, c, b);
             }
         }
+    }
+    if face_only {
+        m.dedup_vertices();
+        return m;
     }
     // The strips around the outline.
     let edge_normal: Vec<Vec3> = (0..np)

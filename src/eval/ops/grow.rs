@@ -3,7 +3,7 @@
 //! geometry the mesher builds later.
 
 use super::MAX_SIDES;
-use super::{bad, finite, flat_poly_id, need_footprint, non_negative, string, Ctx, Frame, State};
+use super::{bad, finite, flat_poly_id, need_footprint, non_negative, onto_floor, string, Ctx, Frame, State};
 use crate::diag::Diagnostic;
 use crate::eval::ir::*;
 use crate::eval::tree::*;
@@ -26,6 +26,7 @@ pub(super) fn extrude<'r>(cx: &mut impl Ctx<'r>, op: &'r Op, st: &mut State, fr:
         if !(0.0..=1.0).contains(&t) {
             return Err(bad(a[1].span, format!("taper's top scale must be within 0 to 1, got {t}")));
         }
+        onto_floor(cx, st);
         t
     } else {
         1.0
@@ -55,6 +56,10 @@ pub(super) fn extrude<'r>(cx: &mut impl Ctx<'r>, op: &'r Op, st: &mut State, fr:
     Ok(())
 }
 
+/// Help for a roof or dome asked to stand on a vertical face.
+const HORIZONTAL_HELP: &str =
+    "this is a vertical face; roofs and domes stand on a floor: a footprint, a mass's top face (comp(f) { top: … }) or a mass";
+
 /// `roof_pyramid(angle)`
 pub(super) fn roof_pyramid<'r>(cx: &mut impl Ctx<'r>, op: &'r Op, st: &mut State, fr: Frame) -> Result<(), Diagnostic> {
     let a = &op.args;
@@ -62,9 +67,10 @@ pub(super) fn roof_pyramid<'r>(cx: &mut impl Ctx<'r>, op: &'r Op, st: &mut State
     if !(0.0..90.0).contains(&angle) {
         return Err(bad(a[0].span, format!("a roof angle must be within 0 to 90 degrees, got {angle}")));
     }
+    onto_floor(cx, st);
     let (poly, plane, _) = need_footprint(cx.tree(), st, op, "roof_pyramid")?;
     if plane != Plane::Xz {
-        return Err(bad(op.span, "roof_pyramid needs a horizontal footprint"));
+        return Err(bad(op.span, "roof_pyramid needs a horizontal footprint").with_help(HORIZONTAL_HELP));
     }
     let h = crate::geom::roof::pyramid_height(&poly, angle);
     st.scope.size.y = h;
@@ -105,9 +111,10 @@ pub(super) fn roof<'r>(cx: &mut impl Ctx<'r>, op: &'r Op, st: &mut State, fr: Fr
             overhang[1] = overhang[0];
         }
     }
+    onto_floor(cx, st);
     let (poly, plane, _) = need_footprint(cx.tree(), st, op, name)?;
     if plane != Plane::Xz {
-        return Err(bad(op.span, format!("{name} needs a horizontal footprint")));
+        return Err(bad(op.span, format!("{name} needs a horizontal footprint")).with_help(HORIZONTAL_HELP));
     }
     if !poly.holes.is_empty() {
         // The roof planes rise from the outer ring only; over a courtyard they would
@@ -146,9 +153,10 @@ pub(super) fn dome<'r>(cx: &mut impl Ctx<'r>, op: &'r Op, st: &mut State, fr: Fr
         }
         None => DomeProfile::Hemisphere,
     };
+    onto_floor(cx, st);
     let (_, plane, _) = need_footprint(cx.tree(), st, op, "dome")?;
     if plane != Plane::Xz {
-        return Err(bad(op.span, "a dome needs a horizontal footprint"));
+        return Err(bad(op.span, "a dome needs a horizontal footprint").with_help(HORIZONTAL_HELP));
     }
     st.scope.size.y = h;
     st.geom = Geom::Dome { poly: flat_poly_id(st), profile };
@@ -198,15 +206,17 @@ pub(super) fn arch<'r>(cx: &mut impl Ctx<'r>, op: &'r Op, st: &mut State, fr: Fr
     })?;
     let rise = non_negative(cx.num(&a[1], st, &fr)?, a[1].span, "the rise")?;
     let s = st.scope.size;
-    if s.x <= 0.0 || s.y <= 0.0 || s.z <= 0.0 {
+    // A scope of no depth (a face from comp(f)) gets a flat panel with the opening, as
+    // CGA is lenient there; a scope of no width or height has no room for an opening.
+    if s.x <= 0.0 || s.y <= 0.0 || s.z < 0.0 {
         return Err(bad(
             op.span,
             format!(
-                "an arch fills its scope, which must have width, height and depth (this one is {:.3} × {:.3} × {:.3})",
+                "an arch fills its scope, which must have a width and a height (this one is {:.3} × {:.3} × {:.3})",
                 s.x, s.y, s.z
             ),
         )
-        .with_help("give the scope a depth first, e.g. s('1, '1, 0.4)"));
+        .with_help("an arch stands in a vertical face or box: take a facade with comp(f), or size the scope, e.g. s(2, 3, 0.4)"));
     }
     st.geom = Geom::Arch { kind: k, rise: (rise / s.y).min(1.0) };
     Ok(())

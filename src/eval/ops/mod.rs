@@ -223,6 +223,29 @@ pub(super) fn footprint(tree: &ShapeTree, st: &State) -> Option<(Polygon, Plane,
     Some((denormalize(&tree.poly(poly), w, h), plane, round))
 }
 
+/// For the operations that are lenient as CGA is (`taper`, `dome`, the roofs): a mass,
+/// a primitive or a filled scope stands on the floor of its scope, and the operation
+/// builds on that footprint instead of refusing the shape. The shape becomes its
+/// footprint (the base of its scope; an extruded mass keeps its polygon, a cylinder or
+/// sphere gives a circle, anything else the scope's rectangle). Flat shapes and empty
+/// flat scopes are left as they are, so a vertical face is still refused.
+pub(super) fn onto_floor<'r>(cx: &mut impl Ctx<'r>, st: &mut State) {
+    let s = st.scope.size;
+    let (poly, round) = match st.geom {
+        Geom::Poly { .. } => return,
+        Geom::None if s.y == 0.0 || s.z == 0.0 => return,
+        Geom::Prism { poly, plane: Plane::Xz, round, .. } => (poly, round),
+        Geom::Roof { poly, .. } | Geom::Dome { poly, .. } => (poly, false),
+        Geom::Cylinder | Geom::Sphere => {
+            let circle = Polygon::regular(create::CIRCLE_SEGMENTS as usize, 1.0);
+            (cx.add_poly(normalize(&circle, Vec2::splat(-1.0), 2.0, 2.0)), true)
+        }
+        _ => (FULL, false),
+    };
+    st.scope.size.y = 0.0;
+    st.geom = Geom::Poly { poly, plane: Plane::Xz, round };
+}
+
 /// [`footprint`], or an error naming the operation that needs one.
 pub(super) fn need_footprint(
     tree: &ShapeTree,
