@@ -73,6 +73,47 @@ impl Compiled {
     pub fn derive(&self, params: &Params, opts: &DeriveOptions) -> Result<Derivation, Failure> {
         eval::derive(&self.ruleset, params, opts).map_err(|d| self.fail(d))
     }
+    /// The warning for a build whose model has no triangles (`fnt::empty_model`): such a
+    /// model is written, but never silently. The help says what the tree shows: a start
+    /// rule that never made a shape (most often), shapes that were all deleted or
+    /// dropped, or terminals that have no geometry.
+    pub fn empty_model_warning(&self, trees: &[&crate::eval::ShapeTree]) -> Diagnostic {
+        let (mut terminals, mut sized) = (0usize, 0usize);
+        for t in trees {
+            for id in t.terminals() {
+                terminals += 1;
+                // The start shape is a point; an extrude of it a line: neither has area.
+                let s = t.nodes[id as usize].scope.size;
+                sized += usize::from([s.x, s.y, s.z].iter().filter(|&&v| v > 0.0).count() >= 2);
+            }
+        }
+        let help = if terminals > 0 && sized == 0 {
+            "the start rule begins on an empty scope at the origin: make a footprint or a shape first \
+             (`Lot --> rect(20, 30) extrude(10) …`, `i(\"box\")`), or build the rules on GIS lots with \
+             `--lots lots.geojson`"
+                .to_string()
+        } else if terminals == 0 {
+            "every shape was deleted (`NIL`) or dropped by a `comp` or `split` that took none of it: \
+             `fnt tree` shows where the branches end"
+                .to_string()
+        } else {
+            format!(
+                "{terminals} terminal shape{} but none has geometry (an empty scope, or a flat shape of no area): \
+                 make a footprint or insert a shape before the rule ends (`fnt tree` lists them)",
+                if terminals == 1 { "" } else { "s" }
+            )
+        };
+        let w = Diagnostic::warning(
+            crate::lang::codes::Code::EmptyModel,
+            Default::default(),
+            "the model has no geometry (0 triangles)",
+        )
+        .with_help(help);
+        match self.ruleset.start.map(|r| &self.ruleset.rules[r as usize]) {
+            Some(r) => Diagnostic { span: Some(r.span), ..w }.with_label("the start rule"),
+            None => Diagnostic { span: None, ..w },
+        }
+    }
     /// Wraps diagnostics with this program's sources.
     pub fn fail(&self, diagnostics: Vec<Diagnostic>) -> Failure {
         Failure { sources: self.program.sources.clone(), diagnostics }

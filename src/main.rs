@@ -627,7 +627,8 @@ fn run(out: &Out, cmd: Command) -> Result<(), ExitCode> {
             };
             let t_mesh = t1.elapsed().as_secs_f64();
             if stats.triangles == 0 {
-                out.report(&c.program.sources, &[empty_model_warning(&c)]);
+                let trees: Vec<&fnt::eval::ShapeTree> = trees.iter().map(|d| &d.tree).collect();
+                out.report(&c.program.sources, &[c.empty_model_warning(&trees)]);
             }
             // The trees are not needed to write the scene: give their memory back while the
             // export allocates its own (it was a third of the peak of a 16x city).
@@ -717,25 +718,6 @@ fn run(out: &Out, cmd: Command) -> Result<(), ExitCode> {
         }
     }
     Ok(())
-}
-
-/// A model with nothing to see is written, but never silently: most often the start rule
-/// works on the empty start shape without making a footprint first.
-fn empty_model_warning(c: &Compiled) -> Diagnostic {
-    let rule = c.ruleset.start.map(|r| &c.ruleset.rules[r as usize]);
-    let help = "the start rule begins on an empty scope at the origin: make a footprint or a shape first \
-                (`Lot --> rect(20, 30) extrude(10) …`, `i(\"box\")`), or build the rules on GIS lots with \
-                `--lots lots.geojson`";
-    match rule {
-        Some(r) => Diagnostic::warning(Code::EmptyModel, r.span, "the model has no geometry (0 triangles)")
-            .with_label("the start rule")
-            .with_help(help),
-        None => Diagnostic {
-            span: None,
-            ..Diagnostic::warning(Code::EmptyModel, Default::default(), "the model has no geometry (0 triangles)")
-        }
-        .with_help(help),
-    }
 }
 
 /// `fnt tree --json`: the tree, or with --lots `{"lots": [{"lot": name, "tree": …}, …]}`.

@@ -510,8 +510,39 @@ mod tests {
             assert!(arch_panel(k, -1.0, s).is_empty());
             assert!(arch_panel(k, f32::NAN, s).is_empty());
             assert!(arch_panel(k, 1.0, Vec3::new(3.0, 0.0, 0.3)).is_empty());
-            assert!(arch_panel(k, 1.0, Vec3::new(3.0, 3.0, 0.0)).is_empty());
+            assert!(arch_panel(k, 1.0, Vec3::new(0.0, 3.0, 0.3)).is_empty());
+            assert!(arch_panel(k, 1.0, Vec3::new(3.0, 3.0, -0.1)).is_empty());
             assert!(arch_panel(k, 1.0, Vec3::ZERO).is_empty());
+        }
+    }
+
+    #[test]
+    fn a_panel_of_no_depth_is_its_front_face() {
+        for k in ArchKind::ALL {
+            let solid = arch_panel(k, 1.2, Vec3::new(3.0, 3.0, 0.3));
+            let flat = arch_panel(k, 1.2, Vec3::new(3.0, 3.0, 0.0));
+            assert!(!flat.is_empty(), "{k:?}");
+            assert!(flat.normals.iter().all(|n| *n == Vec3::Z), "{k:?}: one face facing +z");
+            // The flat panel is the solid's +z face: the same outline, the same triangles.
+            let back: Vec<Vec3> = (0..solid.vertex_count())
+                .filter(|&i| solid.normals[i] == Vec3::Z)
+                .map(|i| solid.positions[i] * Vec3::new(1.0, 1.0, 0.0))
+                .collect();
+            assert_eq!(flat.vertex_count(), back.len(), "{k:?}");
+            assert!(flat.positions.iter().all(|p| back.contains(p)), "{k:?}");
+            let area = |m: &Mesh, keep: &dyn Fn(u32) -> bool| -> f32 {
+                m.indices
+                    .chunks(3)
+                    .filter(|t| t.iter().all(|&i| keep(i)))
+                    .map(|t| {
+                        let [a, b, c] = [0, 1, 2].map(|j| m.positions[t[j] as usize]);
+                        (b - a).cross(c - a).z / 2.0
+                    })
+                    .sum()
+            };
+            let a_flat = area(&flat, &|_| true);
+            let a_back = area(&solid, &|i| solid.normals[i as usize] == Vec3::Z);
+            assert!(a_flat > 0.0 && (a_flat - a_back).abs() < 1e-4, "{k:?}: {a_flat} vs {a_back}");
         }
     }
 }

@@ -128,6 +128,7 @@ codes! {
     Unreachable = "fnt::unreachable": "a case branch after a branch whose condition is `true`, or a comp/offset entry an earlier one takes",
     EmptyModel = "fnt::empty_model": "a build whose model has no triangles",
     NoEffect = "fnt::no_effect": "an operation that can change nothing where it stands",
+    NothingSelected = "fnt::nothing_selected": "a comp whose entries select none of the shape's components",
     // Output and tools.
     Output = "fnt::output": "an output name or export option refused before any work",
     Export = "fnt::export": "the scene cannot be written as glTF",

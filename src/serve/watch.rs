@@ -114,7 +114,10 @@ fn build_once(opts: &WatchOptions) {
         let params = c.params(&ov)?;
         let d = c.derive(&params, &DeriveOptions { seed: opts.seed, ..DeriveOptions::default() })?;
         print(&c.program.sources, &d.warnings, opts.style);
-        let (scene, _) = crate::mesher::mesh(&d.tree, &Default::default()).map_err(|e| c.fail(vec![e]))?;
+        let (scene, stats) = crate::mesher::mesh(&d.tree, &Default::default()).map_err(|e| c.fail(vec![e]))?;
+        if stats.triangles == 0 {
+            print(&c.program.sources, &[c.empty_model_warning(&[&d.tree])], opts.style);
+        }
         // The server's texture cache: a rebuild on save needs the same textures again.
         let eopts = crate::export::ExportOptions::default().with_cache(Some(super::build::textures()));
         let ws = crate::export::write(&scene, &opts.output, &eopts).map_err(|e| c.fail(vec![e]))?;

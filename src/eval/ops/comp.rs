@@ -34,6 +34,19 @@ struct Comp {
     facing: Option<Facing>,
 }
 
+impl Facing {
+    fn name(self) -> &'static str {
+        match self {
+            Facing::Top => "top",
+            Facing::Bottom => "bottom",
+            Facing::Front => "front",
+            Facing::Back => "back",
+            Facing::Left => "left",
+            Facing::Right => "right",
+        }
+    }
+}
+
 fn classify(n: Vec3) -> Facing {
     if n.y > 0.707 {
         Facing::Top
@@ -123,7 +136,48 @@ pub(super) fn comp<'r>(cx: &mut impl Ctx<'r>, op: &'r Op, st: &State, fr: Frame)
             cx.piece(body, piece, Frame { index: k as f64, count, ..fr }, *span)?;
         }
     }
+    if !taken.contains(&true) && entries.iter().any(|e| matches!(e, Entry::Item { .. })) {
+        cx.warn(nothing_selected(op, st, &comps));
+    }
     Ok(())
+}
+
+/// The warning for a `comp` whose entries take none of the shape's components: the
+/// shape is dropped without a word otherwise (a footprint has no sides to select).
+fn nothing_selected(op: &Op, st: &State, comps: &[Comp]) -> Diagnostic {
+    let kind = match word(&op.args[0]) {
+        Ok(Word::Comp(CompKind::Edges)) => "edge",
+        Ok(Word::Comp(CompKind::Vertices)) => "vertex",
+        _ => "face",
+    };
+    let mut facings: Vec<&str> = Vec::new();
+    for f in comps.iter().filter_map(|c| c.facing) {
+        let name = f.name();
+        if !facings.contains(&name) {
+            facings.push(name);
+        }
+    }
+    let n = comps.len();
+    let what = match n {
+        0 => format!("no {kind}s"),
+        1 => format!("1 {kind}"),
+        _ => format!("{n} {}", if kind == "vertex" { "vertices".to_string() } else { format!("{kind}s") }),
+    };
+    let parts = if facings.is_empty() { String::new() } else { format!(" ({})", facings.join(", ")) };
+    let help = match (kind, st.geom) {
+        ("face", Geom::Poly { .. }) => {
+            "a flat shape is one face, `top` (or `all`); extrude it first for sides: `extrude(h) comp(f) { side: … }`"
+                .to_string()
+        }
+        ("face", _) => "select what the shape has, or `all`".to_string(),
+        _ => format!("select `all` or an index from 0 to {}", n.saturating_sub(1)),
+    };
+    Diagnostic::warning(
+        Code::NothingSelected,
+        op.span,
+        format!("comp on {} gives {what}{parts}, and no entry selects any: the shape is dropped", describe(&st.geom)),
+    )
+    .with_help(help)
 }
 
 fn world(st: &State, origin: Vec3, axes: [Vec3; 3]) -> (Vec3, Quat) {
