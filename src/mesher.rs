@@ -181,13 +181,17 @@ fn key(k: &mut Vec<u32>, tree: &ShapeTree, geom: &Geom, size: Vec3, uv: f32) {
 fn material(tree: &ShapeTree, look: u32) -> MaterialDef {
     let l = &tree.looks[look as usize];
     let lin = [srgb_to_linear(l.color[0]), srgb_to_linear(l.color[1]), srgb_to_linear(l.color[2]), 1.0];
-    match l.texture {
+    let hex = |c: [f32; 3]| {
+        let c = c.map(|c| (c * 255.0).round() as u8);
+        format!("{:02x}{:02x}{:02x}", c[0], c[1], c[2])
+    };
+    let mut def = match l.texture {
         Some((kind, variant)) => {
             let pbr = geom::texture::pbr(kind, variant);
             let mut name = format!("{}{variant}", kind.name());
             if l.color != [1.0, 1.0, 1.0] {
-                let c = l.color.map(|c| (c * 255.0).round() as u8);
-                name.push_str(&format!("_{:02x}{:02x}{:02x}", c[0], c[1], c[2]));
+                name.push('_');
+                name.push_str(&hex(l.color));
             }
             MaterialDef {
                 name,
@@ -195,19 +199,33 @@ fn material(tree: &ShapeTree, look: u32) -> MaterialDef {
                 metallic: pbr.metallic,
                 roughness: pbr.roughness,
                 texture: Some((kind, variant)),
+                emissive: [0.0; 3],
             }
         }
-        None => {
-            let c = l.color.map(|c| (c * 255.0).round() as u8);
-            MaterialDef {
-                name: format!("color_{:02x}{:02x}{:02x}", c[0], c[1], c[2]),
-                base_color: lin,
-                metallic: 0.0,
-                roughness: 0.8,
-                texture: None,
-            }
-        }
+        None => MaterialDef {
+            name: format!("color_{}", hex(l.color)),
+            base_color: lin,
+            metallic: 0.0,
+            roughness: 0.8,
+            texture: None,
+            emissive: [0.0; 3],
+        },
+    };
+    // The factors a rule set, in the name too, so equal names mean equal materials.
+    if let Some(r) = l.roughness {
+        def.roughness = r;
+        def.name.push_str(&format!("_r{:02}", (r * 100.0).round() as u32));
     }
+    if let Some(m) = l.metallic {
+        def.metallic = m;
+        def.name.push_str(&format!("_m{:02}", (m * 100.0).round() as u32));
+    }
+    if l.emissive != [0.0; 3] {
+        def.emissive = l.emissive.map(srgb_to_linear);
+        def.name.push_str("_e");
+        def.name.push_str(&hex(l.emissive));
+    }
+    def
 }
 
 /// Bytes one mesh holds: positions, normals, uvs and indices.

@@ -99,4 +99,6 @@ pub struct MaterialDef {
     pub roughness: f32,
     /// The procedural texture, if any: kind and variant number (1-based).
     pub texture: Option<(TextureKind, u32)>,
+    /// Linear RGB light given off (glTF's emissiveFactor); black for none.
+    pub emissive: [f32; 3],
 }

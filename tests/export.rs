@@ -59,6 +59,7 @@ fn material(name: &str, texture: Option<(TextureKind, u32)>) -> MaterialDef {
         metallic: if matches!(texture, Some((TextureKind::Lead | TextureKind::Bronze, _))) { 1.0 } else { 0.0 },
         roughness: 0.7,
         texture,
+        emissive: [0.0; 3],
     }
 }
 

@@ -254,7 +254,7 @@ pub struct Deriver<'r> {
     reported_bytes: usize,
     warnings: Vec<Diagnostic>,
     warned: HashMap<(u32, u32, Code), usize>,
-    pub(super) look_ids: HashMap<[u32; 5], u32>,
+    pub(super) look_ids: HashMap<LookKey, u32>,
     /// Set for a subtree deriver.
     fork: Option<Fork<'r>>,
     /// Where the main deriver writes prints (a subtree deriver keeps its own until it is
@@ -356,7 +356,7 @@ impl<'r> Deriver<'r> {
         budget: Budget,
         shared: &'r Shared,
         tree: ShapeTree,
-        look_ids: HashMap<[u32; 5], u32>,
+        look_ids: HashMap<LookKey, u32>,
         fork: Option<Fork<'r>>,
     ) -> Deriver<'r> {
         Deriver {

@@ -119,13 +119,7 @@ impl<'r> Deriver<'r> {
 
     /// Interns a look.
     pub(super) fn look_id(&mut self, look: Look) -> u32 {
-        let key = [
-            look.color[0].to_bits(),
-            look.color[1].to_bits(),
-            look.color[2].to_bits(),
-            look.texture.map(|(k, v)| (k as u32) << 16 | v).unwrap_or(u32::MAX),
-            look.uv_scale.to_bits(),
-        ];
+        let key = look.key();
         if let Some(&id) = self.look_ids.get(&key) {
             return id;
         }

@@ -210,7 +210,7 @@ impl Node {
     }
 }
 
-/// A material look: colour, texture and UV scale.
+/// A material look: colour, texture, UV scale and the PBR factors set by rules.
 #[derive(Debug, Clone, PartialEq)]
 pub struct Look {
     /// sRGB colour 0..1.
@@ -219,11 +219,38 @@ pub struct Look {
     pub texture: Option<(crate::scene::TextureKind, u32)>,
     /// Metres per texture tile.
     pub uv_scale: f32,
+    /// `roughness(r)`, 0..1; `None`: the material's own.
+    pub roughness: Option<f32>,
+    /// `metallic(m)`, 0..1; `None`: the material's own.
+    pub metallic: Option<f32>,
+    /// `emissive(…)`, sRGB 0..1 (black: none).
+    pub emissive: [f32; 3],
+}
+
+/// What makes two looks the same look (the bits of every field).
+pub type LookKey = [u32; 10];
+
+impl Look {
+    /// The look's identity, for interning.
+    pub fn key(&self) -> LookKey {
+        let opt = |v: Option<f32>| v.map_or(u32::MAX, f32::to_bits);
+        let [r, g, b] = self.color.map(f32::to_bits);
+        let [er, eg, eb] = self.emissive.map(f32::to_bits);
+        let texture = self.texture.map(|(k, v)| (k as u32) << 16 | v).unwrap_or(u32::MAX);
+        [r, g, b, texture, self.uv_scale.to_bits(), opt(self.roughness), opt(self.metallic), er, eg, eb]
+    }
 }
 
 impl Default for Look {
     fn default() -> Look {
-        Look { color: [0.8, 0.8, 0.8], texture: None, uv_scale: 1.0 }
+        Look {
+            color: [0.8, 0.8, 0.8],
+            texture: None,
+            uv_scale: 1.0,
+            roughness: None,
+            metallic: None,
+            emissive: [0.0; 3],
+        }
     }
 }
 

@@ -909,7 +909,9 @@ impl<'s> Builder<'s> {
                     *c *= t;
                 }
             }
-            let finite = colour.iter().all(|c| c.is_finite()) && def.metallic.is_finite() && def.roughness.is_finite();
+            let finite = colour.iter().chain(&def.emissive).all(|c| c.is_finite())
+                && def.metallic.is_finite()
+                && def.roughness.is_finite();
             if !finite {
                 return Err(err(format!("material {m} (`{}`) has a non-finite factor", def.name)));
             }
@@ -926,6 +928,7 @@ impl<'s> Builder<'s> {
                     roughness_factor: json::material::StrengthFactor(def.roughness.clamp(0.0, 1.0)),
                     ..Default::default()
                 },
+                emissive_factor: json::material::EmissiveFactor(def.emissive.map(|c| c.clamp(0.0, 1.0))),
                 ..Default::default()
             });
         }

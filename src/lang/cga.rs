@@ -27,7 +27,9 @@ pub fn operation(name: &str) -> Option<&'static str> {
         "alignScopeToAxes" | "alignScopeToGeometry" | "rotateScope" => {
             "fnt has no scope alignment operations; turn the scope with `r(x, y, z)`"
         }
-        "set" => "fnt's attrs are set from the outside (`--set`, presets, GIS lots); inside rules, pass values as rule parameters: `Floor(h) --> …`",
+        "set" => "fnt's attrs are set from the outside (`--set`, presets, GIS lots); inside rules, pass values as rule parameters: `Floor(h) --> …`; \
+                  CGA's `set(material.roughness, r)`, `set(material.metallic, m)` and `set(material.emissive.r, …)` are `roughness(r)`, \
+                  `metallic(m)` and `emissive(\"#rrggbb\")`, and `set(material.color.r, …)` is `color(…)`",
         "convexify" | "splitArea" | "scatter" | "envelope" | "shapeL" | "shapeU" | "shapeO" | "cleanupGeometry" => {
             "fnt does not have this CGA operation"
         }

@@ -39,6 +39,9 @@ pub enum Op {
     Color,
     Material,
     Uv,
+    Roughness,
+    Metallic,
+    Emissive,
     Label,
     Print,
 }
@@ -168,7 +171,7 @@ impl OpSig {
             return false;
         }
         match self.op {
-            Op::Color => n != 2,
+            Op::Color | Op::Emissive => n != 2,
             Op::Revolve => n % 2 == 0,
             _ => true,
         }
@@ -342,6 +345,9 @@ pub const OPS: &[OpSig] = &[
         &[(0, MATERIALS)],
     ),
     sig(Op::Uv, "uv", 1, Some(1), &[Num], "uv(scale)"),
+    sig(Op::Roughness, "roughness", 1, Some(1), &[Num], "roughness(r)"),
+    sig(Op::Metallic, "metallic", 1, Some(1), &[Num], "metallic(m)"),
+    sig(Op::Emissive, "emissive", 1, Some(3), &[Any, Num], "emissive(\"#rrggbb\") | emissive(r, g, b)"),
     // misc
     sig(Op::Label, "label", 1, Some(1), &[Str], "label(text)"),
     sig(Op::Print, "print", 1, Some(1), &[Any], "print(expr)"),

@@ -9,9 +9,49 @@ use crate::lang::codes::Code;
 
 /// `color("#rrggbb")` or `color(r, g, b)` with 0..1 components.
 pub(super) fn color<'r>(cx: &mut impl Ctx<'r>, op: &'r Op, st: &mut State, fr: Frame) -> Result<(), Diagnostic> {
-    let a = &op.args;
     let mut look = cx.tree().looks[st.look as usize].clone();
-    look.color = if a.len() == 3 {
+    look.color = rgb(cx, op, st, fr, "color")?;
+    st.look = cx.look_id(look);
+    Ok(())
+}
+
+/// `emissive("#rrggbb")` or `emissive(r, g, b)`: the light the surface gives off itself
+/// (glTF's emissiveFactor), sRGB; black is none.
+pub(super) fn emissive<'r>(cx: &mut impl Ctx<'r>, op: &'r Op, st: &mut State, fr: Frame) -> Result<(), Diagnostic> {
+    let mut look = cx.tree().looks[st.look as usize].clone();
+    look.emissive = rgb(cx, op, st, fr, "emissive")?;
+    st.look = cx.look_id(look);
+    Ok(())
+}
+
+/// `roughness(r)` and `metallic(m)`, each from 0 to 1: they replace the material's own
+/// factor (a procedural texture's, or 0.8 rough and not metallic for a plain colour).
+pub(super) fn factor<'r>(cx: &mut impl Ctx<'r>, op: &'r Op, st: &mut State, fr: Frame) -> Result<(), Diagnostic> {
+    let e = &op.args[0];
+    let v = cx.num(e, st, &fr)?;
+    let what = if op.kind == OpKind::Metallic { "metallic" } else { "roughness" };
+    if !(0.0..=1.0).contains(&v) {
+        return Err(bad(e.span, format!("{what} is a factor from 0 to 1, got {}", crate::eval::value::fmt_num(v)))
+            .with_help(if op.kind == OpKind::Metallic {
+                "0 is a dielectric (stone, paint), 1 a bare metal"
+            } else {
+                "0 is a mirror-smooth surface, 1 a fully rough one"
+            }));
+    }
+    let mut look = cx.tree().looks[st.look as usize].clone();
+    if op.kind == OpKind::Metallic {
+        look.metallic = Some(v as f32);
+    } else {
+        look.roughness = Some(v as f32);
+    }
+    st.look = cx.look_id(look);
+    Ok(())
+}
+
+/// The colour of `color(…)` or `emissive(…)`: `"#rrggbb"` or three 0..1 components.
+fn rgb<'r>(cx: &mut impl Ctx<'r>, op: &'r Op, st: &State, fr: Frame, what: &str) -> Result<[f32; 3], Diagnostic> {
+    let a = &op.args;
+    Ok(if a.len() == 3 {
         let mut c = [0.0; 3];
         for i in 0..3 {
             c[i] = cx.num(&a[i], st, &fr)?.clamp(0.0, 1.0) as f32;
@@ -21,13 +61,11 @@ pub(super) fn color<'r>(cx: &mut impl Ctx<'r>, op: &'r Op, st: &mut State, fr: F
         let s = string(cx, &a[0], st, &fr)?;
         parse_hex(&s).ok_or_else(|| {
             Diagnostic::error(Code::Color, a[0].span, format!("`{s}` is not a colour"))
-                .with_help("write a colour as \"#rrggbb\" or as color(r, g, b) with 0..1 components")
+                .with_help(format!("write a colour as \"#rrggbb\" or as {what}(r, g, b) with 0..1 components"))
         })?
     } else {
-        return Err(bad(op.span, "color takes \"#rrggbb\" or three numbers"));
-    };
-    st.look = cx.look_id(look);
-    Ok(())
+        return Err(bad(op.span, format!("{what} takes \"#rrggbb\" or three numbers")));
+    })
 }
 
 /// `material("marble2")` or `material("marble", 2)`: a procedural texture and variant.
