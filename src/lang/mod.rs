@@ -79,4 +79,21 @@ mod tests {
         }
         assert!(missing.is_empty(), "not in docs/language.md: {missing:?}");
     }
+
+    /// The editors' grammar highlights every operation of the registry as one (its list
+    /// is the alternation of names followed by `\\b(?=\\()`), and nothing else as one.
+    #[test]
+    fn the_editor_grammar_knows_every_operation() {
+        let grammar = include_str!("../../editors/fnt.tmLanguage.json");
+        let end = grammar.find(")\\\\b(?=\\\\()").expect("the operation alternation");
+        let start = grammar[..end].rfind("|(").expect("its opening group") + 2;
+        let listed: std::collections::BTreeSet<&str> = grammar[start..end].split('|').collect();
+        let ops: std::collections::BTreeSet<&str> = super::ops::OPS.iter().map(|s| s.name).collect();
+        let missing: Vec<_> = ops.difference(&listed).collect();
+        let extra: Vec<_> = listed.difference(&ops).collect();
+        assert!(
+            missing.is_empty() && extra.is_empty(),
+            "editors/fnt.tmLanguage.json: missing {missing:?}, not operations {extra:?}"
+        );
+    }
 }
