@@ -562,3 +562,213 @@ pub enum ExpectKind {
     /// `expect error "text"`
     Error(String, Span),
 }
+
+/// Comparing trees by their structure alone: [`EraseSpans::erase_spans`] sets every span of
+/// a tree to [`Span::default`], so two trees that differ only in where they were written
+/// become equal. [`Span`]'s own equality is real (same file, same bytes); this is what the
+/// parse → print → parse round trip and the formatter's meaning check compare with.
+///
+/// Every node destructures all its fields (no `..`), so a field added to the AST without
+/// being erased here is a compile error rather than a comparison that silently looks at it.
+pub trait EraseSpans {
+    /// Sets every span in `self` and below to [`Span::default`].
+    fn erase_spans(&mut self);
+    /// `self` with every span erased: `a.without_spans() == b.without_spans()` is
+    /// "equal modulo spans".
+    fn without_spans(mut self) -> Self
+    where
+        Self: Sized,
+    {
+        self.erase_spans();
+        self
+    }
+}
+
+impl EraseSpans for Span {
+    fn erase_spans(&mut self) {
+        *self = Span::default();
+    }
+}
+
+impl<T: EraseSpans> EraseSpans for Vec<T> {
+    fn erase_spans(&mut self) {
+        self.iter_mut().for_each(T::erase_spans);
+    }
+}
+
+impl<T: EraseSpans> EraseSpans for Option<T> {
+    fn erase_spans(&mut self) {
+        if let Some(t) = self {
+            t.erase_spans();
+        }
+    }
+}
+
+impl<T: EraseSpans> EraseSpans for Box<T> {
+    fn erase_spans(&mut self) {
+        (**self).erase_spans();
+    }
+}
+
+impl<A: EraseSpans, B: EraseSpans> EraseSpans for (A, B) {
+    fn erase_spans(&mut self) {
+        self.0.erase_spans();
+        self.1.erase_spans();
+    }
+}
+
+/// A name or a path: no span in it.
+impl EraseSpans for String {
+    fn erase_spans(&mut self) {}
+}
+
+/// A struct: every field erased, named exhaustively.
+macro_rules! erase_fields {
+    ($($t:ident { $($f:ident),* })*) => {$(
+        impl EraseSpans for $t {
+            fn erase_spans(&mut self) {
+                let $t { $($f),* } = self;
+                $($f.erase_spans();)*
+            }
+        }
+    )*};
+}
+erase_fields! {
+    Ident { name, span }
+    Module { items, span }
+    Import { path, path_span, alias, span }
+    Annotation { name, args, span }
+    AttrDecl { annotations, name, value, span }
+    ConstDecl { annotations, name, value, span }
+    FuncDecl { annotations, name, params, body, span }
+    Preset { name, assigns, span }
+    Assign { name, value, span }
+    RuleDecl { annotations, name, params, body, span }
+    Seq { stmts, span }
+    CaseBody { branches, otherwise, span }
+    CaseBranch { cond, body, span }
+    StochBody { branches, otherwise, span }
+    StochBranch { weight, body, span }
+    OpCall { name, args, block, span }
+    RuleRef { module, name, span }
+    Successor { rule, args, span }
+    Block { entries, span }
+    EntryItem { head, body, span }
+    RepeatGroup { entries, span }
+    Expr { kind, span }
+    TestDecl { name, name_span, stmts, span }
+    StartStmt { rule, args, on, span }
+    Expect { kind, span }
+}
+
+impl EraseSpans for Item {
+    fn erase_spans(&mut self) {
+        match self {
+            Item::Import(i) => i.erase_spans(),
+            Item::Attr(a) => a.erase_spans(),
+            Item::Const(c) => c.erase_spans(),
+            Item::Func(f) => f.erase_spans(),
+            Item::Preset(p) => p.erase_spans(),
+            Item::Rule(r) => r.erase_spans(),
+            Item::Test(t) => t.erase_spans(),
+        }
+    }
+}
+
+impl EraseSpans for Body {
+    fn erase_spans(&mut self) {
+        match self {
+            Body::Seq(s) => s.erase_spans(),
+            Body::Case(c) => c.erase_spans(),
+            Body::Stochastic(s) => s.erase_spans(),
+        }
+    }
+}
+
+impl EraseSpans for Stmt {
+    fn erase_spans(&mut self) {
+        match self {
+            Stmt::Op(o) => o.erase_spans(),
+            Stmt::Successor(s) => s.erase_spans(),
+            Stmt::Push(s) => s.erase_spans(),
+            Stmt::Nil(s) => s.erase_spans(),
+        }
+    }
+}
+
+impl EraseSpans for Entry {
+    fn erase_spans(&mut self) {
+        match self {
+            Entry::Item(i) => i.erase_spans(),
+            Entry::Repeat(r) => r.erase_spans(),
+        }
+    }
+}
+
+impl EraseSpans for Head {
+    fn erase_spans(&mut self) {
+        match self {
+            Head::Size(_, e) => e.erase_spans(),
+            Head::Selector(s) => s.erase_spans(),
+        }
+    }
+}
+
+impl EraseSpans for ExprKind {
+    fn erase_spans(&mut self) {
+        match self {
+            ExprKind::Num(_) | ExprKind::Str(_) | ExprKind::Bool(_) => {}
+            ExprKind::Name(i) => i.erase_spans(),
+            ExprKind::Field(e, i) => {
+                e.erase_spans();
+                i.erase_spans();
+            }
+            ExprKind::Call { module, name, args } => {
+                module.erase_spans();
+                name.erase_spans();
+                args.erase_spans();
+            }
+            ExprKind::Unary(_, e) | ExprKind::Relative(e) => e.erase_spans(),
+            ExprKind::Binary(_, a, b) => {
+                a.erase_spans();
+                b.erase_spans();
+            }
+            ExprKind::Case(arms, otherwise) => {
+                arms.erase_spans();
+                otherwise.erase_spans();
+            }
+        }
+    }
+}
+
+impl EraseSpans for TestStmt {
+    fn erase_spans(&mut self) {
+        match self {
+            TestStmt::Set(a) => a.erase_spans(),
+            TestStmt::Seed(e, s) => {
+                e.erase_spans();
+                s.erase_spans();
+            }
+            TestStmt::Preset(i, s) => {
+                i.erase_spans();
+                s.erase_spans();
+            }
+            TestStmt::Start(s) => s.erase_spans(),
+            TestStmt::Expect(e) => e.erase_spans(),
+        }
+    }
+}
+
+impl EraseSpans for ExpectKind {
+    fn erase_spans(&mut self) {
+        match self {
+            ExpectKind::Cond(e) => e.erase_spans(),
+            ExpectKind::Approx { left, right, tol } => {
+                left.erase_spans();
+                right.erase_spans();
+                tol.erase_spans();
+            }
+            ExpectKind::Error(_, s) => s.erase_spans(),
+        }
+    }
+}

@@ -3,6 +3,7 @@
 //! same tree and the same comments; a file that does not parse is reported, never touched.
 //! `--check` writes nothing and shows a unified diff of what would change.
 
+use crate::ast::EraseSpans;
 use crate::diag::Diagnostic;
 use crate::lang::codes::Code;
 use crate::span::{SourceMap, Span};
@@ -15,7 +16,7 @@ pub fn format_text(text: &str) -> Result<String, Vec<Diagnostic>> {
     let module = syntax::parse(0, text)?;
     let out = syntax::format_source(&module, text);
     let again = syntax::parse(0, &out).map_err(|_| vec![internal("the formatted text does not parse")])?;
-    if again != module {
+    if again.without_spans() != module.without_spans() {
         return Err(vec![internal("formatting would change what the file means")]);
     }
     let texts = |s: &str| -> Vec<String> {

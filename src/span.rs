@@ -8,10 +8,12 @@ use std::sync::Arc;
 
 /// A byte range in one source file.
 ///
-/// Equality deliberately ignores the position: two AST trees compare equal
-/// when their *structure* is equal, which is what the parse → print → parse
-/// round-trip checks. Use [`Span::same_place`] to compare positions.
-#[derive(Clone, Copy, Default, Eq)]
+/// Equality is equality: two spans are equal when they cover the same bytes of the same
+/// file, so two AST trees that differ only in where they were written are unequal. To
+/// compare trees by their structure alone (the parse → print → parse round trip, the
+/// formatter's check that it kept the meaning), erase the spans first with
+/// [`crate::ast::EraseSpans::without_spans`].
+#[derive(Clone, Copy, Default, PartialEq, Eq, Hash)]
 pub struct Span {
     /// Index of the file in the [`SourceMap`].
     pub file: u32,
@@ -19,16 +21,6 @@ pub struct Span {
     pub start: u32,
     /// Byte offset one past the last character.
     pub end: u32,
-}
-
-impl PartialEq for Span {
-    fn eq(&self, _other: &Span) -> bool {
-        true
-    }
-}
-
-impl std::hash::Hash for Span {
-    fn hash<H: std::hash::Hasher>(&self, _state: &mut H) {}
 }
 
 impl std::fmt::Debug for Span {
@@ -41,10 +33,6 @@ impl Span {
     /// A span in `file` from `start` to `end` (byte offsets).
     pub fn new(file: u32, start: usize, end: usize) -> Span {
         Span { file, start: start as u32, end: end as u32 }
-    }
-    /// True when both spans cover the same bytes of the same file.
-    pub fn same_place(&self, other: &Span) -> bool {
-        self.file == other.file && self.start == other.start && self.end == other.end
     }
     /// The smallest span covering both (they must be in the same file).
     pub fn to(self, other: Span) -> Span {

@@ -6,6 +6,7 @@
 mod common;
 
 use common::run_fnt;
+use fnt::ast::EraseSpans;
 use fnt::eval::{DeriveOptions, Overrides};
 use fnt::fmt::format_text;
 use fnt::syntax::{comment_texts, parse};
@@ -29,7 +30,7 @@ fn check_formats(name: &str, text: &str) -> String {
     let before = parse(0, text).unwrap_or_else(|_| panic!("{name} parses"));
     let once = format_text(text).unwrap_or_else(|d| panic!("{name}: fmt failed: {d:?}"));
     let after = parse(0, &once).unwrap_or_else(|d| panic!("{name}: formatted text does not parse: {d:?}\n{once}"));
-    assert_eq!(before, after, "{name}: formatting changed the tree:\n{once}");
+    assert_eq!(before.without_spans(), after.without_spans(), "{name}: formatting changed the tree:\n{once}");
     assert_eq!(comments(text), comments(&once), "{name}: formatting changed the comments:\n{once}");
     let twice = format_text(&once).expect("formatted text formats");
     assert_eq!(once, twice, "{name}: formatting is not idempotent");

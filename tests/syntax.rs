@@ -6,7 +6,7 @@
 //! `NAME.expected` beside it. Regenerate those with `FNT_BLESS=1 cargo test --test syntax`
 //! and review the diff before committing it.
 
-use fnt::ast::Module;
+use fnt::ast::{EraseSpans, Module};
 use fnt::diag::{self, Style};
 use fnt::span::SourceMap;
 use fnt::syntax::{self, load, load_str, parse, print};
@@ -59,8 +59,32 @@ fn assert_round_trip(name: &str, text: &str) {
         Ok(m) => m,
         Err(_) => panic!("printed {name} does not parse:\n{printed}\n{}", rendered(name, &printed).unwrap_or_default()),
     };
-    assert_eq!(first, second, "{name}: printed form parses to a different tree:\n{printed}");
     assert_eq!(printed, print(&second), "{name}: printing is not idempotent");
+    assert_eq!(
+        first.without_spans(),
+        second.without_spans(),
+        "{name}: printed form parses to a different tree:\n{printed}"
+    );
+}
+
+/// `Span` equality is real: two trees that differ only in where they were written are
+/// unequal, and equal once their spans are erased. Erasing reaches every span: the debug
+/// form of an erased tree (spans print as `file:start..end`) shows no other span.
+#[test]
+fn spans_matter_and_erasing_them_compares_structure() {
+    let text = "attr x = 1\nA --> split(x) { ~1: B | { 2: C }* } [ t(0, 'x, 0) NIL ]\n";
+    let moved = format!("\n  {}", text.replace(" = ", "  =  "));
+    let (a, b) = (parse_ok("a", text), parse_ok("b", &moved));
+    assert_ne!(a, b, "the same tree at other places must compare unequal");
+    assert_eq!(a.clone().without_spans(), b.clone().without_spans());
+    let other = parse_ok("c", &text.replace("~1", "~2"));
+    assert_ne!(a.without_spans(), other.without_spans(), "erasing spans keeps the structure");
+
+    let shipped = std::fs::read_to_string(root().join("rules/shadirvan.fnt")).expect("readable");
+    let debug = format!("{:?}", parse_ok("shadirvan", &shipped).without_spans());
+    let spans = debug.match_indices("..").count();
+    assert!(spans > 1000, "the debug form shows spans ({spans})");
+    assert_eq!(debug.matches("0:0..0").count(), spans, "a span survived erasing");
 }
 
 #[test]
@@ -593,7 +617,9 @@ fn no_panic(text: &str) {
         if let Ok(m) = parse(0, text) {
             let printed = print(&m);
             match parse(0, &printed) {
-                Ok(again) => assert_eq!(m, again, "round trip changed the tree:\n{printed}"),
+                Ok(again) => {
+                    assert_eq!(m.without_spans(), again.without_spans(), "round trip changed the tree:\n{printed}")
+                }
                 Err(e) => panic!("printed form does not parse: {e:?}\n{printed}"),
             }
         }
@@ -930,7 +956,7 @@ mod printed_trees_read_back {
             let module = Module { items, span: Span::default() };
             let text = fnt::syntax::print(&module);
             match fnt::syntax::parse(0, &text) {
-                Ok(back) => prop_assert_eq!(&module, &back, "printed:\n{}", text),
+                Ok(back) => prop_assert_eq!(module.without_spans(), back.without_spans(), "printed:\n{}", text),
                 Err(d) => prop_assert!(false, "printed text does not parse: {:?}\n{}", d, text),
             }
         }
