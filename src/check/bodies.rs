@@ -9,6 +9,7 @@ use crate::ast::{
 };
 use crate::diag::Diagnostic;
 use crate::lang::codes::Code;
+use crate::lang::names::Cutter;
 use crate::span::Span;
 
 /// The rule whose body is being walked: its successors become edges from it.
@@ -266,7 +267,7 @@ impl<'p> Checker<'p> {
             }
             return;
         };
-        self.op_arity(sig, o, cx);
+        self.op_arity(sig, o);
         let mut word = None;
         for (i, a) in o.args.iter().enumerate() {
             match sig.arg(i) {
@@ -335,32 +336,26 @@ impl<'p> Checker<'p> {
         t
     }
 
-    fn op_arity(&mut self, sig: &OpSig, o: &'p OpCall, cx: Cx<'p>) {
+    fn op_arity(&mut self, sig: &OpSig, o: &'p OpCall) {
         let n = o.args.len();
         if sig.name == "subtract" && sig.accepts(n) {
-            let kind = o.args.first().and_then(|a| self.eval(a, cx));
-            if let Some(Value::Str(kind)) = kind {
-                if let Some((want, form)) = ops::subtract_arity(&kind) {
-                    if want != n {
-                        let span = if n > want {
-                            args_span(&o.args[want..], o.span)
-                        } else {
-                            o.name.span.to(args_span(&o.args, o.name.span))
-                        };
-                        self.report(
-                            Diagnostic::error(
-                                Code::Arity,
-                                span,
-                                format!(
-                                    "`subtract(\"{kind}\", …)` takes {}, but {}",
-                                    plural(want, "argument"),
-                                    given(n)
-                                ),
-                            )
-                            .with_label(if n > want { "extra arguments" } else { "too few arguments" })
-                            .with_help(format!("write it as `{form}`")),
-                        );
-                    }
+            if let Some(Ok(cutter)) = o.args.first().map(Cutter::written) {
+                let (kind, want, form) = (cutter.name(), cutter.numbers() + 1, cutter.form());
+                if want != n {
+                    let span = if n > want {
+                        args_span(&o.args[want..], o.span)
+                    } else {
+                        o.name.span.to(args_span(&o.args, o.name.span))
+                    };
+                    self.report(
+                        Diagnostic::error(
+                            Code::Arity,
+                            span,
+                            format!("`subtract(\"{kind}\", …)` takes {}, but {}", plural(want, "argument"), given(n)),
+                        )
+                        .with_label(if n > want { "extra arguments" } else { "too few arguments" })
+                        .with_help(format!("write it as `{form}`")),
+                    );
                 }
             }
             return;
@@ -416,6 +411,25 @@ impl<'p> Checker<'p> {
     fn op_value(&mut self, sig: &OpSig, i: usize, n: usize, a: &'p Expr, cx: Cx<'p>) {
         let needs = sig.choices(i).is_some() || matches!(sig.name, "i" | "insert" | "color" | "label");
         if !needs {
+            return;
+        }
+        if sig.name == "subtract" && i == 0 && Cutter::written(a) == Err(None) {
+            // Fixed at compile time (the IR holds a `Cutter`). A wrong count or a number is
+            // already reported.
+            if sig.accepts(n) && matches!(self.expr_ty_quiet(a, cx), None | Some(Ty::Str)) {
+                self.report(
+                    Diagnostic::error(
+                        Code::BadValue,
+                        a.span,
+                        "`subtract` names the shape it cuts with a string literal",
+                    )
+                    .with_label("not a string literal")
+                    .with_help(
+                        "the shape is fixed when the file is compiled: write subtract(\"ngon\", n, r), \
+                             subtract(\"circle\", r) or subtract(\"rect\", w, d)",
+                    ),
+                );
+            }
             return;
         }
         let Some(Value::Str(s)) = self.eval(a, cx) else {

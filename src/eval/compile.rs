@@ -508,6 +508,10 @@ impl Cx<'_> {
         }
         let mut args = Vec::with_capacity(op.args.len());
         for (i, a) in op.args.iter().enumerate() {
+            if i == 0 && kind == OpKind::Subtract {
+                args.push(self.cutter(op)?);
+                continue;
+            }
             if i == 0 {
                 if let (Some(words), ast::ExprKind::Name(id)) = (kind.words(), &a.kind) {
                     if let Some(word) = crate::lang::words::Word::parse(kind, &id.name) {
@@ -543,6 +547,31 @@ impl Cx<'_> {
             (None, _) => None,
         };
         Some(Op { kind, args, block, span: op.span })
+    }
+
+    /// `subtract`'s shape as a typed IR node: a string literal naming a cutter that takes
+    /// as many numbers as follow it (the checker reports the same, with more help).
+    fn cutter(&mut self, op: &ast::OpCall) -> Option<Expr> {
+        use crate::lang::names::Cutter;
+        let a = &op.args[0];
+        let help = "write subtract(\"ngon\", n, r), subtract(\"circle\", r) or subtract(\"rect\", w, d)";
+        let d = match Cutter::written(a) {
+            Ok(c) if c.numbers() + 1 == op.args.len() => return Some(Expr { kind: ExprKind::Cutter(c), span: a.span }),
+            Ok(c) => self.err(
+                Code::Arity,
+                op.span,
+                format!(
+                    "`subtract(\"{}\", …)` takes {} arguments, but {} were given",
+                    c.name(),
+                    c.numbers() + 1,
+                    op.args.len()
+                ),
+            ),
+            Err(Some(name)) => self.err(Code::BadValue, a.span, format!("`subtract` does not know {name:?}")),
+            Err(None) => self.err(Code::BadValue, a.span, "`subtract` names the shape it cuts with a string literal"),
+        };
+        self.diags.push(d.with_help(help));
+        None
     }
 
     fn entries(&mut self, entries: &[ast::Entry], w: Where) -> Vec<Entry> {
@@ -852,4 +881,38 @@ fn annotations(anns: &[ast::Annotation]) -> (Option<(f64, f64)>, Option<Vec<Valu
         }
     }
     (range, en, desc, group)
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+    use crate::lang::names::Cutter;
+
+    fn lower(body: &str) -> Result<Ruleset, Vec<Diagnostic>> {
+        let text = format!("attr hole = \"circle\"\n@StartRule\nLot --> rect(10, 10) {body} Ground\n");
+        let (program, diags) = crate::syntax::load_str("cutter.fnt", &text, std::path::Path::new("."));
+        assert!(diags.is_empty(), "{diags:?}");
+        compile(&program)
+    }
+
+    /// Without the checker in front, the compiler alone refuses what is not a cutter and
+    /// lowers one that is into a typed IR node.
+    #[test]
+    fn subtract_shape_is_a_typed_node_fixed_at_compile_time() {
+        let rs = lower("subtract(\"rect\", 2, 3)").expect("lowers");
+        let Body::Seq(stmts) = &rs.rules[0].body else { panic!("a sequence") };
+        let Stmt::Op(op) = &stmts[1] else { panic!("an operation") };
+        assert_eq!(op.args[0].kind, ExprKind::Cutter(Cutter::Rect));
+        for (body, code, text) in [
+            ("subtract(\"square\", 1)", Code::BadValue, "does not know \"square\""),
+            ("subtract(hole, 1)", Code::BadValue, "with a string literal"),
+            ("subtract(\"circle\", 1, 2)", Code::Arity, "takes 2 arguments, but 3 were given"),
+            ("subtract(\"ngon\", 8)", Code::Arity, "takes 3 arguments, but 2 were given"),
+        ] {
+            let errs = lower(body).expect_err(body);
+            assert_eq!(errs.len(), 1, "{body}: {errs:?}");
+            assert_eq!(errs[0].code, code, "{body}");
+            assert!(errs[0].message.contains(text), "{body}: {}", errs[0].message);
+        }
+    }
 }

@@ -74,6 +74,7 @@ pub fn eval<'r, E: Env<'r> + ?Sized>(e: &Expr, env: &mut E, params: &[Value], de
         ExprKind::Const(v) => v.clone(),
         ExprKind::Param(i) => params.get(*i as usize).cloned().unwrap_or(Value::Num(0.0)),
         ExprKind::Word(w) => Value::Str(Arc::from(w.name())),
+        ExprKind::Cutter(c) => Value::Str(Arc::from(c.name())),
         ExprKind::Neg(x) => Value::Num(-num(x, env, params, depth)?),
         ExprKind::Not(x) => Value::Bool(!boolean(x, env, params, depth)?),
         ExprKind::Rel(x) => eval(x, env, params, depth)?,

@@ -57,6 +57,9 @@ pub enum ExprKind {
     Scope(ScopeField),
     /// A bare word such as an axis (`x`, `xz`) or selector.
     Word(crate::lang::words::Word),
+    /// `subtract`'s first argument: the shape it cuts, fixed when the file is compiled
+    /// (the string literal `"ngon"`, `"circle"` or `"rect"`, with the right count of numbers).
+    Cutter(crate::lang::names::Cutter),
     Call(Builtin, Vec<Expr>),
     User(u32, Vec<Expr>),
     Neg(Box<Expr>),

@@ -151,7 +151,9 @@ pub fn asset(name: &str) -> Option<Asset> {
 }
 
 /// The shape `subtract` cuts out of a footprint: `subtract("ngon", n, r)`,
-/// `subtract("circle", r)`, `subtract("rect", w, d)`.
+/// `subtract("circle", r)`, `subtract("rect", w, d)`. It is fixed when the file is compiled:
+/// the first argument is a string literal ([`Cutter::written`]), which the compiler turns
+/// into this enum in the IR.
 #[derive(Debug, Clone, Copy, PartialEq, Eq)]
 pub enum Cutter {
     /// A regular n-gon of circumradius r.
@@ -176,6 +178,30 @@ impl Cutter {
         match self {
             Cutter::Ngon | Cutter::Rect => 2,
             Cutter::Circle => 1,
+        }
+    }
+
+    /// The cutter's name as written.
+    pub fn name(self) -> &'static str {
+        CUTTERS.iter().find(|(_, c)| *c == self).map_or("", |(n, _)| n)
+    }
+
+    /// The documented call: `subtract("ngon", n, r)`.
+    pub fn form(self) -> &'static str {
+        match self {
+            Cutter::Ngon => "subtract(\"ngon\", n, r)",
+            Cutter::Circle => "subtract(\"circle\", r)",
+            Cutter::Rect => "subtract(\"rect\", w, d)",
+        }
+    }
+
+    /// `subtract`'s first argument as the checker and the compiler both read it: the
+    /// cutter a string literal names, `Err(Some(name))` for a literal that names none,
+    /// `Err(None)` for anything but a string literal (an attr, a const, an expression).
+    pub fn written(arg: &crate::ast::Expr) -> Result<Cutter, Option<&str>> {
+        match &arg.kind {
+            crate::ast::ExprKind::Str(s) => Cutter::from_name(s).ok_or(Some(s.as_str())),
+            _ => Err(None),
         }
     }
 }

@@ -162,7 +162,7 @@ impl OpSig {
     /// True if the operation accepts `n` arguments. Besides `min_args..=max_args`:
     /// `color` takes a hex string or three numbers (not two), `revolve` takes (radius,
     /// height) pairs (an even count), `subtract`'s count depends on its kind (see
-    /// [`subtract_arity`]; this only checks the range).
+    /// [`crate::lang::names::Cutter::numbers`]; this only checks the range).
     pub fn accepts(&self, n: usize) -> bool {
         if n < self.min_args || self.max_args.is_some_and(|m| n > m) {
             return false;
@@ -360,16 +360,6 @@ pub fn selectors_for(sig: &OpSig, word: Option<&str>) -> &'static [&'static str]
     match (sig.op, word) {
         (Op::Comp, Some("e" | "v")) => ALL_SELECTOR,
         _ => sig.selectors,
-    }
-}
-
-/// The number of arguments `subtract(kind, …)` takes for each kind, kind included.
-pub fn subtract_arity(kind: &str) -> Option<(usize, &'static str)> {
-    match kind {
-        "ngon" => Some((3, "subtract(\"ngon\", n, r)")),
-        "circle" => Some((2, "subtract(\"circle\", r)")),
-        "rect" => Some((3, "subtract(\"rect\", w, d)")),
-        _ => None,
     }
 }
 

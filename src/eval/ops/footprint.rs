@@ -1,7 +1,7 @@
 //! Reshaping a footprint in its plane: `subtract` cuts a centred hole shape out of it,
 //! `offset` shrinks (or grows) it, or with a block hands its inside and border on.
 
-use super::{bad, finite, fit_flat, need_footprint, non_negative, normalize, string, Ctx, Frame, State};
+use super::{bad, cutter, finite, fit_flat, need_footprint, non_negative, normalize, Ctx, Frame, State};
 use super::{CIRCLE_SEGMENTS, MAX_SIDES};
 use crate::diag::Diagnostic;
 use crate::eval::ir::*;
@@ -17,33 +17,29 @@ use glam::Vec2;
 pub(super) fn subtract<'r>(cx: &mut impl Ctx<'r>, op: &'r Op, st: &mut State, fr: Frame) -> Result<(), Diagnostic> {
     let a = &op.args;
     let (poly, plane, round) = need_footprint(cx.tree(), st, op, "subtract")?;
-    let kind = string(cx, &a[0], st, &fr)?;
+    let kind = cutter(&a[0])?;
     let s = st.scope.size;
     let (w, h) = match plane {
         Plane::Xz => (s.x, s.z),
         Plane::Xy => (s.x, s.y),
     };
     let c = Vec2::new(w * 0.5, h * 0.5);
-    let numbers = a.len().saturating_sub(1);
-    let cutter = match Cutter::from_name(&kind).filter(|c| c.numbers() == numbers) {
-        Some(Cutter::Ngon) => {
+    // The compiler checked that as many numbers follow the shape as it takes.
+    let cutter = match kind {
+        Cutter::Ngon => {
             let n = cx.num(&a[1], st, &fr)?;
             if !(3.0..=MAX_SIDES as f64).contains(&n) {
                 return Err(bad(a[1].span, format!("an ngon needs 3 to {MAX_SIDES} sides")));
             }
             Polygon::regular(n as usize, non_negative(cx.num(&a[2], st, &fr)?, a[2].span, "the radius")?)
         }
-        Some(Cutter::Circle) => {
+        Cutter::Circle => {
             Polygon::regular(CIRCLE_SEGMENTS as usize, non_negative(cx.num(&a[1], st, &fr)?, a[1].span, "the radius")?)
         }
-        Some(Cutter::Rect) => {
+        Cutter::Rect => {
             let rw = non_negative(cx.num(&a[1], st, &fr)?, a[1].span, "the width")?;
             let rd = non_negative(cx.num(&a[2], st, &fr)?, a[2].span, "the depth")?;
             Polygon::rect(rw, rd).translated(Vec2::new(-rw * 0.5, -rd * 0.5))
-        }
-        None => {
-            return Err(bad(op.span, format!("cannot subtract `{kind}` with {numbers} numbers"))
-                .with_help("write subtract(\"ngon\", n, r), subtract(\"circle\", r) or subtract(\"rect\", w, d)"))
         }
     };
     let cutter = cutter.translated(c);

@@ -29,6 +29,7 @@ use super::tree::*;
 use super::Value;
 use crate::diag::Diagnostic;
 use crate::geom::Polygon;
+use crate::lang::names::Cutter;
 use crate::lang::words::Word;
 use crate::span::Span;
 use glam::{Vec2, Vec3};
@@ -170,6 +171,14 @@ pub(super) fn word(e: &Expr) -> Result<Word, Diagnostic> {
     match &e.kind {
         ExprKind::Word(w) => Ok(*w),
         _ => Err(Diagnostic::error(Code::Operation, e.span, "expected a bare word here")),
+    }
+}
+
+/// `subtract`'s first argument, which the compiler made a [`Cutter`].
+pub(super) fn cutter(e: &Expr) -> Result<Cutter, Diagnostic> {
+    match &e.kind {
+        ExprKind::Cutter(c) => Ok(*c),
+        _ => Err(Diagnostic::error(Code::Operation, e.span, "expected the shape to cut here")),
     }
 }
 
