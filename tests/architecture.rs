@@ -188,3 +188,44 @@ fn the_operations_know_nothing_of_the_scheduler() {
         }
     }
 }
+
+/// The public modules, found by walking `pub mod NAME;` from `lib.rs` (a `pub(crate) mod`
+/// or a private one is not followed): `fnt::eval::exec`, …
+fn public_modules() -> Vec<String> {
+    fn walk(file: &Path, path: &str, out: &mut Vec<String>) {
+        let text = std::fs::read_to_string(file).unwrap_or_else(|e| panic!("{}: {e}", file.display()));
+        for line in code_lines(&text) {
+            let Some(name) = line.trim().strip_prefix("pub mod ").and_then(|r| r.strip_suffix(';')) else {
+                continue;
+            };
+            let child = format!("{path}::{name}");
+            let dir = file.parent().unwrap();
+            let stem = file.file_stem().unwrap().to_string_lossy();
+            // `src/eval/mod.rs` and `src/lib.rs` hold their children beside them,
+            // `src/lang.rs` (were there one) in `src/lang/`.
+            let base = if stem == "mod" || stem == "lib" { dir.to_path_buf() } else { dir.join(&*stem) };
+            let (flat, nested) = (base.join(format!("{name}.rs")), base.join(name).join("mod.rs"));
+            out.push(child.clone());
+            walk(if flat.exists() { &flat } else { &nested }, &child, out);
+        }
+    }
+    let mut out = Vec::new();
+    walk(&Path::new(env!("CARGO_MANIFEST_DIR")).join("src/lib.rs"), "fnt", &mut out);
+    out
+}
+
+#[test]
+fn every_public_module_is_listed_in_the_architecture() {
+    let doc = std::fs::read_to_string(Path::new(env!("CARGO_MANIFEST_DIR")).join("docs/ARCHITECTURE.md")).unwrap();
+    let section = doc.split("## The public API").nth(1).and_then(|s| s.split("\n## ").next()).expect("the section");
+    let public = public_modules();
+    assert!(public.len() > 20 && public.contains(&"fnt::eval::exec".to_string()), "{public:?}");
+    // Top-level modules are public as a rule; the submodules are each named.
+    let unlisted: Vec<&String> =
+        public.iter().filter(|m| m.matches("::").count() > 1 && !section.contains(&format!("`{m}`"))).collect();
+    assert!(unlisted.is_empty(), "public but not in docs/ARCHITECTURE.md's public API: {unlisted:?}");
+    for (i, _) in section.match_indices("`fnt::") {
+        let named: String = section[i + 1..].chars().take_while(|c| *c != '`').collect();
+        assert!(public.contains(&named), "docs/ARCHITECTURE.md names `{named}`, which is not a public module");
+    }
+}

@@ -3,7 +3,7 @@
 //! stack); budgets on depth, shape count and vertices stop runaways with the rule
 //! chain that caused them. This is the scheduler: it owns the work items, the nodes they
 //! make, the shared budgets and the threads; running a rule's body is the interpreter
-//! core's ([`super::interp`]) and the operations are in [`super::ops`], which know
+//! core's (`interp`) and the operations are in `ops`, which know
 //! nothing of this file. Past the first levels the subtrees are independent, so they can
 //! derive on several threads (see [`derive()`]).
 
@@ -72,7 +72,7 @@ pub struct DeriveOptions {
     /// The tree is to be meshed: count the distinct meshes of its simple terminals
     /// (boxes, cylinders, spheres, arches) against the memory budget as they are made,
     /// so that a model of too many of them stops during the derive rather than after it
-    /// (see [`super::charge::simple_mesh_charge`]).
+    /// (see `charge::simple_mesh_charge`).
     pub count_meshes: bool,
 }
 

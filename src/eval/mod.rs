@@ -1,19 +1,19 @@
 //! The interpreter: a checked program is compiled into a [`Ruleset`]
-//! ([`compile`]), attribute values are fixed ([`params`]), and [`derive`] expands
+//! ([`compile`]), attribute values are fixed (`params`), and [`derive()`] expands
 //! the rules into a [`ShapeTree`]. Semantics follow CityEngine's CGA where the
 //! language brief is silent; `docs/language.md` writes every choice down.
 
-pub mod charge;
-pub mod compile;
+pub(crate) mod charge;
+pub(crate) mod compile;
 pub mod exec;
-pub mod expr;
+pub(crate) mod expr;
 mod interp;
-pub mod ir;
-pub mod layout;
-pub mod ops;
-pub mod params;
+pub(crate) mod ir;
+pub(crate) mod layout;
+pub(crate) mod ops;
+pub(crate) mod params;
 pub mod report;
-pub mod tree;
+pub(crate) mod tree;
 pub mod value;
 
 pub use compile::{compile, Ruleset};

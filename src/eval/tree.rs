@@ -110,7 +110,7 @@ pub enum Geom {
         /// Pyramid, hip, gable or shed.
         kind: crate::geom::roof::RoofKind,
         /// Index into [`ShapeTree::profiles`] of `[(overhang_x, overhang_y), (edge, 0)]`,
-        /// or [`NO_PARAMS`] (no overhang, edge 0). Kept out of line so a node stays small.
+        /// or `NO_PARAMS` (no overhang, edge 0). Kept out of line so a node stays small.
         params: u32,
     },
     /// A dome over a footprint.
@@ -137,7 +137,7 @@ pub enum Geom {
 }
 
 impl Geom {
-    /// The same geometry with its polygon, profile and asset ids mapped ([`FULL`] stays).
+    /// The same geometry with its polygon, profile and asset ids mapped (`FULL` stays).
     pub fn map_refs(
         self,
         mut poly: impl FnMut(PolyId) -> PolyId,
@@ -191,7 +191,7 @@ pub struct Node {
     pub span: crate::span::Span,
     /// Depth in the tree (root = 0).
     pub depth: u16,
-    /// [`flags`].
+    /// `flags`.
     pub flags: u16,
     /// The scope once the node's own operations ran.
     pub scope: Scope,
@@ -289,7 +289,7 @@ impl ShapeTree {
         let edge = p.and_then(|p| p.get(1)).map_or(0, |e| e.0 as usize);
         crate::geom::roof::RoofSpec { kind, angle, overhang, edge }
     }
-    /// The polygon a geometry refers to (the unit square for [`FULL`]).
+    /// The polygon a geometry refers to (the unit square for `FULL`).
     pub fn poly(&self, id: PolyId) -> std::borrow::Cow<'_, crate::geom::Polygon> {
         if id == FULL {
             std::borrow::Cow::Owned(unit_square())

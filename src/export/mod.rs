@@ -212,7 +212,7 @@ pub(crate) fn check_texture_size(opts: &ExportOptions) -> Result<(), Diagnostic>
 }
 
 /// Checks the output's name and the options before any work is done (so a wrong extension
-/// fails at once, not after a long derive): the same checks [`write`] makes.
+/// fails at once, not after a long derive): the same checks [`write()`] makes.
 pub fn check_output(path: &Path, opts: &ExportOptions) -> Result<(), Diagnostic> {
     format_of(path)?;
     check_texture_size(opts)
@@ -289,7 +289,7 @@ pub fn write(scene: &Scene, path: &Path, opts: &ExportOptions) -> Result<WriteSt
     Ok(stats)
 }
 
-/// The `.glb` bytes of `scene`: what [`write`] would write to a `.glb` file, with the
+/// The `.glb` bytes of `scene`: what [`write()`] would write to a `.glb` file, with the
 /// textures embedded even for [`TextureMode::External`] (there is no directory to put
 /// them in).
 pub fn to_glb_bytes(scene: &Scene, opts: &ExportOptions) -> Result<Vec<u8>, Diagnostic> {

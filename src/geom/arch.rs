@@ -165,6 +165,7 @@ fn curve(kind: ArchKind, span: f64, rise: f64, segments: u32) -> Vec<DVec2> {
 /// is a point of the list), symmetric about x = span / 2. See [`ArchKind`] for each
 /// shape; a horseshoe's points reach x < 0 and x > span. Empty when `span` or `rise` is
 /// not positive or `segments` is 0.
+#[cfg(test)] // what the tests measure the arch meshes against
 pub fn opening_profile(kind: ArchKind, span: f32, rise: f32, segments: u32) -> Vec<Vec2> {
     if !(span > 0.0 && rise > 0.0 && span.is_finite() && rise.is_finite()) || segments == 0 {
         return Vec::new();

@@ -8,9 +8,6 @@ use super::mesh::Mesh;
 use glam::{DVec2, DVec3, Vec2, Vec3};
 use std::f64::consts::FRAC_PI_2;
 
-/// Rings from base to apex when the rule does not say.
-pub const DEFAULT_RINGS: u32 = 16;
-
 /// Base corners turning by more than this many degrees stay sharp creases up the dome
 /// (so an octagon's or a 16-gon's dome shows its facets), gentler ones are smooth (a
 /// 24-gon or finer "circle" shades as round).

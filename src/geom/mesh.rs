@@ -154,7 +154,7 @@ impl Mesh {
 
     /// Number of edges not shared by exactly two triangles running along them in
     /// opposite directions, with vertices matched by position (quantized to
-    /// [`WELD_EPSILON`]), so UV and normal seams do not count. 0 means the mesh is a
+    /// `WELD_EPSILON`), so UV and normal seams do not count. 0 means the mesh is a
     /// closed, consistently oriented surface (watertight).
     pub fn open_edges(&self) -> usize {
         use std::collections::HashMap;
@@ -210,7 +210,7 @@ impl Mesh {
 
     /// Recomputes normals so shading is smooth across edges whose dihedral angle is
     /// below `crease_deg` degrees and flat across sharper ones, and welds vertices that
-    /// end up with the same position (within [`WELD_EPSILON`]), UV and smoothing group.
+    /// end up with the same position (within `WELD_EPSILON`), UV and smoothing group.
     ///
     /// Around each vertex position the triangles are grouped by walking across shared
     /// edges that are smooth; each group gets the angle-weighted mean of its face

@@ -2,16 +2,16 @@
 //! shape's description into triangles. Everything here is plain functions over plain
 //! data; it knows nothing of rules or the shape tree.
 
-pub mod arch;
+pub(crate) mod arch;
 pub mod asset;
-pub mod dome;
-pub mod mesh;
-pub mod polygon;
-pub mod prims;
-pub mod prism;
-pub mod revolve;
-pub mod roof;
-pub mod skeleton;
+pub(crate) mod dome;
+pub(crate) mod mesh;
+pub(crate) mod polygon;
+pub(crate) mod prims;
+pub(crate) mod prism;
+pub(crate) mod revolve;
+pub(crate) mod roof;
+pub(crate) mod skeleton;
 pub mod texture;
 
 pub use mesh::Mesh;

@@ -708,6 +708,7 @@ impl Polygon {
 }
 
 /// The union of all `polys` (clean pieces).
+#[cfg(test)] // the tests' reference for the area of a union
 pub fn union_all(polys: &[Polygon]) -> Vec<Polygon> {
     let ps: Vec<Polygon> = polys.iter().map(Polygon::normalized).filter(|p| !p.outer.is_empty()).collect();
     let subj: Vec<&Polygon> = ps.iter().collect();

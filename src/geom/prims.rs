@@ -11,9 +11,6 @@ use super::mesh::Mesh;
 use glam::{DVec2, Vec2, Vec3};
 use std::f64::consts::{PI, TAU};
 
-/// Segments around a round primitive when the rule does not say.
-pub const DEFAULT_SEGMENTS: u32 = 32;
-
 /// Round primitives with fewer segments than this are drawn faceted (a 5-segment
 /// "cylinder" is a pentagonal prism): smooth normals on so coarse a polygon would
 /// disagree with the faces they shade.

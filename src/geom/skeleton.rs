@@ -36,6 +36,7 @@ pub struct Skeleton {
 
 impl Skeleton {
     /// The latest time of any node: the roof's height at 45°.
+    #[cfg(test)] // what the tests check the roof height with
     pub fn max_time(&self) -> f32 {
         self.nodes.iter().map(|n| n.1).fold(0.0, f32::max)
     }

@@ -3,14 +3,14 @@
 //! `fnt check` and `fnt build` cannot disagree about them. Only plain data and pure
 //! functions live here: nothing in `lang` knows about shapes, scopes or diagnostics.
 
-pub mod builtins;
-pub mod cga;
+pub(crate) mod builtins;
+pub(crate) mod cga;
 pub mod codes;
-pub mod names;
+pub(crate) mod names;
 pub mod ops;
-pub mod order;
-pub mod symbols;
-pub mod words;
+pub(crate) mod order;
+pub(crate) mod symbols;
+pub(crate) mod words;
 
 pub use builtins::{Builtin, Domain, Scalar};
 

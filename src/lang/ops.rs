@@ -162,7 +162,7 @@ impl OpSig {
     /// True if the operation accepts `n` arguments. Besides `min_args..=max_args`:
     /// `color` takes a hex string or three numbers (not two), `revolve` takes (radius,
     /// height) pairs (an even count), `subtract`'s count depends on its kind (see
-    /// [`crate::lang::names::Cutter::numbers`]; this only checks the range).
+    /// `Cutter::numbers`; this only checks the range).
     pub fn accepts(&self, n: usize) -> bool {
         if n < self.min_args || self.max_args.is_some_and(|m| n > m) {
             return false;

@@ -116,7 +116,7 @@ impl ModuleSymbols {
 
     /// What a bare name in an expression of this module means: the parameters, then
     /// inside a predicate `label material depth geometry`, then inside block entries
-    /// `index count angle` ([`local`]), then the module's attrs and consts (one
+    /// `index count angle` (`local`), then the module's attrs and consts (one
     /// namespace: a name is either).
     pub fn resolve<'a>(
         &self,

@@ -3,9 +3,9 @@
 //!
 //! The module owns the whole path from a `.glb`/`.gltf` (its own reader, [`gltf`]) to PNG
 //! bytes: a perspective camera framed on the model ([`Options::view`]), a visibility buffer
-//! rasterized in bands over rayon ([`raster`]), a sun with a shadow map and a sky/ground
+//! rasterized in bands over rayon (`raster`), a sun with a shadow map and a sky/ground
 //! hemisphere, screen-space ambient occlusion, the glTF metallic/roughness materials
-//! ([`shade`]), tone mapping and supersampling; and turntables as animated PNGs or contact
+//! (`shade`), tone mapping and supersampling; and turntables as animated PNGs or contact
 //! sheets. Pixels depend only on the model and the options, never on the thread count.
 //!
 //! A `.fnt` is rendered through the same reader, from the `.glb` bytes the exporter writes,

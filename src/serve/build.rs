@@ -321,10 +321,6 @@ impl Cache {
             }
         }
     }
-    /// Models kept and their bytes.
-    pub fn size(&self) -> (usize, usize) {
-        (self.entries.len(), self.bytes)
-    }
 }
 
 /// The `preset NAME { … }` block for these values, as the page's "save as preset" writes

@@ -2,7 +2,7 @@
 //! view, rule source, diagnostics) and the HTTP API behind it; and `fnt watch`.
 //!
 //! This module owns the HTTP side: routes, the embedded page, limits on requests, the
-//! build queue, live reload over server-sent events and the file watcher. [`build`] owns
+//! build queue, live reload over server-sent events and the file watcher. `build` owns
 //! the pipeline calls and the state of the served file; [`panel`] the parameter panel
 //! (also `fnt params`'s writer); [`watch`] the terminal rebuild loop. `docs/serve.md` documents the API.
 //!
@@ -13,7 +13,7 @@
 //! grants.
 
 use crate::lang::codes::Code;
-pub mod build;
+pub(crate) mod build;
 mod page;
 pub mod panel;
 pub mod watch;

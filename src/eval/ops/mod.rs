@@ -15,13 +15,13 @@
 //! - [`look`]: what a shape looks like and says (`color`, `material`, `uv`, `label`, `print`).
 
 use crate::lang::codes::Code;
-pub mod comp;
-pub mod create;
-pub mod footprint;
-pub mod grow;
-pub mod look;
-pub mod split;
-pub mod transform;
+pub(crate) mod comp;
+pub(crate) mod create;
+pub(crate) mod footprint;
+pub(crate) mod grow;
+pub(crate) mod look;
+pub(crate) mod split;
+pub(crate) mod transform;
 
 use super::compile::Ruleset;
 use super::ir::*;
@@ -35,8 +35,6 @@ use crate::span::Span;
 use glam::{Vec2, Vec3};
 
 pub use create::{CIRCLE_SEGMENTS, MAX_SIDES};
-pub use grow::MAX_PROFILE_POINTS;
-pub use look::parse_hex;
 
 /// The state of the shape a rule is working on.
 #[derive(Debug, Clone, Copy)]
