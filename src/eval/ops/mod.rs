@@ -15,13 +15,13 @@
 //! - [`look`]: what a shape looks like and says (`color`, `material`, `uv`, `label`, `print`).
 
 use crate::lang::codes::Code;
-pub mod comp;
-pub mod create;
-pub mod footprint;
-pub mod grow;
-pub mod look;
-pub mod split;
-pub mod transform;
+pub(crate) mod comp;
+pub(crate) mod create;
+pub(crate) mod footprint;
+pub(crate) mod grow;
+pub(crate) mod look;
+pub(crate) mod split;
+pub(crate) mod transform;
 
 use super::compile::Ruleset;
 use super::ir::*;
@@ -29,13 +29,12 @@ use super::tree::*;
 use super::Value;
 use crate::diag::Diagnostic;
 use crate::geom::Polygon;
+use crate::lang::names::Cutter;
 use crate::lang::words::Word;
 use crate::span::Span;
 use glam::{Vec2, Vec3};
 
 pub use create::{CIRCLE_SEGMENTS, MAX_SIDES};
-pub use grow::MAX_PROFILE_POINTS;
-pub use look::parse_hex;
 
 /// The state of the shape a rule is working on.
 #[derive(Debug, Clone, Copy)]
@@ -172,6 +171,14 @@ pub(super) fn word(e: &Expr) -> Result<Word, Diagnostic> {
     match &e.kind {
         ExprKind::Word(w) => Ok(*w),
         _ => Err(Diagnostic::error(Code::Operation, e.span, "expected a bare word here")),
+    }
+}
+
+/// `subtract`'s first argument, which the compiler made a [`Cutter`].
+pub(super) fn cutter(e: &Expr) -> Result<Cutter, Diagnostic> {
+    match &e.kind {
+        ExprKind::Cutter(c) => Ok(*c),
+        _ => Err(Diagnostic::error(Code::Operation, e.span, "expected the shape to cut here")),
     }
 }
 
