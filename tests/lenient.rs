@@ -7,7 +7,7 @@
 
 use fnt::driver::{self, Failure};
 use fnt::eval::{DeriveOptions, Geom, Overrides, ShapeTree};
-use fnt::geom::mesh::Mesh;
+use fnt::geom::Mesh;
 use glam::Vec3;
 use std::path::Path;
 
