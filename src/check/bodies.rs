@@ -111,14 +111,17 @@ impl<'p> Checker<'p> {
 
     /// A later `comp` or `offset` entry whose selector an earlier entry already takes
     /// selects nothing: each component goes to the first entry that selects it.
-    fn unreachable_selectors(&mut self, entries: &'p [Entry]) {
+    /// `setback`'s `all` takes every edge but not the remainder, and its `side` only the
+    /// left and right edges.
+    fn unreachable_selectors(&mut self, entries: &'p [Entry], setback: bool) {
         let mut seen: Vec<&'p Ident> = Vec::new();
         for entry in entries {
             let Entry::Item(EntryItem { head: Some(Head::Selector(id)), .. }) = entry else { continue };
             let covers = |earlier: &str, later: &str| {
                 earlier == later
-                    || earlier == "all"
-                    || (earlier == "side" && matches!(later, "front" | "back" | "left" | "right"))
+                    || (earlier == "all" && !(setback && later == "remainder"))
+                    || (earlier == "side" && matches!(later, "left" | "right"))
+                    || (earlier == "side" && !setback && matches!(later, "front" | "back"))
             };
             if let Some(first) = seen.iter().find(|e| covers(&e.name, &id.name)) {
                 self.report(
@@ -453,8 +456,8 @@ impl<'p> Checker<'p> {
     }
 
     fn block(&mut self, sig: &OpSig, word: Option<&'p str>, b: &'p Block, cx: Cx<'p>, from: RuleKey) {
-        if matches!(sig.name, "comp" | "offset") {
-            self.unreachable_selectors(&b.entries);
+        if matches!(sig.name, "comp" | "offset" | "setback") {
+            self.unreachable_selectors(&b.entries, sig.name == "setback");
         }
         self.entries(Some(sig), word, &b.entries, cx, from);
     }
@@ -529,7 +532,7 @@ impl<'p> Checker<'p> {
             }
             _ if !sig.selectors.is_empty() => {
                 let allowed = ops::selectors_for(sig, word);
-                let indices = sig.name == "comp";
+                let indices = matches!(sig.name, "comp" | "setback");
                 match head {
                     Some(Head::Selector(id)) => self.selector(sig, word, allowed, id),
                     Some(Head::Size(SizeKind::Absolute, e)) => match &e.kind {
@@ -598,7 +601,7 @@ fn describe_call(sig: &OpSig, word: Option<&str>) -> String {
 }
 
 fn selector_list(sig: &OpSig, allowed: &[&str]) -> String {
-    if sig.name == "comp" {
+    if matches!(sig.name, "comp" | "setback") {
         let mut v: Vec<&str> = allowed.to_vec();
         v.push("an index");
         or_list(&v, false)
@@ -614,6 +617,7 @@ fn block_example(name: &str) -> &'static str {
         "radial" => "radial(8) { A }",
         "comp" => "comp(f) { top: Roof | side: Wall }",
         "offset" => "offset(0.5) { inside: Pool | border: Rim }",
+        "setback" => "setback(3) { front: Garden | remainder: Building }",
         _ => "{ … }",
     }
 }

@@ -11,6 +11,7 @@ pub mod prims;
 pub mod prism;
 pub mod revolve;
 pub mod roof;
+pub mod setback;
 pub mod skeleton;
 pub mod texture;
 

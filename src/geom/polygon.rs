@@ -91,7 +91,7 @@ fn mean(ring: &[Vec2]) -> Vec2 {
     (s / ring.len() as f64).as_vec2()
 }
 
-fn ring_bounds(ring: &[Vec2]) -> (Vec2, Vec2) {
+pub(crate) fn ring_bounds(ring: &[Vec2]) -> (Vec2, Vec2) {
     let mut lo = Vec2::splat(f32::INFINITY);
     let mut hi = Vec2::splat(f32::NEG_INFINITY);
     for p in ring.iter().filter(|p| p.is_finite()) {
@@ -127,7 +127,7 @@ fn is_redundant(prev: Vec2, cur: Vec2, next: Vec2, eps: f32) -> bool {
 
 /// Cleans a ring in place: drops non-finite, duplicate and collinear points. Returns
 /// whether a ring with area above the tolerance is left. Orientation is kept.
-fn clean_ring(ring: &mut Vec<Vec2>, eps: f32, area_eps: f32) -> bool {
+pub(crate) fn clean_ring(ring: &mut Vec<Vec2>, eps: f32, area_eps: f32) -> bool {
     ring.retain(|p| p.is_finite());
     if ring.len() >= 2 && ring[0].distance(ring[ring.len() - 1]) <= eps {
         ring.pop();
@@ -758,7 +758,7 @@ fn slab_clip(ring: &[Vec2], axis: usize, lo: f32, hi: f32, out: &mut Vec<Vec2>) 
 
 /// Sutherland–Hodgman against one half-plane: keeps the points with `f(p) >= 0`
 /// (`f` affine). `out` is cleared first.
-fn half_plane_clip(ring: &[Vec2], out: &mut Vec<Vec2>, f: impl Fn(Vec2) -> f32) {
+pub(crate) fn half_plane_clip(ring: &[Vec2], out: &mut Vec<Vec2>, f: impl Fn(Vec2) -> f32) {
     out.clear();
     let n = ring.len();
     if n == 0 {
@@ -900,7 +900,7 @@ fn contours(polys: &[&Polygon]) -> Vec<Vec<Pt>> {
 
 /// Runs an `i_overlay` boolean on clean, finite polygons (counter-clockwise outers, so
 /// the positive fill rule is the polygon's interior) and returns clean pieces.
-fn overlay(subj: &[&Polygon], clip: &[&Polygon], rule: OverlayRule) -> Vec<Polygon> {
+pub(crate) fn overlay(subj: &[&Polygon], clip: &[&Polygon], rule: OverlayRule) -> Vec<Polygon> {
     let s = contours(subj);
     let c = contours(clip);
     // i_overlay panics on non-finite bounds (huge inputs can overflow to infinity).

@@ -41,6 +41,8 @@ pub enum Op {
     Uv,
     Label,
     Print,
+    Setback,
+    InnerRect,
 }
 
 impl Op {
@@ -191,6 +193,7 @@ const COMP_KINDS: &[&str] = &["f", "e", "v"];
 const FACE_SELECTORS: &[&str] = &["top", "bottom", "side", "front", "back", "left", "right", "all"];
 const ALL_SELECTOR: &[&str] = &["all"];
 const OFFSET_SELECTORS: &[&str] = &["inside", "border"];
+const SETBACK_SELECTORS: &[&str] = &["front", "back", "left", "right", "side", "top", "bottom", "all", "remainder"];
 /// The assets `i(…)` knows without a file.
 pub const BUILTIN_ASSETS: &[&str] = &["box", "cylinder", "sphere"];
 /// `dome`'s profiles.
@@ -335,6 +338,14 @@ pub const OPS: &[OpSig] = &[
         ),
         &[(0, SUBTRACT_KINDS)],
     ),
+    with_block(
+        with_selectors(
+            sig(Op::Setback, "setback", 1, Some(1), &[Num], "setback(d) { front: … | side: … | remainder: … }"),
+            SETBACK_SELECTORS,
+        ),
+        BlockUse::Required,
+    ),
+    sig(Op::InnerRect, "inner_rect", 0, Some(0), &[Num], "inner_rect"),
     // look
     sig(Op::Color, "color", 1, Some(3), &[Any, Num], "color(\"#rrggbb\") | color(r, g, b)"),
     with_choices(
@@ -432,7 +443,7 @@ pub fn function(name: &str) -> Option<(usize, Option<usize>)> {
 
 /// True if an operation with this block use binds `index`, `count` and `angle` in its entries.
 pub fn binds_block_names(sig: &OpSig) -> bool {
-    matches!(sig.op, Op::Split | Op::Repeat | Op::Radial | Op::Comp)
+    matches!(sig.op, Op::Split | Op::Repeat | Op::Radial | Op::Comp | Op::Setback)
 }
 
 #[cfg(test)]

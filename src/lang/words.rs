@@ -109,6 +109,8 @@ pub enum Selector {
     Inside,
     /// `offset`'s ring between the outline and the inset.
     Border,
+    /// `setback`'s polygon inside the strips.
+    Remainder,
 }
 
 /// Every selector by name.
@@ -123,6 +125,7 @@ pub const SELECTORS: &[(&str, Selector)] = &[
     ("right", Selector::Right),
     ("inside", Selector::Inside),
     ("border", Selector::Border),
+    ("remainder", Selector::Remainder),
 ];
 
 impl Selector {
@@ -138,7 +141,7 @@ impl Selector {
 
     /// True for the sides of a face (`comp(f)`); `offset`'s parts are not.
     pub fn is_face(self) -> bool {
-        !matches!(self, Selector::Inside | Selector::Border)
+        !matches!(self, Selector::Inside | Selector::Border | Selector::Remainder)
     }
 }
 
@@ -161,7 +164,8 @@ mod tests {
             for sel in s.selectors {
                 let parsed = Selector::from_name(sel).unwrap_or_else(|| panic!("{}: {sel}", s.name));
                 assert_eq!(parsed.name(), *sel);
-                assert_eq!(parsed.is_face(), s.op == Op::Comp || *sel == "all", "{sel}");
+                let sided = s.op == Op::Comp || (s.op == Op::Setback && *sel != "remainder");
+                assert_eq!(parsed.is_face(), sided || *sel == "all", "{sel}");
             }
         }
         assert_eq!(Word::parse(Op::Extrude, "x"), None);

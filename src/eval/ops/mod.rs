@@ -9,7 +9,7 @@
 //! - [`transform`]: the scope (`t`, `s`, `r`, `center`) and a reflection in it (`mirror`);
 //! - [`grow`]: masses raised on a footprint (`extrude`, `taper`, `roof_pyramid`, `dome`,
 //!   `revolve`, `arch`);
-//! - [`footprint`]: reshaping a footprint (`subtract`, `offset`);
+//! - [`footprint`]: reshaping a footprint (`subtract`, `offset`, `setback`, `inner_rect`);
 //! - [`split`]: cutting a scope into pieces (`split`, `repeat`, `radial`);
 //! - [`comp`]: faces, edges and vertices as shapes (`comp`);
 //! - [`look`]: what a shape looks like and says (`color`, `material`, `uv`, `label`, `print`).
@@ -129,6 +129,8 @@ pub fn run<'r>(cx: &mut impl Ctx<'r>, op: &'r Op, st: &mut State, fr: Frame) -> 
         OpKind::Radial => return split::radial(cx, op, st, fr).map(|_| true),
         OpKind::Comp => return comp::comp(cx, op, st, fr).map(|_| true),
         OpKind::Offset => return footprint::offset(cx, op, st, fr),
+        OpKind::Setback => return footprint::setback(cx, op, st, fr).map(|_| true),
+        OpKind::InnerRect => footprint::inner_rect(cx, op, st)?,
     }
     Ok(false)
 }
