@@ -345,7 +345,7 @@ pub const OPS: &[OpSig] = &[
         ),
         BlockUse::Required,
     ),
-    sig(Op::InnerRect, "inner_rect", 0, Some(0), &[Num], "inner_rect"),
+    sig(Op::InnerRect, "inner_rect", 0, Some(0), &[Num], "inner_rect()"),
     // look
     sig(Op::Color, "color", 1, Some(3), &[Any, Num], "color(\"#rrggbb\") | color(r, g, b)"),
     with_choices(
