@@ -233,9 +233,13 @@ fn strip_pieces(
     area_eps: f32,
 ) -> Vec<Polygon> {
     let touches = |q: &Polygon| q.outer.iter().any(|v| dist_to_segment(*v, a, b) <= eps * 10.0);
-    let mut pieces: Vec<Polygon> =
-        overlay(&[p], &[&quad], OverlayRule::Intersect).into_iter().filter(touches).collect();
     let (qlo, qhi) = ring_bounds(&quad.outer);
+    // The boolean sees only the part of the polygon around the band (a box clip is
+    // linear), so a footprint of n edges costs n small booleans, not n large ones.
+    let margin = Vec2::splat(0.01 * (qhi - qlo).max_element() + eps);
+    let local = clip_to_box(p, qlo - margin, qhi + margin);
+    let mut pieces: Vec<Polygon> =
+        overlay(&[&local], &[&quad], OverlayRule::Intersect).into_iter().filter(touches).collect();
     let before: Vec<&Polygon> = taken
         .iter()
         .filter(|t| {
@@ -249,6 +253,28 @@ fn strip_pieces(
     }
     pieces.retain(|q| q.area() > area_eps);
     pieces
+}
+
+/// The polygon's rings clipped to a box (Sutherland–Hodgman, ring by ring): a concave
+/// ring may come out with zero-width bridges along the box, which the booleans' fill rule
+/// ignores.
+fn clip_to_box(p: &Polygon, lo: Vec2, hi: Vec2) -> Polygon {
+    let mut out = Polygon::default();
+    let (mut a, mut b) = (Vec::new(), Vec::new());
+    for (k, ring) in std::iter::once(&p.outer).chain(&p.holes).enumerate() {
+        half_plane_clip(ring, &mut a, |q| q.x - lo.x);
+        half_plane_clip(&a, &mut b, |q| hi.x - q.x);
+        half_plane_clip(&b, &mut a, |q| q.y - lo.y);
+        half_plane_clip(&a, &mut b, |q| hi.y - q.y);
+        if b.len() >= 3 {
+            if k == 0 {
+                out.outer = b.clone();
+            } else {
+                out.holes.push(b.clone());
+            }
+        }
+    }
+    out
 }
 
 fn dist_to_segment(v: Vec2, a: Vec2, b: Vec2) -> f32 {
