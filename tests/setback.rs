@@ -278,3 +278,44 @@ fn inner_rect_on_random_polygons_is_inside_and_beats_a_grid() {
         assert!(found >= brute - 1e-3 * p.area(), "case {case}: {found} < grid's {brute}");
     }
 }
+
+/// Random star-shaped (mostly concave) polygons, random edges and depths: strips and
+/// remainder always tile the polygon, and nothing panics.
+#[test]
+fn setback_on_random_polygons_tiles_them() {
+    let mut seed = 0x2545_f491_4f6c_dd1du64;
+    let mut rnd = || {
+        seed ^= seed << 13;
+        seed ^= seed >> 7;
+        seed ^= seed << 17;
+        (seed >> 11) as f32 / (1u64 << 53) as f32
+    };
+    for case in 0..150 {
+        let n = 3 + (rnd() * 14.0) as usize;
+        let outer: Vec<Vec2> = (0..n)
+            .map(|k| {
+                let a = std::f32::consts::TAU * (k as f32 + 0.8 * rnd()) / n as f32;
+                let r = 2.0 + 8.0 * rnd();
+                Vec2::new(r * a.cos(), r * a.sin())
+            })
+            .collect();
+        let p = Polygon::new(outer).normalized();
+        if p.is_empty() {
+            continue;
+        }
+        let edges = fnt::geom::setback::edges(&p);
+        let chosen: Vec<bool> = edges.iter().map(|_| rnd() < 0.6).collect();
+        let d = 0.1 + 6.0 * rnd() * rnd();
+        let cut = fnt::geom::setback::setback(&p, &chosen, d);
+        let mut pieces: Vec<Polygon> = cut.strips.iter().flatten().cloned().collect();
+        for (i, s) in cut.strips.iter().enumerate() {
+            assert!(chosen[i] || s.is_empty(), "case {case}: a strip on edge {i}, which was not chosen");
+        }
+        pieces.extend(cut.remainder.iter().cloned());
+        let sum: f32 = pieces.iter().map(Polygon::area).sum();
+        let union: f32 = union_all(&pieces).iter().map(Polygon::area).sum();
+        let a = p.area();
+        assert!((sum - a).abs() <= 1e-3 * a.max(1.0), "case {case}: pieces {sum} of {a} (d {d}) {p:?}");
+        assert!((union - sum).abs() <= 1e-3 * a.max(1.0), "case {case}: overlap, union {union} sum {sum}");
+    }
+}
