@@ -191,3 +191,17 @@ fn random_footprints_never_panic_and_never_tear() {
     // Nearly all of them build; a refusal is the exception.
     assert!(built * 10 >= total * 9, "built {built} of {total}");
 }
+
+/// `roof_pyramid` on concave footprints: over the L, the T and the notched lot it is a
+/// closed solid (apex over the kernel, the points that see every edge); a U has no such
+/// point and is refused with a diagnostic.
+#[test]
+fn roof_pyramid_on_concave_footprints() {
+    for (name, fp) in FOOTPRINTS.iter().filter(|f| ["L", "T", "notched"].contains(&f.0)) {
+        let src = format!("@StartRule\nA --> {fp} roof_pyramid(30) Roof\n");
+        let tree = derive(&src).unwrap_or_else(|e| panic!("{name}: {e:?}"));
+        assert_eq!(check_roofs(&tree, name), 1, "{name}");
+    }
+    let (_, u) = FOOTPRINTS.iter().find(|f| f.0 == "U").unwrap();
+    refused(&format!("@StartRule\nA --> {u} roof_pyramid(30) Roof\n"), &["sees every edge"]);
+}

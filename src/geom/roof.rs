@@ -13,12 +13,15 @@ use super::prism::{push_cap, Plane, Tris};
 use super::skeleton::{skeleton, Skeleton, MAX_CONCAVE_POINTS};
 
 /// The apex position (2D) and height of the pyramid over a clean outer ring, or `None`
-/// when the angle is outside `(0°, 90°)` or the ring is degenerate.
+/// when the angle is outside `(0°, 90°)`, the ring is degenerate, or (concave) no point
+/// inside sees every edge. The apex stands over the centroid of the ring's kernel — the
+/// points from which every edge is seen, where a fan of triangles to the edges cannot
+/// fold — which for a convex ring is the ring itself, so its centroid.
 fn apex(outer: &[Vec2], angle_deg: f32) -> Option<(Vec2, f32)> {
     if outer.len() < 3 || !(angle_deg > 0.0 && angle_deg < 90.0) {
         return None;
     }
-    let c = ring_centroid(outer);
+    let c = if crate::geom::polygon::convex_ccw(outer, false) { ring_centroid(outer) } else { kernel_centroid(outer)? };
     let n = outer.len();
     let dist = (0..n)
         .filter_map(|i| {
@@ -29,6 +32,28 @@ fn apex(outer: &[Vec2], angle_deg: f32) -> Option<(Vec2, f32)> {
         .fold(f32::INFINITY, f32::min);
     let h = dist * angle_deg.to_radians().tan();
     (h.is_finite() && h > 0.0).then_some((c, h))
+}
+
+/// The centroid of a counter-clockwise ring's kernel (the intersection of its edges'
+/// inner half-planes, clipped out of its bounding box), or `None` when the kernel has no
+/// area.
+fn kernel_centroid(outer: &[Vec2]) -> Option<Vec2> {
+    let (lo, hi) = crate::geom::polygon::ring_bounds(outer);
+    let mut k = vec![lo, Vec2::new(hi.x, lo.y), hi, Vec2::new(lo.x, hi.y)];
+    let mut tmp = Vec::with_capacity(outer.len() + 4);
+    let n = outer.len();
+    for i in 0..n {
+        let a = outer[i];
+        let Some(dir) = (outer[(i + 1) % n] - a).try_normalize() else { continue };
+        let nrm = dir.perp();
+        crate::geom::polygon::half_plane_clip(&k, &mut tmp, |q| (q - a).dot(nrm));
+        std::mem::swap(&mut k, &mut tmp);
+        if k.len() < 3 {
+            return None;
+        }
+    }
+    let ext = (hi - lo).max_element();
+    (crate::geom::polygon::ring_signed_area(&k) > 1e-6 * ext * ext).then(|| ring_centroid(&k))
 }
 
 /// Height of [`roof_pyramid`]'s apex: the distance from the outer ring's centroid to the
@@ -583,6 +608,32 @@ mod tests {
         assert!(close(pyramid_height(&oct, 30.0), h, 1e-5));
         assert!(close(assert_solid(&m), oct.area() * h / 3.0, 1e-5));
         assert_outward_convex(&m);
+    }
+
+    #[test]
+    fn pyramid_over_a_concave_footprint_stands_over_its_kernel() {
+        // The L of a 10 × 9 lot: every edge is seen from the 4 × 4 square at its corner, so
+        // the apex stands over (2, 2), 2 from the nearest edge line (the centroid, (4, 3.5),
+        // lies on the line of an inner edge, which made an empty roof).
+        let l = Polygon::new(
+            [(0.0, 0.0), (10.0, 0.0), (10.0, 4.0), (4.0, 4.0), (4.0, 9.0), (0.0, 9.0)]
+                .map(|(x, z)| Vec2::new(x, z))
+                .to_vec(),
+        );
+        let h = pyramid_height(&l, 45.0);
+        assert!(close(h, 2.0, 1e-5), "{h}");
+        let m = roof_pyramid(&l, 45.0);
+        assert!(close(assert_solid(&m), 60.0 * h / 3.0, 1e-5));
+        let top = m.positions.iter().copied().max_by(|a, b| a.y.total_cmp(&b.y)).unwrap();
+        assert!((top - Vec3::new(2.0, 2.0, 2.0)).length() < 1e-4, "{top}");
+        // A U sees no point from every edge: no pyramid (the interpreter says so).
+        let u = Polygon::new(
+            [(0.0, 0.0), (9.0, 0.0), (9.0, 7.0), (6.0, 7.0), (6.0, 3.0), (3.0, 3.0), (3.0, 7.0), (0.0, 7.0)]
+                .map(|(x, z)| Vec2::new(x, z))
+                .to_vec(),
+        );
+        assert_eq!(pyramid_height(&u, 45.0), 0.0);
+        assert!(roof_pyramid(&u, 45.0).is_empty());
     }
 
     #[test]

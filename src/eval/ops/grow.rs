@@ -67,6 +67,13 @@ pub(super) fn roof_pyramid<'r>(cx: &mut impl Ctx<'r>, op: &'r Op, st: &mut State
         return Err(bad(op.span, "roof_pyramid needs a horizontal footprint"));
     }
     let h = crate::geom::roof::pyramid_height(&poly, angle);
+    if h == 0.0 && angle > 0.0 && !poly.is_empty() {
+        return Err(bad(
+            op.span,
+            "roof_pyramid needs a footprint with a point that sees every edge, and this one has none",
+        )
+        .with_help("a pyramid's faces run from every edge to one apex; on a U they would cross: use roof_hip"));
+    }
     st.scope.size.y = h;
     st.geom = Geom::Roof { poly: flat_poly_id(st), angle, kind: RoofKind::Pyramid, params: NO_PARAMS };
     Ok(())
