@@ -490,7 +490,7 @@ mod tests {
         let tri = Polygon::new(vec![v(0.0, 0.0), v(10.0, 0.0), v(0.0, 10.0)]);
         let (lo, hi) = inner_rect(&tri).unwrap();
         let a = (hi - lo).x * (hi - lo).y;
-        assert!(a <= 25.0 + 1e-3 && a >= 24.5, "{a}");
+        assert!((24.5..=25.0 + 1e-3).contains(&a), "{a}");
         assert!(inner_rect(&Polygon::default()).is_none());
     }
 }
