@@ -58,9 +58,6 @@ fn roofs_and_tapers_on_masses_and_primitives_stand_on_the_scope_floor() {
     for (base, make) in BASES {
         for op in ["roof_pyramid(30)", "roof_hip(30, 0.5)", "roof_gable(35)", "roof_shed(20)", "taper(5, 0.3)"] {
             let what = format!("{op} on a {base}");
-            if *base == "L mass" && op == "roof_pyramid(30)" {
-                continue; // roof_pyramid over a concave footprint: a known gap (README)
-            }
             let tree =
                 derive(&format!("@StartRule\nLot --> {make} {op} X\n")).unwrap_or_else(|e| panic!("{what}: {e:?}"));
             let (geom, size, m) = terminal(&tree, "X");

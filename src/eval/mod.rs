@@ -18,6 +18,7 @@ pub mod value;
 
 pub use compile::{compile, Ruleset};
 pub use exec::{derive, Budget, Derivation, DeriveOptions};
+pub use ops::denormalize;
 pub use params::{resolve, Overrides, Params};
-pub use tree::{Geom, Node, Scope, ShapeTree};
+pub use tree::{Geom, Node, Scope, ShapeTree, FULL};
 pub use value::Value;

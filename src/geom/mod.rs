@@ -11,8 +11,9 @@ pub(crate) mod prims;
 pub(crate) mod prism;
 pub(crate) mod revolve;
 pub(crate) mod roof;
+pub mod setback;
 pub(crate) mod skeleton;
 pub mod texture;
 
 pub use mesh::Mesh;
-pub use polygon::Polygon;
+pub use polygon::{ring_self_intersects, union_all, Polygon};
