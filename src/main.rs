@@ -97,6 +97,10 @@ enum Command {
         /// Print node and terminal counts per rule and the derive time instead of the tree.
         #[arg(long)]
         stats: bool,
+        /// Write what `report(name, value)` collected to this JSON file: per name its
+        /// count, sum, mean, min and max (summed over the lots with --lots).
+        #[arg(long, value_name = "FILE")]
+        report: Option<PathBuf>,
         #[command(flatten)]
         lots: LotsArgs,
     },
@@ -136,6 +140,10 @@ enum Command {
         /// ~/.cache on Linux); the model is the same bytes with it or without.
         #[arg(long)]
         no_cache: bool,
+        /// Write what `report(name, value)` collected to this JSON file: per name its
+        /// count, sum, mean, min and max (summed over the lots with --lots).
+        #[arg(long, value_name = "FILE")]
+        report: Option<PathBuf>,
         #[command(flatten)]
         lots: LotsArgs,
     },
@@ -502,7 +510,10 @@ fn run(out: &Out, cmd: Command) -> Result<(), ExitCode> {
                 return Err(ExitCode::from(1));
             }
         }
-        Command::Tree { run, json, stats, lots } => {
+        Command::Tree { run, json, stats, report, lots } => {
+            if let Some(p) = &report {
+                fnt::export::check_json_output(p, "--report").map_err(|d| out.failure(&Failure::global(d)))?;
+            }
             // One tree, or one a lot (named) with --lots.
             let (trees, dt, lots_run) = if lots.lots.is_some() {
                 let c = compile(out, &run)?;
@@ -561,6 +572,9 @@ fn run(out: &Out, cmd: Command) -> Result<(), ExitCode> {
                     out!("{}", fnt::eval::report::to_text(&d.tree));
                 }
             }
+            if let Some(p) = &report {
+                write_reports(out, p, trees.iter().map(|(_, d)| &d.tree))?;
+            }
             if let Some(lr) = lots_run {
                 lr.finish(out)?;
             }
@@ -576,6 +590,7 @@ fn run(out: &Out, cmd: Command) -> Result<(), ExitCode> {
             timings,
             quiet,
             no_cache,
+            report,
             lots,
         } => {
             let t0 = Instant::now();
@@ -599,6 +614,9 @@ fn run(out: &Out, cmd: Command) -> Result<(), ExitCode> {
             };
             // Before the derive, which may take long: a wrong name should fail at once.
             fnt::export::check_output(&path, &eopts).map_err(|d| out.failure(&Failure::global(d)))?;
+            if let Some(p) = &report {
+                fnt::export::check_json_output(p, "--report").map_err(|d| out.failure(&Failure::global(d)))?;
+            }
             let progress = fnt::progress::Progress::start(!quiet, "deriving");
             let c = compile(out, &run)?;
             if let Some(input) = overwrites_a_source(&path, &c) {
@@ -631,6 +649,7 @@ fn run(out: &Out, cmd: Command) -> Result<(), ExitCode> {
             }
             // The trees are not needed to write the scene: give their memory back while the
             // export allocates its own (it was a third of the peak of a 16x city).
+            let reports = report.as_ref().map(|_| collect_reports(trees.iter().map(|d| &d.tree)));
             let freeing = std::thread::spawn(move || drop(trees));
             let t2 = Instant::now();
             progress.stage("writing");
@@ -663,6 +682,9 @@ fn run(out: &Out, cmd: Command) -> Result<(), ExitCode> {
             // the pages at exit (7 % of a 16x city build).
             std::mem::forget(scene);
             drop(freeing);
+            if let (Some(p), Some(r)) = (&report, reports) {
+                fnt::export::write_json_output(p, &r.to_bytes()).map_err(|e| out.failure(&c.fail(vec![e])))?;
+            }
             if let Some(lr) = lots_run {
                 lr.finish(out)?;
             }
@@ -961,4 +983,23 @@ fn run_fmt(out: &Out, paths: &[PathBuf], check: bool) -> Result<(), ExitCode> {
         return Err(ExitCode::from(1));
     }
     Ok(())
+}
+
+/// The reports of the trees (one, or each lot's in lot order), summed.
+fn collect_reports<'a>(trees: impl Iterator<Item = &'a fnt::eval::ShapeTree>) -> fnt::eval::reporting::Reports {
+    let mut all = fnt::eval::reporting::Reports::default();
+    for t in trees {
+        all.merge(&fnt::eval::reporting::collect(t));
+    }
+    all
+}
+
+/// `--report FILE` of `fnt tree`.
+fn write_reports<'a>(
+    out: &Out,
+    path: &Path,
+    trees: impl Iterator<Item = &'a fnt::eval::ShapeTree>,
+) -> Result<(), ExitCode> {
+    let bytes = collect_reports(trees).to_bytes();
+    fnt::export::write_json_output(path, &bytes).map_err(|d| out.failure(&Failure::global(d)))
 }

@@ -6,6 +6,7 @@ use crate::diag::Diagnostic;
 use crate::eval::exec::{subtree_bounds, DeriveOptions, StartShape};
 use crate::eval::expr::{self, Env};
 use crate::eval::ir::{BoxPart, Expr, ExprKind, Query, TestExpect};
+use crate::eval::reporting::{Part, Reports};
 use crate::eval::tree::{flags, ShapeTree};
 use crate::eval::{self, Overrides, Params, Ruleset, Value};
 use crate::lang::codes::Code;
@@ -70,6 +71,8 @@ struct QueryEnv<'a> {
     node: Option<u32>,
     /// User-function calls made so far by this expression.
     steps: u64,
+    /// What the derivation reported.
+    reports: &'a Reports,
 }
 
 impl<'a> Env<'a> for QueryEnv<'a> {
@@ -107,6 +110,30 @@ impl<'a> Env<'a> for QueryEnv<'a> {
                         BoxPart::Center => (lo + hi) * 0.5,
                     };
                     Value::Num(v[*axis] as f64)
+                }
+                Query::Report(name, part) => {
+                    let name = match expr::eval(name, self, &[], 0)? {
+                        Value::Str(s) => s,
+                        other => {
+                            return Err(Diagnostic::error(
+                                Code::Type,
+                                name.span,
+                                format!("a report's name must be a string, found {other}"),
+                            ))
+                        }
+                    };
+                    match (self.reports.0.get(&*name), part) {
+                        (Some(s), _) => Value::Num(s.part(*part)),
+                        (None, Part::Count | Part::Sum) => Value::Num(0.0),
+                        (None, _) => {
+                            return Err(Diagnostic::error(
+                                Code::EmptyQuery,
+                                e.span,
+                                format!("nothing was reported as \"{name}\", so it has no mean, min or max"),
+                            )
+                            .with_help("its count and sum are 0; `report(name, value)` records a value"))
+                        }
+                    }
                 }
                 Query::All(s, pred) | Query::Any(s, pred) => {
                     let all = matches!(q, Query::All(..));
@@ -178,7 +205,8 @@ impl<'a> Env<'a> for QueryEnv<'a> {
 fn start_shape(rs: &Ruleset, params: &Params, on: &eval::ir::StartShape) -> Result<StartShape, Diagnostic> {
     use crate::lang::names::StartKind;
     let args = &on.args;
-    let mut env = QueryEnv { rs, params, tree: &ShapeTree::default(), node: None, steps: 0 };
+    let mut env =
+        QueryEnv { rs, params, tree: &ShapeTree::default(), node: None, steps: 0, reports: &Reports::default() };
     let mut nums = Vec::new();
     for a in args {
         let v = expr::num(a, &mut env, &[], 0)?;
@@ -255,7 +283,14 @@ pub fn run_tests(rs: &Ruleset, filter: Option<&str>) -> Vec<TestResult> {
 fn set_up_and_derive(rs: &Ruleset, t: &eval::ir::Test) -> Result<(Params, ShapeTree), Vec<Diagnostic>> {
     let base = Overrides { preset: t.preset.clone(), ..Overrides::default() };
     let defaults = eval::resolve(rs, &base)?;
-    let mut env = QueryEnv { rs, params: &defaults, tree: &ShapeTree::default(), node: None, steps: 0 };
+    let mut env = QueryEnv {
+        rs,
+        params: &defaults,
+        tree: &ShapeTree::default(),
+        node: None,
+        steps: 0,
+        reports: &Reports::default(),
+    };
     let mut values = Vec::new();
     for (i, e) in &t.sets {
         let v = expr::eval(e, &mut env, &[], 0).map_err(|d| vec![d])?;
@@ -273,7 +308,14 @@ fn set_up_and_derive(rs: &Ruleset, t: &eval::ir::Test) -> Result<(Params, ShapeT
         d
     })?;
     let mut opts = DeriveOptions::default();
-    let mut env = QueryEnv { rs, params: &params, tree: &ShapeTree::default(), node: None, steps: 0 };
+    let mut env = QueryEnv {
+        rs,
+        params: &params,
+        tree: &ShapeTree::default(),
+        node: None,
+        steps: 0,
+        reports: &Reports::default(),
+    };
     if let Some(s) = &t.seed {
         opts.seed = expr::num(s, &mut env, &[], 0).map_err(|d| vec![d])? as u64;
     }
@@ -317,7 +359,8 @@ fn run_one(rs: &Ruleset, t: &eval::ir::Test) -> Vec<Diagnostic> {
         }
     };
     let mut failures = Vec::new();
-    let mut env = QueryEnv { rs, params: &params, tree: &tree, node: None, steps: 0 };
+    let reports = crate::eval::reporting::collect(&tree);
+    let mut env = QueryEnv { rs, params: &params, tree: &tree, node: None, steps: 0, reports: &reports };
     for e in &t.expects {
         match e {
             TestExpect::Error(..) => {}

@@ -37,9 +37,9 @@ fn cga_spellings_get_fnt_spellings() {
         assert_eq!(code, 1, "{body}: {err}");
         assert!(err.contains(wanted), "{body}: wanted {wanted:?} in\n{err}");
     }
-    // `report` is not a misspelt `repeat`.
-    let (_, err) = check("report.fnt", "rect(10, 10) report(\"area\", 3) X");
-    assert!(err.contains("fnt has no `report` yet") && !err.contains("did you mean `repeat`"), "{err}");
+    // CGA's `report` is fnt's too (not a misspelt `repeat`).
+    let (code, err) = check("report.fnt", "rect(10, 10) report(\"area\", 3) X");
+    assert!(code == 0 && !err.contains("repeat"), "{err}");
     // A rule file's own names win over the CGA table.
     let p = file("own.fnt", "attr split = 3\n\n@StartRule\nLot --> roofHip\n\nroofHip --> rect(split, 1) X\n");
     let r = fnt(&["check", p.to_str().unwrap()]);

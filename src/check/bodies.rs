@@ -653,7 +653,8 @@ fn write_as(summary: &str) -> String {
 fn makes_something(s: &Seq) -> bool {
     s.stmts.iter().any(|st| match st {
         Stmt::Successor(_) => true,
-        Stmt::Op(o) => o.block.is_some() || o.name.name == "print",
+        // `print` and `report` say something even from a copy that is thrown away.
+        Stmt::Op(o) => o.block.is_some() || matches!(o.name.name.as_str(), "print" | "report"),
         Stmt::Push(inner) => makes_something(inner),
         Stmt::Nil(_) => false,
     })

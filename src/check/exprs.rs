@@ -1,7 +1,7 @@
 //! Expressions: name resolution, calls, the types the checker can infer, and the
 //! evaluation of constant expressions (for weights, annotations, presets, choices).
 
-use super::ops::{self, BBOX_FIELDS, RULE_QUERIES};
+use super::ops::{self, BBOX_FIELDS, REPORT_FIELDS, RULE_QUERIES};
 use super::{did_you_mean, given, takes, Checker, Cx, Memo, Place, Ty, Value};
 use crate::ast::{BinOp, Expr, ExprKind, Ident, Item, UnOp};
 use crate::diag::Diagnostic;
@@ -364,6 +364,7 @@ impl<'p> Checker<'p> {
         let t = self.expr(base, cx)?;
         let (fields, result): (&[&str], Ty) = match t {
             Ty::Bbox => (BBOX_FIELDS, Ty::Vec3),
+            Ty::Report => (REPORT_FIELDS, Ty::Num),
             Ty::Vec3 => (&["x", "y", "z"], Ty::Num),
             other => {
                 self.report(
@@ -570,6 +571,13 @@ impl<'p> Checker<'p> {
                 .with_label("a test query")
                 .with_help("queries look at a finished derivation; rules and functions run during one"),
             );
+        }
+        if n == "report" {
+            for a in args {
+                let t = self.expr(a, cx);
+                self.expect_ty(t, Ty::Str, a.span, "`report` expects");
+            }
+            return Some(Ty::Report);
         }
         if n == "approx" {
             for a in args {

@@ -746,6 +746,7 @@ fn ty_word(t: Ty) -> &'static str {
         Ty::Bool => "boolean",
         Ty::Bbox => "bounding box",
         Ty::Vec3 => "vector",
+        Ty::Report => "report",
     }
 }
 

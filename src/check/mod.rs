@@ -132,6 +132,8 @@ pub(crate) enum Ty {
     Bbox,
     /// `bbox(Rule).min`: fields `x`, `y`, `z`.
     Vec3,
+    /// `report("name")` in a test: fields `count`, `sum`, `mean`, `min`, `max`.
+    Report,
 }
 
 impl Ty {
@@ -142,6 +144,7 @@ impl Ty {
             Ty::Bool => "a boolean",
             Ty::Bbox => "a bounding box",
             Ty::Vec3 => "a vector",
+            Ty::Report => "a report",
         }
     }
 }

@@ -672,6 +672,9 @@ impl Cx<'_> {
             _ => (base, Some(field), None),
         };
         if let ast::ExprKind::Call { module: None, name, args } = &call.kind {
+            if name.name == "report" && axis.is_none() {
+                return self.report_query(args, field, span, w);
+            }
             if name.name == "bbox" && w.in_test {
                 let part = match part.map(|p| p.name.as_str()) {
                     Some("min") => Some(BoxPart::Min),
@@ -740,6 +743,13 @@ impl Cx<'_> {
                 }
             },
         };
+        if module.is_none() && name.name == "report" {
+            let d = self
+                .err(Code::Query, span, "a report is read one statistic at a time")
+                .with_help("write e.g. `report(\"windows\").count`; there are count, sum, mean, min and max");
+            self.diags.push(d);
+            return placeholder(span);
+        }
         if module.is_none() {
             let q = matches!(name.name.as_str(), "count" | "exists" | "all" | "any");
             if q || name.name == "bbox" {
@@ -815,6 +825,36 @@ impl Cx<'_> {
             }
         };
         Expr { kind, span }
+    }
+}
+
+impl Cx<'_> {
+    /// `report("name").part` in a test: a statistic of what the derivation reported.
+    fn report_query(&mut self, args: &[ast::Expr], part: &ast::Ident, span: Span, w: Where) -> Expr {
+        use super::reporting::{Part, PARTS};
+        if !w.in_test {
+            let d = self
+                .err(Code::QueryOutsideTest, span, "`report(…)` is read only inside `test` blocks")
+                .with_help("in a rule, `report(name, value)` is the operation that records a value");
+            self.diags.push(d);
+            return placeholder(span);
+        }
+        let Some(p) = Part::from_name(&part.name) else {
+            let names = PARTS.iter().map(|(n, _)| *n);
+            let help = nearest(&part.name, names, 2).map(|n| format!("did you mean `.{n}`?"));
+            let d = self
+                .err(Code::UnknownField, part.span, format!("a report has no field `{}`", part.name))
+                .with_help(help.unwrap_or_else(|| "a report has count, sum, mean, min and max".into()));
+            self.diags.push(d);
+            return placeholder(span);
+        };
+        if args.len() != 1 {
+            let d = self.err(Code::Arity, span, "`report(name)` takes 1 argument in a test");
+            self.diags.push(d);
+            return placeholder(span);
+        }
+        let name = Box::new(self.expr(&args[0], w));
+        Expr { kind: ExprKind::Query(Query::Report(name, p)), span }
     }
 }
 

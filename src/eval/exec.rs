@@ -696,6 +696,8 @@ impl<'r> Deriver<'r> {
         };
         self.tree.polys.extend(std::mem::take(&mut t.polys).into_iter().skip(np));
         self.tree.profiles.extend(std::mem::take(&mut t.profiles).into_iter().skip(nq));
+        let reports = std::mem::take(&mut t.reports);
+        self.tree.reports.extend(reports.into_iter().map(|r| Reported { node: map.id(r.node), ..r }));
         self.write_prints(std::mem::take(&mut t.printed));
         for w in std::mem::take(&mut sub.warnings) {
             let key = warn_key(&w);

@@ -232,6 +232,12 @@ impl<'r> Ctx<'r> for Deriver<'r> {
     fn print(&mut self, line: String, span: Span) -> Result<(), Diagnostic> {
         Deriver::print_line(self, line, span)
     }
+    fn report(&mut self, name: std::sync::Arc<str>, value: f64, span: Span) -> Result<(), Diagnostic> {
+        // The name is shared with the expression that made it; the entry is what is held.
+        self.note_bytes(std::mem::size_of::<Reported>(), span)?;
+        self.tree.reports.push(Reported { node: self.current, name, value });
+        Ok(())
+    }
     fn warn(&mut self, d: Diagnostic) {
         Deriver::warn(self, d)
     }

@@ -32,6 +32,8 @@ pub enum Query {
     All(u32, Box<Expr>),
     /// `any(Name, pred)`
     Any(u32, Box<Expr>),
+    /// `report("name").count` (or `.sum`, `.mean`, `.min`, `.max`)
+    Report(Box<Expr>, super::reporting::Part),
 }
 
 /// A resolved expression.

@@ -13,6 +13,7 @@ pub mod layout;
 pub mod ops;
 pub mod params;
 pub mod report;
+pub mod reporting;
 pub mod tree;
 pub mod value;
 

@@ -248,6 +248,20 @@ pub struct ShapeTree {
     pub printed: Vec<String>,
     /// The sources, for `file:line` of nodes.
     pub sources: Option<std::sync::Arc<crate::span::SourceMap>>,
+    /// What `report(name, value)` recorded, each on the node whose rule ran it; in
+    /// derivation order, which [`super::reporting::collect`] does not rely on.
+    pub reports: Vec<Reported>,
+}
+
+/// One value recorded by `report(name, value)`.
+#[derive(Debug, Clone, PartialEq)]
+pub struct Reported {
+    /// The node whose rule ran the `report`.
+    pub node: u32,
+    /// The report's name.
+    pub name: std::sync::Arc<str>,
+    /// The value.
+    pub value: f64,
 }
 
 impl ShapeTree {

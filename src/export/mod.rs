@@ -354,6 +354,26 @@ pub(crate) fn write_file_atomically(path: &Path, bytes: &[u8]) -> Result<(), Dia
     write_atomically(&[(path.to_path_buf(), vec![bytes.to_vec()])])
 }
 
+/// Checks the name of a JSON side output (`--report FILE`) before any work is done: it
+/// must end in `.json`, so a slip such as `--report model.glb` cannot replace a model.
+pub fn check_json_output(path: &Path, flag: &str) -> Result<(), Diagnostic> {
+    let ext = path.extension().and_then(|e| e.to_str()).map(str::to_ascii_lowercase);
+    let has_stem = path.file_stem().is_some_and(|s| !s.is_empty());
+    if ext.as_deref() == Some("json") && has_stem {
+        return Ok(());
+    }
+    Err(Diagnostic::global(OUTPUT_CODE, format!("the {flag} file `{}` must end in .json", path.display()))
+        .with_help(format!("name it e.g. `{flag} report.json`")))
+}
+
+/// Writes a JSON side output (`--report FILE`) atomically, as a model is written: a
+/// temporary sibling renamed into place, so a failed write leaves no half-written file
+/// and an existing one untouched.
+pub fn write_json_output(path: &Path, bytes: &[u8]) -> Result<(), Diagnostic> {
+    check_json_output(path, "output")?;
+    write_atomically(&[(path.to_path_buf(), vec![bytes.to_vec()])])
+}
+
 /// The prefix of this output's temporary files: short and fixed in length whatever the
 /// output's name (a 250-byte name must still leave room), and the same for every build to
 /// the same path, so the next build finds what a killed one left.

@@ -16,10 +16,6 @@ pub fn operation(name: &str) -> Option<&'static str> {
         "primitiveSphere" => "CGA's `primitiveSphere()` is `i(\"sphere\")` in fnt (fitted to the scope)",
         "primitiveQuad" => "CGA's `primitiveQuad()` is `rect(w, d)` in fnt (a footprint)",
         "primitiveDisk" => "CGA's `primitiveDisk()` is `circle(r)` in fnt (a footprint)",
-        "report" => {
-            "fnt has no `report` yet (CGA's reports are planned); `print(value)` shows a value while the \
-             tree is derived, and `fnt tree --stats` counts the shapes of each rule"
-        }
         "setupProjection" | "projectUV" | "tileUV" | "scaleUV" => {
             "fnt projects texture coordinates itself, in world units: `uv(metres_per_tile)` sets the scale"
         }

@@ -41,6 +41,7 @@ pub enum Op {
     Uv,
     Label,
     Print,
+    Report,
 }
 
 impl Op {
@@ -345,6 +346,7 @@ pub const OPS: &[OpSig] = &[
     // misc
     sig(Op::Label, "label", 1, Some(1), &[Str], "label(text)"),
     sig(Op::Print, "print", 1, Some(1), &[Any], "print(expr)"),
+    sig(Op::Report, "report", 2, Some(2), &[Str, Num], "report(name, value)"),
 ];
 
 /// The signature of the operation `name`.
@@ -379,7 +381,7 @@ pub fn asset_ok(asset: &str) -> bool {
 }
 
 /// Built-in functions usable in expressions: name, fewest and most arguments (`None`: no limit).
-/// Trigonometry works in degrees. The last six are test queries, see [`TEST_QUERIES`].
+/// Trigonometry works in degrees. The last seven are test queries, see [`TEST_QUERIES`].
 pub const FUNCTIONS: &[(&str, usize, Option<usize>)] = &[
     ("sin", 1, Some(1)),
     ("cos", 1, Some(1)),
@@ -407,12 +409,16 @@ pub const FUNCTIONS: &[(&str, usize, Option<usize>)] = &[
     ("all", 2, Some(2)),
     ("any", 2, Some(2)),
     ("approx", 3, Some(3)),
+    ("report", 1, Some(1)),
 ];
 
 /// The functions only valid inside `test` blocks. Their first argument is a rule (or
 /// terminal) name, not an expression; `all`/`any` take a predicate over each matching
 /// shape as the second, in which `scope`, `label`, `material` and `depth` are bound.
-pub const TEST_QUERIES: &[&str] = &["count", "exists", "bbox", "all", "any", "approx"];
+pub const TEST_QUERIES: &[&str] = &["count", "exists", "bbox", "all", "any", "approx", "report"];
+
+/// The statistics of `report(name)` in a test (`report("windows").count`), each a number.
+pub const REPORT_FIELDS: &[&str] = &["count", "sum", "mean", "min", "max"];
 
 /// The queries whose first argument names a rule.
 pub const RULE_QUERIES: &[&str] = &["count", "exists", "bbox", "all", "any"];

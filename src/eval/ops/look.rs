@@ -100,6 +100,30 @@ pub(super) fn print<'r>(cx: &mut impl Ctx<'r>, op: &'r Op, st: &mut State, fr: F
     cx.print(format!("{place}: {text}"), op.span)
 }
 
+/// `report(name, value)`: records a number under a name. The value must be finite, so
+/// that a sum stays a number (JSON has no NaN).
+pub(super) fn report<'r>(cx: &mut impl Ctx<'r>, op: &'r Op, st: &mut State, fr: Frame) -> Result<(), Diagnostic> {
+    let name = match cx.eval(&op.args[0], st, &fr)? {
+        Value::Str(s) => s,
+        other => {
+            return Err(Diagnostic::error(
+                Code::Type,
+                op.args[0].span,
+                format!("a report's name must be a string, found {other}"),
+            )
+            .with_help("write `report(\"windows\", 1)`"))
+        }
+    };
+    if name.is_empty() {
+        return Err(bad(op.args[0].span, "a report's name must not be empty"));
+    }
+    let value = cx.num(&op.args[1], st, &fr)?;
+    if !value.is_finite() {
+        return Err(bad(op.args[1].span, format!("a report's value must be a finite number, found {value}")));
+    }
+    cx.report(name, value, op.span)
+}
+
 /// Parses `#rgb` / `#rrggbb` into sRGB components.
 pub fn parse_hex(s: &str) -> Option<[f32; 3]> {
     let h = s.strip_prefix('#')?;

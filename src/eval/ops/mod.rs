@@ -94,6 +94,8 @@ pub trait Ctx<'r> {
     fn intern_label(&mut self, name: &str, span: Span) -> Result<u32, Diagnostic>;
     /// Buffers a `print` line.
     fn print(&mut self, line: String, span: Span) -> Result<(), Diagnostic>;
+    /// Records `report(name, value)` on the shape whose rule is running.
+    fn report(&mut self, name: std::sync::Arc<str>, value: f64, span: Span) -> Result<(), Diagnostic>;
     /// Records a warning (once per place).
     fn warn(&mut self, d: Diagnostic);
     /// Runs a block entry's body on a piece; a piece no successor took becomes a
@@ -125,6 +127,7 @@ pub fn run<'r>(cx: &mut impl Ctx<'r>, op: &'r Op, st: &mut State, fr: Frame) -> 
         OpKind::Uv => look::uv(cx, op, st, fr)?,
         OpKind::Label => look::label(cx, op, st, fr)?,
         OpKind::Print => look::print(cx, op, st, fr)?,
+        OpKind::Report => look::report(cx, op, st, fr)?,
         OpKind::Split | OpKind::Repeat => return split::split(cx, op, st, fr).map(|_| true),
         OpKind::Radial => return split::radial(cx, op, st, fr).map(|_| true),
         OpKind::Comp => return comp::comp(cx, op, st, fr).map(|_| true),
