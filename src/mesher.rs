@@ -6,12 +6,11 @@
 
 use crate::diag::Diagnostic;
 use crate::eval::charge::{simple_key, unique_charge, CUBOID_BYTES};
-use crate::eval::ops::denormalize;
-use crate::eval::tree::{flags, Geom, Plane, ShapeTree};
+use crate::eval::tree::{flags, Geom, ShapeTree};
 use crate::geom::{self, Mesh};
 use crate::lang::codes::Code;
 use crate::scene::{MaterialDef, Scene, SceneNode};
-use glam::{Vec2, Vec3};
+use glam::Vec3;
 use std::collections::HashMap;
 use std::sync::Arc;
 
@@ -64,58 +63,10 @@ fn srgb_to_linear(c: f32) -> f32 {
     }
 }
 
-/// Builds the mesh of one terminal's geometry in its scope frame (metres).
+/// Builds the mesh of one terminal's geometry in its scope frame (metres): the one
+/// [`crate::eval::query::geometry_mesh`], which the geometry queries measure too.
 pub fn geometry_mesh(tree: &ShapeTree, geom: &Geom, size: Vec3, opts: &MeshOptions) -> Result<Mesh, String> {
-    let seg = opts.segments.max(3);
-    Ok(match *geom {
-        Geom::None => Mesh::new(),
-        Geom::Poly { poly, plane, .. } => {
-            let p = tree.poly(poly);
-            match plane {
-                Plane::Xz => geom::prism::flat(&denormalize(&p, size.x, size.z), true),
-                Plane::Xy => geom::prism::face_xy(&denormalize(&p, size.x, size.y)),
-            }
-        }
-        Geom::Prism { poly, plane, top, round } => {
-            let p = tree.poly(poly);
-            let mut m = match plane {
-                Plane::Xz => geom::prism::prism(&denormalize(&p, size.x, size.z), size.y, top),
-                Plane::Xy => geom::prism::slab_xy(&denormalize(&p, size.x, size.y), size.z),
-            };
-            if round {
-                m.weld_smooth(opts.crease_deg);
-            }
-            m
-        }
-        Geom::Cuboid => geom::prims::cuboid(size),
-        Geom::Cylinder => geom::prims::cylinder(size, seg),
-        Geom::Sphere => geom::prims::sphere(size, seg),
-        Geom::Roof { poly, angle, kind, params } => {
-            let p = denormalize(&tree.poly(poly), size.x, size.z);
-            match kind {
-                geom::roof::RoofKind::Pyramid => geom::roof::roof_pyramid(&p, angle),
-                _ => geom::roof::roof_faces(&p, &tree.roof_spec(angle, kind, params))
-                    .map_or_else(|_| Mesh::new(), |f| geom::roof::roof_mesh(&f)),
-            }
-        }
-        Geom::Dome { poly, profile } => {
-            let p = denormalize(&tree.poly(poly), size.x, size.z);
-            geom::dome::dome(&p.outer, size.y, profile, opts.rings.max(2))
-        }
-        Geom::Revolve { profile } => {
-            let pts: Vec<(f32, f32)> =
-                tree.profiles[profile as usize].iter().map(|(r, y)| (r * size.x, y * size.y)).collect();
-            geom::revolve::revolve(&pts, Vec2::new(size.x * 0.5, size.z * 0.5), seg)
-        }
-        Geom::Arch { kind, rise } => geom::arch::arch_panel(kind, rise * size.y, size),
-        Geom::Asset(i) => {
-            let m = geom::asset::load_glb_in(
-                &tree.assets[i as usize],
-                tree.sources.as_ref().and_then(|s| s.read_policy()),
-            )?;
-            geom::asset::fit_to_scope(&m, size)
-        }
-    })
+    crate::eval::query::geometry_mesh(tree, geom, size, opts.segments, opts.rings, opts.crease_deg)
 }
 
 /// Writes the identity of a terminal's mesh into `k` (cleared first): two terminals

@@ -164,15 +164,7 @@ impl<'a> Env<'a> for QueryEnv<'a> {
             ExprKind::Scope(f) if self.node.is_some() => {
                 let n = &tree.nodes[self.node.unwrap_or(0) as usize];
                 let s = n.scope;
-                use crate::eval::ir::ScopeField::*;
-                Value::Num(match f {
-                    Sx => s.size.x,
-                    Sy => s.size.y,
-                    Sz => s.size.z,
-                    Tx => s.origin.x,
-                    Ty => s.origin.y,
-                    Tz => s.origin.z,
-                } as f64)
+                Value::Num(crate::eval::query::scope_field(&s, *f))
             }
             ExprKind::ShapeLabel | ExprKind::ShapeMaterial | ExprKind::ShapeDepth | ExprKind::ShapeGeometry
                 if self.node.is_some() =>

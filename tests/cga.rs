@@ -29,14 +29,17 @@ fn cga_spellings_get_fnt_spellings() {
         ("rect(10, 10) innerRectangle(scope) X", "is `inner_rect` in fnt"),
         ("rect(10, 10) split(x) { ~2: A(split.index) }", "CGA's `split.index` is `index` in fnt"),
         ("rect(10, 10) extrude(3) comp(f) { side: A(comp.total) }", "CGA's `comp.total` is `count` in fnt"),
-        ("rect(10, 10) s(geometry.area(), 1, 1) X", "fnt has no geometry queries yet"),
-        ("rect(10, 10) s(scope.ry, 1, 1) X", "fnt's scope has no `ry` yet"),
+        ("rect(10, 10) s(geometry.nFaces, 1, 1) X", "CGA's `geometry.nFaces` is `geometry.n_faces` in fnt"),
+        ("rect(10, 10) s(geometry.volume(), 1, 1) X", "fnt's geometry queries are `geometry.area(["),
         ("primitiveCube() X", "is `i(\"box\")` in fnt"),
     ] {
         let (code, err) = check("spelling.fnt", body);
         assert_eq!(code, 1, "{body}: {err}");
         assert!(err.contains(wanted), "{body}: wanted {wanted:?} in\n{err}");
     }
+    // CGA's `geometry.area()`, `scope.ry` and `scope.elevation` are fnt's too.
+    let (code, err) = check("geometry.fnt", "rect(10, 10) s(geometry.area() + scope.ry + scope.elevation, 1, 1) X");
+    assert_eq!(code, 0, "{err}");
     // CGA's `report` is fnt's too (not a misspelt `repeat`).
     let (code, err) = check("report.fnt", "rect(10, 10) report(\"area\", 3) X");
     assert!(code == 0 && !err.contains("repeat"), "{err}");

@@ -180,3 +180,67 @@ fn tests_read_reports() {
     let r = fnt(&["check", &f]);
     assert!(r.stderr.contains("compares a report with a number"), "{}", r.stderr);
 }
+
+/// `geometry.*` and `scope.rx/ry/rz/elevation` on every kind of geometry: the test
+/// blocks of `tests/snippets/queries/`, which read the values through reports.
+#[test]
+fn geometry_queries_on_every_kind_of_geometry() {
+    let r = fnt(&["test", "tests/snippets/queries"]);
+    assert_eq!(r.code, 0, "{}{}", r.stdout, r.stderr);
+    assert!(r.stdout.contains("test result: ok. 15 passed"), "{}", r.stdout);
+}
+
+#[test]
+fn geometry_queries_are_checked() {
+    let d = temp("geometry");
+    let f = write(
+        &d,
+        "bad.fnt",
+        "@StartRule\nA --> rect(1, 1) s(geometry.nFaces, geometry.volume, geometry.area(roof)) \
+         s(geometry.n_faces(top), 1, 1) X\nconst k = geometry.height\n",
+    );
+    let r = fnt(&["check", &f]);
+    assert_eq!(r.code, 1);
+    for wanted in [
+        "CGA's `geometry.nFaces` is `geometry.n_faces` in fnt",
+        "`geometry` has no query `volume`",
+        "`geometry.area` takes one face selector",
+        "`geometry.n_faces` takes no argument",
+        "`geometry.height` reads the current shape",
+    ] {
+        assert!(r.stderr.contains(wanted), "wanted {wanted:?} in\n{}", r.stderr);
+    }
+    // A parameter or an import named `geometry` is that, not the query.
+    let f = write(&d, "own.fnt", "@StartRule\nA --> B(2)\nB(geometry) --> s(geometry, 1, 1) X\n");
+    let r = fnt(&["check", &f]);
+    assert_eq!(r.code, 0, "{}", r.stderr);
+    // `is_closed` is a boolean; the others are numbers.
+    let f = write(&d, "types.fnt", "@StartRule\nA --> rect(1, 1) s(geometry.is_closed, 1, 1) X\n");
+    let r = fnt(&["check", &f]);
+    assert!(r.stderr.contains("a boolean"), "{}", r.stderr);
+}
+
+#[test]
+fn a_query_in_a_split_piece_reads_the_piece_and_threads_agree() {
+    let d = temp("pieces");
+    let f = write(
+        &d,
+        "p.fnt",
+        "@StartRule\nLot --> rect(40, 40) split(x) { ~1: Row }*\nRow --> split(z) { ~1: Cell }*\n\
+         Cell --> extrude(rand(1, 3)) r(0, rand(0, 90), 0) report(\"area\", geometry.area(side)) \
+         report(\"ry\", scope.ry) X\n",
+    );
+    let mut files = Vec::new();
+    for t in ["1", "2"] {
+        let out = d.join(format!("r{t}.json"));
+        let r = fnt(&["tree", &f, "--threads", t, "--report", s(&out)]);
+        assert_eq!(r.code, 0, "{}", r.stderr);
+        files.push(std::fs::read(&out).unwrap());
+    }
+    assert_eq!(files[0], files[1]);
+    let j: serde_json::Value = serde_json::from_slice(&files[0]).unwrap();
+    // 1600 cells of 1 x 1, 1 to 3 high: side area 4 h.
+    let mean = j["area"]["mean"].as_f64().unwrap();
+    assert!((7.0..9.0).contains(&mean), "{j}");
+    assert!(j["ry"]["min"].as_f64().unwrap() >= 0.0 && j["ry"]["max"].as_f64().unwrap() <= 90.0, "{j}");
+}

@@ -292,6 +292,9 @@ impl<'p> Checker<'p> {
         if let ExprKind::Name(b) = &base.kind {
             let bn = b.name.as_str();
             let shadowed = cx.has_param(bn) || self.syms[cx.module].has_value(bn);
+            if bn == "geometry" && !shadowed && !cx.in_pred && !self.declared_aliases[cx.module].contains(bn) {
+                return self.geometry_query(base, field, &[], cx);
+            }
             if bn == "scope" && !shadowed {
                 if !cx.scope_ok() {
                     self.unknown_name(b, cx);
@@ -385,6 +388,50 @@ impl<'p> Checker<'p> {
         Some(result)
     }
 
+    /// `geometry.query` or `geometry.query(args)`: the current shape's geometry, read where
+    /// `scope` may be; `area` takes one face selector, the others nothing.
+    fn geometry_query(&mut self, base: &Expr, field: &Ident, args: &'p [Expr], cx: Cx<'p>) -> Option<Ty> {
+        use crate::lang::names::{GeometryQuery, GEOMETRY_FIELDS};
+        let Some(q) = GeometryQuery::from_name(&field.name) else {
+            let names: Vec<&str> = GEOMETRY_FIELDS.iter().map(|(n, _)| *n).collect();
+            let help = crate::lang::cga::field("geometry", &field.name)
+                .or_else(|| did_you_mean(&field.name, names.iter().copied()));
+            self.report(
+                Diagnostic::error(Code::UnknownName, field.span, format!("`geometry` has no query `{}`", field.name))
+                    .with_label(format!("expected {}", super::or_list(&names, false)))
+                    .with_help_opt(help),
+            );
+            return None;
+        };
+        if !cx.scope_ok() {
+            self.report(
+                Diagnostic::error(
+                    Code::UnknownName,
+                    base.span.to(field.span),
+                    format!("`geometry.{}` reads the current shape, which there is none of here", field.name),
+                )
+                .with_label("no shape here")
+                .with_help("geometry queries are read in rules and the functions they call"),
+            );
+            return None;
+        }
+        let sels = crate::lang::names::AREA_SELECTORS;
+        match (q, args) {
+            (_, []) => {}
+            (GeometryQuery::Area, [a]) if matches!(&a.kind, ExprKind::Name(id) if sels.contains(&id.name.as_str())) => {
+            }
+            _ => {
+                let what = if q == GeometryQuery::Area { "one face selector" } else { "no argument" };
+                self.report(
+                    Diagnostic::error(Code::Arity, field.span, format!("`geometry.{}` takes {what}", field.name))
+                        .with_label("here")
+                        .with_help(format!("selectors of `geometry.area(…)`: {}", super::or_list(sels, false))),
+                );
+            }
+        }
+        Some(if q.is_bool() { Ty::Bool } else { Ty::Num })
+    }
+
     /// `f(args)` or `alias.f(args)` in an expression.
     fn call(
         &mut self,
@@ -395,6 +442,15 @@ impl<'p> Checker<'p> {
         cx: Cx<'p>,
     ) -> Option<Ty> {
         let n = name.name.as_str();
+        if let Some(g) =
+            module.filter(|g| g.name == "geometry" && !self.declared_aliases[cx.module].contains("geometry"))
+        {
+            let shadowed = cx.has_param("geometry") || self.syms[cx.module].has_value("geometry");
+            if !shadowed && !cx.in_pred {
+                let base = Expr { kind: ExprKind::Name(g.clone()), span: g.span };
+                return self.geometry_query(&base, name, args, cx);
+            }
+        }
         if let Some(alias) = module {
             let Some(m) = self.alias(alias, cx.module) else {
                 self.exprs(args, cx);

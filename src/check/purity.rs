@@ -62,7 +62,8 @@ impl<'p> Checker<'p> {
         match &e.kind {
             ExprKind::Num(_) | ExprKind::Str(_) | ExprKind::Bool(_) => {}
             ExprKind::Name(id) => {
-                if id.name == "scope" && !is_param("scope") && !syms.has_value("scope") && found.is_none() {
+                let shape = id.name == "scope" || (id.name == "geometry" && !syms.imports.contains_key("geometry"));
+                if shape && !is_param(&id.name) && !syms.has_value(&id.name) && found.is_none() {
                     *found = Some(id.span);
                 }
             }
@@ -78,6 +79,14 @@ impl<'p> Checker<'p> {
                 match target {
                     Some(def) => callees.push(def),
                     None if module.is_none() && name.name == "rand" && found.is_none() => *found = Some(e.span),
+                    // `geometry.area()`: the shape's geometry, unless `geometry` is an import.
+                    None if module
+                        .as_ref()
+                        .is_some_and(|a| a.name == "geometry" && !syms.imports.contains_key("geometry"))
+                        && found.is_none() =>
+                    {
+                        *found = Some(e.span)
+                    }
                     None => {}
                 }
                 for a in args {

@@ -657,6 +657,9 @@ impl Cx<'_> {
                 };
                 return Expr { kind: ExprKind::Scope(f), span };
             }
+            if id.name == "geometry" && self.is_geometry(w) {
+                return self.geometry_query(field, &[], span, w);
+            }
             if let Some(m) = self.mods[w.module].import(&id.name) {
                 // `alias.name`: an attr or const of that module, nothing nearer.
                 if let Some(kind) = self.mods[m].syms.value(&field.name).and_then(|v| self.mods[m].value(v)) {
@@ -732,6 +735,9 @@ impl Cx<'_> {
         span: Span,
         w: Where,
     ) -> Expr {
+        if module.is_some_and(|m| m.name == "geometry") && self.is_geometry(w) {
+            return self.geometry_query(name, args, span, w);
+        }
         let fmod = match module {
             None => w.module,
             Some(alias) => match self.mods[w.module].import(&alias.name) {
@@ -829,6 +835,55 @@ impl Cx<'_> {
 }
 
 impl Cx<'_> {
+    /// True if `geometry` here is the current shape's geometry: not a parameter, an import
+    /// alias or a test predicate's `geometry` (the kind's name).
+    fn is_geometry(&self, w: Where) -> bool {
+        !w.in_pred && !w.params.iter().any(|p| p.name == "geometry") && self.mods[w.module].import("geometry").is_none()
+    }
+
+    /// `geometry.area(top)`, `geometry.n_faces`, … (the checker has said what is wrong
+    /// with one; this only refuses to lower it).
+    fn geometry_query(&mut self, field: &ast::Ident, args: &[ast::Expr], span: Span, w: Where) -> Expr {
+        use crate::lang::names::GeometryQuery;
+        use crate::lang::words::{Selector, SELECTORS};
+        let Some(q) = GeometryQuery::from_name(&field.name) else {
+            let d = self
+                .err(Code::UnknownField, field.span, format!("geometry has no query `{}`", field.name))
+                .with_help("geometry has area, n_faces, n_vertices, height and is_closed");
+            self.diags.push(d);
+            return placeholder(span);
+        };
+        if w.in_test {
+            let d = self
+                .err(Code::QueryOutsideTest, span, "`geometry.*` reads the current shape, which a test has not")
+                .with_help("in a test, ask about shapes with `all(Name, …)` and `bbox(Name)`");
+            self.diags.push(d);
+            return placeholder(span);
+        }
+        let sel = match (q, args) {
+            (_, []) => Some(Selector::All),
+            (GeometryQuery::Area, [a]) => match &a.kind {
+                ast::ExprKind::Name(id) if crate::lang::names::AREA_SELECTORS.contains(&id.name.as_str()) => {
+                    SELECTORS.iter().find(|(n, _)| *n == id.name).map(|(_, s)| *s)
+                }
+                _ => None,
+            },
+            _ => None,
+        };
+        let Some(sel) = sel else {
+            let d = self
+                .err(
+                    Code::Arity,
+                    span,
+                    format!("`geometry.{}` takes no argument but a face selector for area", field.name),
+                )
+                .with_help("write `geometry.area()`, `geometry.area(top)` (or bottom, side, front, back, left, right)");
+            self.diags.push(d);
+            return placeholder(span);
+        };
+        Expr { kind: ExprKind::Geometry(q, sel), span }
+    }
+
     /// `report("name").part` in a test: a statistic of what the derivation reported.
     fn report_query(&mut self, args: &[ast::Expr], part: &ast::Ident, span: Span, w: Where) -> Expr {
         use super::reporting::{Part, PARTS};

@@ -160,16 +160,15 @@ impl<'r> Env<'r> for ShapeEnv<'_, 'r> {
             ExprKind::Index => Value::Num(self.fr.index),
             ExprKind::Count => Value::Num(self.fr.count),
             ExprKind::Angle => Value::Num(self.fr.angle),
-            ExprKind::Scope(f) => {
-                let s = &self.st.scope;
-                Value::Num(match f {
-                    ScopeField::Sx => s.size.x,
-                    ScopeField::Sy => s.size.y,
-                    ScopeField::Sz => s.size.z,
-                    ScopeField::Tx => s.origin.x,
-                    ScopeField::Ty => s.origin.y,
-                    ScopeField::Tz => s.origin.z,
-                } as f64)
+            ExprKind::Scope(f) => Value::Num(super::query::scope_field(&self.st.scope, *f)),
+            ExprKind::Geometry(q, sel) => {
+                let v = super::query::geometry(&self.d.tree, &self.st.geom, self.st.scope.size, *q, *sel)
+                    .map_err(|m| Diagnostic::error(Code::Operation, e.span, m))?;
+                if q.is_bool() {
+                    Value::Bool(v != 0.0)
+                } else {
+                    Value::Num(v)
+                }
             }
             ExprKind::Call(Builtin::Rand, args) => {
                 let (lo, hi) = match args.len() {

@@ -57,6 +57,8 @@ pub enum ExprKind {
     Count,
     Angle,
     Scope(ScopeField),
+    /// `geometry.area(top)`, `geometry.n_faces`, …: the current shape's geometry.
+    Geometry(crate::lang::names::GeometryQuery, crate::lang::words::Selector),
     /// A bare word such as an axis (`x`, `xz`) or selector.
     Word(crate::lang::words::Word),
     Call(Builtin, Vec<Expr>),

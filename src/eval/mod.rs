@@ -12,6 +12,7 @@ pub mod ir;
 pub mod layout;
 pub mod ops;
 pub mod params;
+pub mod query;
 pub mod report;
 pub mod reporting;
 pub mod tree;

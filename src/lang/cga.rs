@@ -43,12 +43,17 @@ pub fn field(base: &str, field: &str) -> Option<String> {
             "CGA's `{base}.total` is `count` in fnt, a name inside the block's entries: pass it on, as in \
              `{base}(…) {{ …: Piece(index, count) }}`"
         ),
-        ("geometry", _) => "fnt has no geometry queries yet (CGA's `geometry.*` is planned); the scope's size is \
-                            `scope.sx`, `scope.sy` and `scope.sz`, so a footprint's box is `scope.sx * scope.sz`"
-            .to_string(),
-        ("scope", "rx" | "ry" | "rz" | "elevation") => {
-            format!("fnt's scope has no `{field}` yet; it has `sx sy sz` (size) and `tx ty tz` (origin)")
+        ("geometry", "nFaces" | "nVertices" | "isClosedSurface" | "isClosed") => {
+            let fnt = match field {
+                "nFaces" => "n_faces",
+                "nVertices" => "n_vertices",
+                _ => "is_closed",
+            };
+            format!("CGA's `geometry.{field}` is `geometry.{fnt}` in fnt")
         }
+        ("geometry", _) => "fnt's geometry queries are `geometry.area([top|bottom|side|front|back|left|right])`, \
+                            `geometry.n_faces`, `geometry.n_vertices`, `geometry.height` and `geometry.is_closed`"
+            .to_string(),
         ("initialShape", _) => "fnt has no `initialShape`; a GIS lot's properties set the attrs of the same \
                                 names (`--lots`)"
             .to_string(),

@@ -18,6 +18,14 @@ pub enum ScopeField {
     Ty,
     /// The origin's world z.
     Tz,
+    /// The rotation about x, degrees (CGA's `scope.rx`).
+    Rx,
+    /// The rotation about y, degrees.
+    Ry,
+    /// The rotation about z, degrees.
+    Rz,
+    /// The origin's world y (CGA's `scope.elevation`; the same as `ty`).
+    Elevation,
 }
 
 /// Every field of `scope`, by name.
@@ -28,7 +36,50 @@ pub const SCOPE_FIELDS: &[(&str, ScopeField)] = &[
     ("tx", ScopeField::Tx),
     ("ty", ScopeField::Ty),
     ("tz", ScopeField::Tz),
+    ("rx", ScopeField::Rx),
+    ("ry", ScopeField::Ry),
+    ("rz", ScopeField::Rz),
+    ("elevation", ScopeField::Elevation),
 ];
+
+/// A query of the current shape's geometry: `geometry.area()`, `geometry.n_faces`, ….
+#[derive(Debug, Clone, Copy, PartialEq, Eq)]
+pub enum GeometryQuery {
+    /// `geometry.area([selector])`: the area of the faces the selector names (all).
+    Area,
+    /// `geometry.n_faces`.
+    NFaces,
+    /// `geometry.n_vertices`.
+    NVertices,
+    /// `geometry.height`: the extent along the scope's y axis.
+    Height,
+    /// `geometry.is_closed`: a closed surface (a solid).
+    IsClosed,
+}
+
+/// Every `geometry.*` query by name. Each may be written with or without `()`; only
+/// `area` takes an argument, a face selector (`geometry.area(top)`).
+pub const GEOMETRY_FIELDS: &[(&str, GeometryQuery)] = &[
+    ("area", GeometryQuery::Area),
+    ("n_faces", GeometryQuery::NFaces),
+    ("n_vertices", GeometryQuery::NVertices),
+    ("height", GeometryQuery::Height),
+    ("is_closed", GeometryQuery::IsClosed),
+];
+
+/// The face selectors `geometry.area(…)` takes, sorting faces as `comp(f)` does.
+pub const AREA_SELECTORS: &[&str] = &["all", "top", "bottom", "side", "front", "back", "left", "right"];
+
+impl GeometryQuery {
+    /// The query called `name`.
+    pub fn from_name(name: &str) -> Option<GeometryQuery> {
+        GEOMETRY_FIELDS.iter().find(|(n, _)| *n == name).map(|(_, q)| *q)
+    }
+    /// True for `is_closed`, a boolean; the others are numbers.
+    pub fn is_bool(self) -> bool {
+        self == GeometryQuery::IsClosed
+    }
+}
 
 impl ScopeField {
     /// The field called `name`.
