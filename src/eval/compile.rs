@@ -686,6 +686,9 @@ impl Cx<'_> {
                 };
                 return Expr { kind: ExprKind::Scope(f), span };
             }
+            if id.name == "geometry" && self.is_geometry(w) {
+                return self.geometry_query(field, &[], span, w);
+            }
             if let Some(m) = self.mods[w.module].import(&id.name) {
                 // `alias.name`: an attr or const of that module, nothing nearer.
                 if let Some(kind) = self.mods[m].syms.value(&field.name).and_then(|v| self.mods[m].value(v)) {
@@ -701,6 +704,9 @@ impl Cx<'_> {
             _ => (base, Some(field), None),
         };
         if let ast::ExprKind::Call { module: None, name, args } = &call.kind {
+            if name.name == "report" && axis.is_none() {
+                return self.report_query(args, field, span, w);
+            }
             if name.name == "bbox" && w.in_test {
                 let part = match part.map(|p| p.name.as_str()) {
                     Some("min") => Some(BoxPart::Min),
@@ -758,6 +764,9 @@ impl Cx<'_> {
         span: Span,
         w: Where,
     ) -> Expr {
+        if module.is_some_and(|m| m.name == "geometry") && self.is_geometry(w) {
+            return self.geometry_query(name, args, span, w);
+        }
         let fmod = match module {
             None => w.module,
             Some(alias) => match self.mods[w.module].import(&alias.name) {
@@ -769,6 +778,13 @@ impl Cx<'_> {
                 }
             },
         };
+        if module.is_none() && name.name == "report" {
+            let d = self
+                .err(Code::Query, span, "a report is read one statistic at a time")
+                .with_help("write e.g. `report(\"windows\").count`; there are count, sum, mean, min and max");
+            self.diags.push(d);
+            return placeholder(span);
+        }
         if module.is_none() {
             let q = matches!(name.name.as_str(), "count" | "exists" | "all" | "any");
             if q || name.name == "bbox" {
@@ -844,6 +860,85 @@ impl Cx<'_> {
             }
         };
         Expr { kind, span }
+    }
+}
+
+impl Cx<'_> {
+    /// True if `geometry` here is the current shape's geometry: not a parameter, an import
+    /// alias or a test predicate's `geometry` (the kind's name).
+    fn is_geometry(&self, w: Where) -> bool {
+        !w.in_pred && !w.params.iter().any(|p| p.name == "geometry") && self.mods[w.module].import("geometry").is_none()
+    }
+
+    /// `geometry.area(top)`, `geometry.n_faces`, … (the checker has said what is wrong
+    /// with one; this only refuses to lower it).
+    fn geometry_query(&mut self, field: &ast::Ident, args: &[ast::Expr], span: Span, w: Where) -> Expr {
+        use crate::lang::names::GeometryQuery;
+        use crate::lang::words::{Selector, SELECTORS};
+        let Some(q) = GeometryQuery::from_name(&field.name) else {
+            let d = self
+                .err(Code::UnknownField, field.span, format!("geometry has no query `{}`", field.name))
+                .with_help("geometry has area, n_faces, n_vertices, height and is_closed");
+            self.diags.push(d);
+            return placeholder(span);
+        };
+        if w.in_test {
+            let d = self
+                .err(Code::QueryOutsideTest, span, "`geometry.*` reads the current shape, which a test has not")
+                .with_help("in a test, ask about shapes with `all(Name, …)` and `bbox(Name)`");
+            self.diags.push(d);
+            return placeholder(span);
+        }
+        let sel = match (q, args) {
+            (_, []) => Some(Selector::All),
+            (GeometryQuery::Area, [a]) => match &a.kind {
+                ast::ExprKind::Name(id) if crate::lang::names::AREA_SELECTORS.contains(&id.name.as_str()) => {
+                    SELECTORS.iter().find(|(n, _)| *n == id.name).map(|(_, s)| *s)
+                }
+                _ => None,
+            },
+            _ => None,
+        };
+        let Some(sel) = sel else {
+            let d = self
+                .err(
+                    Code::Arity,
+                    span,
+                    format!("`geometry.{}` takes no argument but a face selector for area", field.name),
+                )
+                .with_help("write `geometry.area()`, `geometry.area(top)` (or bottom, side, front, back, left, right)");
+            self.diags.push(d);
+            return placeholder(span);
+        };
+        Expr { kind: ExprKind::Geometry(q, sel), span }
+    }
+
+    /// `report("name").part` in a test: a statistic of what the derivation reported.
+    fn report_query(&mut self, args: &[ast::Expr], part: &ast::Ident, span: Span, w: Where) -> Expr {
+        use super::reporting::{Part, PARTS};
+        if !w.in_test {
+            let d = self
+                .err(Code::QueryOutsideTest, span, "`report(…)` is read only inside `test` blocks")
+                .with_help("in a rule, `report(name, value)` is the operation that records a value");
+            self.diags.push(d);
+            return placeholder(span);
+        }
+        let Some(p) = Part::from_name(&part.name) else {
+            let names = PARTS.iter().map(|(n, _)| *n);
+            let help = nearest(&part.name, names, 2).map(|n| format!("did you mean `.{n}`?"));
+            let d = self
+                .err(Code::UnknownField, part.span, format!("a report has no field `{}`", part.name))
+                .with_help(help.unwrap_or_else(|| "a report has count, sum, mean, min and max".into()));
+            self.diags.push(d);
+            return placeholder(span);
+        };
+        if args.len() != 1 {
+            let d = self.err(Code::Arity, span, "`report(name)` takes 1 argument in a test");
+            self.diags.push(d);
+            return placeholder(span);
+        }
+        let name = Box::new(self.expr(&args[0], w));
+        Expr { kind: ExprKind::Query(Query::Report(name, p)), span }
     }
 }
 

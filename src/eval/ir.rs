@@ -32,6 +32,8 @@ pub enum Query {
     All(u32, Box<Expr>),
     /// `any(Name, pred)`
     Any(u32, Box<Expr>),
+    /// `report("name").count` (or `.sum`, `.mean`, `.min`, `.max`)
+    Report(Box<Expr>, super::reporting::Part),
 }
 
 /// A resolved expression.
@@ -55,6 +57,8 @@ pub enum ExprKind {
     Count,
     Angle,
     Scope(ScopeField),
+    /// `geometry.area(top)`, `geometry.n_faces`, …: the current shape's geometry.
+    Geometry(crate::lang::names::GeometryQuery, crate::lang::words::Selector),
     /// A bare word such as an axis (`x`, `xz`) or selector.
     Word(crate::lang::words::Word),
     /// `subtract`'s first argument: the shape it cuts, fixed when the file is compiled

@@ -12,7 +12,9 @@ pub(crate) mod ir;
 pub(crate) mod layout;
 pub(crate) mod ops;
 pub(crate) mod params;
+pub(crate) mod query;
 pub mod report;
+pub mod reporting;
 pub(crate) mod tree;
 pub mod value;
 
