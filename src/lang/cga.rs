@@ -10,7 +10,7 @@ pub fn operation(name: &str) -> Option<&'static str> {
         "roofGable" => "CGA's `roofGable` is `roof_gable(angle [, overhang_x, overhang_y])` in fnt",
         "roofShed" => "CGA's `roofShed` is `roof_shed(angle [, edge_index])` in fnt",
         "roofPyramid" => "CGA's `roofPyramid` is `roof_pyramid(angle)` in fnt",
-        "innerRectangle" | "innerRect" => "CGA's `innerRectangle(scope)` is `inner_rect` in fnt",
+        "innerRectangle" | "innerRect" => "CGA's `innerRectangle(scope)` is `inner_rect()` in fnt",
         "primitiveCube" => "CGA's `primitiveCube()` is `i(\"box\")` in fnt (fitted to the scope)",
         "primitiveCylinder" => "CGA's `primitiveCylinder()` is `i(\"cylinder\")` in fnt (fitted to the scope)",
         "primitiveSphere" => "CGA's `primitiveSphere()` is `i(\"sphere\")` in fnt (fitted to the scope)",
