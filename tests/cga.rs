@@ -26,7 +26,7 @@ fn cga_spellings_get_fnt_spellings() {
         ("rect(10, 10) roofGable(30)", "`roof_gable(angle [, overhang_x, overhang_y])`"),
         ("rect(10, 10) roofShed(30)", "`roof_shed(angle [, edge_index])`"),
         ("rect(10, 10) roofPyramid(30)", "`roof_pyramid(angle)`"),
-        ("rect(10, 10) innerRectangle(scope) X", "is `inner_rect` in fnt"),
+        ("rect(10, 10) innerRectangle(scope) X", "is `inner_rect()` in fnt"),
         ("rect(10, 10) split(x) { ~2: A(split.index) }", "CGA's `split.index` is `index` in fnt"),
         ("rect(10, 10) extrude(3) comp(f) { side: A(comp.total) }", "CGA's `comp.total` is `count` in fnt"),
         ("rect(10, 10) s(geometry.nFaces, 1, 1) X", "CGA's `geometry.nFaces` is `geometry.n_faces` in fnt"),
