@@ -4,21 +4,7 @@
 
 mod common;
 
-use common::{fnt, Run};
-use std::path::{Path, PathBuf};
-
-fn temp(name: &str) -> PathBuf {
-    let d = std::env::temp_dir().join(format!("fnt-div-{}-{name}", std::process::id()));
-    let _ = std::fs::remove_dir_all(&d);
-    std::fs::create_dir_all(&d).unwrap();
-    d
-}
-
-fn write(dir: &Path, name: &str, text: &str) -> String {
-    let p = dir.join(name);
-    std::fs::write(&p, text).unwrap();
-    p.to_string_lossy().into_owned()
-}
+use common::{fnt, temp, write, Run};
 
 /// `fnt check` and `fnt test` on `text`: (check, test).
 fn check_and_test(name: &str, text: &str) -> (Run, Run) {

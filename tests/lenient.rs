@@ -5,18 +5,12 @@
 //! the flat arch one face facing out with the opening's area missing. Vertical faces,
 //! re-extruded masses and scopes without height are still refused.
 
-use fnt::driver::{self, Failure};
-use fnt::eval::{DeriveOptions, Geom, Overrides, ShapeTree};
+mod common;
+use common::derive;
+
+use fnt::eval::{Geom, ShapeTree};
 use fnt::geom::Mesh;
 use glam::Vec3;
-use std::path::Path;
-
-fn derive(src: &str) -> Result<ShapeTree, Vec<String>> {
-    let msgs = |f: Failure| f.diagnostics.iter().map(|d| d.message.clone()).collect::<Vec<_>>();
-    let c = driver::compile_str("lenient.fnt", src, Path::new(".")).map_err(msgs)?;
-    let p = c.params(&Overrides::default()).map_err(msgs)?;
-    Ok(c.derive(&p, &DeriveOptions::default()).map_err(msgs)?.tree)
-}
 
 /// The one terminal named `name`: its geometry, scope size and mesh.
 fn terminal(tree: &ShapeTree, name: &str) -> (Geom, Vec3, Mesh) {

@@ -3,23 +3,14 @@
 //! each combination is its own material, and bad values are diagnostics at their span.
 
 mod common;
-use common::fnt;
-use std::path::PathBuf;
-
-/// A fresh folder of this test's own.
-fn tmp(name: &str) -> PathBuf {
-    let d = std::env::temp_dir().join(format!("fnt-pbr-{}-{name}", std::process::id()));
-    let _ = std::fs::remove_dir_all(&d);
-    std::fs::create_dir_all(&d).unwrap();
-    d
-}
+use common::{fnt, temp};
 
 /// A node's name, metallic, roughness, emissive (linear) and base colour factors.
 type Mat = (String, f32, f32, [f32; 3], [f32; 4]);
 
 /// Builds `src` into a temporary .glb and returns its materials by the shape they are on.
 fn materials(name: &str, src: &str) -> Vec<Mat> {
-    let dir = tmp(name);
+    let dir = temp(name);
     let rules = dir.join("pbr.fnt");
     let out = dir.join("pbr.glb");
     std::fs::write(&rules, src).unwrap();
@@ -89,7 +80,7 @@ fn a_later_factor_replaces_an_earlier_one_and_children_inherit_it() {
 
 #[test]
 fn bad_factors_are_diagnostics_at_their_span() {
-    let dir = tmp("bad");
+    let dir = temp("bad");
     for (src, words) in [
         ("roughness(1.5)", &["roughness is a factor from 0 to 1, got 1.5", "fully rough"][..]),
         ("metallic(-1)", &["metallic is a factor from 0 to 1, got -1", "bare metal"]),

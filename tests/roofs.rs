@@ -4,16 +4,10 @@
 //! `top`, its gable ends as sides and its underside as `bottom`; bad arguments are
 //! diagnostics at their span; random footprints never panic.
 
-use fnt::driver::{self, Failure};
-use fnt::eval::{DeriveOptions, Geom, Overrides, ShapeTree};
-use std::path::Path;
+mod common;
+use common::{derive, refused};
 
-fn derive(src: &str) -> Result<ShapeTree, Vec<String>> {
-    let msgs = |f: Failure| f.diagnostics.iter().map(|d| d.message.clone()).collect::<Vec<_>>();
-    let c = driver::compile_str("roofs.fnt", src, Path::new(".")).map_err(msgs)?;
-    let p = c.params(&Overrides::default()).map_err(msgs)?;
-    Ok(c.derive(&p, &DeriveOptions::default()).map_err(msgs)?.tree)
-}
+use fnt::eval::{Geom, ShapeTree};
 
 /// Every roof terminal meshes watertight, valid, with positive volume; returns how many.
 fn check_roofs(tree: &ShapeTree, what: &str) -> usize {
@@ -115,15 +109,6 @@ fn comp_f_on_roofs_selects_planes_gable_ends_and_underside() {
         .collect();
     sizes.sort_by(|a, b| b.0.total_cmp(&a.0));
     assert!((sizes[0].0 - 6.0).abs() < 1e-4 && (sizes[0].1 - 2f32.sqrt()).abs() < 1e-4, "{sizes:?}");
-}
-
-#[track_caller]
-fn refused(src: &str, words: &[&str]) {
-    let e = derive(src).err().unwrap_or_else(|| panic!("accepted: {src}"));
-    let all = e.join("\n");
-    for w in words {
-        assert!(all.contains(w), "expected {w:?} in {all}");
-    }
 }
 
 #[test]

@@ -5,20 +5,14 @@
 //! a triangle, and on random polygons a rectangle inside that beats a brute-force grid;
 //! bad arguments are diagnostics.
 
-use fnt::driver::{self, Failure};
+mod common;
+use common::{derive, refused};
+
 use fnt::eval::denormalize;
-use fnt::eval::{DeriveOptions, Geom, Overrides, ShapeTree};
+use fnt::eval::{Geom, ShapeTree};
 use fnt::geom::Polygon;
 use fnt::geom::{ring_self_intersects, union_all};
 use glam::{Vec2, Vec3};
-use std::path::Path;
-
-fn derive(src: &str) -> Result<ShapeTree, Vec<String>> {
-    let msgs = |f: Failure| f.diagnostics.iter().map(|d| d.message.clone()).collect::<Vec<_>>();
-    let c = driver::compile_str("setback.fnt", src, Path::new(".")).map_err(msgs)?;
-    let p = c.params(&Overrides::default()).map_err(msgs)?;
-    Ok(c.derive(&p, &DeriveOptions::default()).map_err(msgs)?.tree)
-}
 
 /// The footprint of every terminal named `name` (or any name when `None`), in world (x, z).
 fn world_polys(tree: &ShapeTree, name: Option<&str>) -> Vec<Polygon> {
@@ -174,15 +168,6 @@ fn a_setback_deeper_than_the_footprint_leaves_no_remainder() {
     }
     let tree = derive("@StartRule\nA --> rect(4, 4) setback(1e30) { front: S | remainder: R }\n").unwrap();
     assert_eq!((count(&tree, "S"), count(&tree, "R")), (1, 0));
-}
-
-#[track_caller]
-fn refused(src: &str, words: &[&str]) {
-    let e = derive(src).err().unwrap_or_else(|| panic!("accepted: {src}"));
-    let all = e.join("\n");
-    for w in words {
-        assert!(all.contains(w), "expected {w:?} in {all}");
-    }
 }
 
 #[test]

@@ -31,3 +31,41 @@ pub fn fnt(args: &[&str]) -> Run {
         stderr: String::from_utf8_lossy(&out.stderr).into_owned(),
     }
 }
+
+/// A fresh, empty folder for one test: `fnt-<test file>-<pid>-<name>` in the temp dir.
+#[allow(dead_code)]
+pub fn temp(name: &str) -> std::path::PathBuf {
+    let d = std::env::temp_dir().join(format!("fnt-{}-{}-{name}", env!("CARGO_CRATE_NAME"), std::process::id()));
+    let _ = std::fs::remove_dir_all(&d);
+    std::fs::create_dir_all(&d).unwrap();
+    d
+}
+
+/// Writes `text` to `dir/name` and returns the path as a string (for a command line).
+#[allow(dead_code)]
+pub fn write(dir: &std::path::Path, name: &str, text: &str) -> String {
+    let p = dir.join(name);
+    std::fs::write(&p, text).unwrap();
+    p.to_string_lossy().into_owned()
+}
+
+/// Compiles and derives a rule file's text with default parameters, as the library does;
+/// a failure is its diagnostics' messages.
+#[allow(dead_code)]
+pub fn derive(src: &str) -> Result<fnt::eval::ShapeTree, Vec<String>> {
+    let msgs = |f: fnt::driver::Failure| f.diagnostics.iter().map(|d| d.message.clone()).collect::<Vec<_>>();
+    let c = fnt::driver::compile_str("snippet.fnt", src, std::path::Path::new(".")).map_err(msgs)?;
+    let p = c.params(&fnt::eval::Overrides::default()).map_err(msgs)?;
+    Ok(c.derive(&p, &fnt::eval::DeriveOptions::default()).map_err(msgs)?.tree)
+}
+
+/// Asserts that `src` fails to derive with every one of `words` in its messages.
+#[allow(dead_code)]
+#[track_caller]
+pub fn refused(src: &str, words: &[&str]) {
+    let e = derive(src).err().unwrap_or_else(|| panic!("accepted: {src}"));
+    let all = e.join("\n");
+    for w in words {
+        assert!(all.contains(w), "expected {w:?} in {all}");
+    }
+}
