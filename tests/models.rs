@@ -133,22 +133,30 @@ fn check_glb(bytes: &[u8], what: &str) -> usize {
     triangles
 }
 
-/// Closed solids are watertight: every terminal whose geometry is a solid meshes with no open edge.
+/// Closed solids are watertight: every terminal whose geometry is a solid meshes with no
+/// open edge. An arch in a face (a scope of no depth) is the flat panel, not a solid.
 fn check_watertight(tree: &ShapeTree, what: &str) {
     use fnt::eval::Geom;
     for id in tree.terminals() {
         let n = &tree.nodes[id as usize];
-        let closed = matches!(
-            n.geom,
-            Geom::Prism { .. }
-                | Geom::Cuboid
-                | Geom::Cylinder
-                | Geom::Sphere
-                | Geom::Roof { .. }
-                | Geom::Dome { .. }
-                | Geom::Revolve { .. }
-                | Geom::Arch { .. }
-        );
+        let flat_arch = matches!(n.geom, Geom::Arch { .. }) && n.scope.size.z == 0.0;
+        let closed = !flat_arch
+            && matches!(
+                n.geom,
+                Geom::Prism { .. }
+                    | Geom::Cuboid
+                    | Geom::Cylinder
+                    | Geom::Sphere
+                    | Geom::Roof { .. }
+                    | Geom::Dome { .. }
+                    | Geom::Revolve { .. }
+                    | Geom::Arch { .. }
+            );
+        if flat_arch {
+            let m = fnt::mesher::geometry_mesh(tree, &n.geom, n.scope.size, &Default::default()).expect("mesh");
+            assert!(!m.is_empty(), "{what}: `{}`: an empty arch panel", tree.name(id));
+            m.validate().unwrap_or_else(|e| panic!("{what}: `{}`: {e}", tree.name(id)));
+        }
         if !closed {
             continue;
         }
