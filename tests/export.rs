@@ -781,3 +781,30 @@ fn sample_for_viewing() {
     let stats = export::write(&scene, &path, &ExportOptions::default()).unwrap();
     println!("wrote {} ({stats:?})", path.display());
 }
+
+/// A build killed after its new main file was renamed and before it removed the old
+/// model's side files leaves files no model lists: the next build of that output removes
+/// every file named as one of its side files that the new model does not use, and
+/// nothing else (tests/kill.rs meets this by chance; here it is made on purpose).
+#[test]
+fn a_rebuild_removes_side_files_left_by_a_killed_build() {
+    let dir = temp_dir("orphans");
+    let scene = sample();
+    let ext = ExportOptions::default().with_textures(TextureMode::External);
+    let path = dir.join("t.gltf");
+    export::write(&scene, &path, &ext).unwrap();
+    let first = list(&dir);
+    // What a killed build of another model to the same output would leave behind, and
+    // files that only look alike.
+    let orphans = ["t.gltf.marble9.0123456789abcdef.png", "t.gltf.fedcba9876543210.bin"];
+    let keep = ["t.gltf.notes.txt", "t.gltf.marble9.png", "u.gltf.marble9.0123456789abcdef.png", "t.gltf.x.0123.png"];
+    for n in orphans.iter().chain(&keep) {
+        std::fs::write(dir.join(n), b"x").unwrap();
+    }
+    export::write(&scene, &path, &ext).unwrap();
+    let mut expected: Vec<String> = first.into_iter().chain(keep.iter().map(|s| s.to_string())).collect();
+    expected.sort();
+    assert_eq!(list(&dir), expected);
+    let _ = load(&path); // the model still loads: its own side files are all there
+    std::fs::remove_dir_all(&dir).unwrap();
+}

@@ -536,11 +536,26 @@ fn write_atomically(files: &[(PathBuf, Vec<Vec<u8>>)]) -> Result<(), Diagnostic>
     if let Ok(d) = fs::File::open(&dir) {
         let _ = d.sync_all(); // make the renames durable; not all systems allow it
     }
-    for old in old_sides {
+    // The old model's side files, and any other file named as a side file of this very
+    // output: a build killed after its main file was renamed, before it removed the side
+    // files of the model it replaced, leaves them listed by no model.
+    for old in old_sides.into_iter().chain(side_files_named_for(&dir, main)) {
         // Same folder, so the names decide (`./x` and `x` are one file).
         if !files.iter().any(|(p, _)| p.file_name() == old.file_name()) {
             let _ = fs::remove_file(old);
         }
     }
     Ok(())
+}
+
+/// The files in `dir` named as side files of the output `main` ([`is_own_side_file`]).
+fn side_files_named_for(dir: &Path, main: &Path) -> Vec<PathBuf> {
+    let Some(main_name) = main.file_name().and_then(|n| n.to_str()) else { return Vec::new() };
+    let Ok(entries) = fs::read_dir(dir) else { return Vec::new() };
+    entries
+        .flatten()
+        .filter(|e| e.file_type().is_ok_and(|t| t.is_file()))
+        .filter(|e| e.file_name().to_str().is_some_and(|n| is_own_side_file(main_name, n)))
+        .map(|e| e.path())
+        .collect()
 }
