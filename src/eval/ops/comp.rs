@@ -91,11 +91,13 @@ fn area_around(ring: &[Vec3], n: Vec3) -> f32 {
 
 /// `comp(f|e|v) { selector: … }`: each part goes to the first entry that selects it.
 pub(super) fn comp<'r>(cx: &mut impl Ctx<'r>, op: &'r Op, st: &State, fr: Frame) -> Result<(), Diagnostic> {
-    let comps = match word(&op.args[0])? {
-        Word::Comp(CompKind::Faces) => faces(cx, st, op)?,
-        Word::Comp(CompKind::Edges) => edges(cx, st, op, false)?,
-        Word::Comp(CompKind::Vertices) => edges(cx, st, op, true)?,
-        _ => return Err(Diagnostic::error(Code::Operation, op.args[0].span, "comp takes f, e or v")),
+    let Word::Comp(kind) = word(&op.args[0])? else {
+        return Err(Diagnostic::error(Code::Operation, op.args[0].span, "comp takes f, e or v"));
+    };
+    let comps = match kind {
+        CompKind::Faces => faces(cx, st, op)?,
+        CompKind::Edges => edges(cx, st, op, false)?,
+        CompKind::Vertices => edges(cx, st, op, true)?,
     };
     let entries = op.block.as_deref().unwrap_or(&[]);
     let mut taken = vec![false; comps.len()];
@@ -137,18 +139,18 @@ pub(super) fn comp<'r>(cx: &mut impl Ctx<'r>, op: &'r Op, st: &State, fr: Frame)
         }
     }
     if !taken.contains(&true) && entries.iter().any(|e| matches!(e, Entry::Item { .. })) {
-        cx.warn(nothing_selected(op, st, &comps));
+        cx.warn(nothing_selected(op, kind, st, &comps));
     }
     Ok(())
 }
 
 /// The warning for a `comp` whose entries take none of the shape's components: the
 /// shape is dropped without a word otherwise (a footprint has no sides to select).
-fn nothing_selected(op: &Op, st: &State, comps: &[Comp]) -> Diagnostic {
-    let kind = match word(&op.args[0]) {
-        Ok(Word::Comp(CompKind::Edges)) => "edge",
-        Ok(Word::Comp(CompKind::Vertices)) => "vertex",
-        _ => "face",
+fn nothing_selected(op: &Op, kind: CompKind, st: &State, comps: &[Comp]) -> Diagnostic {
+    let (one, many) = match kind {
+        CompKind::Faces => ("face", "faces"),
+        CompKind::Edges => ("edge", "edges"),
+        CompKind::Vertices => ("vertex", "vertices"),
     };
     let mut facings: Vec<&str> = Vec::new();
     for f in comps.iter().filter_map(|c| c.facing) {
@@ -159,17 +161,17 @@ fn nothing_selected(op: &Op, st: &State, comps: &[Comp]) -> Diagnostic {
     }
     let n = comps.len();
     let what = match n {
-        0 => format!("no {kind}s"),
-        1 => format!("1 {kind}"),
-        _ => format!("{n} {}", if kind == "vertex" { "vertices".to_string() } else { format!("{kind}s") }),
+        0 => format!("no {many}"),
+        1 => format!("1 {one}"),
+        _ => format!("{n} {many}"),
     };
     let parts = if facings.is_empty() { String::new() } else { format!(" ({})", facings.join(", ")) };
     let help = match (kind, st.geom) {
-        ("face", Geom::Poly { .. }) => {
+        (CompKind::Faces, Geom::Poly { .. }) => {
             "a flat shape is one face, `top` (or `all`); extrude it first for sides: `extrude(h) comp(f) { side: … }`"
                 .to_string()
         }
-        ("face", _) => "select what the shape has, or `all`".to_string(),
+        (CompKind::Faces, _) => "select what the shape has, or `all`".to_string(),
         _ => format!("select `all` or an index from 0 to {}", n.saturating_sub(1)),
     };
     Diagnostic::warning(
