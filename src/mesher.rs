@@ -151,6 +151,7 @@ fn material(tree: &ShapeTree, look: u32) -> MaterialDef {
                 roughness: pbr.roughness,
                 texture: Some((kind, variant)),
                 emissive: [0.0; 3],
+                image: None,
             }
         }
         None => MaterialDef {
@@ -160,6 +161,7 @@ fn material(tree: &ShapeTree, look: u32) -> MaterialDef {
             roughness: 0.8,
             texture: None,
             emissive: [0.0; 3],
+            image: None,
         },
     };
     // The factors a rule set, in the name too, so equal names mean equal materials.

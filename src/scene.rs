@@ -101,4 +101,8 @@ pub struct MaterialDef {
     pub texture: Option<(TextureKind, u32)>,
     /// Linear RGB light given off (glTF's emissiveFactor); black for none.
     pub emissive: [f32; 3],
+    /// An image used as it is for the base colour (a rule's `texture("bricks.jpg")` or an
+    /// inserted asset's own texture), multiplied by `base_color`; when set, `texture` is
+    /// `None`. Written into the file as its original PNG/JPEG bytes.
+    pub image: Option<std::sync::Arc<crate::geom::image_file::ImageData>>,
 }

@@ -60,6 +60,7 @@ fn material(name: &str, texture: Option<(TextureKind, u32)>) -> MaterialDef {
         roughness: 0.7,
         texture,
         emissive: [0.0; 3],
+        image: None,
     }
 }
 

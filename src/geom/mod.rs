@@ -5,6 +5,7 @@
 pub(crate) mod arch;
 pub mod asset;
 pub(crate) mod dome;
+pub mod image_file;
 pub(crate) mod mesh;
 pub(crate) mod polygon;
 pub(crate) mod prims;
