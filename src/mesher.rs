@@ -12,6 +12,12 @@ use crate::lang::codes::Code;
 use crate::scene::{MaterialDef, Scene, SceneNode};
 use glam::Vec3;
 use std::collections::HashMap;
+
+/// The mesher's tables are keyed by every terminal (a city has 141 540): foldhash, not
+/// SipHash, which took half the mesher's time. Randomly seeded per process, so a rule file
+/// cannot aim collisions at it; the tables are only looked up, never iterated, so the
+/// output does not depend on the seed.
+type Map<K, V> = HashMap<K, V, foldhash::fast::RandomState>;
 use std::sync::Arc;
 
 /// Mesher settings.
@@ -233,10 +239,10 @@ pub fn mesh(tree: &ShapeTree, opts: &MeshOptions) -> Result<(Scene, MeshStats), 
     // The tree is held while the scene is made, so it counts against the same budget.
     let mut bytes = tree.nodes.len() * std::mem::size_of::<crate::eval::Node>()
         + tree.polys.iter().map(|p| 8 * p.outer.len() + std::mem::size_of_val(p)).sum::<usize>();
-    let mut mat_ids: HashMap<u32, u32> = HashMap::new();
+    let mut mat_ids: Map<u32, u32> = Map::default();
     let mut k = Vec::with_capacity(16);
-    let mut sources: HashMap<(u32, u32), Option<Arc<str>>> = HashMap::new();
-    let mut names: HashMap<(u32, bool), Arc<str>> = HashMap::new();
+    let mut sources: Map<(u32, u32), Option<Arc<str>>> = Map::default();
+    let mut names: Map<(u32, bool), Arc<str>> = Map::default();
     // Which nodes have any geometry below them (children come after parents in the arena).
     let mut has_geom = vec![false; tree.nodes.len()];
     let mut mesh_of: Vec<Option<(u32, u32)>> = vec![None; tree.nodes.len()];
@@ -253,7 +259,7 @@ pub fn mesh(tree: &ShapeTree, opts: &MeshOptions) -> Result<(Scene, MeshStats), 
     let mut mesh_index = vec![u32::MAX; tree.nodes.len()];
     let mut least = Vec::new();
     {
-        let mut mesh_ids: HashMap<Vec<u32>, u32> = HashMap::new();
+        let mut mesh_ids: Map<Vec<u32>, u32> = Map::default();
         for &id in &order {
             let n = &tree.nodes[id as usize];
             if !drawn(n) {
