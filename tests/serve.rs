@@ -701,3 +701,46 @@ fn shapes_named(path: &Path, name: &str) -> usize {
         })
         .sum()
 }
+
+/// `%XX` decoding, as the page's `decodeURIComponent`.
+fn percent_decode(s: &str) -> String {
+    let b = s.as_bytes();
+    let mut out = Vec::new();
+    let mut i = 0;
+    while i < b.len() {
+        if b[i] == b'%' {
+            out.push(u8::from_str_radix(&s[i + 1..i + 3], 16).unwrap());
+            i += 3;
+        } else {
+            out.push(b[i]);
+            i += 1;
+        }
+    }
+    String::from_utf8(out).unwrap()
+}
+
+#[test]
+fn a_build_sends_its_own_warnings_with_the_model() {
+    // The overflow depends on the parameter: the checker cannot see it, the build can.
+    let text = "@Range(1, 4)\nattr w = 1\n\n@StartRule\nLot --> rect(4, 4) extrude(3) split(x) { w: A | w: A }\n";
+    let s = serve("warnings", "warn.fnt", text);
+    let warnings = |q: &str| {
+        let r = s.get(&format!("/api/model.glb?{q}"));
+        assert_eq!(r.status, 200, "{}", String::from_utf8_lossy(&r.body));
+        let v: serde_json::Value = serde_json::from_str(&percent_decode(r.header("x-fnt-warnings"))).unwrap();
+        v.as_array().unwrap().clone()
+    };
+    assert!(warnings("w=1").is_empty());
+    let w = warnings("w=3");
+    assert_eq!(w.len(), 1, "{w:?}");
+    assert_eq!(w[0]["code"], "fnt::split_overflow");
+    assert_eq!(w[0]["severity"], "warning");
+    assert_eq!(w[0]["line"], 5);
+    assert!(w[0]["message"].as_str().unwrap().contains("overflow"), "{w:?}");
+    // A model with no geometry says so, as `fnt build` does.
+    let s = serve("empty", "empty.fnt", "@StartRule\nLot --> A\n");
+    let r = s.get("/api/model.glb");
+    assert_eq!(r.status, 200);
+    let v: serde_json::Value = serde_json::from_str(&percent_decode(r.header("x-fnt-warnings"))).unwrap();
+    assert_eq!(v[0]["code"], "fnt::empty_model", "{v}");
+}

@@ -3,7 +3,8 @@
 // parameters with the panel's list and slider, clicks a column and sees its rule in the
 // source pane, picks a preset, breaks the source (the diagnostic at its line, the last
 // good model kept), saves the parameters as a preset that the command line then builds,
-// and edits the file on disk (the page reloads over server-sent events). Screenshots of
+// edits the file on disk (the page reloads over server-sent events), and sees a warning
+// only the build can give listed at its line. Screenshots of
 // each step go to target/serve-e2e/.
 //
 // Every wait has a timeout and a watchdog ends the whole run, so it cannot hang; any
@@ -230,6 +231,21 @@ try {
   await shot('edited-on-disk');
   check(await page.evaluate(() => document.getElementById('text').value.includes('  column_count = 4\n}')), 'the source pane shows the edit');
   check(await page.evaluate(() => window.fntCount('Column')) === 4, 'and the view has four columns');
+
+  // 9. A warning only the build can see (a split that overflows with these values) is
+  // listed with the text's diagnostics, at its line.
+  const version2 = +(await body('version'));
+  n = await frames();
+  const overflowing = edited.replace('{ (base_h): ColumnBase |', '{ (base_h * 100): ColumnBase |');
+  check(overflowing !== edited, 'the column split can be made to overflow');
+  fs.writeFileSync(file, overflowing);
+  await page.waitForFunction((v) => +document.body.dataset.version > v, version2, { timeout: WAIT });
+  await waitFrame(n, 'the overflowing edit');
+  await page.waitForSelector('#diagnostics li.warning[data-build="1"]', { timeout: WAIT });
+  await shot('build-warning');
+  const warned = await page.textContent('#diagnostics li.warning[data-build="1"]');
+  check(warned.includes(`shadirvan.fnt:${columnLine}:`) && warned.includes('overflow'), `the build's warning is listed at line ${columnLine}: ${warned.split('\n')[0]}`);
+  check(await page.$(`#gutter span.warn[data-line="${columnLine}"]`) !== null, 'the gutter marks its line');
   check(errors.length === 0, `no errors on the page (${errors.join('; ')})`);
   console.log('all passed; screenshots in', shots);
 } catch (e) {

@@ -27,6 +27,8 @@ const state = {
   building: false,
   error: null,         // last build or save error message
   diagnostics: [],
+  // Warnings of the last build (they depend on the parameters): shown after the text's.
+  buildWarnings: [],
   picked: null,        // {name, source, line}
   timings: [],         // ms from a change to the new picture
   glb: null,           // bytes of the shown model
@@ -181,9 +183,12 @@ async function rebuild() {
       ms: res.headers.get('x-fnt-build-ms'),
       version: +res.headers.get('x-fnt-version'),
     };
+    const warned = res.headers.get('x-fnt-warnings');
     const gltf = await loader.parseAsync(bytes, '');
     if (ctrl !== inflight) return;
     state.error = null;
+    state.buildWarnings = warned ? JSON.parse(decodeURIComponent(warned)) : [];
+    renderDiagnostics();
     showModel(gltf, bytes, info, t0);
   } catch (e) {
     if (e.name === 'AbortError') return;
@@ -384,9 +389,14 @@ function lineCount() {
   return text.value.split('\n').length;
 }
 
+// The text's diagnostics, then the last build's warnings.
+function allDiagnostics() {
+  return state.diagnostics.concat(state.buildWarnings.map((d) => ({ ...d, build: true })));
+}
+
 function renderGutter() {
   const marks = new Map();
-  for (const d of state.diagnostics) {
+  for (const d of allDiagnostics()) {
     if (d.line && (d.file === state.file || !d.file)) {
       if (marks.get(d.line) !== 'err') marks.set(d.line, d.severity === 'error' ? 'err' : 'warn');
     }
@@ -404,18 +414,21 @@ function renderGutter() {
 function renderDiagnostics() {
   const ul = $('diagnostics');
   ul.replaceChildren();
-  if (!state.diagnostics.length) {
+  const all = allDiagnostics();
+  if (!all.length) {
     const li = document.createElement('li');
     li.className = 'ok';
     li.textContent = 'no problems';
     ul.append(li);
   }
-  for (const d of state.diagnostics) {
+  for (const d of all) {
     const li = document.createElement('li');
     li.className = d.severity;
     li.dataset.line = d.line ?? '';
+    if (d.build) li.dataset.build = '1';
     const where = d.line ? `${d.file}:${d.line}:${d.column}` : (d.file || state.file);
-    li.textContent = `${where} ${d.severity}: ${d.message}` + (d.help ? `\n  help: ${d.help}` : '');
+    const when = d.build ? ' (building with these values)' : '';
+    li.textContent = `${where} ${d.severity}${when}: ${d.message}` + (d.help ? `\n  help: ${d.help}` : '');
     if (d.line) li.onclick = () => markLine(d.line, true);
     ul.append(li);
   }

@@ -242,7 +242,14 @@ pub struct Built {
     pub triangles: usize,
     /// Milliseconds spent in derive + mesh + export.
     pub ms: f64,
+    /// Warnings of this build (the derivation's, and `fnt::empty_model`), as `fnt check
+    /// --format json` objects: they depend on the parameters, so the page shows them beside
+    /// the checker's diagnostics of the text.
+    pub warnings: Vec<Value>,
 }
+
+/// Most build warnings sent with a model (each place warns once; the header stays small).
+pub const MAX_BUILD_WARNINGS: usize = 20;
 
 fn derive(c: &Compiled, q: &Query) -> Result<crate::eval::Derivation, BuildError> {
     let params = c.params(&q.overrides()).map_err(|f| BuildError::Params(failure_json(&f)))?;
@@ -269,7 +276,21 @@ pub fn build_glb(c: &Compiled, q: &Query) -> Result<Built, BuildError> {
         .with_texture_size(q.texture_size)
         .with_cache(Some(textures()));
     let glb = crate::export::to_glb_bytes(&scene, &opts).map_err(fail)?;
-    Ok(Built { glb, nodes: scene.nodes.len(), triangles: stats.triangles, ms: t0.elapsed().as_secs_f64() * 1e3 })
+    let empty = (stats.triangles == 0).then(|| c.empty_model_warning(&[&d.tree]));
+    let warnings = d
+        .warnings
+        .iter()
+        .chain(empty.as_ref())
+        .take(MAX_BUILD_WARNINGS)
+        .map(|w| diag::to_json(w, &c.program.sources))
+        .collect();
+    Ok(Built {
+        glb,
+        nodes: scene.nodes.len(),
+        triangles: stats.triangles,
+        ms: t0.elapsed().as_secs_f64() * 1e3,
+        warnings,
+    })
 }
 
 /// The texture cache of `fnt serve` and `fnt watch`: in memory (a page asks for the same few

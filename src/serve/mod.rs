@@ -327,6 +327,20 @@ async fn model(State(app): State<App>, pairs: AxQuery<Vec<(String, String)>>) ->
     glb_response(&built, good)
 }
 
+/// `text` with every byte outside unreserved ASCII written `%XX`, as JavaScript's
+/// `decodeURIComponent` reads it.
+fn percent_encode(text: &str) -> String {
+    let mut out = String::with_capacity(text.len());
+    for b in text.bytes() {
+        if b.is_ascii_alphanumeric() || b"-_.~".contains(&b) {
+            out.push(b as char);
+        } else {
+            out.push_str(&format!("%{b:02X}"));
+        }
+    }
+    out
+}
+
 fn glb_response(b: &Built, version: u64) -> Response {
     let mut r = b.glb.clone().into_response();
     let h = r.headers_mut();
@@ -337,6 +351,8 @@ fn glb_response(b: &Built, version: u64) -> Response {
         ("x-fnt-triangles", b.triangles.to_string()),
         ("x-fnt-build-ms", format!("{:.1}", b.ms)),
         ("x-fnt-version", version.to_string()),
+        // JSON, percent-encoded: a header value is visible ASCII, and messages are not.
+        ("x-fnt-warnings", percent_encode(&serde_json::Value::Array(b.warnings.clone()).to_string())),
     ] {
         if let Ok(v) = HeaderValue::from_str(&value) {
             h.insert(name, v);
