@@ -238,6 +238,9 @@ fn strip_pieces(
     // linear), so a footprint of n edges costs n small booleans, not n large ones.
     let margin = Vec2::splat(0.01 * (qhi - qlo).max_element() + eps);
     let local = clip_to_box(p, qlo - margin, qhi + margin);
+    // And to the band's own oriented box: a slanted edge's axis box can hold most of a
+    // spiky footprint (a 4096-corner star took 20 s of booleans over the whole star).
+    let local = clip_to_band(&local, &quad, (a, b), margin.x);
     let mut pieces: Vec<Polygon> =
         overlay(&[&local], &[&quad], OverlayRule::Intersect).into_iter().filter(touches).collect();
     let before: Vec<&Polygon> = taken
@@ -271,6 +274,39 @@ fn clip_to_box(p: &Polygon, lo: Vec2, hi: Vec2) -> Polygon {
                 out.outer = b.clone();
             } else {
                 out.holes.push(b.clone());
+            }
+        }
+    }
+    out
+}
+
+/// The polygon's rings clipped to the quad's box oriented along the edge `a → b` (its
+/// extent along the edge and across it, grown by `margin`), as [`clip_to_box`] does.
+fn clip_to_band(p: &Polygon, quad: &Polygon, (a, b): (Vec2, Vec2), margin: f32) -> Polygon {
+    let u = (b - a).normalize_or_zero();
+    if u == Vec2::ZERO {
+        return p.clone();
+    }
+    let n = u.perp();
+    let along = |q: Vec2| (q - a).dot(u);
+    let across = |q: Vec2| (q - a).dot(n);
+    let range = |f: &dyn Fn(Vec2) -> f32| {
+        quad.outer.iter().fold((f32::INFINITY, f32::NEG_INFINITY), |(lo, hi), &q| (lo.min(f(q)), hi.max(f(q))))
+    };
+    let ((u0, u1), (n0, n1)) = (range(&along), range(&across));
+    let (u0, u1, n0, n1) = (u0 - margin, u1 + margin, n0 - margin, n1 + margin);
+    let mut out = Polygon::default();
+    let (mut x, mut y) = (Vec::new(), Vec::new());
+    for (k, ring) in std::iter::once(&p.outer).chain(&p.holes).enumerate() {
+        half_plane_clip(ring, &mut x, |q| along(q) - u0);
+        half_plane_clip(&x, &mut y, |q| u1 - along(q));
+        half_plane_clip(&y, &mut x, |q| across(q) - n0);
+        half_plane_clip(&x, &mut y, |q| n1 - across(q));
+        if y.len() >= 3 {
+            if k == 0 {
+                out.outer = y.clone();
+            } else {
+                out.holes.push(y.clone());
             }
         }
     }
