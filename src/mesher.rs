@@ -71,11 +71,12 @@ pub fn geometry_mesh(tree: &ShapeTree, geom: &Geom, size: Vec3, opts: &MeshOptio
 
 /// Writes the identity of a terminal's mesh into `k` (cleared first): two terminals
 /// with equal keys get the same mesh.
-fn key(k: &mut Vec<u32>, tree: &ShapeTree, geom: &Geom, size: Vec3, uv: f32) {
+fn key(k: &mut Vec<u32>, tree: &ShapeTree, geom: &Geom, size: Vec3, uv: f32, proj: Option<&LocalUv>) {
     k.clear();
     if let Some((head, n)) = simple_key(geom) {
         k.extend_from_slice(&head[..n]);
         k.extend([size.x.to_bits(), size.y.to_bits(), size.z.to_bits(), uv.to_bits()]);
+        projection_bits(k, proj);
         return;
     }
     let poly_bits = |k: &mut Vec<u32>, id: u32| {
@@ -127,6 +128,30 @@ fn key(k: &mut Vec<u32>, tree: &ShapeTree, geom: &Geom, size: Vec3, uv: f32) {
         Geom::Asset(i) => k.extend([10, i]),
     }
     k.extend([size.x.to_bits(), size.y.to_bits(), size.z.to_bits(), uv.to_bits()]);
+    projection_bits(k, proj);
+}
+
+/// A terminal's `uv_project` in its own frame: `uv = (a_u·p + c.0, a_v·p + c.1)`.
+type LocalUv = (Vec3, Vec3, [f32; 2]);
+
+/// The projection's part of a mesh key: its UVs depend on where the piece lies in the
+/// plane (nothing is added without one, so such keys are what they always were).
+fn projection_bits(k: &mut Vec<u32>, proj: Option<&LocalUv>) {
+    if let Some((a_u, a_v, c)) = proj {
+        k.push(u32::MAX - 1);
+        k.extend(a_u.to_array().into_iter().chain(a_v.to_array()).chain(*c).map(f32::to_bits));
+    }
+}
+
+/// The UVs of a projected terminal, read off the projection's plane.
+fn project_uvs(m: &mut Mesh, (a_u, a_v, c): &LocalUv) {
+    m.uvs.clear();
+    m.uvs.extend(m.positions.iter().map(|p| glam::Vec2::new(a_u.dot(*p) + c[0], a_v.dot(*p) + c[1])));
+}
+
+/// The projection of terminal `n`, in its frame, if its look has one.
+fn local_uv(tree: &ShapeTree, n: &crate::eval::Node) -> Option<LocalUv> {
+    tree.looks[n.look as usize].projection.as_ref().map(|p| p.local(&n.scope))
 }
 
 fn material(tree: &ShapeTree, look: u32) -> MaterialDef {
@@ -136,8 +161,24 @@ fn material(tree: &ShapeTree, look: u32) -> MaterialDef {
         let c = c.map(|c| (c * 255.0).round() as u8);
         format!("{:02x}{:02x}{:02x}", c[0], c[1], c[2])
     };
-    let mut def = match l.texture {
-        Some((kind, variant)) => {
+    let mut def = match (&l.image, l.texture) {
+        (Some((_, image)), _) => {
+            let mut name = format!("image_{}", image.name);
+            if l.color != [1.0, 1.0, 1.0] {
+                name.push('_');
+                name.push_str(&hex(l.color));
+            }
+            MaterialDef {
+                name,
+                base_color: lin,
+                metallic: 0.0,
+                roughness: 0.8,
+                texture: None,
+                emissive: [0.0; 3],
+                image: Some(image.clone()),
+            }
+        }
+        (None, Some((kind, variant))) => {
             let pbr = geom::texture::pbr(kind, variant);
             let mut name = format!("{}{variant}", kind.name());
             if l.color != [1.0, 1.0, 1.0] {
@@ -154,7 +195,7 @@ fn material(tree: &ShapeTree, look: u32) -> MaterialDef {
                 image: None,
             }
         }
-        None => MaterialDef {
+        (None, None) => MaterialDef {
             name: format!("color_{}", hex(l.color)),
             base_color: lin,
             metallic: 0.0,
@@ -233,7 +274,9 @@ pub fn mesh(tree: &ShapeTree, opts: &MeshOptions) -> Result<(Scene, MeshStats), 
     // The tree is held while the scene is made, so it counts against the same budget.
     let mut bytes = tree.nodes.len() * std::mem::size_of::<crate::eval::Node>()
         + tree.polys.iter().map(|p| 8 * p.outer.len() + std::mem::size_of_val(p)).sum::<usize>();
-    let mut mat_ids: HashMap<u32, u32> = HashMap::new();
+    // Looks that differ only in their projection share a material.
+    let mut mat_ids: HashMap<crate::eval::tree::LookKey, u32> = HashMap::new();
+    let mut mat_of_look = vec![u32::MAX; tree.looks.len()];
     let mut k = Vec::with_capacity(16);
     let mut sources: HashMap<(u32, u32), Option<Arc<str>>> = HashMap::new();
     let mut names: HashMap<(u32, bool), Arc<str>> = HashMap::new();
@@ -259,7 +302,8 @@ pub fn mesh(tree: &ShapeTree, opts: &MeshOptions) -> Result<(Scene, MeshStats), 
             if !drawn(n) {
                 continue;
             }
-            key(&mut k, tree, &n.geom, n.scope.size, tree.looks[n.look as usize].uv_scale);
+            let proj = local_uv(tree, n);
+            key(&mut k, tree, &n.geom, n.scope.size, tree.looks[n.look as usize].uv_scale, proj.as_ref());
             mesh_index[id as usize] = match mesh_ids.get(k.as_slice()) {
                 Some(&m) => m,
                 None => {
@@ -297,7 +341,9 @@ pub fn mesh(tree: &ShapeTree, opts: &MeshOptions) -> Result<(Scene, MeshStats), 
             }
             let mut m = geometry_mesh(tree, &n.geom, n.scope.size, opts)
                 .map_err(|e| Diagnostic::error(Code::Asset, n.span, format!("cannot read the asset: {e}")))?;
-            if uv != 1.0 {
+            if let Some(p) = local_uv(tree, n) {
+                project_uvs(&mut m, &p);
+            } else if uv != 1.0 {
                 m.scale_uvs(1.0 / uv);
             }
             // Now what it really takes (the least was counted already); meshes are
@@ -327,10 +373,18 @@ pub fn mesh(tree: &ShapeTree, opts: &MeshOptions) -> Result<(Scene, MeshStats), 
                 tree.chain(id)
             )));
         }
-        let mat = *mat_ids.entry(n.look).or_insert_with(|| {
-            scene.materials.push(material(tree, n.look));
-            (scene.materials.len() - 1) as u32
-        });
+        let mat = match mat_of_look[n.look as usize] {
+            u32::MAX => {
+                let key = tree.looks[n.look as usize].material_key();
+                let m = *mat_ids.entry(key).or_insert_with(|| {
+                    scene.materials.push(material(tree, n.look));
+                    (scene.materials.len() - 1) as u32
+                });
+                mat_of_look[n.look as usize] = m;
+                m
+            }
+            m => m,
+        };
         mesh_of[id as usize] = Some((mi, mat));
         let mut up = id;
         loop {

@@ -217,6 +217,12 @@ pub struct Look {
     pub color: [f32; 3],
     /// Texture kind and variant.
     pub texture: Option<(crate::scene::TextureKind, u32)>,
+    /// `texture("bricks.jpg")`: the image (with its content hash, the look's identity for
+    /// it); when set, `texture` is `None`.
+    pub image: Option<(u64, std::sync::Arc<crate::geom::image_file::ImageData>)>,
+    /// `uv_project(…)`: the plane the UVs of this shape and everything below it are
+    /// projected from, in world coordinates; `None`: each mesh's own UVs, scaled by `uv_scale`.
+    pub projection: Option<UvProjection>,
     /// Metres per texture tile.
     pub uv_scale: f32,
     /// `roughness(r)`, 0..1; `None`: the material's own.
@@ -228,16 +234,80 @@ pub struct Look {
 }
 
 /// What makes two looks the same look (the bits of every field).
-pub type LookKey = [u32; 10];
+pub type LookKey = [u32; 24];
 
 impl Look {
     /// The look's identity, for interning.
     pub fn key(&self) -> LookKey {
+        let mut k = self.material_key();
+        if let Some(p) = &self.projection {
+            k[12] = 1;
+            let bits = [p.origin.to_array(), p.u.to_array(), p.v.to_array()].concat();
+            for (slot, b) in k[13..22].iter_mut().zip(bits) {
+                *slot = b.to_bits();
+            }
+            k[22] = p.offset[0].to_bits();
+            k[23] = p.offset[1].to_bits();
+        }
+        k
+    }
+
+    /// The look's identity without its projection: looks equal in this are drawn with one
+    /// material (a facade projected on its own plane needs no material of its own).
+    pub fn material_key(&self) -> LookKey {
         let opt = |v: Option<f32>| v.map_or(u32::MAX, f32::to_bits);
         let [r, g, b] = self.color.map(f32::to_bits);
         let [er, eg, eb] = self.emissive.map(f32::to_bits);
         let texture = self.texture.map(|(k, v)| (k as u32) << 16 | v).unwrap_or(u32::MAX);
-        [r, g, b, texture, self.uv_scale.to_bits(), opt(self.roughness), opt(self.metallic), er, eg, eb]
+        let image = self.image.as_ref().map_or(u64::MAX, |(h, _)| *h);
+        let mut k = [0; 24];
+        k[..12].copy_from_slice(&[
+            r,
+            g,
+            b,
+            texture,
+            self.uv_scale.to_bits(),
+            opt(self.roughness),
+            opt(self.metallic),
+            er,
+            eg,
+            eb,
+            image as u32,
+            (image >> 32) as u32,
+        ]);
+        k
+    }
+}
+
+/// `uv_project(xy, tile_u, tile_v, offset_u, offset_v)` resolved on the shape that wrote it:
+/// u = (p − origin)·u − offset.0 for a world point p (and v alike), so every piece of a
+/// split reads its UVs off the same plane and the texture runs on across them.
+#[derive(Debug, Clone, Copy, PartialEq)]
+pub struct UvProjection {
+    /// The scope origin of the shape that wrote it (world).
+    pub origin: Vec3,
+    /// Its u axis (world), divided by the tile width: one tile per unit of u.
+    pub u: Vec3,
+    /// Its v axis (world), divided by the tile height.
+    pub v: Vec3,
+    /// The offsets, in tiles.
+    pub offset: [f32; 2],
+}
+
+impl UvProjection {
+    /// The affine map from a terminal's local coordinates (its scope frame) to its UVs:
+    /// `(a_u, a_v, c)` with `uv = (a_u·p + c.0, a_v·p + c.1)`. The constant is reduced to
+    /// `[0, 1)` tiles (textures repeat, so this changes no pixel) so that equal pieces at
+    /// whole tiles apart can share one mesh; it is rounded to 1/65536 of a tile for that.
+    pub fn local(&self, scope: &Scope) -> (Vec3, Vec3, [f32; 2]) {
+        let inv = scope.rot.inverse();
+        let rel = scope.origin.as_dvec3() - self.origin.as_dvec3();
+        let c = |axis: Vec3, off: f32| {
+            let c = rel.dot(axis.as_dvec3()) - off as f64;
+            let q = (c * 65536.0).round() / 65536.0;
+            q.rem_euclid(1.0) as f32
+        };
+        (inv * self.u, inv * self.v, [c(self.u, self.offset[0]), c(self.v, self.offset[1])])
     }
 }
 
@@ -246,6 +316,8 @@ impl Default for Look {
         Look {
             color: [0.8, 0.8, 0.8],
             texture: None,
+            image: None,
+            projection: None,
             uv_scale: 1.0,
             roughness: None,
             metallic: None,

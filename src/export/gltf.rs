@@ -13,6 +13,7 @@
 
 use super::{ExportOptions, TextureMode, WriteStats};
 use crate::diag::Diagnostic;
+use crate::geom::image_file::ImageData;
 use crate::geom::{texture, Mesh};
 use crate::lang::codes::Code;
 use crate::scene::{MaterialDef, Scene, TextureKind};
@@ -73,7 +74,15 @@ pub(crate) fn build(scene: &Scene, opts: &ExportOptions, images: Images) -> Resu
     let keys: Vec<(TextureKind, u32)> = keys.into_iter().collect();
     let mut b = Builder::new(scene, opts);
     if matches!(images, Images::InBuffer) {
-        b.reserve_for_images = keys.len() * png_bound(opts.texture_size);
+        let mut seen = BTreeSet::new();
+        let image_bytes: usize = scene
+            .materials
+            .iter()
+            .filter_map(|m| image_of(m, opts.textures))
+            .filter(|img| seen.insert(Arc::as_ptr(img)))
+            .map(|img| img.bytes.len() + 4)
+            .sum();
+        b.reserve_for_images = keys.len() * png_bound(opts.texture_size) + image_bytes;
     }
     let size = opts.texture_size;
     let (pngs, built) = rayon::join(
@@ -272,6 +281,48 @@ fn texture_key(def: &MaterialDef, mode: TextureMode) -> Option<(TextureKind, u32
     }
 }
 
+/// The image a material's base colour is, when textures are written.
+fn image_of(def: &MaterialDef, mode: TextureMode) -> Option<&Arc<ImageData>> {
+    match mode {
+        TextureMode::None => None,
+        TextureMode::Embedded | TextureMode::External => def.image.as_ref(),
+    }
+}
+
+/// The identity of an image in the file: its name, then its content, so equal files are
+/// written once and the order is the same on every run.
+type ImageKey = (String, u64, usize);
+
+fn image_key(img: &ImageData) -> ImageKey {
+    (img.name.clone(), crate::geom::image_file::content_hash(&img.bytes), img.bytes.len())
+}
+
+/// The part of a side file's name an image gets: its name's letters and digits (the side
+/// file rules want no dot or other sign there), `image` if none are left.
+fn image_part(name: &str) -> String {
+    let part: String = name.chars().filter(char::is_ascii_alphanumeric).take(40).collect();
+    if part.is_empty() {
+        "image".into()
+    } else {
+        part
+    }
+}
+
+/// The average linear colour of an image: the tint used in [`TextureMode::None`]. An image
+/// that does not decode (it was checked when the rule read it) tints nothing.
+fn image_average(img: &ImageData) -> [f32; 3] {
+    let Ok(rgba) = crate::geom::image_file::decode_rgba(img) else { return [1.0; 3] };
+    let lut: Vec<f32> = (0..=255u8).map(srgb_to_linear).collect();
+    let mut sum = [0.0f64; 3];
+    for p in rgba.pixels() {
+        for (s, &c) in sum.iter_mut().zip(&p.0[..3]) {
+            *s += lut[c as usize] as f64;
+        }
+    }
+    let n = (rgba.width() as f64 * rgba.height() as f64).max(1.0);
+    sum.map(|s| (s / n) as f32)
+}
+
 /// Converts one sRGB-encoded channel to linear.
 fn srgb_to_linear(c: u8) -> f32 {
     let c = c as f32 / 255.0;
@@ -363,7 +414,8 @@ impl<'s> Builder<'s> {
     }
 
     fn textured(&self, material: u32) -> bool {
-        texture_key(&self.scene.materials[material as usize], self.opts.textures).is_some()
+        let def = &self.scene.materials[material as usize];
+        texture_key(def, self.opts.textures).is_some() || image_of(def, self.opts.textures).is_some()
     }
 
     /// Bytes the accessors of a mesh of `vertices` vertices and `triangles` drawn triangles
@@ -860,7 +912,46 @@ impl<'s> Builder<'s> {
             };
             json_images.push(image);
         }
-        let samplers = if keys.is_empty() {
+        // The images of the materials in use, each once, after the procedural textures.
+        let mut image_index: BTreeMap<ImageKey, Arc<ImageData>> = BTreeMap::new();
+        for &m in self.materials.keys() {
+            if let Some(img) = image_of(&scene.materials[m as usize], mode) {
+                image_index.entry(image_key(img)).or_insert_with(|| img.clone());
+            }
+        }
+        for img in image_index.values() {
+            let name = Some(img.name.clone());
+            let mime = Some(json::image::MimeType(img.format.mime().to_string()));
+            let image = match images {
+                Images::InBuffer => {
+                    let start = self.bin.data.len();
+                    self.bin.data.extend_from_slice(&img.bytes);
+                    let view = self.bin.view(start, None);
+                    json::Image {
+                        buffer_view: Some(view),
+                        mime_type: mime,
+                        name,
+                        uri: None,
+                        extensions: None,
+                        extras: None,
+                    }
+                }
+                Images::Files { prefix } => {
+                    let file = format!(
+                        "{prefix}.{}.{}.{}",
+                        image_part(&img.name),
+                        super::content_tag(&img.bytes),
+                        img.format.extension()
+                    );
+                    let uri = Some(uri_for(&file));
+                    image_files.push((file, img.bytes.to_vec()));
+                    json::Image { buffer_view: None, mime_type: mime, name, uri, extensions: None, extras: None }
+                }
+            };
+            json_images.push(image);
+        }
+        let image_keys: Vec<ImageKey> = image_index.into_keys().collect();
+        let samplers = if keys.is_empty() && image_keys.is_empty() {
             Vec::new()
         } else {
             vec![json::texture::Sampler {
@@ -883,6 +974,13 @@ impl<'s> Builder<'s> {
                 extensions: None,
                 extras: None,
             })
+            .chain(image_keys.iter().enumerate().map(|(i, k)| json::Texture {
+                name: Some(k.0.clone()),
+                sampler: Some(json::Index::new(0)),
+                source: json::Index::new((keys.len() + i) as u32),
+                extensions: None,
+                extras: None,
+            }))
             .collect();
 
         // Materials in scene order: renumber the provisional indices of the primitives.
@@ -896,18 +994,29 @@ impl<'s> Builder<'s> {
             }
         }
         let mut materials = Vec::with_capacity(self.materials.len());
+        let mut tints: BTreeMap<*const ImageData, [f32; 3]> = BTreeMap::new();
         for &m in self.materials.keys() {
             let def = &scene.materials[m as usize];
-            let texture = texture_key(def, mode).map(|key| {
-                let i = keys.binary_search(&key).expect("every texture key was collected");
-                json::texture::Info { index: json::Index::new(i as u32), tex_coord: 0, extensions: None, extras: None }
+            let procedural =
+                texture_key(def, mode).map(|key| keys.binary_search(&key).expect("every texture key was collected"));
+            let image = image_of(def, mode)
+                .map(|img| keys.len() + image_keys.binary_search(&image_key(img)).expect("every image was collected"));
+            let texture = procedural.or(image).map(|i| json::texture::Info {
+                index: json::Index::new(i as u32),
+                tex_coord: 0,
+                extensions: None,
+                extras: None,
             });
             let mut colour = def.base_color;
-            if let (TextureMode::None, Some((kind, variant))) = (mode, def.texture) {
-                let tint = average_colour(kind, variant);
-                for (c, t) in colour.iter_mut().zip(tint) {
-                    *c *= t;
+            let tint = match (mode, def.texture, &def.image) {
+                (TextureMode::None, _, Some(img)) => {
+                    Some(*tints.entry(Arc::as_ptr(img)).or_insert_with(|| image_average(img)))
                 }
+                (TextureMode::None, Some((kind, variant)), None) => Some(average_colour(kind, variant)),
+                _ => None,
+            };
+            for (c, t) in colour.iter_mut().zip(tint.unwrap_or([1.0; 3])) {
+                *c *= t;
             }
             let finite = colour.iter().chain(&def.emissive).all(|c| c.is_finite())
                 && def.metallic.is_finite()

@@ -461,7 +461,9 @@ fn is_own_side_file(main_name: &str, name: &str) -> bool {
     }
     // `<kind><variant>.<tag>.png`: the part has no dot, so `k.gltf` does not claim the files
     // of an output named `k.gltf.x.glb`.
-    let Some((part, tag)) = rest.strip_suffix(".png").and_then(|r| r.split_once('.')) else { return false };
+    // An image a rule reads keeps its extension: `<name>.<tag>.jpg`.
+    let image = rest.strip_suffix(".png").or_else(|| rest.strip_suffix(".jpg"));
+    let Some((part, tag)) = image.and_then(|r| r.split_once('.')) else { return false };
     !part.is_empty() && part.bytes().all(|b| b.is_ascii_alphanumeric()) && is_tag(tag)
 }
 

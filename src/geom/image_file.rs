@@ -77,6 +77,66 @@ pub fn probe(name: &str, bytes: Arc<[u8]>) -> Result<ImageData, String> {
     Ok(ImageData { name: name.to_string(), format, width, height, bytes })
 }
 
+/// A 64-bit FNV-1a hash of an image's bytes: its identity where looks are interned (so two
+/// files of the same content are one texture).
+pub fn content_hash(bytes: &[u8]) -> u64 {
+    let mut h: u64 = 0xcbf2_9ce4_8422_2325;
+    for &b in bytes {
+        h ^= b as u64;
+        h = h.wrapping_mul(0x0000_0100_0000_01b3);
+    }
+    h
+}
+
+/// An image file read and probed once: kept while the file's length and modification time
+/// stay the same, so a rule writing `texture("bricks.jpg")` on ten thousand shapes reads
+/// the file once, and a rebuild in `fnt serve` after the file changed reads it again.
+struct Cached {
+    len: u64,
+    modified: Option<std::time::SystemTime>,
+    image: (u64, Arc<ImageData>),
+}
+
+/// Images kept at most, in bytes; past this the cache starts afresh.
+const CACHE_BYTES: usize = 512 << 20;
+
+fn cache() -> &'static std::sync::Mutex<std::collections::HashMap<std::path::PathBuf, Cached>> {
+    static CACHE: std::sync::OnceLock<std::sync::Mutex<std::collections::HashMap<std::path::PathBuf, Cached>>> =
+        std::sync::OnceLock::new();
+    CACHE.get_or_init(Default::default)
+}
+
+/// Reads the image at `path` (a path the read policy checked and made canonical) through
+/// `policy`, checks it with [`probe`] and returns it with its [`content_hash`]. The error
+/// is the policy's refusal or the probe's words, for a diagnostic at the rule's string.
+pub fn load(path: &std::path::Path, policy: &crate::fs::ReadPolicy) -> Result<(u64, Arc<ImageData>), String> {
+    let path = &policy.check(path).map_err(|e| e.to_string())?;
+    let meta = std::fs::metadata(path).map_err(|e| format!("cannot be read: {e}"))?;
+    if !meta.is_file() {
+        return Err("is not a file".into());
+    }
+    let modified = meta.modified().ok();
+    let mut held = cache().lock().unwrap_or_else(|e| e.into_inner());
+    if let Some(c) = held.get(path) {
+        if c.len == meta.len() && c.modified == modified {
+            return Ok(c.image.clone());
+        }
+    }
+    let (_, bytes) = policy.read(path).map_err(|e| e.to_string())?;
+    let name = path.file_stem().map(|s| s.to_string_lossy().into_owned()).unwrap_or_else(|| "image".into());
+    let image = probe(&name, bytes.into())?;
+    // The header was fine; a file cut short or damaged after it is found now, not by the
+    // viewer (the size is within what [`probe`] allows, so the decode is bounded).
+    decode_rgba(&image)?;
+    let entry = (content_hash(&image.bytes), Arc::new(image));
+    let total: usize = held.values().map(|c| c.image.1.bytes.len()).sum();
+    if total + entry.1.bytes.len() > CACHE_BYTES {
+        held.clear();
+    }
+    held.insert(path.to_path_buf(), Cached { len: meta.len(), modified, image: entry.clone() });
+    Ok(entry)
+}
+
 /// Refuses an image too large to decode or to load in a viewer.
 pub fn check_size(width: u32, height: u32) -> Result<(), String> {
     if width == 0 || height == 0 {

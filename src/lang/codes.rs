@@ -111,6 +111,7 @@ codes! {
     Operation = "fnt::operation": "an operation that cannot apply to this shape",
     SplitOverflow = "fnt::split_overflow": "a split whose fixed sizes overflow the scope",
     Asset = "fnt::asset": "an asset that cannot be inserted",
+    Texture = "fnt::texture": "an image texture that cannot be used",
     Recursion = "fnt::recursion": "user-function calls nested too deep",
     Cancelled = "fnt::cancelled": "a subtree stopped because another failed",
     BudgetDepth = "fnt::budget_depth": "the tree grew deeper than --max-depth",

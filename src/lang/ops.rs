@@ -39,6 +39,8 @@ pub enum Op {
     Color,
     Material,
     Uv,
+    UvProject,
+    Texture,
     Roughness,
     Metallic,
     Emissive,
@@ -176,6 +178,7 @@ impl OpSig {
         match self.op {
             Op::Color | Op::Emissive => n != 2,
             Op::Revolve => n % 2 == 0,
+            Op::UvProject => n != 4,
             _ => true,
         }
     }
@@ -193,6 +196,7 @@ impl OpSig {
 
 const AXES: &[&str] = &["x", "y", "z", "angle"];
 const CENTER_AXES: &[&str] = &["x", "y", "z", "xy", "xz", "yz", "xyz"];
+const UV_PLANES: &[&str] = &["xy", "xz", "yz"];
 const COMP_KINDS: &[&str] = &["f", "e", "v"];
 const FACE_SELECTORS: &[&str] = &["top", "bottom", "side", "front", "back", "left", "right", "all"];
 const ALL_SELECTOR: &[&str] = &["all"];
@@ -357,6 +361,19 @@ pub const OPS: &[OpSig] = &[
         &[(0, MATERIALS)],
     ),
     sig(Op::Uv, "uv", 1, Some(1), &[Num], "uv(scale)"),
+    with_words(
+        sig(
+            Op::UvProject,
+            "uv_project",
+            3,
+            Some(5),
+            &[Word, Num],
+            "uv_project(xy | xz | yz, tile_u, tile_v [, offset_u, offset_v])",
+        ),
+        UV_PLANES,
+        "a plane of the scope",
+    ),
+    sig(Op::Texture, "texture", 1, Some(1), &[Str], "texture(\"file.png\" | \"file.jpg\")"),
     sig(Op::Roughness, "roughness", 1, Some(1), &[Num], "roughness(r)"),
     sig(Op::Metallic, "metallic", 1, Some(1), &[Num], "metallic(m)"),
     sig(Op::Emissive, "emissive", 1, Some(3), &[Any, Num], "emissive(\"#rrggbb\") | emissive(r, g, b)"),

@@ -70,7 +70,9 @@ impl Word {
                 "e" => CompKind::Edges,
                 _ => CompKind::Vertices,
             }),
-            Op::Center | Op::Mirror => Word::Axes([name.contains('x'), name.contains('y'), name.contains('z')]),
+            Op::Center | Op::Mirror | Op::UvProject => {
+                Word::Axes([name.contains('x'), name.contains('y'), name.contains('z')])
+            }
             _ => return None,
         })
     }

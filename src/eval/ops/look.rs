@@ -96,6 +96,7 @@ pub(super) fn material<'r>(cx: &mut impl Ctx<'r>, op: &'r Op, st: &mut State, fr
     };
     let mut look = cx.tree().looks[st.look as usize].clone();
     look.texture = Some((kind, variant));
+    look.image = None;
     look.color = [1.0, 1.0, 1.0];
     st.look = cx.look_id(look);
     Ok(())
@@ -110,6 +111,107 @@ pub(super) fn uv<'r>(cx: &mut impl Ctx<'r>, op: &'r Op, st: &mut State, fr: Fram
     }
     let mut look = cx.tree().looks[st.look as usize].clone();
     look.uv_scale = s as f32;
+    // The last of `uv` and `uv_project` decides.
+    look.projection = None;
+    st.look = cx.look_id(look);
+    Ok(())
+}
+
+/// `texture("bricks.jpg")`: a PNG or JPEG image for the base colour, found like an
+/// asset (relative to the rule file, through the read policy), checked from its header.
+pub(super) fn texture<'r>(cx: &mut impl Ctx<'r>, op: &'r Op, st: &mut State, fr: Frame) -> Result<(), Diagnostic> {
+    let e = &op.args[0];
+    let name = string(cx, e, st, &fr)?;
+    let rs = cx.ruleset();
+    let refused =
+        |what: String| Diagnostic::error(Code::Texture, e.span, format!("cannot use the image `{name}`: {what}"));
+    if !image_name_ok(&name) {
+        return Err(refused("an image texture is a .png, .jpg or .jpeg file".into())
+            .with_help("the procedural textures are `material(\"stone\" | \"marble\" | …)`"));
+    }
+    let full = crate::fs::asset_path(&rs.sources, &rs.base_dir, &name).map_err(|err| match err {
+        crate::fs::ReadError::NotFound(_) => {
+            Diagnostic::error(Code::Texture, e.span, format!("image `{name}` not found"))
+                .with_label(format!("looked for {}", rs.base_dir.join(&name).display()))
+                .with_help("image paths are relative to the rule file")
+        }
+        other => {
+            let d = refused(other.to_string());
+            match other.help() {
+                Some(h) => d.with_help(h),
+                None => d,
+            }
+        }
+    })?;
+    let own;
+    let policy = match rs.sources.read_policy() {
+        Some(p) => p,
+        None => {
+            own = crate::fs::ReadPolicy::new(&rs.base_dir, crate::fs::DEFAULT_MAX_READ_BYTES)
+                .map_err(|err| refused(err.to_string()))?;
+            &own
+        }
+    };
+    let image = crate::geom::image_file::load(&full, policy).map_err(|what| refused(format!("it {what}")))?;
+    let mut look = cx.tree().looks[st.look as usize].clone();
+    look.image = Some(image);
+    look.texture = None;
+    look.color = [1.0, 1.0, 1.0];
+    st.look = cx.look_id(look);
+    Ok(())
+}
+
+/// True if `name` ends in an image extension `texture(…)` reads (`.png`, `.jpg`, `.jpeg`,
+/// in any case); the format itself is read from the file's first bytes.
+pub fn image_name_ok(name: &str) -> bool {
+    let lower = name.to_ascii_lowercase();
+    [".png", ".jpg", ".jpeg"].iter().any(|ext| lower.len() > ext.len() && lower.ends_with(ext))
+}
+
+/// `uv_project(xy | xz | yz, tile_u, tile_v [, offset_u, offset_v])`: CGA's
+/// `setupProjection` and `projectUV` in one. The plane is the scope's own, set here; the
+/// shape's and all its descendants' UVs are read off it, so the pieces of a split line up.
+pub(super) fn uv_project<'r>(cx: &mut impl Ctx<'r>, op: &'r Op, st: &mut State, fr: Frame) -> Result<(), Diagnostic> {
+    let a = &op.args;
+    let axes = match super::word(&a[0])? {
+        crate::lang::words::Word::Axes([true, true, false]) => [0, 1],
+        crate::lang::words::Word::Axes([true, false, true]) => [0, 2],
+        crate::lang::words::Word::Axes([false, true, true]) => [1, 2],
+        _ => return Err(bad(a[0].span, "uv_project takes the plane xy, xz or yz")),
+    };
+    let mut tile = [0.0f32; 2];
+    for (t, e) in tile.iter_mut().zip(&a[1..3]) {
+        let v = cx.num(e, st, &fr)?;
+        if !(v.is_finite() && v != 0.0 && v.abs() <= 1e6) {
+            return Err(bad(
+                e.span,
+                format!("a tile size is a length in metres, not zero, got {}", crate::eval::value::fmt_num(v)),
+            )
+            .with_help(
+                "write the size one repeat of the image covers, e.g. uv_project(xy, 2, 1.5); a negative one mirrors it",
+            ));
+        }
+        *t = v as f32;
+    }
+    let mut offset = [0.0f32; 2];
+    for (i, e) in a.iter().skip(3).enumerate() {
+        let v = cx.num(e, st, &fr)?;
+        if !(v.is_finite() && v.abs() <= 1e6) {
+            return Err(bad(
+                e.span,
+                format!("an offset is a length in metres, got {}", crate::eval::value::fmt_num(v)),
+            ));
+        }
+        offset[i] = v as f32 / tile[i];
+    }
+    let world = st.scope.axes();
+    let mut look = cx.tree().looks[st.look as usize].clone();
+    look.projection = Some(crate::eval::tree::UvProjection {
+        origin: st.scope.origin,
+        u: world[axes[0]] / tile[0],
+        v: world[axes[1]] / tile[1],
+        offset,
+    });
     st.look = cx.look_id(look);
     Ok(())
 }

@@ -124,6 +124,8 @@ pub fn run<'r>(cx: &mut impl Ctx<'r>, op: &'r Op, st: &mut State, fr: Frame) -> 
         OpKind::Color => look::color(cx, op, st, fr)?,
         OpKind::Material => look::material(cx, op, st, fr)?,
         OpKind::Uv => look::uv(cx, op, st, fr)?,
+        OpKind::UvProject => look::uv_project(cx, op, st, fr)?,
+        OpKind::Texture => look::texture(cx, op, st, fr)?,
         OpKind::Roughness | OpKind::Metallic => look::factor(cx, op, st, fr)?,
         OpKind::Emissive => look::emissive(cx, op, st, fr)?,
         OpKind::Label => look::label(cx, op, st, fr)?,
