@@ -369,6 +369,7 @@ impl<'p> Checker<'p> {
         let expected = match sig.name {
             "color" => "a hex string or three numbers".to_string(),
             "revolve" => "(radius, height) pairs, at least two".to_string(),
+            "uv_project" => "a plane and two tile sizes, then optionally two offsets (3 or 5)".to_string(),
             _ => takes(sig.min_args, sig.max_args),
         };
         let span = match sig.max_args {
@@ -412,7 +413,7 @@ impl<'p> Checker<'p> {
 
     /// Checks constant string arguments against the choices an operation knows.
     fn op_value(&mut self, sig: &OpSig, i: usize, n: usize, a: &'p Expr, cx: Cx<'p>) {
-        let needs = sig.choices(i).is_some() || matches!(sig.name, "i" | "insert" | "color" | "label");
+        let needs = sig.choices(i).is_some() || matches!(sig.name, "i" | "insert" | "color" | "label" | "texture");
         if !needs {
             return;
         }
@@ -458,6 +459,12 @@ impl<'p> Checker<'p> {
                         .with_help_opt(help),
                 );
             }
+        } else if sig.name == "texture" && !crate::geom::image_file::name_ok(&s) {
+            self.report(
+                Diagnostic::error(Code::BadValue, a.span, format!("`texture` cannot read {s:?}"))
+                    .with_label("expected a path ending in .png, .jpg or .jpeg")
+                    .with_help("the procedural textures are `material(\"stone\" | \"marble\" | …)`"),
+            );
         } else if sig.name == "color" && n == 1 && !hex_color_ok(&s) {
             self.report(
                 Diagnostic::error(Code::BadValue, a.span, format!("{s:?} is not a colour"))

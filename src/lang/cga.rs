@@ -16,10 +16,13 @@ pub fn operation(name: &str) -> Option<&'static str> {
         "primitiveSphere" => "CGA's `primitiveSphere()` is `i(\"sphere\")` in fnt (fitted to the scope)",
         "primitiveQuad" => "CGA's `primitiveQuad()` is `rect(w, d)` in fnt (a footprint)",
         "primitiveDisk" => "CGA's `primitiveDisk()` is `circle(r)` in fnt (a footprint)",
-        "setupProjection" | "projectUV" | "tileUV" | "scaleUV" => {
-            "fnt projects texture coordinates itself, in world units: `uv(metres_per_tile)` sets the scale"
+        "setupProjection" | "projectUV" => {
+            "CGA's `setupProjection(0, scope.xy, w, h)` and `projectUV(0)` are one step in fnt: `uv_project(xy, w, h)`"
         }
-        "texture" => "fnt's surfaces are procedural: `material(\"stone\" | \"marble\" | …, variant)`",
+        "tileUV" | "scaleUV" => {
+            "fnt projects texture coordinates itself, in world units: `uv(metres_per_tile)` sets the scale, \
+             `uv_project(xy, w, h)` one plane for a shape and all its pieces"
+        }
         "alignScopeToAxes" | "alignScopeToGeometry" | "rotateScope" => {
             "fnt has no scope alignment operations; turn the scope with `r(x, y, z)`"
         }

@@ -125,7 +125,7 @@ pub(super) fn texture<'r>(cx: &mut impl Ctx<'r>, op: &'r Op, st: &mut State, fr:
     let rs = cx.ruleset();
     let refused =
         |what: String| Diagnostic::error(Code::Texture, e.span, format!("cannot use the image `{name}`: {what}"));
-    if !image_name_ok(&name) {
+    if !crate::geom::image_file::name_ok(&name) {
         return Err(refused("an image texture is a .png, .jpg or .jpeg file".into())
             .with_help("the procedural textures are `material(\"stone\" | \"marble\" | …)`"));
     }
@@ -159,13 +159,6 @@ pub(super) fn texture<'r>(cx: &mut impl Ctx<'r>, op: &'r Op, st: &mut State, fr:
     look.color = [1.0, 1.0, 1.0];
     st.look = cx.look_id(look);
     Ok(())
-}
-
-/// True if `name` ends in an image extension `texture(…)` reads (`.png`, `.jpg`, `.jpeg`,
-/// in any case); the format itself is read from the file's first bytes.
-pub fn image_name_ok(name: &str) -> bool {
-    let lower = name.to_ascii_lowercase();
-    [".png", ".jpg", ".jpeg"].iter().any(|ext| lower.len() > ext.len() && lower.ends_with(ext))
 }
 
 /// `uv_project(xy | xz | yz, tile_u, tile_v [, offset_u, offset_v])`: CGA's
