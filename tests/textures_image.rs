@@ -298,7 +298,6 @@ fn hostile_images_are_diagnostics_at_the_string() {
         ("../outside.png", "cannot use the image `../outside.png`"),
         #[cfg(unix)]
         ("link.png", "cannot use the image `link.png`"),
-        ("bricks.gif", "a .png, .jpg or .jpeg file"),
     ];
     for (name, says) in cases {
         let src = texture_rule(name);
@@ -311,6 +310,10 @@ fn hostile_images_are_diagnostics_at_the_string() {
         assert!(r.stderr.contains(&format!("r.fnt:2:{}", col + 1)), "{name}: {}", r.stderr);
         assert!(!r.stderr.contains("panicked"), "{name}");
     }
+    // A name that is no image is found before anything is read, by the checker.
+    let r = refused(&dir, &texture_rule("bricks.gif"));
+    assert_eq!(r.code, 1);
+    assert!(r.stderr.contains("fnt::bad_value") && r.stderr.contains("cannot read \"bricks.gif\""), "{}", r.stderr);
     // The file outside the folder is readable when a flag allows it.
     let src = texture_rule("../outside.png");
     std::fs::write(dir.join("r.fnt"), &src).unwrap();

@@ -459,7 +459,7 @@ impl<'p> Checker<'p> {
                         .with_help_opt(help),
                 );
             }
-        } else if sig.name == "texture" && !crate::geom::image_file::name_ok(&s) {
+        } else if sig.name == "texture" && !crate::lang::ops::texture_name_ok(&s) {
             self.report(
                 Diagnostic::error(Code::BadValue, a.span, format!("`texture` cannot read {s:?}"))
                     .with_label("expected a path ending in .png, .jpg or .jpeg")

@@ -77,13 +77,6 @@ pub fn probe(name: &str, bytes: Arc<[u8]>) -> Result<ImageData, String> {
     Ok(ImageData { name: name.to_string(), format, width, height, bytes })
 }
 
-/// True if `name` ends in an image extension `texture(…)` reads (`.png`, `.jpg`, `.jpeg`,
-/// in any case); the format itself is read from the file's first bytes.
-pub fn name_ok(name: &str) -> bool {
-    let lower = name.to_ascii_lowercase();
-    [".png", ".jpg", ".jpeg"].iter().any(|ext| lower.len() > ext.len() && lower.ends_with(ext))
-}
-
 /// A 64-bit FNV-1a hash of an image's bytes: its identity where looks are interned (so two
 /// files of the same content are one texture).
 pub fn content_hash(bytes: &[u8]) -> u64 {

@@ -404,6 +404,13 @@ pub fn asset_ok(asset: &str) -> bool {
     crate::lang::names::asset(asset).is_some()
 }
 
+/// True if `name` ends in an image extension `texture(…)` reads (`.png`, `.jpg`, `.jpeg`,
+/// in any case); the format itself is read from the file's first bytes.
+pub fn texture_name_ok(name: &str) -> bool {
+    let lower = name.to_ascii_lowercase();
+    [".png", ".jpg", ".jpeg"].iter().any(|ext| lower.len() > ext.len() && lower.ends_with(ext))
+}
+
 /// Built-in functions usable in expressions: name, fewest and most arguments (`None`: no limit).
 /// Trigonometry works in degrees. The last seven are test queries, see [`TEST_QUERIES`].
 pub const FUNCTIONS: &[(&str, usize, Option<usize>)] = &[

@@ -125,7 +125,7 @@ pub(super) fn texture<'r>(cx: &mut impl Ctx<'r>, op: &'r Op, st: &mut State, fr:
     let rs = cx.ruleset();
     let refused =
         |what: String| Diagnostic::error(Code::Texture, e.span, format!("cannot use the image `{name}`: {what}"));
-    if !crate::geom::image_file::name_ok(&name) {
+    if !crate::lang::ops::texture_name_ok(&name) {
         return Err(refused("an image texture is a .png, .jpg or .jpeg file".into())
             .with_help("the procedural textures are `material(\"stone\" | \"marble\" | …)`"));
     }
