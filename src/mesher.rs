@@ -124,7 +124,7 @@ fn key(k: &mut Vec<u32>, tree: &ShapeTree, geom: &Geom, size: Vec3, uv: f32) {
                 k.extend([r.to_bits(), y.to_bits()]);
             }
         }
-        Geom::Asset(i) => k.extend([10, i]),
+        Geom::Asset(i, fit) => k.extend([10, i, fit.bits()]),
     }
     k.extend([size.x.to_bits(), size.y.to_bits(), size.z.to_bits(), uv.to_bits()]);
 }
@@ -240,6 +240,7 @@ pub fn mesh(tree: &ShapeTree, opts: &MeshOptions) -> Result<(Scene, MeshStats), 
     // Which nodes have any geometry below them (children come after parents in the arena).
     let mut has_geom = vec![false; tree.nodes.len()];
     let mut mesh_of: Vec<Option<(u32, u32)>> = vec![None; tree.nodes.len()];
+    let mut own = OwnAssets::default();
     let order = {
         let mut v = Vec::with_capacity(tree.nodes.len());
         tree.walk(|id, _| v.push(id));
@@ -256,7 +257,7 @@ pub fn mesh(tree: &ShapeTree, opts: &MeshOptions) -> Result<(Scene, MeshStats), 
         let mut mesh_ids: HashMap<Vec<u32>, u32> = HashMap::new();
         for &id in &order {
             let n = &tree.nodes[id as usize];
-            if !drawn(n) {
+            if !drawn(n) || own_asset(tree, n).is_some() {
                 continue;
             }
             key(&mut k, tree, &n.geom, n.scope.size, tree.looks[n.look as usize].uv_scale);
@@ -279,6 +280,13 @@ pub fn mesh(tree: &ShapeTree, opts: &MeshOptions) -> Result<(Scene, MeshStats), 
     for &id in &order {
         let n = &tree.nodes[id as usize];
         if !drawn(n) {
+            continue;
+        }
+        if let Some((asset, fit)) = own_asset(tree, n) {
+            let mut cx = PartsCx { scene: &mut scene, mat_ids: &mut mat_ids, stats: &mut stats, bytes: &mut bytes };
+            if own.draw(tree, id, asset, fit, opts, &mut cx)? {
+                mark_drawn(tree, &mut has_geom, id);
+            }
             continue;
         }
         let uv = tree.looks[n.look as usize].uv_scale;
@@ -345,6 +353,8 @@ pub fn mesh(tree: &ShapeTree, opts: &MeshOptions) -> Result<(Scene, MeshStats), 
             up = p;
         }
     }
+    let part_base = scene.meshes.len() as u32;
+    scene.meshes.append(&mut own.meshes);
     stats.unique_meshes = scene.meshes.len();
     drop(mesh_index);
     // Exactly as many scene nodes as will be made: a doubling vector of millions of nodes
@@ -372,8 +382,10 @@ pub fn mesh(tree: &ShapeTree, opts: &MeshOptions) -> Result<(Scene, MeshStats), 
         // as geometry) becomes a group at the identity with its own mesh as the first
         // child, so the children's world transforms are not composed with A's.
         let grouped = n.children().any(|c| has_geom[c as usize]);
-        let (translation, rotation, mesh) = match mesh_of[id as usize] {
-            Some(m) if !grouped => (n.scope.origin, n.scope.rot, Some(m)),
+        let parts = own.of.get(&id);
+        let (translation, rotation, mesh) = match (mesh_of[id as usize], parts) {
+            (Some(m), _) if !grouped => (n.scope.origin, n.scope.rot, Some(m)),
+            (_, Some(p)) if !grouped => (n.scope.origin, n.scope.rot, single_part(p, part_base)),
             _ => (Vec3::ZERO, glam::Quat::IDENTITY, None),
         };
         let source =
@@ -401,6 +413,9 @@ pub fn mesh(tree: &ShapeTree, opts: &MeshOptions) -> Result<(Scene, MeshStats), 
             let ps = scene_id[n.parent as usize];
             scene.nodes[ps as usize].children.push(sid);
         }
+        if let Some(parts) = parts {
+            add_parts(&mut scene, sid, n, grouped, parts, part_base, &name, &source);
+        }
         if let (true, Some(m)) = (grouped, mesh_of[id as usize]) {
             let own = scene.nodes.len() as u32;
             scene.nodes.push(SceneNode {
@@ -417,4 +432,204 @@ pub fn mesh(tree: &ShapeTree, opts: &MeshOptions) -> Result<(Scene, MeshStats), 
         }
     }
     Ok((scene, stats))
+}
+
+/// An inserted asset that keeps its own materials ([`crate::eval::tree::asset_look::OWN`]):
+/// its asset id and fit.
+fn own_asset(tree: &ShapeTree, n: &crate::eval::Node) -> Option<(u32, crate::geom::asset::Fit)> {
+    match n.geom {
+        Geom::Asset(a, fit) if tree.looks[n.look as usize].asset & crate::eval::tree::asset_look::OWN != 0 => {
+            Some((a, fit))
+        }
+        _ => None,
+    }
+}
+
+/// Marks a drawn node and its ancestors as having geometry.
+fn mark_drawn(tree: &ShapeTree, has_geom: &mut [bool], mut up: u32) {
+    while !has_geom[up as usize] {
+        has_geom[up as usize] = true;
+        up = tree.nodes[up as usize].parent;
+        if up == u32::MAX {
+            break;
+        }
+    }
+}
+
+/// What drawing an asset's parts adds to.
+struct PartsCx<'a> {
+    scene: &'a mut Scene,
+    mat_ids: &'a mut HashMap<u32, u32>,
+    stats: &'a mut MeshStats,
+    bytes: &'a mut usize,
+}
+
+/// Assets drawn with their own materials: a scene node of one (mesh, material) per material
+/// of the asset. Each file is read once and each fit of it meshed once; the meshes go after
+/// the terminals' meshes (`part_base`), since those are numbered before they are built.
+#[derive(Default)]
+struct OwnAssets {
+    files: HashMap<u32, std::sync::Arc<geom::asset::LoadedAsset>>,
+    /// (asset, fit, size) → the part meshes, indices into `meshes`.
+    fitted: HashMap<[u32; 5], Vec<u32>>,
+    /// (asset, the part's material or `u32::MAX` for none, look) → a scene material.
+    mats: HashMap<(u32, u32, u32), u32>,
+    meshes: Vec<Mesh>,
+    /// Node id → its parts: (index into `meshes`, material).
+    of: HashMap<u32, Vec<(u32, u32)>>,
+}
+
+impl OwnAssets {
+    /// Meshes the asset of node `id` by its parts; false when it has no triangles.
+    fn draw(
+        &mut self,
+        tree: &ShapeTree,
+        id: u32,
+        asset: u32,
+        fit: geom::asset::Fit,
+        opts: &MeshOptions,
+        cx: &mut PartsCx,
+    ) -> Result<bool, Diagnostic> {
+        let n = &tree.nodes[id as usize];
+        let unreadable = |e: String| Diagnostic::error(Code::Asset, n.span, format!("cannot read the asset: {e}"));
+        let file = match self.files.get(&asset) {
+            Some(f) => f.clone(),
+            None => {
+                let policy = tree.sources.as_ref().and_then(|s| s.read_policy());
+                let f = geom::asset::load_asset_in(&tree.assets[asset as usize], policy, true).map_err(unreadable)?;
+                let f = std::sync::Arc::new(f);
+                self.files.insert(asset, f.clone());
+                f
+            }
+        };
+        let size = n.scope.size;
+        let key = [asset, fit.bits(), size.x.to_bits(), size.y.to_bits(), size.z.to_bits()];
+        if !self.fitted.contains_key(&key) {
+            let mut meshes: Vec<Mesh> = file.parts.iter().map(|p| p.mesh.clone()).collect();
+            geom::asset::fit_parts(&mut meshes, size, fit);
+            *cx.bytes += meshes.iter().map(|m| 2 * mesh_bytes(m)).sum::<usize>();
+            if *cx.bytes > opts.max_memory {
+                return Err(memory_spent(tree, id, opts, "unique meshes"));
+            }
+            let first = self.meshes.len() as u32;
+            self.meshes.append(&mut meshes);
+            self.fitted.insert(key, (first..self.meshes.len() as u32).collect());
+        }
+        let mut parts = Vec::with_capacity(file.parts.len());
+        for (part, &mi) in file.parts.iter().zip(&self.fitted[&key]) {
+            let m = &self.meshes[mi as usize];
+            cx.stats.triangles += m.triangle_count();
+            cx.stats.vertices += m.vertex_count();
+            let mat = match part.material {
+                None => *cx.mat_ids.entry(n.look).or_insert_with(|| {
+                    cx.scene.materials.push(material(tree, n.look));
+                    (cx.scene.materials.len() - 1) as u32
+                }),
+                Some(k) => *self.mats.entry((asset, k as u32, n.look)).or_insert_with(|| {
+                    cx.scene.materials.push(asset_material(tree, n.look, &file.materials[k]));
+                    (cx.scene.materials.len() - 1) as u32
+                }),
+            };
+            parts.push((mi, mat));
+        }
+        if cx.stats.vertices > opts.max_vertices {
+            return Err(Diagnostic::error(
+                Code::BudgetVertices,
+                n.span,
+                format!("the model has more than {} vertices", opts.max_vertices),
+            )
+            .with_help(format!(
+                "rule chain: {}; raise the limit with --max-vertices if this is intended",
+                tree.chain(id)
+            )));
+        }
+        if parts.is_empty() {
+            return Ok(false);
+        }
+        cx.stats.terminals += 1;
+        *cx.bytes += parts.len() * (std::mem::size_of::<SceneNode>() + 256);
+        self.of.insert(id, parts);
+        Ok(true)
+    }
+}
+
+/// An asset's material, with the factors the rules wrote after the insert.
+fn asset_material(tree: &ShapeTree, look: u32, m: &geom::asset::AssetMaterial) -> MaterialDef {
+    use crate::eval::tree::asset_look as bit;
+    let l = &tree.looks[look as usize];
+    let mut def = MaterialDef {
+        name: m.name.clone(),
+        base_color: m.base_color,
+        metallic: m.metallic,
+        roughness: m.roughness,
+        texture: None,
+        emissive: m.emissive,
+        image: m.image.clone(),
+    };
+    if let (true, Some(r)) = (l.asset & bit::ROUGHNESS != 0, l.roughness) {
+        def.roughness = r;
+        def.name.push_str(&format!("_r{:02}", (r * 100.0).round() as u32));
+    }
+    if let (true, Some(v)) = (l.asset & bit::METALLIC != 0, l.metallic) {
+        def.metallic = v;
+        def.name.push_str(&format!("_m{:02}", (v * 100.0).round() as u32));
+    }
+    if l.asset & bit::EMISSIVE != 0 {
+        def.emissive = l.emissive.map(srgb_to_linear);
+        def.name.push_str("_e");
+    }
+    def
+}
+
+/// The one part of an asset of one material, which its node draws itself.
+fn single_part(parts: &[(u32, u32)], base: u32) -> Option<(u32, u32)> {
+    match parts {
+        [(m, mat)] => Some((base + m, *mat)),
+        _ => None,
+    }
+}
+
+/// The scene nodes of an asset's parts under its node `sid`: with one part, the node draws
+/// it (or, grouped, a child at the scope does); with more, a child per part, named by its
+/// material, at the identity under a node at the scope.
+#[allow(clippy::too_many_arguments)]
+fn add_parts(
+    scene: &mut Scene,
+    sid: u32,
+    n: &crate::eval::Node,
+    grouped: bool,
+    parts: &[(u32, u32)],
+    base: u32,
+    name: &Arc<str>,
+    source: &Option<Arc<str>>,
+) {
+    let node = |name: Arc<str>, translation, rotation, mesh| SceneNode {
+        name,
+        translation,
+        rotation,
+        scale: Vec3::ONE,
+        mesh,
+        children: Vec::new(),
+        source: source.clone(),
+        labelled: false,
+    };
+    let mut at = sid;
+    if grouped {
+        at = scene.nodes.len() as u32;
+        let one = single_part(parts, base);
+        scene.nodes.push(SceneNode {
+            labelled: scene.nodes[sid as usize].labelled,
+            ..node(name.clone(), n.scope.origin, n.scope.rot, one)
+        });
+        scene.nodes[sid as usize].children.push(at);
+    }
+    if parts.len() < 2 {
+        return;
+    }
+    for &(m, mat) in parts {
+        let child = scene.nodes.len() as u32;
+        let part_name: Arc<str> = Arc::from(scene.materials[mat as usize].name.as_str());
+        scene.nodes.push(node(part_name, Vec3::ZERO, glam::Quat::IDENTITY, Some((base + m, mat))));
+        scene.nodes[at as usize].children.push(child);
+    }
 }

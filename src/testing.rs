@@ -249,7 +249,7 @@ pub fn geometry_name(g: &crate::eval::Geom) -> String {
         Geom::Dome { profile, .. } => format!("dome:{}", profile.name()),
         Geom::Revolve { .. } => "revolve".into(),
         Geom::Arch { kind, .. } => format!("arch:{}", kind.name()),
-        Geom::Asset(_) => "asset".into(),
+        Geom::Asset(..) => "asset".into(),
     }
 }
 

@@ -75,12 +75,12 @@ pub fn geometry_mesh(
             geom::revolve::revolve(&pts, Vec2::new(size.x * 0.5, size.z * 0.5), seg)
         }
         Geom::Arch { kind, rise } => geom::arch::arch_panel(kind, rise * size.y, size),
-        Geom::Asset(i) => {
+        Geom::Asset(i, fit) => {
             let m = geom::asset::load_glb_in(
                 &tree.assets[i as usize],
                 tree.sources.as_ref().and_then(|s| s.read_policy()),
             )?;
-            geom::asset::fit_to_scope(&m, size)
+            geom::asset::fit_mesh(&m, size, fit)
         }
     })
 }
@@ -178,7 +178,7 @@ fn mesh_area(m: &Mesh, sel: Selector) -> f64 {
 pub fn geometry(tree: &ShapeTree, g: &Geom, size: Vec3, q: GeometryQuery, sel: Selector) -> Result<f64, String> {
     match *g {
         Geom::None => return Ok(0.0),
-        Geom::Asset(_) => return geometry(tree, &Geom::Cuboid, size, q, sel),
+        Geom::Asset(..) => return geometry(tree, &Geom::Cuboid, size, q, sel),
         _ => {}
     }
     let m = geometry_mesh(tree, g, size, QUERY_SEGMENTS, QUERY_RINGS, QUERY_CREASE_DEG)?;

@@ -132,8 +132,8 @@ pub enum Geom {
         /// Rise / sy.
         rise: f32,
     },
-    /// An inserted asset (index into `assets`), fitted to the scope.
-    Asset(u32),
+    /// An inserted asset (index into `assets`), fitted to the scope as the fit says.
+    Asset(u32, crate::geom::asset::Fit),
 }
 
 impl Geom {
@@ -156,7 +156,7 @@ impl Geom {
             },
             Geom::Dome { poly, profile } => Geom::Dome { poly: p(poly), profile },
             Geom::Revolve { profile: id } => Geom::Revolve { profile: profile(id) },
-            Geom::Asset(id) => Geom::Asset(asset(id)),
+            Geom::Asset(id, fit) => Geom::Asset(asset(id), fit),
             g @ (Geom::None | Geom::Cuboid | Geom::Cylinder | Geom::Sphere | Geom::Arch { .. }) => g,
         }
     }
@@ -225,10 +225,27 @@ pub struct Look {
     pub metallic: Option<f32>,
     /// `emissive(…)`, sRGB 0..1 (black: none).
     pub emissive: [f32; 3],
+    /// What of an inserted asset's own materials is kept ([`asset_look`] bits): set by
+    /// `i("file")`, cleared by `color`/`material`/`texture` written after it; 0 otherwise.
+    pub asset: u8,
+}
+
+/// The bits of [`Look::asset`]: which parts of an inserted asset's own materials the rules
+/// wrote over after the insert.
+pub mod asset_look {
+    /// The asset keeps its own materials (`i("file")` and no `color`/`material`/`texture`
+    /// after it).
+    pub const OWN: u8 = 1;
+    /// `roughness(…)` was written after the insert: it overrides the asset's.
+    pub const ROUGHNESS: u8 = 2;
+    /// `metallic(…)` was written after the insert.
+    pub const METALLIC: u8 = 4;
+    /// `emissive(…)` was written after the insert.
+    pub const EMISSIVE: u8 = 8;
 }
 
 /// What makes two looks the same look (the bits of every field).
-pub type LookKey = [u32; 10];
+pub type LookKey = [u32; 11];
 
 impl Look {
     /// The look's identity, for interning.
@@ -237,7 +254,8 @@ impl Look {
         let [r, g, b] = self.color.map(f32::to_bits);
         let [er, eg, eb] = self.emissive.map(f32::to_bits);
         let texture = self.texture.map(|(k, v)| (k as u32) << 16 | v).unwrap_or(u32::MAX);
-        [r, g, b, texture, self.uv_scale.to_bits(), opt(self.roughness), opt(self.metallic), er, eg, eb]
+        let asset = self.asset as u32;
+        [r, g, b, texture, self.uv_scale.to_bits(), opt(self.roughness), opt(self.metallic), er, eg, eb, asset]
     }
 }
 
@@ -250,6 +268,7 @@ impl Default for Look {
             roughness: None,
             metallic: None,
             emissive: [0.0; 3],
+            asset: 0,
         }
     }
 }

@@ -1,18 +1,81 @@
-//! Imported assets: a `.glb` / `.gltf` file read into one [`Mesh`] ([`load_glb`]), and
-//! that mesh fitted onto a shape's scope box ([`fit_to_scope`]).
+//! Imported assets: a `.glb` / `.gltf` / `.obj` file read into parts of one material each
+//! ([`load_asset_in`]), and those fitted onto a shape's scope box ([`Fit`], [`fit_parts`]).
 //!
-//! Only geometry is read: every triangle primitive of the default scene, with its node's
-//! world transform baked in. Materials and images are ignored (the rule file chooses the
-//! material). Buffers may be the GLB BIN chunk, files beside the asset or base64 `data:`
-//! URIs.
+//! Every triangle primitive of the default scene is read, with its node's world transform
+//! baked in, and grouped by its material: base colour, metallic, roughness and emissive
+//! factors, and the base colour texture's image (a bufferView, a `data:` URI or a file beside
+//! the asset). Buffers may be the GLB BIN chunk, files beside the asset or base64 `data:`
+//! URIs. Every file an asset names is read through the [`ReadPolicy`]. OBJ files (and the
+//! `.mtl` and `map_Kd` images they name) are read by [`super::obj`].
 
+use super::image_file::ImageData;
 use super::Mesh;
 use crate::diag::Diagnostic;
 use crate::fs::{ReadError, ReadPolicy, DEFAULT_MAX_READ_BYTES};
 use crate::lang::codes::Code;
 use crate::span::Span;
 use glam::{Mat3, Mat4, Vec2, Vec3};
+use std::collections::BTreeMap;
 use std::path::Path;
+use std::sync::Arc;
+
+/// A material as the asset's file gives it: linear factors (glTF's metallic-roughness).
+#[derive(Debug, Clone, PartialEq)]
+pub struct AssetMaterial {
+    /// The material's name in the file (or `material<i>`).
+    pub name: String,
+    /// Linear RGBA base colour, multiplied by the image.
+    pub base_color: [f32; 4],
+    /// 0 for dielectrics, 1 for metals.
+    pub metallic: f32,
+    /// 0 smooth … 1 rough.
+    pub roughness: f32,
+    /// Linear RGB light given off.
+    pub emissive: [f32; 3],
+    /// The base colour image, checked by [`super::image_file::probe`].
+    pub image: Option<Arc<ImageData>>,
+}
+
+/// The triangles of an asset that share one material.
+#[derive(Debug, Clone, Default)]
+pub struct AssetPart {
+    /// Index into [`LoadedAsset::materials`]; `None`: the file gives these no material, so
+    /// the shape's own look draws them.
+    pub material: Option<usize>,
+    /// The triangles, in the file's coordinates (y up, as glTF).
+    pub mesh: Mesh,
+}
+
+/// An asset file, read: its parts (one per material, in the file's order of materials, the
+/// part without a material first) and its materials.
+#[derive(Debug, Clone, Default)]
+pub struct LoadedAsset {
+    /// Non-empty parts.
+    pub parts: Vec<AssetPart>,
+    /// The materials the parts use (empty when read without materials).
+    pub materials: Vec<AssetMaterial>,
+}
+
+impl LoadedAsset {
+    /// Every part in one mesh (what the geometry queries and a painted-over asset use).
+    pub fn merged(&self) -> Mesh {
+        let mut out = Mesh::new();
+        for p in &self.parts {
+            out.append(&p.mesh);
+        }
+        out
+    }
+
+    /// Groups meshes by material into parts, dropping empty ones.
+    pub(crate) fn from_groups(groups: BTreeMap<Option<usize>, Mesh>, materials: Vec<AssetMaterial>) -> LoadedAsset {
+        let parts = groups
+            .into_iter()
+            .filter(|(_, m)| !m.is_empty())
+            .map(|(material, mesh)| AssetPart { material, mesh })
+            .collect();
+        LoadedAsset { parts, materials }
+    }
+}
 
 /// Reads every triangle of the default scene (or the first scene; or, with no scene, every
 /// root node) of a `.glb` or `.gltf` file into one mesh, in the file's coordinates.
@@ -28,8 +91,16 @@ pub fn load_glb(path: &Path) -> Result<Mesh, String> {
 
 /// [`load_glb`] under a read policy: the asset itself and every buffer file it names must be
 /// regular files inside the policy's folders and under its size cap (see [`crate::fs`]).
-/// Without a policy, the asset's own folder is the root and the default cap applies.
+/// Without a policy, the asset's own folder is the root and the default cap applies. An
+/// `.obj` file is read as [`super::obj`] reads it.
 pub fn load_glb_in(path: &Path, policy: Option<&ReadPolicy>) -> Result<Mesh, String> {
+    load_asset_in(path, policy, false).map(|a| a.merged())
+}
+
+/// Reads an asset (`.glb`, `.gltf` or `.obj`) into its parts, with its materials and their
+/// images when `materials` is set (otherwise every triangle is in one part without a
+/// material, and no image is read). Reads go through `policy` as in [`load_glb_in`].
+pub fn load_asset_in(path: &Path, policy: Option<&ReadPolicy>, materials: bool) -> Result<LoadedAsset, String> {
     let fail = |what: String| format!("cannot load `{}`: {what}", path.display());
     let dir = path.parent().unwrap_or(Path::new(""));
     let own;
@@ -41,6 +112,9 @@ pub fn load_glb_in(path: &Path, policy: Option<&ReadPolicy>) -> Result<Mesh, Str
         }
     };
     let (_, bytes) = policy.read(path).map_err(|e| fail(e.to_string()))?;
+    if path.extension().is_some_and(|e| e.eq_ignore_ascii_case("obj")) {
+        return super::obj::load_obj(&bytes, dir, policy, materials).map_err(fail);
+    }
     let gltf::Gltf { document: gltf, mut blob } = parse_gltf(&bytes).map_err(|e| fail(e.to_string()))?;
 
     let mut buffers: Vec<Vec<u8>> = Vec::new();
@@ -56,7 +130,7 @@ pub fn load_glb_in(path: &Path, policy: Option<&ReadPolicy>) -> Result<Mesh, Str
         }
         let data = match buffer.source() {
             gltf::buffer::Source::Bin => blob.take().ok_or_else(|| fail("the BIN chunk is missing".into()))?,
-            gltf::buffer::Source::Uri(uri) => read_uri(dir, uri, policy).map_err(fail)?,
+            gltf::buffer::Source::Uri(uri) => read_uri(dir, uri, policy, "buffer").map_err(fail)?,
         };
         if data.len() < buffer.length() {
             return Err(fail(format!(
@@ -68,8 +142,12 @@ pub fn load_glb_in(path: &Path, policy: Option<&ReadPolicy>) -> Result<Mesh, Str
         }
         buffers.push(data);
     }
+    let mats = match materials {
+        true => gltf_materials(&gltf, &buffers, dir, policy).map_err(fail)?,
+        false => Vec::new(),
+    };
 
-    let mut out = Mesh::new();
+    let mut groups: BTreeMap<Option<usize>, Mesh> = BTreeMap::new();
     let roots: Vec<gltf::Node> = match gltf.default_scene().or_else(|| gltf.scenes().next()) {
         Some(scene) => scene.nodes().collect(),
         None => {
@@ -92,14 +170,74 @@ pub fn load_glb_in(path: &Path, policy: Option<&ReadPolicy>) -> Result<Mesh, Str
         let world = parent * Mat4::from_cols_array_2d(&node.transform().matrix());
         if let Some(mesh) = node.mesh() {
             for primitive in mesh.primitives() {
-                append_primitive(&mut out, &primitive, &buffers, &world)
+                let material = if materials { primitive.material().index() } else { None };
+                let out = groups.entry(material).or_default();
+                append_primitive(out, &primitive, &buffers, &world)
                     .map_err(|e| fail(format!("mesh {} primitive {}: {e}", mesh.index(), primitive.index())))?;
             }
         }
         let children: Vec<gltf::Node> = node.children().collect();
         stack.extend(children.into_iter().rev().map(|c| (c, world)));
     }
+    Ok(LoadedAsset::from_groups(groups, mats))
+}
+
+/// The file's materials, each image read once (through the policy) and checked by its header.
+fn gltf_materials(
+    gltf: &gltf::Document,
+    buffers: &[Vec<u8>],
+    dir: &Path,
+    policy: &ReadPolicy,
+) -> Result<Vec<AssetMaterial>, String> {
+    let mut images: Vec<Option<Arc<ImageData>>> = vec![None; gltf.images().len()];
+    let mut out = Vec::with_capacity(gltf.materials().len());
+    for m in gltf.materials() {
+        let i = m.index().unwrap_or(0);
+        let pbr = m.pbr_metallic_roughness();
+        let image = match pbr.base_color_texture() {
+            Some(info) => {
+                let img = info.texture().source();
+                let k = img.index();
+                if images[k].is_none() {
+                    images[k] = Some(Arc::new(read_image(&img, buffers, dir, policy)?));
+                }
+                images[k].clone()
+            }
+            None => None,
+        };
+        out.push(AssetMaterial {
+            name: m.name().map_or_else(|| format!("material{i}"), str::to_string),
+            base_color: pbr.base_color_factor(),
+            metallic: pbr.metallic_factor().clamp(0.0, 1.0),
+            roughness: pbr.roughness_factor().clamp(0.0, 1.0),
+            emissive: m.emissive_factor(),
+            image,
+        });
+    }
     Ok(out)
+}
+
+/// One image of a glTF file: from a bufferView, a `data:` URI or a file beside the asset.
+fn read_image(img: &gltf::Image, buffers: &[Vec<u8>], dir: &Path, policy: &ReadPolicy) -> Result<ImageData, String> {
+    let k = img.index();
+    let (bytes, name) = match img.source() {
+        gltf::image::Source::View { view, .. } => {
+            let buffer = buffers.get(view.buffer().index()).ok_or_else(|| format!("image {k} has no buffer"))?;
+            let end = view.offset().checked_add(view.length()).filter(|&e| e <= buffer.len());
+            let Some(end) = end else {
+                return Err(format!("image {k}: buffer view {} runs past its buffer", view.index()));
+            };
+            (buffer[view.offset()..end].to_vec(), None)
+        }
+        gltf::image::Source::Uri { uri, .. } => {
+            let stem = (!uri.starts_with("data:"))
+                .then(|| Path::new(&percent_decode(uri)).file_stem().map(|s| s.to_string_lossy().into_owned()))
+                .flatten();
+            (read_uri(dir, uri, policy, "image")?, stem)
+        }
+    };
+    let name = img.name().map(str::to_string).or(name).unwrap_or_else(|| format!("image{k}"));
+    super::image_file::probe(&name, Arc::from(bytes)).map_err(|e| format!("image {k} (`{name}`) {e}"))
 }
 
 /// `gltf::Gltf::from_slice` without its panics: gltf-json 1.4's validation indexes a
@@ -134,9 +272,10 @@ pub(crate) fn parse_gltf(bytes: &[u8]) -> Result<gltf::Gltf, String> {
     Ok(gltf::Gltf { document, blob })
 }
 
-/// Reads a buffer URI: a base64 `data:` URI or a (percent-encoded) path relative to `dir`.
-/// The path is decoded before it is checked, so `%2e%2e/` is judged as the `../` it is.
-fn read_uri(dir: &Path, uri: &str, policy: &ReadPolicy) -> Result<Vec<u8>, String> {
+/// Reads a buffer or image URI (`what`): a base64 `data:` URI or a (percent-encoded) path
+/// relative to `dir`. The path is decoded before it is checked, so `%2e%2e/` is judged as the
+/// `../` it is; a URI with a scheme (`file:`, `http:`) is refused, never fetched.
+fn read_uri(dir: &Path, uri: &str, policy: &ReadPolicy, what: &str) -> Result<Vec<u8>, String> {
     if let Some(rest) = uri.strip_prefix("data:") {
         let (header, data) = rest.split_once(',').ok_or("a data: URI without a comma")?;
         if !header.ends_with(";base64") {
@@ -145,10 +284,10 @@ fn read_uri(dir: &Path, uri: &str, policy: &ReadPolicy) -> Result<Vec<u8>, Strin
         return base64_decode(data).ok_or_else(|| "a data: URI with invalid base64".into());
     }
     if uri.contains(':') {
-        return Err(format!("buffer URI `{uri}` is not a relative file name"));
+        return Err(format!("{what} URI `{uri}` is not a relative file name"));
     }
     let file = dir.join(percent_decode(uri));
-    policy.read(&file).map(|(_, bytes)| bytes).map_err(|e| format!("cannot read the buffer `{uri}`: {e}"))
+    policy.read(&file).map(|(_, bytes)| bytes).map_err(|e| format!("cannot read the {what} `{uri}`: {e}"))
 }
 
 /// The diagnostic for an `i("…")` asset that may not be read.
@@ -378,34 +517,125 @@ fn cofactor(m: Mat3) -> Mat3 {
     Mat3::from_cols(b.cross(c), c.cross(a), a.cross(b))
 }
 
+/// How an asset is fitted into its scope: `i(path [, mode] [, up])`.
+#[derive(Debug, Clone, Copy, PartialEq, Eq, Hash, Default)]
+pub struct Fit {
+    /// How it is scaled.
+    pub mode: FitMode,
+    /// The file's up axis is z (Blender-style OBJ exports, CAD): it is turned to y first.
+    pub z_up: bool,
+}
+
+/// How an asset is scaled into its scope.
+#[derive(Debug, Clone, Copy, PartialEq, Eq, Hash, Default)]
+pub enum FitMode {
+    /// `"fit_scope"` (the default, CGA's `fitScope`): each axis on its own, so its bounding box
+    /// becomes the scope.
+    #[default]
+    Scope,
+    /// `"keep_proportions"`: one scale for all axes, the largest that fits inside the scope
+    /// (axes where the scope is flat do not limit it), centred in x and z, standing on the
+    /// scope's floor.
+    Proportions,
+    /// `"keep_size"` (CGA's `keepSizeAndPosition`): the file's metres and origin, unscaled,
+    /// at the scope's origin.
+    Size,
+}
+
+/// The words `i(…)` takes after the path, each setting a part of a [`Fit`].
+pub const FIT_WORDS: &[&str] = &["fit_scope", "keep_proportions", "keep_size", "y_up", "z_up"];
+
+impl Fit {
+    /// Sets the part `word` (one of [`FIT_WORDS`]) names; `None` for another word. Returns
+    /// whether the word set the mode (rather than the up axis).
+    pub fn set(&mut self, word: &str) -> Option<bool> {
+        match word {
+            "fit_scope" => self.mode = FitMode::Scope,
+            "keep_proportions" => self.mode = FitMode::Proportions,
+            "keep_size" => self.mode = FitMode::Size,
+            "y_up" => self.z_up = false,
+            "z_up" => self.z_up = true,
+            _ => return None,
+        }
+        Some(!word.ends_with("_up"))
+    }
+
+    /// A number that tells fits apart (for mesh keys).
+    pub fn bits(self) -> u32 {
+        self.mode as u32 | (self.z_up as u32) << 4
+    }
+}
+
 /// Scales and translates `mesh` so that its bounding box becomes `[0, sx] × [0, sy] × [0, sz]`.
 ///
 /// Each axis is scaled on its own (so the fit is not proportional); an axis along which
 /// the asset has no extent stays flat at 0. Normals follow the scale (and stay unit);
 /// UVs are kept. An empty mesh is returned unchanged.
 pub fn fit_to_scope(mesh: &Mesh, size: Vec3) -> Mesh {
-    if mesh.positions.is_empty() {
-        return mesh.clone();
+    fit_mesh(mesh, size, Fit::default())
+}
+
+/// [`fit_to_scope`] with a [`Fit`].
+pub fn fit_mesh(mesh: &Mesh, size: Vec3, fit: Fit) -> Mesh {
+    let mut one = [mesh.clone()];
+    fit_parts(&mut one, size, fit);
+    let [out] = one;
+    out
+}
+
+/// Fits meshes that make one asset into the scope together, by the bounds of them all.
+pub fn fit_parts(meshes: &mut [Mesh], size: Vec3, fit: Fit) {
+    // z up → y up: (x, y, z) → (x, z, −y), a rotation, so normals turn alike.
+    let turn = match fit.z_up {
+        true => Mat3::from_cols(Vec3::X, -Vec3::Z, Vec3::Y),
+        false => Mat3::IDENTITY,
+    };
+    let mut lo = Vec3::splat(f32::INFINITY);
+    let mut hi = Vec3::splat(f32::NEG_INFINITY);
+    for m in meshes.iter_mut() {
+        if fit.z_up {
+            m.positions.iter_mut().for_each(|p| *p = turn * *p);
+            m.normals.iter_mut().for_each(|n| *n = turn * *n);
+        }
+        if !m.positions.is_empty() {
+            let (a, b) = bounds(&m.positions);
+            (lo, hi) = (lo.min(a), hi.max(b));
+        }
     }
-    let (min, max) = bounds(&mesh.positions);
-    let extent = max - min;
-    let scale = Vec3::select(extent.cmpgt(Vec3::ZERO), size / extent, Vec3::ONE);
+    if !lo.is_finite() || !hi.is_finite() {
+        return;
+    }
+    let extent = hi - lo;
+    let (scale, offset) = match fit.mode {
+        FitMode::Scope => (Vec3::select(extent.cmpgt(Vec3::ZERO), size / extent, Vec3::ONE), -lo),
+        FitMode::Proportions => {
+            let k = (0..3)
+                .filter(|&i| size[i] > 0.0 && extent[i] > 0.0)
+                .map(|i| size[i] / extent[i])
+                .fold(f32::INFINITY, f32::min);
+            let k = if k.is_finite() { k } else { 1.0 };
+            // Centred in x and z within the scope, on its floor.
+            let centre = (size - extent * k) * 0.5 / k;
+            (Vec3::splat(k), -lo + Vec3::new(centre.x, 0.0, centre.z))
+        }
+        FitMode::Size => (Vec3::ONE, Vec3::ZERO),
+    };
     let linear = Mat3::from_diagonal(scale);
     let det = linear.determinant();
     let normal_matrix = cofactor(linear) * if det < 0.0 { -1.0 } else { 1.0 };
-    let mut out = mesh.clone();
-    for p in &mut out.positions {
-        *p = (*p - min) * scale;
-    }
-    for n in &mut out.normals {
-        *n = (normal_matrix * *n).try_normalize().unwrap_or(*n);
-    }
-    if det < 0.0 {
-        for t in out.indices.chunks_exact_mut(3) {
-            t.swap(1, 2);
+    for m in meshes.iter_mut() {
+        for p in &mut m.positions {
+            *p = (*p + offset) * scale;
+        }
+        for n in &mut m.normals {
+            *n = (normal_matrix * *n).try_normalize().unwrap_or(*n);
+        }
+        if det < 0.0 {
+            for t in m.indices.chunks_exact_mut(3) {
+                t.swap(1, 2);
+            }
         }
     }
-    out
 }
 
 fn bounds(points: &[Vec3]) -> (Vec3, Vec3) {

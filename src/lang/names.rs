@@ -188,7 +188,7 @@ pub const BUILTIN_ASSETS: &[(&str, BuiltinAsset)] =
 pub enum Asset {
     /// A built-in primitive.
     Builtin(BuiltinAsset),
-    /// A glTF file (`.glb` or `.gltf`, in any case).
+    /// A glTF or OBJ file (`.glb`, `.gltf` or `.obj`, in any case).
     File,
 }
 
@@ -198,7 +198,7 @@ pub fn asset(name: &str) -> Option<Asset> {
         return Some(Asset::Builtin(*a));
     }
     let lower = name.to_ascii_lowercase();
-    (lower.ends_with(".glb") || lower.ends_with(".gltf")).then_some(Asset::File)
+    (lower.ends_with(".glb") || lower.ends_with(".gltf") || lower.ends_with(".obj")).then_some(Asset::File)
 }
 
 /// The shape `subtract` cuts out of a footprint: `subtract("ngon", n, r)`,

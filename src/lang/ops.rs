@@ -200,6 +200,10 @@ const OFFSET_SELECTORS: &[&str] = &["inside", "border"];
 const SETBACK_SELECTORS: &[&str] = &["front", "back", "left", "right", "side", "top", "bottom", "all", "remainder"];
 /// The assets `i(…)` knows without a file.
 pub const BUILTIN_ASSETS: &[&str] = &["box", "cylinder", "sphere"];
+/// The fit words `i(path, …)` takes after the path (`geom::asset::FIT_WORDS`, which a
+/// test keeps equal).
+pub const FIT_WORDS: &[&str] = &["fit_scope", "keep_proportions", "keep_size", "y_up", "z_up"];
+
 /// `dome`'s profiles.
 pub const DOME_PROFILES: &[&str] = &["hemisphere", "pointed", "onion", "cone"];
 /// `arch`'s kinds.
@@ -270,8 +274,28 @@ pub const OPS: &[OpSig] = &[
     sig(Op::Ngon, "ngon", 2, Some(2), &[Num], "ngon(n, r)"),
     sig(Op::Polygon, "polygon", 6, None, &[Num], "polygon(x0, z0, x1, z1, x2, z2, …)"),
     sig(Op::Circle, "circle", 1, Some(2), &[Num], "circle(r [, segments])"),
-    sig(Op::Insert, "i", 1, Some(1), &[Str], "i(\"box\" | \"cylinder\" | \"sphere\" | \"path/asset.glb\")"),
-    sig(Op::Insert, "insert", 1, Some(1), &[Str], "insert(\"box\" | \"cylinder\" | \"sphere\" | \"path/asset.glb\")"),
+    with_choices(
+        sig(
+            Op::Insert,
+            "i",
+            1,
+            Some(3),
+            &[Str],
+            "i(\"box\" | \"cylinder\" | \"sphere\" | \"path/asset.glb\" [, fit] [, up])",
+        ),
+        &[(1, FIT_WORDS), (2, FIT_WORDS)],
+    ),
+    with_choices(
+        sig(
+            Op::Insert,
+            "insert",
+            1,
+            Some(3),
+            &[Str],
+            "insert(\"box\" | \"cylinder\" | \"sphere\" | \"path/asset.glb\" [, fit] [, up])",
+        ),
+        &[(1, FIT_WORDS), (2, FIT_WORDS)],
+    ),
     // transform
     relative(sig(Op::Translate, "t", 3, Some(3), &[Num], "t(x, y, z)")),
     relative(sig(Op::Translate, "translate", 3, Some(3), &[Num], "translate(x, y, z)")),

@@ -1,10 +1,13 @@
 //! New shapes in the scope: footprints (`rect`, `ngon`, `circle`), centred on the
 //! scope's floor, and inserted shapes (`i("box")`, `i("model.glb")`) fitted to it.
+//!
+//! [`FIT_WORDS`]: crate::geom::asset::FIT_WORDS
 
 use super::{bad, finite, non_negative, normalize, string, Ctx, Frame, State};
 use crate::diag::Diagnostic;
 use crate::eval::ir::*;
 use crate::eval::tree::*;
+use crate::geom::asset::Fit;
 use crate::geom::Polygon;
 use crate::lang::codes::Code;
 use crate::lang::names::{asset, Asset, BuiltinAsset};
@@ -105,10 +108,18 @@ pub(super) fn polygon<'r>(cx: &mut impl Ctx<'r>, op: &'r Op, st: &mut State, fr:
     Ok(())
 }
 
-/// `i("box" | "cylinder" | "sphere" | path)`
+/// `i("box" | "cylinder" | "sphere" | path [, fit] [, up])`: `fit` and `up` are words of
+/// [`FIT_WORDS`], for asset files only. An asset file keeps its own materials until a
+/// `color`/`material`/`texture` after the insert paints over them ([`paint_over`]).
 pub(super) fn insert<'r>(cx: &mut impl Ctx<'r>, op: &'r Op, st: &mut State, fr: Frame) -> Result<(), Diagnostic> {
     let a = &op.args;
     let what = string(cx, &a[0], st, &fr)?;
+    let fit = fit(cx, op, st, &fr)?;
+    let file = matches!(asset(&what), Some(Asset::File));
+    if !file && a.len() > 1 {
+        return Err(Diagnostic::error(Code::Asset, a[1].span, format!("`{what}` takes no fit"))
+            .with_help("fit_scope, keep_proportions, keep_size, y_up and z_up fit asset files (.glb, .gltf, .obj)"));
+    }
     st.geom = match (asset(&what), what.as_str()) {
         (Some(Asset::Builtin(BuiltinAsset::Box)), _) => Geom::Cuboid,
         (Some(Asset::Builtin(BuiltinAsset::Cylinder)), _) => Geom::Cylinder,
@@ -119,14 +130,63 @@ pub(super) fn insert<'r>(cx: &mut impl Ctx<'r>, op: &'r Op, st: &mut State, fr: 
                 Ok(full) => full,
                 Err(e) => return Err(crate::geom::asset::refused(path, &rs.base_dir, &e, a[0].span)),
             };
-            Geom::Asset(cx.asset_id(full))
+            Geom::Asset(cx.asset_id(full), fit)
         }
         (None, other) => {
             return Err(Diagnostic::error(Code::Asset, a[0].span, format!("cannot insert `{other}`"))
-                .with_help("insert \"box\", \"cylinder\", \"sphere\" or a path to a .glb/.gltf file"))
+                .with_help("insert \"box\", \"cylinder\", \"sphere\" or a path to a .glb, .gltf or .obj file"))
         }
     };
+    set_asset_look(cx, st, if file { asset_look::OWN } else { 0 });
     Ok(())
+}
+
+/// The fit words after `i`'s path: at most one mode and one up axis.
+fn fit<'r>(cx: &mut impl Ctx<'r>, op: &'r Op, st: &State, fr: &Frame) -> Result<Fit, Diagnostic> {
+    let mut fit = Fit::default();
+    let (mut mode, mut up) = (false, false);
+    for e in &op.args[1..] {
+        let word = string(cx, e, st, fr)?;
+        let seen = match fit.set(&word) {
+            Some(true) => std::mem::replace(&mut mode, true),
+            Some(false) => std::mem::replace(&mut up, true),
+            None => {
+                return Err(bad(e.span, format!("`i` does not know the fit {word:?}")).with_help(
+                    "write \"fit_scope\" (the default: each axis to the scope), \"keep_proportions\" \
+                     (scaled alike on every axis to fit inside), \"keep_size\" (unscaled), \
+                     and \"y_up\" (the default) or \"z_up\"",
+                ))
+            }
+        };
+        if seen {
+            return Err(bad(
+                e.span,
+                format!("`i` is given a second {}", if word.ends_with("_up") { "up axis" } else { "fit" }),
+            )
+            .with_help("give at most one of fit_scope, keep_proportions, keep_size and one of y_up, z_up"));
+        }
+    }
+    Ok(fit)
+}
+
+/// Sets [`Look::asset`] of the shape's look.
+fn set_asset_look<'r>(cx: &mut impl Ctx<'r>, st: &mut State, bits: u8) {
+    let look = &cx.tree().looks[st.look as usize];
+    if look.asset != bits {
+        let mut look = look.clone();
+        look.asset = bits;
+        st.look = cx.look_id(look);
+    }
+}
+
+/// After a look operation on a shape whose asset keeps its own materials: `what`
+/// says what it wrote. [`asset_look::OWN`] (a colour, material or texture) paints the asset
+/// over with the shape's look; a factor bit makes that factor override the asset's.
+pub(super) fn paint_over<'r>(cx: &mut impl Ctx<'r>, st: &mut State, what: u8) {
+    let bits = cx.tree().looks[st.look as usize].asset;
+    if bits & asset_look::OWN != 0 {
+        set_asset_look(cx, st, if what == asset_look::OWN { 0 } else { bits | what });
+    }
 }
 
 /// Replaces the shape by a new footprint centred on the scope's centre (at its floor).
@@ -145,4 +205,15 @@ pub fn create<'r>(cx: &mut impl Ctx<'r>, st: &mut State, poly: Polygon, round: b
         let id = cx.add_poly(normalize(&poly, lo, size.x, size.y));
         Geom::Poly { poly: id, plane: Plane::Xz, round }
     };
+}
+
+#[cfg(test)]
+mod tests {
+    #[test]
+    fn the_checker_and_the_fit_know_the_same_words() {
+        assert_eq!(crate::lang::ops::FIT_WORDS, crate::geom::asset::FIT_WORDS);
+        for w in crate::geom::asset::FIT_WORDS {
+            assert!(crate::geom::asset::Fit::default().set(w).is_some(), "{w}");
+        }
+    }
 }

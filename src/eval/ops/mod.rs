@@ -121,11 +121,27 @@ pub fn run<'r>(cx: &mut impl Ctx<'r>, op: &'r Op, st: &mut State, fr: Frame) -> 
         OpKind::Revolve => grow::revolve(cx, op, st, fr)?,
         OpKind::Arch => grow::arch(cx, op, st, fr)?,
         OpKind::Subtract => footprint::subtract(cx, op, st, fr)?,
-        OpKind::Color => look::color(cx, op, st, fr)?,
-        OpKind::Material => look::material(cx, op, st, fr)?,
+        OpKind::Color => {
+            look::color(cx, op, st, fr)?;
+            create::paint_over(cx, st, asset_look::OWN)
+        }
+        OpKind::Material => {
+            look::material(cx, op, st, fr)?;
+            create::paint_over(cx, st, asset_look::OWN)
+        }
         OpKind::Uv => look::uv(cx, op, st, fr)?,
-        OpKind::Roughness | OpKind::Metallic => look::factor(cx, op, st, fr)?,
-        OpKind::Emissive => look::emissive(cx, op, st, fr)?,
+        OpKind::Roughness => {
+            look::factor(cx, op, st, fr)?;
+            create::paint_over(cx, st, asset_look::ROUGHNESS)
+        }
+        OpKind::Metallic => {
+            look::factor(cx, op, st, fr)?;
+            create::paint_over(cx, st, asset_look::METALLIC)
+        }
+        OpKind::Emissive => {
+            look::emissive(cx, op, st, fr)?;
+            create::paint_over(cx, st, asset_look::EMISSIVE)
+        }
         OpKind::Label => look::label(cx, op, st, fr)?,
         OpKind::Print => look::print(cx, op, st, fr)?,
         OpKind::Report => look::report(cx, op, st, fr)?,
@@ -316,6 +332,6 @@ pub fn describe(g: &Geom) -> &'static str {
         Geom::Dome { .. } => "a dome",
         Geom::Revolve { .. } => "a surface of revolution",
         Geom::Arch { .. } => "an arch panel",
-        Geom::Asset(_) => "an inserted asset",
+        Geom::Asset(..) => "an inserted asset",
     }
 }

@@ -121,7 +121,7 @@ pub(super) fn mirror<'r>(cx: &mut impl Ctx<'r>, op: &'r Op, st: &mut State) -> R
         // Symmetric about their vertical centre axis (revolve) or across width and depth.
         Geom::Revolve { .. } | Geom::Arch { .. } if axes[1] => return Err(refused("it would hang upside down")),
         g @ (Geom::Revolve { .. } | Geom::Arch { .. }) => g,
-        Geom::Asset(_) => return Err(refused("an inserted asset keeps its own orientation")),
+        Geom::Asset(..) => return Err(refused("an inserted asset keeps its own orientation")),
     };
     Ok(())
 }
