@@ -454,7 +454,9 @@ impl<'p> Checker<'p> {
                 let help = did_you_mean(&s, ops::BUILTIN_ASSETS.iter().copied()).map(|h| h.replace('`', "\""));
                 self.report(
                     Diagnostic::error(Code::BadValue, a.span, format!("`{}` cannot insert {s:?}", sig.name))
-                        .with_label("expected \"box\", \"cylinder\", \"sphere\" or a path ending in .glb, .gltf or .obj")
+                        .with_label(
+                            "expected \"box\", \"cylinder\", \"sphere\" or a path ending in .glb, .gltf or .obj",
+                        )
                         .with_help_opt(help),
                 );
             }
