@@ -132,8 +132,8 @@ pub enum Geom {
         /// Rise / sy.
         rise: f32,
     },
-    /// An inserted asset (index into `assets`), fitted to the scope.
-    Asset(u32),
+    /// An inserted asset (index into `assets`), fitted to the scope as the fit says.
+    Asset(u32, crate::geom::asset::Fit),
 }
 
 impl Geom {
@@ -156,7 +156,7 @@ impl Geom {
             },
             Geom::Dome { poly, profile } => Geom::Dome { poly: p(poly), profile },
             Geom::Revolve { profile: id } => Geom::Revolve { profile: profile(id) },
-            Geom::Asset(id) => Geom::Asset(asset(id)),
+            Geom::Asset(id, fit) => Geom::Asset(asset(id), fit),
             g @ (Geom::None | Geom::Cuboid | Geom::Cylinder | Geom::Sphere | Geom::Arch { .. }) => g,
         }
     }
@@ -231,10 +231,27 @@ pub struct Look {
     pub metallic: Option<f32>,
     /// `emissive(…)`, sRGB 0..1 (black: none).
     pub emissive: [f32; 3],
+    /// What of an inserted asset's own materials is kept ([`asset_look`] bits): set by
+    /// `i("file")`, cleared by `color`/`material`/`texture` written after it; 0 otherwise.
+    pub asset: u8,
+}
+
+/// The bits of [`Look::asset`]: which parts of an inserted asset's own materials the rules
+/// wrote over after the insert.
+pub mod asset_look {
+    /// The asset keeps its own materials (`i("file")` and no `color`/`material`/`texture`
+    /// after it).
+    pub const OWN: u8 = 1;
+    /// `roughness(…)` was written after the insert: it overrides the asset's.
+    pub const ROUGHNESS: u8 = 2;
+    /// `metallic(…)` was written after the insert.
+    pub const METALLIC: u8 = 4;
+    /// `emissive(…)` was written after the insert.
+    pub const EMISSIVE: u8 = 8;
 }
 
 /// What makes two looks the same look (the bits of every field).
-pub type LookKey = [u32; 24];
+pub type LookKey = [u32; 25];
 
 impl Look {
     /// The look's identity, for interning.
@@ -249,6 +266,9 @@ impl Look {
             k[22] = p.offset[0].to_bits();
             k[23] = p.offset[1].to_bits();
         }
+        // Which of an inserted asset's own materials are kept: not part of the material
+        // (the look's own material is the same either way), but of how the shape is drawn.
+        k[24] = u32::from(self.asset);
         k
     }
 
@@ -260,7 +280,7 @@ impl Look {
         let [er, eg, eb] = self.emissive.map(f32::to_bits);
         let texture = self.texture.map(|(k, v)| (k as u32) << 16 | v).unwrap_or(u32::MAX);
         let image = self.image.as_ref().map_or(u64::MAX, |(h, _)| *h);
-        let mut k = [0; 24];
+        let mut k = [0; 25];
         k[..12].copy_from_slice(&[
             r,
             g,
@@ -322,6 +342,7 @@ impl Default for Look {
             roughness: None,
             metallic: None,
             emissive: [0.0; 3],
+            asset: 0,
         }
     }
 }
