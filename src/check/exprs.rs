@@ -432,6 +432,30 @@ impl<'p> Checker<'p> {
         Some(if q.is_bool() { Ty::Bool } else { Ty::Num })
     }
 
+    /// `inside()`, `overlaps("Mass")`, `touches()`: the current shape against the others,
+    /// read where `scope` may be (a rule or a function it calls), never in an attr, a
+    /// const or a test; the label, if any, is a string.
+    fn occlusion_query(&mut self, n: &str, args: &'p [Expr], span: Span, cx: Cx<'p>) -> Option<Ty> {
+        for a in args {
+            let t = self.expr(a, cx);
+            self.expect_ty(t, Ty::Str, a.span, format_args!("`{n}` expects a label:"));
+        }
+        if cx.place == Place::Global {
+            self.report(not_global(span, format!("`{n}` asks about the shapes around the current one")));
+        } else if !cx.scope_ok() || cx.in_pred {
+            self.report(
+                Diagnostic::error(
+                    Code::UnknownName,
+                    span,
+                    format!("`{n}` asks about the current shape, which there is none of here"),
+                )
+                .with_label("no shape here")
+                .with_help("occlusion queries are read in rules and the functions they call"),
+            );
+        }
+        Some(Ty::Bool)
+    }
+
     /// `f(args)` or `alias.f(args)` in an expression.
     fn call(
         &mut self,
@@ -510,6 +534,9 @@ impl<'p> Checker<'p> {
         }
         if ops::TEST_QUERIES.contains(&n) {
             return self.query(n, name, args, cx);
+        }
+        if ops::Occlusion::from_name(n).is_some() {
+            return self.occlusion_query(n, args, span, cx);
         }
         for a in args {
             let t = self.expr(a, cx);

@@ -78,7 +78,12 @@ impl<'p> Checker<'p> {
                 };
                 match target {
                     Some(def) => callees.push(def),
-                    None if module.is_none() && name.name == "rand" && found.is_none() => *found = Some(e.span),
+                    None if module.is_none()
+                        && (name.name == "rand" || crate::lang::ops::Occlusion::from_name(&name.name).is_some())
+                        && found.is_none() =>
+                    {
+                        *found = Some(e.span)
+                    }
                     // `geometry.area()`: the shape's geometry, unless `geometry` is an import.
                     None if module
                         .as_ref()

@@ -80,6 +80,9 @@ pub struct Ruleset {
     pub symbols: Symbols,
     /// Directory of the root file, for asset paths.
     pub base_dir: std::path::PathBuf,
+    /// Some rule asks an occlusion query: the derivation runs twice (see
+    /// [`super::exec::derive`]).
+    pub occlusion: bool,
 }
 
 impl Ruleset {
@@ -173,6 +176,7 @@ pub fn compile(program: &Program) -> Result<Ruleset, Vec<Diagnostic>> {
             start: None,
             symbols: Symbols::default(),
             base_dir,
+            occlusion: false,
         },
         diags: Vec::new(),
     };
@@ -804,6 +808,9 @@ impl Cx<'_> {
             return Expr { kind: ExprKind::User(id, cargs), span };
         }
         if module.is_none() {
+            if let Some(q) = crate::lang::ops::Occlusion::from_name(&name.name) {
+                return self.occlusion_query(q, name, cargs, span, w);
+            }
             if let Some(spec) = Builtin::from_name(&name.name) {
                 let (b, lo, hi) = (spec.builtin, spec.min_args, spec.max_args.unwrap_or(usize::MAX));
                 if cargs.len() < lo || cargs.len() > hi {
@@ -911,6 +918,37 @@ impl Cx<'_> {
             return placeholder(span);
         };
         Expr { kind: ExprKind::Geometry(q, sel), span }
+    }
+
+    /// `inside()`, `overlaps("Mass")`, `touches()` (the checker has said what is wrong
+    /// with one; this only refuses to lower it). Marks the ruleset as needing the first
+    /// pass that finds the occluders.
+    fn occlusion_query(
+        &mut self,
+        q: crate::lang::ops::Occlusion,
+        name: &ast::Ident,
+        mut cargs: Vec<Expr>,
+        span: Span,
+        w: Where,
+    ) -> Expr {
+        if w.in_test || w.in_pred {
+            let d = self
+                .err(
+                    Code::QueryOutsideTest,
+                    span,
+                    format!("`{}` asks about the current shape, which a test has not", name.name),
+                )
+                .with_help("occlusion queries are read in rules and the functions they call");
+            self.diags.push(d);
+            return placeholder(span);
+        }
+        if cargs.len() > 1 {
+            let d = self.err(Code::Arity, span, format!("`{}` takes 0–1 arguments (a label)", name.name));
+            self.diags.push(d);
+            return placeholder(span);
+        }
+        self.out.occlusion = true;
+        Expr { kind: ExprKind::Occlusion(q, cargs.pop().map(Box::new)), span }
     }
 
     /// `report("name").part` in a test: a statistic of what the derivation reported.

@@ -10,6 +10,7 @@
 use super::compile::Ruleset;
 use super::expr;
 use super::ir::*;
+use super::occlusion::{self, Occluders};
 use super::ops::{self, Frame, State};
 use super::params::Params;
 use super::tree::*;
@@ -230,6 +231,8 @@ struct Work {
     rule: u32,
     args: Vec<Value>,
     hash: u64,
+    /// The first pass's node this shape stands for ([`occlusion::Occluders::child_twin`]).
+    twin: u32,
 }
 
 /// The derivation in progress.
@@ -269,6 +272,11 @@ pub struct Deriver<'r> {
     pub(super) current: u32,
     hash: u64,
     rng: u64,
+    /// The occluders of the first pass, in the second of a derivation with occlusion
+    /// queries (in the first, or without queries, `None`: every query is false).
+    pub(super) occluders: Option<&'r Occluders>,
+    /// The first pass's node for the current shape (see [`Work::twin`]).
+    pub(super) twin: u32,
 }
 
 fn mix(mut x: u64) -> u64 {
@@ -294,11 +302,31 @@ pub fn derive(rs: &Ruleset, params: &Params, opts: &DeriveOptions) -> Result<Der
     derive_split(rs, params, opts, SPLIT)
 }
 
+/// A ruleset with occlusion queries derives twice: first with every query false, for the
+/// occluders (the closed shapes of that tree); then again, the queries answered against
+/// them. Each pass has the whole budget (so the two may hold twice `max_memory`).
 fn derive_split(
     rs: &Ruleset,
     params: &Params,
     opts: &DeriveOptions,
     split: Split,
+) -> Result<Derivation, Vec<Diagnostic>> {
+    if !rs.occlusion {
+        return derive_pass(rs, params, opts, split, None);
+    }
+    let first_opts = DeriveOptions { printer: None, count_meshes: false, ..opts.clone() };
+    let first = derive_pass(rs, params, &first_opts, split, None)?;
+    let occluders = Occluders::new(first.tree, opts.budget.max_memory)
+        .map_err(|m| vec![Diagnostic::global(Code::BudgetMemory, m)])?;
+    derive_pass(rs, params, opts, split, Some(&occluders))
+}
+
+fn derive_pass(
+    rs: &Ruleset,
+    params: &Params,
+    opts: &DeriveOptions,
+    split: Split,
+    occluders: Option<&Occluders>,
 ) -> Result<Derivation, Vec<Diagnostic>> {
     let (rule, args) = match &opts.start {
         Some((r, a)) => (*r, a.clone()),
@@ -326,10 +354,12 @@ fn derive_split(
     };
     let mut d = Deriver::new(rs, params, opts.budget, &shared, tree, HashMap::new(), None);
     d.printer = opts.printer.as_ref();
+    d.occluders = occluders;
+    let twin = if occluders.is_some() { 0 } else { occlusion::NO_TWIN };
     d.root(rule, opts.start_shape.clone());
     // Phase 1: breadth first, until the frontier is wide enough to share out (or the
     // derivation is done).
-    let mut queue = VecDeque::from([Work { node: 0, rule, args, hash: mix(opts.seed) }]);
+    let mut queue = VecDeque::from([Work { node: 0, rule, args, hash: mix(opts.seed), twin }]);
     while let Some(w) = queue.pop_front() {
         d.run(w).map_err(|e| vec![e])?;
         queue.extend(d.work.drain(..));
@@ -380,6 +410,8 @@ impl<'r> Deriver<'r> {
             current: 0,
             hash: 0,
             rng: 0,
+            occluders: None,
+            twin: occlusion::NO_TWIN,
         }
     }
 
@@ -594,6 +626,7 @@ impl<'r> Deriver<'r> {
         }
         let fork = Some(Fork { base, roots, index });
         let mut d = Deriver::new(self.rs, self.params, self.budget, self.shared, tree, self.look_ids.clone(), fork);
+        d.occluders = self.occluders;
         let ran = (|| {
             for (i, w) in roots.iter().enumerate() {
                 d.work.push(Work { node: i as u32, ..w.clone() });
@@ -776,6 +809,7 @@ impl<'r> Deriver<'r> {
         let node = self.tree.nodes[w.node as usize];
         self.current = w.node;
         self.hash = w.hash;
+        self.twin = w.twin;
         self.rng = mix(w.hash ^ 0x5EED);
         self.tree.nodes[w.node as usize].first_child = self.tree.nodes.len() as u32;
         let rule = &self.rs.rules[w.rule as usize];
@@ -885,7 +919,8 @@ impl<'r> Deriver<'r> {
         match target {
             Target::Rule(r) => {
                 let hash = mix(self.hash ^ mix(((ordinal as u64) << 32) | name as u64));
-                self.work.push(Work { node: id, rule: r, args, hash });
+                let twin = self.occluders.map_or(occlusion::NO_TWIN, |o| o.child_twin(self.twin, ordinal, name));
+                self.work.push(Work { node: id, rule: r, args, hash, twin });
             }
             Target::Terminal(_) => self.note_mesh(id)?,
         }

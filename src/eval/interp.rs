@@ -117,6 +117,32 @@ impl<'r> Deriver<'r> {
         expr::num(e, &mut env, fr.args, 0)
     }
 
+    /// The answer to an occlusion query on the shape in `st`: false in a first pass (no
+    /// occluders yet). Each occluder tested costs steps of the step budget.
+    fn occlusion(
+        &mut self,
+        q: crate::lang::ops::Occlusion,
+        label: Option<&str>,
+        st: &State,
+        call: &Expr,
+    ) -> Result<bool, Diagnostic> {
+        let Some(occ) = self.occluders else { return Ok(false) };
+        let name = crate::lang::ops::OCCLUSION_QUERIES.iter().find(|(_, o)| *o == q).map_or("", |(n, _)| n);
+        let (tree, twin) = (std::mem::take(&mut self.tree), self.twin);
+        let mut charge = |n: u64| -> Result<(), Diagnostic> {
+            for _ in 0..n {
+                if self.steps_left == 0 {
+                    self.refill_steps(call, name)?;
+                }
+                self.steps_left -= 1;
+            }
+            Ok(())
+        };
+        let r = occ.query(&tree, (&st.geom, &st.scope), twin, (q, label), call.span, &mut charge);
+        self.tree = tree;
+        r
+    }
+
     /// Interns a look.
     pub(super) fn look_id(&mut self, look: Look) -> u32 {
         let key = look.key();
@@ -163,6 +189,19 @@ impl<'r> Env<'r> for ShapeEnv<'_, 'r> {
                 } else {
                     Value::Num(v)
                 }
+            }
+            ExprKind::Occlusion(q, label) => {
+                let label = match label {
+                    None => None,
+                    Some(l) => match expr::eval(l, self, self.fr.args, 0)? {
+                        Value::Str(s) => Some(s),
+                        other => {
+                            let m = format!("an occlusion query's label must be a string, found {other}");
+                            return Err(Diagnostic::error(Code::Type, l.span, m));
+                        }
+                    },
+                };
+                Value::Bool(self.d.occlusion(*q, label.as_deref(), self.st, e)?)
             }
             ExprKind::Call(Builtin::Rand, args) => {
                 let (lo, hi) = match args.len() {

@@ -59,6 +59,9 @@ pub enum ExprKind {
     Scope(ScopeField),
     /// `geometry.area(top)`, `geometry.n_faces`, …: the current shape's geometry.
     Geometry(crate::lang::names::GeometryQuery, crate::lang::words::Selector),
+    /// `inside()`, `overlaps("Mass")`, `touches()`: the current shape against the
+    /// occluders, with an optional label.
+    Occlusion(crate::lang::ops::Occlusion, Option<Box<Expr>>),
     /// A bare word such as an axis (`x`, `xz`) or selector.
     Word(crate::lang::words::Word),
     /// `subtract`'s first argument: the shape it cuts, fixed when the file is compiled

@@ -10,6 +10,7 @@ pub(crate) mod expr;
 mod interp;
 pub(crate) mod ir;
 pub(crate) mod layout;
+pub(crate) mod occlusion;
 pub(crate) mod ops;
 pub(crate) mod params;
 pub(crate) mod query;

@@ -388,7 +388,8 @@ pub fn asset_ok(asset: &str) -> bool {
 }
 
 /// Built-in functions usable in expressions: name, fewest and most arguments (`None`: no limit).
-/// Trigonometry works in degrees. The last seven are test queries, see [`TEST_QUERIES`].
+/// Trigonometry works in degrees. Seven are test queries, see [`TEST_QUERIES`]; the last
+/// three the occlusion queries, see [`OCCLUSION_QUERIES`].
 pub const FUNCTIONS: &[(&str, usize, Option<usize>)] = &[
     ("sin", 1, Some(1)),
     ("cos", 1, Some(1)),
@@ -417,7 +418,33 @@ pub const FUNCTIONS: &[(&str, usize, Option<usize>)] = &[
     ("any", 2, Some(2)),
     ("approx", 3, Some(3)),
     ("report", 1, Some(1)),
+    ("inside", 0, Some(1)),
+    ("overlaps", 0, Some(1)),
+    ("touches", 0, Some(1)),
 ];
+
+/// An occlusion query: how the current shape's geometry meets the closed geometry of
+/// other shapes (docs/language.md, "Occlusion queries").
+#[derive(Debug, Clone, Copy, PartialEq, Eq)]
+pub enum Occlusion {
+    /// `inside([label])`: wholly inside (or on the surface of) one occluder.
+    Inside,
+    /// `overlaps([label])`: partly inside one occluder, or one partly inside it.
+    Overlaps,
+    /// `touches([label])`: overlaps one, or lies on its surface somewhere.
+    Touches,
+}
+
+/// The occlusion queries by name; each takes an optional label (a string).
+pub const OCCLUSION_QUERIES: &[(&str, Occlusion)] =
+    &[("inside", Occlusion::Inside), ("overlaps", Occlusion::Overlaps), ("touches", Occlusion::Touches)];
+
+impl Occlusion {
+    /// The query called `name`.
+    pub fn from_name(name: &str) -> Option<Occlusion> {
+        OCCLUSION_QUERIES.iter().find(|(n, _)| *n == name).map(|(_, q)| *q)
+    }
+}
 
 /// The functions only valid inside `test` blocks. Their first argument is a rule (or
 /// terminal) name, not an expression; `all`/`any` take a predicate over each matching
@@ -479,7 +506,10 @@ mod tests {
         for b in crate::lang::builtins::BUILTINS {
             assert_eq!(function(b.name), Some((b.min_args, b.max_args)), "{}", b.name);
         }
-        for (name, ..) in FUNCTIONS.iter().filter(|f| !TEST_QUERIES.contains(&f.0) || f.0 == "approx") {
+        let builtin = |f: &&(&str, usize, Option<usize>)| {
+            (!TEST_QUERIES.contains(&f.0) || f.0 == "approx") && Occlusion::from_name(f.0).is_none()
+        };
+        for (name, ..) in FUNCTIONS.iter().filter(builtin) {
             assert!(crate::lang::Builtin::from_name(name).is_some(), "{name}");
         }
     }
