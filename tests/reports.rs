@@ -169,10 +169,10 @@ fn tests_read_reports() {
 }
 
 /// `geometry.*` and `scope.rx/ry/rz/elevation` on every kind of geometry: the test
-/// blocks of `tests/snippets/queries/`, which read the values through reports.
+/// blocks of `tests/snippets/queries/geometry.fnt`, which read the values through reports.
 #[test]
 fn geometry_queries_on_every_kind_of_geometry() {
-    let r = fnt(&["test", "tests/snippets/queries"]);
+    let r = fnt(&["test", "tests/snippets/queries/geometry.fnt"]);
     assert_eq!(r.code, 0, "{}{}", r.stdout, r.stderr);
     assert!(r.stdout.contains("test result: ok. 15 passed"), "{}", r.stdout);
 }
