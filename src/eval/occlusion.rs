@@ -43,6 +43,29 @@ type Entry = GeomWithData<Rectangle<[f64; 3]>, u32>;
 struct Solid {
     node: u32,
     tris: Vec<[DVec3; 3]>,
+    /// The triangles' bounds grown by the tolerance: a sample outside is outside.
+    lo: DVec3,
+    hi: DVec3,
+}
+
+impl Solid {
+    fn new(node: u32, tris: Vec<[DVec3; 3]>) -> Solid {
+        let (mut lo, mut hi) = (DVec3::splat(f64::INFINITY), DVec3::splat(f64::NEG_INFINITY));
+        for p in tris.iter().flatten() {
+            lo = lo.min(*p);
+            hi = hi.max(*p);
+        }
+        let t = DVec3::splat(TOLERANCE);
+        Solid { node, tris, lo: lo - t, hi: hi + t }
+    }
+
+    /// Where `p` lies against it.
+    fn side(&self, p: DVec3) -> Side {
+        if p.cmplt(self.lo).any() || p.cmpgt(self.hi).any() {
+            return Side::Outside;
+        }
+        side(p, &self.tris)
+    }
 }
 
 /// Where a sample lies against a solid.
@@ -104,7 +127,7 @@ impl Occluders {
                     return None;
                 }
                 let (m, tris) = world_mesh(&tree, &n.geom, &n.scope).ok()?;
-                is_closed(&m).then_some(Solid { node: id, tris })
+                is_closed(&m).then(|| Solid::new(id, tris))
             })
             .collect();
         let bytes: usize = solids.iter().map(|s| s.tris.len() * std::mem::size_of::<[DVec3; 3]>()).sum();
@@ -117,7 +140,8 @@ impl Occluders {
         let entries = solids
             .iter()
             .enumerate()
-            .filter_map(|(i, s)| bounds(&s.tris).map(|b| Entry::new(Rectangle::from_aabb(b), i as u32)))
+            .filter(|(_, s)| !s.tris.is_empty())
+            .map(|(i, s)| Entry::new(Rectangle::from_corners(s.lo.to_array(), s.hi.to_array()), i as u32))
             .collect();
         Ok(Occluders { tree, solids, index: RTree::bulk_load(entries) })
     }
@@ -170,7 +194,8 @@ impl Occluders {
         if samples.is_empty() {
             return Ok(false);
         }
-        let own = (q != Occlusion::Inside && is_closed(&mesh)).then_some(&tris);
+        let flat = matches!(geom, Geom::None | Geom::Poly { .. });
+        let own = (q != Occlusion::Inside && !flat && is_closed(&mesh)).then_some(&tris);
         let key = twin & !DIVERGED;
         let label = label.filter(|l| !l.is_empty());
         for e in self.index.locate_in_envelope_intersecting(envelope) {
@@ -198,7 +223,7 @@ fn meets(q: Occlusion, pts: &[DVec3], s: &Solid, own: Option<&Vec<[DVec3; 3]>>) 
     let mut inside = false;
     let mut outside = false;
     for &p in pts {
-        match side(p, &s.tris) {
+        match s.side(p) {
             Side::Inside => inside = true,
             Side::Surface => surface = true,
             Side::Outside => outside = true,
@@ -213,7 +238,10 @@ fn meets(q: Occlusion, pts: &[DVec3], s: &Solid, own: Option<&Vec<[DVec3; 3]>>) 
     match q {
         Occlusion::Inside => true,
         // The occluder partly inside the current (closed) shape.
-        _ => own.is_some_and(|own| samples(&s.tris).into_iter().any(|p| side(p, own) == Side::Inside)),
+        _ => own.is_some_and(|own| {
+            let own = Solid::new(0, own.clone());
+            samples(&s.tris).into_iter().any(|p| own.side(p) == Side::Inside)
+        }),
     }
 }
 
@@ -332,13 +360,13 @@ mod tests {
 
     #[test]
     fn a_cube_in_a_cube_overlaps_both_ways() {
-        let big = Solid { node: 0, tris: cube(DVec3::ZERO, 4.0) };
+        let big = Solid::new(0, cube(DVec3::ZERO, 4.0));
         let small = cube(DVec3::ONE, 1.0);
         let s = samples(&small);
         assert!(meets(Occlusion::Inside, &s, &big, Some(&small)));
         assert!(meets(Occlusion::Overlaps, &s, &big, Some(&small)));
         // The big one's surface is not inside the small one, but the small one is inside it.
-        let small_solid = Solid { node: 0, tris: small.clone() };
+        let small_solid = Solid::new(0, small.clone());
         let bs = samples(&big.tris);
         assert!(!meets(Occlusion::Inside, &bs, &small_solid, Some(&big.tris)));
         assert!(meets(Occlusion::Overlaps, &bs, &small_solid, Some(&big.tris)));
