@@ -1163,7 +1163,13 @@ mod tests {
     #[test]
     fn shared_out_derivations_match_one_arena() {
         let root = std::path::Path::new(env!("CARGO_MANIFEST_DIR"));
-        for rel in ["examples/kiosk.fnt", "examples/minaret.fnt", "examples/temple.fnt", "rules/shadirvan.fnt"] {
+        for rel in [
+            "examples/kiosk.fnt",
+            "examples/minaret.fnt",
+            "examples/temple.fnt",
+            "rules/shadirvan.fnt",
+            "examples/hidden_windows.fnt",
+        ] {
             let c = crate::driver::compile_file(&root.join(rel)).ok().expect("compiles");
             check(&c, &Default::default(), 0, rel);
             for pr in &c.ruleset.presets {
