@@ -134,3 +134,24 @@ fn a_query_where_there_is_no_shape_is_an_error() {
     let r = fnt(&["check", &f]);
     assert_eq!(r.code, 0, "{}", r.stderr);
 }
+
+#[test]
+fn an_occlusion_model_beyond_the_memory_budget_is_a_diagnostic() {
+    // 40 000 closed boxes: under 8 MiB the first pass already stops (its tree does not
+    // fit; the occluders' triangles, 72 bytes each, would not either), with a diagnostic.
+    let src = "@StartRule
+Lot --> rect(400, 400) split(x) { { ~2: Row }* }
+Row --> split(z) { { ~2: Cell }* }
+Cell --> s('0.5, 1, '0.5) i(\"box\") Box
+Box --> case touches(): X else: Y
+";
+    let d = temp("memory");
+    let f = write(&d, "m.fnt", src);
+    let r = fnt(&["tree", "--stats", &f, "--max-memory", "8M"]);
+    assert_eq!(r.code, 1, "{}{}", r.stdout, r.stderr);
+    assert!(r.stderr.contains("fnt::budget_memory"), "{}", r.stderr);
+    assert!(!r.stderr.contains("panicked"), "{}", r.stderr);
+    let r = fnt(&["tree", "--stats", &f]);
+    assert_eq!(r.code, 0, "{}", r.stderr);
+    assert_eq!(count(&r.stdout, "Y"), Some(40_000), "{}", r.stdout);
+}

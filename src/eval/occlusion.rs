@@ -117,21 +117,24 @@ impl Occluders {
     /// is closed. Fails when their triangles would hold more than `max_memory` bytes.
     pub fn new(tree: ShapeTree, max_memory: usize) -> Result<Occluders, String> {
         use rayon::prelude::*;
+        use std::sync::atomic::{AtomicUsize, Ordering};
+        // Counted as they are made, so that too many stop the making, not only its result.
+        let held = AtomicUsize::new(0);
         let solids: Vec<Solid> = (0..tree.nodes.len() as u32)
             .into_par_iter()
             .with_min_len(1024)
             .filter_map(|id| {
                 let n = &tree.nodes[id as usize];
                 let flat = matches!(n.geom, Geom::None | Geom::Poly { .. });
-                if flat || n.flags & flags::DELETED != 0 {
+                if flat || n.flags & flags::DELETED != 0 || held.load(Ordering::Relaxed) > max_memory {
                     return None;
                 }
                 let (m, tris) = world_mesh(&tree, &n.geom, &n.scope).ok()?;
+                held.fetch_add(tris.len() * std::mem::size_of::<[DVec3; 3]>(), Ordering::Relaxed);
                 is_closed(&m).then(|| Solid::new(id, tris))
             })
             .collect();
-        let bytes: usize = solids.iter().map(|s| s.tris.len() * std::mem::size_of::<[DVec3; 3]>()).sum();
-        if bytes > max_memory {
+        if held.load(Ordering::Relaxed) > max_memory {
             return Err(format!(
                 "the occluders of the occlusion queries need more than {} of memory",
                 super::exec::fmt_bytes(max_memory)
