@@ -519,7 +519,7 @@ fn mark_drawn(tree: &ShapeTree, has_geom: &mut [bool], mut up: u32) {
 /// What drawing an asset's parts adds to.
 struct PartsCx<'a> {
     scene: &'a mut Scene,
-    mat_ids: &'a mut HashMap<u32, u32>,
+    mat_ids: &'a mut Map<crate::eval::tree::LookKey, u32>,
     stats: &'a mut MeshStats,
     bytes: &'a mut usize,
 }
@@ -581,7 +581,7 @@ impl OwnAssets {
             cx.stats.triangles += m.triangle_count();
             cx.stats.vertices += m.vertex_count();
             let mat = match part.material {
-                None => *cx.mat_ids.entry(n.look).or_insert_with(|| {
+                None => *cx.mat_ids.entry(tree.looks[n.look as usize].material_key()).or_insert_with(|| {
                     cx.scene.materials.push(material(tree, n.look));
                     (cx.scene.materials.len() - 1) as u32
                 }),

@@ -475,7 +475,7 @@ struct AssetTarget {
 impl AssetTarget {
     fn new(dir: &Path) -> AssetTarget {
         let root = dir.join("root");
-        let rules = ["glb", "gltf"]
+        let rules = ["glb", "gltf", "obj"]
             .iter()
             .map(|ext| {
                 let text = format!("@StartRule\nA --> s(2, 1, 1) i(\"asset.{ext}\") X\n");

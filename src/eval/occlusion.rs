@@ -87,7 +87,7 @@ pub struct Occluders {
 /// (the derivation does not read assets).
 fn world_mesh(tree: &ShapeTree, geom: &Geom, scope: &Scope) -> Result<(Mesh, Vec<[DVec3; 3]>), String> {
     let g = match geom {
-        Geom::Asset(_) => Geom::Cuboid,
+        Geom::Asset(..) => Geom::Cuboid,
         g => *g,
     };
     let m = geometry_mesh(tree, &g, scope.size, QUERY_SEGMENTS, QUERY_RINGS, QUERY_CREASE_DEG)?;
