@@ -255,6 +255,17 @@ fn predicted_vertices(tree: &ShapeTree, geom: &Geom, opts: &MeshOptions) -> usiz
     }
 }
 
+/// The vertex budget's error: the model `has` (or `would have`) more than the limit;
+/// names the rule chain of the shape being meshed.
+fn too_many_vertices(tree: &ShapeTree, id: u32, opts: &MeshOptions, has: &str) -> Diagnostic {
+    Diagnostic::error(
+        Code::BudgetVertices,
+        tree.nodes[id as usize].span,
+        format!("the model {has} more than {} vertices", opts.max_vertices),
+    )
+    .with_help(format!("rule chain: {}; raise the limit with --max-vertices if this is intended", tree.chain(id)))
+}
+
 /// The memory budget's error: names the rule chain of the shape being meshed.
 fn memory_spent(tree: &ShapeTree, id: u32, opts: &MeshOptions, what: &str) -> Diagnostic {
     Diagnostic::error(
@@ -343,15 +354,7 @@ pub fn mesh(tree: &ShapeTree, opts: &MeshOptions) -> Result<(Scene, MeshStats), 
         let mi = mesh_index[id as usize];
         if mi as usize >= scene.meshes.len() {
             if stats.vertices + predicted_vertices(tree, &n.geom, opts) > opts.max_vertices {
-                return Err(Diagnostic::error(
-                    Code::BudgetVertices,
-                    n.span,
-                    format!("the model would have more than {} vertices", opts.max_vertices),
-                )
-                .with_help(format!(
-                    "rule chain: {}; raise the limit with --max-vertices if this is intended",
-                    tree.chain(id)
-                )));
+                return Err(too_many_vertices(tree, id, opts, "would have"));
             }
             let mut m = geometry_mesh(tree, &n.geom, n.scope.size, opts)
                 .map_err(|e| Diagnostic::error(Code::Asset, n.span, format!("cannot read the asset: {e}")))?;
@@ -377,15 +380,7 @@ pub fn mesh(tree: &ShapeTree, opts: &MeshOptions) -> Result<(Scene, MeshStats), 
         stats.triangles += mesh.triangle_count();
         stats.vertices += mesh.vertex_count();
         if stats.vertices > opts.max_vertices {
-            return Err(Diagnostic::error(
-                Code::BudgetVertices,
-                n.span,
-                format!("the model has more than {} vertices", opts.max_vertices),
-            )
-            .with_help(format!(
-                "rule chain: {}; raise the limit with --max-vertices if this is intended",
-                tree.chain(id)
-            )));
+            return Err(too_many_vertices(tree, id, opts, "has"));
         }
         let mat = match mat_of_look[n.look as usize] {
             u32::MAX => {
@@ -593,15 +588,7 @@ impl OwnAssets {
             parts.push((mi, mat));
         }
         if cx.stats.vertices > opts.max_vertices {
-            return Err(Diagnostic::error(
-                Code::BudgetVertices,
-                n.span,
-                format!("the model has more than {} vertices", opts.max_vertices),
-            )
-            .with_help(format!(
-                "rule chain: {}; raise the limit with --max-vertices if this is intended",
-                tree.chain(id)
-            )));
+            return Err(too_many_vertices(tree, id, opts, "has"));
         }
         if parts.is_empty() {
             return Ok(false);
