@@ -167,32 +167,22 @@ fn material(tree: &ShapeTree, look: u32) -> MaterialDef {
         let c = c.map(|c| (c * 255.0).round() as u8);
         format!("{:02x}{:02x}{:02x}", c[0], c[1], c[2])
     };
+    // A textured material's name, with the tint when it is not white.
+    let tinted = |name: String| if l.color == [1.0; 3] { name } else { format!("{name}_{}", hex(l.color)) };
     let mut def = match (&l.image, l.texture) {
-        (Some((_, image)), _) => {
-            let mut name = format!("image_{}", image.name);
-            if l.color != [1.0, 1.0, 1.0] {
-                name.push('_');
-                name.push_str(&hex(l.color));
-            }
-            MaterialDef {
-                name,
-                base_color: lin,
-                metallic: 0.0,
-                roughness: 0.8,
-                texture: None,
-                emissive: [0.0; 3],
-                image: Some(image.clone()),
-            }
-        }
+        (Some((_, image)), _) => MaterialDef {
+            name: tinted(format!("image_{}", image.name)),
+            base_color: lin,
+            metallic: 0.0,
+            roughness: 0.8,
+            texture: None,
+            emissive: [0.0; 3],
+            image: Some(image.clone()),
+        },
         (None, Some((kind, variant))) => {
             let pbr = geom::texture::pbr(kind, variant);
-            let mut name = format!("{}{variant}", kind.name());
-            if l.color != [1.0, 1.0, 1.0] {
-                name.push('_');
-                name.push_str(&hex(l.color));
-            }
             MaterialDef {
-                name,
+                name: tinted(format!("{}{variant}", kind.name())),
                 base_color: lin,
                 metallic: pbr.metallic,
                 roughness: pbr.roughness,
@@ -384,29 +374,14 @@ pub fn mesh(tree: &ShapeTree, opts: &MeshOptions) -> Result<(Scene, MeshStats), 
         }
         let mat = match mat_of_look[n.look as usize] {
             u32::MAX => {
-                let key = tree.looks[n.look as usize].material_key();
-                let m = *mat_ids.entry(key).or_insert_with(|| {
-                    scene.materials.push(material(tree, n.look));
-                    (scene.materials.len() - 1) as u32
-                });
+                let m = look_material(tree, n.look, &mut scene, &mut mat_ids);
                 mat_of_look[n.look as usize] = m;
                 m
             }
             m => m,
         };
         mesh_of[id as usize] = Some((mi, mat));
-        let mut up = id;
-        loop {
-            if has_geom[up as usize] {
-                break;
-            }
-            has_geom[up as usize] = true;
-            let p = tree.nodes[up as usize].parent;
-            if p == u32::MAX {
-                break;
-            }
-            up = p;
-        }
+        mark_drawn(tree, &mut has_geom, id);
     }
     let part_base = scene.meshes.len() as u32;
     scene.meshes.append(&mut own.meshes);
@@ -487,6 +462,20 @@ pub fn mesh(tree: &ShapeTree, opts: &MeshOptions) -> Result<(Scene, MeshStats), 
         }
     }
     Ok((scene, stats))
+}
+
+/// The scene material of a look: one per material key (looks that differ only in their
+/// projection share it), made on first use.
+fn look_material(
+    tree: &ShapeTree,
+    look: u32,
+    scene: &mut Scene,
+    ids: &mut Map<crate::eval::tree::LookKey, u32>,
+) -> u32 {
+    *ids.entry(tree.looks[look as usize].material_key()).or_insert_with(|| {
+        scene.materials.push(material(tree, look));
+        (scene.materials.len() - 1) as u32
+    })
 }
 
 /// An inserted asset that keeps its own materials ([`crate::eval::tree::asset_look::OWN`]):
@@ -576,10 +565,7 @@ impl OwnAssets {
             cx.stats.triangles += m.triangle_count();
             cx.stats.vertices += m.vertex_count();
             let mat = match part.material {
-                None => *cx.mat_ids.entry(tree.looks[n.look as usize].material_key()).or_insert_with(|| {
-                    cx.scene.materials.push(material(tree, n.look));
-                    (cx.scene.materials.len() - 1) as u32
-                }),
+                None => look_material(tree, n.look, cx.scene, cx.mat_ids),
                 Some(k) => *self.mats.entry((asset, k as u32, n.look)).or_insert_with(|| {
                     cx.scene.materials.push(asset_material(tree, n.look, &file.materials[k]));
                     (cx.scene.materials.len() - 1) as u32
