@@ -13,6 +13,11 @@ use std::path::{Path, PathBuf};
 use std::process::ExitCode;
 use std::time::Instant;
 
+/// The derive makes and drops hundreds of thousands of small vectors a second: glibc's malloc
+/// and free were a third of its instructions; mimalloc's thread-local free lists are not.
+#[global_allocator]
+static ALLOC: mimalloc::MiMalloc = mimalloc::MiMalloc;
+
 /// `print!` that cannot panic: a closed pipe or a full disk on stdout ends the command
 /// with exit code 1 (and a line on stderr, when stderr still works).
 macro_rules! out {
