@@ -13,6 +13,10 @@ use divan::Bencher;
 use std::fmt::Write;
 use std::path::Path;
 
+/// The command line's allocator (src/main.rs), so the figures are the ones its users get.
+#[global_allocator]
+static ALLOC: mimalloc::MiMalloc = mimalloc::MiMalloc;
+
 fn main() {
     divan::main();
 }

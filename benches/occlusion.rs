@@ -9,6 +9,10 @@
 
 use std::path::Path;
 
+/// The command line's allocator (src/main.rs), so the figures are the ones its users get.
+#[global_allocator]
+static ALLOC: mimalloc::MiMalloc = mimalloc::MiMalloc;
+
 fn main() {
     divan::main();
 }

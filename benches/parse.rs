@@ -6,6 +6,10 @@ use divan::counter::BytesCount;
 use divan::Bencher;
 use fnt::syntax;
 
+/// The command line's allocator (src/main.rs), so the figures are the ones its users get.
+#[global_allocator]
+static ALLOC: mimalloc::MiMalloc = mimalloc::MiMalloc;
+
 fn main() {
     divan::main();
 }

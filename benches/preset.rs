@@ -15,6 +15,10 @@ use fnt::export::{ExportOptions, TextureCache};
 use std::path::{Path, PathBuf};
 use std::sync::Arc;
 
+/// The command line's allocator (src/main.rs), so the figures are the ones its users get.
+#[global_allocator]
+static ALLOC: mimalloc::MiMalloc = mimalloc::MiMalloc;
+
 fn main() {
     divan::main();
 }
