@@ -107,10 +107,30 @@ fn put_back(dir: &Path, files: &[(String, Vec<u8>)]) {
 #[test]
 fn kill_9_never_leaves_a_broken_or_mismatched_model() {
     let kills: usize = std::env::var("FNT_KILLS").ok().and_then(|v| v.parse().ok()).unwrap_or(12);
-    let dir: PathBuf = std::env::temp_dir().join(format!("fnt-kill-{}", std::process::id()));
+    campaign("city", "examples/kiosk.fnt", "examples/city.fnt", kills);
+}
+
+/// The same with models whose side files are images of the user's own (a `.jpg` texture, an
+/// asset's `.png`), copied beside a `.gltf` rather than drawn: the brick facade replaced by
+/// the asset yard.
+#[test]
+fn kill_9_never_leaves_a_model_without_its_own_images() {
+    let kills: usize = std::env::var("FNT_KILLS").ok().and_then(|v| v.parse().ok()).unwrap_or(12);
+    let files = campaign("images", "examples/textured_facade.fnt", "examples/asset_yard.fnt", kills);
+    assert!(
+        files.iter().any(|f| f.starts_with("t.") && f.ends_with(".png")),
+        "the yard's own image beside t.gltf: {files:?}"
+    );
+}
+
+/// `kills` builds of `new` over `old`, each killed at a random moment (three in four inside
+/// the write), at `g.glb` and `t.gltf` in turn; returns the files left in the end, those of
+/// the new models.
+fn campaign(tag: &str, old: &str, new: &str, kills: usize) -> Vec<String> {
+    let dir: PathBuf = std::env::temp_dir().join(format!("fnt-kill-{tag}-{}", std::process::id()));
     let _ = std::fs::remove_dir_all(&dir);
     std::fs::create_dir_all(&dir).unwrap();
-    let (old, new) = (crate_path("examples/kiosk.fnt"), crate_path("examples/city.fnt"));
+    let (old, new) = (crate_path(old), crate_path(new));
     // The two complete models each path may hold, and how long the new one takes to build
     // and to write.
     let mut reference = Vec::new();
@@ -192,4 +212,5 @@ fn kill_9_never_leaves_a_broken_or_mismatched_model() {
         writes.join(", ")
     );
     std::fs::remove_dir_all(&dir).unwrap();
+    expected
 }
