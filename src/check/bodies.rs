@@ -275,6 +275,8 @@ impl<'p> Checker<'p> {
         for (i, a) in o.args.iter().enumerate() {
             match sig.arg(i) {
                 Arg::Word if i == 0 => word = self.word(sig, a),
+                Arg::Str if self.unquoted(name, a, cx) => {}
+                Arg::Any if name == "color" && o.args.len() == 1 && self.unquoted(name, a, cx) => {}
                 kind => {
                     let t = self.expr(a, Cx { relative_ok: sig.relative, ..cx });
                     let want = match kind {

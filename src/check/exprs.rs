@@ -211,6 +211,39 @@ impl<'p> Checker<'p> {
         }
     }
 
+    /// A bare name that names nothing, where operation `op` takes a string: the quotes were
+    /// forgotten (`texture(stone)`, `label(Roof)`). Reports it with the quoted form as help.
+    pub(crate) fn unquoted(&mut self, op: &str, a: &Expr, cx: Cx<'p>) -> bool {
+        let ExprKind::Name(id) = &a.kind else { return false };
+        let name = id.name.as_str();
+        let params = cx.params.iter().map(|p| p.name.as_str());
+        let syms = &self.syms[cx.module];
+        if !matches!(syms.resolve(name, params, cx.in_pred, cx.in_block), Resolved::Unknown)
+            || syms.rules.contains_key(name)
+            || syms.functions.contains_key(name)
+            || ops::function(name).is_some()
+            || self.declared_aliases[cx.module].contains(name)
+            || is_block_name(name)
+            || is_predicate_name(name)
+            || name == "scope"
+        {
+            return false;
+        }
+        let help = if op == "color" {
+            "`color` takes a hex string, as in `color(\"#a0522d\")`, or three numbers from 0 to 1".to_string()
+        } else if op == "texture" && ops::MATERIALS.contains(&name) {
+            format!("`texture` reads an image file, as in `texture(\"{name}.jpg\")`; fnt's own {name} is `material(\"{name}\")`")
+        } else {
+            format!("`{op}` takes a string here: write `{op}(\"{name}\")`")
+        };
+        self.report(
+            Diagnostic::error(Code::UnknownName, id.span, format!("unknown name `{name}`"))
+                .with_label("a bare name, not a string")
+                .with_help(help),
+        );
+        true
+    }
+
     /// Marks a value (attr or const) as read and returns its type.
     fn use_value(&mut self, module: usize, item: usize, cx: Cx<'p>, at: Span) -> Option<Ty> {
         if module != cx.module || item != cx.item {
