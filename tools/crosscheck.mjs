@@ -17,12 +17,11 @@
 // Prints one line per model and exits 1 if any fails, 2 on bad usage.
 
 import { execFileSync } from 'node:child_process';
-import { createServer } from 'node:http';
-import { mkdtempSync, mkdirSync, readFileSync, writeFileSync, existsSync } from 'node:fs';
+import { mkdtempSync, mkdirSync, readFileSync, writeFileSync } from 'node:fs';
 import { tmpdir } from 'node:os';
 import path from 'node:path';
 import { fileURLToPath } from 'node:url';
-import { chromium } from 'playwright-core';
+import { serve, launch, THREE_IMPORTMAP } from './headless.mjs';
 
 const here = path.dirname(fileURLToPath(import.meta.url));
 const args = process.argv.slice(2);
@@ -43,38 +42,14 @@ mkdirSync(out, { recursive: true });
 const WIDTH = 480, HEIGHT = 360;
 const IOU_MIN = 0.95, COLOUR_TOL = 0.12, MIN_PIXELS = 400;
 
-// Files the page may fetch: three's modules and the models and fnt's images.
-const roots = { '/three/': path.join(here, 'node_modules', 'three') + '/', '/out/': path.resolve(out) + '/' };
-const types = { '.js': 'text/javascript', '.glb': 'model/gltf-binary', '.png': 'image/png', '.json': 'application/json', '.html': 'text/html' };
-const server = createServer((req, res) => {
-  const url = decodeURIComponent(new URL(req.url, 'http://x').pathname);
-  if (url === '/') {
-    res.writeHead(200, { 'content-type': 'text/html' });
-    res.end(page());
-    return;
-  }
-  for (const [prefix, dir] of Object.entries(roots)) {
-    if (url.startsWith(prefix)) {
-      const file = path.resolve(dir, url.slice(prefix.length));
-      if (file.startsWith(dir) && existsSync(file)) {
-        res.writeHead(200, { 'content-type': types[path.extname(file)] ?? 'application/octet-stream' });
-        res.end(readFileSync(file));
-        return;
-      }
-    }
-  }
-  res.writeHead(404);
-  res.end();
+// Files the page may fetch besides three's modules: the models and fnt's images.
+const outDir = path.resolve(out) + '/';
+const { server, base } = await serve(page, (url) => {
+  if (!url.startsWith('/out/')) return null;
+  const file = path.resolve(outDir, url.slice('/out/'.length));
+  return file.startsWith(outDir) ? file : null;
 });
-await new Promise((ok) => server.listen(0, '127.0.0.1', ok));
-const base = `http://127.0.0.1:${server.address().port}`;
-
-const browser = await chromium.launch({
-  executablePath: process.env.CHROMIUM ?? '/usr/bin/chromium',
-  args: ['--headless', '--no-sandbox', '--disable-gpu', '--disable-quic', '--no-first-run',
-    '--disable-background-networking', '--disable-component-update', '--disable-sync',
-    '--use-gl=angle', '--use-angle=swiftshader', '--enable-unsafe-swiftshader'],
-});
+const browser = await launch();
 let failed = 0;
 try {
   const page = await browser.newPage({ viewport: { width: WIDTH, height: HEIGHT } });
@@ -121,7 +96,7 @@ function worst(mats) {
 // The page: renders a model the way fnt's renderer lights it, and compares.
 function page() {
   return `<!doctype html><html><body style="margin:0">
-<script type="importmap">{"imports":{"three":"/three/build/three.module.js","three/addons/":"/three/examples/jsm/"}}</script>
+${THREE_IMPORTMAP}
 <script type="module">
 import * as THREE from 'three';
 import { GLTFLoader } from 'three/addons/loaders/GLTFLoader.js';

@@ -16,13 +16,10 @@
 //
 // Exits 1 if a model fails to load or draws nothing, 2 on bad usage.
 
-import { createServer } from 'node:http';
-import { readFileSync, existsSync, statSync } from 'node:fs';
+import { existsSync, statSync } from 'node:fs';
 import path from 'node:path';
-import { fileURLToPath } from 'node:url';
-import { chromium } from 'playwright-core';
+import { serve, launch, THREE_IMPORTMAP } from './headless.mjs';
 
-const here = path.dirname(fileURLToPath(import.meta.url));
 const args = process.argv.slice(2);
 let runs = 5;
 const models = [];
@@ -35,34 +32,11 @@ if (models.length === 0 || !(runs >= 1) || models.some((m) => !existsSync(m))) {
   process.exit(2);
 }
 const WIDTH = 800, HEIGHT = 600;
-const three = path.join(here, 'node_modules', 'three') + '/';
-const types = { '.js': 'text/javascript', '.glb': 'model/gltf-binary', '.html': 'text/html' };
-const server = createServer((req, res) => {
-  const url = decodeURIComponent(new URL(req.url, 'http://x').pathname);
-  if (url === '/') {
-    res.writeHead(200, { 'content-type': 'text/html' });
-    return res.end(page());
-  }
-  let file = null;
-  if (url.startsWith('/three/')) file = path.resolve(three, url.slice('/three/'.length));
+const { server, base } = await serve(page, (url) => {
   const m = url.match(/^\/model\/(\d+)$/);
-  if (m && models[Number(m[1])]) file = models[Number(m[1])];
-  if (file && (file === models[Number(m?.[1])] || file.startsWith(three)) && existsSync(file)) {
-    res.writeHead(200, { 'content-type': types[path.extname(file)] ?? 'application/octet-stream' });
-    return res.end(readFileSync(file));
-  }
-  res.writeHead(404);
-  res.end();
+  return m ? models[Number(m[1])] ?? null : null;
 });
-await new Promise((ok) => server.listen(0, '127.0.0.1', ok));
-const base = `http://127.0.0.1:${server.address().port}`;
-
-const browser = await chromium.launch({
-  executablePath: process.env.CHROMIUM ?? '/usr/bin/chromium',
-  args: ['--headless', '--no-sandbox', '--disable-gpu', '--disable-quic', '--no-first-run',
-    '--disable-background-networking', '--disable-component-update', '--disable-sync',
-    '--use-gl=angle', '--use-angle=swiftshader', '--enable-unsafe-swiftshader'],
-});
+const browser = await launch();
 const results = models.map(() => []);
 let failed = 0;
 try {
@@ -107,7 +81,7 @@ process.exit(failed ? 1 : 0);
 
 function page() {
   return `<!doctype html><html><body style="margin:0">
-<script type="importmap">{"imports":{"three":"/three/build/three.module.js","three/addons/":"/three/examples/jsm/"}}</script>
+${THREE_IMPORTMAP}
 <script type="module">
 import * as THREE from 'three';
 import { GLTFLoader } from 'three/addons/loaders/GLTFLoader.js';
