@@ -97,6 +97,10 @@ impl std::hash::Hasher for Fingerprint {
 
 type Fingerprints = std::collections::HashSet<u64, std::hash::BuildHasherDefault<Fingerprint>>;
 
+/// Interned looks by their key. foldhash, not SipHash: a key is 100 bytes and the city
+/// interns one per window; the seed is still random, so crafted looks cannot collide.
+type LookIds = HashMap<LookKey, u32, foldhash::fast::RandomState>;
+
 /// The distinct simple meshes of a derivation so far, for [`DeriveOptions::count_meshes`].
 #[derive(Default)]
 struct MeshCount {
@@ -257,7 +261,7 @@ pub struct Deriver<'r> {
     reported_bytes: usize,
     warnings: Vec<Diagnostic>,
     warned: HashMap<(u32, u32, Code), usize>,
-    pub(super) look_ids: HashMap<LookKey, u32>,
+    pub(super) look_ids: LookIds,
     /// Set for a subtree deriver.
     fork: Option<Fork<'r>>,
     /// Where the main deriver writes prints (a subtree deriver keeps its own until it is
@@ -277,6 +281,11 @@ pub struct Deriver<'r> {
     pub(super) occluders: Option<&'r Occluders>,
     /// The first pass's node for the current shape (see [`Work::twin`]).
     pub(super) twin: u32,
+    /// Split buffers to reuse, one set per split running at a time.
+    pub(super) scratch: Vec<ops::split::Scratch<'r>>,
+    /// What look operations with literal arguments made of which look, by the look and
+    /// the operation's address (ids of this deriver's own looks: not shared with others).
+    pub(super) look_memo: HashMap<(u32, usize), u32, foldhash::fast::RandomState>,
 }
 
 fn mix(mut x: u64) -> u64 {
@@ -352,7 +361,7 @@ fn derive_pass(
         sources: Some(std::sync::Arc::new(rs.sources.clone())),
         ..ShapeTree::default()
     };
-    let mut d = Deriver::new(rs, params, opts.budget, &shared, tree, HashMap::new(), None);
+    let mut d = Deriver::new(rs, params, opts.budget, &shared, tree, LookIds::default(), None);
     d.printer = opts.printer.as_ref();
     d.occluders = occluders;
     let twin = if occluders.is_some() { 0 } else { occlusion::NO_TWIN };
@@ -386,7 +395,7 @@ impl<'r> Deriver<'r> {
         budget: Budget,
         shared: &'r Shared,
         tree: ShapeTree,
-        look_ids: HashMap<LookKey, u32>,
+        look_ids: LookIds,
         fork: Option<Fork<'r>>,
     ) -> Deriver<'r> {
         Deriver {
@@ -412,6 +421,8 @@ impl<'r> Deriver<'r> {
             rng: 0,
             occluders: None,
             twin: occlusion::NO_TWIN,
+            scratch: Vec::new(),
+            look_memo: HashMap::default(),
         }
     }
 
@@ -840,6 +851,9 @@ impl<'r> Deriver<'r> {
     fn note_mesh(&mut self, id: u32) -> Result<(), Diagnostic> {
         let Some(count) = &self.shared.meshes else { return Ok(()) };
         let n = &self.tree.nodes[id as usize];
+        if super::charge::simple_key(&n.geom).is_none() {
+            return Ok(());
+        }
         let uv = self.tree.looks[n.look as usize].uv_scale;
         let Some((fp, bytes)) = super::charge::simple_mesh_charge(&n.geom, n.scope.size, uv) else { return Ok(()) };
         if !self.meshes_seen.insert(fp) || !count.seen.lock().unwrap_or_else(|e| e.into_inner()).insert(fp) {

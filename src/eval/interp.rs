@@ -112,7 +112,18 @@ impl<'r> Deriver<'r> {
     }
 
     /// Evaluates to a number.
+    #[inline]
     pub(super) fn num(&mut self, e: &Expr, st: &State, fr: &Frame) -> Result<f64, Diagnostic> {
+        // Split sizes are mostly literals and attrs: no environment for those.
+        match &e.kind {
+            ExprKind::Const(Value::Num(n)) => return Ok(*n),
+            ExprKind::Attr(i) => {
+                if let Value::Num(n) = self.params.attrs[*i as usize] {
+                    return Ok(n);
+                }
+            }
+            _ => {}
+        }
         let mut env = ShapeEnv { d: self, st, fr };
         expr::num(e, &mut env, fr.args, 0)
     }
@@ -272,6 +283,20 @@ impl<'r> Ctx<'r> for Deriver<'r> {
     }
     fn warn(&mut self, d: Diagnostic) {
         Deriver::warn(self, d)
+    }
+    fn scratch(&mut self) -> ops::split::Scratch<'r> {
+        self.scratch.pop().unwrap_or_default()
+    }
+    fn recycle(&mut self, sc: ops::split::Scratch<'r>) {
+        if sc.worth_keeping() {
+            self.scratch.push(sc);
+        }
+    }
+    fn look_memo(&mut self, from: u32, op: &'r Op) -> Option<u32> {
+        self.look_memo.get(&(from, op as *const Op as usize)).copied()
+    }
+    fn set_look_memo(&mut self, from: u32, op: &'r Op, to: u32) {
+        self.look_memo.insert((from, op as *const Op as usize), to);
     }
     fn piece(&mut self, body: &'r Body, mut st: State, fr: Frame, span: Span) -> Result<(), Diagnostic> {
         let fr2 = Frame { prev: st.scope, own: false, ..fr };

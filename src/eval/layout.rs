@@ -16,6 +16,7 @@ pub enum Size {
 }
 
 /// An item of a split: a sized entry (its index) or a repeat group.
+#[cfg(test)]
 #[derive(Debug, Clone, PartialEq)]
 pub enum Item {
     /// Entry index and size.
@@ -36,6 +37,7 @@ pub struct Piece {
 }
 
 /// The result of a layout.
+#[cfg(test)]
 #[derive(Debug, Clone, Default, PartialEq)]
 pub struct Layout {
     /// Pieces in order.
@@ -44,11 +46,34 @@ pub struct Layout {
     pub overflow: bool,
 }
 
-fn leaves(items: &[Item], out: &mut Vec<(usize, Size)>) {
+/// A sized entry of a split in flat form: the items of [`layout`] with each repeat group's
+/// leaves (nested groups expanded once) marked by the group's number, so a split lays
+/// itself out without a vector per group.
+#[derive(Debug, Clone, Copy, PartialEq)]
+pub struct Leaf {
+    /// Which entry it instantiates.
+    pub entry: usize,
+    /// Its size.
+    pub size: Size,
+    /// 0 for an entry outside any repeat group; else the number (from 1) of the top-level
+    /// group it belongs to.
+    pub group: u32,
+}
+
+#[cfg(test)]
+fn flatten(items: &[Item], group: u32, next: &mut u32, out: &mut Vec<Leaf>) {
     for it in items {
         match it {
-            Item::Leaf(e, s) => out.push((*e, *s)),
-            Item::Group(inner) => leaves(inner, out),
+            Item::Leaf(entry, size) => out.push(Leaf { entry: *entry, size: *size, group }),
+            Item::Group(inner) => {
+                let g = if group == 0 {
+                    *next += 1;
+                    *next
+                } else {
+                    group
+                };
+                flatten(inner, g, next, out);
+            }
         }
     }
 }
@@ -57,38 +82,64 @@ fn leaves(items: &[Item], out: &mut Vec<(usize, Size)>) {
 pub const MAX_PIECES: usize = 1_000_000;
 
 /// Lays out `items` along a length `len`.
+#[cfg(test)]
 pub fn layout(len: f64, items: &[Item]) -> Layout {
-    let len = len.max(0.0);
+    let mut leaves = Vec::new();
+    flatten(items, 0, &mut 0, &mut leaves);
+    let groups = items.iter().filter(|it| matches!(it, Item::Group(_))).count();
+    let mut pieces = Vec::new();
+    let overflow = layout_into(len, &leaves, groups, &mut Vec::new(), &mut pieces);
+    Layout { pieces, overflow }
+}
+
+fn fixed_of(s: Size) -> f64 {
+    if let Size::Fixed(f) = s {
+        f
+    } else {
+        0.0
+    }
+}
+
+fn float_of(s: Size) -> f64 {
+    if let Size::Float(w) = s {
+        w
+    } else {
+        0.0
+    }
+}
+
+/// The entries and sizes of a layout in order, the repeat groups repeated (at most
+/// [`MAX_PIECES`]).
+fn sequence(len: f64, leaves: &[Leaf], groups: usize, seq: &mut Vec<(usize, Size)>) {
     let mut fixed_out = 0.0;
-    let mut groups = 0usize;
-    for it in items {
-        match it {
-            Item::Leaf(_, Size::Fixed(f)) => fixed_out += f,
-            Item::Leaf(_, Size::Float(_)) => {}
-            Item::Group(_) => groups += 1,
+    for l in leaves.iter().filter(|l| l.group == 0) {
+        if let Size::Fixed(f) = l.size {
+            fixed_out += f;
         }
     }
     let per_group = if groups > 0 { ((len - fixed_out) / groups as f64).max(0.0) } else { 0.0 };
-    let mut seq: Vec<(usize, Size)> = Vec::new();
-    for it in items {
-        match it {
-            Item::Leaf(e, s) => seq.push((*e, *s)),
-            Item::Group(inner) => {
-                let mut body = Vec::new();
-                leaves(inner, &mut body);
-                let fixed: f64 = body.iter().map(|(_, s)| if let Size::Fixed(f) = s { *f } else { 0.0 }).sum();
-                let float: f64 = body.iter().map(|(_, s)| if let Size::Float(w) = s { *w } else { 0.0 }).sum();
-                let n = if float > 0.0 {
-                    ((per_group / (fixed + float)).round() as usize).max(1)
-                } else if fixed > 0.0 {
-                    ((per_group + 1e-9 * len.max(1.0)) / fixed).floor() as usize
-                } else {
-                    1
-                };
-                let n = n.min(MAX_PIECES / body.len().max(1));
-                for _ in 0..n {
-                    seq.extend_from_slice(&body);
-                }
+    let mut i = 0;
+    while i < leaves.len() {
+        let g = leaves[i].group;
+        if g == 0 {
+            seq.push((leaves[i].entry, leaves[i].size));
+            i += 1;
+        } else {
+            let run = leaves[i..].iter().take_while(|l| l.group == g).count();
+            let body = &leaves[i..i + run];
+            i += run;
+            let fixed: f64 = body.iter().map(|l| fixed_of(l.size)).sum();
+            let float: f64 = body.iter().map(|l| float_of(l.size)).sum();
+            let n = if float > 0.0 {
+                ((per_group / (fixed + float)).round() as usize).max(1)
+            } else if fixed > 0.0 {
+                ((per_group + 1e-9 * len.max(1.0)) / fixed).floor() as usize
+            } else {
+                1
+            };
+            let n = n.min(MAX_PIECES / body.len().max(1));
+            for _ in 0..n {
+                seq.extend(body.iter().map(|l| (l.entry, l.size)));
             }
         }
         if seq.len() > MAX_PIECES {
@@ -96,14 +147,30 @@ pub fn layout(len: f64, items: &[Item]) -> Layout {
             break;
         }
     }
-    let fixed: f64 = seq.iter().map(|(_, s)| if let Size::Fixed(f) = s { *f } else { 0.0 }).sum();
-    let weights: f64 = seq.iter().map(|(_, s)| if let Size::Float(w) = s { *w } else { 0.0 }).sum();
+}
+
+/// [`layout`] over flat leaves (`groups`: how many top-level repeat groups there are,
+/// empty ones too) into reused buffers: `pieces` gets the pieces, `seq` is scratch.
+/// Returns true when the fixed sizes did not fit.
+pub fn layout_into(
+    len: f64,
+    leaves: &[Leaf],
+    groups: usize,
+    seq: &mut Vec<(usize, Size)>,
+    pieces: &mut Vec<Piece>,
+) -> bool {
+    let len = len.max(0.0);
+    seq.clear();
+    pieces.clear();
+    sequence(len, leaves, groups, seq);
+    let fixed: f64 = seq.iter().map(|(_, s)| fixed_of(*s)).sum();
+    let weights: f64 = seq.iter().map(|(_, s)| float_of(*s)).sum();
     let spare = len - fixed;
     let overflow = spare < -1e-6 * len.max(1.0);
     let unit = if overflow || weights <= 0.0 { 0.0 } else { spare / weights };
-    let mut pieces = Vec::with_capacity(seq.len());
+    pieces.reserve(seq.len());
     let mut at = 0.0;
-    for (entry, s) in seq {
+    for &(entry, s) in seq.iter() {
         let want = match s {
             Size::Fixed(f) => f,
             Size::Float(w) => w * unit,
@@ -126,7 +193,7 @@ pub fn layout(len: f64, items: &[Item]) -> Layout {
             last.len = (len - last.start).max(0.0);
         }
     }
-    Layout { pieces, overflow }
+    overflow
 }
 
 #[cfg(test)]
@@ -184,6 +251,29 @@ mod tests {
     fn fixed_repeat_fits_whole_copies() {
         let l = layout(7.0, &[Item::Group(vec![Item::Leaf(0, Size::Fixed(2.0))])]);
         assert_eq!(lens(&l), vec![2.0, 2.0, 2.0]);
+    }
+
+    #[test]
+    fn adjacent_and_nested_groups_repeat_apart() {
+        // { 1: A }* { ~1: B | { 0.5: C }* }* over 8 m: two groups of 4 m each; the nested
+        // group is expanded once into the second, which repeats round(4 / 1.5) = 3 times.
+        let l = layout(
+            8.0,
+            &[
+                Item::Group(vec![Item::Leaf(0, Size::Fixed(1.0))]),
+                Item::Group(vec![Item::Leaf(1, Size::Float(1.0)), Item::Group(vec![Item::Leaf(2, Size::Fixed(0.5))])]),
+            ],
+        );
+        let entries: Vec<usize> = l.pieces.iter().map(|p| p.entry).collect();
+        assert_eq!(entries, vec![0, 0, 0, 0, 1, 2, 1, 2, 1, 2]);
+        assert!((l.pieces.iter().map(|p| p.len).sum::<f64>() - 8.0).abs() < 1e-9);
+    }
+
+    #[test]
+    fn an_empty_group_still_takes_its_share() {
+        // Two groups share 10 m: the empty one makes nothing, the other fits 5 whole metres.
+        let l = layout(10.0, &[Item::Group(vec![]), Item::Group(vec![Item::Leaf(0, Size::Fixed(1.0))])]);
+        assert_eq!(lens(&l), vec![1.0; 5]);
     }
 
     #[test]

@@ -58,6 +58,12 @@ fn rgb<'r>(cx: &mut impl Ctx<'r>, op: &'r Op, st: &State, fr: Frame, what: &str)
         }
         c
     } else if a.len() == 1 {
+        // A literal colour (the usual case) is parsed where it is written, with no copy.
+        if let ExprKind::Const(Value::Str(s)) = &a[0].kind {
+            if let Some(c) = parse_hex(s) {
+                return Ok(c);
+            }
+        }
         let s = string(cx, &a[0], st, &fr)?;
         parse_hex(&s).ok_or_else(|| {
             Diagnostic::error(Code::Color, a[0].span, format!("`{s}` is not a colour"))
@@ -260,8 +266,15 @@ pub(super) fn report<'r>(cx: &mut impl Ctx<'r>, op: &'r Op, st: &mut State, fr: 
 /// Parses `#rgb` / `#rrggbb` into sRGB components.
 pub fn parse_hex(s: &str) -> Option<[f32; 3]> {
     let h = s.strip_prefix('#')?;
-    let digits: Vec<u32> = h.chars().map(|c| c.to_digit(16)).collect::<Option<_>>()?;
-    let (r, g, b) = match digits.len() {
+    let mut digits = [0u32; 6];
+    let mut n = 0;
+    for c in h.chars() {
+        let d = c.to_digit(16)?;
+        // Seven digits or more is no colour, whatever follows.
+        *digits.get_mut(n)? = d;
+        n += 1;
+    }
+    let (r, g, b) = match n {
         3 => (digits[0] * 17, digits[1] * 17, digits[2] * 17),
         6 => (digits[0] * 16 + digits[1], digits[2] * 16 + digits[3], digits[4] * 16 + digits[5]),
         _ => return None,

@@ -100,6 +100,19 @@ pub trait Ctx<'r> {
     /// Runs a block entry's body on a piece; a piece no successor took becomes a
     /// terminal named after the enclosing rule.
     fn piece(&mut self, body: &'r Body, st: State, fr: Frame, span: Span) -> Result<(), Diagnostic>;
+    /// Buffers for a split to lay itself out in (kept from an earlier split if there is one).
+    fn scratch(&mut self) -> split::Scratch<'r> {
+        split::Scratch::default()
+    }
+    /// Gives a split's buffers back for the next split.
+    fn recycle(&mut self, _sc: split::Scratch<'r>) {}
+    /// The look a look operation with literal arguments made of look `from` before, if it
+    /// was run on it (see `memo_look`).
+    fn look_memo(&mut self, _from: u32, _op: &'r Op) -> Option<u32> {
+        None
+    }
+    /// Remembers the look a look operation with literal arguments made of look `from`.
+    fn set_look_memo(&mut self, _from: u32, _op: &'r Op, _to: u32) {}
 }
 
 /// Runs one operation; returns whether it consumed the shape.
@@ -121,15 +134,17 @@ pub fn run<'r>(cx: &mut impl Ctx<'r>, op: &'r Op, st: &mut State, fr: Frame) -> 
         OpKind::Revolve => grow::revolve(cx, op, st, fr)?,
         OpKind::Arch => grow::arch(cx, op, st, fr)?,
         OpKind::Subtract => footprint::subtract(cx, op, st, fr)?,
-        OpKind::Color => {
+        OpKind::Color => memo_look(cx, op, st, |cx, st| {
             look::color(cx, op, st, fr)?;
-            create::paint_over(cx, st, asset_look::OWN)
-        }
-        OpKind::Material => {
+            create::paint_over(cx, st, asset_look::OWN);
+            Ok(())
+        })?,
+        OpKind::Material => memo_look(cx, op, st, |cx, st| {
             look::material(cx, op, st, fr)?;
-            create::paint_over(cx, st, asset_look::OWN)
-        }
-        OpKind::Uv => look::uv(cx, op, st, fr)?,
+            create::paint_over(cx, st, asset_look::OWN);
+            Ok(())
+        })?,
+        OpKind::Uv => memo_look(cx, op, st, |cx, st| look::uv(cx, op, st, fr))?,
         OpKind::UvProject => look::uv_project(cx, op, st, fr)?,
         OpKind::Texture => {
             look::texture(cx, op, st, fr)?;
@@ -158,6 +173,29 @@ pub fn run<'r>(cx: &mut impl Ctx<'r>, op: &'r Op, st: &mut State, fr: Frame) -> 
         OpKind::InnerRect => footprint::inner_rect(cx, op, st)?,
     }
     Ok(false)
+}
+
+/// Runs a look operation that depends on nothing but the shape's look and its arguments
+/// (`color`, `material`, `uv`): when those are all literals, the look it makes of a look
+/// is the same every time, so it is asked of the context before the work is done (the
+/// city paints 26 880 windows with one `color("#33475b")`).
+fn memo_look<'r, C: Ctx<'r>>(
+    cx: &mut C,
+    op: &'r Op,
+    st: &mut State,
+    run: impl FnOnce(&mut C, &mut State) -> Result<(), Diagnostic>,
+) -> Result<(), Diagnostic> {
+    if !op.args.iter().all(|a| matches!(a.kind, ExprKind::Const(_))) {
+        return run(cx, st);
+    }
+    let from = st.look;
+    if let Some(to) = cx.look_memo(from, op) {
+        st.look = to;
+        return Ok(());
+    }
+    run(cx, st)?;
+    cx.set_look_memo(from, op, st.look);
+    Ok(())
 }
 
 /// An operation's argument or shape is wrong (`fnt::operation`).

@@ -6,12 +6,31 @@ use super::{bad, describe, fit_flat, need_footprint, normalize, word, Ctx, Frame
 use crate::ast::SizeKind;
 use crate::diag::Diagnostic;
 use crate::eval::ir::*;
-use crate::eval::layout::{self, Item, Size};
+use crate::eval::layout::{self, Leaf, Piece, Size};
 use crate::eval::tree::*;
 use crate::lang::codes::Code;
 use crate::lang::words::Word;
 use crate::span::Span;
 use glam::{Quat, Vec2};
+
+/// The buffers a split lays itself out in, reused from one split to the next (see
+/// [`Ctx::scratch`]); a split in a piece of a split takes a set of its own.
+#[derive(Default)]
+pub struct Scratch<'r> {
+    leaves: Vec<Leaf>,
+    flat: Flat<'r>,
+    seq: Vec<(usize, Size)>,
+    pieces: Vec<Piece>,
+    geoms: Vec<Geom>,
+}
+
+impl Scratch<'_> {
+    /// Whether the buffers are small enough to keep for the next split (a split into a
+    /// million pieces should not hold their room for the rest of the derivation).
+    pub fn worth_keeping(&self) -> bool {
+        self.seq.capacity().max(self.pieces.capacity()) <= 4096 && self.leaves.capacity() <= 256
+    }
+}
 
 /// `split(axis) { … }` and `repeat(axis, w) { … }`.
 pub(super) fn split<'r>(cx: &mut impl Ctx<'r>, op: &'r Op, st: &State, fr: Frame) -> Result<(), Diagnostic> {
@@ -23,15 +42,15 @@ pub(super) fn split<'r>(cx: &mut impl Ctx<'r>, op: &'r Op, st: &State, fr: Frame
         return split_angle(cx, op, st, fr, entries);
     };
     let len = st.scope.size[axis];
-    let (items, flat) = if op.kind == OpKind::Repeat {
-        repeat_items(cx, op, st, &fr, entries)?
+    let mut sc = cx.scratch();
+    let groups = if op.kind == OpKind::Repeat {
+        repeat_items(cx, op, st, &fr, entries, &mut sc)?
     } else {
-        let mut flat = Vec::new();
-        let items = self::items(cx, entries, len, st, &fr, &mut flat)?;
-        (items, flat)
+        let mut groups = 0;
+        items(cx, entries, len, st, &fr, &mut sc, 0, &mut groups)?;
+        groups as usize
     };
-    let lay = layout::layout(len as f64, &items);
-    if lay.overflow {
+    if layout::layout_into(len as f64, &sc.leaves, groups, &mut sc.seq, &mut sc.pieces) {
         cx.warn(
             Diagnostic::warning(
                 Code::SplitOverflow,
@@ -41,114 +60,143 @@ pub(super) fn split<'r>(cx: &mut impl Ctx<'r>, op: &'r Op, st: &State, fr: Frame
             .with_help("pieces past the end are cut off; use floating sizes (~) to fit any scope"),
         );
     }
-    let count = lay.pieces.len() as f64;
-    for (i, p) in lay.pieces.iter().enumerate() {
-        let (body, span) = flat[p.entry];
+    let count = sc.pieces.len() as f64;
+    let step = st.scope.axes()[axis];
+    for (i, p) in sc.pieces.iter().enumerate() {
+        let (body, span) = sc.flat[p.entry];
         let lo = if len > 0.0 { p.start as f32 / len } else { 0.0 };
         let hi = if len > 0.0 { (p.start + p.len) as f32 / len } else { 0.0 };
-        let geoms = cut(cx, st, axis, lo, hi, op.span)?;
+        sc.geoms.clear();
+        cut(cx, st, axis, lo, hi, op.span, &mut sc.geoms)?;
         let mut scope = st.scope;
-        scope.origin += scope.axes()[axis] * p.start as f32;
+        scope.origin += step * p.start as f32;
         scope.size[axis] = p.len as f32;
         let frame = Frame { index: i as f64, count, ..fr };
-        for g in geoms {
+        for &g in &sc.geoms {
             let piece = State { scope, geom: g, ..*st };
             cx.piece(body, piece, frame, span)?;
         }
     }
+    cx.recycle(sc);
     Ok(())
 }
 
 /// The entry bodies of a block, in order, with where each is written.
 type Flat<'r> = Vec<(&'r Body, Span)>;
 
-/// `repeat(axis, w) { A }` is `split(axis) { { ~w: A }* }`.
+/// `repeat(axis, w) { A }` is `split(axis) { { ~w: A }* }`; returns the number of groups.
 fn repeat_items<'r>(
     cx: &mut impl Ctx<'r>,
     op: &'r Op,
     st: &State,
     fr: &Frame,
     entries: &'r [Entry],
-) -> Result<(Vec<Item>, Flat<'r>), Diagnostic> {
+    sc: &mut Scratch<'r>,
+) -> Result<usize, Diagnostic> {
     let w = cx.num(&op.args[1], st, fr)?;
     if !(w > 0.0 && w.is_finite()) {
         return Err(bad(op.args[1].span, "repeat needs a positive tile size"));
     }
-    let flat: Flat<'r> = entries
-        .iter()
-        .filter_map(|e| match e {
-            Entry::Item { body, span, .. } => Some((body, *span)),
-            Entry::Repeat(..) => None,
-        })
-        .collect();
-    let items = vec![Item::Group(flat.iter().enumerate().map(|(i, _)| Item::Leaf(i, Size::Float(w))).collect())];
-    Ok((items, flat))
+    sc.flat.clear();
+    sc.flat.extend(entries.iter().filter_map(|e| match e {
+        Entry::Item { body, span, .. } => Some((body, *span)),
+        Entry::Repeat(..) => None,
+    }));
+    sc.leaves.clear();
+    sc.leaves.extend((0..sc.flat.len()).map(|entry| Leaf { entry, size: Size::Float(w), group: 1 }));
+    Ok(1)
 }
 
-/// The layout items of a split block; the bodies go to `flat` in order.
+/// The layout leaves of a split block into `sc.leaves`, the bodies into `sc.flat` in
+/// order; `group` is the repeat group being read (0: none), `groups` counts the
+/// top-level ones.
+#[allow(clippy::too_many_arguments)]
 fn items<'r>(
     cx: &mut impl Ctx<'r>,
     entries: &'r [Entry],
     len: f32,
     st: &State,
     fr: &Frame,
-    flat: &mut Flat<'r>,
-) -> Result<Vec<Item>, Diagnostic> {
-    let mut out = Vec::with_capacity(entries.len());
+    sc: &mut Scratch<'r>,
+    group: u32,
+    groups: &mut u32,
+) -> Result<(), Diagnostic> {
+    if group == 0 {
+        sc.leaves.clear();
+        sc.flat.clear();
+    }
     for e in entries {
         match e {
             Entry::Repeat(inner, _) => {
-                let group = items(cx, inner, len, st, fr, flat)?;
-                out.push(Item::Group(group));
+                let g = if group == 0 {
+                    *groups += 1;
+                    *groups
+                } else {
+                    group
+                };
+                items(cx, inner, len, st, fr, sc, g, groups)?;
             }
             Entry::Item { head, body, span } => {
-                let size = match head {
-                    Head::Size(kind, ex) => {
-                        let v = cx.num(ex, st, fr)?;
-                        if !v.is_finite() || v < 0.0 {
-                            return Err(Diagnostic::error(
-                                Code::NegativeSize,
-                                ex.span,
-                                format!("a split size must be a number ≥ 0, got {}", crate::eval::value::fmt_num(v)),
-                            ));
-                        }
-                        match kind {
-                            SizeKind::Absolute => Size::Fixed(v),
-                            SizeKind::Relative => Size::Fixed(v * len as f64),
-                            SizeKind::Floating => Size::Float(v),
-                        }
-                    }
-                    Head::None => Size::Float(1.0),
-                    Head::Selector(_, s) => {
-                        return Err(bad(*s, "a split entry needs a size such as `2`, `'0.5` or `~1`, not a selector"))
-                    }
-                };
-                out.push(Item::Leaf(flat.len(), size));
-                flat.push((body, *span));
+                let size = size(cx, head, len, st, fr)?;
+                sc.leaves.push(Leaf { entry: sc.flat.len(), size, group });
+                sc.flat.push((body, *span));
             }
         }
     }
-    Ok(out)
+    Ok(())
 }
 
-/// The polygons of the slab [lo, hi] (fractions) of a stored polygon along a plane axis.
-fn clip<'r>(cx: &mut impl Ctx<'r>, poly: PolyId, a2: usize, lo: f32, hi: f32) -> Vec<PolyId> {
+/// The size of a split entry.
+fn size<'r>(cx: &mut impl Ctx<'r>, head: &Head, len: f32, st: &State, fr: &Frame) -> Result<Size, Diagnostic> {
+    Ok(match head {
+        Head::Size(kind, ex) => {
+            let v = cx.num(ex, st, fr)?;
+            if !v.is_finite() || v < 0.0 {
+                return Err(Diagnostic::error(
+                    Code::NegativeSize,
+                    ex.span,
+                    format!("a split size must be a number ≥ 0, got {}", crate::eval::value::fmt_num(v)),
+                ));
+            }
+            match kind {
+                SizeKind::Absolute => Size::Fixed(v),
+                SizeKind::Relative => Size::Fixed(v * len as f64),
+                SizeKind::Floating => Size::Float(v),
+            }
+        }
+        Head::None => Size::Float(1.0),
+        Head::Selector(_, s) => {
+            return Err(bad(*s, "a split entry needs a size such as `2`, `'0.5` or `~1`, not a selector"))
+        }
+    })
+}
+
+/// The polygons of the slab [lo, hi] (fractions) of a stored polygon along a plane axis,
+/// each made into a geometry and added to `out`.
+fn clip<'r>(
+    cx: &mut impl Ctx<'r>,
+    poly: PolyId,
+    a2: usize,
+    lo: f32,
+    hi: f32,
+    out: &mut Vec<Geom>,
+    g: impl Fn(PolyId) -> Geom,
+) {
     if poly == FULL {
-        return vec![FULL];
+        out.push(g(FULL));
+        return;
     }
-    let p = cx.tree().polys[poly as usize].clone();
     let w = (hi - lo).max(1e-12);
-    p.clip_range(a2, lo, hi)
-        .into_iter()
-        .map(|piece| {
-            let (o, s) =
-                if a2 == 0 { (Vec2::new(lo, 0.0), Vec2::new(w, 1.0)) } else { (Vec2::new(0.0, lo), Vec2::new(1.0, w)) };
-            cx.add_poly(normalize(&piece, o, s.x, s.y))
-        })
-        .collect()
+    let (o, s) =
+        if a2 == 0 { (Vec2::new(lo, 0.0), Vec2::new(w, 1.0)) } else { (Vec2::new(0.0, lo), Vec2::new(1.0, w)) };
+    let pieces = cx.tree().polys[poly as usize].clip_range(a2, lo, hi);
+    for piece in pieces {
+        let id = cx.add_poly(normalize(&piece, o, s.x, s.y));
+        out.push(g(id));
+    }
 }
 
-/// The geometry of the slab [lo, hi] (fractions) of a shape along an axis.
+/// The geometry of the slab [lo, hi] (fractions) of a shape along an axis, added to `out`.
 fn cut<'r>(
     cx: &mut impl Ctx<'r>,
     st: &State,
@@ -156,9 +204,10 @@ fn cut<'r>(
     lo: f32,
     hi: f32,
     span: Span,
-) -> Result<Vec<Geom>, Diagnostic> {
-    Ok(match st.geom {
-        Geom::None | Geom::Cuboid => vec![st.geom],
+    out: &mut Vec<Geom>,
+) -> Result<(), Diagnostic> {
+    match st.geom {
+        Geom::None | Geom::Cuboid => out.push(st.geom),
         Geom::Poly { poly, plane, round } => {
             let a2 = match (plane, axis) {
                 (Plane::Xz, 0) | (Plane::Xy, 0) => Some(0),
@@ -166,10 +215,8 @@ fn cut<'r>(
                 _ => None,
             };
             match a2 {
-                Some(a2) => {
-                    clip(cx, poly, a2, lo, hi).into_iter().map(|p| Geom::Poly { poly: p, plane, round }).collect()
-                }
-                None => vec![st.geom],
+                Some(a2) => clip(cx, poly, a2, lo, hi, out, |p| Geom::Poly { poly: p, plane, round }),
+                None => out.push(st.geom),
             }
         }
         Geom::Prism { poly, plane, top, round } => {
@@ -184,19 +231,17 @@ fn cut<'r>(
                 );
             }
             if along {
-                vec![st.geom]
+                out.push(st.geom)
             } else {
-                clip(cx, poly, a2.unwrap_or(0), lo, hi)
-                    .into_iter()
-                    .map(|p| Geom::Prism { poly: p, plane, top, round })
-                    .collect()
+                clip(cx, poly, a2.unwrap_or(0), lo, hi, out, |p| Geom::Prism { poly: p, plane, top, round })
             }
         }
         other => {
             return Err(bad(span, format!("cannot split {}", describe(&other)))
                 .with_help("split the footprint or the mass before making it round"))
         }
-    })
+    }
+    Ok(())
 }
 
 /// `split(angle) { … }`: wedges of a horizontal footprint about its centre.
@@ -211,10 +256,10 @@ fn split_angle<'r>(
     if plane != Plane::Xz {
         return Err(bad(op.span, "split(angle) needs a horizontal footprint"));
     }
-    let mut flat = Vec::new();
-    let items = items(cx, entries, 360.0, st, &fr, &mut flat)?;
-    let lay = layout::layout(360.0, &items);
-    if lay.overflow {
+    let mut sc = cx.scratch();
+    let mut groups = 0;
+    items(cx, entries, 360.0, st, &fr, &mut sc, 0, &mut groups)?;
+    if layout::layout_into(360.0, &sc.leaves, groups as usize, &mut sc.seq, &mut sc.pieces) {
         cx.warn(Diagnostic::warning(
             Code::SplitOverflow,
             op.span,
@@ -223,15 +268,16 @@ fn split_angle<'r>(
     }
     let s = st.scope.size;
     let c = Vec2::new(s.x * 0.5, s.z * 0.5);
-    let count = lay.pieces.len() as f64;
-    for (i, p) in lay.pieces.iter().enumerate() {
-        let (body, span) = flat[p.entry];
+    let count = sc.pieces.len() as f64;
+    for (i, p) in sc.pieces.iter().enumerate() {
+        let (body, span) = sc.flat[p.entry];
         let frame = Frame { index: i as f64, count, angle: p.start, ..fr };
         for wedge in poly.clip_wedge(c, p.start as f32, (p.start + p.len) as f32) {
             let piece = fit_flat(cx, st, &wedge, plane, round);
             cx.piece(body, piece, frame, span)?;
         }
     }
+    cx.recycle(sc);
     Ok(())
 }
 
