@@ -1233,6 +1233,30 @@ Kiosk --> color(\"#ccbbaa\") Done
     }
 
     #[test]
+    fn a_remembered_look_is_of_the_look_it_was_made_from() {
+        // One `color` with a literal runs on three looks: stone, none, and green (which
+        // ends as the same red look as none). Its remembered result must follow the look.
+        let c = compile(
+            "@StartRule
+Lot --> rect(3, 1) split(x) { 1: material(\"stone\") Paint | 1: Paint | 1: color(\"#00ff00\") Paint }
+Paint --> color(\"#ff0000\") Done
+",
+        );
+        let p = c.params(&Default::default()).ok().expect("params");
+        for threads in [1, 2] {
+            let opts = DeriveOptions { threads, ..Default::default() };
+            let d = derive_split(&c.ruleset, &p, &opts, Split { frontier: 1, max_groups: 3 }).expect("derives");
+            let ids: Vec<u32> = d.tree.terminals().iter().map(|&t| d.tree.nodes[t as usize].look).collect();
+            let looks: Vec<&Look> = ids.iter().map(|&i| &d.tree.looks[i as usize]).collect();
+            assert_eq!(looks.len(), 3);
+            assert!(looks.iter().all(|l| l.color == [1.0, 0.0, 0.0]), "{threads} threads: all red");
+            assert!(looks[0].texture.is_some(), "{threads} threads: the stone stays under the red");
+            assert!(looks[1].texture.is_none() && looks[2].texture.is_none());
+            assert_eq!(ids[1], ids[2], "{threads} threads: equal looks share an id");
+        }
+    }
+
+    #[test]
     fn the_city_shared_out_matches_one_arena() {
         let root = std::path::Path::new(env!("CARGO_MANIFEST_DIR"));
         let c = crate::driver::compile_file(&root.join("examples/city.fnt")).ok().expect("compiles");
