@@ -616,6 +616,7 @@ fn run(out: &Out, cmd: Command) -> Result<(), ExitCode> {
                 },
                 generator: format!("fnt {}", env!("CARGO_PKG_VERSION")),
                 cache: (!no_cache).then(|| std::sync::Arc::new(fnt::export::TextureCache::from_env())),
+                threads: run.threads,
             };
             // Before the derive, which may take long: a wrong name should fail at once.
             fnt::export::check_output(&path, &eopts).map_err(|d| out.failure(&Failure::global(d)))?;
@@ -632,7 +633,12 @@ fn run(out: &Out, cmd: Command) -> Result<(), ExitCode> {
                 .with_help("choose another output name with -o");
                 return Err(out.failure(&c.fail(vec![d])));
             }
-            let opts = fnt::mesher::MeshOptions { max_vertices, max_memory: run.max_memory, ..Default::default() };
+            let opts = fnt::mesher::MeshOptions {
+                max_vertices,
+                max_memory: run.max_memory,
+                threads: run.threads,
+                ..Default::default()
+            };
             let (scene, stats, t_derive, t1, lots_run, trees) = if lots.lots.is_some() {
                 let mut lr = derive_lots(out, &run, &c, &lots, true)?;
                 progress.stage("meshing");

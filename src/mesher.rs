@@ -11,6 +11,7 @@ use crate::geom::{self, Mesh};
 use crate::lang::codes::Code;
 use crate::scene::{MaterialDef, Scene, SceneNode};
 use glam::Vec3;
+use rayon::prelude::*;
 use std::collections::HashMap;
 
 /// The mesher's tables are keyed by every terminal (a city has 141 540): foldhash, not
@@ -34,6 +35,10 @@ pub struct MeshOptions {
     /// Most bytes the shape tree, the unique meshes and the scene nodes may take
     /// together (the derivation's `--max-memory`).
     pub max_memory: usize,
+    /// Threads making the scene nodes: 0 = the current rayon pool, 1 = only the calling
+    /// thread, any other count a pool of its own for the call. The scene is the same for
+    /// every value.
+    pub threads: usize,
 }
 
 impl Default for MeshOptions {
@@ -44,6 +49,7 @@ impl Default for MeshOptions {
             max_vertices: 50_000_000,
             crease_deg: 20.0,
             max_memory: crate::eval::exec::DEFAULT_MAX_MEMORY,
+            threads: 0,
         }
     }
 }
@@ -273,6 +279,10 @@ fn memory_spent(tree: &ShapeTree, id: u32, opts: &MeshOptions, what: &str) -> Di
 
 /// Makes the scene of a derived tree.
 pub fn mesh(tree: &ShapeTree, opts: &MeshOptions) -> Result<(Scene, MeshStats), Diagnostic> {
+    crate::export::in_pool(opts.threads, || mesh_in_pool(tree, opts))
+}
+
+fn mesh_in_pool(tree: &ShapeTree, opts: &MeshOptions) -> Result<(Scene, MeshStats), Diagnostic> {
     let mut scene = Scene::default();
     let mut stats = MeshStats::default();
     if tree.nodes.is_empty() {
@@ -285,8 +295,6 @@ pub fn mesh(tree: &ShapeTree, opts: &MeshOptions) -> Result<(Scene, MeshStats), 
     let mut mat_ids: Map<crate::eval::tree::LookKey, u32> = Map::default();
     let mut mat_of_look = vec![u32::MAX; tree.looks.len()];
     let mut k = Vec::with_capacity(16);
-    let mut sources: Map<(u32, u32), Option<Arc<str>>> = Map::default();
-    let mut names: Map<(u32, bool), Arc<str>> = Map::default();
     // Which nodes have any geometry below them (children come after parents in the arena).
     let mut has_geom = vec![false; tree.nodes.len()];
     let mut mesh_of: Vec<Option<(u32, u32)>> = vec![None; tree.nodes.len()];
@@ -387,81 +395,197 @@ pub fn mesh(tree: &ShapeTree, opts: &MeshOptions) -> Result<(Scene, MeshStats), 
     scene.meshes.append(&mut own.meshes);
     stats.unique_meshes = scene.meshes.len();
     drop(mesh_index);
-    // Exactly as many scene nodes as will be made: a doubling vector of millions of nodes
-    // would hold up to twice that, and copy them at each step.
-    let grouped = |id: u32| tree.nodes[id as usize].children().any(|c| has_geom[c as usize]);
-    let wanted: usize = order
-        .iter()
-        .filter(|&&id| has_geom[id as usize])
-        .map(|&id| 1 + usize::from(mesh_of[id as usize].is_some() && grouped(id)))
-        .sum();
-    scene.nodes.reserve_exact(wanted);
-    // Scene nodes in depth-first order, mirroring the tree.
+    let layout = Layout { tree, has_geom: &has_geom, mesh_of: &mesh_of, parts: &own.of, part_base };
+    // How many scene nodes each tree node makes and what they cost, on the pool's threads;
+    // then, in order, where each node's first scene node goes and the budget (the error
+    // names the same shape on any number of threads).
+    let counted: Vec<(u32, u32)> =
+        order.par_iter().with_min_len(CHUNK).map_init(Names::default, |names, &id| layout.count(names, id)).collect();
     let mut scene_id = vec![u32::MAX; tree.nodes.len()];
-    for &id in &order {
-        if !has_geom[id as usize] {
+    let mut total = 0usize;
+    for (&id, &(block, charge)) in order.iter().zip(&counted) {
+        if block == 0 {
             continue;
         }
-        let n = &tree.nodes[id as usize];
-        let labelled = n.label != 0;
-        let name = names
-            .entry(if labelled { (n.label, true) } else { (n.name, false) })
-            .or_insert_with(|| Arc::from(tree.label(id).unwrap_or_else(|| tree.name(id))))
-            .clone();
-        // A shape that is drawn and also has drawn children (`A --> [ … B ]` leaves A
-        // as geometry) becomes a group at the identity with its own mesh as the first
-        // child, so the children's world transforms are not composed with A's.
-        let grouped = n.children().any(|c| has_geom[c as usize]);
-        let parts = own.of.get(&id);
-        let (translation, rotation, mesh) = match (mesh_of[id as usize], parts) {
-            (Some(m), _) if !grouped => (n.scope.origin, n.scope.rot, Some(m)),
-            (_, Some(p)) if !grouped => (n.scope.origin, n.scope.rot, single_part(p, part_base)),
-            _ => (Vec3::ZERO, glam::Quat::IDENTITY, None),
-        };
-        let source =
-            sources.entry((n.span.file, n.span.start)).or_insert_with(|| tree.source_of(id).map(Arc::from)).clone();
-        // The node, and its object in the written JSON.
-        bytes += std::mem::size_of::<SceneNode>() + 2 * (name.len() + source.as_ref().map_or(0, |s| s.len())) + 256;
+        bytes += charge as usize;
         if bytes > opts.max_memory {
             return Err(memory_spent(tree, id, opts, "scene nodes"));
         }
-        let sid = scene.nodes.len() as u32;
-        scene.nodes.push(SceneNode {
-            name: name.clone(),
+        scene_id[id as usize] = total as u32;
+        if tree.nodes[id as usize].parent == u32::MAX {
+            scene.roots.push(total as u32);
+        }
+        total += block as usize;
+    }
+    // Which tree node (its place in `order`) each scene node comes from.
+    let mut owner = Vec::with_capacity(total);
+    for (at, &(block, _)) in counted.iter().enumerate() {
+        owner.extend(std::iter::repeat_n(at as u32, block as usize));
+    }
+    drop(counted);
+    // The nodes themselves, each written in its place (children are known from the tree),
+    // so they are the same for any number of threads.
+    let Scene { nodes, materials, .. } = &mut scene;
+    let materials = &*materials;
+    (0..total as u32)
+        .into_par_iter()
+        .with_min_len(CHUNK)
+        .map_init(Names::default, |names, s| {
+            let id = order[owner[s as usize] as usize];
+            layout.node(names, materials, &scene_id, id, s - scene_id[id as usize])
+        })
+        .collect_into_vec(nodes);
+    Ok((scene, stats))
+}
+
+/// Scene nodes a parallel loop makes at least per task: a node costs tens of nanoseconds,
+/// a task switch more.
+const CHUNK: usize = 2048;
+
+/// The names and sources of scene nodes, made once per thread (they are shared `Arc`s: a
+/// city has millions of nodes and a few dozen names). Names are looked up by symbol; a
+/// source in a small table by its place first (a rule file has a few dozen), then in a map.
+/// Slots of [`Names`]' table of recent sources.
+const RECENT_SOURCES: usize = 64;
+
+#[derive(Default)]
+struct Names {
+    by_symbol: Vec<Option<Arc<str>>>,
+    recent: Vec<Option<((u32, u32), Option<Arc<str>>)>>,
+    sources: Map<(u32, u32), Option<Arc<str>>>,
+}
+
+impl Names {
+    /// The label of node `id`, or its rule's name.
+    fn name(&mut self, tree: &ShapeTree, id: u32) -> &Arc<str> {
+        let n = &tree.nodes[id as usize];
+        let symbol = if n.label != 0 { n.label } else { n.name } as usize;
+        if self.by_symbol.len() <= symbol {
+            self.by_symbol.resize(symbol + 1, None);
+        }
+        self.by_symbol[symbol].get_or_insert_with(|| Arc::from(tree.symbols.name(symbol as u32)))
+    }
+
+    /// The `file:line` of the rule that made node `id`.
+    fn source(&mut self, tree: &ShapeTree, id: u32) -> &Option<Arc<str>> {
+        let n = &tree.nodes[id as usize];
+        let place = (n.span.file, n.span.start);
+        if self.recent.is_empty() {
+            self.recent.resize(RECENT_SOURCES, None);
+        }
+        let mix = (place.0.rotate_left(16) ^ place.1).wrapping_mul(0x9E37_79B9) >> 26;
+        let slot = &mut self.recent[mix as usize % RECENT_SOURCES];
+        if slot.as_ref().is_none_or(|(p, _)| *p != place) {
+            let source = self.sources.entry(place).or_insert_with(|| tree.source_of(id).map(Arc::from)).clone();
+            *slot = Some((place, source));
+        }
+        &slot.as_ref().expect("just filled").1
+    }
+}
+
+/// What the scene nodes of a tree node are made from, once every terminal is meshed.
+struct Layout<'a> {
+    tree: &'a ShapeTree,
+    /// Which tree nodes have geometry at or below them.
+    has_geom: &'a [bool],
+    /// The (mesh, material) each drawn terminal draws.
+    mesh_of: &'a [Option<(u32, u32)>],
+    /// Assets drawn with their own materials: node id → (part mesh, material).
+    parts: &'a HashMap<u32, Vec<(u32, u32)>>,
+    /// Index of the first part mesh in the scene's meshes.
+    part_base: u32,
+}
+
+impl Layout<'_> {
+    /// Whether `id` has drawn children: a shape that is drawn and also has drawn children
+    /// (`A --> [ … B ]` leaves A as geometry) becomes a group at the identity with its own
+    /// mesh as a child, so the children's world transforms are not composed with A's.
+    fn grouped(&self, id: u32) -> bool {
+        self.tree.nodes[id as usize].children().any(|c| self.has_geom[c as usize])
+    }
+
+    fn parts_of(&self, id: u32) -> Option<&[(u32, u32)]> {
+        if self.parts.is_empty() {
+            return None;
+        }
+        self.parts.get(&id).map(Vec::as_slice)
+    }
+
+    /// The scene nodes of tree node `id` (0 without geometry), and what its node and its
+    /// object in the written JSON cost: the node; with asset parts, a node at the scope
+    /// when grouped and a node per part when there are several; its own mesh's node when
+    /// grouped, last.
+    fn count(&self, names: &mut Names, id: u32) -> (u32, u32) {
+        if !self.has_geom[id as usize] {
+            return (0, 0);
+        }
+        let grouped = self.grouped(id);
+        let mut block = 1;
+        if let Some(parts) = self.parts_of(id) {
+            block += u32::from(grouped) + if parts.len() >= 2 { parts.len() as u32 } else { 0 };
+        }
+        block += u32::from(grouped && self.mesh_of[id as usize].is_some());
+        let name = names.name(self.tree, id).len();
+        let source = names.source(self.tree, id).as_ref().map_or(0, |s| s.len());
+        let charge = std::mem::size_of::<SceneNode>() + 2 * (name + source) + 256;
+        (block, u32::try_from(charge).unwrap_or(u32::MAX))
+    }
+
+    /// Scene node `sub` of tree node `id` (see [`Layout::count`]); `scene_id` is where each
+    /// tree node's first scene node goes.
+    fn node(&self, names: &mut Names, materials: &[MaterialDef], scene_id: &[u32], id: u32, sub: u32) -> SceneNode {
+        let tree = self.tree;
+        let n = &tree.nodes[id as usize];
+        let sid = scene_id[id as usize];
+        let grouped = self.grouped(id);
+        let parts = self.parts_of(id);
+        let name = names.name(tree, id).clone();
+        let source = names.source(tree, id).clone();
+        let labelled = n.label != 0;
+        let node = |name: Arc<str>, translation, rotation, mesh, children, labelled| SceneNode {
+            name,
             translation,
             rotation,
             scale: Vec3::ONE,
             mesh,
-            children: Vec::new(),
+            children,
             source: source.clone(),
             labelled,
-        });
-        scene_id[id as usize] = sid;
-        if n.parent == u32::MAX {
-            scene.roots.push(sid);
-        } else {
-            let ps = scene_id[n.parent as usize];
-            scene.nodes[ps as usize].children.push(sid);
+        };
+        let several = parts.filter(|p| p.len() >= 2);
+        let part_nodes = |first: u32| several.map_or(Vec::new(), |p| (first..first + p.len() as u32).collect());
+        let own_mesh = self.mesh_of[id as usize].filter(|_| grouped);
+        if sub == 0 {
+            let (translation, rotation, mesh) = match (self.mesh_of[id as usize], parts) {
+                (Some(m), _) if !grouped => (n.scope.origin, n.scope.rot, Some(m)),
+                (_, Some(p)) if !grouped => (n.scope.origin, n.scope.rot, single_part(p, self.part_base)),
+                _ => (Vec3::ZERO, glam::Quat::IDENTITY, None),
+            };
+            let mut children = match parts {
+                Some(_) if grouped => vec![sid + 1],
+                Some(_) => part_nodes(sid + 1),
+                None => Vec::new(),
+            };
+            if own_mesh.is_some() {
+                let block = 1 + parts.map_or(0, |p| u32::from(grouped) + several.map_or(0, |_| p.len() as u32));
+                children.push(sid + block);
+            }
+            children.extend(n.children().filter(|&c| self.has_geom[c as usize]).map(|c| scene_id[c as usize]));
+            return node(name, translation, rotation, mesh, children, labelled);
         }
-        if let Some(parts) = parts {
-            add_parts(&mut scene, sid, n, grouped, parts, part_base, &name, &source);
+        let Some(p) = parts else {
+            // The only other node of a terminal without parts: its own mesh's.
+            return node(name, n.scope.origin, n.scope.rot, own_mesh, Vec::new(), labelled);
+        };
+        if grouped && sub == 1 {
+            let one = single_part(p, self.part_base);
+            return node(name, n.scope.origin, n.scope.rot, one, part_nodes(sid + 2), labelled);
         }
-        if let (true, Some(m)) = (grouped, mesh_of[id as usize]) {
-            let own = scene.nodes.len() as u32;
-            scene.nodes.push(SceneNode {
-                name,
-                translation: n.scope.origin,
-                rotation: n.scope.rot,
-                scale: Vec3::ONE,
-                mesh: Some(m),
-                children: Vec::new(),
-                source,
-                labelled,
-            });
-            scene.nodes[sid as usize].children.push(own);
-        }
+        let first = if grouped { 2 } else { 1 };
+        let (m, mat) = p[(sub - first) as usize];
+        let part_name: Arc<str> = Arc::from(materials[mat as usize].name.as_str());
+        node(part_name, Vec3::ZERO, glam::Quat::IDENTITY, Some((self.part_base + m, mat)), Vec::new(), false)
     }
-    Ok((scene, stats))
 }
 
 /// The scene material of a look: one per material key (looks that differ only in their
@@ -619,50 +743,5 @@ fn single_part(parts: &[(u32, u32)], base: u32) -> Option<(u32, u32)> {
     match parts {
         [(m, mat)] => Some((base + m, *mat)),
         _ => None,
-    }
-}
-
-/// The scene nodes of an asset's parts under its node `sid`: with one part, the node draws
-/// it (or, grouped, a child at the scope does); with more, a child per part, named by its
-/// material, at the identity under a node at the scope.
-#[allow(clippy::too_many_arguments)]
-fn add_parts(
-    scene: &mut Scene,
-    sid: u32,
-    n: &crate::eval::Node,
-    grouped: bool,
-    parts: &[(u32, u32)],
-    base: u32,
-    name: &Arc<str>,
-    source: &Option<Arc<str>>,
-) {
-    let node = |name: Arc<str>, translation, rotation, mesh| SceneNode {
-        name,
-        translation,
-        rotation,
-        scale: Vec3::ONE,
-        mesh,
-        children: Vec::new(),
-        source: source.clone(),
-        labelled: false,
-    };
-    let mut at = sid;
-    if grouped {
-        at = scene.nodes.len() as u32;
-        let one = single_part(parts, base);
-        scene.nodes.push(SceneNode {
-            labelled: scene.nodes[sid as usize].labelled,
-            ..node(name.clone(), n.scope.origin, n.scope.rot, one)
-        });
-        scene.nodes[sid as usize].children.push(at);
-    }
-    if parts.len() < 2 {
-        return;
-    }
-    for &(m, mat) in parts {
-        let child = scene.nodes.len() as u32;
-        let part_name: Arc<str> = Arc::from(scene.materials[mat as usize].name.as_str());
-        scene.nodes.push(node(part_name, Vec3::ZERO, glam::Quat::IDENTITY, Some((base + m, mat))));
-        scene.nodes[at as usize].children.push(child);
     }
 }

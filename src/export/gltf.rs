@@ -16,12 +16,17 @@ use crate::diag::Diagnostic;
 use crate::geom::image_file::ImageData;
 use crate::geom::{texture, Mesh};
 use crate::lang::codes::Code;
-use crate::scene::{MaterialDef, Scene, TextureKind};
+use crate::scene::{MaterialDef, Scene, SceneNode, TextureKind};
 use glam::{Affine3A, Mat3A, Vec2, Vec3, Vec3A};
 use gltf_json as json;
 use json::validation::{Checked::Valid, USize64};
+use rayon::prelude::*;
 use std::collections::{BTreeMap, BTreeSet};
 use std::sync::Arc;
+
+/// Instances one task of a parallel loop handles at least: the loop costs a few
+/// nanoseconds an instance, a task switch more.
+const CHUNK: usize = 4096;
 
 /// Code of diagnostics about a scene that cannot be written (a bug upstream, not the user's).
 pub(crate) const CODE: Code = Code::Export;
@@ -65,9 +70,10 @@ pub(crate) fn build(scene: &Scene, opts: &ExportOptions, images: Images) -> Resu
 
     // The textures that can be used (a material whose meshes turn out to be all degenerate
     // is dropped later), encoded while the geometry is written.
-    let keys: BTreeSet<(TextureKind, u32)> = order
+    let pairs = used_pairs(scene, &order);
+    let keys: BTreeSet<(TextureKind, u32)> = pairs
         .iter()
-        .filter_map(|&i| scene.nodes[i as usize].mesh)
+        .copied()
         .filter(|&(m, _)| !scene.meshes[m as usize].is_empty())
         .filter_map(|(_, mat)| texture_key(&scene.materials[mat as usize], opts.textures))
         .collect();
@@ -94,12 +100,22 @@ pub(crate) fn build(scene: &Scene, opts: &ExportOptions, images: Images) -> Resu
             if opts.merge {
                 b.merged(&order)
             } else {
-                b.instanced(&order)
+                b.instanced(&order, &pairs)
             }
         },
     );
     built?;
     b.finish(images, &keys, pngs)
+}
+
+/// The distinct (mesh, material) pairs the nodes `order` draw, sorted: a hash set of a
+/// scene's few pairs, not a sorted set of its millions of nodes.
+fn used_pairs(scene: &Scene, order: &[u32]) -> Vec<(u32, u32)> {
+    let mut seen: std::collections::HashSet<(u32, u32), foldhash::fast::RandomState> = Default::default();
+    let mut pairs: Vec<(u32, u32)> =
+        order.iter().filter_map(|&i| scene.nodes[i as usize].mesh).filter(|&p| seen.insert(p)).collect();
+    pairs.sort_unstable();
+    pairs
 }
 
 /// Generous upper bound of a PNG of `size`² RGBA pixels (deflate can expand data a little).
@@ -556,15 +572,11 @@ impl<'s> Builder<'s> {
     }
 
     /// One glTF node per scene node, meshes shared by (mesh, material) pair.
-    fn instanced(&mut self, order: &[u32]) -> Result<(), Diagnostic> {
+    fn instanced(&mut self, order: &[u32], used_pairs: &[(u32, u32)]) -> Result<(), Diagnostic> {
         let scene = self.scene;
         // The pairs in use, sorted, and which of their meshes need UVs.
-        let mut pairs: BTreeMap<(u32, u32), Option<json::Index<json::Mesh>>> = BTreeMap::new();
-        for &i in order {
-            if let Some(pair) = scene.nodes[i as usize].mesh {
-                pairs.insert(pair, None);
-            }
-        }
+        let mut pairs: BTreeMap<(u32, u32), Option<json::Index<json::Mesh>>> =
+            used_pairs.iter().map(|&p| (p, None)).collect();
         let mut used: BTreeMap<u32, (bool, usize)> = BTreeMap::new(); // mesh → (needs UVs, drawn triangles)
         for &(m, mat) in pairs.keys() {
             let textured = self.textured(mat);
@@ -597,9 +609,16 @@ impl<'s> Builder<'s> {
             }
         }
 
-        let plan = self.opts.instancing.min_uses().map(|min| {
-            super::instancing::plan(scene, order, min, |pair| pairs.get(&pair).is_some_and(Option::is_some))
-        });
+        // A pair has a glTF mesh when its scene mesh has triangles to write.
+        let mut drawn = vec![false; scene.meshes.len()];
+        for &m in geometry.keys() {
+            drawn[m as usize] = true;
+        }
+        let plan = self
+            .opts
+            .instancing
+            .min_uses()
+            .map(|min| super::instancing::plan(scene, order, min, |(m, _)| drawn[m as usize]));
         let kept: Vec<u32> = match &plan {
             Some(plan) => order.iter().copied().filter(|&i| !plan.gone[i as usize]).collect(),
             None => order.to_vec(),
@@ -669,39 +688,46 @@ impl<'s> Builder<'s> {
         let rotates: Vec<bool> = groups
             .iter()
             .map(|g| {
-                g.rotation.is_none() && g.members.iter().any(|i| node_of(i).rotation.normalize().xyz() != Vec3::ZERO)
+                g.rotation.is_none()
+                    && g.members
+                        .par_iter()
+                        .with_min_len(CHUNK)
+                        .any(|i| node_of(i).rotation.normalize().xyz() != Vec3::ZERO)
             })
             .collect();
-        let scales: Vec<bool> =
-            groups.iter().map(|g| g.members.iter().any(|i| node_of(i).scale != Vec3::ONE)).collect();
+        let scales: Vec<bool> = groups
+            .iter()
+            .map(|g| g.members.par_iter().with_min_len(CHUNK).any(|i| node_of(i).scale != Vec3::ONE))
+            .collect();
+        let all = vec![true; groups.len()];
         let count = |need: &[bool]| -> usize {
             groups.iter().zip(need).filter(|(_, &n)| n).map(|(g, _)| g.members.len()).sum()
         };
-        let all = vec![true; groups.len()];
-        let (nt, nr, ns) = (count(&all), count(&rotates), count(&scales));
-        self.bin.data.reserve(nt * 12 + nr * 16 + ns * 12);
-        let members = |need| members(scene, groups, need);
+        self.bin.data.reserve(count(&all) * 12 + count(&rotates) * 16 + count(&scales) * 12);
         // Translations in the node's frame: rotated back (in f64, one rounding) when the
         // rotation is on the node.
-        let translations = groups.iter().flat_map(|g| {
+        let t_view = self.member_view(groups, &all, 12, |g| {
             let back = g.rotation.map(|q| glam::DQuat::from_array(q.to_array().map(f64::from)).inverse());
-            g.members.iter().map(move |i| {
-                let t = scene.nodes[*i as usize].translation;
-                match back {
-                    Some(b) => (b * t.as_dvec3()).as_vec3(),
-                    None => t,
+            move |out: &mut [u8], n: &SceneNode| {
+                let t = match back {
+                    Some(b) => (b * n.translation.as_dvec3()).as_vec3(),
+                    None => n.translation,
+                };
+                put_vec3(out, t)
+            }
+        });
+        let r_view = rotates.contains(&true).then(|| {
+            self.member_view(groups, &rotates, 16, |_| {
+                |out: &mut [u8], n: &SceneNode| {
+                    for (o, c) in out.chunks_exact_mut(4).zip(n.rotation.normalize().to_array()) {
+                        o.copy_from_slice(&c.to_le_bytes());
+                    }
                 }
             })
         });
-        let t_view = self.elements(nt, 12, translations, None, put_vec3);
-        let r_view = (nr > 0).then(|| {
-            self.instance_view(nr, 16, members(&rotates), |out, n| {
-                for (o, c) in out.chunks_exact_mut(4).zip(n.rotation.normalize().to_array()) {
-                    o.copy_from_slice(&c.to_le_bytes());
-                }
-            })
-        });
-        let s_view = (ns > 0).then(|| self.instance_view(ns, 12, members(&scales), |out, n| put_vec3(out, n.scale)));
+        let s_view = scales
+            .contains(&true)
+            .then(|| self.member_view(groups, &scales, 12, |_| |out: &mut [u8], n: &SceneNode| put_vec3(out, n.scale)));
 
         let (mut t_at, mut r_at, mut s_at) = (0usize, 0usize, 0usize);
         for (g, (&rotate, &scale)) in groups.iter().zip(rotates.iter().zip(&scales)) {
@@ -750,16 +776,41 @@ impl<'s> Builder<'s> {
         Ok(())
     }
 
-    /// `count` instance attributes of `size` bytes in a view of their own (no target: they
-    /// are not vertex attributes).
-    fn instance_view<'n>(
+    /// One instance attribute of `size` bytes per member of the groups `need` selects, in
+    /// a view of their own (no target: they are not vertex attributes), written by
+    /// `fill_of(group)` on the current pool's threads: each element has its own place in
+    /// the buffer, so the bytes are the same for any number of threads.
+    fn member_view<F>(
         &mut self,
-        count: usize,
+        groups: &[super::instancing::Group],
+        need: &[bool],
         size: usize,
-        items: impl Iterator<Item = &'n crate::scene::SceneNode>,
-        fill: impl FnMut(&mut [u8], &'n crate::scene::SceneNode),
-    ) -> json::Index<json::buffer::View> {
-        self.elements(count, size, items, None, fill)
+        fill_of: impl Fn(&super::instancing::Group) -> F + Sync,
+    ) -> json::Index<json::buffer::View>
+    where
+        F: Fn(&mut [u8], &SceneNode) + Sync,
+    {
+        let scene = self.scene;
+        let chosen: Vec<&super::instancing::Group> =
+            groups.iter().zip(need).filter(|(_, &n)| n).map(|(g, _)| g).collect();
+        let count: usize = chosen.iter().map(|g| g.members.len()).sum();
+        let start = self.bin.data.len();
+        self.bin.data.resize(start + count * size, 0);
+        let mut rest = &mut self.bin.data[start..];
+        let mut jobs = Vec::with_capacity(chosen.len());
+        for g in chosen {
+            let (head, tail) = std::mem::take(&mut rest).split_at_mut(g.members.len() * size);
+            jobs.push((g, head));
+            rest = tail;
+        }
+        jobs.into_par_iter().for_each(|(g, out)| {
+            let fill = fill_of(g);
+            out.par_chunks_mut(size)
+                .with_min_len(CHUNK)
+                .zip(g.members.par_iter())
+                .for_each(|(o, &i)| fill(o, &scene.nodes[i as usize]));
+        });
+        self.bin.view(start, None)
     }
 
     fn meshes_triangles(&self, mesh: json::Index<json::Mesh>) -> usize {
@@ -1085,19 +1136,6 @@ impl<'s> Builder<'s> {
         };
         Ok(Document { root, bin: self.bin.data, image_files, stats: self.stats })
     }
-}
-
-/// The shapes of the groups whose `need` is set, in order.
-fn members<'a>(
-    scene: &'a Scene,
-    groups: &'a [super::instancing::Group],
-    need: &'a [bool],
-) -> impl Iterator<Item = &'a crate::scene::SceneNode> + 'a {
-    groups
-        .iter()
-        .zip(need)
-        .filter(|(_, &n)| n)
-        .flat_map(move |(g, _)| g.members.iter().map(move |&i| &scene.nodes[i as usize]))
 }
 
 /// `{"source": "…"}` as a raw JSON value.

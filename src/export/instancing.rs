@@ -9,12 +9,16 @@
 //! least the threshold becomes one node under that ancestor (or a root). Unlabelled nodes
 //! left with nothing under them are dropped (pruned); other nodes stay.
 //!
-//! Everything is keyed and iterated in order (`BTreeMap`, node index order), so the plan
-//! depends only on the scene.
+//! Groups are numbered through hash maps but ordered by their keys (and their members by
+//! node index), so the plan depends only on the scene.
 
 use crate::scene::{Scene, SceneNode};
 use glam::{Quat, Vec3};
-use std::collections::BTreeMap;
+use std::collections::HashMap;
+
+/// Hash maps keyed by integers, looked up only (never iterated), so their seed changes
+/// nothing written.
+type Map<K, V> = HashMap<K, V, foldhash::fast::RandomState>;
 
 /// What to write instead of the instanced nodes.
 pub(crate) struct Plan {
@@ -68,50 +72,70 @@ pub(crate) fn plan(scene: &Scene, order: &[u32], min_uses: usize, drawn: impl Fn
         }
     }
 
-    type Key<'s> = (Option<u32>, (u32, u32), &'s str, Option<&'s str>);
-    let mut candidates: BTreeMap<Key, Vec<u32>> = BTreeMap::new();
+    // Instanceable shapes by group key, numbered in order of first use; the keys hold the
+    // names and sources interned (a city's millions of shapes have a few dozen of each),
+    // so a shape costs one hash lookup of integers, and only the few distinct keys are
+    // sorted by their strings afterwards.
+    let mut names = Interner::default();
+    let mut sources = Interner::default();
+    let mut group_ids: Map<(Option<u32>, (u32, u32), u32, Option<u32>), u32> = Map::default();
+    let mut keys = Vec::new();
+    let mut sizes: Vec<u32> = Vec::new();
+    let mut candidates: Vec<(u32, u32)> = Vec::new(); // (node, group)
+                                                      // Most shapes have the key of a shape just before them: those are found by the
+                                                      // addresses of their strings, without hashing.
+    let mut recent = Recent::default();
     for &i in order {
         let node = &scene.nodes[i as usize];
         let Some(pair) = node.mesh else { continue };
         if node.labelled || !node.children.is_empty() || !clear_above[i as usize] || !drawn(pair) {
             continue;
         }
-        let key = (scope[i as usize], pair, &*node.name, node.source.as_deref());
-        candidates.entry(key).or_default().push(i);
+        let address = |s: &str| (s.as_ptr() as usize, s.len());
+        let raw = (scope[i as usize], pair, address(&node.name), node.source.as_deref().map(address));
+        let source_address = raw.3.map_or(0, |(at, _)| at >> 4) as u32;
+        let slot = mix(pair.0 ^ pair.1.rotate_left(8) ^ (raw.2 .0 >> 4) as u32 ^ source_address.rotate_left(16));
+        let g = recent.get_or(slot, raw, || {
+            let key = (scope[i as usize], pair, names.id(&node.name), node.source.as_deref().map(|s| sources.id(s)));
+            let next = keys.len() as u32;
+            let g = *group_ids.entry(key).or_insert(next);
+            if g == next {
+                keys.push(key);
+                sizes.push(0);
+            }
+            g
+        });
+        sizes[g as usize] += 1;
+        candidates.push((i, g));
+    }
+    drop(group_ids);
+    // The groups in the order of their keys, the strings compared as strings.
+    let mut ranked: Vec<u32> = (0..keys.len() as u32).collect();
+    ranked.sort_unstable_by(|&a, &b| {
+        let (ka, kb) = (&keys[a as usize], &keys[b as usize]);
+        (ka.0, ka.1, names.get(ka.2), ka.3.map(|s| sources.get(s))).cmp(&(
+            kb.0,
+            kb.1,
+            names.get(kb.2),
+            kb.3.map(|s| sources.get(s)),
+        ))
+    });
+    // Members in index order (`order` is), each group's list allocated once.
+    let mut members: Vec<Vec<u32>> = sizes.iter().map(|&s| Vec::with_capacity(s as usize)).collect();
+    for (i, g) in candidates {
+        members[g as usize].push(i);
     }
 
     let mut gone = vec![false; n];
     let mut groups = Vec::new();
     let min_uses = min_uses.max(1);
-    for ((parent, pair, _, _), members) in candidates {
+    for g in ranked {
+        let members = std::mem::take(&mut members[g as usize]);
         if members.len() < min_uses {
             continue;
         }
-        // Shapes that share a rotation (façades facing one way) are a group of their own with
-        // it on the node: 12 bytes an instance instead of 28. The rest share one group, with
-        // a ROTATION accessor.
-        let mut by_rotation: BTreeMap<[u32; 4], Vec<u32>> = BTreeMap::new();
-        for &m in &members {
-            let q = scene.nodes[m as usize].rotation.normalize();
-            by_rotation.entry(q.to_array().map(f32::to_bits)).or_default().push(m);
-        }
-        // A class of its own only when it is big enough to be worth a node under `auto`
-        // too: `always` would otherwise split a group into a node per rotation.
-        let class_min = min_uses.max(super::AUTO_MIN_USES);
-        let mut rest = Vec::new();
-        for (bits, class) in by_rotation {
-            if class.len() < class_min {
-                rest.extend(class);
-                continue;
-            }
-            let q = Quat::from_array(bits.map(f32::from_bits));
-            let rotation = (q.xyz() != Vec3::ZERO).then_some(q);
-            groups.push(Group { parent, pair, rotation, members: class });
-        }
-        if rest.len() >= min_uses {
-            rest.sort_unstable();
-            groups.push(Group { parent, pair, rotation: None, members: rest });
-        }
+        let (parent, pair, _, _) = keys[g as usize];
+        split_by_rotation(scene, parent, pair, members, min_uses, &mut groups);
     }
     for g in &groups {
         for &m in &g.members {
@@ -135,4 +159,126 @@ pub(crate) fn plan(scene: &Scene, order: &[u32], min_uses: usize, drawn: impl Fn
         }
     }
     Plan { gone, groups }
+}
+
+/// Shapes that share a rotation (façades facing one way) are a group of their own with it on
+/// the node: 12 bytes an instance instead of 28. The rest share one group, with a ROTATION
+/// accessor. Classes are ordered by the bits of their rotation, members by index.
+fn split_by_rotation(
+    scene: &Scene,
+    parent: Option<u32>,
+    pair: (u32, u32),
+    members: Vec<u32>,
+    min_uses: usize,
+    groups: &mut Vec<Group>,
+) {
+    let bits_of = |m: u32| scene.nodes[m as usize].rotation.normalize().to_array().map(f32::to_bits);
+    let mut class_ids: Map<[u32; 4], u32> = Map::default();
+    let mut classes: Vec<([u32; 4], usize)> = Vec::new();
+    let mut recent = Recent::default();
+    let class: Vec<u32> = members
+        .iter()
+        .map(|&m| {
+            let bits = bits_of(m);
+            let c = recent.get_or(mix(bits[0] ^ bits[1] ^ bits[2].rotate_left(16) ^ bits[3]), bits, || {
+                let next = classes.len() as u32;
+                let c = *class_ids.entry(bits).or_insert(next);
+                if c == next {
+                    classes.push((bits, 0));
+                }
+                c
+            });
+            classes[c as usize].1 += 1;
+            c
+        })
+        .collect();
+    // A class of its own only when it is big enough to be worth a node under `auto` too:
+    // `always` would otherwise split a group into a node per rotation.
+    let class_min = min_uses.max(super::AUTO_MIN_USES);
+    let mut ranked: Vec<u32> = (0..classes.len() as u32).collect();
+    ranked.sort_unstable_by_key(|&c| classes[c as usize].0);
+    let own = |c: u32| classes[c as usize].1 >= class_min;
+    let mut lists: Vec<Vec<u32>> =
+        classes.iter().map(|&(_, len)| if len >= class_min { Vec::with_capacity(len) } else { Vec::new() }).collect();
+    let mut rest = Vec::new();
+    for (&m, &c) in members.iter().zip(&class) {
+        if own(c) {
+            lists[c as usize].push(m);
+        } else {
+            rest.push(m);
+        }
+    }
+    for c in ranked {
+        if !own(c) {
+            continue;
+        }
+        let q = Quat::from_array(classes[c as usize].0.map(f32::from_bits));
+        let rotation = (q.xyz() != Vec3::ZERO).then_some(q);
+        groups.push(Group { parent, pair, rotation, members: std::mem::take(&mut lists[c as usize]) });
+    }
+    if rest.len() >= min_uses {
+        groups.push(Group { parent, pair, rotation: None, members: rest });
+    }
+}
+
+/// Strings numbered once each: by the address of their shared allocation first (a scene's
+/// names are `Arc`s shared by many nodes), then by content, so equal strings get one id.
+#[derive(Default)]
+struct Interner<'s> {
+    by_address: Map<(usize, usize), u32>,
+    by_text: Map<&'s str, u32>,
+    texts: Vec<&'s str>,
+}
+
+impl<'s> Interner<'s> {
+    fn id(&mut self, s: &'s str) -> u32 {
+        let address = (s.as_ptr() as usize, s.len());
+        if let Some(&id) = self.by_address.get(&address) {
+            return id;
+        }
+        let next = self.texts.len() as u32;
+        let id = *self.by_text.entry(s).or_insert(next);
+        if id == next {
+            self.texts.push(s);
+        }
+        self.by_address.insert(address, id);
+        id
+    }
+
+    fn get(&self, id: u32) -> &'s str {
+        self.texts[id as usize]
+    }
+}
+
+/// A slot of [`Recent`] from a key's bits (Fibonacci hashing: the top bits of the product).
+fn mix(bits: u32) -> usize {
+    (bits.wrapping_mul(0x9E37_79B9) >> 28) as usize
+}
+
+/// A few keys seen last and their ids, one per slot (the caller picks the slot from the
+/// key): a cache in front of a hash map, for keys that come in runs.
+struct Recent<K> {
+    slots: [Option<(K, u32)>; 16],
+}
+
+impl<K: Copy> Default for Recent<K> {
+    fn default() -> Recent<K> {
+        Recent { slots: [None; 16] }
+    }
+}
+
+impl<K: Copy + Eq> Recent<K> {
+    /// The id of `key`: from slot `slot` (modulo the slots) when it holds that key, else
+    /// from `miss`, which the slot then keeps.
+    fn get_or(&mut self, slot: usize, key: K, miss: impl FnOnce() -> u32) -> u32 {
+        let entry = &mut self.slots[slot % 16];
+        match entry {
+            Some((k, id)) if *k == key => *id,
+            _ => {
+                let id = miss();
+                *entry = Some((key, id));
+                id
+            }
+        }
+    }
 }
