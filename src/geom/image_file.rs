@@ -36,6 +36,14 @@ impl ImageFormat {
             ImageFormat::Jpeg => "jpg",
         }
     }
+
+    /// The `image` crate's name for the format, to read it with no guessing.
+    fn codec(self) -> image::ImageFormat {
+        match self {
+            ImageFormat::Png => image::ImageFormat::Png,
+            ImageFormat::Jpeg => image::ImageFormat::Jpeg,
+        }
+    }
 }
 
 /// An image file checked by [`probe`]: its bytes, untouched, and what its header says.
@@ -65,11 +73,7 @@ pub fn probe(name: &str, bytes: Arc<[u8]>) -> Result<ImageData, String> {
         _ if bytes.is_empty() => return Err("is empty".into()),
         _ => return Err("is not a PNG or JPEG image (its first bytes are neither's)".into()),
     };
-    let image_format = match format {
-        ImageFormat::Png => image::ImageFormat::Png,
-        ImageFormat::Jpeg => image::ImageFormat::Jpeg,
-    };
-    let reader = image::ImageReader::with_format(std::io::Cursor::new(&bytes[..]), image_format);
+    let reader = image::ImageReader::with_format(std::io::Cursor::new(&bytes[..]), format.codec());
     let (width, height) = reader
         .into_dimensions()
         .map_err(|e| format!("is not a readable {} image: {e}", format.extension().to_uppercase()))?;
@@ -154,15 +158,11 @@ pub fn check_size(width: u32, height: u32) -> Result<(), String> {
 /// Decodes a probed image to RGBA8 (for the renderer and for a texture's average tint),
 /// within the limits [`probe`] checked and a matching allocation cap.
 pub fn decode_rgba(img: &ImageData) -> Result<image::RgbaImage, String> {
-    let image_format = match img.format {
-        ImageFormat::Png => image::ImageFormat::Png,
-        ImageFormat::Jpeg => image::ImageFormat::Jpeg,
-    };
     let mut limits = image::Limits::default();
     limits.max_image_width = Some(MAX_SIDE);
     limits.max_image_height = Some(MAX_SIDE);
     limits.max_alloc = Some(MAX_PIXELS * 4 + (64 << 20));
-    let mut reader = image::ImageReader::with_format(std::io::Cursor::new(&img.bytes[..]), image_format);
+    let mut reader = image::ImageReader::with_format(std::io::Cursor::new(&img.bytes[..]), img.format.codec());
     reader.limits(limits);
     let decoded = reader.decode().map_err(|e| format!("cannot be decoded: {e}"))?;
     Ok(decoded.to_rgba8())
