@@ -65,12 +65,12 @@ fn err(message: String) -> Diagnostic {
 /// Builds the document for `scene`.
 pub(crate) fn build(scene: &Scene, opts: &ExportOptions, images: Images) -> Result<Document, Diagnostic> {
     super::check_texture_size(opts)?;
-    let order = reachable(scene)?;
-    check_nodes(scene, &order)?;
+    let (order, walk) = reachable(scene)?;
+    // The nodes checked, and the pairs they draw, on the pool's threads.
+    let pairs = checked_pairs(scene, &order)?;
 
     // The textures that can be used (a material whose meshes turn out to be all degenerate
     // is dropped later), encoded while the geometry is written.
-    let pairs = used_pairs(scene, &order);
     let keys: BTreeSet<(TextureKind, u32)> = pairs
         .iter()
         .copied()
@@ -100,22 +100,12 @@ pub(crate) fn build(scene: &Scene, opts: &ExportOptions, images: Images) -> Resu
             if opts.merge {
                 b.merged(&order)
             } else {
-                b.instanced(&order, &pairs)
+                b.instanced(&order, &walk, &pairs)
             }
         },
     );
     built?;
     b.finish(images, &keys, pngs)
-}
-
-/// The distinct (mesh, material) pairs the nodes `order` draw, sorted: a hash set of a
-/// scene's few pairs, not a sorted set of its millions of nodes.
-fn used_pairs(scene: &Scene, order: &[u32]) -> Vec<(u32, u32)> {
-    let mut seen: std::collections::HashSet<(u32, u32), foldhash::fast::RandomState> = Default::default();
-    let mut pairs: Vec<(u32, u32)> =
-        order.iter().filter_map(|&i| scene.nodes[i as usize].mesh).filter(|&p| seen.insert(p)).collect();
-    pairs.sort_unstable();
-    pairs
 }
 
 /// Generous upper bound of a PNG of `size`² RGBA pixels (deflate can expand data a little).
@@ -124,11 +114,16 @@ pub(super) fn png_bound(size: u32) -> usize {
     raw + raw / 64 + 4096
 }
 
-/// The nodes reachable from the roots, in index order, after checking that the hierarchy is
-/// a forest (every index in range, no node reached twice).
-fn reachable(scene: &Scene) -> Result<Vec<u32>, Diagnostic> {
+/// Nodes of `order` one task checks at least.
+const CHECK_CHUNK: usize = 16 * 1024;
+
+/// The nodes reachable from the roots, in index order and in the order of a walk from the
+/// roots (each node before its children, children in order), after checking that the
+/// hierarchy is a forest (every index in range, no node reached twice).
+fn reachable(scene: &Scene) -> Result<(Vec<u32>, Vec<u32>), Diagnostic> {
     let n = scene.nodes.len();
     let mut seen = vec![false; n];
+    let mut walk = Vec::with_capacity(n);
     let mut stack: Vec<(u32, Option<u32>)> = scene.roots.iter().rev().map(|&r| (r, None)).collect();
     while let Some((i, parent)) = stack.pop() {
         let Some(node) = scene.nodes.get(i as usize) else {
@@ -143,12 +138,46 @@ fn reachable(scene: &Scene) -> Result<Vec<u32>, Diagnostic> {
                 node.name
             )));
         }
+        walk.push(i);
         stack.extend(node.children.iter().rev().map(|&c| (c, Some(i))));
     }
-    Ok((0..n as u32).filter(|&i| seen[i as usize]).collect())
+    let order =
+        if walk.len() == n { (0..n as u32).collect() } else { (0..n as u32).filter(|&i| seen[i as usize]).collect() };
+    Ok((order, walk))
 }
 
-/// Checks transforms and mesh/material indices of the nodes that will be written.
+/// Checks transforms and mesh/material indices of the nodes that will be written, a chunk
+/// of `order` per task (the error is the first bad node's, for any number of threads), and
+/// returns the distinct (mesh, material) pairs they draw, sorted.
+fn checked_pairs(scene: &Scene, order: &[u32]) -> Result<Vec<(u32, u32)>, Diagnostic> {
+    let chunks: Vec<Result<Vec<(u32, u32)>, Diagnostic>> = order
+        .par_chunks(CHECK_CHUNK)
+        .map(|chunk| {
+            check_nodes(scene, chunk)?;
+            // Runs of one pair are common: only a new pair is hashed.
+            let mut seen: std::collections::HashSet<(u32, u32), foldhash::fast::RandomState> = Default::default();
+            let mut last = None;
+            let mut pairs = Vec::new();
+            for &i in chunk {
+                let Some(p) = scene.nodes[i as usize].mesh else { continue };
+                if last != Some(p) && seen.insert(p) {
+                    pairs.push(p);
+                }
+                last = Some(p);
+            }
+            Ok(pairs)
+        })
+        .collect();
+    let mut pairs = Vec::new();
+    for chunk in chunks {
+        pairs.extend(chunk?);
+    }
+    pairs.sort_unstable();
+    pairs.dedup();
+    Ok(pairs)
+}
+
+/// Checks transforms and mesh/material indices of the nodes `order`.
 fn check_nodes(scene: &Scene, order: &[u32]) -> Result<(), Diagnostic> {
     for &i in order {
         let node = &scene.nodes[i as usize];
@@ -572,7 +601,7 @@ impl<'s> Builder<'s> {
     }
 
     /// One glTF node per scene node, meshes shared by (mesh, material) pair.
-    fn instanced(&mut self, order: &[u32], used_pairs: &[(u32, u32)]) -> Result<(), Diagnostic> {
+    fn instanced(&mut self, order: &[u32], walk: &[u32], used_pairs: &[(u32, u32)]) -> Result<(), Diagnostic> {
         let scene = self.scene;
         // The pairs in use, sorted, and which of their meshes need UVs.
         let mut pairs: BTreeMap<(u32, u32), Option<json::Index<json::Mesh>>> =
@@ -618,7 +647,7 @@ impl<'s> Builder<'s> {
             .opts
             .instancing
             .min_uses()
-            .map(|min| super::instancing::plan(scene, order, min, |(m, _)| drawn[m as usize]));
+            .map(|min| super::instancing::plan(scene, order, walk, min, |(m, _)| drawn[m as usize]));
         let kept: Vec<u32> = match &plan {
             Some(plan) => order.iter().copied().filter(|&i| !plan.gone[i as usize]).collect(),
             None => order.to_vec(),

@@ -14,6 +14,7 @@
 
 use crate::scene::{Scene, SceneNode};
 use glam::{Quat, Vec3};
+use rayon::prelude::*;
 use std::collections::HashMap;
 
 /// Hash maps keyed by integers, looked up only (never iterated), so their seed changes
@@ -48,65 +49,120 @@ fn identity(n: &SceneNode) -> bool {
     n.translation == Vec3::ZERO && n.scale == Vec3::ONE && n.rotation.normalize().xyz() == Vec3::ZERO
 }
 
-/// The plan for the reachable nodes `order` (index order, a checked forest): `drawn(pair)`
+/// A shape's group key as one chunk of the plan sees it: the labelled ancestor, the
+/// (mesh, material) pair, and the addresses (and lengths) of its name and source, which
+/// nodes made by one thread of the mesher share; the strings themselves are compared only
+/// when the chunks are merged.
+type RawKey = (Option<u32>, (u32, u32), (usize, usize), Option<(usize, usize)>);
+
+/// What one chunk of `order` found: its keys in order of first use, with the strings they
+/// point at, and each key's shapes in index order.
+#[derive(Default)]
+struct Found<'s> {
+    keys: Vec<(RawKey, &'s str, Option<&'s str>)>,
+    members: Vec<Vec<u32>>,
+}
+
+/// Nodes of `order` one task of the plan groups at least.
+const PLAN_CHUNK: usize = 16 * 1024;
+
+/// The plan for the reachable nodes `order` (index order, a checked forest) and `walk` (the
+/// same nodes from the roots, each before its children, children in order): `drawn(pair)`
 /// says whether a pair's mesh has triangles to write; groups of fewer than `min_uses` shapes
 /// stay nodes.
-pub(crate) fn plan(scene: &Scene, order: &[u32], min_uses: usize, drawn: impl Fn((u32, u32)) -> bool) -> Plan {
+pub(crate) fn plan(
+    scene: &Scene,
+    order: &[u32],
+    walk: &[u32],
+    min_uses: usize,
+    drawn: impl Fn((u32, u32)) -> bool + Sync,
+) -> Plan {
     let n = scene.nodes.len();
-    // Walk from the roots, parents before children: whether everything above is at the
-    // identity, and the nearest labelled ancestor.
+    // Parents before children: whether everything above is at the identity, and the
+    // nearest labelled ancestor.
     let mut clear_above = vec![false; n];
     let mut scope: Vec<Option<u32>> = vec![None; n];
-    let mut stack: Vec<u32> = scene.roots.iter().rev().copied().collect();
     for &r in &scene.roots {
         clear_above[r as usize] = true;
     }
-    while let Some(i) = stack.pop() {
+    for &i in walk {
         let node = &scene.nodes[i as usize];
         let clear = clear_above[i as usize] && identity(node);
         let inner = if node.labelled { Some(i) } else { scope[i as usize] };
-        for &c in node.children.iter().rev() {
+        for &c in &node.children {
             clear_above[c as usize] = clear;
             scope[c as usize] = inner;
-            stack.push(c);
         }
     }
 
-    // Instanceable shapes by group key, numbered in order of first use; the keys hold the
-    // names and sources interned (a city's millions of shapes have a few dozen of each),
-    // so a shape costs one hash lookup of integers, and only the few distinct keys are
-    // sorted by their strings afterwards.
+    // Instanceable shapes by group key, a chunk of `order` per task: most shapes have the
+    // key of a shape just before them, found by the addresses of their strings without
+    // hashing, the others by one hash lookup of integers.
+    let (clear_above, scope) = (&clear_above, &scope);
+    let found: Vec<Found> = order
+        .par_chunks(PLAN_CHUNK)
+        .map(|chunk| {
+            let mut recent = Recent::default();
+            let mut ids: Map<RawKey, u32> = Map::default();
+            let mut out = Found::default();
+            for &i in chunk {
+                let node = &scene.nodes[i as usize];
+                let Some(pair) = node.mesh else { continue };
+                if node.labelled || !node.children.is_empty() || !clear_above[i as usize] || !drawn(pair) {
+                    continue;
+                }
+                let address = |s: &str| (s.as_ptr() as usize, s.len());
+                let raw = (scope[i as usize], pair, address(&node.name), node.source.as_deref().map(address));
+                let source_address = raw.3.map_or(0, |(at, _)| at >> 4) as u32;
+                let slot =
+                    mix(pair.0 ^ pair.1.rotate_left(8) ^ (raw.2 .0 >> 4) as u32 ^ source_address.rotate_left(16));
+                let g = recent.get_or(slot, raw, || {
+                    let next = out.keys.len() as u32;
+                    let g = *ids.entry(raw).or_insert(next);
+                    if g == next {
+                        out.keys.push((raw, &*node.name, node.source.as_deref()));
+                        out.members.push(Vec::new());
+                    }
+                    g
+                });
+                out.members[g as usize].push(i);
+            }
+            out
+        })
+        .collect();
+
+    // The chunks' keys merged in chunk order, the names and sources interned (a city's
+    // millions of shapes have a few dozen of each): a group's members stay in index order,
+    // and the groups are numbered as one pass over `order` would number them.
     let mut names = Interner::default();
     let mut sources = Interner::default();
     let mut group_ids: Map<(Option<u32>, (u32, u32), u32, Option<u32>), u32> = Map::default();
     let mut keys = Vec::new();
-    let mut sizes: Vec<u32> = Vec::new();
-    let mut candidates: Vec<(u32, u32)> = Vec::new(); // (node, group)
-                                                      // Most shapes have the key of a shape just before them: those are found by the
-                                                      // addresses of their strings, without hashing.
-    let mut recent = Recent::default();
-    for &i in order {
-        let node = &scene.nodes[i as usize];
-        let Some(pair) = node.mesh else { continue };
-        if node.labelled || !node.children.is_empty() || !clear_above[i as usize] || !drawn(pair) {
-            continue;
-        }
-        let address = |s: &str| (s.as_ptr() as usize, s.len());
-        let raw = (scope[i as usize], pair, address(&node.name), node.source.as_deref().map(address));
-        let source_address = raw.3.map_or(0, |(at, _)| at >> 4) as u32;
-        let slot = mix(pair.0 ^ pair.1.rotate_left(8) ^ (raw.2 .0 >> 4) as u32 ^ source_address.rotate_left(16));
-        let g = recent.get_or(slot, raw, || {
-            let key = (scope[i as usize], pair, names.id(&node.name), node.source.as_deref().map(|s| sources.id(s)));
+    let mut members: Vec<Vec<u32>> = Vec::new();
+    let mut unsorted = Vec::new();
+    for chunk in found {
+        for ((raw, name, source), list) in chunk.keys.into_iter().zip(chunk.members) {
+            let key = (raw.0, raw.1, names.id(name), source.map(|s| sources.id(s)));
             let next = keys.len() as u32;
             let g = *group_ids.entry(key).or_insert(next);
             if g == next {
                 keys.push(key);
-                sizes.push(0);
+                members.push(list);
+            } else {
+                // One chunk may hold a key twice under two addresses (equal strings made
+                // by two threads of the mesher): the members are put back in index order.
+                let into = &mut members[g as usize];
+                if into.last().is_some_and(|&last| list.first().is_some_and(|&first| first < last)) {
+                    unsorted.push(g);
+                }
+                into.extend_from_slice(&list);
             }
-            g
-        });
-        sizes[g as usize] += 1;
-        candidates.push((i, g));
+        }
+    }
+    unsorted.sort_unstable();
+    unsorted.dedup();
+    for g in unsorted {
+        members[g as usize].sort_unstable();
     }
     drop(group_ids);
     // The groups in the order of their keys, the strings compared as strings.
@@ -120,23 +176,27 @@ pub(crate) fn plan(scene: &Scene, order: &[u32], min_uses: usize, drawn: impl Fn
             kb.3.map(|s| sources.get(s)),
         ))
     });
-    // Members in index order (`order` is), each group's list allocated once.
-    let mut members: Vec<Vec<u32>> = sizes.iter().map(|&s| Vec::with_capacity(s as usize)).collect();
-    for (i, g) in candidates {
-        members[g as usize].push(i);
-    }
 
-    let mut gone = vec![false; n];
-    let mut groups = Vec::new();
     let min_uses = min_uses.max(1);
+    let mut big: Vec<(Option<u32>, (u32, u32), Vec<u32>)> = Vec::new();
     for g in ranked {
-        let members = std::mem::take(&mut members[g as usize]);
-        if members.len() < min_uses {
-            continue;
+        let list = std::mem::take(&mut members[g as usize]);
+        if list.len() >= min_uses {
+            big.push((keys[g as usize].0, keys[g as usize].1, list));
         }
-        let (parent, pair, _, _) = keys[g as usize];
-        split_by_rotation(scene, parent, pair, members, min_uses, &mut groups);
     }
+    drop(members);
+    // Each group split by rotation on the pool's threads, the pieces kept in key order.
+    let split: Vec<Vec<Group>> = big
+        .into_par_iter()
+        .map(|(parent, pair, members)| {
+            let mut groups = Vec::new();
+            split_by_rotation(scene, parent, pair, members, min_uses, &mut groups);
+            groups
+        })
+        .collect();
+    let groups: Vec<Group> = split.into_iter().flatten().collect();
+    let mut gone = vec![false; n];
     for g in &groups {
         for &m in &g.members {
             gone[m as usize] = true;
@@ -145,12 +205,6 @@ pub(crate) fn plan(scene: &Scene, order: &[u32], min_uses: usize, drawn: impl Fn
 
     // Prune unlabelled nodes without a mesh whose children are all gone, deepest first (a
     // node's index may be below or above its parent's, so go by the walk's order reversed).
-    let mut walk = Vec::with_capacity(order.len());
-    let mut stack: Vec<u32> = scene.roots.iter().rev().copied().collect();
-    while let Some(i) = stack.pop() {
-        walk.push(i);
-        stack.extend(scene.nodes[i as usize].children.iter().rev());
-    }
     for &i in walk.iter().rev() {
         let node = &scene.nodes[i as usize];
         let emptied = !node.children.is_empty() && node.children.iter().all(|&c| gone[c as usize]);
@@ -176,10 +230,11 @@ fn split_by_rotation(
     let mut class_ids: Map<[u32; 4], u32> = Map::default();
     let mut classes: Vec<([u32; 4], usize)> = Vec::new();
     let mut recent = Recent::default();
-    let class: Vec<u32> = members
-        .iter()
-        .map(|&m| {
-            let bits = bits_of(m);
+    // The rotations' bits on the pool's threads (a normalisation each), then classed in order.
+    let bits: Vec<[u32; 4]> = members.par_iter().with_min_len(4096).map(|&m| bits_of(m)).collect();
+    let class: Vec<u32> = bits
+        .into_iter()
+        .map(|bits| {
             let c = recent.get_or(mix(bits[0] ^ bits[1] ^ bits[2].rotate_left(16) ^ bits[3]), bits, || {
                 let next = classes.len() as u32;
                 let c = *class_ids.entry(bits).or_insert(next);
