@@ -294,7 +294,6 @@ fn mesh_in_pool(tree: &ShapeTree, opts: &MeshOptions) -> Result<(Scene, MeshStat
     // Looks that differ only in their projection share a material.
     let mut mat_ids: Map<crate::eval::tree::LookKey, u32> = Map::default();
     let mut mat_of_look = vec![u32::MAX; tree.looks.len()];
-    let mut k = Vec::with_capacity(16);
     // Which nodes have any geometry below them (children come after parents in the arena).
     let mut has_geom = vec![false; tree.nodes.len()];
     let mut mesh_of: Vec<Option<(u32, u32)>> = vec![None; tree.nodes.len()];
@@ -304,39 +303,49 @@ fn mesh_in_pool(tree: &ShapeTree, opts: &MeshOptions) -> Result<(Scene, MeshStat
         tree.walk(|id, _| v.push(id));
         v
     };
-    let drawn =
-        |n: &crate::eval::Node| n.is_terminal() && n.flags & flags::DELETED == 0 && !matches!(n.geom, Geom::None);
     // First, which terminals share a mesh, charging each distinct mesh what it takes at
     // least: a model of too many different meshes stops here, in one cheap pass, before
     // any of them is built (building them first took 15 s to reach the budget).
-    let mut mesh_index = vec![u32::MAX; tree.nodes.len()];
+    // The keys are made a chunk of `order` per task, each chunk numbering its own keys;
+    // then the chunks' keys are numbered in chunk order, which numbers them as one pass
+    // over `order` would, and the budget stops at the same shape for any number of threads.
+    // `mesh_index` follows `order`: the mesh of each node of the walk.
+    let mut mesh_index = vec![u32::MAX; order.len()];
+    let chunk_keys: Vec<Vec<(Vec<u32>, u32)>> = mesh_index
+        .par_chunks_mut(KEY_CHUNK)
+        .zip(order.par_chunks(KEY_CHUNK))
+        .map(|(local, ids)| chunk_keys(tree, ids, local))
+        .collect();
     let mut least = Vec::new();
     {
         let mut mesh_ids: Map<Vec<u32>, u32> = Map::default();
-        for &id in &order {
-            let n = &tree.nodes[id as usize];
-            if !drawn(n) || own_asset(tree, n).is_some() {
-                continue;
-            }
-            let proj = local_uv(tree, n);
-            key(&mut k, tree, &n.geom, n.scope.size, tree.looks[n.look as usize].uv_scale, proj.as_ref());
-            mesh_index[id as usize] = match mesh_ids.get(k.as_slice()) {
-                Some(&m) => m,
-                None => {
-                    let m = least.len() as u32;
-                    let at_least = least_mesh_bytes(tree, &n.geom, n.scope.size, opts);
-                    bytes += unique_charge(at_least, k.len());
-                    if bytes > opts.max_memory {
-                        return Err(memory_spent(tree, id, opts, "unique meshes"));
+        let mut global = Vec::new();
+        for (local, keys) in mesh_index.chunks_mut(KEY_CHUNK).zip(chunk_keys) {
+            global.clear();
+            for (k, id) in keys {
+                let m = match mesh_ids.get(k.as_slice()) {
+                    Some(&m) => m,
+                    None => {
+                        let n = &tree.nodes[id as usize];
+                        let m = least.len() as u32;
+                        let at_least = least_mesh_bytes(tree, &n.geom, n.scope.size, opts);
+                        bytes += unique_charge(at_least, k.len());
+                        if bytes > opts.max_memory {
+                            return Err(memory_spent(tree, id, opts, "unique meshes"));
+                        }
+                        least.push(at_least);
+                        mesh_ids.insert(k, m);
+                        m
                     }
-                    least.push(at_least);
-                    mesh_ids.insert(k.clone(), m);
-                    m
-                }
-            };
+                };
+                global.push(m);
+            }
+            for l in local.iter_mut().filter(|l| **l != u32::MAX) {
+                *l = global[*l as usize];
+            }
         }
     }
-    for &id in &order {
+    for (&id, &mi) in order.iter().zip(&mesh_index) {
         let n = &tree.nodes[id as usize];
         if !drawn(n) {
             continue;
@@ -349,7 +358,6 @@ fn mesh_in_pool(tree: &ShapeTree, opts: &MeshOptions) -> Result<(Scene, MeshStat
             continue;
         }
         let uv = tree.looks[n.look as usize].uv_scale;
-        let mi = mesh_index[id as usize];
         if mi as usize >= scene.meshes.len() {
             if stats.vertices + predicted_vertices(tree, &n.geom, opts) > opts.max_vertices {
                 return Err(too_many_vertices(tree, id, opts, "would have"));
@@ -436,6 +444,49 @@ fn mesh_in_pool(tree: &ShapeTree, opts: &MeshOptions) -> Result<(Scene, MeshStat
         })
         .collect_into_vec(nodes);
     Ok((scene, stats))
+}
+
+/// Nodes of the walk one task of the first pass keys at least.
+const KEY_CHUNK: usize = 8192;
+
+/// Whether a tree node becomes geometry.
+fn drawn(n: &crate::eval::Node) -> bool {
+    n.is_terminal() && n.flags & flags::DELETED == 0 && !matches!(n.geom, Geom::None)
+}
+
+/// The mesh keys of the nodes `ids` (a chunk of the walk): writes into `local` the number,
+/// in this chunk, of each node's key (left `u32::MAX` for a node meshed otherwise) and
+/// returns the chunk's distinct keys in order of first use, each with its first node.
+fn chunk_keys(tree: &ShapeTree, ids: &[u32], local: &mut [u32]) -> Vec<(Vec<u32>, u32)> {
+    let mut k = Vec::with_capacity(16);
+    let mut numbers: Map<Vec<u32>, u32> = Map::default();
+    let mut keys: Vec<(Vec<u32>, u32)> = Vec::new();
+    // Neighbours often share a mesh: the last key is compared before any hashing.
+    let mut last = u32::MAX;
+    for (&id, out) in ids.iter().zip(local) {
+        let n = &tree.nodes[id as usize];
+        if !drawn(n) || own_asset(tree, n).is_some() {
+            continue;
+        }
+        let proj = local_uv(tree, n);
+        key(&mut k, tree, &n.geom, n.scope.size, tree.looks[n.look as usize].uv_scale, proj.as_ref());
+        if last != u32::MAX && keys[last as usize].0 == k {
+            *out = last;
+            continue;
+        }
+        let m = match numbers.get(k.as_slice()) {
+            Some(&m) => m,
+            None => {
+                let m = keys.len() as u32;
+                numbers.insert(k.clone(), m);
+                keys.push((k.clone(), id));
+                m
+            }
+        };
+        *out = m;
+        last = m;
+    }
+    keys
 }
 
 /// Scene nodes a parallel loop makes at least per task: a node costs tens of nanoseconds,
