@@ -593,14 +593,15 @@ impl Layout<'_> {
         let name = names.name(tree, id).clone();
         let source = names.source(tree, id).clone();
         let labelled = n.label != 0;
-        let node = |name: Arc<str>, translation, rotation, mesh, children, labelled| SceneNode {
+        // Called once on every path, so the source is moved in, not cloned again.
+        let node = move |name: Arc<str>, translation, rotation, mesh, children, labelled| SceneNode {
             name,
             translation,
             rotation,
             scale: Vec3::ONE,
             mesh,
             children,
-            source: source.clone(),
+            source,
             labelled,
         };
         let several = parts.filter(|p| p.len() >= 2);

@@ -649,7 +649,7 @@ impl<'s> Builder<'s> {
             .min_uses()
             .map(|min| super::instancing::plan(scene, order, walk, min, |(m, _)| drawn[m as usize]));
         let kept: Vec<u32> = match &plan {
-            Some(plan) => order.iter().copied().filter(|&i| !plan.gone[i as usize]).collect(),
+            Some(plan) => order.par_iter().with_min_len(CHUNK).copied().filter(|&i| !plan.gone[i as usize]).collect(),
             None => order.to_vec(),
         };
         let mut remap = vec![u32::MAX; scene.nodes.len()];

@@ -55,8 +55,8 @@ fn identity(n: &SceneNode) -> bool {
 /// when the chunks are merged.
 type RawKey = (Option<u32>, (u32, u32), (usize, usize), Option<(usize, usize)>);
 
-/// What one chunk of `order` found: its keys in order of first use, with the strings they
-/// point at, and each key's shapes in index order.
+/// What one chunk of `order` found: its keys in order of first use (one per distinct
+/// strings), with the strings they point at, and each key's shapes in index order.
 #[derive(Default)]
 struct Found<'s> {
     keys: Vec<(RawKey, &'s str, Option<&'s str>)>,
@@ -104,6 +104,7 @@ pub(crate) fn plan(
         .map(|chunk| {
             let mut recent = Recent::default();
             let mut ids: Map<RawKey, u32> = Map::default();
+            let mut texts: Map<(Option<u32>, (u32, u32), &str, Option<&str>), u32> = Map::default();
             let mut out = Found::default();
             for &i in chunk {
                 let node = &scene.nodes[i as usize];
@@ -113,17 +114,25 @@ pub(crate) fn plan(
                 }
                 let address = |s: &str| (s.as_ptr() as usize, s.len());
                 let raw = (scope[i as usize], pair, address(&node.name), node.source.as_deref().map(address));
-                let source_address = raw.3.map_or(0, |(at, _)| at >> 4) as u32;
-                let slot =
-                    mix(pair.0 ^ pair.1.rotate_left(8) ^ (raw.2 .0 >> 4) as u32 ^ source_address.rotate_left(16));
+                let source_address = raw.3.map_or(0, |(at, _)| at) as u64;
+                let slot = mix(u64::from(pair.0)
+                    ^ (u64::from(pair.1) << 32)
+                    ^ (raw.2 .0 as u64).rotate_left(17)
+                    ^ source_address.rotate_left(41)
+                    ^ raw.0.map_or(u64::MAX, u64::from).rotate_left(7));
                 let g = recent.get_or(slot, raw, || {
-                    let next = out.keys.len() as u32;
-                    let g = *ids.entry(raw).or_insert(next);
-                    if g == next {
-                        out.keys.push((raw, &*node.name, node.source.as_deref()));
-                        out.members.push(Vec::new());
-                    }
-                    g
+                    *ids.entry(raw).or_insert_with(|| {
+                        // A new address: the same strings may have come under another
+                        // (made by another thread of the mesher), and are one key then.
+                        let text = (raw.0, raw.1, &*node.name, node.source.as_deref());
+                        let next = out.keys.len() as u32;
+                        let g = *texts.entry(text).or_insert(next);
+                        if g == next {
+                            out.keys.push((raw, &*node.name, node.source.as_deref()));
+                            out.members.push(Vec::new());
+                        }
+                        g
+                    })
                 });
                 out.members[g as usize].push(i);
             }
@@ -139,7 +148,6 @@ pub(crate) fn plan(
     let mut group_ids: Map<(Option<u32>, (u32, u32), u32, Option<u32>), u32> = Map::default();
     let mut keys = Vec::new();
     let mut members: Vec<Vec<u32>> = Vec::new();
-    let mut unsorted = Vec::new();
     for chunk in found {
         for ((raw, name, source), list) in chunk.keys.into_iter().zip(chunk.members) {
             let key = (raw.0, raw.1, names.id(name), source.map(|s| sources.id(s)));
@@ -149,20 +157,9 @@ pub(crate) fn plan(
                 keys.push(key);
                 members.push(list);
             } else {
-                // One chunk may hold a key twice under two addresses (equal strings made
-                // by two threads of the mesher): the members are put back in index order.
-                let into = &mut members[g as usize];
-                if into.last().is_some_and(|&last| list.first().is_some_and(|&first| first < last)) {
-                    unsorted.push(g);
-                }
-                into.extend_from_slice(&list);
+                members[g as usize].extend_from_slice(&list);
             }
         }
-    }
-    unsorted.sort_unstable();
-    unsorted.dedup();
-    for g in unsorted {
-        members[g as usize].sort_unstable();
     }
     drop(group_ids);
     // The groups in the order of their keys, the strings compared as strings.
@@ -235,7 +232,7 @@ fn split_by_rotation(
     let class: Vec<u32> = bits
         .into_iter()
         .map(|bits| {
-            let c = recent.get_or(mix(bits[0] ^ bits[1] ^ bits[2].rotate_left(16) ^ bits[3]), bits, || {
+            let c = recent.get_or(mix(wide(bits[0], bits[1]) ^ wide(bits[2], bits[3]).rotate_left(29)), bits, || {
                 let next = classes.len() as u32;
                 let c = *class_ids.entry(bits).or_insert(next);
                 if c == next {
@@ -306,19 +303,28 @@ impl<'s> Interner<'s> {
 }
 
 /// A slot of [`Recent`] from a key's bits (Fibonacci hashing: the top bits of the product).
-fn mix(bits: u32) -> usize {
-    (bits.wrapping_mul(0x9E37_79B9) >> 28) as usize
+fn mix(bits: u64) -> usize {
+    (bits.wrapping_mul(0x9E37_79B9_7F4A_7C15) >> (64 - RECENT_BITS)) as usize
 }
+
+/// Two words as one.
+fn wide(lo: u32, hi: u32) -> u64 {
+    u64::from(lo) | (u64::from(hi) << 32)
+}
+
+/// [`Recent`] has `1 << RECENT_BITS` slots: enough that a few dozen keys in turn rarely
+/// share one (with 16, two of a city's eight keys did and pushed each other out).
+const RECENT_BITS: u32 = 6;
 
 /// A few keys seen last and their ids, one per slot (the caller picks the slot from the
 /// key): a cache in front of a hash map, for keys that come in runs.
 struct Recent<K> {
-    slots: [Option<(K, u32)>; 16],
+    slots: [Option<(K, u32)>; 1 << RECENT_BITS],
 }
 
 impl<K: Copy> Default for Recent<K> {
     fn default() -> Recent<K> {
-        Recent { slots: [None; 16] }
+        Recent { slots: [None; 1 << RECENT_BITS] }
     }
 }
 
@@ -326,7 +332,7 @@ impl<K: Copy + Eq> Recent<K> {
     /// The id of `key`: from slot `slot` (modulo the slots) when it holds that key, else
     /// from `miss`, which the slot then keeps.
     fn get_or(&mut self, slot: usize, key: K, miss: impl FnOnce() -> u32) -> u32 {
-        let entry = &mut self.slots[slot % 16];
+        let entry = &mut self.slots[slot % (1 << RECENT_BITS)];
         match entry {
             Some((k, id)) if *k == key => *id,
             _ => {
