@@ -296,7 +296,8 @@ fn mesh_in_pool(tree: &ShapeTree, opts: &MeshOptions) -> Result<(Scene, MeshStat
     let mut mat_of_look = vec![u32::MAX; tree.looks.len()];
     // Which nodes have any geometry below them (children come after parents in the arena).
     let mut has_geom = vec![false; tree.nodes.len()];
-    let mut mesh_of: Vec<Option<(u32, u32)>> = vec![None; tree.nodes.len()];
+    // The mesh each drawn terminal draws (`u32::MAX`: none); its material is its look's.
+    let mut mesh_of: Vec<u32> = vec![u32::MAX; tree.nodes.len()];
     let mut own = OwnAssets::default();
     let order = {
         let mut v = Vec::with_capacity(tree.nodes.len());
@@ -396,14 +397,16 @@ fn mesh_in_pool(tree: &ShapeTree, opts: &MeshOptions) -> Result<(Scene, MeshStat
             }
             m => m,
         };
-        mesh_of[id as usize] = Some((mi, mat));
+        debug_assert_eq!(mat_of_look[n.look as usize], mat);
+        mesh_of[id as usize] = mi;
         mark_drawn(tree, &mut has_geom, id);
     }
     let part_base = scene.meshes.len() as u32;
     scene.meshes.append(&mut own.meshes);
     stats.unique_meshes = scene.meshes.len();
     drop(mesh_index);
-    let layout = Layout { tree, has_geom: &has_geom, mesh_of: &mesh_of, parts: &own.of, part_base };
+    let layout =
+        Layout { tree, has_geom: &has_geom, mesh_of: &mesh_of, mat_of_look: &mat_of_look, parts: &own.of, part_base };
     // How many scene nodes each tree node makes and what they cost, on the pool's threads;
     // then, in order, where each node's first scene node goes and the budget (the error
     // names the same shape on any number of threads).
@@ -540,7 +543,9 @@ struct Layout<'a> {
     /// Which tree nodes have geometry at or below them.
     has_geom: &'a [bool],
     /// The (mesh, material) each drawn terminal draws.
-    mesh_of: &'a [Option<(u32, u32)>],
+    mesh_of: &'a [u32],
+    /// The material of each look that a terminal's mesh is drawn with.
+    mat_of_look: &'a [u32],
     /// Assets drawn with their own materials: node id → (part mesh, material).
     parts: &'a HashMap<u32, Vec<(u32, u32)>>,
     /// Index of the first part mesh in the scene's meshes.
@@ -553,6 +558,12 @@ impl Layout<'_> {
     /// mesh as a child, so the children's world transforms are not composed with A's.
     fn grouped(&self, id: u32) -> bool {
         self.tree.nodes[id as usize].children().any(|c| self.has_geom[c as usize])
+    }
+
+    /// The (mesh, material) terminal `id` draws itself, if any.
+    fn mesh_of(&self, id: u32) -> Option<(u32, u32)> {
+        let m = self.mesh_of[id as usize];
+        (m != u32::MAX).then(|| (m, self.mat_of_look[self.tree.nodes[id as usize].look as usize]))
     }
 
     fn parts_of(&self, id: u32) -> Option<&[(u32, u32)]> {
@@ -575,7 +586,7 @@ impl Layout<'_> {
         if let Some(parts) = self.parts_of(id) {
             block += u32::from(grouped) + if parts.len() >= 2 { parts.len() as u32 } else { 0 };
         }
-        block += u32::from(grouped && self.mesh_of[id as usize].is_some());
+        block += u32::from(grouped && self.mesh_of[id as usize] != u32::MAX);
         let name = names.name(self.tree, id).len();
         let source = names.source(self.tree, id).as_ref().map_or(0, |s| s.len());
         let charge = std::mem::size_of::<SceneNode>() + 2 * (name + source) + 256;
@@ -606,23 +617,26 @@ impl Layout<'_> {
         };
         let several = parts.filter(|p| p.len() >= 2);
         let part_nodes = |first: u32| several.map_or(Vec::new(), |p| (first..first + p.len() as u32).collect());
-        let own_mesh = self.mesh_of[id as usize].filter(|_| grouped);
+        let mesh_of = self.mesh_of(id);
+        let own_mesh = mesh_of.filter(|_| grouped);
         if sub == 0 {
-            let (translation, rotation, mesh) = match (self.mesh_of[id as usize], parts) {
+            let (translation, rotation, mesh) = match (mesh_of, parts) {
                 (Some(m), _) if !grouped => (n.scope.origin, n.scope.rot, Some(m)),
                 (_, Some(p)) if !grouped => (n.scope.origin, n.scope.rot, single_part(p, self.part_base)),
                 _ => (Vec3::ZERO, glam::Quat::IDENTITY, None),
             };
+            let drawn_children = n.children().filter(|&c| self.has_geom[c as usize]);
             let mut children = match parts {
                 Some(_) if grouped => vec![sid + 1],
                 Some(_) => part_nodes(sid + 1),
-                None => Vec::new(),
+                // Allocated once at its size (a city has millions of these lists).
+                None => Vec::with_capacity(usize::from(own_mesh.is_some()) + drawn_children.clone().count()),
             };
             if own_mesh.is_some() {
                 let block = 1 + parts.map_or(0, |p| u32::from(grouped) + several.map_or(0, |_| p.len() as u32));
                 children.push(sid + block);
             }
-            children.extend(n.children().filter(|&c| self.has_geom[c as usize]).map(|c| scene_id[c as usize]));
+            children.extend(drawn_children.map(|c| scene_id[c as usize]));
             return node(name, translation, rotation, mesh, children, labelled);
         }
         let Some(p) = parts else {
