@@ -511,6 +511,7 @@ struct Names {
 
 impl Names {
     /// The label of node `id`, or its rule's name.
+    #[inline]
     fn name(&mut self, tree: &ShapeTree, id: u32) -> &Arc<str> {
         let n = &tree.nodes[id as usize];
         let symbol = if n.label != 0 { n.label } else { n.name } as usize;
@@ -521,6 +522,7 @@ impl Names {
     }
 
     /// The `file:line` of the rule that made node `id`.
+    #[inline]
     fn source(&mut self, tree: &ShapeTree, id: u32) -> &Option<Arc<str>> {
         let n = &tree.nodes[id as usize];
         let place = (n.span.file, n.span.start);
@@ -587,7 +589,9 @@ impl Layout<'_> {
             block += u32::from(grouped) + if parts.len() >= 2 { parts.len() as u32 } else { 0 };
         }
         block += u32::from(grouped && self.mesh_of[id as usize] != u32::MAX);
-        let name = names.name(self.tree, id).len();
+        // Only the lengths: the name's straight from the symbols, no shared string made.
+        let n = &self.tree.nodes[id as usize];
+        let name = self.tree.symbols.name(if n.label != 0 { n.label } else { n.name }).len();
         let source = names.source(self.tree, id).as_ref().map_or(0, |s| s.len());
         let charge = std::mem::size_of::<SceneNode>() + 2 * (name + source) + 256;
         (block, u32::try_from(charge).unwrap_or(u32::MAX))
