@@ -502,10 +502,13 @@ const CHUNK: usize = 2048;
 /// Slots of [`Names`]' table of recent sources.
 const RECENT_SOURCES: usize = 64;
 
+/// A scene node's `source`, shared.
+type Source = Option<Arc<str>>;
+
 #[derive(Default)]
 struct Names {
     by_symbol: Vec<Option<Arc<str>>>,
-    recent: Vec<Option<((u32, u32), Option<Arc<str>>)>>,
+    recent: Vec<Option<((u32, u32), Source)>>,
     sources: Map<(u32, u32), Option<Arc<str>>>,
 }
 

@@ -53,7 +53,16 @@ fn identity(n: &SceneNode) -> bool {
 /// (mesh, material) pair, and the addresses (and lengths) of its name and source, which
 /// nodes made by one thread of the mesher share; the strings themselves are compared only
 /// when the chunks are merged.
-type RawKey = (Option<u32>, (u32, u32), (usize, usize), Option<(usize, usize)>);
+type RawKey = (Option<u32>, Pair, (usize, usize), Option<(usize, usize)>);
+
+/// A (mesh, material) pair.
+type Pair = (u32, u32);
+
+/// A shape's group key with its strings.
+type TextKey<'s> = (Option<u32>, Pair, &'s str, Option<&'s str>);
+
+/// A shape's group key with its strings interned.
+type GroupKey = (Option<u32>, Pair, u32, Option<u32>);
 
 /// What one chunk of `order` found: its keys in order of first use (one per distinct
 /// strings), with the strings they point at, and each key's shapes in index order.
@@ -104,7 +113,7 @@ pub(crate) fn plan(
         .map(|chunk| {
             let mut recent = Recent::default();
             let mut ids: Map<RawKey, u32> = Map::default();
-            let mut texts: Map<(Option<u32>, (u32, u32), &str, Option<&str>), u32> = Map::default();
+            let mut texts: Map<TextKey, u32> = Map::default();
             let mut out = Found::default();
             for &i in chunk {
                 let node = &scene.nodes[i as usize];
@@ -145,7 +154,7 @@ pub(crate) fn plan(
     // and the groups are numbered as one pass over `order` would number them.
     let mut names = Interner::default();
     let mut sources = Interner::default();
-    let mut group_ids: Map<(Option<u32>, (u32, u32), u32, Option<u32>), u32> = Map::default();
+    let mut group_ids: Map<GroupKey, u32> = Map::default();
     let mut keys = Vec::new();
     let mut members: Vec<Vec<u32>> = Vec::new();
     for chunk in found {
@@ -175,7 +184,7 @@ pub(crate) fn plan(
     });
 
     let min_uses = min_uses.max(1);
-    let mut big: Vec<(Option<u32>, (u32, u32), Vec<u32>)> = Vec::new();
+    let mut big: Vec<(Option<u32>, Pair, Vec<u32>)> = Vec::new();
     for g in ranked {
         let list = std::mem::take(&mut members[g as usize]);
         if list.len() >= min_uses {
