@@ -414,7 +414,7 @@ fn mesh_in_pool(tree: &ShapeTree, opts: &MeshOptions) -> Result<(Scene, MeshStat
         order.par_iter().with_min_len(CHUNK).map_init(Names::default, |names, &id| layout.count(names, id)).collect();
     let mut scene_id = vec![u32::MAX; tree.nodes.len()];
     let mut total = 0usize;
-    for (&id, &(block, charge)) in order.iter().zip(&counted) {
+    for (at, (&id, &(block, charge))) in order.iter().zip(&counted).enumerate() {
         if block == 0 {
             continue;
         }
@@ -423,7 +423,10 @@ fn mesh_in_pool(tree: &ShapeTree, opts: &MeshOptions) -> Result<(Scene, MeshStat
             return Err(memory_spent(tree, id, opts, "scene nodes"));
         }
         scene_id[id as usize] = total as u32;
-        if tree.nodes[id as usize].parent == u32::MAX {
+        // The walk starts at the root and reaches every other node from its parent, so
+        // only its first node can be a root (not reading every node's parent here saves
+        // a cache miss a node on this serial pass).
+        if at == 0 && tree.nodes[id as usize].parent == u32::MAX {
             scene.roots.push(total as u32);
         }
         total += block as usize;
