@@ -294,49 +294,59 @@ fn mesh_in_pool(tree: &ShapeTree, opts: &MeshOptions) -> Result<(Scene, MeshStat
     // Looks that differ only in their projection share a material.
     let mut mat_ids: Map<crate::eval::tree::LookKey, u32> = Map::default();
     let mut mat_of_look = vec![u32::MAX; tree.looks.len()];
-    let mut k = Vec::with_capacity(16);
     // Which nodes have any geometry below them (children come after parents in the arena).
     let mut has_geom = vec![false; tree.nodes.len()];
-    let mut mesh_of: Vec<Option<(u32, u32)>> = vec![None; tree.nodes.len()];
+    // The mesh each drawn terminal draws (`u32::MAX`: none); its material is its look's.
+    let mut mesh_of: Vec<u32> = vec![u32::MAX; tree.nodes.len()];
     let mut own = OwnAssets::default();
     let order = {
         let mut v = Vec::with_capacity(tree.nodes.len());
         tree.walk(|id, _| v.push(id));
         v
     };
-    let drawn =
-        |n: &crate::eval::Node| n.is_terminal() && n.flags & flags::DELETED == 0 && !matches!(n.geom, Geom::None);
     // First, which terminals share a mesh, charging each distinct mesh what it takes at
     // least: a model of too many different meshes stops here, in one cheap pass, before
     // any of them is built (building them first took 15 s to reach the budget).
-    let mut mesh_index = vec![u32::MAX; tree.nodes.len()];
+    // The keys are made a chunk of `order` per task, each chunk numbering its own keys;
+    // then the chunks' keys are numbered in chunk order, which numbers them as one pass
+    // over `order` would, and the budget stops at the same shape for any number of threads.
+    // `mesh_index` follows `order`: the mesh of each node of the walk.
+    let mut mesh_index = vec![u32::MAX; order.len()];
+    let chunk_keys: Vec<Vec<(Vec<u32>, u32)>> = mesh_index
+        .par_chunks_mut(KEY_CHUNK)
+        .zip(order.par_chunks(KEY_CHUNK))
+        .map(|(local, ids)| chunk_keys(tree, ids, local))
+        .collect();
     let mut least = Vec::new();
     {
         let mut mesh_ids: Map<Vec<u32>, u32> = Map::default();
-        for &id in &order {
-            let n = &tree.nodes[id as usize];
-            if !drawn(n) || own_asset(tree, n).is_some() {
-                continue;
-            }
-            let proj = local_uv(tree, n);
-            key(&mut k, tree, &n.geom, n.scope.size, tree.looks[n.look as usize].uv_scale, proj.as_ref());
-            mesh_index[id as usize] = match mesh_ids.get(k.as_slice()) {
-                Some(&m) => m,
-                None => {
-                    let m = least.len() as u32;
-                    let at_least = least_mesh_bytes(tree, &n.geom, n.scope.size, opts);
-                    bytes += unique_charge(at_least, k.len());
-                    if bytes > opts.max_memory {
-                        return Err(memory_spent(tree, id, opts, "unique meshes"));
+        let mut global = Vec::new();
+        for (local, keys) in mesh_index.chunks_mut(KEY_CHUNK).zip(chunk_keys) {
+            global.clear();
+            for (k, id) in keys {
+                let m = match mesh_ids.get(k.as_slice()) {
+                    Some(&m) => m,
+                    None => {
+                        let n = &tree.nodes[id as usize];
+                        let m = least.len() as u32;
+                        let at_least = least_mesh_bytes(tree, &n.geom, n.scope.size, opts);
+                        bytes += unique_charge(at_least, k.len());
+                        if bytes > opts.max_memory {
+                            return Err(memory_spent(tree, id, opts, "unique meshes"));
+                        }
+                        least.push(at_least);
+                        mesh_ids.insert(k, m);
+                        m
                     }
-                    least.push(at_least);
-                    mesh_ids.insert(k.clone(), m);
-                    m
-                }
-            };
+                };
+                global.push(m);
+            }
+            for l in local.iter_mut().filter(|l| **l != u32::MAX) {
+                *l = global[*l as usize];
+            }
         }
     }
-    for &id in &order {
+    for (&id, &mi) in order.iter().zip(&mesh_index) {
         let n = &tree.nodes[id as usize];
         if !drawn(n) {
             continue;
@@ -349,7 +359,6 @@ fn mesh_in_pool(tree: &ShapeTree, opts: &MeshOptions) -> Result<(Scene, MeshStat
             continue;
         }
         let uv = tree.looks[n.look as usize].uv_scale;
-        let mi = mesh_index[id as usize];
         if mi as usize >= scene.meshes.len() {
             if stats.vertices + predicted_vertices(tree, &n.geom, opts) > opts.max_vertices {
                 return Err(too_many_vertices(tree, id, opts, "would have"));
@@ -388,14 +397,16 @@ fn mesh_in_pool(tree: &ShapeTree, opts: &MeshOptions) -> Result<(Scene, MeshStat
             }
             m => m,
         };
-        mesh_of[id as usize] = Some((mi, mat));
+        debug_assert_eq!(mat_of_look[n.look as usize], mat);
+        mesh_of[id as usize] = mi;
         mark_drawn(tree, &mut has_geom, id);
     }
     let part_base = scene.meshes.len() as u32;
     scene.meshes.append(&mut own.meshes);
     stats.unique_meshes = scene.meshes.len();
     drop(mesh_index);
-    let layout = Layout { tree, has_geom: &has_geom, mesh_of: &mesh_of, parts: &own.of, part_base };
+    let layout =
+        Layout { tree, has_geom: &has_geom, mesh_of: &mesh_of, mat_of_look: &mat_of_look, parts: &own.of, part_base };
     // How many scene nodes each tree node makes and what they cost, on the pool's threads;
     // then, in order, where each node's first scene node goes and the budget (the error
     // names the same shape on any number of threads).
@@ -403,7 +414,7 @@ fn mesh_in_pool(tree: &ShapeTree, opts: &MeshOptions) -> Result<(Scene, MeshStat
         order.par_iter().with_min_len(CHUNK).map_init(Names::default, |names, &id| layout.count(names, id)).collect();
     let mut scene_id = vec![u32::MAX; tree.nodes.len()];
     let mut total = 0usize;
-    for (&id, &(block, charge)) in order.iter().zip(&counted) {
+    for (at, (&id, &(block, charge))) in order.iter().zip(&counted).enumerate() {
         if block == 0 {
             continue;
         }
@@ -412,7 +423,10 @@ fn mesh_in_pool(tree: &ShapeTree, opts: &MeshOptions) -> Result<(Scene, MeshStat
             return Err(memory_spent(tree, id, opts, "scene nodes"));
         }
         scene_id[id as usize] = total as u32;
-        if tree.nodes[id as usize].parent == u32::MAX {
+        // The walk starts at the root and reaches every other node from its parent, so
+        // only its first node can be a root (not reading every node's parent here saves
+        // a cache miss a node on this serial pass).
+        if at == 0 && tree.nodes[id as usize].parent == u32::MAX {
             scene.roots.push(total as u32);
         }
         total += block as usize;
@@ -438,6 +452,49 @@ fn mesh_in_pool(tree: &ShapeTree, opts: &MeshOptions) -> Result<(Scene, MeshStat
     Ok((scene, stats))
 }
 
+/// Nodes of the walk one task of the first pass keys at least.
+const KEY_CHUNK: usize = 8192;
+
+/// Whether a tree node becomes geometry.
+fn drawn(n: &crate::eval::Node) -> bool {
+    n.is_terminal() && n.flags & flags::DELETED == 0 && !matches!(n.geom, Geom::None)
+}
+
+/// The mesh keys of the nodes `ids` (a chunk of the walk): writes into `local` the number,
+/// in this chunk, of each node's key (left `u32::MAX` for a node meshed otherwise) and
+/// returns the chunk's distinct keys in order of first use, each with its first node.
+fn chunk_keys(tree: &ShapeTree, ids: &[u32], local: &mut [u32]) -> Vec<(Vec<u32>, u32)> {
+    let mut k = Vec::with_capacity(16);
+    let mut numbers: Map<Vec<u32>, u32> = Map::default();
+    let mut keys: Vec<(Vec<u32>, u32)> = Vec::new();
+    // Neighbours often share a mesh: the last key is compared before any hashing.
+    let mut last = u32::MAX;
+    for (&id, out) in ids.iter().zip(local) {
+        let n = &tree.nodes[id as usize];
+        if !drawn(n) || own_asset(tree, n).is_some() {
+            continue;
+        }
+        let proj = local_uv(tree, n);
+        key(&mut k, tree, &n.geom, n.scope.size, tree.looks[n.look as usize].uv_scale, proj.as_ref());
+        if last != u32::MAX && keys[last as usize].0 == k {
+            *out = last;
+            continue;
+        }
+        let m = match numbers.get(k.as_slice()) {
+            Some(&m) => m,
+            None => {
+                let m = keys.len() as u32;
+                numbers.insert(k.clone(), m);
+                keys.push((k.clone(), id));
+                m
+            }
+        };
+        *out = m;
+        last = m;
+    }
+    keys
+}
+
 /// Scene nodes a parallel loop makes at least per task: a node costs tens of nanoseconds,
 /// a task switch more.
 const CHUNK: usize = 2048;
@@ -448,15 +505,19 @@ const CHUNK: usize = 2048;
 /// Slots of [`Names`]' table of recent sources.
 const RECENT_SOURCES: usize = 64;
 
+/// A scene node's `source`, shared.
+type Source = Option<Arc<str>>;
+
 #[derive(Default)]
 struct Names {
     by_symbol: Vec<Option<Arc<str>>>,
-    recent: Vec<Option<((u32, u32), Option<Arc<str>>)>>,
+    recent: Vec<Option<((u32, u32), Source)>>,
     sources: Map<(u32, u32), Option<Arc<str>>>,
 }
 
 impl Names {
     /// The label of node `id`, or its rule's name.
+    #[inline]
     fn name(&mut self, tree: &ShapeTree, id: u32) -> &Arc<str> {
         let n = &tree.nodes[id as usize];
         let symbol = if n.label != 0 { n.label } else { n.name } as usize;
@@ -467,6 +528,7 @@ impl Names {
     }
 
     /// The `file:line` of the rule that made node `id`.
+    #[inline]
     fn source(&mut self, tree: &ShapeTree, id: u32) -> &Option<Arc<str>> {
         let n = &tree.nodes[id as usize];
         let place = (n.span.file, n.span.start);
@@ -489,7 +551,9 @@ struct Layout<'a> {
     /// Which tree nodes have geometry at or below them.
     has_geom: &'a [bool],
     /// The (mesh, material) each drawn terminal draws.
-    mesh_of: &'a [Option<(u32, u32)>],
+    mesh_of: &'a [u32],
+    /// The material of each look that a terminal's mesh is drawn with.
+    mat_of_look: &'a [u32],
     /// Assets drawn with their own materials: node id → (part mesh, material).
     parts: &'a HashMap<u32, Vec<(u32, u32)>>,
     /// Index of the first part mesh in the scene's meshes.
@@ -502,6 +566,12 @@ impl Layout<'_> {
     /// mesh as a child, so the children's world transforms are not composed with A's.
     fn grouped(&self, id: u32) -> bool {
         self.tree.nodes[id as usize].children().any(|c| self.has_geom[c as usize])
+    }
+
+    /// The (mesh, material) terminal `id` draws itself, if any.
+    fn mesh_of(&self, id: u32) -> Option<(u32, u32)> {
+        let m = self.mesh_of[id as usize];
+        (m != u32::MAX).then(|| (m, self.mat_of_look[self.tree.nodes[id as usize].look as usize]))
     }
 
     fn parts_of(&self, id: u32) -> Option<&[(u32, u32)]> {
@@ -524,8 +594,10 @@ impl Layout<'_> {
         if let Some(parts) = self.parts_of(id) {
             block += u32::from(grouped) + if parts.len() >= 2 { parts.len() as u32 } else { 0 };
         }
-        block += u32::from(grouped && self.mesh_of[id as usize].is_some());
-        let name = names.name(self.tree, id).len();
+        block += u32::from(grouped && self.mesh_of[id as usize] != u32::MAX);
+        // Only the lengths: the name's straight from the symbols, no shared string made.
+        let n = &self.tree.nodes[id as usize];
+        let name = self.tree.symbols.name(if n.label != 0 { n.label } else { n.name }).len();
         let source = names.source(self.tree, id).as_ref().map_or(0, |s| s.len());
         let charge = std::mem::size_of::<SceneNode>() + 2 * (name + source) + 256;
         (block, u32::try_from(charge).unwrap_or(u32::MAX))
@@ -542,35 +614,39 @@ impl Layout<'_> {
         let name = names.name(tree, id).clone();
         let source = names.source(tree, id).clone();
         let labelled = n.label != 0;
-        let node = |name: Arc<str>, translation, rotation, mesh, children, labelled| SceneNode {
+        // Called once on every path, so the source is moved in, not cloned again.
+        let node = move |name: Arc<str>, translation, rotation, mesh, children, labelled| SceneNode {
             name,
             translation,
             rotation,
             scale: Vec3::ONE,
             mesh,
             children,
-            source: source.clone(),
+            source,
             labelled,
         };
         let several = parts.filter(|p| p.len() >= 2);
         let part_nodes = |first: u32| several.map_or(Vec::new(), |p| (first..first + p.len() as u32).collect());
-        let own_mesh = self.mesh_of[id as usize].filter(|_| grouped);
+        let mesh_of = self.mesh_of(id);
+        let own_mesh = mesh_of.filter(|_| grouped);
         if sub == 0 {
-            let (translation, rotation, mesh) = match (self.mesh_of[id as usize], parts) {
+            let (translation, rotation, mesh) = match (mesh_of, parts) {
                 (Some(m), _) if !grouped => (n.scope.origin, n.scope.rot, Some(m)),
                 (_, Some(p)) if !grouped => (n.scope.origin, n.scope.rot, single_part(p, self.part_base)),
                 _ => (Vec3::ZERO, glam::Quat::IDENTITY, None),
             };
+            let drawn_children = n.children().filter(|&c| self.has_geom[c as usize]);
             let mut children = match parts {
                 Some(_) if grouped => vec![sid + 1],
                 Some(_) => part_nodes(sid + 1),
-                None => Vec::new(),
+                // Allocated once at its size (a city has millions of these lists).
+                None => Vec::with_capacity(usize::from(own_mesh.is_some()) + drawn_children.clone().count()),
             };
             if own_mesh.is_some() {
                 let block = 1 + parts.map_or(0, |p| u32::from(grouped) + several.map_or(0, |_| p.len() as u32));
                 children.push(sid + block);
             }
-            children.extend(n.children().filter(|&c| self.has_geom[c as usize]).map(|c| scene_id[c as usize]));
+            children.extend(drawn_children.map(|c| scene_id[c as usize]));
             return node(name, translation, rotation, mesh, children, labelled);
         }
         let Some(p) = parts else {

@@ -14,6 +14,7 @@
 
 use crate::scene::{Scene, SceneNode};
 use glam::{Quat, Vec3};
+use rayon::prelude::*;
 use std::collections::HashMap;
 
 /// Hash maps keyed by integers, looked up only (never iterated), so their seed changes
@@ -48,65 +49,126 @@ fn identity(n: &SceneNode) -> bool {
     n.translation == Vec3::ZERO && n.scale == Vec3::ONE && n.rotation.normalize().xyz() == Vec3::ZERO
 }
 
-/// The plan for the reachable nodes `order` (index order, a checked forest): `drawn(pair)`
+/// A shape's group key as one chunk of the plan sees it: the labelled ancestor, the
+/// (mesh, material) pair, and the addresses (and lengths) of its name and source, which
+/// nodes made by one thread of the mesher share; the strings themselves are compared only
+/// when the chunks are merged.
+type RawKey = (Option<u32>, Pair, (usize, usize), Option<(usize, usize)>);
+
+/// A (mesh, material) pair.
+type Pair = (u32, u32);
+
+/// A shape's group key with its strings.
+type TextKey<'s> = (Option<u32>, Pair, &'s str, Option<&'s str>);
+
+/// A shape's group key with its strings interned.
+type GroupKey = (Option<u32>, Pair, u32, Option<u32>);
+
+/// What one chunk of `order` found: its keys in order of first use (one per distinct
+/// strings), with the strings they point at, and each key's shapes in index order.
+#[derive(Default)]
+struct Found<'s> {
+    keys: Vec<(RawKey, &'s str, Option<&'s str>)>,
+    members: Vec<Vec<u32>>,
+}
+
+/// Nodes of `order` one task of the plan groups at least.
+const PLAN_CHUNK: usize = 16 * 1024;
+
+/// The plan for the reachable nodes `order` (index order, a checked forest) and `walk` (the
+/// same nodes from the roots, each before its children, children in order): `drawn(pair)`
 /// says whether a pair's mesh has triangles to write; groups of fewer than `min_uses` shapes
 /// stay nodes.
-pub(crate) fn plan(scene: &Scene, order: &[u32], min_uses: usize, drawn: impl Fn((u32, u32)) -> bool) -> Plan {
+pub(crate) fn plan(
+    scene: &Scene,
+    order: &[u32],
+    walk: &[u32],
+    min_uses: usize,
+    drawn: impl Fn((u32, u32)) -> bool + Sync,
+) -> Plan {
     let n = scene.nodes.len();
-    // Walk from the roots, parents before children: whether everything above is at the
-    // identity, and the nearest labelled ancestor.
+    // Parents before children: whether everything above is at the identity, and the
+    // nearest labelled ancestor.
     let mut clear_above = vec![false; n];
     let mut scope: Vec<Option<u32>> = vec![None; n];
-    let mut stack: Vec<u32> = scene.roots.iter().rev().copied().collect();
     for &r in &scene.roots {
         clear_above[r as usize] = true;
     }
-    while let Some(i) = stack.pop() {
+    for &i in walk {
         let node = &scene.nodes[i as usize];
         let clear = clear_above[i as usize] && identity(node);
         let inner = if node.labelled { Some(i) } else { scope[i as usize] };
-        for &c in node.children.iter().rev() {
+        for &c in &node.children {
             clear_above[c as usize] = clear;
             scope[c as usize] = inner;
-            stack.push(c);
         }
     }
 
-    // Instanceable shapes by group key, numbered in order of first use; the keys hold the
-    // names and sources interned (a city's millions of shapes have a few dozen of each),
-    // so a shape costs one hash lookup of integers, and only the few distinct keys are
-    // sorted by their strings afterwards.
+    // Instanceable shapes by group key, a chunk of `order` per task: most shapes have the
+    // key of a shape just before them, found by the addresses of their strings without
+    // hashing, the others by one hash lookup of integers.
+    let (clear_above, scope) = (&clear_above, &scope);
+    let found: Vec<Found> = order
+        .par_chunks(PLAN_CHUNK)
+        .map(|chunk| {
+            let mut recent = Recent::default();
+            let mut ids: Map<RawKey, u32> = Map::default();
+            let mut texts: Map<TextKey, u32> = Map::default();
+            let mut out = Found::default();
+            for &i in chunk {
+                let node = &scene.nodes[i as usize];
+                let Some(pair) = node.mesh else { continue };
+                if node.labelled || !node.children.is_empty() || !clear_above[i as usize] || !drawn(pair) {
+                    continue;
+                }
+                let address = |s: &str| (s.as_ptr() as usize, s.len());
+                let raw = (scope[i as usize], pair, address(&node.name), node.source.as_deref().map(address));
+                let source_address = raw.3.map_or(0, |(at, _)| at) as u64;
+                let slot = mix(u64::from(pair.0)
+                    ^ (u64::from(pair.1) << 32)
+                    ^ (raw.2 .0 as u64).rotate_left(17)
+                    ^ source_address.rotate_left(41)
+                    ^ raw.0.map_or(u64::MAX, u64::from).rotate_left(7));
+                let g = recent.get_or(slot, raw, || {
+                    *ids.entry(raw).or_insert_with(|| {
+                        // A new address: the same strings may have come under another
+                        // (made by another thread of the mesher), and are one key then.
+                        let text = (raw.0, raw.1, &*node.name, node.source.as_deref());
+                        let next = out.keys.len() as u32;
+                        let g = *texts.entry(text).or_insert(next);
+                        if g == next {
+                            out.keys.push((raw, &*node.name, node.source.as_deref()));
+                            out.members.push(Vec::new());
+                        }
+                        g
+                    })
+                });
+                out.members[g as usize].push(i);
+            }
+            out
+        })
+        .collect();
+
+    // The chunks' keys merged in chunk order, the names and sources interned (a city's
+    // millions of shapes have a few dozen of each): a group's members stay in index order,
+    // and the groups are numbered as one pass over `order` would number them.
     let mut names = Interner::default();
     let mut sources = Interner::default();
-    let mut group_ids: Map<(Option<u32>, (u32, u32), u32, Option<u32>), u32> = Map::default();
+    let mut group_ids: Map<GroupKey, u32> = Map::default();
     let mut keys = Vec::new();
-    let mut sizes: Vec<u32> = Vec::new();
-    let mut candidates: Vec<(u32, u32)> = Vec::new(); // (node, group)
-                                                      // Most shapes have the key of a shape just before them: those are found by the
-                                                      // addresses of their strings, without hashing.
-    let mut recent = Recent::default();
-    for &i in order {
-        let node = &scene.nodes[i as usize];
-        let Some(pair) = node.mesh else { continue };
-        if node.labelled || !node.children.is_empty() || !clear_above[i as usize] || !drawn(pair) {
-            continue;
-        }
-        let address = |s: &str| (s.as_ptr() as usize, s.len());
-        let raw = (scope[i as usize], pair, address(&node.name), node.source.as_deref().map(address));
-        let source_address = raw.3.map_or(0, |(at, _)| at >> 4) as u32;
-        let slot = mix(pair.0 ^ pair.1.rotate_left(8) ^ (raw.2 .0 >> 4) as u32 ^ source_address.rotate_left(16));
-        let g = recent.get_or(slot, raw, || {
-            let key = (scope[i as usize], pair, names.id(&node.name), node.source.as_deref().map(|s| sources.id(s)));
+    let mut members: Vec<Vec<u32>> = Vec::new();
+    for chunk in found {
+        for ((raw, name, source), list) in chunk.keys.into_iter().zip(chunk.members) {
+            let key = (raw.0, raw.1, names.id(name), source.map(|s| sources.id(s)));
             let next = keys.len() as u32;
             let g = *group_ids.entry(key).or_insert(next);
             if g == next {
                 keys.push(key);
-                sizes.push(0);
+                members.push(list);
+            } else {
+                members[g as usize].extend_from_slice(&list);
             }
-            g
-        });
-        sizes[g as usize] += 1;
-        candidates.push((i, g));
+        }
     }
     drop(group_ids);
     // The groups in the order of their keys, the strings compared as strings.
@@ -120,23 +182,27 @@ pub(crate) fn plan(scene: &Scene, order: &[u32], min_uses: usize, drawn: impl Fn
             kb.3.map(|s| sources.get(s)),
         ))
     });
-    // Members in index order (`order` is), each group's list allocated once.
-    let mut members: Vec<Vec<u32>> = sizes.iter().map(|&s| Vec::with_capacity(s as usize)).collect();
-    for (i, g) in candidates {
-        members[g as usize].push(i);
-    }
 
-    let mut gone = vec![false; n];
-    let mut groups = Vec::new();
     let min_uses = min_uses.max(1);
+    let mut big: Vec<(Option<u32>, Pair, Vec<u32>)> = Vec::new();
     for g in ranked {
-        let members = std::mem::take(&mut members[g as usize]);
-        if members.len() < min_uses {
-            continue;
+        let list = std::mem::take(&mut members[g as usize]);
+        if list.len() >= min_uses {
+            big.push((keys[g as usize].0, keys[g as usize].1, list));
         }
-        let (parent, pair, _, _) = keys[g as usize];
-        split_by_rotation(scene, parent, pair, members, min_uses, &mut groups);
     }
+    drop(members);
+    // Each group split by rotation on the pool's threads, the pieces kept in key order.
+    let split: Vec<Vec<Group>> = big
+        .into_par_iter()
+        .map(|(parent, pair, members)| {
+            let mut groups = Vec::new();
+            split_by_rotation(scene, parent, pair, members, min_uses, &mut groups);
+            groups
+        })
+        .collect();
+    let groups: Vec<Group> = split.into_iter().flatten().collect();
+    let mut gone = vec![false; n];
     for g in &groups {
         for &m in &g.members {
             gone[m as usize] = true;
@@ -145,12 +211,6 @@ pub(crate) fn plan(scene: &Scene, order: &[u32], min_uses: usize, drawn: impl Fn
 
     // Prune unlabelled nodes without a mesh whose children are all gone, deepest first (a
     // node's index may be below or above its parent's, so go by the walk's order reversed).
-    let mut walk = Vec::with_capacity(order.len());
-    let mut stack: Vec<u32> = scene.roots.iter().rev().copied().collect();
-    while let Some(i) = stack.pop() {
-        walk.push(i);
-        stack.extend(scene.nodes[i as usize].children.iter().rev());
-    }
     for &i in walk.iter().rev() {
         let node = &scene.nodes[i as usize];
         let emptied = !node.children.is_empty() && node.children.iter().all(|&c| gone[c as usize]);
@@ -176,11 +236,12 @@ fn split_by_rotation(
     let mut class_ids: Map<[u32; 4], u32> = Map::default();
     let mut classes: Vec<([u32; 4], usize)> = Vec::new();
     let mut recent = Recent::default();
-    let class: Vec<u32> = members
-        .iter()
-        .map(|&m| {
-            let bits = bits_of(m);
-            let c = recent.get_or(mix(bits[0] ^ bits[1] ^ bits[2].rotate_left(16) ^ bits[3]), bits, || {
+    // The rotations' bits on the pool's threads (a normalisation each), then classed in order.
+    let bits: Vec<[u32; 4]> = members.par_iter().with_min_len(4096).map(|&m| bits_of(m)).collect();
+    let class: Vec<u32> = bits
+        .into_iter()
+        .map(|bits| {
+            let c = recent.get_or(mix(wide(bits[0], bits[1]) ^ wide(bits[2], bits[3]).rotate_left(29)), bits, || {
                 let next = classes.len() as u32;
                 let c = *class_ids.entry(bits).or_insert(next);
                 if c == next {
@@ -251,19 +312,28 @@ impl<'s> Interner<'s> {
 }
 
 /// A slot of [`Recent`] from a key's bits (Fibonacci hashing: the top bits of the product).
-fn mix(bits: u32) -> usize {
-    (bits.wrapping_mul(0x9E37_79B9) >> 28) as usize
+fn mix(bits: u64) -> usize {
+    (bits.wrapping_mul(0x9E37_79B9_7F4A_7C15) >> (64 - RECENT_BITS)) as usize
 }
+
+/// Two words as one.
+fn wide(lo: u32, hi: u32) -> u64 {
+    u64::from(lo) | (u64::from(hi) << 32)
+}
+
+/// [`Recent`] has `1 << RECENT_BITS` slots: enough that a few dozen keys in turn rarely
+/// share one (with 16, two of a city's eight keys did and pushed each other out).
+const RECENT_BITS: u32 = 6;
 
 /// A few keys seen last and their ids, one per slot (the caller picks the slot from the
 /// key): a cache in front of a hash map, for keys that come in runs.
 struct Recent<K> {
-    slots: [Option<(K, u32)>; 16],
+    slots: [Option<(K, u32)>; 1 << RECENT_BITS],
 }
 
 impl<K: Copy> Default for Recent<K> {
     fn default() -> Recent<K> {
-        Recent { slots: [None; 16] }
+        Recent { slots: [None; 1 << RECENT_BITS] }
     }
 }
 
@@ -271,7 +341,7 @@ impl<K: Copy + Eq> Recent<K> {
     /// The id of `key`: from slot `slot` (modulo the slots) when it holds that key, else
     /// from `miss`, which the slot then keeps.
     fn get_or(&mut self, slot: usize, key: K, miss: impl FnOnce() -> u32) -> u32 {
-        let entry = &mut self.slots[slot % 16];
+        let entry = &mut self.slots[slot % (1 << RECENT_BITS)];
         match entry {
             Some((k, id)) if *k == key => *id,
             _ => {
