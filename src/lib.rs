@@ -27,3 +27,4 @@ pub mod serve;
 pub mod span;
 pub mod syntax;
 pub mod testing;
+pub mod threads;

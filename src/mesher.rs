@@ -279,7 +279,7 @@ fn memory_spent(tree: &ShapeTree, id: u32, opts: &MeshOptions, what: &str) -> Di
 
 /// Makes the scene of a derived tree.
 pub fn mesh(tree: &ShapeTree, opts: &MeshOptions) -> Result<(Scene, MeshStats), Diagnostic> {
-    crate::export::in_pool(opts.threads, || mesh_in_pool(tree, opts))
+    crate::threads::in_pool(opts.threads, || mesh_in_pool(tree, opts))
 }
 
 fn mesh_in_pool(tree: &ShapeTree, opts: &MeshOptions) -> Result<(Scene, MeshStats), Diagnostic> {

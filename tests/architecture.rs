@@ -75,7 +75,7 @@ fn check_never_evaluates_shapes() {
 fn eval_never_imports_the_checker() {
     let deps = dependencies();
     // `scene` is for `TextureKind` only (see ARCHITECTURE.md).
-    assert_only(&deps, "eval", &["ast", "diag", "span", "syntax", "lang", "geom", "fs", "scene"]);
+    assert_only(&deps, "eval", &["ast", "diag", "span", "syntax", "lang", "geom", "fs", "scene", "threads"]);
     let eval = &deps["eval"];
     for forbidden in ["check", "mesher", "export", "driver", "render", "serve", "lsp"] {
         assert!(!eval.contains(forbidden), "eval uses {forbidden}");
@@ -84,12 +84,17 @@ fn eval_never_imports_the_checker() {
 
 #[test]
 fn the_mesher_reads_the_tree_and_the_geometry() {
-    assert_only(&dependencies(), "mesher", &["diag", "eval", "geom", "scene", "lang"]);
+    assert_only(&dependencies(), "mesher", &["diag", "eval", "geom", "scene", "lang", "threads"]);
+}
+
+#[test]
+fn threads_is_a_leaf() {
+    assert_only(&dependencies(), "threads", &[]);
 }
 
 #[test]
 fn export_reads_only_the_scene() {
-    assert_only(&dependencies(), "export", &["diag", "geom", "scene", "fs", "span", "lang"]);
+    assert_only(&dependencies(), "export", &["diag", "geom", "scene", "fs", "span", "lang", "threads"]);
 }
 
 /// Every `.rs` file under `src/<dir>`, with its text.

@@ -260,7 +260,7 @@ pub fn write(scene: &Scene, path: &Path, opts: &ExportOptions) -> Result<WriteSt
         TextureMode::External => gltf::Images::Files { prefix: &file_name },
         TextureMode::Embedded | TextureMode::None => gltf::Images::InBuffer,
     };
-    let mut doc = in_pool(opts.threads, || gltf::build(scene, opts, images))?;
+    let mut doc = crate::threads::in_pool(opts.threads, || gltf::build(scene, opts, images))?;
     let dir = match path.parent() {
         Some(p) if !p.as_os_str().is_empty() => p.to_path_buf(),
         _ => PathBuf::from("."),
@@ -297,22 +297,10 @@ pub fn write(scene: &Scene, path: &Path, opts: &ExportOptions) -> Result<WriteSt
 /// textures embedded even for [`TextureMode::External`] (there is no directory to put
 /// them in).
 pub fn to_glb_bytes(scene: &Scene, opts: &ExportOptions) -> Result<Vec<u8>, Diagnostic> {
-    let doc = in_pool(opts.threads, || gltf::build(scene, opts, gltf::Images::InBuffer))?;
+    let doc = crate::threads::in_pool(opts.threads, || gltf::build(scene, opts, gltf::Images::InBuffer))?;
     let mut out = glb_head(&doc.root, doc.bin.len())?;
     out.extend_from_slice(&doc.bin);
     Ok(out)
-}
-
-/// Runs `f` on a rayon pool of `threads` threads: the current pool for 0 or when it has that
-/// many (or a pool cannot be made).
-pub(crate) fn in_pool<T: Send>(threads: usize, f: impl FnOnce() -> T + Send) -> T {
-    if threads == 0 || threads == rayon::current_num_threads() {
-        return f();
-    }
-    match rayon::ThreadPoolBuilder::new().num_threads(threads).build() {
-        Ok(pool) => pool.install(f),
-        Err(_) => f(),
-    }
 }
 
 /// The JSON text of `root`, after `prefix` zero bytes (room for a container header).
