@@ -482,11 +482,7 @@ impl<'r> Deriver<'r> {
             return Ok(());
         }
         let groups: Vec<&[Work]> = pending.chunks(pending.len().div_ceil(split.max_groups)).collect();
-        in_pool(threads, || {
-            let subs = self.derive_groups(&groups)?;
-            self.stitch(&groups, subs);
-            Ok(())
-        })
+        in_pool(threads, || self.derive_and_stitch(&groups, threads))
     }
 
     /// The tree and its warnings, sorted by place (the order met depends on how the
@@ -572,45 +568,35 @@ impl Remap<'_> {
     }
 }
 
-impl<'r> Deriver<'r> {
-    /// Derives the groups of pending subtrees in parallel; the first error in pending
-    /// order wins, after the prints one thread would have written before it: those of the
-    /// groups before it, then its own up to the error.
-    fn derive_groups(&self, groups: &[&'r [Work]]) -> Result<Vec<Sub>, Diagnostic> {
-        use rayon::prelude::*;
-        let results: Vec<_> = groups
-            .par_iter()
-            .enumerate()
-            .map(|(i, g)| {
-                let r = self.derive_group(i, g);
-                if r.is_err() {
-                    self.shared.first_err.fetch_min(i, Ordering::Relaxed);
-                }
-                r
-            })
-            .collect();
-        let mut subs = Vec::with_capacity(results.len());
-        for r in results {
-            match r {
-                Ok(sub) => subs.push(sub),
-                Err((e, printed)) => {
-                    if let Some(p) = self.printer {
-                        subs.iter().flat_map(|s| &s.tree.printed).chain(&printed).for_each(|l| (p.0)(l));
-                    }
-                    return Err(e);
-                }
-            }
-        }
-        Ok(subs)
-    }
+/// A derived group, or the error it stopped with and the prints it made before it.
+type GroupResult = Result<Sub, (Diagnostic, Vec<String>)>;
 
+/// Locks a mutex, also one a panicking thread left poisoned (the panic is propagated by
+/// the scope that ran it; what it guarded is not read after that).
+fn lock<T>(m: &std::sync::Mutex<T>) -> std::sync::MutexGuard<'_, T> {
+    m.lock().unwrap_or_else(|e| e.into_inner())
+}
+
+/// What the subtree derivers read: the first-phase tree and looks as they were when phase
+/// two began (the main deriver's own grow as groups are stitched in meanwhile).
+struct ForkCtx<'a> {
+    rs: &'a Ruleset,
+    params: &'a Params,
+    budget: Budget,
+    shared: &'a Shared,
+    occluders: Option<&'a Occluders>,
+    look_ids: &'a LookIds,
+    base: &'a ShapeTree,
+}
+
+impl ForkCtx<'_> {
     /// Derives the subtrees under one group of pending items into a fresh arena. A failed
     /// group returns the prints it made before the error with it.
-    fn derive_group<'s>(&'s self, index: usize, roots: &'s [Work]) -> Result<Sub, (Diagnostic, Vec<String>)> {
+    fn derive_group<'s>(&'s self, index: usize, roots: &'s [Work]) -> GroupResult {
         if self.shared.first_err.load(Ordering::Relaxed) < index {
             return Err((cancelled(), Vec::new()));
         }
-        let base = &self.tree;
+        let base = self.base;
         let mut tree = ShapeTree { looks: base.looks.clone(), ..ShapeTree::default() };
         let (mut seed_polys, mut seed_profiles, mut seed_assets) = (Vec::new(), Vec::new(), Vec::new());
         for w in roots {
@@ -663,48 +649,148 @@ impl<'r> Deriver<'r> {
             local_labels: d.local_labels,
         })
     }
+}
 
-    /// Stitches derived groups into the tree, in pending order: the nodes of each after
-    /// those of the ones before (copied in parallel), its roots' final state into the
-    /// pending nodes, its geometry, looks and labels mapped to the tree's ids, its
-    /// warnings after the existing ones, its prints written (or kept) after the earlier ones.
-    fn stitch(&mut self, groups: &[&[Work]], mut subs: Vec<Sub>) {
-        use rayon::prelude::*;
-        let base = self.tree.nodes.len();
-        let mut off = base as u32;
-        let mut maps = Vec::with_capacity(subs.len());
-        for (roots, sub) in groups.iter().zip(&mut subs) {
-            let map = self.remap(roots, sub, off);
-            for (i, n) in sub.tree.nodes[..roots.len()].iter().enumerate() {
-                let m = map.node(n);
-                let dst = &mut self.tree.nodes[roots[i].node as usize];
-                dst.scope = m.scope;
-                dst.geom = m.geom;
-                dst.look = m.look;
-                dst.label = m.label;
-                dst.flags = m.flags;
-                dst.first_child = m.first_child;
-                dst.child_count = m.child_count;
+/// The groups of phase two between being derived and being stitched in: each is stitched
+/// once all groups before it are, by whichever worker finds it next.
+struct Merge<'m, 'r> {
+    /// Derived groups waiting for those before them, by index.
+    ready: std::sync::Mutex<std::collections::BTreeMap<usize, GroupResult>>,
+    /// The main deriver, with the groups before `next` stitched in.
+    main: std::sync::Mutex<Stitcher<'m, 'r>>,
+}
+
+/// The main deriver while phase two stitches groups into it.
+struct Stitcher<'m, 'r> {
+    d: &'m mut Deriver<'r>,
+    /// The index of the next group to stitch.
+    next: usize,
+    /// The first error in pending order, once met (later groups are then dropped).
+    err: Option<Diagnostic>,
+}
+
+impl Merge<'_, '_> {
+    /// Hands in a derived group and stitches what is ready, unless another worker is at
+    /// it (then looks again once it has let go, since a group may have come in meanwhile).
+    fn offer(&self, index: usize, r: GroupResult, groups: &[&[Work]]) {
+        lock(&self.ready).insert(index, r);
+        while let Ok(mut st) = self.main.try_lock() {
+            st.drain(&self.ready, groups);
+            let next = st.next;
+            drop(st);
+            if !lock(&self.ready).contains_key(&next) {
+                break;
             }
-            off += (sub.tree.nodes.len() - roots.len()) as u32;
-            maps.push(map);
         }
-        // Where each group's new nodes start, relative to `base`; one past the end last.
-        let starts: Vec<usize> = maps.iter().map(|m| m.off as usize - base).chain([off as usize - base]).collect();
-        let group_of = |i: usize| starts.partition_point(|&s| s <= i) - 1;
-        let new = (0..off as usize - base).into_par_iter().with_min_len(4096).map_init(
-            || usize::MAX,
-            |g: &mut usize, i| {
-                if *g == usize::MAX || i < starts[*g] || i >= starts[*g + 1] {
-                    *g = group_of(i);
+    }
+}
+
+impl Stitcher<'_, '_> {
+    /// Stitches the ready groups that follow the stitched ones, in pending order. At the
+    /// first failed group, writes the prints it made before its error (those of the groups
+    /// before it were written as they were stitched) and keeps its error.
+    fn drain(&mut self, ready: &std::sync::Mutex<std::collections::BTreeMap<usize, GroupResult>>, groups: &[&[Work]]) {
+        loop {
+            let Some(r) = lock(ready).remove(&self.next) else { return };
+            let roots = groups[self.next];
+            self.next += 1;
+            if self.err.is_some() {
+                continue;
+            }
+            match r {
+                Ok(sub) => self.d.stitch(roots, sub),
+                Err((e, printed)) => {
+                    if let Some(p) = self.d.printer {
+                        printed.iter().for_each(|l| (p.0)(l));
+                    }
+                    self.err = Some(e);
                 }
-                let map = &maps[*g];
-                map.node(&subs[*g].tree.nodes[map.k as usize + i - starts[*g]])
-            },
-        );
-        self.tree.nodes.par_extend(new);
+            }
+        }
+    }
+}
+
+impl<'r> Deriver<'r> {
+    /// Derives the groups of pending subtrees on `threads` workers, each taking the next
+    /// group in pending order, and stitches each into the tree as soon as those before it
+    /// are in, so that besides the tree only the few groups derived ahead of the
+    /// stitching are held (not a second copy of the whole tree). The first error in
+    /// pending order wins, after the prints one thread would have written before it:
+    /// those of the groups before it, then its own up to the error.
+    fn derive_and_stitch(&mut self, groups: &[&[Work]], threads: usize) -> Result<(), Diagnostic> {
+        let t = &self.tree;
+        let base = ShapeTree {
+            nodes: t.nodes.clone(),
+            polys: t.polys.clone(),
+            profiles: t.profiles.clone(),
+            assets: t.assets.clone(),
+            looks: t.looks.clone(),
+            symbols: t.symbols.clone(),
+            ..ShapeTree::default()
+        };
+        let look_ids = self.look_ids.clone();
+        let ctx = ForkCtx {
+            rs: self.rs,
+            params: self.params,
+            budget: self.budget,
+            shared: self.shared,
+            occluders: self.occluders,
+            look_ids: &look_ids,
+            base: &base,
+        };
+        let taken = AtomicUsize::new(0);
+        let merge = Merge {
+            ready: std::sync::Mutex::new(std::collections::BTreeMap::new()),
+            main: std::sync::Mutex::new(Stitcher { d: self, next: 0, err: None }),
+        };
+        let worker = || loop {
+            let i = taken.fetch_add(1, Ordering::Relaxed);
+            // Past a failed group nothing more is needed (all before it are taken).
+            if i >= groups.len() || ctx.shared.first_err.load(Ordering::Relaxed) < i {
+                break;
+            }
+            let r = ctx.derive_group(i, groups[i]);
+            if r.is_err() {
+                ctx.shared.first_err.fetch_min(i, Ordering::Relaxed);
+            }
+            merge.offer(i, r, groups);
+        };
+        rayon::scope(|s| {
+            for _ in 1..threads {
+                s.spawn(|_| worker());
+            }
+            worker();
+        });
+        let mut st = lock(&merge.main);
+        st.drain(&merge.ready, groups);
+        st.err.take().map_or(Ok(()), Err)
     }
 
+    /// Stitches a derived group into the tree after the nodes already there: its roots'
+    /// final state into the pending nodes, its nodes copied (each chunk of its arena freed
+    /// once copied), its geometry, looks and labels mapped to the tree's ids, its warnings
+    /// after the existing ones, its prints written (or kept) after the earlier ones.
+    fn stitch(&mut self, roots: &[Work], mut sub: Sub) {
+        let nodes = std::mem::take(&mut sub.tree.nodes);
+        let map = self.remap(roots, &mut sub, self.tree.nodes.len() as u32);
+        for (i, w) in roots.iter().enumerate() {
+            let m = map.node(&nodes[i]);
+            let dst = &mut self.tree.nodes[w.node as usize];
+            dst.scope = m.scope;
+            dst.geom = m.geom;
+            dst.look = m.look;
+            dst.label = m.label;
+            dst.flags = m.flags;
+            dst.first_child = m.first_child;
+            dst.child_count = m.child_count;
+        }
+        let mut skip = roots.len();
+        for chunk in nodes.into_chunks() {
+            let from = skip.min(chunk.len());
+            skip -= from;
+            self.tree.nodes.extend_mapped(&chunk[from..], |n| map.node(n));
+        }
+    }
     /// Moves a derived group's geometry, prints and warnings into the tree and returns how
     /// its ids map to the tree's, its new nodes going from `off` on.
     fn remap<'a>(&mut self, roots: &'a [Work], sub: &mut Sub, off: u32) -> Remap<'a> {

@@ -23,5 +23,5 @@ pub use compile::{compile, Ruleset};
 pub use exec::{derive, Budget, Derivation, DeriveOptions};
 pub use ops::denormalize;
 pub use params::{resolve, Overrides, Params};
-pub use tree::{Geom, Node, Scope, ShapeTree, FULL};
+pub use tree::{Geom, Node, Nodes, Scope, ShapeTree, FULL};
 pub use value::Value;

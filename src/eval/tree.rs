@@ -347,11 +347,124 @@ impl Default for Look {
     }
 }
 
+/// Nodes per chunk of [`Nodes`]: 2^14 nodes of 112 bytes, 1.8 MB.
+const CHUNK_BITS: u32 = 14;
+/// The capacity of every chunk of [`Nodes`] but the first (which grows up to it).
+const CHUNK: usize = 1 << CHUNK_BITS;
+
+/// The node arena: indexed like a `Vec<Node>`, but held in chunks of [`CHUNK`] nodes that
+/// never move, so growing it copies nothing (a `Vec` of 2.9 M nodes copied 330 MB on its
+/// last growth and held old and new block together, 700 MB). Node `i` is entry
+/// `i % CHUNK` of chunk `i / CHUNK`; the first chunk grows like a `Vec` up to [`CHUNK`],
+/// so a small tree takes little memory.
+#[derive(Debug, Clone, Default)]
+pub struct Nodes {
+    /// The chunks; all but the last hold exactly [`CHUNK`] nodes.
+    chunks: Vec<Vec<Node>>,
+    /// Nodes in all chunks together.
+    len: usize,
+}
+
+impl Nodes {
+    /// An empty arena.
+    pub fn new() -> Nodes {
+        Nodes::default()
+    }
+    /// The number of nodes.
+    #[inline]
+    pub fn len(&self) -> usize {
+        self.len
+    }
+    /// True when there is no node.
+    #[inline]
+    pub fn is_empty(&self) -> bool {
+        self.len == 0
+    }
+    /// The chunk the next node goes into (a new one when the last is full).
+    #[inline]
+    fn open_chunk(&mut self) -> &mut Vec<Node> {
+        if self.len & (CHUNK - 1) == 0 && self.len == self.chunks.len() * CHUNK {
+            self.new_chunk();
+        }
+        let last = self.chunks.len() - 1;
+        &mut self.chunks[last]
+    }
+    #[cold]
+    fn new_chunk(&mut self) {
+        let cap = if self.chunks.is_empty() { 0 } else { CHUNK };
+        self.chunks.push(Vec::with_capacity(cap));
+    }
+    /// Appends a node.
+    #[inline]
+    pub fn push(&mut self, n: Node) {
+        self.open_chunk().push(n);
+        self.len += 1;
+    }
+    /// Appends `f` of every node of `src`, filling chunk after chunk.
+    pub fn extend_mapped(&mut self, mut src: &[Node], f: impl Fn(&Node) -> Node) {
+        while !src.is_empty() {
+            let chunk = self.open_chunk();
+            let room = (CHUNK - chunk.len()).min(src.len());
+            chunk.extend(src[..room].iter().map(&f));
+            self.len += room;
+            src = &src[room..];
+        }
+    }
+    /// The node `i`, if there is one.
+    #[inline]
+    pub fn get(&self, i: usize) -> Option<&Node> {
+        self.chunks.get(i >> CHUNK_BITS)?.get(i & (CHUNK - 1))
+    }
+    /// The nodes in id order.
+    pub fn iter(&self) -> std::iter::Flatten<std::slice::Iter<'_, Vec<Node>>> {
+        self.chunks.iter().flatten()
+    }
+    /// The nodes in id order, as consecutive slices (the chunks).
+    pub fn slices(&self) -> impl Iterator<Item = &[Node]> + '_ {
+        self.chunks.iter().map(Vec::as_slice)
+    }
+    /// The chunks, in id order, each freed when the consumer drops it.
+    pub fn into_chunks(self) -> impl Iterator<Item = Vec<Node>> {
+        self.chunks.into_iter()
+    }
+}
+
+impl std::ops::Index<usize> for Nodes {
+    type Output = Node;
+    #[inline]
+    fn index(&self, i: usize) -> &Node {
+        &self.chunks[i >> CHUNK_BITS][i & (CHUNK - 1)]
+    }
+}
+
+impl std::ops::IndexMut<usize> for Nodes {
+    #[inline]
+    fn index_mut(&mut self, i: usize) -> &mut Node {
+        &mut self.chunks[i >> CHUNK_BITS][i & (CHUNK - 1)]
+    }
+}
+
+impl<'a> IntoIterator for &'a Nodes {
+    type Item = &'a Node;
+    type IntoIter = std::iter::Flatten<std::slice::Iter<'a, Vec<Node>>>;
+    fn into_iter(self) -> Self::IntoIter {
+        self.iter()
+    }
+}
+
+impl FromIterator<Node> for Nodes {
+    fn from_iter<I: IntoIterator<Item = Node>>(iter: I) -> Nodes {
+        let mut nodes = Nodes::new();
+        iter.into_iter().for_each(|n| nodes.push(n));
+        nodes
+    }
+}
+
 /// The derived tree.
 #[derive(Debug, Clone, Default)]
 pub struct ShapeTree {
     /// All nodes; node 0 is the root.
-    pub nodes: Vec<Node>,
+    pub nodes: Nodes,
     /// Polygons referenced by geometry (normalized to the unit square).
     pub polys: Vec<crate::geom::Polygon>,
     /// Revolve profiles (normalized (r, y) pairs: r in [0, 0.5] of sx, y in [0, 1] of sy).
