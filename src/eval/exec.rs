@@ -542,6 +542,8 @@ struct Remap<'a> {
 }
 
 impl Remap<'_> {
+    /// A group's node id as the tree's.
+    #[inline(always)]
     fn id(&self, i: u32) -> u32 {
         if i < self.k {
             self.roots[i as usize].node
@@ -550,20 +552,47 @@ impl Remap<'_> {
         }
     }
 
-    /// A node of the group as a node of the tree.
-    fn node(&self, n: &Node) -> Node {
+    /// Maps a node of the group to the tree's ids in place: only the fields that hold
+    /// ids are written (the node is then copied as it is).
+    #[inline(always)]
+    fn fix(&self, n: &mut Node) {
+        if n.parent != u32::MAX {
+            n.parent = self.id(n.parent);
+        }
+        n.first_child = self.id(n.first_child);
+        if n.look >= self.looks_base {
+            n.look = self.looks[(n.look - self.looks_base) as usize];
+        }
+        if n.label & LOCAL != 0 {
+            n.label = self.labels[(n.label & !LOCAL) as usize];
+        }
+        self.fix_geom(&mut n.geom);
+    }
+
+    /// Maps a geometry's polygon, profile and asset ids in place, as [`Geom::map_refs`]
+    /// would (`FULL` and `NO_PARAMS` stay).
+    #[inline(always)]
+    fn fix_geom(&self, g: &mut Geom) {
         let (np, nq) = (self.seed_polys.len() as u32, self.seed_profiles.len() as u32);
-        Node {
-            parent: if n.parent == u32::MAX { u32::MAX } else { self.id(n.parent) },
-            first_child: self.id(n.first_child),
-            look: if n.look < self.looks_base { n.look } else { self.looks[(n.look - self.looks_base) as usize] },
-            label: if n.label & LOCAL != 0 { self.labels[(n.label & !LOCAL) as usize] } else { n.label },
-            geom: n.geom.map_refs(
-                |p| if p < np { self.seed_polys[p as usize] } else { self.poly_off + p - np },
-                |p| if p < nq { self.seed_profiles[p as usize] } else { self.profile_off + p - nq },
-                |a| self.assets[a as usize],
-            ),
-            ..*n
+        let poly = |p: &mut PolyId| {
+            if *p != FULL {
+                *p = if *p < np { self.seed_polys[*p as usize] } else { self.poly_off + *p - np };
+            }
+        };
+        let profile = |p: &mut u32| {
+            *p = if *p < nq { self.seed_profiles[*p as usize] } else { self.profile_off + *p - nq };
+        };
+        match g {
+            Geom::Poly { poly: p, .. } | Geom::Prism { poly: p, .. } | Geom::Dome { poly: p, .. } => poly(p),
+            Geom::Roof { poly: p, params, .. } => {
+                poly(p);
+                if *params != NO_PARAMS {
+                    profile(params);
+                }
+            }
+            Geom::Revolve { profile: p } => profile(p),
+            Geom::Asset(a, _) => *a = self.assets[*a as usize],
+            Geom::None | Geom::Cuboid | Geom::Cylinder | Geom::Sphere | Geom::Arch { .. } => {}
         }
     }
 }
@@ -774,7 +803,8 @@ impl<'r> Deriver<'r> {
         let nodes = std::mem::take(&mut sub.tree.nodes);
         let map = self.remap(roots, &mut sub, self.tree.nodes.len() as u32);
         for (i, w) in roots.iter().enumerate() {
-            let m = map.node(&nodes[i]);
+            let mut m = nodes[i];
+            map.fix(&mut m);
             let dst = &mut self.tree.nodes[w.node as usize];
             dst.scope = m.scope;
             dst.geom = m.geom;
@@ -788,7 +818,7 @@ impl<'r> Deriver<'r> {
         for chunk in nodes.into_chunks() {
             let from = skip.min(chunk.len());
             skip -= from;
-            self.tree.nodes.extend_mapped(&chunk[from..], |n| map.node(n));
+            self.tree.nodes.extend_mapped(&chunk[from..], |n| map.fix(n));
         }
     }
     /// Moves a derived group's geometry, prints and warnings into the tree and returns how

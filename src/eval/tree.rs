@@ -400,12 +400,18 @@ impl Nodes {
         self.open_chunk().push(n);
         self.len += 1;
     }
-    /// Appends `f` of every node of `src`, filling chunk after chunk.
-    pub fn extend_mapped(&mut self, mut src: &[Node], f: impl Fn(&Node) -> Node) {
+    /// Appends the nodes of `src`, each changed by `f`, filling chunk after chunk (one
+    /// pass: each node is copied once, with its changes).
+    #[inline]
+    pub fn extend_mapped(&mut self, mut src: &[Node], f: impl Fn(&mut Node)) {
         while !src.is_empty() {
             let chunk = self.open_chunk();
             let room = (CHUNK - chunk.len()).min(src.len());
-            chunk.extend(src[..room].iter().map(&f));
+            chunk.extend(src[..room].iter().map(|n| {
+                let mut n = *n;
+                f(&mut n);
+                n
+            }));
             self.len += room;
             src = &src[room..];
         }
