@@ -274,6 +274,8 @@ pub struct Deriver<'r> {
     local_labels: u32,
     /// The node whose rule is running (its children are being made).
     pub(super) current: u32,
+    /// The depth of `current` (read once per rule rather than once per child).
+    current_depth: u16,
     hash: u64,
     rng: u64,
     /// The occluders of the first pass, in the second of a derivation with occlusion
@@ -417,6 +419,7 @@ impl<'r> Deriver<'r> {
             meshes_seen: Fingerprints::default(),
             local_labels: 0,
             current: 0,
+            current_depth: 0,
             hash: 0,
             rng: 0,
             occluders: None,
@@ -935,6 +938,7 @@ impl<'r> Deriver<'r> {
     fn run(&mut self, w: Work) -> Result<(), Diagnostic> {
         let node = self.tree.nodes[w.node as usize];
         self.current = w.node;
+        self.current_depth = node.depth;
         self.hash = w.hash;
         self.twin = w.twin;
         self.rng = mix(w.hash ^ 0x5EED);
@@ -997,7 +1001,8 @@ impl<'r> Deriver<'r> {
     pub(super) fn emit(&mut self, st: &State, target: Target, args: Vec<Value>, span: Span) -> Result<(), Diagnostic> {
         let parent = self.current;
         let id = self.tree.nodes.len() as u32;
-        let pdepth = self.tree.nodes[parent as usize].depth as u32;
+        let pdepth = self.current_depth as u32;
+        debug_assert_eq!(self.tree.nodes[parent as usize].depth, self.current_depth);
         if self.tree.nodes.len() >= self.limit {
             self.refill(span)?;
         }
