@@ -166,6 +166,12 @@ struct Split {
 
 const SPLIT: Split = Split { frontier: 128, max_groups: 512 };
 
+/// Nodes a subtree deriver's arena has room for before it grows: a group of the city
+/// holds 1 400 (5 700 at 16×), and growing a small first chunk by doubling copied each
+/// group's nodes about twice. Only the few groups derived ahead of the stitching are
+/// held at a time, so the room is not held for all of them.
+const GROUP_NODES: usize = 4096;
+
 /// Shapes a deriver takes from the shared shape budget at a time, so that the count is
 /// not an atomic operation per shape.
 const BUDGET_CHUNK: usize = 1024;
@@ -629,7 +635,8 @@ impl ForkCtx<'_> {
             return Err((cancelled(), Vec::new()));
         }
         let base = self.base;
-        let mut tree = ShapeTree { looks: base.looks.clone(), ..ShapeTree::default() };
+        let mut tree =
+            ShapeTree { nodes: Nodes::with_capacity(GROUP_NODES), looks: base.looks.clone(), ..ShapeTree::default() };
         let (mut seed_polys, mut seed_profiles, mut seed_assets) = (Vec::new(), Vec::new(), Vec::new());
         for w in roots {
             let mut n = base.nodes[w.node as usize];

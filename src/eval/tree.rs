@@ -370,6 +370,11 @@ impl Nodes {
     pub fn new() -> Nodes {
         Nodes::default()
     }
+    /// An empty arena whose first chunk has room for `n` nodes (at most [`CHUNK`]) before
+    /// it grows.
+    pub fn with_capacity(n: usize) -> Nodes {
+        Nodes { chunks: vec![Vec::with_capacity(n.min(CHUNK))], len: 0 }
+    }
     /// The number of nodes.
     #[inline]
     pub fn len(&self) -> usize {
