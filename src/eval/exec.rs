@@ -166,11 +166,12 @@ struct Split {
 
 const SPLIT: Split = Split { frontier: 128, max_groups: 512 };
 
-/// Nodes a subtree deriver's arena has room for before it grows: a group of the city
-/// holds 1 400 (5 700 at 16×), and growing a small first chunk by doubling copied each
-/// group's nodes about twice. Only the few groups derived ahead of the stitching are
-/// held at a time, so the room is not held for all of them.
-const GROUP_NODES: usize = 4096;
+/// Nodes a subtree deriver's arena has room for before it grows: a whole chunk of
+/// [`Nodes`] (1.8 MB, of which only what the group fills is touched). Groups are uneven
+/// (a group of the city holds 1 400 nodes on average, some over 16 000), and growing a
+/// smaller first chunk by doubling copied the large groups' nodes about twice. Only the
+/// few groups derived ahead of the stitching are held at a time.
+const GROUP_NODES: usize = 1 << 14;
 
 /// Shapes a deriver takes from the shared shape budget at a time, so that the count is
 /// not an atomic operation per shape.
