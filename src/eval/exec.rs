@@ -492,7 +492,7 @@ impl<'r> Deriver<'r> {
             return Ok(());
         }
         let groups: Vec<&[Work]> = pending.chunks(pending.len().div_ceil(split.max_groups)).collect();
-        in_pool(threads, || self.derive_and_stitch(&groups, threads))
+        crate::threads::in_pool(threads, || self.derive_and_stitch(&groups, threads))
     }
 
     /// The tree and its warnings, sorted by place (the order met depends on how the
@@ -508,18 +508,6 @@ impl<'r> Deriver<'r> {
             }
         }
         Derivation { tree: self.tree, warnings }
-    }
-}
-
-/// Runs `f` on a rayon pool of `threads` threads: the current one when it has that
-/// many (or a pool cannot be made).
-fn in_pool<T: Send>(threads: usize, f: impl FnOnce() -> T + Send) -> T {
-    if threads == rayon::current_num_threads() {
-        return f();
-    }
-    match rayon::ThreadPoolBuilder::new().num_threads(threads).build() {
-        Ok(pool) => pool.install(f),
-        Err(_) => f(),
     }
 }
 
