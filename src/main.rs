@@ -269,9 +269,9 @@ struct RunArgs {
     /// Most shapes allowed.
     #[arg(long, default_value_t = Budget::default().max_shapes)]
     max_shapes: usize,
-    /// Threads for deriving independent subtrees (0: one per core). The output is the
-    /// same for any number.
-    #[arg(long, default_value_t = 0)]
+    /// Threads for deriving, meshing and writing (0: one per core; at most 256). The output
+    /// is the same for any number.
+    #[arg(long, default_value_t = 0, value_parser = fnt::threads::parse_count)]
     threads: usize,
     /// Most user-function calls the derivation may make (stops runaway recursion).
     #[arg(long, default_value_t = Budget::default().max_steps)]

@@ -54,6 +54,25 @@ fn a_shape_explosion_stops_at_the_budget() {
 }
 
 #[test]
+fn a_thread_count_past_the_most_is_refused_at_once() {
+    // It used to start threads until the system ran out (minutes on the city).
+    let d = temp("threads");
+    let out = d.join("c.glb");
+    for args in [
+        vec!["build", "examples/city.fnt", "--threads", "1000000", "-o", out.to_str().unwrap()],
+        vec!["tree", "examples/city.fnt", "--threads", "257", "--stats"],
+        vec!["render", "examples/kiosk.fnt", "--threads", "99999", "-o", "/nonexistent/k.png"],
+    ] {
+        let r = fnt(&args);
+        assert_eq!(r.code, 2, "{args:?}: {}", r.stderr);
+        assert!(r.stderr.contains("at most 256 threads"), "{args:?}: {}", r.stderr);
+    }
+    assert!(!out.exists());
+    let r = fnt(&["build", "examples/kiosk.fnt", "--threads", "256", "-o", out.to_str().unwrap()]);
+    assert_eq!(r.code, 0, "{}", r.stderr);
+}
+
+#[test]
 fn wrong_sets_are_refused_with_the_allowed_values() {
     let r = fnt(&["build", "rules/shadirvan.fnt", "--set", "pool_shape=hexagonn", "-o", "/nonexistent/x.glb"]);
     assert_eq!(r.code, 1);

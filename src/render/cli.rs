@@ -61,8 +61,8 @@ pub struct RenderArgs {
     /// Also write the camera and light as JSON (for comparing with other viewers).
     #[arg(long, value_name = "FILE")]
     pub camera_json: Option<PathBuf>,
-    /// Threads (0: one per core). The image is the same for any number.
-    #[arg(long, default_value_t = 0)]
+    /// Threads (0: one per core; at most 256). The image is the same for any number.
+    #[arg(long, default_value_t = 0, value_parser = crate::threads::parse_count)]
     pub threads: usize,
     /// No progress spinner (it shows on a terminal when a render takes over a second).
     #[arg(long, short)]
