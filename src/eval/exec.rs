@@ -567,31 +567,15 @@ impl Remap<'_> {
         self.fix_geom(&mut n.geom);
     }
 
-    /// Maps a geometry's polygon, profile and asset ids in place, as [`Geom::map_refs`]
-    /// would (`FULL` and `NO_PARAMS` stay).
+    /// Maps a geometry's polygon, profile and asset ids in place.
     #[inline(always)]
     fn fix_geom(&self, g: &mut Geom) {
         let (np, nq) = (self.seed_polys.len() as u32, self.seed_profiles.len() as u32);
-        let poly = |p: &mut PolyId| {
-            if *p != FULL {
-                *p = if *p < np { self.seed_polys[*p as usize] } else { self.poly_off + *p - np };
-            }
-        };
-        let profile = |p: &mut u32| {
-            *p = if *p < nq { self.seed_profiles[*p as usize] } else { self.profile_off + *p - nq };
-        };
-        match g {
-            Geom::Poly { poly: p, .. } | Geom::Prism { poly: p, .. } | Geom::Dome { poly: p, .. } => poly(p),
-            Geom::Roof { poly: p, params, .. } => {
-                poly(p);
-                if *params != NO_PARAMS {
-                    profile(params);
-                }
-            }
-            Geom::Revolve { profile: p } => profile(p),
-            Geom::Asset(a, _) => *a = self.assets[*a as usize],
-            Geom::None | Geom::Cuboid | Geom::Cylinder | Geom::Sphere | Geom::Arch { .. } => {}
-        }
+        g.refs_mut(
+            |p| *p = if *p < np { self.seed_polys[*p as usize] } else { self.poly_off + *p - np },
+            |p| *p = if *p < nq { self.seed_profiles[*p as usize] } else { self.profile_off + *p - nq },
+            |a| *a = self.assets[*a as usize],
+        );
     }
 }
 

@@ -139,25 +139,40 @@ pub enum Geom {
 impl Geom {
     /// The same geometry with its polygon, profile and asset ids mapped (`FULL` stays).
     pub fn map_refs(
-        self,
+        mut self,
         mut poly: impl FnMut(PolyId) -> PolyId,
         profile: impl FnOnce(u32) -> u32,
         asset: impl FnOnce(u32) -> u32,
     ) -> Geom {
-        let mut p = |id| if id == FULL { FULL } else { poly(id) };
+        self.refs_mut(|p| *p = poly(*p), |q| *q = profile(*q), |a| *a = asset(*a));
+        self
+    }
+
+    /// Rewrites the polygon, profile and asset ids the geometry holds, in place (`FULL` and
+    /// `NO_PARAMS` stay): the one place that knows which geometry holds which ids.
+    #[inline(always)]
+    pub fn refs_mut(
+        &mut self,
+        mut poly: impl FnMut(&mut PolyId),
+        profile: impl FnOnce(&mut u32),
+        asset: impl FnOnce(&mut u32),
+    ) {
+        let mut p = |id: &mut PolyId| {
+            if *id != FULL {
+                poly(id)
+            }
+        };
         match self {
-            Geom::Poly { poly, plane, round } => Geom::Poly { poly: p(poly), plane, round },
-            Geom::Prism { poly, plane, top, round } => Geom::Prism { poly: p(poly), plane, top, round },
-            Geom::Roof { poly, angle, kind, params } => Geom::Roof {
-                poly: p(poly),
-                angle,
-                kind,
-                params: if params == NO_PARAMS { params } else { profile(params) },
-            },
-            Geom::Dome { poly, profile } => Geom::Dome { poly: p(poly), profile },
-            Geom::Revolve { profile: id } => Geom::Revolve { profile: profile(id) },
-            Geom::Asset(id, fit) => Geom::Asset(asset(id), fit),
-            g @ (Geom::None | Geom::Cuboid | Geom::Cylinder | Geom::Sphere | Geom::Arch { .. }) => g,
+            Geom::Poly { poly: id, .. } | Geom::Prism { poly: id, .. } | Geom::Dome { poly: id, .. } => p(id),
+            Geom::Roof { poly: id, params, .. } => {
+                p(id);
+                if *params != NO_PARAMS {
+                    profile(params);
+                }
+            }
+            Geom::Revolve { profile: id } => profile(id),
+            Geom::Asset(id, _) => asset(id),
+            Geom::None | Geom::Cuboid | Geom::Cylinder | Geom::Sphere | Geom::Arch { .. } => {}
         }
     }
 }
