@@ -455,6 +455,15 @@ fn mesh_in_pool(tree: &ShapeTree, opts: &MeshOptions) -> Result<(Scene, MeshStat
 /// Nodes of the walk one task of the first pass keys at least.
 const KEY_CHUNK: usize = 8192;
 
+/// The symbol a tree node's scene node is named by: its label, or its rule's name.
+fn name_symbol(n: &crate::eval::Node) -> u32 {
+    if n.label != 0 {
+        n.label
+    } else {
+        n.name
+    }
+}
+
 /// Whether a tree node becomes geometry.
 fn drawn(n: &crate::eval::Node) -> bool {
     n.is_terminal() && n.flags & flags::DELETED == 0 && !matches!(n.geom, Geom::None)
@@ -520,7 +529,7 @@ impl Names {
     #[inline]
     fn name(&mut self, tree: &ShapeTree, id: u32) -> &Arc<str> {
         let n = &tree.nodes[id as usize];
-        let symbol = if n.label != 0 { n.label } else { n.name } as usize;
+        let symbol = name_symbol(n) as usize;
         if self.by_symbol.len() <= symbol {
             self.by_symbol.resize(symbol + 1, None);
         }
@@ -597,7 +606,7 @@ impl Layout<'_> {
         block += u32::from(grouped && self.mesh_of[id as usize] != u32::MAX);
         // Only the lengths: the name's straight from the symbols, no shared string made.
         let n = &self.tree.nodes[id as usize];
-        let name = self.tree.symbols.name(if n.label != 0 { n.label } else { n.name }).len();
+        let name = self.tree.symbols.name(name_symbol(n)).len();
         let source = names.source(self.tree, id).as_ref().map_or(0, |s| s.len());
         let charge = std::mem::size_of::<SceneNode>() + 2 * (name + source) + 256;
         (block, u32::try_from(charge).unwrap_or(u32::MAX))
