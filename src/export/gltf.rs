@@ -11,6 +11,7 @@
 //! Everything is iterated in index order or through `BTreeMap`s, so the output depends only
 //! on the scene and the options.
 
+use super::buffer::{Buffer, Fill};
 use super::{ExportOptions, TextureMode, WriteStats};
 use crate::diag::Diagnostic;
 use crate::geom::image_file::ImageData;
@@ -47,13 +48,14 @@ pub(crate) enum Images<'a> {
 }
 
 /// A built document, not yet in a container.
-pub(crate) struct Document {
+pub(crate) struct Document<'s> {
     /// The JSON part. Its buffer (if any) has no URI yet.
     pub root: json::Root,
-    /// The binary buffer, 4-byte aligned; empty when there is nothing binary.
-    pub bin: Vec<u8>,
+    /// The binary buffer, 4-byte aligned; empty when there is nothing binary. Its instance
+    /// attributes are made from the scene as it is written.
+    pub bin: Buffer<'s>,
     /// PNG files to write beside the main file (file name, bytes), for [`Images::Files`].
-    pub image_files: Vec<(String, Vec<u8>)>,
+    pub image_files: Vec<(String, Arc<[u8]>)>,
     /// Counts; `bytes` is left 0 for the caller.
     pub stats: WriteStats,
 }
@@ -63,7 +65,7 @@ fn err(message: String) -> Diagnostic {
 }
 
 /// Builds the document for `scene`.
-pub(crate) fn build(scene: &Scene, opts: &ExportOptions, images: Images) -> Result<Document, Diagnostic> {
+pub(crate) fn build<'s>(scene: &'s Scene, opts: &'s ExportOptions, images: Images) -> Result<Document<'s>, Diagnostic> {
     super::check_texture_size(opts)?;
     let (order, walk) = reachable(scene)?;
     // The nodes checked, and the pairs they draw, on the pool's threads.
@@ -79,17 +81,6 @@ pub(crate) fn build(scene: &Scene, opts: &ExportOptions, images: Images) -> Resu
         .collect();
     let keys: Vec<(TextureKind, u32)> = keys.into_iter().collect();
     let mut b = Builder::new(scene, opts);
-    if matches!(images, Images::InBuffer) {
-        let mut seen = BTreeSet::new();
-        let image_bytes: usize = scene
-            .materials
-            .iter()
-            .filter_map(|m| image_of(m, opts.textures))
-            .filter(|img| seen.insert(Arc::as_ptr(img)))
-            .map(|img| img.bytes.len() + 4)
-            .sum();
-        b.reserve_for_images = keys.len() * png_bound(opts.texture_size) + image_bytes;
-    }
     let size = opts.texture_size;
     let (pngs, built) = rayon::join(
         || match opts.cache.as_deref() {
@@ -247,34 +238,6 @@ fn drawn_triangles(mesh: &Mesh) -> usize {
     mesh.indices.chunks_exact(3).filter(|t| !degenerate(t)).count()
 }
 
-/// The binary buffer and its views.
-struct Bin {
-    data: Vec<u8>,
-    views: Vec<json::buffer::View>,
-}
-
-impl Bin {
-    /// Closes the view that started at `start`, pads to 4 bytes.
-    fn view(&mut self, start: usize, target: Option<json::buffer::Target>) -> json::Index<json::buffer::View> {
-        let len = self.data.len() - start;
-        let padded = self.data.len().next_multiple_of(4);
-        self.data.resize(padded, 0);
-        json::Index::push(
-            &mut self.views,
-            json::buffer::View {
-                buffer: json::Index::new(0),
-                byte_length: USize64(len as u64),
-                byte_offset: (start > 0).then_some(USize64(start as u64)),
-                byte_stride: None,
-                name: None,
-                target: target.map(Valid),
-                extensions: None,
-                extras: None,
-            },
-        )
-    }
-}
-
 /// The accessors written for one scene mesh (or one merged mesh).
 #[derive(Clone, Copy)]
 struct Geometry {
@@ -427,7 +390,7 @@ struct Group {
 struct Builder<'s> {
     scene: &'s Scene,
     opts: &'s ExportOptions,
-    bin: Bin,
+    bin: Buffer<'s>,
     accessors: Vec<json::Accessor>,
     meshes: Vec<json::Mesh>,
     nodes: Vec<json::Node>,
@@ -435,8 +398,6 @@ struct Builder<'s> {
     /// Scene material index → glTF material index, for the materials in use.
     materials: BTreeMap<u32, u32>,
     stats: WriteStats,
-    /// Bytes to reserve in the buffer for the PNGs, which are encoded meanwhile.
-    reserve_for_images: usize,
     /// `extensionsUsed`.
     extensions_used: Vec<String>,
 }
@@ -446,14 +407,13 @@ impl<'s> Builder<'s> {
         Builder {
             scene,
             opts,
-            bin: Bin { data: Vec::new(), views: Vec::new() },
+            bin: Buffer::new(scene),
             accessors: Vec::new(),
             meshes: Vec::new(),
             nodes: Vec::new(),
             roots: Vec::new(),
             materials: BTreeMap::new(),
             stats: WriteStats::default(),
-            reserve_for_images: 0,
             extensions_used: Vec::new(),
         }
     }
@@ -480,10 +440,12 @@ impl<'s> Builder<'s> {
         target: Option<json::buffer::Target>,
         mut fill: impl FnMut(&mut [u8], T),
     ) -> json::Index<json::buffer::View> {
-        let start = self.bin.data.len();
-        self.bin.data.resize(start + count * size, 0);
+        let start = self.bin.len();
+        let data = self.bin.data();
+        let at = data.len();
+        data.resize(at + count * size, 0);
         let mut written = 0;
-        for (chunk, item) in self.bin.data[start..].chunks_exact_mut(size).zip(items) {
+        for (chunk, item) in data[at..].chunks_exact_mut(size).zip(items) {
             fill(chunk, item);
             written += 1;
         }
@@ -621,7 +583,7 @@ impl<'s> Builder<'s> {
                 size += Self::geometry_size(mesh.vertex_count(), entry.1, entry.0);
             }
         }
-        self.bin.data.reserve_exact(size + self.reserve_for_images);
+        self.bin.data().reserve_exact(size);
 
         let mut geometry: BTreeMap<u32, Geometry> = BTreeMap::new();
         for (&m, &(uvs, triangles)) in &used {
@@ -693,18 +655,19 @@ impl<'s> Builder<'s> {
             .map(|&r| json::Index::new(remap[r as usize]))
             .collect();
         if let Some(plan) = plan {
-            self.instancing_nodes(&plan.groups, &pairs, &remap)?;
+            self.instancing_nodes(plan.groups, &pairs, &remap)?;
         }
         Ok(())
     }
 
     /// One node per instanced group, with `EXT_mesh_gpu_instancing`: the shapes' transforms
     /// in three views (all TRANSLATIONs, then the ROTATIONs and SCALEs of the groups that
-    /// need them), one accessor per group and attribute. Each node is named like its shapes,
-    /// carries their source and hangs under their labelled ancestor (or is a root).
+    /// need them), one accessor per group and attribute, made from the scene when the
+    /// buffer is written. Each node is named like its shapes, carries their source and
+    /// hangs under their labelled ancestor (or is a root).
     fn instancing_nodes(
         &mut self,
-        groups: &[super::instancing::Group],
+        mut groups: Vec<super::instancing::Group>,
         pairs: &BTreeMap<(u32, u32), Option<json::Index<json::Mesh>>>,
         remap: &[u32],
     ) -> Result<(), Diagnostic> {
@@ -728,39 +691,40 @@ impl<'s> Builder<'s> {
             .iter()
             .map(|g| g.members.par_iter().with_min_len(CHUNK).any(|i| node_of(i).scale != Vec3::ONE))
             .collect();
+        // The groups' members, kept by the buffer: the views are made from them as it is
+        // written.
+        let lists: Vec<usize> = groups.iter_mut().map(|g| self.bin.list(std::mem::take(&mut g.members))).collect();
         let all = vec![true; groups.len()];
-        let count = |need: &[bool]| -> usize {
-            groups.iter().zip(need).filter(|(_, &n)| n).map(|(g, _)| g.members.len()).sum()
-        };
-        self.bin.data.reserve(count(&all) * 12 + count(&rotates) * 16 + count(&scales) * 12);
         // Translations in the node's frame: rotated back (in f64, one rounding) when the
         // rotation is on the node.
-        let t_view = self.member_view(groups, &all, 12, |g| {
+        let t_view = self.member_view(&groups, &lists, &all, 12, |g| {
             let back = g.rotation.map(|q| glam::DQuat::from_array(q.to_array().map(f64::from)).inverse());
-            move |out: &mut [u8], n: &SceneNode| {
+            Box::new(move |out: &mut [u8], n: &SceneNode| {
                 let t = match back {
                     Some(b) => (b * n.translation.as_dvec3()).as_vec3(),
                     None => n.translation,
                 };
                 put_vec3(out, t)
-            }
+            })
         });
         let r_view = rotates.contains(&true).then(|| {
-            self.member_view(groups, &rotates, 16, |_| {
-                |out: &mut [u8], n: &SceneNode| {
+            self.member_view(&groups, &lists, &rotates, 16, |_| {
+                Box::new(|out: &mut [u8], n: &SceneNode| {
                     for (o, c) in out.chunks_exact_mut(4).zip(n.rotation.normalize().to_array()) {
                         o.copy_from_slice(&c.to_le_bytes());
                     }
-                }
+                })
             })
         });
-        let s_view = scales
-            .contains(&true)
-            .then(|| self.member_view(groups, &scales, 12, |_| |out: &mut [u8], n: &SceneNode| put_vec3(out, n.scale)));
+        let s_view = scales.contains(&true).then(|| {
+            self.member_view(&groups, &lists, &scales, 12, |_| {
+                Box::new(|out: &mut [u8], n: &SceneNode| put_vec3(out, n.scale))
+            })
+        });
 
         let (mut t_at, mut r_at, mut s_at) = (0usize, 0usize, 0usize);
-        for (g, (&rotate, &scale)) in groups.iter().zip(rotates.iter().zip(&scales)) {
-            let len = g.members.len();
+        for ((g, &list), (&rotate, &scale)) in groups.iter().zip(&lists).zip(rotates.iter().zip(&scales)) {
+            let len = self.bin.nodes(list).len();
             let mut attributes = serde_json::Map::new();
             let mut add = |name: &str, view, at: &mut usize, size: usize, type_| {
                 let mut acc = accessor(view, len, F32, type_);
@@ -778,7 +742,7 @@ impl<'s> Builder<'s> {
             }
             let mesh = pairs[&g.pair].expect("only pairs with a mesh are instanced");
             self.stats.triangles += self.meshes_triangles(mesh) * len;
-            let first = node_of(&g.members[0]);
+            let first = node_of(&self.bin.nodes(list)[0]);
             let extras = match &first.source {
                 Some(source) => Some(source_extras(source)?),
                 None => None,
@@ -807,39 +771,18 @@ impl<'s> Builder<'s> {
 
     /// One instance attribute of `size` bytes per member of the groups `need` selects, in
     /// a view of their own (no target: they are not vertex attributes), written by
-    /// `fill_of(group)` on the current pool's threads: each element has its own place in
-    /// the buffer, so the bytes are the same for any number of threads.
-    fn member_view<F>(
+    /// `fill_of(group)` when the buffer is written (see [`Buffer::members`]). `lists` are the
+    /// groups' member lists in the buffer.
+    fn member_view(
         &mut self,
         groups: &[super::instancing::Group],
+        lists: &[usize],
         need: &[bool],
         size: usize,
-        fill_of: impl Fn(&super::instancing::Group) -> F + Sync,
-    ) -> json::Index<json::buffer::View>
-    where
-        F: Fn(&mut [u8], &SceneNode) + Sync,
-    {
-        let scene = self.scene;
-        let chosen: Vec<&super::instancing::Group> =
-            groups.iter().zip(need).filter(|(_, &n)| n).map(|(g, _)| g).collect();
-        let count: usize = chosen.iter().map(|g| g.members.len()).sum();
-        let start = self.bin.data.len();
-        self.bin.data.resize(start + count * size, 0);
-        let mut rest = &mut self.bin.data[start..];
-        let mut jobs = Vec::with_capacity(chosen.len());
-        for g in chosen {
-            let (head, tail) = std::mem::take(&mut rest).split_at_mut(g.members.len() * size);
-            jobs.push((g, head));
-            rest = tail;
-        }
-        jobs.into_par_iter().for_each(|(g, out)| {
-            let fill = fill_of(g);
-            out.par_chunks_mut(size)
-                .with_min_len(CHUNK)
-                .zip(g.members.par_iter())
-                .for_each(|(o, &i)| fill(o, &scene.nodes[i as usize]));
-        });
-        self.bin.view(start, None)
+        fill_of: impl Fn(&super::instancing::Group) -> Fill,
+    ) -> json::Index<json::buffer::View> {
+        let runs = groups.iter().zip(lists).zip(need).filter(|(_, &n)| n).map(|((g, &l), _)| (l, fill_of(g))).collect();
+        self.bin.members(size, runs)
     }
 
     fn meshes_triangles(&self, mesh: json::Index<json::Mesh>) -> usize {
@@ -889,7 +832,7 @@ impl<'s> Builder<'s> {
         }
         let size: usize =
             groups.iter().map(|(&mat, g)| Self::geometry_size(g.vertices, g.triangles, self.textured(mat))).sum();
-        self.bin.data.reserve_exact(size + self.reserve_for_images);
+        self.bin.data().reserve_exact(size);
 
         let mut children = Vec::with_capacity(groups.len());
         for (&mat, group) in &groups {
@@ -956,7 +899,7 @@ impl<'s> Builder<'s> {
         images: Images,
         candidates: &[(TextureKind, u32)],
         pngs: Vec<Arc<[u8]>>,
-    ) -> Result<Document, Diagnostic> {
+    ) -> Result<Document<'s>, Diagnostic> {
         let scene = self.scene;
         let mode = self.opts.textures;
         // Distinct textures of the materials in use, sorted.
@@ -971,9 +914,7 @@ impl<'s> Builder<'s> {
             let name = Some(format!("{}{variant}", kind.name()));
             let image = match images {
                 Images::InBuffer => {
-                    let start = self.bin.data.len();
-                    self.bin.data.extend_from_slice(&png);
-                    let view = self.bin.view(start, None);
+                    let view = self.bin.png(png);
                     json::Image {
                         buffer_view: Some(view),
                         mime_type: Some(json::image::MimeType("image/png".to_string())),
@@ -986,7 +927,7 @@ impl<'s> Builder<'s> {
                 Images::Files { prefix } => {
                     let file = image_file_name(prefix, kind, variant, &png);
                     let uri = Some(uri_for(&file));
-                    image_files.push((file, png.to_vec()));
+                    image_files.push((file, png));
                     json::Image { buffer_view: None, mime_type: None, name, uri, extensions: None, extras: None }
                 }
             };
@@ -1004,9 +945,7 @@ impl<'s> Builder<'s> {
             let mime = Some(json::image::MimeType(img.format.mime().to_string()));
             let image = match images {
                 Images::InBuffer => {
-                    let start = self.bin.data.len();
-                    self.bin.data.extend_from_slice(&img.bytes);
-                    let view = self.bin.view(start, None);
+                    let view = self.bin.image(img);
                     json::Image {
                         buffer_view: Some(view),
                         mime_type: mime,
@@ -1024,7 +963,7 @@ impl<'s> Builder<'s> {
                         img.format.extension()
                     );
                     let uri = Some(uri_for(&file));
-                    image_files.push((file, img.bytes.to_vec()));
+                    image_files.push((file, img.bytes.clone()));
                     json::Image { buffer_view: None, mime_type: mime, name, uri, extensions: None, extras: None }
                 }
             };
@@ -1122,11 +1061,11 @@ impl<'s> Builder<'s> {
             });
         }
 
-        let buffers = if self.bin.data.is_empty() {
+        let buffers = if self.bin.is_empty() {
             Vec::new()
         } else {
             vec![json::Buffer {
-                byte_length: USize64(self.bin.data.len() as u64),
+                byte_length: USize64(self.bin.len() as u64),
                 name: None,
                 uri: None,
                 extensions: None,
@@ -1151,7 +1090,7 @@ impl<'s> Builder<'s> {
                 ..Default::default()
             },
             buffers,
-            buffer_views: self.bin.views,
+            buffer_views: std::mem::take(&mut self.bin.views),
             extensions_used: self.extensions_used,
             scene: scene_index,
             images: json_images,
@@ -1163,7 +1102,7 @@ impl<'s> Builder<'s> {
             textures,
             ..Default::default()
         };
-        Ok(Document { root, bin: self.bin.data, image_files, stats: self.stats })
+        Ok(Document { root, bin: self.bin, image_files, stats: self.stats })
     }
 }
 

@@ -16,6 +16,12 @@
 //! Generated PNGs may come from a [`TextureCache`] (in memory, on disk): the bytes are the
 //! same either way, so the cache never changes a model.
 //!
+//! The binary buffer is never held whole while a `.glb` is written (the private `buffer`
+//! module): images are shared with the cache and the scene, and the instance attributes of
+//! `EXT_mesh_gpu_instancing` (nearly all of a city's buffer) are made from the scene's nodes
+//! a window at a time while the window before is written. A `.gltf`'s `.bin` is made whole,
+//! since its name is a hash of its content.
+//!
 //! Writes are atomic, and so is a `.gltf` with its side files as a set: every file goes to a
 //! temporary file in the output directory first; side files (`.bin`, `.png`) get new names
 //! derived from their content and from the output's whole file name, extension included
@@ -31,6 +37,7 @@
 #![allow(clippy::result_large_err)]
 
 use crate::lang::codes::Code;
+mod buffer;
 mod gltf;
 mod instancing;
 mod texcache;
@@ -260,47 +267,96 @@ pub fn write(scene: &Scene, path: &Path, opts: &ExportOptions) -> Result<WriteSt
         TextureMode::External => gltf::Images::Files { prefix: &file_name },
         TextureMode::Embedded | TextureMode::None => gltf::Images::InBuffer,
     };
-    let mut doc = crate::threads::in_pool(opts.threads, || gltf::build(scene, opts, images))?;
+    // The build and the writing on one pool: the buffer's instance attributes are made as
+    // they are written.
+    crate::threads::in_pool(opts.threads, || {
+        let doc = gltf::build(scene, opts, images)?;
+        write_document(doc, path, format, &file_name)
+    })
+}
+
+/// Writes a built document as `path` (and its side files).
+fn write_document(
+    mut doc: gltf::Document,
+    path: &Path,
+    format: Format,
+    file_name: &str,
+) -> Result<WriteStats, Diagnostic> {
     let dir = match path.parent() {
         Some(p) if !p.as_os_str().is_empty() => p.to_path_buf(),
         _ => PathBuf::from("."),
     };
 
-    // Each file is a list of parts, so the .glb's JSON and BIN are not copied together.
-    let mut files: Vec<(PathBuf, Vec<Vec<u8>>)> = Vec::with_capacity(doc.image_files.len() + 2);
+    // Each file is a list of pieces, so the .glb's JSON and BIN are not copied together
+    // and its BIN is made as it is written.
+    let mut files: Vec<(PathBuf, Vec<Piece>)> = Vec::with_capacity(doc.image_files.len() + 2);
     for (name, png) in std::mem::take(&mut doc.image_files) {
-        files.push((dir.join(name), vec![png]));
+        files.push((dir.join(name), vec![Piece::Shared(png)]));
     }
     match format {
         Format::Glb => {
             let head = glb_head(&doc.root, doc.bin.len())?;
-            files.push((path.to_path_buf(), vec![head, doc.bin]));
+            files.push((path.to_path_buf(), vec![Piece::Bytes(head), Piece::Buffer(doc.bin)]));
         }
         Format::Gltf => {
-            let bin = std::mem::take(&mut doc.bin);
+            // Named by a hash of its content, so made whole first.
+            let bin = doc.bin.to_vec();
             if let Some(buffer) = doc.root.buffers.first_mut() {
                 let name = format!("{file_name}.{}.bin", content_tag(&bin));
                 buffer.uri = Some(gltf::uri_for(&name));
-                files.push((dir.join(name), vec![bin]));
+                files.push((dir.join(name), vec![Piece::Bytes(bin)]));
             }
             let json = json_bytes(&doc.root, true, 0)?;
-            files.push((path.to_path_buf(), vec![json]));
+            files.push((path.to_path_buf(), vec![Piece::Bytes(json)]));
         }
     }
     let mut stats = doc.stats;
-    stats.bytes = files.iter().flat_map(|(_, parts)| parts).map(Vec::len).sum();
+    stats.bytes = files.iter().flat_map(|(_, pieces)| pieces).map(Piece::len).sum();
     write_atomically(&files)?;
     Ok(stats)
+}
+
+/// A piece of a file being written.
+enum Piece<'s> {
+    /// Bytes made already.
+    Bytes(Vec<u8>),
+    /// Bytes shared with a cache or the scene (a PNG).
+    Shared(Arc<[u8]>),
+    /// A glTF buffer, made as it is written.
+    Buffer(buffer::Buffer<'s>),
+}
+
+impl Piece<'_> {
+    fn len(&self) -> usize {
+        match self {
+            Piece::Bytes(b) => b.len(),
+            Piece::Shared(b) => b.len(),
+            Piece::Buffer(b) => b.len(),
+        }
+    }
+
+    fn write_to(&self, file: &mut fs::File) -> std::io::Result<()> {
+        match self {
+            Piece::Bytes(b) => file.write_all(b),
+            Piece::Shared(b) => file.write_all(b),
+            Piece::Buffer(b) => b.write_to(file),
+        }
+    }
 }
 
 /// The `.glb` bytes of `scene`: what [`write()`] would write to a `.glb` file, with the
 /// textures embedded even for [`TextureMode::External`] (there is no directory to put
 /// them in).
 pub fn to_glb_bytes(scene: &Scene, opts: &ExportOptions) -> Result<Vec<u8>, Diagnostic> {
-    let doc = crate::threads::in_pool(opts.threads, || gltf::build(scene, opts, gltf::Images::InBuffer))?;
-    let mut out = glb_head(&doc.root, doc.bin.len())?;
-    out.extend_from_slice(&doc.bin);
-    Ok(out)
+    crate::threads::in_pool(opts.threads, || {
+        let doc = gltf::build(scene, opts, gltf::Images::InBuffer)?;
+        let mut out = glb_head(&doc.root, doc.bin.len())?;
+        out.reserve_exact(doc.bin.len());
+        doc.bin
+            .write_to(&mut out)
+            .map_err(|e| Diagnostic::global(gltf::CODE, format!("cannot write the buffer: {e}")))?;
+        Ok(out)
+    })
 }
 
 /// The JSON text of `root`, after `prefix` zero bytes (room for a container header).
@@ -355,7 +411,7 @@ fn io_error(path: &Path, e: std::io::Error) -> Diagnostic {
 
 /// Writes one file atomically (a temporary sibling renamed over it), for `fnt fmt`.
 pub(crate) fn write_file_atomically(path: &Path, bytes: &[u8]) -> Result<(), Diagnostic> {
-    write_atomically(&[(path.to_path_buf(), vec![bytes.to_vec()])])
+    write_atomically(&[(path.to_path_buf(), vec![Piece::Bytes(bytes.to_vec())])])
 }
 
 /// Checks the name of a JSON side output (`--report FILE`) before any work is done: it
@@ -375,7 +431,7 @@ pub fn check_json_output(path: &Path, flag: &str) -> Result<(), Diagnostic> {
 /// and an existing one untouched.
 pub fn write_json_output(path: &Path, bytes: &[u8]) -> Result<(), Diagnostic> {
     check_json_output(path, "output")?;
-    write_atomically(&[(path.to_path_buf(), vec![bytes.to_vec()])])
+    write_atomically(&[(path.to_path_buf(), vec![Piece::Bytes(bytes.to_vec())])])
 }
 
 /// The prefix of this output's temporary files: short and fixed in length whatever the
@@ -497,7 +553,7 @@ fn read_json_part(path: &Path) -> Option<Vec<u8>> {
 /// Writes every file to a temporary sibling, renames the side files (all but the last of
 /// `files`) to their new names, then the main file (the last), and finally removes the side
 /// files of the model it replaced. On failure, nothing of the new model is left.
-fn write_atomically(files: &[(PathBuf, Vec<Vec<u8>>)]) -> Result<(), Diagnostic> {
+fn write_atomically(files: &[(PathBuf, Vec<Piece>)]) -> Result<(), Diagnostic> {
     static COUNTER: AtomicU64 = AtomicU64::new(0);
     let Some((main, _)) = files.last() else { return Ok(()) };
     let dir = match main.parent() {
@@ -515,7 +571,7 @@ fn write_atomically(files: &[(PathBuf, Vec<Vec<u8>>)]) -> Result<(), Diagnostic>
         temps.0.push(temp);
         parts
             .iter()
-            .try_for_each(|part| file.write_all(part))
+            .try_for_each(|part| part.write_to(&mut file))
             .and_then(|()| file.sync_all())
             .map_err(|e| io_error(path, e))?;
     }
