@@ -172,12 +172,14 @@ impl<'s> Buffer<'s> {
         out
     }
 
+    /// Writes a part of instance elements: each window is made while the one before is
+    /// written, both as jobs of the pool (the first writes nothing), so a window is made on
+    /// the pool's threads even when this is called from outside the pool.
     fn write_members<W: Write + Send>(&self, size: usize, runs: &[(usize, Fill)], out: &mut W) -> io::Result<()> {
         let total: usize = runs.iter().map(|(l, _)| self.lists[*l].len()).sum();
         let (mut ready, mut next) = (Vec::new(), Vec::new());
-        self.fill_window(size, runs, 0, &mut ready);
-        let mut at = ready.len() / size;
-        while !ready.is_empty() {
+        let mut at = 0;
+        loop {
             let (written, ()) = rayon::join(
                 || out.write_all(&ready),
                 || {
@@ -188,10 +190,12 @@ impl<'s> Buffer<'s> {
                 },
             );
             written?;
+            if next.is_empty() {
+                return Ok(());
+            }
             at += next.len() / size;
             std::mem::swap(&mut ready, &mut next);
         }
-        Ok(())
     }
 
     /// Makes into `out` (emptied first) the elements from number `from` of the runs laid end
