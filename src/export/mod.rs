@@ -476,40 +476,10 @@ fn clean_stale_temps(dir: &Path, main: &Path) {
     }
 }
 
-/// The side files the model now at `main` refers to, as far as they are files this module
-/// names for that very output (`FILE.<tag>.bin`, `FILE.<kind><variant>.<tag>.png` in the same
-/// folder, `FILE` being `main`'s file name): only those may be removed when the model is
-/// replaced, whatever URIs a foreign file at that path lists, and never the side files of a
-/// sibling output such as `k.glb` beside `k.gltf`.
-fn own_side_files(main: &Path) -> Vec<PathBuf> {
-    let Some(json) = read_json_part(main) else { return Vec::new() };
-    // Only the URIs are read: every other member is skipped without being built (the JSON
-    // of a model with a node per shape is tens of MB, as a `Value` ten times that).
-    #[derive(serde::Deserialize)]
-    struct Uri {
-        uri: Option<String>,
-    }
-    #[derive(serde::Deserialize)]
-    struct Refs {
-        #[serde(default)]
-        buffers: Vec<Uri>,
-        #[serde(default)]
-        images: Vec<Uri>,
-    }
-    let Ok(refs) = serde_json::from_slice::<Refs>(&json) else { return Vec::new() };
-    let file_name = main.file_name().map(|s| s.to_string_lossy().into_owned()).unwrap_or_default();
-    let dir = main.parent().unwrap_or(Path::new(""));
-    let uris = refs.buffers.iter().chain(&refs.images).filter_map(|item| item.uri.as_deref());
-    let mut out = Vec::new();
-    for uri in uris {
-        let name = crate::geom::asset::percent_decode(uri);
-        if is_own_side_file(&file_name, &name) {
-            out.push(dir.join(name));
-        }
-    }
-    out
-}
-
+/// Whether `name` is a side file this module names for the output named `main_name`
+/// (`FILE.<tag>.bin`, `FILE.<kind><variant>.<tag>.png`, `FILE.<name>.<tag>.jpg`, `FILE` being
+/// the output's whole file name): only those may be removed when the model is replaced,
+/// never the side files of a sibling output such as `k.glb` beside `k.gltf`.
 fn is_own_side_file(main_name: &str, name: &str) -> bool {
     let is_tag = |t: &str| t.len() == 16 && t.bytes().all(|b| b.is_ascii_hexdigit());
     if main_name.is_empty() || name.contains(['/', '\\']) || name.starts_with('.') {
@@ -525,29 +495,6 @@ fn is_own_side_file(main_name: &str, name: &str) -> bool {
     let image = rest.strip_suffix(".png").or_else(|| rest.strip_suffix(".jpg"));
     let Some((part, tag)) = image.and_then(|r| r.split_once('.')) else { return false };
     !part.is_empty() && part.bytes().all(|b| b.is_ascii_alphanumeric()) && is_tag(tag)
-}
-
-/// The JSON of an existing `.gltf`, or the JSON chunk of a `.glb`; `None` when there is no
-/// such file or it is not one.
-fn read_json_part(path: &Path) -> Option<Vec<u8>> {
-    use std::io::Read;
-    const CAP: u64 = 1 << 30;
-    let meta = fs::symlink_metadata(path).ok()?;
-    if !meta.is_file() {
-        return None;
-    }
-    let mut f = fs::File::open(path).ok()?;
-    let mut head = [0u8; 20];
-    let n = f.read(&mut head).ok()?;
-    if n == 20 && &head[0..4] == b"glTF" && &head[16..20] == b"JSON" {
-        let len = u32::from_le_bytes([head[12], head[13], head[14], head[15]]) as u64;
-        let mut json = Vec::new();
-        f.take(len.min(CAP)).read_to_end(&mut json).ok()?;
-        return Some(json);
-    }
-    let mut all = head[..n].to_vec();
-    f.take(CAP).read_to_end(&mut all).ok()?;
-    Some(all)
 }
 
 /// Writes every file to a temporary sibling, renames the side files (all but the last of
@@ -575,7 +522,6 @@ fn write_atomically(files: &[(PathBuf, Vec<Piece>)]) -> Result<(), Diagnostic> {
             .and_then(|()| file.sync_all())
             .map_err(|e| io_error(path, e))?;
     }
-    let old_sides = own_side_files(main);
     // New side files that did not exist before: removed again if the switch fails. One that
     // existed has the same content (its name says so) and may belong to the old model.
     let mut placed: Vec<&Path> = Vec::new();
@@ -598,10 +544,12 @@ fn write_atomically(files: &[(PathBuf, Vec<Piece>)]) -> Result<(), Diagnostic> {
     if let Ok(d) = fs::File::open(&dir) {
         let _ = d.sync_all(); // make the renames durable; not all systems allow it
     }
-    // The old model's side files, and any other file named as a side file of this very
-    // output: a build killed after its main file was renamed, before it removed the side
-    // files of the model it replaced, leaves them listed by no model.
-    for old in old_sides.into_iter().chain(side_files_named_for(&dir, main)) {
+    // Every file named as a side file of this very output that the new model does not
+    // use: the old model's (all of them are so named), and those a build killed after its
+    // main file was renamed, before it removed the side files of the model it replaced,
+    // left listed by no model. The old model itself is not read: its JSON is tens of MB
+    // for a model with a node per shape, and parsing it took a quarter of such a build.
+    for old in side_files_named_for(&dir, main) {
         // Same folder, so the names decide (`./x` and `x` are one file).
         if !files.iter().any(|(p, _)| p.file_name() == old.file_name()) {
             let _ = fs::remove_file(old);
