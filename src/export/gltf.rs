@@ -22,7 +22,7 @@ use glam::{Affine3A, Mat3A, Vec2, Vec3, Vec3A};
 use gltf_json as json;
 use json::validation::{Checked::Valid, USize64};
 use rayon::prelude::*;
-use std::collections::{BTreeMap, BTreeSet};
+use std::collections::{BTreeMap, BTreeSet, HashMap};
 use std::sync::Arc;
 
 /// Instances one task of a parallel loop handles at least: the loop costs a few
@@ -400,6 +400,9 @@ struct Builder<'s> {
     stats: WriteStats,
     /// `extensionsUsed`.
     extensions_used: Vec<String>,
+    /// The `extras` of each source met, made once (a model has a few dozen sources and can
+    /// have millions of nodes).
+    sources: HashMap<&'s str, Box<serde_json::value::RawValue>, foldhash::fast::RandomState>,
 }
 
 impl<'s> Builder<'s> {
@@ -415,7 +418,19 @@ impl<'s> Builder<'s> {
             materials: BTreeMap::new(),
             stats: WriteStats::default(),
             extensions_used: Vec::new(),
+            sources: HashMap::default(),
         }
+    }
+
+    /// A node's `extras` for the rule that made it (`file:line`), if known.
+    fn extras(&mut self, source: Option<&'s str>) -> Result<Option<Box<serde_json::value::RawValue>>, Diagnostic> {
+        let Some(source) = source else { return Ok(None) };
+        if let Some(made) = self.sources.get(source) {
+            return Ok(Some(made.clone()));
+        }
+        let made = source_extras(source)?;
+        self.sources.insert(source, made.clone());
+        Ok(Some(made))
     }
 
     fn textured(&self, material: u32) -> bool {
@@ -633,10 +648,7 @@ impl<'s> Builder<'s> {
                 .filter(|&&c| remap[c as usize] != u32::MAX)
                 .map(|&c| json::Index::new(remap[c as usize]))
                 .collect();
-            let extras = match &node.source {
-                Some(source) => Some(source_extras(source)?),
-                None => None,
-            };
+            let extras = self.extras(node.source.as_deref())?;
             self.nodes.push(json::Node {
                 children: (!children.is_empty()).then_some(children),
                 extras,
@@ -743,10 +755,7 @@ impl<'s> Builder<'s> {
             let mesh = pairs[&g.pair].expect("only pairs with a mesh are instanced");
             self.stats.triangles += self.meshes_triangles(mesh) * len;
             let first = node_of(&self.bin.nodes(list)[0]);
-            let extras = match &first.source {
-                Some(source) => Some(source_extras(source)?),
-                None => None,
-            };
+            let extras = self.extras(first.source.as_deref())?;
             let mut others = serde_json::Map::new();
             others.insert(INSTANCING.to_string(), serde_json::json!({ "attributes": attributes }));
             let index = json::Index::push(
