@@ -25,6 +25,7 @@ use glam::{DVec2, Vec2};
 use std::collections::HashMap;
 use std::hash::{Hash, Hasher};
 use std::path::Path;
+use std::sync::Arc;
 
 /// Most points of one lot (all its rings): a building footprint is tens of points, a
 /// parcel hundreds; past this the crossing check would be slow for no gain.
@@ -500,13 +501,14 @@ pub fn mesh(
 ) -> Result<(Scene, crate::mesher::MeshStats, Vec<Derivation>), Diagnostic> {
     let mut opts = *opts;
     let (mut scene, mut stats) = (Scene::default(), crate::mesher::MeshStats::default());
-    let mut shared = HashMap::new();
+    let mut shared = Shared::default();
     let mut trees = Vec::with_capacity(built.len());
     for (i, d) in built {
         let (part, st) = crate::mesher::mesh(&d.tree, &opts)?;
         opts.max_vertices = opts.max_vertices.saturating_sub(st.vertices);
         let held = part.meshes.iter().map(crate::mesher::mesh_bytes).sum::<usize>()
-            + part.nodes.len() * std::mem::size_of::<crate::scene::SceneNode>();
+            + part.nodes.len() * std::mem::size_of::<crate::scene::SceneNode>()
+            + part.child_ids.len() * 4;
         opts.max_memory = opts.max_memory.saturating_sub(held);
         stats.terminals += st.terminals;
         stats.triangles += st.triangles;
@@ -518,9 +520,29 @@ pub fn mesh(
     Ok((scene, stats, trees))
 }
 
-/// Appends `part` to `scene` under a new root node named `name`, sharing the meshes and
-/// materials the two have in common.
-fn append(scene: &mut Scene, part: Scene, name: String, meshes: &mut HashMap<u64, Vec<u32>>) {
+/// What the lots' scenes have in common, found as they are appended.
+#[derive(Default)]
+struct Shared {
+    /// The scene's meshes by fingerprint ([`mesh_key`]).
+    meshes: HashMap<u64, Vec<u32>>,
+    /// The scene's names by text.
+    names: HashMap<Arc<str>, u32>,
+    /// The scene's sources by text.
+    sources: HashMap<Arc<str>, u32>,
+}
+
+/// The index of `s` in `table`, added if new (`ids` knows the table's strings).
+fn intern(table: &mut Vec<Arc<str>>, ids: &mut HashMap<Arc<str>, u32>, s: &Arc<str>) -> u32 {
+    *ids.entry(s.clone()).or_insert_with(|| {
+        table.push(s.clone());
+        (table.len() - 1) as u32
+    })
+}
+
+/// Appends `part` to `scene` under a new root node named `name`, sharing the meshes,
+/// materials, names and sources the two have in common.
+fn append(scene: &mut Scene, part: Scene, name: String, shared: &mut Shared) {
+    let meshes = &mut shared.meshes;
     let mesh_ids: Vec<u32> = part
         .meshes
         .into_iter()
@@ -546,18 +568,28 @@ fn append(scene: &mut Scene, part: Scene, name: String, meshes: &mut HashMap<u64
             }
         })
         .collect();
+    let name_ids: Vec<u32> = part.names.iter().map(|s| intern(&mut scene.names, &mut shared.names, s)).collect();
+    let source_ids: Vec<u32> =
+        part.sources.iter().map(|s| intern(&mut scene.sources, &mut shared.sources, s)).collect();
     let base = scene.nodes.len() as u32 + 1;
     let root = scene.nodes.len() as u32;
-    scene.nodes.push(crate::scene::SceneNode {
-        name: name.into(),
+    let roots: Vec<u32> = part.roots.iter().map(|r| r + base).collect();
+    let lot = crate::scene::SceneNode {
+        name: intern(&mut scene.names, &mut shared.names, &Arc::from(name)),
         scale: glam::Vec3::ONE,
         // A lot keeps a node of its own, like a labelled shape: instancing groups within it.
         labelled: true,
-        children: part.roots.iter().map(|r| r + base).collect(),
         ..Default::default()
-    });
+    };
+    scene.nodes.push(lot);
+    scene.set_children(root, &roots);
+    let child_base = scene.child_ids.len() as u32;
+    scene.child_ids.extend(part.child_ids.iter().map(|c| c + base));
     for mut n in part.nodes {
-        n.children.iter_mut().for_each(|c| *c += base);
+        n.children.start = n.children.start.saturating_add(child_base);
+        // An index outside the part's tables stays outside the scene's: no name, no source.
+        n.name = name_ids.get(n.name as usize).copied().unwrap_or(u32::MAX);
+        n.source = n.source.and_then(|s| source_ids.get(s as usize).copied());
         n.mesh = n.mesh.map(|(m, k)| (mesh_ids[m as usize], mat_ids[k as usize]));
         scene.nodes.push(n);
     }

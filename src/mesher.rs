@@ -9,7 +9,7 @@ use crate::eval::charge::{simple_key, unique_charge, CUBOID_BYTES};
 use crate::eval::tree::{flags, Geom, ShapeTree};
 use crate::geom::{self, Mesh};
 use crate::lang::codes::Code;
-use crate::scene::{MaterialDef, Scene, SceneNode};
+use crate::scene::{ChildRange, MaterialDef, Scene, SceneNode};
 use glam::Vec3;
 use rayon::prelude::*;
 use std::collections::HashMap;
@@ -296,8 +296,6 @@ fn mesh_in_pool(tree: &ShapeTree, opts: &MeshOptions) -> Result<(Scene, MeshStat
     let mut mat_of_look = vec![u32::MAX; tree.looks.len()];
     // Which nodes have any geometry below them (children come after parents in the arena).
     let mut has_geom = vec![false; tree.nodes.len()];
-    // The mesh each drawn terminal draws (`u32::MAX`: none); its material is its look's.
-    let mut mesh_of: Vec<u32> = vec![u32::MAX; tree.nodes.len()];
     let mut own = OwnAssets::default();
     let order = {
         let mut v = Vec::with_capacity(tree.nodes.len());
@@ -310,7 +308,8 @@ fn mesh_in_pool(tree: &ShapeTree, opts: &MeshOptions) -> Result<(Scene, MeshStat
     // The keys are made a chunk of `order` per task, each chunk numbering its own keys;
     // then the chunks' keys are numbered in chunk order, which numbers them as one pass
     // over `order` would, and the budget stops at the same shape for any number of threads.
-    // `mesh_index` follows `order`: the mesh of each node of the walk.
+    // `mesh_index` follows `order`: the mesh of each node of the walk (once the meshes are
+    // built, only of a terminal that draws it; its material is its look's).
     let mut mesh_index = vec![u32::MAX; order.len()];
     let chunk_keys: Vec<Vec<(Vec<u32>, u32)>> = mesh_index
         .par_chunks_mut(KEY_CHUNK)
@@ -346,7 +345,8 @@ fn mesh_in_pool(tree: &ShapeTree, opts: &MeshOptions) -> Result<(Scene, MeshStat
             }
         }
     }
-    for (&id, &mi) in order.iter().zip(&mesh_index) {
+    for (&id, at_mesh) in order.iter().zip(mesh_index.iter_mut()) {
+        let mi = *at_mesh;
         let n = &tree.nodes[id as usize];
         if !drawn(n) {
             continue;
@@ -381,6 +381,7 @@ fn mesh_in_pool(tree: &ShapeTree, opts: &MeshOptions) -> Result<(Scene, MeshStat
         }
         let mesh = &scene.meshes[mi as usize];
         if mesh.is_empty() {
+            *at_mesh = u32::MAX;
             continue;
         }
         stats.terminals += 1;
@@ -398,58 +399,139 @@ fn mesh_in_pool(tree: &ShapeTree, opts: &MeshOptions) -> Result<(Scene, MeshStat
             m => m,
         };
         debug_assert_eq!(mat_of_look[n.look as usize], mat);
-        mesh_of[id as usize] = mi;
         mark_drawn(tree, &mut has_geom, id);
     }
     let part_base = scene.meshes.len() as u32;
     scene.meshes.append(&mut own.meshes);
     stats.unique_meshes = scene.meshes.len();
-    drop(mesh_index);
-    let layout =
-        Layout { tree, has_geom: &has_geom, mesh_of: &mesh_of, mat_of_look: &mat_of_look, parts: &own.of, part_base };
-    // How many scene nodes each tree node makes and what they cost, on the pool's threads;
-    // then, in order, where each node's first scene node goes and the budget (the error
-    // names the same shape on any number of threads).
-    let counted: Vec<(u32, u32)> =
-        order.par_iter().with_min_len(CHUNK).map_init(Names::default, |names, &id| layout.count(names, id)).collect();
-    let mut scene_id = vec![u32::MAX; tree.nodes.len()];
-    let mut total = 0usize;
-    for (at, (&id, &(block, charge))) in order.iter().zip(&counted).enumerate() {
-        if block == 0 {
-            continue;
+    scene.names = (0..tree.symbols.len() as u32).map(|s| Arc::from(tree.symbols.name(s))).collect();
+    let part_names: Vec<u32> = match own.of.is_empty() {
+        true => Vec::new(),
+        false => {
+            let names: Vec<String> = scene.materials.iter().map(|m| m.name.clone()).collect();
+            names.iter().map(|m| scene.name_id(m)).collect()
         }
-        bytes += charge as usize;
-        if bytes > opts.max_memory {
-            return Err(memory_spent(tree, id, opts, "scene nodes"));
-        }
-        scene_id[id as usize] = total as u32;
-        // The walk starts at the root and reaches every other node from its parent, so
-        // only its first node can be a root (not reading every node's parent here saves
-        // a cache miss a node on this serial pass).
-        if at == 0 && tree.nodes[id as usize].parent == u32::MAX {
-            scene.roots.push(total as u32);
-        }
-        total += block as usize;
-    }
-    // Which tree node (its place in `order`) each scene node comes from.
-    let mut owner = Vec::with_capacity(total);
-    for (at, &(block, _)) in counted.iter().enumerate() {
-        owner.extend(std::iter::repeat_n(at as u32, block as usize));
-    }
-    drop(counted);
-    // The nodes themselves, each written in its place (children are known from the tree),
-    // so they are the same for any number of threads.
-    let Scene { nodes, materials, .. } = &mut scene;
-    let materials = &*materials;
-    (0..total as u32)
-        .into_par_iter()
-        .with_min_len(CHUNK)
-        .map_init(Names::default, |names, s| {
-            let id = order[owner[s as usize] as usize];
-            layout.node(names, materials, &scene_id, id, s - scene_id[id as usize])
-        })
-        .collect_into_vec(nodes);
+    };
+    let layout = Layout {
+        tree,
+        mesh_at: &mesh_index,
+        mat_of_look: &mat_of_look,
+        parts: &own.of,
+        part_base,
+        part_names: &part_names,
+    };
+    let plan = plan_nodes(&layout, &order, &has_geom, &mut scene, &mut bytes, opts)?;
+    drop(has_geom);
+    fill_nodes(&layout, &order, &plan, &mut scene);
     Ok((scene, stats))
+}
+
+/// Where the scene nodes go, found before any is made: the first scene node of each tree
+/// node, and where each chunk of the walk puts its nodes and its children's ids.
+struct NodePlan {
+    /// The first scene node of each tree node (`u32::MAX`: none, it has no geometry).
+    scene_id: Vec<u32>,
+    /// Per chunk of the walk ([`CHUNK`] nodes), and one past the last: its first scene
+    /// node and its first place in the scene's `child_ids`.
+    starts: Vec<(usize, usize)>,
+    /// The index in the scene's sources of each place (file, offset) a node comes from.
+    sources: Map<(u32, u32), Option<u32>>,
+}
+
+/// Counts the scene nodes of every tree node and their children on the pool's threads, a
+/// chunk of the walk per task; then, in order, numbers the nodes and their sources and
+/// charges the budget (the error names the same shape on any number of threads).
+fn plan_nodes(
+    layout: &Layout,
+    order: &[u32],
+    has_geom: &[bool],
+    scene: &mut Scene,
+    bytes: &mut usize,
+    opts: &MeshOptions,
+) -> Result<NodePlan, Diagnostic> {
+    let tree = layout.tree;
+    // One list for the whole walk, not one a chunk: freed, it goes back to the system
+    // before the nodes are made, where the memory peaks.
+    let mut blocks = vec![(0u32, 0u32); order.len()];
+    let counted: Vec<Counted> = blocks
+        .par_chunks_mut(CHUNK)
+        .zip(order.par_chunks(CHUNK))
+        .enumerate()
+        .map_init(SourceLens::default, |lens, (chunk, (out, ids))| layout.count(lens, has_geom, chunk, ids, out))
+        .collect();
+    let mut plan = NodePlan {
+        scene_id: vec![u32::MAX; tree.nodes.len()],
+        starts: Vec::with_capacity(counted.len() + 1),
+        sources: Map::default(),
+    };
+    let mut by_text: Map<String, u32> = Map::default();
+    let (mut total, mut kids) = (0usize, 0usize);
+    for (chunk, c) in counted.iter().enumerate() {
+        for &(place, id) in &c.places {
+            plan.sources.entry(place).or_insert_with(|| {
+                let text = tree.source_of(id)?;
+                Some(*by_text.entry(text).or_insert_with_key(|t| {
+                    scene.sources.push(Arc::from(t.as_str()));
+                    (scene.sources.len() - 1) as u32
+                }))
+            });
+        }
+        plan.starts.push((total, kids));
+        let at = chunk * CHUNK;
+        let these = &blocks[at..order.len().min(at + CHUNK)];
+        for (j, (&id, &(block, charge))) in order[at..].iter().zip(these).enumerate() {
+            if block == 0 {
+                continue;
+            }
+            *bytes += charge as usize;
+            if *bytes > opts.max_memory {
+                return Err(memory_spent(tree, id, opts, "scene nodes"));
+            }
+            plan.scene_id[id as usize] = total as u32;
+            // The walk starts at the root and reaches every other node from its parent, so
+            // only its first node can be a root (not reading every node's parent here saves
+            // a cache miss a node on this serial pass).
+            if chunk == 0 && j == 0 && tree.nodes[id as usize].parent == u32::MAX {
+                scene.roots.push(0);
+            }
+            total += block as usize;
+        }
+        kids += c.kids;
+    }
+    plan.starts.push((total, kids));
+    Ok(plan)
+}
+
+/// Makes the scene nodes and their lists of children, a chunk of the walk per task on the
+/// pool's threads, each in its own slices of `nodes` and `child_ids` (planned before), so
+/// they are the same for any number of threads.
+fn fill_nodes(layout: &Layout, order: &[u32], plan: &NodePlan, scene: &mut Scene) {
+    let (total, kids) = plan.starts.last().copied().unwrap_or((0, 0));
+    scene.nodes.par_extend(rayon::iter::repeat_n(SceneNode::default(), total));
+    scene.child_ids = vec![0; kids];
+    let mut jobs = Vec::with_capacity(plan.starts.len());
+    let (mut nodes, mut child_ids) = (&mut scene.nodes[..], &mut scene.child_ids[..]);
+    for (chunk, w) in plan.starts.windows(2).enumerate() {
+        let (these, rest) = std::mem::take(&mut nodes).split_at_mut(w[1].0 - w[0].0);
+        let (their_kids, kids_rest) = std::mem::take(&mut child_ids).split_at_mut(w[1].1 - w[0].1);
+        (nodes, child_ids) = (rest, kids_rest);
+        let ids = &order[chunk * CHUNK..order.len().min((chunk + 1) * CHUNK)];
+        jobs.push((chunk * CHUNK, ids, Fill { nodes: these.iter_mut(), kids: their_kids, at: 0, base: w[0].1 as u32 }));
+    }
+    jobs.into_par_iter().for_each_init(SourceIds::default, |sources, (first, ids, mut out)| {
+        for (at, &id) in (first..).zip(ids) {
+            let sid = plan.scene_id[id as usize];
+            if sid == u32::MAX {
+                continue;
+            }
+            let n = &layout.tree.nodes[id as usize];
+            let source = sources.get((n.span.file, n.span.start), &plan.sources);
+            let drawn = |c: u32| plan.scene_id[c as usize] != u32::MAX;
+            let first_node = |c: u32| plan.scene_id[c as usize];
+            layout.block(at, id, sid, (name_symbol(n), source), drawn, first_node, &mut out);
+        }
+        debug_assert!(out.nodes.next().is_none() && out.at == out.kids.len(), "every planned node is made");
+    });
 }
 
 /// Nodes of the walk one task of the first pass keys at least.
@@ -504,83 +586,155 @@ fn chunk_keys(tree: &ShapeTree, ids: &[u32], local: &mut [u32]) -> Vec<(Vec<u32>
     keys
 }
 
-/// Scene nodes a parallel loop makes at least per task: a node costs tens of nanoseconds,
-/// a task switch more.
+/// Tree nodes (of the walk) a task of the scene's passes takes: a node costs tens of
+/// nanoseconds, a task switch more.
 const CHUNK: usize = 2048;
 
-/// The names and sources of scene nodes, made once per thread (they are shared `Arc`s: a
-/// city has millions of nodes and a few dozen names). Names are looked up by symbol; a
-/// source in a small table by its place first (a rule file has a few dozen), then in a map.
-/// Slots of [`Names`]' table of recent sources.
+/// Slots of the tables of recent sources ([`SourceLens`], [`SourceIds`]): a rule file has
+/// a few dozen places nodes come from.
 const RECENT_SOURCES: usize = 64;
 
-/// A scene node's `source`, shared.
-type Source = Option<Arc<str>>;
+/// The place a node comes from: its span's (file, start).
+type Place = (u32, u32);
 
-#[derive(Default)]
-struct Names {
-    by_symbol: Vec<Option<Arc<str>>>,
-    recent: Vec<Option<((u32, u32), Source)>>,
-    sources: Map<(u32, u32), Option<Arc<str>>>,
+/// The slot of a place in a table of [`RECENT_SOURCES`].
+fn recent_slot(place: Place) -> usize {
+    ((place.0.rotate_left(16) ^ place.1).wrapping_mul(0x9E37_79B9) >> 26) as usize % RECENT_SOURCES
 }
 
-impl Names {
-    /// The label of node `id`, or its rule's name.
-    #[inline]
-    fn name(&mut self, tree: &ShapeTree, id: u32) -> &Arc<str> {
-        let n = &tree.nodes[id as usize];
-        let symbol = name_symbol(n) as usize;
-        if self.by_symbol.len() <= symbol {
-            self.by_symbol.resize(symbol + 1, None);
-        }
-        self.by_symbol[symbol].get_or_insert_with(|| Arc::from(tree.symbols.name(symbol as u32)))
-    }
+/// The lengths of the nodes' sources, one table per thread of the count: looked up in a
+/// small table by place first, then in a map; each remembers the last chunk that met it
+/// (its number plus one), so a chunk lists each of its places once.
+#[derive(Default)]
+struct SourceLens {
+    recent: Vec<Option<(Place, usize, usize)>>,
+    all: Map<Place, (usize, usize)>,
+}
 
-    /// The `file:line` of the rule that made node `id`.
+impl SourceLens {
+    /// The length of node `id`'s source, and whether chunk `chunk` meets its place first.
     #[inline]
-    fn source(&mut self, tree: &ShapeTree, id: u32) -> &Option<Arc<str>> {
+    fn get(&mut self, tree: &ShapeTree, id: u32, chunk: usize) -> (usize, bool) {
         let n = &tree.nodes[id as usize];
         let place = (n.span.file, n.span.start);
         if self.recent.is_empty() {
             self.recent.resize(RECENT_SOURCES, None);
         }
-        let mix = (place.0.rotate_left(16) ^ place.1).wrapping_mul(0x9E37_79B9) >> 26;
-        let slot = &mut self.recent[mix as usize % RECENT_SOURCES];
-        if slot.as_ref().is_none_or(|(p, _)| *p != place) {
-            let source = self.sources.entry(place).or_insert_with(|| tree.source_of(id).map(Arc::from)).clone();
-            *slot = Some((place, source));
+        let slot = &mut self.recent[recent_slot(place)];
+        match slot {
+            Some((p, len, seen)) if *p == place && *seen == chunk + 1 => (*len, false),
+            _ => {
+                let entry = self.all.entry(place).or_insert_with(|| (tree.source_of(id).map_or(0, |s| s.len()), 0));
+                let first = entry.1 != chunk + 1;
+                entry.1 = chunk + 1;
+                *slot = Some((place, entry.0, chunk + 1));
+                (entry.0, first)
+            }
         }
-        &slot.as_ref().expect("just filled").1
+    }
+}
+
+/// The nodes' sources as indices into the scene's, one table per thread of the fill: a
+/// small table by place in front of the plan's map.
+#[derive(Default)]
+struct SourceIds {
+    recent: Vec<Option<(Place, Option<u32>)>>,
+}
+
+impl SourceIds {
+    #[inline]
+    fn get(&mut self, place: Place, all: &Map<Place, Option<u32>>) -> Option<u32> {
+        if self.recent.is_empty() {
+            self.recent.resize(RECENT_SOURCES, None);
+        }
+        let slot = &mut self.recent[recent_slot(place)];
+        match slot {
+            Some((p, id)) if *p == place => *id,
+            _ => {
+                let id = all.get(&place).copied().flatten();
+                *slot = Some((place, id));
+                id
+            }
+        }
+    }
+}
+
+/// What a chunk of the walk counted (besides each tree node's scene nodes and what they
+/// cost): the ids its nodes' children lists hold; and the places its nodes come from, each
+/// once (with a node from there), in order.
+struct Counted {
+    kids: usize,
+    places: Vec<(Place, u32)>,
+}
+
+/// Where [`Layout::block`] puts scene nodes: counted ([`Tally`]) or written ([`Fill`]).
+trait Sink {
+    /// The next scene node, with these children.
+    fn node(&mut self, node: SceneNode, children: impl Iterator<Item = u32>);
+}
+
+/// Counts scene nodes and their children.
+#[derive(Default)]
+struct Tally {
+    nodes: u32,
+    kids: u32,
+}
+
+impl Sink for Tally {
+    fn node(&mut self, _: SceneNode, children: impl Iterator<Item = u32>) {
+        self.nodes += 1;
+        self.kids += children.count() as u32;
+    }
+}
+
+/// Writes scene nodes into a chunk's slice of the scene's nodes and their children into
+/// its slice of `child_ids`, which starts at `base`.
+struct Fill<'o> {
+    nodes: std::slice::IterMut<'o, SceneNode>,
+    kids: &'o mut [u32],
+    /// The next child's place in `kids`.
+    at: usize,
+    base: u32,
+}
+
+impl Sink for Fill<'_> {
+    fn node(&mut self, node: SceneNode, children: impl Iterator<Item = u32>) {
+        let start = self.at;
+        for c in children {
+            // The plan counted these very lists: the slice has room.
+            if let Some(k) = self.kids.get_mut(self.at) {
+                *k = c;
+            }
+            self.at += 1;
+        }
+        let children = ChildRange { start: self.base + start as u32, len: (self.at - start) as u32 };
+        if let Some(slot) = self.nodes.next() {
+            *slot = SceneNode { children, ..node };
+        }
     }
 }
 
 /// What the scene nodes of a tree node are made from, once every terminal is meshed.
 struct Layout<'a> {
     tree: &'a ShapeTree,
-    /// Which tree nodes have geometry at or below them.
-    has_geom: &'a [bool],
-    /// The (mesh, material) each drawn terminal draws.
-    mesh_of: &'a [u32],
+    /// The mesh each node of the walk draws itself, by its place in the walk (`u32::MAX`:
+    /// none).
+    mesh_at: &'a [u32],
     /// The material of each look that a terminal's mesh is drawn with.
     mat_of_look: &'a [u32],
     /// Assets drawn with their own materials: node id → (part mesh, material).
     parts: &'a HashMap<u32, Vec<(u32, u32)>>,
     /// Index of the first part mesh in the scene's meshes.
     part_base: u32,
+    /// The name (in the scene's names) of each material's part nodes.
+    part_names: &'a [u32],
 }
 
 impl Layout<'_> {
-    /// Whether `id` has drawn children: a shape that is drawn and also has drawn children
-    /// (`A --> [ … B ]` leaves A as geometry) becomes a group at the identity with its own
-    /// mesh as a child, so the children's world transforms are not composed with A's.
-    fn grouped(&self, id: u32) -> bool {
-        self.tree.nodes[id as usize].children().any(|c| self.has_geom[c as usize])
-    }
-
-    /// The (mesh, material) terminal `id` draws itself, if any.
-    fn mesh_of(&self, id: u32) -> Option<(u32, u32)> {
-        let m = self.mesh_of[id as usize];
-        (m != u32::MAX).then(|| (m, self.mat_of_look[self.tree.nodes[id as usize].look as usize]))
+    /// The (mesh, material) the node `at` of the walk, tree node `n`, draws itself, if any.
+    fn mesh_of(&self, at: usize, n: &crate::eval::Node) -> Option<(u32, u32)> {
+        let m = self.mesh_at[at];
+        (m != u32::MAX).then(|| (m, self.mat_of_look[n.look as usize]))
     }
 
     fn parts_of(&self, id: u32) -> Option<&[(u32, u32)]> {
@@ -590,86 +744,102 @@ impl Layout<'_> {
         self.parts.get(&id).map(Vec::as_slice)
     }
 
-    /// The scene nodes of tree node `id` (0 without geometry), and what its node and its
-    /// object in the written JSON cost: the node; with asset parts, a node at the scope
-    /// when grouped and a node per part when there are several; its own mesh's node when
-    /// grouped, last.
-    fn count(&self, names: &mut Names, id: u32) -> (u32, u32) {
-        if !self.has_geom[id as usize] {
-            return (0, 0);
+    /// Counts the scene nodes of the chunk `ids` (number `chunk`) of the walk and their
+    /// children, and writes into `blocks` each tree node's scene nodes and what its node
+    /// and its object in the written JSON cost: the node, its children's ids, its name and
+    /// source.
+    fn count(
+        &self,
+        lens: &mut SourceLens,
+        has_geom: &[bool],
+        chunk: usize,
+        ids: &[u32],
+        blocks: &mut [(u32, u32)],
+    ) -> Counted {
+        let mut out = Counted { kids: 0, places: Vec::new() };
+        for ((at, &id), block) in (chunk * CHUNK..).zip(ids).zip(blocks) {
+            if !has_geom[id as usize] {
+                continue;
+            }
+            let mut tally = Tally::default();
+            self.block(at, id, 0, (0, None), |c| has_geom[c as usize], |_| 0, &mut tally);
+            // Only the lengths: the name's straight from the symbols.
+            let n = &self.tree.nodes[id as usize];
+            let name = self.tree.symbols.name(name_symbol(n)).len();
+            let (source, first) = lens.get(self.tree, id, chunk);
+            if first {
+                out.places.push(((n.span.file, n.span.start), id));
+            }
+            let charge = std::mem::size_of::<SceneNode>() + 4 * tally.kids as usize + 2 * (name + source) + 256;
+            *block = (tally.nodes, u32::try_from(charge).unwrap_or(u32::MAX));
+            out.kids += tally.kids as usize;
         }
-        let grouped = self.grouped(id);
-        let mut block = 1;
-        if let Some(parts) = self.parts_of(id) {
-            block += u32::from(grouped) + if parts.len() >= 2 { parts.len() as u32 } else { 0 };
-        }
-        block += u32::from(grouped && self.mesh_of[id as usize] != u32::MAX);
-        // Only the lengths: the name's straight from the symbols, no shared string made.
-        let n = &self.tree.nodes[id as usize];
-        let name = self.tree.symbols.name(name_symbol(n)).len();
-        let source = names.source(self.tree, id).as_ref().map_or(0, |s| s.len());
-        let charge = std::mem::size_of::<SceneNode>() + 2 * (name + source) + 256;
-        (block, u32::try_from(charge).unwrap_or(u32::MAX))
+        out
     }
 
-    /// Scene node `sub` of tree node `id` (see [`Layout::count`]); `scene_id` is where each
-    /// tree node's first scene node goes.
-    fn node(&self, names: &mut Names, materials: &[MaterialDef], scene_id: &[u32], id: u32, sub: u32) -> SceneNode {
-        let tree = self.tree;
-        let n = &tree.nodes[id as usize];
-        let sid = scene_id[id as usize];
-        let grouped = self.grouped(id);
+    /// The scene nodes of tree node `id` (the `at`th of the walk, which has geometry), into
+    /// `out` in order: its node, first at `sid`, named `name` with `source`; with asset
+    /// parts, a node at the scope when grouped and a node per part when there are several;
+    /// its own mesh's node when grouped, last. A shape that is drawn and also has drawn
+    /// children (`A --> [ … B ]` leaves A as geometry) is grouped: a group at the identity
+    /// with its own mesh as a child, so the children's world transforms are not composed
+    /// with A's. `drawn(c)` says whether tree node `c` has geometry, `first_node(c)` where
+    /// its first scene node goes.
+    #[allow(clippy::too_many_arguments)]
+    fn block(
+        &self,
+        at: usize,
+        id: u32,
+        sid: u32,
+        (name, source): (u32, Option<u32>),
+        drawn: impl Fn(u32) -> bool,
+        first_node: impl Fn(u32) -> u32,
+        out: &mut impl Sink,
+    ) {
+        let n = &self.tree.nodes[id as usize];
+        let grouped = n.children().any(&drawn);
         let parts = self.parts_of(id);
-        let name = names.name(tree, id).clone();
-        let source = names.source(tree, id).clone();
         let labelled = n.label != 0;
-        // Called once on every path, so the source is moved in, not cloned again.
-        let node = move |name: Arc<str>, translation, rotation, mesh, children, labelled| SceneNode {
+        let node = |translation, rotation, mesh| SceneNode {
             name,
             translation,
             rotation,
             scale: Vec3::ONE,
             mesh,
-            children,
+            children: ChildRange::default(),
             source,
             labelled,
         };
-        let several = parts.filter(|p| p.len() >= 2);
-        let part_nodes = |first: u32| several.map_or(Vec::new(), |p| (first..first + p.len() as u32).collect());
-        let mesh_of = self.mesh_of(id);
+        let several = parts.filter(|p| p.len() >= 2).unwrap_or(&[]);
+        let n_parts = several.len() as u32;
+        let mesh_of = self.mesh_of(at, n);
         let own_mesh = mesh_of.filter(|_| grouped);
-        if sub == 0 {
-            let (translation, rotation, mesh) = match (mesh_of, parts) {
-                (Some(m), _) if !grouped => (n.scope.origin, n.scope.rot, Some(m)),
-                (_, Some(p)) if !grouped => (n.scope.origin, n.scope.rot, single_part(p, self.part_base)),
-                _ => (Vec3::ZERO, glam::Quat::IDENTITY, None),
-            };
-            let drawn_children = n.children().filter(|&c| self.has_geom[c as usize]);
-            let mut children = match parts {
-                Some(_) if grouped => vec![sid + 1],
-                Some(_) => part_nodes(sid + 1),
-                // Allocated once at its size (a city has millions of these lists).
-                None => Vec::with_capacity(usize::from(own_mesh.is_some()) + drawn_children.clone().count()),
-            };
-            if own_mesh.is_some() {
-                let block = 1 + parts.map_or(0, |p| u32::from(grouped) + several.map_or(0, |_| p.len() as u32));
-                children.push(sid + block);
-            }
-            children.extend(drawn_children.map(|c| scene_id[c as usize]));
-            return node(name, translation, rotation, mesh, children, labelled);
-        }
-        let Some(p) = parts else {
-            // The only other node of a terminal without parts: its own mesh's.
-            return node(name, n.scope.origin, n.scope.rot, own_mesh, Vec::new(), labelled);
+        let (translation, rotation, mesh) = match (mesh_of, parts) {
+            (Some(m), _) if !grouped => (n.scope.origin, n.scope.rot, Some(m)),
+            (_, Some(p)) if !grouped => (n.scope.origin, n.scope.rot, single_part(p, self.part_base)),
+            _ => (Vec3::ZERO, glam::Quat::IDENTITY, None),
         };
-        if grouped && sub == 1 {
-            let one = single_part(p, self.part_base);
-            return node(name, n.scope.origin, n.scope.rot, one, part_nodes(sid + 2), labelled);
+        let lead = match parts {
+            Some(_) if grouped => sid + 1..sid + 2,
+            Some(_) => sid + 1..sid + 1 + n_parts,
+            None => 0..0,
+        };
+        let own_at = sid + 1 + parts.map_or(0, |_| u32::from(grouped) + n_parts);
+        let drawn_children = n.children().filter(|&c| drawn(c)).map(first_node);
+        out.node(node(translation, rotation, mesh), lead.chain(own_mesh.map(|_| own_at)).chain(drawn_children));
+        if let Some(p) = parts {
+            if grouped {
+                out.node(node(n.scope.origin, n.scope.rot, single_part(p, self.part_base)), sid + 2..sid + 2 + n_parts);
+            }
+            for &(m, mat) in several {
+                let name = self.part_names.get(mat as usize).copied().unwrap_or(0);
+                let part = SceneNode { name, labelled: false, ..node(Vec3::ZERO, glam::Quat::IDENTITY, None) };
+                out.node(SceneNode { mesh: Some((self.part_base + m, mat)), ..part }, std::iter::empty());
+            }
         }
-        let first = if grouped { 2 } else { 1 };
-        let (m, mat) = p[(sub - first) as usize];
-        let part_name: Arc<str> = Arc::from(materials[mat as usize].name.as_str());
-        node(part_name, Vec3::ZERO, glam::Quat::IDENTITY, Some((self.part_base + m, mat)), Vec::new(), false)
+        if own_mesh.is_some() {
+            out.node(node(n.scope.origin, n.scope.rot, own_mesh), std::iter::empty());
+        }
     }
 }
 

@@ -24,7 +24,7 @@ fn scene(src: &str) -> Scene {
 
 /// The (mesh, material) pairs drawn under the node named `name`, and the node's children.
 fn drawn<'a>(s: &'a Scene, name: &str) -> Vec<(&'a fnt::geom::Mesh, &'a fnt::scene::MaterialDef)> {
-    let root = s.nodes.iter().position(|n| &*n.name == name).unwrap_or_else(|| panic!("no node {name}"));
+    let root = s.nodes.iter().position(|n| s.name(n) == name).unwrap_or_else(|| panic!("no node {name}"));
     let mut out = Vec::new();
     let mut stack = vec![root];
     while let Some(i) = stack.pop() {
@@ -32,7 +32,7 @@ fn drawn<'a>(s: &'a Scene, name: &str) -> Vec<(&'a fnt::geom::Mesh, &'a fnt::sce
         if let Some((m, mat)) = n.mesh {
             out.push((&s.meshes[m as usize], &s.materials[mat as usize]));
         }
-        stack.extend(n.children.iter().rev().map(|&c| c as usize));
+        stack.extend(s.children(n).iter().rev().map(|&c| c as usize));
     }
     out
 }

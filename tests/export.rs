@@ -39,17 +39,30 @@ fn cuboid(s: Vec3) -> Mesh {
     m
 }
 
-fn node(name: &str, t: Vec3, mesh: Option<(u32, u32)>, children: Vec<u32>) -> SceneNode {
-    SceneNode {
-        name: name.into(),
-        translation: t,
-        rotation: Quat::IDENTITY,
-        scale: Vec3::ONE,
-        mesh,
+/// A node made by hand: its transform and mesh, name, source and children.
+struct Hand {
+    node: SceneNode,
+    name: String,
+    source: Option<String>,
+    children: Vec<u32>,
+}
+
+fn node(name: &str, t: Vec3, mesh: Option<(u32, u32)>, children: Vec<u32>) -> Hand {
+    Hand {
+        node: SceneNode { translation: t, rotation: Quat::IDENTITY, scale: Vec3::ONE, mesh, ..Default::default() },
+        name: name.to_string(),
+        source: Some(format!("test.fnt:{}", name.len())),
         children,
-        source: Some(format!("test.fnt:{}", name.len()).into()),
-        labelled: false,
     }
+}
+
+/// The scene of these nodes (numbered in order), roots, meshes and materials.
+fn scene_of(nodes: Vec<Hand>, roots: Vec<u32>, meshes: Vec<Mesh>, materials: Vec<MaterialDef>) -> Scene {
+    let mut scene = Scene { roots, meshes, materials, ..Default::default() };
+    for h in nodes {
+        scene.push_node(&h.name, h.source.as_deref(), &h.children, h.node);
+    }
+    scene
 }
 
 fn material(name: &str, texture: Option<(TextureKind, u32)>) -> MaterialDef {
@@ -85,16 +98,12 @@ fn sample() -> Scene {
         node("g", Vec3::new(12.0, 0.0, 0.0), Some((0, 6)), vec![]), // same texture as a
         node("empty", Vec3::new(0.0, 5.0, 0.0), Some((2, 0)), vec![]), // 9: empty mesh
     ];
-    nodes[4].rotation = Quat::from_rotation_y(0.5);
-    nodes[5].scale = Vec3::new(1.0, 2.0, 1.0);
-    nodes[6].rotation = Quat::from_rotation_z(0.3) * 2.0; // not unit: the writer normalises
+    nodes[4].node.rotation = Quat::from_rotation_y(0.5);
+    nodes[5].node.scale = Vec3::new(1.0, 2.0, 1.0);
+    nodes[6].node.rotation = Quat::from_rotation_z(0.3) * 2.0; // not unit: the writer normalises
     nodes[7].source = None;
-    Scene {
-        nodes,
-        roots: vec![0],
-        meshes: vec![cuboid(Vec3::ONE), cuboid(Vec3::new(0.5, 0.8, 0.05)), Mesh::new()],
-        materials,
-    }
+    let meshes = vec![cuboid(Vec3::ONE), cuboid(Vec3::new(0.5, 0.8, 0.05)), Mesh::new()];
+    scene_of(nodes, vec![0], meshes, materials)
 }
 
 /// A fresh, empty directory for one test.
@@ -219,15 +228,15 @@ fn check_sample(l: &Loaded, scene: &Scene, stats: &WriteStats, textures: bool) {
     assert_eq!(nodes.len(), scene.nodes.len());
     assert_eq!(stats.nodes, scene.nodes.len());
     for (n, s) in nodes.iter().zip(&scene.nodes) {
-        assert_eq!(n.name(), Some(&*s.name));
+        assert_eq!(n.name(), Some(scene.name(s)));
         let children: Vec<u32> = n.children().map(|c| c.index() as u32).collect();
-        assert_eq!(children, s.children);
+        assert_eq!(children, scene.children(s));
         let (t, r, sc) = n.transform().decomposed();
         assert_eq!(Vec3::from(t), s.translation);
         assert!(Quat::from_array(r).abs_diff_eq(s.rotation.normalize(), 1e-6));
         assert_eq!(Vec3::from(sc), s.scale);
         let extras = n.extras().as_ref().map(|e| e.get().to_string());
-        let expected = s.source.as_ref().map(|src| format!("{{\"source\":\"{src}\"}}"));
+        let expected = scene.source(s).map(|src| format!("{{\"source\":\"{src}\"}}"));
         assert_eq!(extras, expected);
     }
     let default_scene = doc.default_scene().unwrap();
@@ -426,7 +435,7 @@ fn world_bounds(scene: &Scene) -> (Vec3, Vec3) {
                 hi = hi.max(q);
             }
         }
-        stack.extend(n.children.iter().map(|&c| (c, w)));
+        stack.extend(scene.children(n).iter().map(|&c| (c, w)));
     }
     (lo, hi)
 }
@@ -507,12 +516,12 @@ fn large_meshes_use_u32_indices() {
     small.normals.truncate(65_535);
     small.uvs.truncate(65_535);
     small.indices = small.indices.chunks(3).filter(|t| t.iter().all(|&i| i < 65_535)).flatten().copied().collect();
-    let scene = Scene {
-        nodes: vec![node("big", Vec3::ZERO, Some((0, 0)), vec![]), node("small", Vec3::Y * 2.0, Some((1, 0)), vec![])],
-        roots: vec![0, 1],
-        meshes: vec![m, small],
-        materials: vec![material("wood3", Some((TextureKind::Wood, 3)))],
-    };
+    let scene = scene_of(
+        vec![node("big", Vec3::ZERO, Some((0, 0)), vec![]), node("small", Vec3::Y * 2.0, Some((1, 0)), vec![])],
+        vec![0, 1],
+        vec![m, small],
+        vec![material("wood3", Some((TextureKind::Wood, 3)))],
+    );
     let dir = temp_dir("u32");
     let path = dir.join("big.glb");
     export::write(&scene, &path, &ExportOptions::default().with_texture_size(64)).unwrap();
@@ -562,13 +571,14 @@ fn failed_writes_leave_nothing_behind() {
     bad.nodes[3].mesh = Some((0, 99));
     assert_export_error(export::write(&bad, &path, &ext), "fnt::export", "material 99");
     let mut bad = sample();
-    bad.nodes[3].children = vec![2]; // a.door now has two parents
+    bad.set_children(3, &[2]); // a.door now has two parents
     assert_export_error(export::write(&bad, &path, &ext), "fnt::export", "more than one parent");
     let mut bad = sample();
-    bad.nodes[2].children = vec![0]; // a cycle
+    bad.set_children(2, &[0]); // a cycle
     assert_export_error(export::write(&bad, &path, &ext), "fnt::export", "cycle");
     let mut bad = sample();
-    bad.nodes[0].children.push(40);
+    let children = [bad.children(&bad.nodes[0]), &[40]].concat();
+    bad.set_children(0, &children);
     assert_export_error(export::write(&bad, &path, &ext), "fnt::export", "child 40");
     let mut bad = sample();
     bad.meshes[0].indices[5] = 24;
@@ -639,13 +649,13 @@ fn load_glb_flattens_nodes_and_round_trips_uvs() {
     let dir = temp_dir("load");
     // One cube, rotated and moved: the loaded mesh is in world space.
     let mut n = node("cube", Vec3::new(1.0, 2.0, 3.0), Some((0, 0)), vec![]);
-    n.rotation = Quat::from_rotation_y(std::f32::consts::FRAC_PI_2);
-    let scene = Scene {
-        nodes: vec![n],
-        roots: vec![0],
-        meshes: vec![cuboid(Vec3::new(2.0, 1.0, 1.0))],
-        materials: vec![material("stone2", Some((TextureKind::Stone, 2)))],
-    };
+    n.node.rotation = Quat::from_rotation_y(std::f32::consts::FRAC_PI_2);
+    let scene = scene_of(
+        vec![n],
+        vec![0],
+        vec![cuboid(Vec3::new(2.0, 1.0, 1.0))],
+        vec![material("stone2", Some((TextureKind::Stone, 2)))],
+    );
     for name in ["one.glb", "one.gltf", "with space.gltf"] {
         let path = dir.join(name);
         export::write(&scene, &path, &ExportOptions::default().with_texture_size(32)).unwrap();
@@ -714,7 +724,7 @@ fn city_scale_timing() {
         nodes[0].children.push(block);
         let mut n =
             node(&format!("block{b}"), Vec3::new((b % 53) as f32 * 30.0, 0.0, (b / 53) as f32 * 30.0), None, vec![]);
-        n.rotation = Quat::from_rotation_y(b as f32 * 0.1);
+        n.node.rotation = Quat::from_rotation_y(b as f32 * 0.1);
         nodes.push(n);
         for k in 0..49u32 {
             let id = nodes.len() as u32;
@@ -722,12 +732,12 @@ fn city_scale_timing() {
             let mut n =
                 node(&format!("window.{k}"), Vec3::new(k as f32 % 7.0, (k / 7) as f32 * 3.0, 0.0), None, vec![]);
             let serial = b * 49 + k;
-            n.mesh = Some((serial % 50, serial % 10));
-            n.source = Some(format!("city.fnt:{}", 10 + k).into());
+            n.node.mesh = Some((serial % 50, serial % 10));
+            n.source = Some(format!("city.fnt:{}", 10 + k));
             nodes.push(n);
         }
     }
-    let scene = Scene { nodes, roots: vec![0], meshes, materials };
+    let scene = scene_of(nodes, vec![0], meshes, materials);
     println!("{} nodes", scene.nodes.len());
     let dir = temp_dir("city");
     let path = dir.join("city.glb");
@@ -776,7 +786,8 @@ fn sample_for_viewing() {
         scene.meshes.push(cuboid(Vec3::new(1.0, height, 1.0)));
         scene.materials.push(material(&format!("{}1", kind.name()), Some((kind, 1))));
         let id = scene.nodes.len() as u32;
-        scene.nodes.push(node(kind.name(), Vec3::new(i as f32 * 1.5, 0.0, 0.0), Some((id, id)), vec![]));
+        let h = node(kind.name(), Vec3::new(i as f32 * 1.5, 0.0, 0.0), Some((id, id)), vec![]);
+        scene.push_node(&h.name, h.source.as_deref(), &h.children, h.node);
         scene.roots.push(id);
     }
     let stats = export::write(&scene, &path, &ExportOptions::default()).unwrap();

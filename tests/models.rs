@@ -504,3 +504,30 @@ fn sanity(tree: &ShapeTree, what: &str, pavilion: Option<(usize, usize)>, grille
     assert!(fascia.1.x - fascia.0.x > cols.1.x - cols.0.x + 0.3, "{what}: the eave does not cover the columns");
     assert!(dome.1.x - dome.0.x < eave.1.x - eave.0.x, "{what}: the roof is wider than its eave");
 }
+
+/// The mesher makes the same scene on one thread and on two, down to where each node's
+/// children are kept; every node but the root is listed once as a child, and the list of
+/// children holds nothing else.
+#[test]
+fn the_scene_is_the_same_on_one_and_two_threads() {
+    let ayasofya = Overrides { preset: Some("ayasofya".into()), ..Overrides::default() };
+    for (rel, ov) in [("examples/city.fnt", Overrides::default()), ("rules/shadirvan.fnt", ayasofya)] {
+        let tree = derive(&compile(rel), &ov);
+        let mesh = |threads| {
+            let opts = fnt::mesher::MeshOptions { threads, ..Default::default() };
+            fnt::mesher::mesh(&tree, &opts).expect("meshes").0
+        };
+        let (one, two) = (mesh(1), mesh(2));
+        assert!(one.nodes == two.nodes, "{rel}: the nodes differ");
+        assert_eq!(one.roots, two.roots, "{rel}");
+        assert_eq!(one.child_ids, two.child_ids, "{rel}");
+        assert_eq!(one.names, two.names, "{rel}");
+        assert_eq!(one.sources, two.sources, "{rel}");
+        let listed: usize = one.nodes.iter().map(|n| one.children(n).len()).sum();
+        assert_eq!(listed, one.child_ids.len(), "{rel}: children outside every node's list");
+        let mut parents = vec![0u32; one.nodes.len()];
+        one.child_ids.iter().for_each(|&c| parents[c as usize] += 1);
+        assert_eq!(one.roots, [0], "{rel}");
+        assert!(parents[0] == 0 && parents[1..].iter().all(|&p| p == 1), "{rel}: a node is not listed once");
+    }
+}

@@ -135,11 +135,11 @@ fn reachable(scene: &Scene) -> Result<(Vec<u32>, Vec<u32>), Diagnostic> {
         if std::mem::replace(&mut seen[i as usize], true) {
             return Err(err(format!(
                 "node {i} (`{}`) is reached twice: it has more than one parent, or is in a cycle",
-                node.name
+                scene.name(node)
             )));
         }
         walk.push(i);
-        stack.extend(node.children.iter().rev().map(|&c| (c, Some(i))));
+        stack.extend(scene.children(node).iter().rev().map(|&c| (c, Some(i))));
     }
     let order =
         if walk.len() == n { (0..n as u32).collect() } else { (0..n as u32).filter(|&i| seen[i as usize]).collect() };
@@ -183,23 +183,23 @@ fn check_nodes(scene: &Scene, order: &[u32]) -> Result<(), Diagnostic> {
         let node = &scene.nodes[i as usize];
         let finite = node.translation.is_finite() && node.rotation.is_finite() && node.scale.is_finite();
         if !finite {
-            return Err(err(format!("node {i} (`{}`) has a non-finite transform", node.name)));
+            return Err(err(format!("node {i} (`{}`) has a non-finite transform", scene.name(node))));
         }
         if node.rotation.length_squared() < 1e-12 {
-            return Err(err(format!("node {i} (`{}`) has a zero rotation quaternion", node.name)));
+            return Err(err(format!("node {i} (`{}`) has a zero rotation quaternion", scene.name(node))));
         }
         if let Some((m, mat)) = node.mesh {
             if m as usize >= scene.meshes.len() {
                 return Err(err(format!(
                     "node {i} (`{}`) uses mesh {m}, but the scene has {} meshes",
-                    node.name,
+                    scene.name(node),
                     scene.meshes.len()
                 )));
             }
             if mat as usize >= scene.materials.len() {
                 return Err(err(format!(
                     "node {i} (`{}`) uses material {mat}, but the scene has {} materials",
-                    node.name,
+                    scene.name(node),
                     scene.materials.len()
                 )));
             }
@@ -665,13 +665,13 @@ impl<'s> Builder<'s> {
             }
             let rotation = node.rotation.normalize();
             let identity = rotation.xyz() == Vec3::ZERO;
-            let children: Vec<json::Index<json::Node>> = node
-                .children
+            let children: Vec<json::Index<json::Node>> = scene
+                .children(node)
                 .iter()
                 .filter(|&&c| remap[c as usize] != u32::MAX)
                 .map(|&c| json::Index::new(remap[c as usize]))
                 .collect();
-            let extras = match &node.source {
+            let extras = match scene.source(node) {
                 Some(source) => Some(source_extras(source)?),
                 None => None,
             };
@@ -679,7 +679,7 @@ impl<'s> Builder<'s> {
                 children: (!children.is_empty()).then_some(children),
                 extras,
                 mesh,
-                name: (!node.name.is_empty()).then(|| node.name.to_string()),
+                name: (!scene.name(node).is_empty()).then(|| scene.name(node).to_string()),
                 rotation: (!identity).then_some(json::scene::UnitQuaternion(rotation.to_array())),
                 scale: (node.scale != Vec3::ONE).then_some(node.scale.to_array()),
                 translation: (node.translation != Vec3::ZERO).then_some(node.translation.to_array()),
@@ -779,7 +779,7 @@ impl<'s> Builder<'s> {
             let mesh = pairs[&g.pair].expect("only pairs with a mesh are instanced");
             self.stats.triangles += self.meshes_triangles(mesh) * len;
             let first = node_of(&g.members[0]);
-            let extras = match &first.source {
+            let extras = match scene.source(first) {
                 Some(source) => Some(source_extras(source)?),
                 None => None,
             };
@@ -791,7 +791,7 @@ impl<'s> Builder<'s> {
                     extensions: Some(json::extensions::scene::Node { others }),
                     extras,
                     mesh: Some(mesh),
-                    name: (!first.name.is_empty()).then(|| first.name.to_string()),
+                    name: (!scene.name(first).is_empty()).then(|| scene.name(first).to_string()),
                     rotation: g.rotation.map(|q| json::scene::UnitQuaternion(q.to_array())),
                     ..Default::default()
                 },
@@ -861,7 +861,7 @@ impl<'s> Builder<'s> {
                 Affine3A::from_scale_rotation_translation(node.scale, node.rotation.normalize(), node.translation);
             let w = parent * local;
             world[i as usize] = w;
-            stack.extend(node.children.iter().rev().map(|&c| (c, w)));
+            stack.extend(scene.children(node).iter().rev().map(|&c| (c, w)));
         }
 
         // Per material: the drawing nodes in index order, their vertices and triangles.
@@ -938,7 +938,9 @@ impl<'s> Builder<'s> {
             ));
         }
         let name = match scene.roots.as_slice() {
-            [only] if !scene.nodes[*only as usize].name.is_empty() => scene.nodes[*only as usize].name.to_string(),
+            [only] if !scene.name(&scene.nodes[*only as usize]).is_empty() => {
+                scene.name(&scene.nodes[*only as usize]).to_string()
+            }
             _ => "scene".to_string(),
         };
         let root = json::Index::push(

@@ -49,26 +49,18 @@ fn identity(n: &SceneNode) -> bool {
     n.translation == Vec3::ZERO && n.scale == Vec3::ONE && n.rotation.normalize().xyz() == Vec3::ZERO
 }
 
-/// A shape's group key as one chunk of the plan sees it: the labelled ancestor, the
-/// (mesh, material) pair, and the addresses (and lengths) of its name and source, which
-/// nodes made by one thread of the mesher share; the strings themselves are compared only
-/// when the chunks are merged.
-type RawKey = (Option<u32>, Pair, (usize, usize), Option<(usize, usize)>);
-
 /// A (mesh, material) pair.
 type Pair = (u32, u32);
 
-/// A shape's group key with its strings.
-type TextKey<'s> = (Option<u32>, Pair, &'s str, Option<&'s str>);
-
-/// A shape's group key with its strings interned.
+/// A shape's group key: the labelled ancestor, the (mesh, material) pair, and its name and
+/// source numbered by their text ([`Texts`]).
 type GroupKey = (Option<u32>, Pair, u32, Option<u32>);
 
-/// What one chunk of `order` found: its keys in order of first use (one per distinct
-/// strings), with the strings they point at, and each key's shapes in index order.
+/// What one chunk of `order` found: its keys in order of first use, and each key's shapes
+/// in index order.
 #[derive(Default)]
-struct Found<'s> {
-    keys: Vec<(RawKey, &'s str, Option<&'s str>)>,
+struct Found {
+    keys: Vec<GroupKey>,
     members: Vec<Vec<u32>>,
 }
 
@@ -98,7 +90,7 @@ pub(crate) fn plan(
         let node = &scene.nodes[i as usize];
         let clear = clear_above[i as usize] && identity(node);
         let inner = if node.labelled { Some(i) } else { scope[i as usize] };
-        for &c in &node.children {
+        for &c in scene.children(node) {
             clear_above[c as usize] = clear;
             scope[c as usize] = inner;
         }
@@ -108,40 +100,35 @@ pub(crate) fn plan(
     // key of a shape just before them, found by the addresses of their strings without
     // hashing, the others by one hash lookup of integers.
     let (clear_above, scope) = (&clear_above, &scope);
+    let (names, sources) = (Texts::new(&scene.names), Texts::new(&scene.sources));
     let found: Vec<Found> = order
         .par_chunks(PLAN_CHUNK)
         .map(|chunk| {
             let mut recent = Recent::default();
-            let mut ids: Map<RawKey, u32> = Map::default();
-            let mut texts: Map<TextKey, u32> = Map::default();
+            let mut ids: Map<GroupKey, u32> = Map::default();
             let mut out = Found::default();
             for &i in chunk {
                 let node = &scene.nodes[i as usize];
                 let Some(pair) = node.mesh else { continue };
-                if node.labelled || !node.children.is_empty() || !clear_above[i as usize] || !drawn(pair) {
+                if node.labelled || !scene.children(node).is_empty() || !clear_above[i as usize] || !drawn(pair) {
                     continue;
                 }
-                let address = |s: &str| (s.as_ptr() as usize, s.len());
-                let raw = (scope[i as usize], pair, address(&node.name), node.source.as_deref().map(address));
-                let source_address = raw.3.map_or(0, |(at, _)| at) as u64;
+                let name = names.id(node.name).unwrap_or(0);
+                let source = node.source.and_then(|s| sources.id(s));
+                let key = (scope[i as usize], pair, name, source);
                 let slot = mix(u64::from(pair.0)
                     ^ (u64::from(pair.1) << 32)
-                    ^ (raw.2 .0 as u64).rotate_left(17)
-                    ^ source_address.rotate_left(41)
-                    ^ raw.0.map_or(u64::MAX, u64::from).rotate_left(7));
-                let g = recent.get_or(slot, raw, || {
-                    *ids.entry(raw).or_insert_with(|| {
-                        // A new address: the same strings may have come under another
-                        // (made by another thread of the mesher), and are one key then.
-                        let text = (raw.0, raw.1, &*node.name, node.source.as_deref());
-                        let next = out.keys.len() as u32;
-                        let g = *texts.entry(text).or_insert(next);
-                        if g == next {
-                            out.keys.push((raw, &*node.name, node.source.as_deref()));
-                            out.members.push(Vec::new());
-                        }
-                        g
-                    })
+                    ^ u64::from(name).rotate_left(17)
+                    ^ source.map_or(u64::MAX, u64::from).rotate_left(41)
+                    ^ key.0.map_or(u64::MAX, u64::from).rotate_left(7));
+                let g = recent.get_or(slot, key, || {
+                    let next = out.keys.len() as u32;
+                    let g = *ids.entry(key).or_insert(next);
+                    if g == next {
+                        out.keys.push(key);
+                        out.members.push(Vec::new());
+                    }
+                    g
                 });
                 out.members[g as usize].push(i);
             }
@@ -149,17 +136,13 @@ pub(crate) fn plan(
         })
         .collect();
 
-    // The chunks' keys merged in chunk order, the names and sources interned (a city's
-    // millions of shapes have a few dozen of each): a group's members stay in index order,
-    // and the groups are numbered as one pass over `order` would number them.
-    let mut names = Interner::default();
-    let mut sources = Interner::default();
+    // The chunks' keys merged in chunk order: a group's members stay in index order, and
+    // the groups are numbered as one pass over `order` would number them.
     let mut group_ids: Map<GroupKey, u32> = Map::default();
     let mut keys = Vec::new();
     let mut members: Vec<Vec<u32>> = Vec::new();
     for chunk in found {
-        for ((raw, name, source), list) in chunk.keys.into_iter().zip(chunk.members) {
-            let key = (raw.0, raw.1, names.id(name), source.map(|s| sources.id(s)));
+        for (key, list) in chunk.keys.into_iter().zip(chunk.members) {
             let next = keys.len() as u32;
             let g = *group_ids.entry(key).or_insert(next);
             if g == next {
@@ -213,7 +196,8 @@ pub(crate) fn plan(
     // node's index may be below or above its parent's, so go by the walk's order reversed).
     for &i in walk.iter().rev() {
         let node = &scene.nodes[i as usize];
-        let emptied = !node.children.is_empty() && node.children.iter().all(|&c| gone[c as usize]);
+        let children = scene.children(node);
+        let emptied = !children.is_empty() && children.iter().all(|&c| gone[c as usize]);
         if emptied && node.mesh.is_none() && !node.labelled {
             gone[i as usize] = true;
         }
@@ -282,28 +266,35 @@ fn split_by_rotation(
     }
 }
 
-/// Strings numbered once each: by the address of their shared allocation first (a scene's
-/// names are `Arc`s shared by many nodes), then by content, so equal strings get one id.
-#[derive(Default)]
-struct Interner<'s> {
-    by_address: Map<(usize, usize), u32>,
-    by_text: Map<&'s str, u32>,
+/// A scene's table of names (or sources) numbered by text: a table may hold a string
+/// twice (scenes made by hand), and such nodes are one group. Id 0 is the empty string.
+struct Texts<'s> {
+    /// The id of each entry of the table.
+    ids: Vec<u32>,
+    /// The text of each id.
     texts: Vec<&'s str>,
 }
 
-impl<'s> Interner<'s> {
-    fn id(&mut self, s: &'s str) -> u32 {
-        let address = (s.as_ptr() as usize, s.len());
-        if let Some(&id) = self.by_address.get(&address) {
-            return id;
-        }
-        let next = self.texts.len() as u32;
-        let id = *self.by_text.entry(s).or_insert(next);
-        if id == next {
-            self.texts.push(s);
-        }
-        self.by_address.insert(address, id);
-        id
+impl<'s> Texts<'s> {
+    fn new(table: &'s [std::sync::Arc<str>]) -> Texts<'s> {
+        let mut by_text: Map<&'s str, u32> = Map::default();
+        by_text.insert("", 0);
+        let mut texts = vec![""];
+        let ids = table
+            .iter()
+            .map(|s| {
+                *by_text.entry(s).or_insert_with(|| {
+                    texts.push(s);
+                    (texts.len() - 1) as u32
+                })
+            })
+            .collect();
+        Texts { ids, texts }
+    }
+
+    /// The id of entry `i` of the table (none outside it).
+    fn id(&self, i: u32) -> Option<u32> {
+        self.ids.get(i as usize).copied()
     }
 
     fn get(&self, id: u32) -> &'s str {
