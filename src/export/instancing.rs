@@ -99,7 +99,6 @@ pub(crate) fn plan(
     // Instanceable shapes by group key, a chunk of `order` per task: most shapes have the
     // key of a shape just before them, found by the addresses of their strings without
     // hashing, the others by one hash lookup of integers.
-    let (clear_above, scope) = (&clear_above, &scope);
     let (names, sources) = (Texts::new(&scene.names), Texts::new(&scene.sources));
     let found: Vec<Found> = order
         .par_chunks(PLAN_CHUNK)
@@ -135,6 +134,8 @@ pub(crate) fn plan(
             out
         })
         .collect();
+    // Not needed further (a city's are 32 MB).
+    drop((clear_above, scope));
 
     // The chunks' keys merged in chunk order: a group's members stay in index order, and
     // the groups are numbered as one pass over `order` would number them.
@@ -205,6 +206,9 @@ pub(crate) fn plan(
     Plan { gone, groups }
 }
 
+/// Members of a group whose rotations' bits are held at once.
+const BITS_CHUNK: usize = 64 * 1024;
+
 /// Shapes that share a rotation (façades facing one way) are a group of their own with it on
 /// the node: 12 bytes an instance instead of 28. The rest share one group, with a ROTATION
 /// accessor. Classes are ordered by the bits of their rotation, members by index.
@@ -220,11 +224,13 @@ fn split_by_rotation(
     let mut class_ids: Map<[u32; 4], u32> = Map::default();
     let mut classes: Vec<([u32; 4], usize)> = Vec::new();
     let mut recent = Recent::default();
-    // The rotations' bits on the pool's threads (a normalisation each), then classed in order.
-    let bits: Vec<[u32; 4]> = members.par_iter().with_min_len(4096).map(|&m| bits_of(m)).collect();
-    let class: Vec<u32> = bits
-        .into_iter()
-        .map(|bits| {
+    // The rotations' bits on the pool's threads (a normalisation each), then classed in
+    // order; a piece of the members at a time (a city's 3 M rotations are 47 MB of bits).
+    let mut class: Vec<u32> = Vec::with_capacity(members.len());
+    let mut bits: Vec<[u32; 4]> = Vec::new();
+    for piece in members.chunks(BITS_CHUNK) {
+        piece.par_iter().with_min_len(4096).map(|&m| bits_of(m)).collect_into_vec(&mut bits);
+        class.extend(bits.iter().map(|&bits| {
             let c = recent.get_or(mix(wide(bits[0], bits[1]) ^ wide(bits[2], bits[3]).rotate_left(29)), bits, || {
                 let next = classes.len() as u32;
                 let c = *class_ids.entry(bits).or_insert(next);
@@ -235,8 +241,9 @@ fn split_by_rotation(
             });
             classes[c as usize].1 += 1;
             c
-        })
-        .collect();
+        }));
+    }
+    drop(bits);
     // A class of its own only when it is big enough to be worth a node under `auto` too:
     // `always` would otherwise split a group into a node per rotation.
     let class_min = min_uses.max(super::AUTO_MIN_USES);
