@@ -581,6 +581,12 @@ fn failed_writes_leave_nothing_behind() {
     bad.set_children(0, &children);
     assert_export_error(export::write(&bad, &path, &ext), "fnt::export", "child 40");
     let mut bad = sample();
+    bad.nodes[0].children.len += 100; // a range past the end of the child list
+    assert_export_error(export::write(&bad, &path, &ext), "fnt::export", "child list of");
+    let mut bad = sample();
+    bad.nodes[2].source = Some(77);
+    assert_export_error(export::write(&bad, &path, &ext), "fnt::export", "source 77");
+    let mut bad = sample();
     bad.meshes[0].indices[5] = 24;
     assert_export_error(export::write(&bad, &path, &ext), "fnt::export", "index 24");
     let mut bad = sample();

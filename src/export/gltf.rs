@@ -110,7 +110,7 @@ const CHECK_CHUNK: usize = 16 * 1024;
 
 /// The nodes reachable from the roots, in index order and in the order of a walk from the
 /// roots (each node before its children, children in order), after checking that the
-/// hierarchy is a forest (every index in range, no node reached twice).
+/// hierarchy is a forest (every index and child range in range, no node reached twice).
 fn reachable(scene: &Scene) -> Result<(Vec<u32>, Vec<u32>), Diagnostic> {
     let n = scene.nodes.len();
     let mut seen = vec![false; n];
@@ -127,6 +127,16 @@ fn reachable(scene: &Scene) -> Result<(Vec<u32>, Vec<u32>), Diagnostic> {
             return Err(err(format!(
                 "node {i} (`{}`) is reached twice: it has more than one parent, or is in a cycle",
                 scene.name(node)
+            )));
+        }
+        let range = node.children;
+        if (range.start as usize).saturating_add(range.len as usize) > scene.child_ids.len() {
+            return Err(err(format!(
+                "node {i} (`{}`) has children at {}..+{} of a child list of {} ids",
+                scene.name(node),
+                range.start,
+                range.len,
+                scene.child_ids.len()
             )));
         }
         walk.push(i);
@@ -178,6 +188,13 @@ fn check_nodes(scene: &Scene, order: &[u32]) -> Result<(), Diagnostic> {
         }
         if node.rotation.length_squared() < 1e-12 {
             return Err(err(format!("node {i} (`{}`) has a zero rotation quaternion", scene.name(node))));
+        }
+        if let Some(s) = node.source.filter(|&s| s as usize >= scene.sources.len()) {
+            return Err(err(format!(
+                "node {i} (`{}`) names source {s}, but the scene has {} sources",
+                scene.name(node),
+                scene.sources.len()
+            )));
         }
         if let Some((m, mat)) = node.mesh {
             if m as usize >= scene.meshes.len() {
