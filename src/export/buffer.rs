@@ -14,7 +14,6 @@
 //! `.glb` in memory). Every element has its own place, so the bytes are the same for any
 //! number of threads and any window.
 
-use crate::geom::image_file::ImageData;
 use crate::scene::{Scene, SceneNode};
 use gltf_json as json;
 use json::validation::{Checked::Valid, USize64};
@@ -35,10 +34,9 @@ pub(crate) type Fill = Box<dyn Fn(&mut [u8], &SceneNode) + Send + Sync>;
 enum Part {
     /// Bytes made while the document was built.
     Bytes(Vec<u8>),
-    /// A generated PNG, shared with the texture cache.
-    Png(Arc<[u8]>),
-    /// An image file's own bytes, shared with the scene's material.
-    Image(Arc<ImageData>),
+    /// Bytes shared with their owner: a generated PNG with the texture cache, an image
+    /// file's own bytes with the scene's material.
+    Shared(Arc<[u8]>),
     /// Instance attribute elements of `size` bytes: for each `(list, fill)`, one per node
     /// of `lists[list]`, made by `fill`.
     Members { size: usize, runs: Vec<(usize, Fill)> },
@@ -114,18 +112,12 @@ impl<'s> Buffer<'s> {
         self.parts.push(part);
     }
 
-    /// A view of a generated PNG.
-    pub fn png(&mut self, png: Arc<[u8]>) -> json::Index<json::buffer::View> {
+    /// A view of bytes shared with their owner (an image: a generated PNG, or an image
+    /// file's own bytes), not copied.
+    pub fn shared(&mut self, bytes: Arc<[u8]>) -> json::Index<json::buffer::View> {
         let start = self.len();
-        let len = png.len();
-        self.push(Part::Png(png), len);
-        self.view(start, None)
-    }
-
-    /// A view of an image file's own bytes.
-    pub fn image(&mut self, img: &Arc<ImageData>) -> json::Index<json::buffer::View> {
-        let start = self.len();
-        self.push(Part::Image(img.clone()), img.bytes.len());
+        let len = bytes.len();
+        self.push(Part::Shared(bytes), len);
         self.view(start, None)
     }
 
@@ -157,8 +149,7 @@ impl<'s> Buffer<'s> {
         for part in &self.parts {
             match part {
                 Part::Bytes(b) => out.write_all(b)?,
-                Part::Png(b) => out.write_all(b)?,
-                Part::Image(img) => out.write_all(&img.bytes)?,
+                Part::Shared(b) => out.write_all(b)?,
                 Part::Members { size, runs } => self.write_members(*size, runs, out)?,
             }
         }
@@ -274,7 +265,7 @@ mod tests {
             let start = b.len();
             b.data().extend([1, 2, 3]);
             b.view(start, None);
-            b.png(Arc::from(&b"PNGDATA"[..]));
+            b.shared(Arc::from(&b"PNGDATA"[..]));
             let runs: Vec<(usize, Fill)> = lists.iter().map(|l| (b.list(l.clone()), translation())).collect();
             let members = b.members(12, runs);
             let start = b.len();

@@ -22,7 +22,7 @@ use glam::{Affine3A, Mat3A, Vec2, Vec3, Vec3A};
 use gltf_json as json;
 use json::validation::{Checked::Valid, USize64};
 use rayon::prelude::*;
-use std::collections::{BTreeMap, BTreeSet, HashMap};
+use std::collections::{BTreeMap, BTreeSet};
 use std::sync::Arc;
 
 /// Instances one task of a parallel loop handles at least: the loop costs a few
@@ -417,9 +417,9 @@ struct Builder<'s> {
     stats: WriteStats,
     /// `extensionsUsed`.
     extensions_used: Vec<String>,
-    /// The `extras` of each source met, made once (a model has a few dozen sources and can
-    /// have millions of nodes).
-    sources: HashMap<&'s str, Box<serde_json::value::RawValue>, foldhash::fast::RandomState>,
+    /// The `extras` of each of the scene's sources met, by its index, made once (a model
+    /// has a few dozen sources and can have millions of nodes).
+    sources: Vec<Option<Box<serde_json::value::RawValue>>>,
 }
 
 impl<'s> Builder<'s> {
@@ -435,19 +435,18 @@ impl<'s> Builder<'s> {
             materials: BTreeMap::new(),
             stats: WriteStats::default(),
             extensions_used: Vec::new(),
-            sources: HashMap::default(),
+            sources: vec![None; scene.sources.len()],
         }
     }
 
-    /// A node's `extras` for the rule that made it (`file:line`), if known.
-    fn extras(&mut self, source: Option<&'s str>) -> Result<Option<Box<serde_json::value::RawValue>>, Diagnostic> {
-        let Some(source) = source else { return Ok(None) };
-        if let Some(made) = self.sources.get(source) {
-            return Ok(Some(made.clone()));
+    /// The `extras` of a (checked) node: the rule that made it (`file:line`), if known.
+    fn extras(&mut self, node: &SceneNode) -> Result<Option<Box<serde_json::value::RawValue>>, Diagnostic> {
+        let (Some(i), Some(source)) = (node.source, self.scene.source(node)) else { return Ok(None) };
+        let slot = &mut self.sources[i as usize];
+        if slot.is_none() {
+            *slot = Some(source_extras(source)?);
         }
-        let made = source_extras(source)?;
-        self.sources.insert(source, made.clone());
-        Ok(Some(made))
+        Ok(slot.clone())
     }
 
     fn textured(&self, material: u32) -> bool {
@@ -665,7 +664,7 @@ impl<'s> Builder<'s> {
                 .filter(|&&c| remap[c as usize] != u32::MAX)
                 .map(|&c| json::Index::new(remap[c as usize]))
                 .collect();
-            let extras = self.extras(scene.source(node))?;
+            let extras = self.extras(node)?;
             self.nodes.push(json::Node {
                 children: (!children.is_empty()).then_some(children),
                 extras,
@@ -772,7 +771,7 @@ impl<'s> Builder<'s> {
             let mesh = pairs[&g.pair].expect("only pairs with a mesh are instanced");
             self.stats.triangles += self.meshes_triangles(mesh) * len;
             let first = node_of(&self.bin.nodes(list)[0]);
-            let extras = self.extras(scene.source(first))?;
+            let extras = self.extras(first)?;
             let mut others = serde_json::Map::new();
             others.insert(INSTANCING.to_string(), serde_json::json!({ "attributes": attributes }));
             let index = json::Index::push(
@@ -942,7 +941,7 @@ impl<'s> Builder<'s> {
             let name = Some(format!("{}{variant}", kind.name()));
             let image = match images {
                 Images::InBuffer => {
-                    let view = self.bin.png(png);
+                    let view = self.bin.shared(png);
                     json::Image {
                         buffer_view: Some(view),
                         mime_type: Some(json::image::MimeType("image/png".to_string())),
@@ -973,7 +972,7 @@ impl<'s> Builder<'s> {
             let mime = Some(json::image::MimeType(img.format.mime().to_string()));
             let image = match images {
                 Images::InBuffer => {
-                    let view = self.bin.image(img);
+                    let view = self.bin.shared(img.bytes.clone());
                     json::Image {
                         buffer_view: Some(view),
                         mime_type: mime,
