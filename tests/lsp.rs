@@ -167,8 +167,8 @@ fn pos(text: &str, needle: &str, nth: usize, offset: usize) -> (usize, usize) {
 }
 
 fn shadirvan() -> (String, String) {
-    // A fixed copy of the ruleset (as it stood before the fidelity work), so that the
-    // positions and texts this session asserts on do not move when the ruleset is edited.
+    // A fixed copy of the ruleset, so that the positions and texts this test's LSP exchange
+    // asserts on do not move when rules/shadirvan.fnt is edited.
     let path = std::path::Path::new(env!("CARGO_MANIFEST_DIR")).join("tests/lsp/shadirvan.fnt");
     (format!("file://{}", path.display()), std::fs::read_to_string(path).unwrap())
 }
