@@ -1,17 +1,18 @@
 #!/usr/bin/env bash
 # Regenerates the README gallery with fnt's own renderer: every preset of
 # rules/shadirvan.fnt (names taken from `fnt params --json`, so renamed presets follow),
-# every example, an eye-level view under the eaves of the first preset and Ayasofya's
-# basin close up; PNGs in
+# every example, Ayasofya from the courtyard at eye level and its basin close up; PNGs in
 # docs/img/, and the gallery block of README.md between its `gallery` markers.
 #
-#   tools/gallery.sh
+#   tools/gallery.sh               (FNT=path/to/fnt uses that binary instead of building one)
 #
+# The presets are drawn from a low three-quarter view (25° round, 10° up), which shows
+# roof, eave, arcade, capitals, grille, basin, taps and seats together.
 # Needs Node.js (to read the JSON). Look at every picture after running it.
 set -euo pipefail
 cd "$(dirname "$0")/.."
-cargo build --release --quiet
-fnt=target/release/fnt
+if [ -z "${FNT:-}" ]; then cargo build --release --quiet; fi
+fnt=${FNT:-target/release/fnt}
 size=${GALLERY_SIZE:-1200x900}
 img=docs/img
 mkdir -p "$img"
@@ -19,17 +20,16 @@ rm -f "$img"/shadirvan-*.png "$img"/example-*.png
 
 presets=$("$fnt" params rules/shadirvan.fnt --json |
   node -e 'let s="";process.stdin.on("data",d=>s+=d).on("end",()=>console.log(JSON.parse(s).presets.map(p=>p.name).join(" ")))')
-first=${presets%% *}
 
 cells=()
 for p in $presets; do
-  "$fnt" render rules/shadirvan.fnt --preset "$p" --size "$size" -o "$img/shadirvan-$p.png"
-  cells+=("![$p]($img/shadirvan-$p.png)<br>\`--preset $p\`")
+  "$fnt" render rules/shadirvan.fnt --preset "$p" --size "$size" --view 25,10 --fov 35 -o "$img/shadirvan-$p.png"
+  cells+=("![$p]($img/shadirvan-$p.png)<br>\`--preset $p --view 25,10 --fov 35\`")
 done
-# Standing 4.5 m from the basin's axis, at a person's eye height, looking up at the roof.
-"$fnt" render rules/shadirvan.fnt --preset "$first" --size "$size" --view eye,20 --distance 4.5 --fov 75 \
-  -o "$img/shadirvan-$first-eye.png"
-cells+=("![$first, eye level]($img/shadirvan-$first-eye.png)<br>\`--preset $first --view eye,20 --distance 4.5 --fov 75\`")
+# Ayasofya as a visitor sees it from the courtyard: 18 m away, at a person's eye height.
+"$fnt" render rules/shadirvan.fnt --preset ayasofya --size "$size" --view eye,25 --distance 18 --fov 40 \
+  -o "$img/shadirvan-ayasofya-courtyard.png"
+cells+=("![ayasofya from the courtyard]($img/shadirvan-ayasofya-courtyard.png)<br>\`--preset ayasofya --view eye,25 --distance 18 --fov 40\`")
 # Ayasofya's lobed basin, grille and wire cage, seen from above the rim with the roof left off.
 "$fnt" render rules/shadirvan.fnt --preset ayasofya --set pavilion=false --size "$size" --view 30,35 --distance 7 \
   -o "$img/shadirvan-ayasofya-basin.png"
