@@ -157,9 +157,10 @@ def load_parts(path):
 
 
 def outer_corners(parts, name):
-    """Corners of the outermost ring of a part's vertices about the fountain's axis (the
-    middle of the part's box): the distinct directions of the vertices farthest out."""
-    pts = [p for part in parts if part.name == name for p in part.world()]
+    """Corners of the outermost ring of the vertices of a part (and the parts it is made
+    of) about the fountain's axis (the middle of their box): the distinct directions of
+    the vertices farthest out."""
+    pts = [p for part in parts if part.under(name) for p in part.world()]
     if not pts:
         return 0
     cx = (min(p[0] for p in pts) + max(p[0] for p in pts)) / 2
