@@ -16,7 +16,7 @@ fnt=${FNT:-target/release/fnt}
 size=${GALLERY_SIZE:-1200x900}
 img=docs/img
 mkdir -p "$img"
-rm -f "$img"/shadirvan-*.png "$img"/example-*.png
+rm -f "$img"/shadirvan-*.png "$img"/example-*.png "$img"/fidelity-*.png
 
 presets=$("$fnt" params rules/shadirvan.fnt --json |
   node -e 'let s="";process.stdin.on("data",d=>s+=d).on("end",()=>console.log(JSON.parse(s).presets.map(p=>p.name).join(" ")))')
@@ -45,6 +45,24 @@ district=$(mktemp --suffix .glb)
 "$fnt" render "$district" --size "$size" --view 200,35 -o "$img/example-district.png"
 rm -f "$district"
 cells+=("![district]($img/example-district.png)<br>\`examples/district.fnt --lots examples/lots.geojson\`")
+
+# docs/shadirvan.md's comparison of the four Table 1 fountains, each from the same three
+# views: the low three-quarter view, the courtyard at eye level from 18 m, and under the
+# eave, mid-bay, 1 m inside the column circle.
+for p in fatih ayasofya kursunlu merzifon; do
+  inside=$("$fnt" params rules/shadirvan.fnt --json | P="$p" node -e '
+    let s=""; process.stdin.on("data", d => s += d).on("end", () => {
+      const j = JSON.parse(s);
+      const v = Object.fromEntries(j.attrs.map(a => [a.name, a.default]));
+      Object.assign(v, j.presets.find(q => q.name === process.env.P).set);
+      console.log((v.size / 2 - 0.2 - v.column_thickness / 2 + 1).toFixed(2));
+    })')
+  "$fnt" render rules/shadirvan.fnt --preset "$p" --size 600x450 --view 25,10 --fov 35 -o "$img/fidelity-$p-34.png"
+  "$fnt" render rules/shadirvan.fnt --preset "$p" --size 600x450 --view eye,25 --distance 18 --fov 40 \
+    -o "$img/fidelity-$p-courtyard.png"
+  "$fnt" render rules/shadirvan.fnt --preset "$p" --size 600x450 --view eye,0 --distance "$inside" --fov 75 \
+    -o "$img/fidelity-$p-eave.png"
+done
 
 # The README block: a table three pictures wide.
 block=$(mktemp)
