@@ -13,7 +13,7 @@
 //    The time is printed next to that of a one-regex grammar on the same text (the
 //    tokenizer's own cost on this machine); the check is only that the grammar is not more
 //    than 10 times slower than that, so a catastrophic regex fails it whatever the load.
-// 5. The copy in the VS Code extension is the same grammar.
+// 5. The copy in the VS Code extension is the same grammar (written by editors/sync-grammar.mjs).
 // Exits 1 on any failure.
 
 import { readFileSync, readdirSync, statSync } from 'node:fs';
@@ -152,7 +152,10 @@ async function main() {
 
   const copy = path.join(root, 'editors', 'vscode', 'syntaxes', 'fnt.tmLanguage.json');
   if (readFileSync(copy, 'utf8') !== readFileSync(grammarPath, 'utf8'))
-    failures.push('editors/vscode/syntaxes/fnt.tmLanguage.json differs from editors/fnt.tmLanguage.json');
+    failures.push(
+      'editors/vscode/syntaxes/fnt.tmLanguage.json differs from editors/fnt.tmLanguage.json ' +
+        '(edit the latter, then run `node editors/sync-grammar.mjs`)',
+    );
   const pkg = JSON.parse(readFileSync(path.join(root, 'editors', 'vscode', 'package.json'), 'utf8'));
   JSON.parse(readFileSync(path.join(root, 'editors', 'vscode', 'language-configuration.json'), 'utf8'));
   if (pkg.contributes.grammars[0].path !== './syntaxes/fnt.tmLanguage.json') failures.push('package.json names another grammar');
