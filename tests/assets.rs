@@ -4,7 +4,7 @@
 //! assets; and the fits `keep_proportions`, `keep_size`, `z_up`. The assets are
 //! examples/assets/, made by examples/assets/make_assets.py.
 
-mod common;
+use crate::common;
 use common::{fnt, temp};
 use fnt::scene::Scene;
 use std::path::Path;

@@ -4,7 +4,7 @@
 //! 20 000 pixels. Each is a diagnostic and exit 1, never a panic, and a secret file beside
 //! the root is never read: its content appears in no output and no file is written.
 
-mod common;
+use crate::common;
 use common::{fnt, temp};
 use std::path::{Path, PathBuf};
 

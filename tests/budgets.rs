@@ -4,7 +4,7 @@
 //! out, or (for long definition chains) works. Small budgets keep most of them fast;
 //! the headline cases also run under the real defaults.
 
-mod common;
+use crate::common;
 
 use common::run_fnt;
 use std::path::{Path, PathBuf};

@@ -2,7 +2,7 @@
 //! silent surprises are warnings, façade rules can be tested on a face, and a shape
 //! deleted after making children still counts.
 
-mod common;
+use crate::common;
 use common::fnt;
 use std::path::PathBuf;
 

@@ -3,7 +3,7 @@
 //! Golden files: every `tests/snippets/check/NAME.fnt` is loaded and checked; the
 //! diagnostics, rendered as plain text and separated by blank lines (or the words
 //! `no diagnostics`), must equal `NAME.expected` beside it. Regenerate them with
-//! `FNT_BLESS=1 cargo test --test check`, then review the diff before committing.
+//! `FNT_BLESS=1 cargo test --test integration check::`, then review the diff before committing.
 
 use fnt::check::{self, ops};
 use fnt::diag::{self, Diagnostic, Style};
@@ -180,7 +180,7 @@ fn symbols_point_at_their_items() {
 }
 
 /// A large generated file, for timing by hand (no timed assertions in tests):
-/// `cargo test --release --test check -- --ignored --nocapture`.
+/// `cargo test --release --test integration check:: -- --ignored --nocapture`.
 #[test]
 #[ignore]
 fn a_ten_megabyte_file_checks_quickly() {
@@ -220,7 +220,7 @@ fn a_ten_megabyte_file_checks_quickly() {
 }
 
 /// Checks every `.fnt` file under `FNT_CHECK_DIR` and prints the diagnostics: for looking
-/// at real programs by hand (`FNT_CHECK_DIR=path cargo test --test check -- --ignored
+/// at real programs by hand (`FNT_CHECK_DIR=path cargo test --test integration check:: -- --ignored
 /// --nocapture print_diagnostics_of`).
 #[test]
 #[ignore]

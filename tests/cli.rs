@@ -1,7 +1,7 @@
 //! The command line as a user runs it: exit codes, diagnostics for bad input of
 //! every kind, atomic output, JSON for tools.
 
-mod common;
+use crate::common;
 
 use common::{fnt, temp, write};
 

@@ -2,7 +2,7 @@
 //! both on the same file, as a user would, and asserts that they agree with the
 //! documented behaviour (docs/language.md).
 
-mod common;
+use crate::common;
 
 use common::{fnt, temp, write, Run};
 

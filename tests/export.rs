@@ -712,7 +712,7 @@ fn fit_to_scope_keeps_a_flat_asset_flat() {
 }
 
 /// The city-scale timing (not a check; run it by hand):
-/// `cargo test --release --test export city_scale -- --ignored --nocapture`.
+/// `cargo test --release --test integration export::city_scale -- --ignored --nocapture`.
 /// 140 000 nodes (2 800 blocks of 50) sharing 50 meshes and 10 materials.
 #[test]
 #[ignore = "timing, run by hand"]
@@ -778,7 +778,7 @@ fn city_scale_timing() {
 }
 
 /// Writes a few textured boxes for looking at (not a check):
-/// `FNT_SAMPLE=/tmp/cubes.glb cargo test --test export sample_for_viewing -- --ignored`,
+/// `FNT_SAMPLE=/tmp/cubes.glb cargo test --test integration export::sample_for_viewing -- --ignored`,
 /// then e.g. `xvfb-run -a f3d --output=/tmp/cubes.png --resolution=640,480 /tmp/cubes.glb`.
 /// Each box is 1 m deep and 1–3 m tall, so a 1 m tile repeats up the tall ones.
 #[test]

@@ -3,7 +3,7 @@
 //! tree, and for files that build, the same derived shape tree); and the command line
 //! (`--check` with its diff, in-place rewrites, files that do not parse).
 
-mod common;
+use crate::common;
 
 use common::run_fnt;
 use fnt::ast::EraseSpans;

@@ -2,7 +2,7 @@
 //! a `.gltf` always finds its own side files, and the next build leaves no temporary file.
 //!
 //! `FNT_KILLS` sets the number of kills (default 12, split between `.glb` and `.gltf`); the
-//! campaign of the issue is `FNT_KILLS=100 cargo test --release --test kill` (progress and
+//! campaign of the issue is `FNT_KILLS=100 cargo test --release --test integration kill::` (progress and
 //! where the kills landed go to stderr; `-- --nocapture` shows them).
 //!
 //! Each kill replaces kiosk with city (22 MB as a `.glb`, about a second). Three kills in

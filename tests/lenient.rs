@@ -5,7 +5,7 @@
 //! the flat arch one face facing out with the opening's area missing. Vertical faces,
 //! re-extruded masses and scopes without height are still refused.
 
-mod common;
+use crate::common;
 use common::derive;
 
 use fnt::eval::{Geom, ShapeTree};

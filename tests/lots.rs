@@ -2,7 +2,7 @@
 //! lot's properties set its attrs, bad files and bad features get diagnostics that name
 //! the feature, and the lots that can build still do.
 
-mod common;
+use crate::common;
 use common::fnt;
 use std::path::{Path, PathBuf};
 

@@ -3,7 +3,7 @@
 //! example, the city with a query on every window tile, the same `.glb` on any thread
 //! count, and what the checker says of a query where it cannot be answered.
 
-mod common;
+use crate::common;
 
 use common::{fnt, temp, write};
 

@@ -2,7 +2,7 @@
 //! carry the factors a rule set (and the procedural material's own where it set none),
 //! each combination is its own material, and bad values are diagnostics at their span.
 
-mod common;
+use crate::common;
 use common::{fnt, temp};
 
 /// A node's name, metallic, roughness, emissive (linear) and base colour factors.

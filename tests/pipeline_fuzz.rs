@@ -9,7 +9,7 @@
 //! found is added there). `cargo test` runs a short pass; the campaign of issue 15 is
 //!
 //! ```text
-//! FNT_FUZZ_EXECS=1000000 nice -n 19 cargo test --release --test pipeline_fuzz -- --ignored --nocapture
+//! FNT_FUZZ_EXECS=1000000 nice -n 19 cargo test --release --test integration pipeline_fuzz:: -- --ignored --nocapture
 //! ```
 //!
 //! under a 4 GiB address-space cap, with a watchdog that aborts on an input that takes more

@@ -3,7 +3,7 @@
 //! for any thread count, turntables, framing, metals that are not black, glTF files from
 //! elsewhere, and bad input refused with exit status 1.
 
-mod common;
+use crate::common;
 
 use common::run_fnt;
 use std::path::{Path, PathBuf};

@@ -2,7 +2,7 @@
 //! (its shape, its bytes for any thread count, summed over lots), `report(…)` read in
 //! test blocks, and bad input (a non-string name, a wrong file name, a missing folder).
 
-mod common;
+use crate::common;
 
 use common::{fnt, temp, write};
 use std::path::Path;

@@ -4,7 +4,7 @@
 //! `top`, its gable ends as sides and its underside as `bottom`; bad arguments are
 //! diagnostics at their span; random footprints never panic.
 
-mod common;
+use crate::common;
 use common::{derive, refused};
 
 use fnt::eval::{Geom, ShapeTree};

@@ -1,7 +1,7 @@
 //! `fnt test` over the shipped rule files and examples, as a user runs it, and
 //! snippets whose tests must fail, checked to fail with the right message.
 
-mod common;
+use crate::common;
 
 use std::path::Path;
 

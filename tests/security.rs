@@ -3,8 +3,6 @@
 //! or mismatched, and commands that end quietly when their output goes nowhere. Each test is
 //! a reproducer from the attack review (issue 15).
 
-mod common;
-
 use std::path::{Path, PathBuf};
 use std::process::{Command, Stdio};
 use std::time::{Duration, Instant};

@@ -5,7 +5,7 @@
 //! a triangle, and on random polygons a rectangle inside that beats a brute-force grid;
 //! bad arguments are diagnostics.
 
-mod common;
+use crate::common;
 use common::{derive, refused};
 
 use fnt::eval::denormalize;

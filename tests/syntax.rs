@@ -3,7 +3,7 @@
 //!
 //! `tests/snippets/syntax/valid/*.fnt` must parse and round-trip;
 //! `tests/snippets/syntax/invalid/NAME.fnt` must fail with the rendered diagnostics stored in
-//! `NAME.expected` beside it. Regenerate those with `FNT_BLESS=1 cargo test --test syntax`
+//! `NAME.expected` beside it. Regenerate those with `FNT_BLESS=1 cargo test --test integration syntax::`
 //! and review the diff before committing it.
 
 use fnt::ast::{EraseSpans, Module};
@@ -13,7 +13,7 @@ use fnt::syntax::{self, load, load_str, parse, print};
 use std::path::{Path, PathBuf};
 
 const HEADER: &str =
-    "// Rendered diagnostics of the .fnt file beside this one. Regenerate: FNT_BLESS=1 cargo test --test syntax";
+    "// Rendered diagnostics of the .fnt file beside this one. Regenerate: FNT_BLESS=1 cargo test --test integration syntax::";
 
 fn root() -> PathBuf {
     PathBuf::from(env!("CARGO_MANIFEST_DIR"))
@@ -124,7 +124,11 @@ fn snippets() {
         valid.len(),
         invalid.len()
     );
-    assert!(failures.is_empty(), "{}\n(FNT_BLESS=1 cargo test --test syntax regenerates)", failures.join("\n\n"));
+    assert!(
+        failures.is_empty(),
+        "{}\n(FNT_BLESS=1 cargo test --test integration syntax:: regenerates)",
+        failures.join("\n\n")
+    );
 }
 
 /// Every `.fnt` file in the repository round-trips (the invalid snippets excepted).
@@ -689,7 +693,7 @@ fn fuzz_no_panic_quick() {
     assert!(n >= 20_000, "only {n} inputs");
 }
 
-/// The long run: `cargo test --release --test syntax -- --ignored fuzz_no_panic_long --nocapture`.
+/// The long run: `cargo test --release --test integration syntax::fuzz_no_panic_long -- --ignored --nocapture`.
 #[test]
 #[ignore]
 fn fuzz_no_panic_long() {

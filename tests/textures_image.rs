@@ -5,7 +5,7 @@
 //! (truncated, wrong magic, a huge declared size, a folder, outside the root, a symlink
 //! out) refused with a diagnostic at the string.
 
-mod common;
+use crate::common;
 use common::{fnt, temp};
 use std::path::Path;
 

@@ -32,10 +32,15 @@ pub fn fnt(args: &[&str]) -> Run {
     }
 }
 
-/// A fresh, empty folder for one test: `fnt-<test file>-<pid>-<name>` in the temp dir.
+/// A fresh, empty folder for one test: `fnt-<test file>-<pid>-<name>` in the temp dir. The
+/// test file is the caller's, so two files of the one test binary asking for the same name get
+/// two folders.
 #[allow(dead_code)]
+#[track_caller]
 pub fn temp(name: &str) -> std::path::PathBuf {
-    let d = std::env::temp_dir().join(format!("fnt-{}-{}-{name}", env!("CARGO_CRATE_NAME"), std::process::id()));
+    let caller = std::path::Path::new(std::panic::Location::caller().file());
+    let file = caller.file_stem().map(|s| s.to_string_lossy().into_owned()).unwrap_or_default();
+    let d = std::env::temp_dir().join(format!("fnt-{file}-{}-{name}", std::process::id()));
     let _ = std::fs::remove_dir_all(&d);
     std::fs::create_dir_all(&d).unwrap();
     d
