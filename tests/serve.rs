@@ -481,7 +481,7 @@ fn watch_rebuilds_on_save_and_survives_errors() {
     let _ = std::fs::remove_dir_all(&dir);
 }
 
-/// The load test: `cargo test --release --test serve -- --ignored load --nocapture`.
+/// The load test: `cargo test --release --test integration serve::load -- --ignored --nocapture`.
 /// A `fnt serve` process of the şadırvan; 50 clients for 30 s (FNT_LOAD_SECS to change),
 /// each looping over a parameter change (a new model: a build, as the page asks for it,
 /// without textures) and a fetch of a model already built (the cache). No request may
