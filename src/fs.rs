@@ -374,10 +374,10 @@ pub fn read_capped(path: &Path, max: u64) -> Result<Vec<u8>, ReadError> {
 }
 
 /// The path an asset named `name` in a rule file stands for, checked against the
-/// compilation's policy (or, for sources built without one, confined to `base_dir`).
-pub fn asset_path(sources: &crate::span::SourceMap, base_dir: &Path, name: &str) -> Result<PathBuf, ReadError> {
+/// compilation's read policy (or, for sources built without one, confined to `base_dir`).
+pub fn asset_path(policy: Option<&ReadPolicy>, base_dir: &Path, name: &str) -> Result<PathBuf, ReadError> {
     let joined = base_dir.join(name);
-    match sources.read_policy() {
+    match policy {
         Some(policy) => policy.check(&joined),
         None => ReadPolicy::new(base_dir, DEFAULT_MAX_READ_BYTES)?.check(&joined),
     }

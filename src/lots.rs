@@ -22,6 +22,8 @@ use crate::geom::Polygon;
 use crate::lang::codes::Code;
 use crate::scene::Scene;
 use glam::{DVec2, Vec2};
+use rstar::primitives::{GeomWithData, Rectangle};
+use rstar::{RTree, AABB};
 use std::collections::HashMap;
 use std::hash::{Hash, Hasher};
 use std::path::Path;
@@ -338,23 +340,40 @@ fn footprint(rings: &[Vec<DVec2>], origin: DVec2, crs: Crs) -> Result<Polygon, S
 
 /// The first pair of rings (by index; a ring with itself when it crosses itself) with two
 /// edges that cross or overlap, other than neighbours meeting at their shared point.
+///
+/// Edges are numbered ring by ring; the answer is that of the first edge (by number) that
+/// meets a later one, and of the first such later edge. Only edges whose bounding boxes
+/// touch can meet, so each edge is compared with those an R-tree of the edges' boxes
+/// finds: O(n log n) for a lot's ring, not every pair of its 10 000 edges.
 fn first_crossing(rings: &[Vec<Vec2>]) -> Option<(usize, usize)> {
-    let edges: Vec<(usize, usize, Vec2, Vec2)> = rings
+    let edges: Vec<Edge> = rings
         .iter()
         .enumerate()
         .flat_map(|(r, ring)| (0..ring.len()).map(move |i| (r, i, ring[i], ring[(i + 1) % ring.len()])))
         .collect();
-    for (k, &(ra, ia, a0, a1)) in edges.iter().enumerate() {
-        for &(rb, ib, b0, b1) in &edges[k + 1..] {
-            let n = rings[ra].len();
-            let neighbours = ra == rb && (ib == (ia + 1) % n || ia == (ib + 1) % n);
-            if segments_meet(a0, a1, b0, b1, neighbours) {
-                return Some((ra.min(rb), ra.max(rb)));
-            }
-        }
+    let meet = |k: usize, j: usize| {
+        let ((ra, ia, a0, a1), (rb, ib, b0, b1)) = (edges[k], edges[j]);
+        let n = rings[ra].len();
+        let neighbours = ra == rb && (ib == (ia + 1) % n || ia == (ib + 1) % n);
+        segments_meet(a0, a1, b0, b1, neighbours).then_some((ra.min(rb), ra.max(rb)))
+    };
+    if !rings.iter().flatten().all(|p| p.is_finite()) {
+        // A point past f32's range (a lot 10^38 m from the others): no box holds it, so
+        // every pair is compared, as the boxes would be for such a lot anyway.
+        return (0..edges.len()).find_map(|k| (k + 1..edges.len()).find_map(|j| meet(k, j)));
     }
-    None
+    type Boxed = GeomWithData<Rectangle<[f32; 2]>, usize>;
+    let boxes = edges.iter().enumerate().map(|(k, e)| Boxed::new(Rectangle::from_corners(e.2.into(), e.3.into()), k));
+    let index = RTree::bulk_load(boxes.collect());
+    edges.iter().enumerate().find_map(|(k, e)| {
+        let around = AABB::from_corners(e.2.min(e.3).into(), e.2.max(e.3).into());
+        let later = index.locate_in_envelope_intersecting(&around).map(|b| b.data).filter(|&j| j > k);
+        later.filter_map(|j| meet(k, j).map(|pair| (j, pair))).min().map(|(_, pair)| pair)
+    })
 }
+
+/// An edge of a lot's rings: its ring, its number in the ring and its two ends.
+type Edge = (usize, usize, Vec2, Vec2);
 
 fn orient(a: Vec2, b: Vec2, c: Vec2) -> f64 {
     let (a, b, c) = (a.as_dvec2(), b.as_dvec2(), c.as_dvec2());
@@ -649,7 +668,71 @@ mod tests {
         let l: Vec<Vec2> = l.iter().map(|&(x, y)| Vec2::new(x, y)).collect();
         assert_eq!(first_crossing(&[l]), None);
         let hole = vec![Vec2::new(0.5, 0.5), Vec2::new(1.5, 0.5), Vec2::new(1.5, 1.5)];
-        assert_eq!(first_crossing(&[sq, hole]), Some((0, 1)));
+        assert_eq!(first_crossing(&[sq.clone(), hole]), Some((0, 1)));
+        let v = |p: &[(f32, f32)]| p.iter().map(|&(x, y)| Vec2::new(x, y)).collect::<Vec<_>>();
+        // Touching itself at a vertex (a figure eight pinched at (1, 1)).
+        let pinch = v(&[(0.0, 0.0), (1.0, 1.0), (2.0, 0.0), (2.0, 2.0), (1.0, 1.0), (0.0, 2.0)]);
+        assert_eq!(first_crossing(&[pinch]), Some((0, 0)));
+        // Collinear points along an edge are fine; an edge running back along another is not.
+        let straight = v(&[(0.0, 0.0), (1.0, 0.0), (2.0, 0.0), (2.0, 1.0), (0.0, 1.0)]);
+        assert_eq!(first_crossing(&[straight]), None);
+        let overlap = v(&[(0.0, 0.0), (3.0, 0.0), (3.0, 1.0), (2.0, 0.0), (1.0, 0.0), (0.0, 1.0)]);
+        assert_eq!(first_crossing(&[overlap]), Some((0, 0)));
+        // A hole touching the outer ring at a point, and two holes that cross each other
+        // (the first crossing by edge number is the holes', the outer ring being simple).
+        let touch = v(&[(0.0, 0.5), (0.5, 0.2), (0.5, 0.8)]);
+        assert_eq!(first_crossing(&[sq.clone(), touch]), Some((0, 1)));
+        let (h1, h2) = (v(&[(0.2, 0.2), (0.6, 0.2), (0.6, 0.6)]), v(&[(0.4, 0.1), (0.5, 0.5), (0.3, 0.5)]));
+        assert_eq!(first_crossing(&[sq, h1, h2]), Some((1, 2)));
+        // A point past f32's range is compared pair by pair, with the same answer.
+        let far = v(&[(0.0, 0.0), (f32::INFINITY, 0.0), (1.0, 1.0), (0.0, 1.0)]);
+        assert_eq!(first_crossing(std::slice::from_ref(&far)), pairwise(&[far]));
+    }
+
+    /// Every pair of edges, in order: what the R-tree must answer alike.
+    fn pairwise(rings: &[Vec<Vec2>]) -> Option<(usize, usize)> {
+        let edges: Vec<Edge> = rings
+            .iter()
+            .enumerate()
+            .flat_map(|(r, ring)| (0..ring.len()).map(move |i| (r, i, ring[i], ring[(i + 1) % ring.len()])))
+            .collect();
+        for (k, &(ra, ia, a0, a1)) in edges.iter().enumerate() {
+            for &(rb, ib, b0, b1) in &edges[k + 1..] {
+                let n = rings[ra].len();
+                let neighbours = ra == rb && (ib == (ia + 1) % n || ia == (ib + 1) % n);
+                if segments_meet(a0, a1, b0, b1, neighbours) {
+                    return Some((ra.min(rb), ra.max(rb)));
+                }
+            }
+        }
+        None
+    }
+
+    #[test]
+    fn the_index_answers_as_every_pair_does() {
+        // Rings on a 5 × 5 grid of points: shared vertices, collinear and overlapping edges
+        // and crossings in every mix; some with holes.
+        let mut x = 0x2545_f491_4f6c_dd1du64;
+        let mut next = |m: u64| {
+            x ^= x << 13;
+            x ^= x >> 7;
+            x ^= x << 17;
+            x % m
+        };
+        let (mut crossed, mut simple) = (0, 0);
+        for _ in 0..4000 {
+            let rings: Vec<Vec<Vec2>> = (0..1 + next(3))
+                .map(|_| (0..3 + next(6)).map(|_| Vec2::new(next(5) as f32, next(5) as f32)).collect())
+                .collect();
+            let got = first_crossing(&rings);
+            assert_eq!(got, pairwise(&rings), "{rings:?}");
+            if got.is_some() {
+                crossed += 1;
+            } else {
+                simple += 1;
+            }
+        }
+        assert!(crossed > 100 && simple > 100, "{crossed} crossed, {simple} simple");
     }
 
     #[test]

@@ -919,7 +919,13 @@ impl OwnAssets {
             Some(f) => f.clone(),
             None => {
                 let policy = tree.sources.as_ref().and_then(|s| s.read_policy());
-                let f = geom::asset::load_asset_in(&tree.assets[asset as usize], policy, true).map_err(unreadable)?;
+                // Half of what is left: a fitted copy, charged twice, follows the file.
+                let budget = geom::asset::AssetBudget {
+                    max_bytes: opts.max_memory.saturating_sub(*cx.bytes) / 2,
+                    max_vertices: opts.max_vertices.saturating_sub(cx.stats.vertices),
+                };
+                let f = geom::asset::load_asset_in(&tree.assets[asset as usize], policy, true, budget)
+                    .map_err(unreadable)?;
                 let f = std::sync::Arc::new(f);
                 self.files.insert(asset, f.clone());
                 f

@@ -3,6 +3,8 @@
 //! (instancing by node transforms); materials are PBR metallic-roughness.
 
 use crate::geom::Mesh;
+/// The kinds of procedural texture, which [`crate::geom::texture`] draws.
+pub use crate::geom::texture::TextureKind;
 use glam::{Quat, Vec3};
 use std::sync::Arc;
 
@@ -130,50 +132,6 @@ fn intern(table: &mut Vec<Arc<str>>, s: &str) -> u32 {
             table.push(Arc::from(s));
             (table.len() - 1) as u32
         }
-    }
-}
-
-/// The kinds of procedural texture.
-#[derive(Debug, Clone, Copy, PartialEq, Eq, Hash, PartialOrd, Ord)]
-pub enum TextureKind {
-    /// Limestone / sandstone ashlar.
-    Stone,
-    /// Veined marble.
-    Marble,
-    /// Wood grain.
-    Wood,
-    /// Lead sheet (metal).
-    Lead,
-    /// Bronze with patina (metal).
-    Bronze,
-    /// Copper sheathing with verdigris (metal).
-    Copper,
-}
-
-impl TextureKind {
-    /// Every kind, in a stable order.
-    pub const ALL: [TextureKind; 6] = [
-        TextureKind::Stone,
-        TextureKind::Marble,
-        TextureKind::Wood,
-        TextureKind::Lead,
-        TextureKind::Bronze,
-        TextureKind::Copper,
-    ];
-    /// The name used in rule files (`material("marble", 2)`).
-    pub fn name(self) -> &'static str {
-        match self {
-            TextureKind::Stone => "stone",
-            TextureKind::Marble => "marble",
-            TextureKind::Wood => "wood",
-            TextureKind::Lead => "lead",
-            TextureKind::Bronze => "bronze",
-            TextureKind::Copper => "copper",
-        }
-    }
-    /// Parses a name used in rule files.
-    pub fn from_name(name: &str) -> Option<TextureKind> {
-        TextureKind::ALL.into_iter().find(|k| k.name() == name)
     }
 }
 

@@ -79,6 +79,7 @@ pub fn geometry_mesh(
             let m = geom::asset::load_glb_in(
                 &tree.assets[i as usize],
                 tree.sources.as_ref().and_then(|s| s.read_policy()),
+                geom::asset::AssetBudget::DEFAULT,
             )?;
             geom::asset::fit_mesh(&m, size, fit)
         }

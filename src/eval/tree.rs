@@ -231,7 +231,7 @@ pub struct Look {
     /// sRGB colour 0..1.
     pub color: [f32; 3],
     /// Texture kind and variant.
-    pub texture: Option<(crate::scene::TextureKind, u32)>,
+    pub texture: Option<(crate::geom::texture::TextureKind, u32)>,
     /// `texture("bricks.jpg")`: the image (with its content hash, the look's identity for
     /// it); when set, `texture` is `None`.
     pub image: Option<(u64, std::sync::Arc<crate::geom::image_file::ImageData>)>,

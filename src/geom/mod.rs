@@ -7,7 +7,6 @@ pub mod asset;
 pub(crate) mod dome;
 pub mod image_file;
 pub(crate) mod mesh;
-pub(crate) mod obj;
 pub(crate) mod polygon;
 pub(crate) mod prims;
 pub(crate) mod prism;

@@ -24,8 +24,51 @@
 //! Colours are authored and mixed in sRGB, and the images are sRGB, as glTF expects of a
 //! base-colour texture.
 
-use crate::scene::TextureKind;
 use image::RgbaImage;
+
+/// The kinds of procedural texture.
+#[derive(Debug, Clone, Copy, PartialEq, Eq, Hash, PartialOrd, Ord)]
+pub enum TextureKind {
+    /// Limestone / sandstone ashlar.
+    Stone,
+    /// Veined marble.
+    Marble,
+    /// Wood grain.
+    Wood,
+    /// Lead sheet (metal).
+    Lead,
+    /// Bronze with patina (metal).
+    Bronze,
+    /// Copper sheathing with verdigris (metal).
+    Copper,
+}
+
+impl TextureKind {
+    /// Every kind, in a stable order.
+    pub const ALL: [TextureKind; 6] = [
+        TextureKind::Stone,
+        TextureKind::Marble,
+        TextureKind::Wood,
+        TextureKind::Lead,
+        TextureKind::Bronze,
+        TextureKind::Copper,
+    ];
+    /// The name used in rule files (`material("marble", 2)`).
+    pub fn name(self) -> &'static str {
+        match self {
+            TextureKind::Stone => "stone",
+            TextureKind::Marble => "marble",
+            TextureKind::Wood => "wood",
+            TextureKind::Lead => "lead",
+            TextureKind::Bronze => "bronze",
+            TextureKind::Copper => "copper",
+        }
+    }
+    /// Parses a name used in rule files.
+    pub fn from_name(name: &str) -> Option<TextureKind> {
+        TextureKind::ALL.into_iter().find(|k| k.name() == name)
+    }
+}
 
 /// How many numbered variants each kind has (stone 4, marble 4, wood 2, lead 4, bronze 2,
 /// copper 2).

@@ -126,7 +126,7 @@ pub(super) fn insert<'r>(cx: &mut impl Ctx<'r>, op: &'r Op, st: &mut State, fr: 
         (Some(Asset::Builtin(BuiltinAsset::Sphere)), _) => Geom::Sphere,
         (Some(Asset::File), path) => {
             let rs = cx.ruleset();
-            let full = match crate::fs::asset_path(&rs.sources, &rs.base_dir, path) {
+            let full = match crate::fs::asset_path(rs.sources.read_policy(), &rs.base_dir, path) {
                 Ok(full) => full,
                 Err(e) => return Err(crate::geom::asset::refused(path, &rs.base_dir, &e, a[0].span)),
             };

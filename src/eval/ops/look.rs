@@ -81,7 +81,7 @@ pub(super) fn material<'r>(cx: &mut impl Ctx<'r>, op: &'r Op, st: &mut State, fr
     // "marble2" is material("marble", 2).
     let digits = full.len() - full.trim_end_matches(|c: char| c.is_ascii_digit()).len();
     let (name, suffix) = full.split_at(full.len() - digits);
-    let kind = crate::scene::TextureKind::from_name(name).ok_or_else(|| {
+    let kind = crate::geom::texture::TextureKind::from_name(name).ok_or_else(|| {
         Diagnostic::error(Code::Material, a[0].span, format!("unknown material `{full}`"))
             .with_help("materials: stone, marble, wood, lead, bronze, with an optional variant (\"marble2\")")
     })?;
@@ -135,7 +135,7 @@ pub(super) fn texture<'r>(cx: &mut impl Ctx<'r>, op: &'r Op, st: &mut State, fr:
         return Err(refused("an image texture is a .png, .jpg or .jpeg file".into())
             .with_help("the procedural textures are `material(\"stone\" | \"marble\" | …)`"));
     }
-    let full = crate::fs::asset_path(&rs.sources, &rs.base_dir, &name).map_err(|err| match err {
+    let full = crate::fs::asset_path(rs.sources.read_policy(), &rs.base_dir, &name).map_err(|err| match err {
         crate::fs::ReadError::NotFound(_) => {
             Diagnostic::error(Code::Texture, e.span, format!("image `{name}` not found"))
                 .with_label(format!("looked for {}", rs.base_dir.join(&name).display()))

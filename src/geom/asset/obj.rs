@@ -7,11 +7,15 @@
 //! `1 − √(Ns / 1000)`, metallic 0, `Ke` → emissive; the PBR extension's `Pr` and `Pm`, where
 //! given, are used as they are. `Ks` is not used (it has no PBR counterpart). `map_Kd` → the
 //! base colour image.
+//!
+//! Every triangle gets vertices of its own, so what a file becomes follows from its `f`
+//! lines: they are counted ([`count_faces`]) and charged against the [`Spend`] before the
+//! file is parsed, which is where tobj would expand them.
 
-use super::asset::{AssetMaterial, LoadedAsset};
-use super::image_file;
-use super::Mesh;
+use super::loaded::{AssetMaterial, LoadedAsset, Spend, TRIANGLE_BYTES, VERTEX_BYTES};
 use crate::fs::ReadPolicy;
+use crate::geom::image_file;
+use crate::geom::Mesh;
 use glam::{Vec2, Vec3};
 use std::cell::RefCell;
 use std::collections::BTreeMap;
@@ -19,8 +23,23 @@ use std::io::Cursor;
 use std::path::Path;
 use std::sync::Arc;
 
-/// Reads an OBJ file's bytes (`dir`: its folder) into parts by material.
-pub(crate) fn load_obj(bytes: &[u8], dir: &Path, policy: &ReadPolicy, materials: bool) -> Result<LoadedAsset, String> {
+/// Reads an OBJ file's bytes (`dir`: its folder) into parts by material, once what its
+/// faces become is charged to `spend`.
+pub(super) fn load_obj(
+    bytes: &[u8],
+    dir: &Path,
+    policy: &ReadPolicy,
+    materials: bool,
+    spend: &mut Spend,
+) -> Result<LoadedAsset, String> {
+    let (refs, triangles) = count_faces(bytes);
+    // tobj's scratch: the numbers of the `v`, `vt` and `vn` lines (at most two bytes of
+    // f32 per byte of text, once more while a list grows), each face's references (three
+    // words each), a vertex per reference and the indices of its triangles.
+    let scratch = (bytes.len() as u64).saturating_mul(4)
+        + refs.saturating_mul(24 + VERTEX_BYTES)
+        + triangles.saturating_mul(TRIANGLE_BYTES);
+    spend.charge(triangles.saturating_mul(3), triangles, scratch)?;
     let options = tobj::LoadOptions { triangulate: true, single_index: true, ignore_points: true, ignore_lines: true };
     // The first `mtllib` that may not be read; tobj would only skip it.
     let refused: RefCell<Option<String>> = RefCell::new(None);
@@ -52,6 +71,22 @@ pub(crate) fn load_obj(bytes: &[u8], dir: &Path, policy: &ReadPolicy, materials:
             .map_err(|e| format!("object `{}`: {e}", model.name))?;
     }
     Ok(LoadedAsset::from_groups(groups, mats))
+}
+
+/// The references on the file's `f` lines and the triangles they make (a face of `k`
+/// references is `k − 2` triangles), read as tobj reads a line: split at whitespace, the
+/// first word names the statement.
+fn count_faces(bytes: &[u8]) -> (u64, u64) {
+    let (mut refs, mut triangles) = (0u64, 0u64);
+    for line in bytes.split(|&b| b == b'\n') {
+        let mut words = line.split(|b| b.is_ascii_whitespace()).filter(|w| !w.is_empty());
+        if words.next() == Some(b"f") {
+            let k = words.count() as u64;
+            refs += k;
+            triangles += k.saturating_sub(2);
+        }
+    }
+    (refs, triangles)
 }
 
 fn append(out: &mut Mesh, m: &tobj::Mesh) -> Result<(), String> {
@@ -151,5 +186,11 @@ mod tests {
         assert_eq!(file_of_map("bricks.png"), "bricks.png");
         assert_eq!(file_of_map("-s 2 2 1 tex/bricks.png"), "tex/bricks.png");
         assert_eq!(file_of_map(" old bricks.png "), "old bricks.png");
+    }
+
+    #[test]
+    fn faces_are_counted_as_tobj_reads_them() {
+        let text = b"v 0 0 0\nf 1 2 3\r\n  f\t1/1 2/2 3/3 4/4\nfo 1 2 3\nf 1 2\n# f 1 2 3\nf";
+        assert_eq!(count_faces(text), (9, 3));
     }
 }
