@@ -367,7 +367,7 @@ fn first_crossing(rings: &[Vec<Vec2>]) -> Option<(usize, usize)> {
     let index = RTree::bulk_load(boxes.collect());
     edges.iter().enumerate().find_map(|(k, e)| {
         let around = AABB::from_corners(e.2.min(e.3).into(), e.2.max(e.3).into());
-        let later = index.locate_in_envelope_intersecting(&around).map(|b| b.data).filter(|&j| j > k);
+        let later = index.locate_in_envelope_intersecting(around).map(|b| b.data).filter(|&j| j > k);
         later.filter_map(|j| meet(k, j).map(|pair| (j, pair))).min().map(|(_, pair)| pair)
     })
 }
