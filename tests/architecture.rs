@@ -62,8 +62,13 @@ fn syntax_knows_no_phase_after_it() {
 
 #[test]
 fn geom_is_a_leaf() {
-    // `scene` is for `TextureKind`, which belongs in `geom::texture` (see ARCHITECTURE.md).
-    assert_only(&dependencies(), "geom", &["diag", "span", "fs", "scene", "lang"]);
+    assert_only(&dependencies(), "geom", &["diag", "span", "fs", "lang"]);
+}
+
+#[test]
+fn fs_is_a_leaf() {
+    // The read policy is handed to `fs::asset_path`; `fs` never reads the source map.
+    assert_only(&dependencies(), "fs", &[]);
 }
 
 #[test]
@@ -74,8 +79,7 @@ fn check_never_evaluates_shapes() {
 #[test]
 fn eval_never_imports_the_checker() {
     let deps = dependencies();
-    // `scene` is for `TextureKind` only (see ARCHITECTURE.md).
-    assert_only(&deps, "eval", &["ast", "diag", "span", "syntax", "lang", "geom", "fs", "scene", "threads"]);
+    assert_only(&deps, "eval", &["ast", "diag", "span", "syntax", "lang", "geom", "fs", "threads"]);
     let eval = &deps["eval"];
     for forbidden in ["check", "mesher", "export", "driver", "render", "serve", "lsp"] {
         assert!(!eval.contains(forbidden), "eval uses {forbidden}");
@@ -233,4 +237,291 @@ fn every_public_module_is_listed_in_the_architecture() {
         let named: String = section[i + 1..].chars().take_while(|c| *c != '`').collect();
         assert!(public.contains(&named), "docs/ARCHITECTURE.md names `{named}`, which is not a public module");
     }
+}
+
+/// The library's source files by module path (`["eval", "exec"]` → `src/eval/exec.rs`,
+/// `[]` → `src/lib.rs`), found by following `mod NAME;` from `lib.rs` (test-only modules
+/// left out), with each file's code (see [`code_lines`]) as one text.
+fn module_files() -> BTreeMap<Vec<String>, (String, String)> {
+    fn walk(src: &Path, file: &Path, path: Vec<String>, out: &mut BTreeMap<Vec<String>, (String, String)>) {
+        let text = std::fs::read_to_string(file).unwrap_or_else(|e| panic!("{}: {e}", file.display()));
+        if text.contains("\n#![cfg(test)]") {
+            return;
+        }
+        let code: String = code_lines(&text).flat_map(|l| [l, "\n"]).collect();
+        let dir = file.parent().unwrap();
+        let stem = file.file_stem().unwrap().to_string_lossy();
+        let base = if stem == "mod" || stem == "lib" { dir.to_path_buf() } else { dir.join(&*stem) };
+        for name in child_modules(&code) {
+            let (flat, nested) = (base.join(format!("{name}.rs")), base.join(&name).join("mod.rs"));
+            let mut child = path.clone();
+            child.push(name);
+            walk(src, if flat.exists() { &flat } else { &nested }, child, out);
+        }
+        let rel = file.strip_prefix(src).unwrap().to_string_lossy().into_owned();
+        out.insert(path, (rel, code));
+    }
+    let src = Path::new(env!("CARGO_MANIFEST_DIR")).join("src");
+    let mut out = BTreeMap::new();
+    walk(&src, &src.join("lib.rs"), Vec::new(), &mut out);
+    out
+}
+
+/// The modules a file declares with `mod NAME;` (any visibility).
+fn child_modules(code: &str) -> Vec<String> {
+    code.lines()
+        .filter_map(|l| {
+            let t = l.trim();
+            let t = t.strip_prefix("pub(crate) ").or_else(|| t.strip_prefix("pub ")).unwrap_or(t);
+            t.strip_prefix("mod ").and_then(|r| r.strip_suffix(';')).map(str::to_string)
+        })
+        .collect()
+}
+
+/// Every path in `code` that starts at `crate`, `super`, `self` or one of `children`, as
+/// its segments, with `use` groups expanded (`crate::a::{b, c::d}` → `crate::a::b`,
+/// `crate::a::c::d`); the flag tells a path in a `pub use` (a re-export) apart.
+fn paths_in(code: &str, children: &[String]) -> Vec<(Vec<String>, bool)> {
+    fn ident(c: char) -> bool {
+        c.is_ascii_alphanumeric() || c == '_'
+    }
+    /// Reads a path's tail at `at` (after `prefix`), pushing every expansion to `out`.
+    fn tail(s: &[char], mut at: usize, prefix: Vec<String>, out: &mut Vec<Vec<String>>) -> usize {
+        let mut path = prefix;
+        loop {
+            while s.get(at) == Some(&' ') || s.get(at) == Some(&'\n') {
+                at += 1;
+            }
+            if s.get(at) == Some(&'{') {
+                at += 1;
+                loop {
+                    while s.get(at).is_some_and(|c| c.is_whitespace() || *c == ',') {
+                        at += 1;
+                    }
+                    match s.get(at) {
+                        None => return at,
+                        Some('}') => return at + 1,
+                        _ => {}
+                    }
+                    let before = at;
+                    at = tail(s, at, path.clone(), out);
+                    if at == before {
+                        at += 1; // `*` or `self` inside a group
+                    }
+                }
+            }
+            let start = at;
+            while s.get(at).is_some_and(|&c| ident(c)) {
+                at += 1;
+            }
+            if at == start {
+                break;
+            }
+            path.push(s[start..at].iter().collect());
+            if s.get(at) == Some(&':') && s.get(at + 1) == Some(&':') {
+                at += 2;
+            } else {
+                break;
+            }
+        }
+        if !path.is_empty() {
+            out.push(path);
+        }
+        at
+    }
+    let s: Vec<char> = code.chars().collect();
+    let mut out = Vec::new();
+    let mut i = 0;
+    while i < s.len() {
+        if ident(s[i]) && (i == 0 || !(ident(s[i - 1]) || s[i - 1] == ':')) {
+            let end = (i..s.len()).find(|&j| !ident(s[j])).unwrap_or(s.len());
+            let word: String = s[i..end].iter().collect();
+            let rooted = ["crate", "super", "self"].contains(&word.as_str()) || children.contains(&word);
+            if rooted && s.get(end) == Some(&':') && s.get(end + 1) == Some(&':') {
+                let line_start = s[..i].iter().rposition(|&c| c == '\n' || c == ';').map_or(0, |p| p + 1);
+                let head: String = s[line_start..i].iter().collect();
+                let re_export = head.trim_start().starts_with("pub") && head.contains("use ");
+                let mut found = Vec::new();
+                i = tail(&s, end + 2, vec![word], &mut found);
+                out.extend(found.into_iter().map(|p| (p, re_export)));
+                continue;
+            }
+            i = end;
+            continue;
+        }
+        i += 1;
+    }
+    out
+}
+
+/// The file-level import graph of the library: file → the files its code names.
+///
+/// A path names the deepest module it reaches (`crate::geom::asset::Fit` →
+/// `geom/asset/mod.rs`); an item that module re-exports (`pub use fit::Fit;`) is followed
+/// to the file that defines it, and a re-export is not itself a use of that file. A module
+/// and the modules nested in it are one unit (`ops/mod.rs` runs each family, which takes
+/// its `Ctx`): the uses between them are left out.
+fn file_graph() -> BTreeMap<String, BTreeSet<String>> {
+    let files = module_files();
+    let resolve_start = |module: &[String], p: &[String]| -> Vec<String> {
+        let mut base = module.to_vec();
+        let mut rest = p;
+        match p[0].as_str() {
+            "crate" => (base.clear(), rest = &p[1..]).1,
+            "self" => rest = &p[1..],
+            "super" => {
+                while rest.first().is_some_and(|s| s == "super") {
+                    base.pop();
+                    rest = &rest[1..];
+                }
+            }
+            _ => {}
+        }
+        base.extend(rest.iter().cloned());
+        base
+    };
+    // (module, item) → the absolute path a `pub use` gives it.
+    let mut re_exports: BTreeMap<(Vec<String>, String), Vec<String>> = BTreeMap::new();
+    for (module, (_, code)) in &files {
+        for (p, re_export) in paths_in(code, &child_modules(code)) {
+            if re_export {
+                let full = resolve_start(module, &p);
+                re_exports.insert((module.clone(), full.last().unwrap().clone()), full);
+            }
+        }
+    }
+    // The file an absolute path leads to: down the modules, then through re-exports.
+    let target = |full: &[String]| -> Vec<String> {
+        let mut full = full.to_vec();
+        for _ in 0..8 {
+            let depth = (0..=full.len()).rev().find(|&d| files.contains_key(&full[..d])).unwrap_or(0);
+            match full.get(depth).and_then(|item| re_exports.get(&(full[..depth].to_vec(), item.clone()))) {
+                Some(next) if *next != full => full = next.clone(),
+                _ => return full[..depth].to_vec(),
+            }
+        }
+        full
+    };
+    let mut graph = BTreeMap::new();
+    for (module, (file, code)) in &files {
+        let mut uses = BTreeSet::new();
+        for (p, re_export) in paths_in(code, &child_modules(code)) {
+            let to_module = target(&resolve_start(module, &p));
+            let nested = to_module.starts_with(module) || module.starts_with(&to_module);
+            if !re_export && !nested {
+                let to = &files[&to_module].0;
+                if to != file {
+                    uses.insert(to.clone());
+                }
+            }
+        }
+        graph.insert(file.clone(), uses);
+    }
+    graph
+}
+
+/// The import edges known to close a circle, each with the move that will remove it. The
+/// check below fails on any other circle, and on an edge here that no longer closes one
+/// (delete it then).
+const KNOWN_CIRCLES: &[(&str, &str, &str)] = &[
+    ("eval/ir.rs", "eval/reporting.rs", "`reporting::Part` moves into `ir`"),
+    ("eval/tree.rs", "eval/compile.rs", "the `Symbols` interner (and `Ruleset`) move into `ir`"),
+    ("eval/occlusion.rs", "eval/exec.rs", "`fmt_bytes` and `DEFAULT_MAX_MEMORY` move to a budgets module"),
+    ("export/texcache.rs", "export/gltf.rs", "`png_bound` moves into `texcache.rs`, which `gltf.rs` already uses"),
+];
+
+/// A circle in `graph` (its files in order), if there is one.
+fn a_circle(graph: &BTreeMap<String, BTreeSet<String>>) -> Option<Vec<String>> {
+    // Depth-first, colouring files: on the path (1) or done (2); an edge back to a file on
+    // the path closes a circle.
+    fn visit(
+        f: &str,
+        graph: &BTreeMap<String, BTreeSet<String>>,
+        state: &mut BTreeMap<String, u8>,
+        path: &mut Vec<String>,
+    ) -> Option<Vec<String>> {
+        state.insert(f.to_string(), 1);
+        path.push(f.to_string());
+        for to in graph.get(f).into_iter().flatten() {
+            match state.get(to.as_str()) {
+                Some(1) => {
+                    let at = path.iter().position(|p| p == to).unwrap();
+                    return Some(path[at..].to_vec());
+                }
+                Some(_) => {}
+                None => {
+                    if let Some(c) = visit(to, graph, state, path) {
+                        return Some(c);
+                    }
+                }
+            }
+        }
+        path.pop();
+        state.insert(f.to_string(), 2);
+        None
+    }
+    let mut state = BTreeMap::new();
+    for f in graph.keys() {
+        if !state.contains_key(f.as_str()) {
+            if let Some(c) = visit(f, graph, &mut state, &mut Vec::new()) {
+                return Some(c);
+            }
+        }
+    }
+    None
+}
+
+/// Whether `to` can be reached from `from` in `graph`.
+fn reaches(graph: &BTreeMap<String, BTreeSet<String>>, from: &str, to: &str) -> bool {
+    let (mut seen, mut next) = (BTreeSet::new(), vec![from.to_string()]);
+    while let Some(f) = next.pop() {
+        if f == to {
+            return true;
+        }
+        if seen.insert(f.clone()) {
+            next.extend(graph.get(&f).into_iter().flatten().cloned());
+        }
+    }
+    false
+}
+
+#[test]
+fn no_import_circle_between_files() {
+    let graph = file_graph();
+    assert!(graph.len() > 80 && graph["lib.rs"].is_empty(), "the file graph is broken: {graph:?}");
+    assert!(graph["geom/asset/gltf.rs"].contains("geom/asset/loaded.rs"), "{:?}", graph["geom/asset/gltf.rs"]);
+    // Through `geom`'s re-export of `Mesh`, not to `geom/mod.rs`.
+    assert!(graph["scene.rs"].contains("geom/mesh.rs"), "{:?}", graph["scene.rs"]);
+    let mut cut = graph.clone();
+    for &(from, to, why) in KNOWN_CIRCLES {
+        // Still there, and still on a circle (`to` leads back to `from`).
+        let stale = !graph[from].contains(to) || !reaches(&graph, to, from);
+        assert!(!stale, "{from} -> {to} closes no circle any more ({why}): delete it from KNOWN_CIRCLES");
+        cut.get_mut(from).unwrap().remove(to);
+    }
+    if let Some(c) = a_circle(&cut) {
+        panic!("an import circle between files: {} -> {}", c.join(" -> "), c[0]);
+    }
+}
+
+#[test]
+fn the_circle_check_finds_a_circle_between_two_files() {
+    let mut graph: BTreeMap<String, BTreeSet<String>> = BTreeMap::new();
+    graph.entry("a.rs".into()).or_default().insert("b.rs".into());
+    graph.entry("b.rs".into()).or_default().insert("c.rs".into());
+    assert_eq!(a_circle(&graph), None);
+    graph.entry("c.rs".into()).or_default().insert("a.rs".into());
+    assert_eq!(a_circle(&graph), Some(vec!["a.rs".to_string(), "b.rs".into(), "c.rs".into()]));
+    let code = "use super::{image_file::ImageData, Mesh};\npub use fit::{Fit, FIT_WORDS};\nlet x = crate::geom::asset::parse_gltf(b);\n";
+    let paths = paths_in(code, &["fit".to_string()]);
+    let want = [
+        (vec!["super", "image_file", "ImageData"], false),
+        (vec!["super", "Mesh"], false),
+        (vec!["fit", "Fit"], true),
+        (vec!["fit", "FIT_WORDS"], true),
+        (vec!["crate", "geom", "asset", "parse_gltf"], false),
+    ];
+    let want: Vec<(Vec<String>, bool)> =
+        want.iter().map(|(p, r)| (p.iter().map(|s| s.to_string()).collect(), *r)).collect();
+    assert_eq!(paths, want);
 }
