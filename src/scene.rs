@@ -2,9 +2,9 @@
 //! Nodes form a hierarchy that mirrors the shape tree; meshes are shared between nodes
 //! (instancing by node transforms); materials are PBR metallic-roughness.
 
-use crate::geom::Mesh;
 /// The kinds of procedural texture, which [`crate::geom::texture`] draws.
 pub use crate::geom::texture::TextureKind;
+use crate::geom::Mesh;
 use glam::{Quat, Vec3};
 use std::sync::Arc;
 

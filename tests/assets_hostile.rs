@@ -206,3 +206,101 @@ fn an_obj_cannot_name_files_outside_the_root() {
     let r = fnt(&["build", root.join("a.fnt").to_str().unwrap(), "-o", root.join("a.glb").to_str().unwrap(), "-q"]);
     assert_eq!(r.code, 0, "{}", r.stderr);
 }
+
+/// A `.glb` of three positions and one `TRIANGLE_STRIP` of `n` u8 indices (no normals, so
+/// every triangle gets three vertices of its own): `n` bytes of file, `n − 2` triangles.
+fn strip_glb(n: usize) -> Vec<u8> {
+    let mut bin: Vec<u8> =
+        [0f32, 0.0, 0.0, 1.0, 0.0, 0.0, 0.0, 1.0, 0.0].iter().flat_map(|f| f.to_le_bytes()).collect();
+    bin.extend((0..n).map(|i| (i % 3) as u8));
+    bin.resize(bin.len().next_multiple_of(4), 0);
+    let mut json = format!(
+        r#"{{"asset":{{"version":"2.0"}},"scene":0,"scenes":[{{"nodes":[0]}}],"nodes":[{{"mesh":0}}],
+"meshes":[{{"primitives":[{{"attributes":{{"POSITION":0}},"indices":1,"mode":5}}]}}],
+"accessors":[{{"bufferView":0,"componentType":5126,"count":3,"type":"VEC3","min":[0,0,0],"max":[1,1,0]}},
+ {{"bufferView":1,"componentType":5121,"count":{n},"type":"SCALAR"}}],
+"bufferViews":[{{"buffer":0,"byteLength":36}},{{"buffer":0,"byteOffset":36,"byteLength":{n}}}],
+"buffers":[{{"byteLength":{}}}]}}"#,
+        bin.len()
+    )
+    .into_bytes();
+    json.resize(json.len().next_multiple_of(4), b' ');
+    let mut out = b"glTF".to_vec();
+    out.extend(2u32.to_le_bytes());
+    out.extend(((12 + 8 + json.len() + 8 + bin.len()) as u32).to_le_bytes());
+    out.extend((json.len() as u32).to_le_bytes());
+    out.extend(b"JSON");
+    out.extend(&json);
+    out.extend((bin.len() as u32).to_le_bytes());
+    out.extend(b"BIN\0");
+    out.extend(&bin);
+    out
+}
+
+/// Runs `fnt build root/a.fnt` inserting `asset`, with `extra` arguments, under an address
+/// space of 1 GiB (`prlimit --as`, where there is one): a build that allocates what the
+/// file expands to aborts there; one that counts first is refused with a diagnostic.
+fn build_bounded(root: &Path, asset: &str, extra: &[&str]) -> common::Run {
+    std::fs::write(root.join("a.fnt"), format!("@StartRule\nA --> s(2, 2, 2) i(\"{asset}\")\n")).unwrap();
+    let (rules, out) = (root.join("a.fnt"), root.join("a.glb"));
+    let mut args = vec!["build", rules.to_str().unwrap(), "-o", out.to_str().unwrap(), "-q"];
+    args.extend(extra);
+    let prlimit = std::process::Command::new("prlimit").arg("--version").output().is_ok_and(|o| o.status.success());
+    let output = match prlimit {
+        true => std::process::Command::new("prlimit")
+            .arg(format!("--as={}", 1u64 << 30))
+            .arg("--")
+            .arg(env!("CARGO_BIN_EXE_fnt"))
+            .args(&args)
+            .env("NO_COLOR", "1")
+            .output()
+            .expect("runs prlimit"),
+        false => common::run_fnt(&args),
+    };
+    let r = common::Run {
+        code: output.status.code().unwrap_or(-1),
+        stdout: String::from_utf8_lossy(&output.stdout).into_owned(),
+        stderr: String::from_utf8_lossy(&output.stderr)
+            .replace('│', " ")
+            .split_whitespace()
+            .collect::<Vec<_>>()
+            .join(" "),
+    };
+    assert!(!r.stderr.contains("panicked") && !r.stderr.contains("memory allocation"), "{asset}: {}", r.stderr);
+    r
+}
+
+#[test]
+fn an_asset_that_expands_past_the_memory_budget_is_refused_before_it_is_made() {
+    let (_, root) = layout("hostile-expand");
+    // 10 MB of u8 strip indices: 10 M triangles of three vertices each, about 1.2 GiB of
+    // meshes from 10 MB of file (this reached 2.2 GB before the budget refused it).
+    std::fs::write(root.join("strip.glb"), strip_glb(10_000_000)).unwrap();
+    let r = build_bounded(&root, "strip.glb", &[]);
+    assert_eq!(r.code, 1, "{}", r.stderr);
+    for says in ["9999998 triangles (29999994 vertices)", "1.2 GiB", "512.0 MiB", "--max-memory"] {
+        assert!(r.stderr.contains(says), "expected {says:?} in {}", r.stderr);
+    }
+    assert!(!root.join("a.glb").exists());
+    // The vertex budget too, from the same count.
+    std::fs::write(root.join("small.glb"), strip_glb(1000)).unwrap();
+    let r = build_bounded(&root, "small.glb", &["--max-vertices", "2000"]);
+    assert_eq!(r.code, 1, "{}", r.stderr);
+    assert!(r.stderr.contains("2994 vertices, more than the 2000 the vertex budget leaves"), "{}", r.stderr);
+    // An OBJ face of a million references: a 2 MB line that tobj would make into 3 M
+    // vertices of ours, counted before it is parsed.
+    let mut face = String::from("v 0 0 0\nv 1 0 0\nv 0 1 0\nf");
+    for i in 0..1_000_000 {
+        face.push_str([" 1", " 2", " 3"][i % 3]);
+    }
+    std::fs::write(root.join("face.obj"), face + "\n").unwrap();
+    let r = build_bounded(&root, "face.obj", &["--max-memory", "256M"]);
+    assert_eq!(r.code, 1, "{}", r.stderr);
+    assert!(r.stderr.contains("999998 triangles (2999994 vertices)"), "{}", r.stderr);
+    assert!(r.stderr.contains("more than the 128.0 MiB the memory budget leaves"), "{}", r.stderr);
+    // The controls: the same files, small enough, build.
+    std::fs::write(root.join("ok.glb"), strip_glb(1000)).unwrap();
+    assert_eq!(build_bounded(&root, "ok.glb", &[]).code, 0);
+    std::fs::write(root.join("ok.obj"), "v 0 0 0\nv 1 0 0\nv 0 1 0\nv 1 1 0\nf 1 2 4 3\n").unwrap();
+    assert_eq!(build_bounded(&root, "ok.obj", &["--max-memory", "256M"]).code, 0);
+}

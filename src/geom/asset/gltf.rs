@@ -330,7 +330,9 @@ fn append_primitive(
 ) -> Result<(), String> {
     use gltf::mesh::Mode;
     let mode = primitive.mode();
-    if !matches!(mode, Mode::Triangles | Mode::TriangleStrip | Mode::TriangleFan) || !check_primitive(primitive, buffers)? {
+    if !matches!(mode, Mode::Triangles | Mode::TriangleStrip | Mode::TriangleFan)
+        || !check_primitive(primitive, buffers)?
+    {
         return Ok(());
     }
     charge_primitive(primitive, spend)?;
@@ -414,13 +416,21 @@ fn charge_primitive(primitive: &gltf::Primitive, spend: &mut Spend) -> Result<()
     let flat = primitive.get(&gltf::Semantic::Normals).is_none();
     let vertices = if flat { triangles.saturating_mul(3) } else { n };
     // Positions as read and as placed, normals, UVs; the indices; the triangles.
-    let scratch = n.saturating_mul(VERTEX_BYTES + 12) + count.saturating_mul(4) + triangles.saturating_mul(TRIANGLE_BYTES);
+    let scratch =
+        n.saturating_mul(VERTEX_BYTES + 12) + count.saturating_mul(4) + triangles.saturating_mul(TRIANGLE_BYTES);
     spend.charge(vertices, triangles, scratch)
 }
 
 /// Appends triangles over `positions` (in the node's frame) to `out`, in world space:
 /// with the file's normals, or flat ones on unshared vertices.
-fn emit(out: &mut Mesh, world: &Mat4, positions: &[Vec3], normals: Option<Vec<Vec3>>, uvs: &[Vec2], triangles: &[[u32; 3]]) {
+fn emit(
+    out: &mut Mesh,
+    world: &Mat4,
+    positions: &[Vec3],
+    normals: Option<Vec<Vec3>>,
+    uvs: &[Vec2],
+    triangles: &[[u32; 3]],
+) {
     let linear = Mat3::from_mat4(*world);
     let flip = linear.determinant() < 0.0;
     let normal_matrix = cofactor(linear) * if flip { -1.0 } else { 1.0 };

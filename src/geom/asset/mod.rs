@@ -81,4 +81,3 @@ pub fn refused(name: &str, base_dir: &Path, e: &ReadError, span: Span) -> Diagno
         None => d,
     }
 }
-
