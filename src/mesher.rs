@@ -35,6 +35,12 @@ pub struct MeshOptions {
     /// Most bytes the shape tree, the unique meshes and the scene nodes may take
     /// together (the derivation's `--max-memory`).
     pub max_memory: usize,
+    /// The scene is to be written with a glTF node for every scene node (`--instancing
+    /// never`, and the server's models): the JSON of every node counts against the memory
+    /// budget. Otherwise only that of the nodes instancing cannot fold (those with
+    /// children, or a label) does; a leaf left on its own because its mesh has few uses is
+    /// covered by what its mesh is charged.
+    pub per_node_json: bool,
     /// Threads making the scene nodes: 0 = the current rayon pool, 1 = only the calling
     /// thread, any other count a pool of its own for the call. The scene is the same for
     /// every value.
@@ -49,6 +55,7 @@ impl Default for MeshOptions {
             max_vertices: 50_000_000,
             crease_deg: 20.0,
             max_memory: crate::eval::exec::DEFAULT_MAX_MEMORY,
+            per_node_json: false,
             threads: 0,
         }
     }
@@ -262,20 +269,46 @@ fn too_many_vertices(tree: &ShapeTree, id: u32, opts: &MeshOptions, has: &str) -
     .with_help(format!("rule chain: {}; raise the limit with --max-vertices if this is intended", tree.chain(id)))
 }
 
-/// The memory budget's error: names the rule chain of the shape being meshed.
-fn memory_spent(tree: &ShapeTree, id: u32, opts: &MeshOptions, what: &str) -> Diagnostic {
-    Diagnostic::error(
-        Code::BudgetMemory,
-        tree.nodes[id as usize].span,
-        format!("the model needs more than {} of memory ({what})", crate::eval::exec::fmt_bytes(opts.max_memory)),
-    )
-    .with_label("while meshing this shape")
-    .with_help(format!(
-        "rule chain: {}; shapes of many different sizes each need a mesh of their own; \
-         raise the limit with --max-memory if this is intended",
-        tree.chain(id)
-    ))
+/// What overflowed the memory budget in the mesher.
+#[derive(Debug, Clone, Copy, PartialEq)]
+enum Overflow {
+    /// The distinct meshes (with the tree they are made from).
+    Meshes,
+    /// The scene's nodes (with the tree and the meshes): the model needs `needs` bytes.
+    Nodes { needs: usize, nodes: usize },
 }
+
+/// The memory budget's error: says what overflowed and names the rule chain of the shape
+/// being meshed.
+fn memory_spent(tree: &ShapeTree, id: u32, opts: &MeshOptions, what: Overflow) -> Diagnostic {
+    let limit = crate::eval::exec::fmt_bytes(opts.max_memory);
+    let (message, why) = match what {
+        Overflow::Meshes => (
+            format!("the model needs more than {limit} of memory (unique meshes)"),
+            "shapes of many different sizes each need a mesh of their own".to_string(),
+        ),
+        Overflow::Nodes { needs, nodes } => (
+            format!(
+                "the model needs about {} of memory, more than {limit} (scene nodes)",
+                crate::eval::exec::fmt_bytes(needs)
+            ),
+            format!(
+                "the shape tree and its {nodes} scene nodes (one for each drawn shape and each shape above one) \
+                 are held together while the model is written"
+            ),
+        ),
+    };
+    Diagnostic::error(Code::BudgetMemory, tree.nodes[id as usize].span, message)
+        .with_label("while meshing this shape")
+        .with_help(format!(
+            "rule chain: {}; {why}; raise the limit with --max-memory if this is intended",
+            tree.chain(id)
+        ))
+}
+
+/// Bytes of the mesher's own lists per tree node, held while the scene nodes are made:
+/// the walk, each node's mesh and scene node, which have geometry, and their counts.
+const WALK_BYTES: usize = 4 + 4 + 4 + 1 + 12;
 
 /// Makes the scene of a derived tree.
 pub fn mesh(tree: &ShapeTree, opts: &MeshOptions) -> Result<(Scene, MeshStats), Diagnostic> {
@@ -289,7 +322,7 @@ fn mesh_in_pool(tree: &ShapeTree, opts: &MeshOptions) -> Result<(Scene, MeshStat
         return Ok((scene, stats));
     }
     // The tree is held while the scene is made, so it counts against the same budget.
-    let mut bytes = tree.nodes.len() * std::mem::size_of::<crate::eval::Node>()
+    let mut bytes = tree.nodes.len() * (std::mem::size_of::<crate::eval::Node>() + WALK_BYTES)
         + tree.polys.iter().map(|p| 8 * p.outer.len() + std::mem::size_of_val(p)).sum::<usize>();
     // Looks that differ only in their projection share a material.
     let mut mat_ids: Map<crate::eval::tree::LookKey, u32> = Map::default();
@@ -331,7 +364,7 @@ fn mesh_in_pool(tree: &ShapeTree, opts: &MeshOptions) -> Result<(Scene, MeshStat
                         let at_least = least_mesh_bytes(tree, &n.geom, n.scope.size, opts);
                         bytes += unique_charge(at_least, k.len());
                         if bytes > opts.max_memory {
-                            return Err(memory_spent(tree, id, opts, "unique meshes"));
+                            return Err(memory_spent(tree, id, opts, Overflow::Meshes));
                         }
                         least.push(at_least);
                         mesh_ids.insert(k, m);
@@ -374,7 +407,7 @@ fn mesh_in_pool(tree: &ShapeTree, opts: &MeshOptions) -> Result<(Scene, MeshStat
             // made in the order the first pass numbered them.
             bytes = bytes - 2 * least[mi as usize] + 2 * mesh_bytes(&m);
             if bytes > opts.max_memory {
-                return Err(memory_spent(tree, id, opts, "unique meshes"));
+                return Err(memory_spent(tree, id, opts, Overflow::Meshes));
             }
             debug_assert_eq!(mi as usize, scene.meshes.len());
             scene.meshes.push(m);
@@ -419,6 +452,7 @@ fn mesh_in_pool(tree: &ShapeTree, opts: &MeshOptions) -> Result<(Scene, MeshStat
         parts: &own.of,
         part_base,
         part_names: &part_names,
+        per_node_json: opts.per_node_json,
     };
     let plan = plan_nodes(&layout, &order, &has_geom, &mut scene, &mut bytes, opts)?;
     drop(has_geom);
@@ -485,7 +519,10 @@ fn plan_nodes(
             }
             *bytes += charge as usize;
             if *bytes > opts.max_memory {
-                return Err(memory_spent(tree, id, opts, "scene nodes"));
+                // What the whole scene would need: the rest of the walk's charges too.
+                let rest = blocks[at + j + 1..].iter().map(|&(_, c)| c as usize).sum::<usize>();
+                let nodes = total + blocks[at + j..].iter().map(|&(b, _)| b as usize).sum::<usize>();
+                return Err(memory_spent(tree, id, opts, Overflow::Nodes { needs: *bytes + rest, nodes }));
             }
             plan.scene_id[id as usize] = total as u32;
             // The walk starts at the root and reaches every other node from its parent, so
@@ -724,6 +761,8 @@ struct Layout<'a> {
     mat_of_look: &'a [u32],
     /// Assets drawn with their own materials: node id → (part mesh, material).
     parts: &'a HashMap<u32, Vec<(u32, u32)>>,
+    /// See [`MeshOptions::per_node_json`].
+    per_node_json: bool,
     /// Index of the first part mesh in the scene's meshes.
     part_base: u32,
     /// The name (in the scene's names) of each material's part nodes.
@@ -770,7 +809,12 @@ impl Layout<'_> {
             if first {
                 out.places.push(((n.span.file, n.span.start), id));
             }
-            let charge = std::mem::size_of::<SceneNode>() + 4 * tally.kids as usize + 2 * (name + source) + 256;
+            // The nodes and their lists of children; the JSON of those that are written
+            // as nodes of their own (see [`MeshOptions::per_node_json`]).
+            let json = self.per_node_json || tally.kids > 0 || n.label != 0;
+            let charge = tally.nodes as usize * std::mem::size_of::<SceneNode>()
+                + 4 * tally.kids as usize
+                + if json { 2 * (name + source) + 256 } else { 0 };
             *block = (tally.nodes, u32::try_from(charge).unwrap_or(u32::MAX));
             out.kids += tally.kids as usize;
         }
@@ -932,7 +976,7 @@ impl OwnAssets {
             geom::asset::fit_parts(&mut meshes, size, fit);
             *cx.bytes += meshes.iter().map(|m| 2 * mesh_bytes(m)).sum::<usize>();
             if *cx.bytes > opts.max_memory {
-                return Err(memory_spent(tree, id, opts, "unique meshes"));
+                return Err(memory_spent(tree, id, opts, Overflow::Meshes));
             }
             let first = self.meshes.len() as u32;
             self.meshes.append(&mut meshes);

@@ -41,6 +41,21 @@ pub struct Budget {
 /// The default memory budget: 1 GiB.
 pub const DEFAULT_MAX_MEMORY: usize = 1 << 30;
 
+/// Pieces of work (see [`Budget::max_work`]) allowed per shape of `max_shapes`.
+pub const WORK_PER_SHAPE: u64 = 8;
+
+impl Budget {
+    /// Most pieces of work the derivation may do, kept or not: every piece a split, repeat,
+    /// `split(angle)`, comp, offset or `radial` lays out is one, and cutting a polygon for
+    /// it one more per corner of the polygon. Shapes are counted when they are kept; this
+    /// counts what is made and dropped too (a million wedges too thin to keep took seconds
+    /// each, and nested copies of them hours, with no shape to count). It follows
+    /// `max_shapes` ([`WORK_PER_SHAPE`] pieces per shape), so `--max-shapes` raises both.
+    pub fn max_work(&self) -> u64 {
+        (self.max_shapes as u64).saturating_mul(WORK_PER_SHAPE)
+    }
+}
+
 impl Default for Budget {
     fn default() -> Budget {
         Budget {
@@ -75,6 +90,11 @@ pub struct DeriveOptions {
     /// so that a model of too many of them stops during the derive rather than after it
     /// (see `charge::simple_mesh_charge`).
     pub count_meshes: bool,
+    /// Stop with `fnt::budget_time` once this instant has passed (checked every few
+    /// thousand pieces of work and shapes, so a derivation that trips no other budget
+    /// still ends near it). `None`: no time limit. A derivation that finishes in time is
+    /// the same with or without it.
+    pub deadline: Option<std::time::Instant>,
 }
 
 /// A hasher for keys that are already well-mixed 64-bit fingerprints.
@@ -200,6 +220,8 @@ struct Shared {
     shapes: AtomicUsize,
     /// User-function calls made or reserved so far (all derivers).
     steps: AtomicU64,
+    /// Pieces of work done or reserved so far (all derivers), see [`Budget::max_work`].
+    work: AtomicU64,
     /// Bytes held so far (all derivers), as last reported by each.
     bytes: AtomicUsize,
     /// The lowest index of a subtree group whose derivation failed (`usize::MAX` = none);
@@ -261,6 +283,10 @@ pub struct Deriver<'r> {
     /// User-function calls this deriver may still make before taking more from
     /// `shared.steps`.
     pub(super) steps_left: u64,
+    /// Pieces of work this deriver may still do before taking more from `shared.work`.
+    work_left: u64,
+    /// When the derivation must stop (see [`DeriveOptions::deadline`]).
+    deadline: Option<std::time::Instant>,
     /// Bytes of labels this deriver added (nodes and polygons are counted
     /// from the arena's lengths).
     pub(super) extra_bytes: usize,
@@ -311,13 +337,54 @@ fn mix(mut x: u64) -> u64 {
 /// under them are then derived depth first, on `opts.threads` threads each group of
 /// them into an arena of its own, stitched into the tree in pending order. The result
 /// does not depend on the thread count: not the arena, not the warnings (sorted by
-/// place), not the prints (first phase, then each subtree in order). What can: when
-/// the shape budget runs out on several threads, which rule chain the error names; and
-/// shapes other threads took from the budget but did not make yet (at most 1024 per
-/// thread) count against it, so a derivation within that margin of the limit may fail
-/// on several threads and pass on one.
+/// place), not the prints (first phase, then each subtree in order), not the errors.
+/// The shared budgets (shapes, steps, work, memory) are spent by the threads in an order
+/// of their own, so where one runs out on several threads (and whether it does, within
+/// what other threads took but did not use) depends on timing: such a derivation is run
+/// again on one thread, whose answer (an error naming the same rule chain every time, or
+/// a tree) is the one given. Prints the first run wrote are not written again.
 pub fn derive(rs: &Ruleset, params: &Params, opts: &DeriveOptions) -> Result<Derivation, Vec<Diagnostic>> {
-    derive_split(rs, params, opts, SPLIT)
+    let threads = match opts.threads {
+        0 => rayon::current_num_threads(),
+        n => n,
+    };
+    if threads <= 1 {
+        return derive_split(rs, params, opts, SPLIT);
+    }
+    // Count what the first run writes, to skip as much of the second's.
+    let written = std::sync::Arc::new(AtomicUsize::new(0));
+    let first_opts = match &opts.printer {
+        Some(p) => {
+            let (p, n) = (p.clone(), written.clone());
+            let printer = Printer(std::sync::Arc::new(move |l: &str| {
+                n.fetch_add(1, Ordering::Relaxed);
+                (p.0)(l)
+            }));
+            DeriveOptions { printer: Some(printer), ..opts.clone() }
+        }
+        None => opts.clone(),
+    };
+    match derive_split(rs, params, &first_opts, SPLIT) {
+        Err(e) if e.iter().any(|d| timing_dependent(d.code)) => {
+            let skip = written.load(Ordering::Relaxed);
+            let printer = opts.printer.clone().map(|p| {
+                let seen = AtomicUsize::new(0);
+                Printer(std::sync::Arc::new(move |l: &str| {
+                    if seen.fetch_add(1, Ordering::Relaxed) >= skip {
+                        (p.0)(l)
+                    }
+                }))
+            });
+            derive_split(rs, params, &DeriveOptions { threads: 1, printer, ..opts.clone() }, SPLIT)
+        }
+        r => r,
+    }
+}
+
+/// Whether an error of a derivation on several threads may name another shape, or not
+/// happen, on one: those of the budgets the threads share.
+fn timing_dependent(code: Code) -> bool {
+    matches!(code, Code::BudgetShapes | Code::BudgetSteps | Code::BudgetWork | Code::BudgetMemory)
 }
 
 /// A ruleset with occlusion queries derives twice: first with every query false, for the
@@ -359,6 +426,7 @@ fn derive_pass(
     let shared = Shared {
         shapes: AtomicUsize::new(1),
         steps: AtomicU64::new(0),
+        work: AtomicU64::new(0),
         bytes: AtomicUsize::new(0),
         first_err: AtomicUsize::new(usize::MAX),
         printed: AtomicUsize::new(0),
@@ -372,6 +440,7 @@ fn derive_pass(
     };
     let mut d = Deriver::new(rs, params, opts.budget, &shared, tree, LookIds::default(), None);
     d.printer = opts.printer.as_ref();
+    d.deadline = opts.deadline;
     d.occluders = occluders;
     let twin = if occluders.is_some() { 0 } else { occlusion::NO_TWIN };
     d.root(rule, opts.start_shape.clone());
@@ -416,6 +485,8 @@ impl<'r> Deriver<'r> {
             shared,
             limit: 0,
             steps_left: 0,
+            work_left: 0,
+            deadline: None,
             extra_bytes: 0,
             reported_bytes: 0,
             warnings: Vec::new(),
@@ -598,6 +669,7 @@ struct ForkCtx<'a> {
     occluders: Option<&'a Occluders>,
     look_ids: &'a LookIds,
     base: &'a ShapeTree,
+    deadline: Option<std::time::Instant>,
 }
 
 impl ForkCtx<'_> {
@@ -636,6 +708,7 @@ impl ForkCtx<'_> {
         let fork = Some(Fork { base, roots, index });
         let mut d = Deriver::new(self.rs, self.params, self.budget, self.shared, tree, self.look_ids.clone(), fork);
         d.occluders = self.occluders;
+        d.deadline = self.deadline;
         let ran = (|| {
             for (i, w) in roots.iter().enumerate() {
                 d.work.push(Work { node: i as u32, ..w.clone() });
@@ -749,6 +822,7 @@ impl<'r> Deriver<'r> {
             occluders: self.occluders,
             look_ids: &look_ids,
             base: &base,
+            deadline: self.deadline,
         };
         let taken = AtomicUsize::new(0);
         let merge = Merge {
@@ -1052,6 +1126,7 @@ impl<'r> Deriver<'r> {
                 return Err(cancelled());
             }
         }
+        self.check_deadline(span)?;
         self.charge_memory(span)?;
         let max = self.budget.max_shapes;
         let g = |n: usize| grant((max - n) as u64, BUDGET_CHUNK as u64) as usize;
@@ -1082,6 +1157,69 @@ impl<'r> Deriver<'r> {
         self.limit = self.tree.nodes.len();
         self.shared.steps.fetch_sub(self.steps_left, Ordering::Relaxed);
         self.steps_left = 0;
+        self.shared.work.fetch_sub(self.work_left, Ordering::Relaxed);
+        self.work_left = 0;
+    }
+
+    /// Counts `n` pieces of work (see [`Budget::max_work`]) for the operation at `span`.
+    #[inline]
+    pub(super) fn work(&mut self, n: u64, span: Span) -> Result<(), Diagnostic> {
+        if self.work_left >= n {
+            self.work_left -= n;
+            return Ok(());
+        }
+        self.refill_work(n, span)
+    }
+
+    /// Takes more pieces of work from the shared budget (and looks at the clock); fails
+    /// when the budget is spent or the deadline has passed.
+    #[cold]
+    fn refill_work(&mut self, n: u64, span: Span) -> Result<(), Diagnostic> {
+        if let Some(f) = &self.fork {
+            if self.shared.first_err.load(Ordering::Relaxed) < f.index {
+                return Err(cancelled());
+            }
+        }
+        self.check_deadline(span)?;
+        let max = self.budget.max_work();
+        let want = n - self.work_left;
+        let take = |done: u64| (done.saturating_add(want) <= max).then(|| done + want + grant(max - done - want, STEP_CHUNK));
+        match self.shared.work.fetch_update(Ordering::Relaxed, Ordering::Relaxed, take) {
+            Ok(done) => {
+                // `want` covered what `work_left` lacked of `n`: what is left is the grant.
+                self.work_left = grant(max - done - want, STEP_CHUNK);
+                Ok(())
+            }
+            Err(_) => Err(Diagnostic::error(
+                Code::BudgetWork,
+                span,
+                format!("the derivation made more than {max} pieces (kept or dropped)"),
+            )
+            .with_label("while laying out the pieces of this")
+            .with_help(format!(
+                "rule chain: {}; every piece a split, repeat, comp or radial makes counts, also one too \
+                 small to keep (with a polygon's corners for cutting it), up to {WORK_PER_SHAPE} × --max-shapes; \
+                 raise --max-shapes if this is intended",
+                self.chain(self.current)
+            ))),
+        }
+    }
+
+    /// Fails once the derivation's deadline has passed.
+    fn check_deadline(&self, span: Span) -> Result<(), Diagnostic> {
+        match self.deadline {
+            Some(t) if std::time::Instant::now() >= t => Err(Diagnostic::error(
+                Code::BudgetTime,
+                span,
+                "the derivation ran past its time limit",
+            )
+            .with_label("while deriving this")
+            .with_help(format!(
+                "rule chain: {}; a rule that makes millions of pieces (or copies of copies) takes long",
+                self.chain(self.current)
+            ))),
+            _ => Ok(()),
+        }
     }
 
     /// The bytes this deriver's arena holds: nodes, polygons (their points) and labels

@@ -91,15 +91,7 @@ pub fn eval<'r, E: Env<'r> + ?Sized>(e: &Expr, env: &mut E, params: &[Value], de
         ExprKind::Call(f, args) => builtin(*f, args, e, env, params, depth)?,
         ExprKind::User(id, args) => {
             if depth >= MAX_CALL_DEPTH {
-                let name = &env.ruleset().funcs[*id as usize].name;
-                return Err(Diagnostic::error(
-                    Code::Recursion,
-                    e.span,
-                    format!("user-function calls nested more than {MAX_CALL_DEPTH} deep (calling `{name}`)"),
-                )
-                .with_help(
-                    "give the recursion a case that stops it, or shorten the chain of functions calling functions",
-                ));
+                return Err(too_deep(env.ruleset(), *id, e));
             }
             let rs = env.ruleset();
             env.call_step(e, &rs.funcs[*id as usize].name)?;
@@ -112,6 +104,96 @@ pub fn eval<'r, E: Env<'r> + ?Sized>(e: &Expr, env: &mut E, params: &[Value], de
         }
         _ => env.lookup(e)?,
     })
+}
+
+/// The error for a call nested [`MAX_CALL_DEPTH`] deep: worded for a recursion when a
+/// function that calls itself (directly or through others) leads to the one called,
+/// else for a chain of distinct functions calling each other too deep.
+fn too_deep(rs: &Ruleset, id: u32, call: &Expr) -> Diagnostic {
+    let name = &rs.funcs[id as usize].name;
+    let d = Diagnostic::error(
+        Code::Recursion,
+        call.span,
+        format!("user-function calls nested more than {MAX_CALL_DEPTH} deep (calling `{name}`)"),
+    );
+    if recursion_reaches(rs, id) {
+        d.with_label("recursing here")
+            .with_help("give the recursion a case that stops it, or shorten the chain of functions calling functions")
+    } else {
+        d.with_label("the call past the depth limit").with_help(format!(
+            "no function here calls itself: this is a chain of more than {MAX_CALL_DEPTH} functions each \
+             calling the next, deeper than calls may nest; shorten the chain (compute parts of it in consts \
+             or in fewer functions)"
+        ))
+    }
+}
+
+/// Whether some function on a cycle of the call graph calls `target`, directly or not
+/// (or `target` is on one itself). The functions that reach `target` are found walking
+/// the calls backwards; they hold a cycle exactly when ordering them caller-first leaves
+/// some out. Iterative, for chains of any length.
+fn recursion_reaches(rs: &Ruleset, target: u32) -> bool {
+    let n = rs.funcs.len();
+    let mut callers: Vec<Vec<u32>> = vec![Vec::new(); n];
+    let mut calls: Vec<Vec<u32>> = vec![Vec::new(); n];
+    for (f, func) in rs.funcs.iter().enumerate() {
+        let mut stack = vec![&func.body];
+        while let Some(e) = stack.pop() {
+            if let ExprKind::User(g, _) = e.kind {
+                calls[f].push(g);
+                callers[g as usize].push(f as u32);
+            }
+            push_children(e, &mut stack);
+        }
+    }
+    // Those that reach the target.
+    let mut reach = vec![false; n];
+    reach[target as usize] = true;
+    let mut todo = vec![target];
+    while let Some(f) = todo.pop() {
+        for &c in &callers[f as usize] {
+            if !std::mem::replace(&mut reach[c as usize], true) {
+                todo.push(c);
+            }
+        }
+    }
+    // Kahn's ordering of them: each taken once every caller among them is.
+    let mut waiting = vec![0usize; n];
+    for f in (0..n).filter(|&f| reach[f]) {
+        for &g in &calls[f] {
+            waiting[g as usize] += 1;
+        }
+    }
+    let mut ready: Vec<u32> = (0..n as u32).filter(|&f| reach[f as usize] && waiting[f as usize] == 0).collect();
+    let mut taken = 0;
+    while let Some(f) = ready.pop() {
+        taken += 1;
+        for &g in &calls[f as usize] {
+            waiting[g as usize] -= 1;
+            if waiting[g as usize] == 0 {
+                ready.push(g);
+            }
+        }
+    }
+    taken < reach.iter().filter(|&&r| r).count()
+}
+
+/// Pushes the sub-expressions of `e` (any that may hold a call).
+fn push_children<'e>(e: &'e Expr, out: &mut Vec<&'e Expr>) {
+    match &e.kind {
+        ExprKind::Call(_, args) | ExprKind::User(_, args) => out.extend(args),
+        ExprKind::Neg(x) | ExprKind::Not(x) | ExprKind::Rel(x) => out.push(x),
+        ExprKind::Occlusion(_, Some(x)) => out.push(x),
+        ExprKind::Bin(_, a, b) => out.extend([&**a, &**b]),
+        ExprKind::Case(branches, otherwise) => {
+            out.extend(branches.iter().flat_map(|(c, v)| [c, v]));
+            out.push(otherwise);
+        }
+        ExprKind::Query(super::ir::Query::All(_, x) | super::ir::Query::Any(_, x) | super::ir::Query::Report(x, _)) => {
+            out.push(x)
+        }
+        _ => {}
+    }
 }
 
 #[allow(clippy::too_many_arguments)]

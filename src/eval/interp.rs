@@ -298,7 +298,11 @@ impl<'r> Ctx<'r> for Deriver<'r> {
     fn set_look_memo(&mut self, from: u32, op: &'r Op, to: u32) {
         self.look_memo.insert((from, op as *const Op as usize), to);
     }
+    fn work(&mut self, n: u64, span: Span) -> Result<(), Diagnostic> {
+        Deriver::work(self, n, span)
+    }
     fn piece(&mut self, body: &'r Body, mut st: State, fr: Frame, span: Span) -> Result<(), Diagnostic> {
+        self.work(1, span)?;
         let fr2 = Frame { prev: st.scope, own: false, ..fr };
         if !self.body(body, &mut st, fr2)? {
             self.emit(&st, Target::Terminal(fr.rule_sym), Vec::new(), span)?;

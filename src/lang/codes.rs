@@ -119,6 +119,8 @@ codes! {
     BudgetVertices = "fnt::budget_vertices": "more vertices than --max-vertices",
     BudgetSteps = "fnt::budget_steps": "more user-function calls than --max-steps",
     BudgetMemory = "fnt::budget_memory": "more memory than --max-memory",
+    BudgetWork = "fnt::budget_work": "more pieces made by splits, repeats, comps and copies than --max-shapes allows",
+    BudgetTime = "fnt::budget_time": "a derivation that ran past its time limit",
     BudgetString = "fnt::budget_string": "a string longer than allowed",
     // Warnings.
     UnusedRule = "fnt::unused_rule": "a rule that the start rule and the tests never reach",

@@ -22,6 +22,11 @@ pub const SERVE_BUDGET: Budget = Budget {
     max_steps: crate::eval::expr::DEFAULT_MAX_STEPS,
     max_memory: SERVE_MAX_MEMORY,
 };
+/// Longest one derivation of the server may run: a save of a rule that makes millions of
+/// pieces gets `fnt::budget_time` on the page instead of holding a core for minutes. The
+/// work budget (eight pieces per shape of [`SERVE_BUDGET`]) bounds it too; this bounds
+/// what that still allows on a slow or busy machine.
+pub const SERVE_DERIVE_TIME: std::time::Duration = std::time::Duration::from_secs(10);
 /// Most bytes one build of the server may hold (derivation and meshes): a quarter of the
 /// command line's default, since many clients share one process.
 pub const SERVE_MAX_MEMORY: usize = 256 << 20;
@@ -253,7 +258,13 @@ pub const MAX_BUILD_WARNINGS: usize = 20;
 
 fn derive(c: &Compiled, q: &Query) -> Result<crate::eval::Derivation, BuildError> {
     let params = c.params(&q.overrides()).map_err(|f| BuildError::Params(failure_json(&f)))?;
-    let opts = DeriveOptions { seed: q.seed, budget: SERVE_BUDGET, threads: 1, ..DeriveOptions::default() };
+    let opts = DeriveOptions {
+        seed: q.seed,
+        budget: SERVE_BUDGET,
+        threads: 1,
+        deadline: Some(std::time::Instant::now() + SERVE_DERIVE_TIME),
+        ..DeriveOptions::default()
+    };
     c.derive(&params, &opts).map_err(|f| BuildError::Build(failure_json(&f)))
 }
 
@@ -265,7 +276,13 @@ pub fn build_glb(c: &Compiled, q: &Query) -> Result<Built, BuildError> {
     let fail = |e: Diagnostic| BuildError::Build(vec![diag::to_json(&e, &c.program.sources)]);
     let (scene, stats) = crate::mesher::mesh(
         &d.tree,
-        &MeshOptions { max_vertices: SERVE_MAX_VERTICES, max_memory: SERVE_MAX_MEMORY, ..Default::default() },
+        &MeshOptions {
+            max_vertices: SERVE_MAX_VERTICES,
+            max_memory: SERVE_MAX_MEMORY,
+            // Written with a node per shape (below).
+            per_node_json: true,
+            ..Default::default()
+        },
     )
     .map_err(fail)?;
     // One node per shape: the page picks, highlights and counts shapes one by one (an

@@ -54,7 +54,19 @@ fn rgb<'r>(cx: &mut impl Ctx<'r>, op: &'r Op, st: &State, fr: Frame, what: &str)
     Ok(if a.len() == 3 {
         let mut c = [0.0; 3];
         for i in 0..3 {
-            c[i] = cx.num(&a[i], st, &fr)?.clamp(0.0, 1.0) as f32;
+            let v = cx.num(&a[i], st, &fr)?;
+            // Past 1 (or below 0) clamps, as glTF's factors do; an infinity is not a
+            // brightness but a runaway, refused as NaN is.
+            if !v.is_finite() {
+                return Err(Diagnostic::error(
+                    Code::Color,
+                    a[i].span,
+                    format!("a colour component must be a finite number (0 to 1), got {}", crate::eval::value::fmt_num(v)),
+                )
+                .with_label("this is not finite")
+                .with_help(format!("write {what}(r, g, b) with components from 0 to 1")));
+            }
+            c[i] = v.clamp(0.0, 1.0) as f32;
         }
         c
     } else if a.len() == 1 {

@@ -100,6 +100,11 @@ pub trait Ctx<'r> {
     /// Runs a block entry's body on a piece; a piece no successor took becomes a
     /// terminal named after the enclosing rule.
     fn piece(&mut self, body: &'r Body, st: State, fr: Frame, span: Span) -> Result<(), Diagnostic>;
+    /// Counts `n` pieces of work against the work budget (see
+    /// [`crate::eval::Budget::max_work`]): a piece laid out, a polygon's corners cut.
+    fn work(&mut self, _n: u64, _span: Span) -> Result<(), Diagnostic> {
+        Ok(())
+    }
     /// Buffers for a split to lay itself out in (kept from an earlier split if there is one).
     fn scratch(&mut self) -> split::Scratch<'r> {
         split::Scratch::default()

@@ -62,8 +62,10 @@ pub(super) fn split<'r>(cx: &mut impl Ctx<'r>, op: &'r Op, st: &State, fr: Frame
     }
     let count = sc.pieces.len() as f64;
     let step = st.scope.axes()[axis];
+    let cost = 1 + corners(&*cx, st);
     for (i, p) in sc.pieces.iter().enumerate() {
         let (body, span) = sc.flat[p.entry];
+        cx.work(cost, op.span)?;
         let lo = if len > 0.0 { p.start as f32 / len } else { 0.0 };
         let hi = if len > 0.0 { (p.start + p.len) as f32 / len } else { 0.0 };
         sc.geoms.clear();
@@ -171,6 +173,18 @@ fn size<'r>(cx: &mut impl Ctx<'r>, head: &Head, len: f32, st: &State, fr: &Frame
     })
 }
 
+/// The corners a split cuts for each of its pieces: those of the shape's stored polygon
+/// (none for a box, a whole face or a footprint kept as the unit square).
+fn corners<'r>(cx: &impl Ctx<'r>, st: &State) -> u64 {
+    match st.geom {
+        Geom::Poly { poly, .. } | Geom::Prism { poly, .. } if poly != FULL => {
+            let p = &cx.tree().polys[poly as usize];
+            (p.outer.len() + p.holes.iter().map(Vec::len).sum::<usize>()) as u64
+        }
+        _ => 0,
+    }
+}
+
 /// The polygons of the slab [lo, hi] (fractions) of a stored polygon along a plane axis,
 /// each made into a geometry and added to `out`.
 fn clip<'r>(
@@ -269,8 +283,12 @@ fn split_angle<'r>(
     let s = st.scope.size;
     let c = Vec2::new(s.x * 0.5, s.z * 0.5);
     let count = sc.pieces.len() as f64;
+    // Each wedge is cut from the whole footprint, kept or not (most of a million wedges
+    // too thin to keep took as long as the rest).
+    let cost = 1 + (poly.outer.len() + poly.holes.iter().map(Vec::len).sum::<usize>()) as u64;
     for (i, p) in sc.pieces.iter().enumerate() {
         let (body, span) = sc.flat[p.entry];
+        cx.work(cost, op.span)?;
         let frame = Frame { index: i as f64, count, angle: p.start, ..fr };
         for wedge in poly.clip_wedge(c, p.start as f32, (p.start + p.len) as f32) {
             let piece = fit_flat(cx, st, &wedge, plane, round);
