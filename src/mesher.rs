@@ -272,8 +272,9 @@ fn too_many_vertices(tree: &ShapeTree, id: u32, opts: &MeshOptions, has: &str) -
 /// What overflowed the memory budget in the mesher.
 #[derive(Debug, Clone, Copy, PartialEq)]
 enum Overflow {
-    /// The distinct meshes (with the tree they are made from).
-    Meshes,
+    /// The distinct meshes (with the tree they are made from), which need `at_least`
+    /// bytes when that is known.
+    Meshes { at_least: Option<usize> },
     /// The scene's nodes (with the tree and the meshes): the model needs `needs` bytes.
     Nodes { needs: usize, nodes: usize },
 }
@@ -283,8 +284,14 @@ enum Overflow {
 fn memory_spent(tree: &ShapeTree, id: u32, opts: &MeshOptions, what: Overflow) -> Diagnostic {
     let limit = crate::eval::exec::fmt_bytes(opts.max_memory);
     let (message, why) = match what {
-        Overflow::Meshes => (
-            format!("the model needs more than {limit} of memory (unique meshes)"),
+        Overflow::Meshes { at_least } => (
+            match at_least {
+                Some(n) => format!(
+                    "the model needs at least {} of memory, more than {limit} (unique meshes)",
+                    crate::eval::exec::fmt_bytes(n)
+                ),
+                None => format!("the model needs more than {limit} of memory (unique meshes)"),
+            },
             "shapes of many different sizes each need a mesh of their own".to_string(),
         ),
         Overflow::Nodes { needs, nodes } => (
@@ -350,6 +357,9 @@ fn mesh_in_pool(tree: &ShapeTree, opts: &MeshOptions) -> Result<(Scene, MeshStat
         .map(|(local, ids)| chunk_keys(tree, ids, local))
         .collect();
     let mut least = Vec::new();
+    // The first shape whose mesh overflows the budget: the pass goes on to the end, to say
+    // how much the distinct meshes need at least.
+    let mut over = None;
     {
         let mut mesh_ids: Map<Vec<u32>, u32> = Map::default();
         let mut global = Vec::new();
@@ -363,8 +373,8 @@ fn mesh_in_pool(tree: &ShapeTree, opts: &MeshOptions) -> Result<(Scene, MeshStat
                         let m = least.len() as u32;
                         let at_least = least_mesh_bytes(tree, &n.geom, n.scope.size, opts);
                         bytes += unique_charge(at_least, k.len());
-                        if bytes > opts.max_memory {
-                            return Err(memory_spent(tree, id, opts, Overflow::Meshes));
+                        if bytes > opts.max_memory && over.is_none() {
+                            over = Some(id);
                         }
                         least.push(at_least);
                         mesh_ids.insert(k, m);
@@ -377,6 +387,9 @@ fn mesh_in_pool(tree: &ShapeTree, opts: &MeshOptions) -> Result<(Scene, MeshStat
                 *l = global[*l as usize];
             }
         }
+    }
+    if let Some(id) = over {
+        return Err(memory_spent(tree, id, opts, Overflow::Meshes { at_least: Some(bytes) }));
     }
     for (&id, at_mesh) in order.iter().zip(mesh_index.iter_mut()) {
         let mi = *at_mesh;
@@ -407,7 +420,7 @@ fn mesh_in_pool(tree: &ShapeTree, opts: &MeshOptions) -> Result<(Scene, MeshStat
             // made in the order the first pass numbered them.
             bytes = bytes - 2 * least[mi as usize] + 2 * mesh_bytes(&m);
             if bytes > opts.max_memory {
-                return Err(memory_spent(tree, id, opts, Overflow::Meshes));
+                return Err(memory_spent(tree, id, opts, Overflow::Meshes { at_least: None }));
             }
             debug_assert_eq!(mi as usize, scene.meshes.len());
             scene.meshes.push(m);
@@ -976,7 +989,7 @@ impl OwnAssets {
             geom::asset::fit_parts(&mut meshes, size, fit);
             *cx.bytes += meshes.iter().map(|m| 2 * mesh_bytes(m)).sum::<usize>();
             if *cx.bytes > opts.max_memory {
-                return Err(memory_spent(tree, id, opts, Overflow::Meshes));
+                return Err(memory_spent(tree, id, opts, Overflow::Meshes { at_least: None }));
             }
             let first = self.meshes.len() as u32;
             self.meshes.append(&mut meshes);

@@ -403,3 +403,218 @@ fn a_small_step_budget_gives_the_same_answer_on_one_thread_and_two() {
         );
     }
 }
+
+/// Runs `fnt` with `args` and waits at most `secs` seconds for it (a hang detector: the
+/// runs below took from seconds to hours before); the exit code and stderr.
+fn run_within(secs: u64, args: &[&str]) -> (i32, String) {
+    let mut child = std::process::Command::new(env!("CARGO_BIN_EXE_fnt"))
+        .args(args)
+        .current_dir(env!("CARGO_MANIFEST_DIR"))
+        .env("NO_COLOR", "1")
+        .stdout(std::process::Stdio::null())
+        .stderr(std::process::Stdio::piped())
+        .spawn()
+        .expect("runs fnt");
+    let mut stderr = child.stderr.take().expect("piped");
+    let reader = std::thread::spawn(move || {
+        let mut s = String::new();
+        std::io::Read::read_to_string(&mut stderr, &mut s).ok();
+        s
+    });
+    let end = std::time::Instant::now() + std::time::Duration::from_secs(secs);
+    let status = loop {
+        if let Some(s) = child.try_wait().expect("waits") {
+            break s;
+        }
+        if std::time::Instant::now() > end {
+            child.kill().ok();
+            child.wait().ok();
+            panic!("fnt {args:?} still running after {secs} s");
+        }
+        std::thread::sleep(std::time::Duration::from_millis(20));
+    };
+    (status.code().unwrap_or(-1), reader.join().expect("reads stderr"))
+}
+
+/// A million wedges too thin to keep: each is cut from the circle and dropped, so no shape
+/// was ever counted (3.5 s alone, minutes inside `radial(40)`, hours nested). The work
+/// budget counts the pieces made, and names the flag that raises it.
+#[test]
+fn pieces_made_and_dropped_count_against_the_work_budget() {
+    let wedges = "{ { 1e-38: Wedge }* }";
+    for (name, body) in [
+        ("wedges.fnt", format!("circle(2) split(angle) {wedges}")),
+        ("wedges_radial40.fnt", format!("circle(2) radial(40) {{ split(angle) {wedges} }}")),
+        ("wedges_nested.fnt", format!("circle(2) radial(40) {{ radial(40) {{ split(angle) {wedges} }} }}")),
+        ("wedges_1e-4.fnt", "circle(2) split(angle) { { 0.0001: Wedge }* }".to_string()),
+    ] {
+        let p = file(name, &format!("@StartRule\nDisc --> {body}\n"));
+        let (rc, err) = run_within(20, &["tree", p.to_str().unwrap(), "--stats", "--threads", "1"]);
+        fails_with((rc, err.clone()), "fnt::budget_work", &["more than 16000000 pieces", "--max-shapes", "Disc"]);
+        assert!(err.contains(&format!("{name}:2:")), "{body}: no span in {err}");
+    }
+}
+
+/// The same budget on two threads, and a raised `--max-shapes` raises it.
+#[test]
+fn the_work_budget_follows_max_shapes_on_any_thread_count() {
+    let p = file("wedges_flag.fnt", "@StartRule\nDisc --> circle(2) split(angle) { { 1e-38: Wedge }* }\n");
+    let p = p.to_str().unwrap();
+    for threads in ["1", "2"] {
+        fails_with(
+            run_within(20, &["tree", p, "--stats", "--max-shapes", "1000", "--threads", threads]),
+            "fnt::budget_work",
+            &["more than 8000 pieces"],
+        );
+    }
+    succeeds(run_within(60, &["tree", p, "--stats", "--max-shapes", "10000000", "--threads", "1"]));
+}
+
+/// Splitting a footprint into a million kept pieces is counted as shapes, as before: it
+/// passes under the default budgets and fails under a smaller shape budget, by name.
+#[test]
+fn a_million_kept_pieces_are_still_counted_as_shapes() {
+    let p = file("tiny_rect.fnt", "@StartRule\nA --> rect(2,2) split(x) { { 1e-38: B }* }\n");
+    let p = p.to_str().unwrap();
+    let out = run_fnt(&["tree", p, "--stats", "--threads", "1"]);
+    assert_eq!(out.status.code(), Some(0), "{}", String::from_utf8_lossy(&out.stderr));
+    let stats = String::from_utf8_lossy(&out.stdout);
+    assert!(stats.lines().any(|l| l.starts_with("total") && l.contains("1000001")), "{stats}");
+    fails_with(run(&["tree", p, "--stats", "--max-shapes", "500000"]), "fnt::budget_shapes", &["500000 shapes"]);
+    // Boxes split into a million NILs: pieces, no shapes.
+    let nil = file("tiny_nil.fnt", "@StartRule\nA --> s(2,2,2) i(\"box\") split(x) { { 1e-38: NIL }* }\n");
+    succeeds(run(&["tree", nil.to_str().unwrap(), "--stats"]));
+}
+
+/// A deadline that has passed stops a derivation by name; one far away changes nothing.
+#[test]
+fn a_derivation_past_its_deadline_stops_and_one_in_time_is_unchanged() {
+    let src = "@StartRule\nA --> rect(2,2) split(x) { { 1e-38: B }* }\n";
+    let c = fnt::driver::compile_str("t.fnt", src, std::path::Path::new(".")).map_err(|f| f.diagnostics).unwrap();
+    let params = c.params(&Default::default()).map_err(|f| f.diagnostics).unwrap();
+    let past = fnt::eval::DeriveOptions { deadline: Some(std::time::Instant::now()), ..Default::default() };
+    let f = c.derive(&params, &past).err().expect("stops");
+    assert_eq!(f.diagnostics[0].code.name(), "fnt::budget_time", "{:?}", f.diagnostics);
+    let small =
+        "@StartRule\nA --> rect(4, 2) split(x) { 1: B | ~1: C }\nB --> extrude(1) comp(f) { top: T | side: S }\n";
+    let c = fnt::driver::compile_str("t.fnt", small, std::path::Path::new(".")).map_err(|f| f.diagnostics).unwrap();
+    let params = c.params(&Default::default()).map_err(|f| f.diagnostics).unwrap();
+    let later = std::time::Instant::now() + std::time::Duration::from_secs(3600);
+    let json = |o: &fnt::eval::DeriveOptions| {
+        let d = c.derive(&params, o).map_err(|f| f.diagnostics).unwrap();
+        serde_json::to_string(&fnt::eval::report::to_json(&d.tree)).unwrap()
+    };
+    assert_eq!(
+        json(&Default::default()),
+        json(&fnt::eval::DeriveOptions { deadline: Some(later), ..Default::default() })
+    );
+}
+
+/// `fnt serve` derives every save: the wedges inside `radial(40)` (past 60 s before) are
+/// refused on the page, by name, within seconds.
+#[test]
+fn serve_refuses_a_runaway_build_quickly() {
+    use std::io::{Read, Write};
+    let dir = std::env::temp_dir().join(format!("fnt-budgets-serve-{}", std::process::id()));
+    std::fs::create_dir_all(&dir).expect("temp dir");
+    let f = dir.join("wedges.fnt");
+    std::fs::write(&f, "@StartRule\nDisc --> circle(2) radial(40) { split(angle) { { 1e-38: Wedge }* } }\n").unwrap();
+    let handle = fnt::serve::spawn(&f, "127.0.0.1:0".parse().unwrap()).expect("server starts");
+    let addr = handle.addr();
+    let t0 = std::time::Instant::now();
+    let mut s = std::net::TcpStream::connect(addr).unwrap();
+    s.set_read_timeout(Some(std::time::Duration::from_secs(30))).unwrap();
+    write!(s, "GET /api/model.glb HTTP/1.1\r\nHost: {addr}\r\nConnection: close\r\n\r\n").unwrap();
+    let mut raw = Vec::new();
+    let _ = s.read_to_end(&mut raw);
+    let reply = String::from_utf8_lossy(&raw);
+    assert!(t0.elapsed() < std::time::Duration::from_secs(25), "took {:?}", t0.elapsed());
+    assert!(reply.starts_with("HTTP/1.1 422"), "{reply}");
+    assert!(reply.contains("fnt::budget_work") || reply.contains("fnt::budget_time"), "{reply}");
+    drop(handle);
+    let _ = std::fs::remove_dir_all(&dir);
+}
+
+/// The 16x city (2.95 M tree nodes) peaks at about 680 MB: the default 1 GiB takes it, and
+/// a smaller budget says what it would need and what overflowed.
+#[test]
+fn the_memory_estimate_of_the_16x_city_fits_the_default_budget() {
+    let out = std::env::temp_dir().join(format!("fnt-budgets-c16-{}.glb", std::process::id()));
+    let base = [
+        "build",
+        "examples/city.fnt",
+        "--set",
+        "blocks_x=84",
+        "--set",
+        "blocks_z=80",
+        "--max-shapes",
+        "10000000",
+        "--textures",
+        "none",
+        "-o",
+        out.to_str().unwrap(),
+    ];
+    succeeds(run(&base));
+    let mut small = base.to_vec();
+    small.extend(["--max-memory", "500M"]);
+    let (rc, err) = run(&small);
+    fails_with((rc, err.clone()), "fnt::budget_memory", &["needs about", "more than 500 MiB", "scene nodes"]);
+    assert!(!err.contains("different sizes"), "the help names another cause: {err}");
+    let _ = std::fs::remove_file(&out);
+}
+
+/// The too-many-shapes error of the 16x city names the same rule chain on one thread and
+/// on two, every time (it named one of four on two threads).
+#[test]
+fn a_budget_error_is_the_same_bytes_on_any_thread_count() {
+    let args = |threads| {
+        run(&[
+            "tree",
+            "examples/city.fnt",
+            "--set",
+            "blocks_x=84",
+            "--set",
+            "blocks_z=80",
+            "--stats",
+            "--threads",
+            threads,
+        ])
+    };
+    let (rc, one) = args("1");
+    fails_with((rc, one.clone()), "fnt::budget_shapes", &["rule chain"]);
+    for _ in 0..3 {
+        assert_eq!(args("2"), (1, one.clone()));
+    }
+}
+
+/// A chain of 20 000 functions, none calling itself, is refused as too deep, not as a
+/// recursion; a recursion keeps its own wording.
+#[test]
+fn a_deep_chain_of_functions_is_not_called_a_recursion() {
+    let n = 20_000;
+    let mut s: String = (0..n).map(|i| format!("f{i}(x) = f{}(x) + 1\n", i + 1)).collect();
+    s.push_str(&format!("f{n}(x) = x\n@StartRule\nA --> rect(f0(1), 1) X\n"));
+    let p = file("deep_chain.fnt", &s);
+    let (rc, err) = build(&p, &[]);
+    fails_with((rc, err.clone()), "fnt::recursion", &["nested more than 200 deep", "no function here calls itself"]);
+    assert!(!err.contains("give the recursion"), "{err}");
+    let r = file("recursion.fnt", "f(x) = f(x) + 1\n@StartRule\nA --> rect(f(1), 1) X\n");
+    fails_with(build(&r, &[]), "fnt::recursion", &["give the recursion a case that stops it"]);
+    // A helper called by a recursion at the depth limit: still a recursion.
+    let h = file("helper.fnt", "h(x) = x + 1\nf(x) = f(h(x))\n@StartRule\nA --> rect(f(1), 1) X\n");
+    fails_with(build(&h, &[]), "fnt::recursion", &["give the recursion"]);
+}
+
+/// An infinite colour component is refused where it is written, as NaN is (it was clamped
+/// to 1 silently); a finite one past 1 still clamps.
+#[test]
+fn an_infinite_colour_is_refused() {
+    for (name, op) in [("colorinf.fnt", "color(exp(1000), 0, 0)"), ("emissiveinf.fnt", "emissive(0, 0, -exp(1000))")] {
+        let p = file(name, &format!("@StartRule\nA --> s(1,1,1) i(\"box\") {op} M\n"));
+        let (rc, err) = build(&p, &[]);
+        fails_with((rc, err.clone()), "fnt::color", &["finite number", "inf"]);
+        assert!(err.contains(&format!("{name}:2:")), "{op}: no span in {err}");
+    }
+    let ok = file("colorbig.fnt", "@StartRule\nA --> s(1,1,1) i(\"box\") color(2, 0, 0) emissive(1e300, 0, 0) M\n");
+    succeeds(build(&ok, &[]));
+}

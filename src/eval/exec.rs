@@ -1183,7 +1183,8 @@ impl<'r> Deriver<'r> {
         self.check_deadline(span)?;
         let max = self.budget.max_work();
         let want = n - self.work_left;
-        let take = |done: u64| (done.saturating_add(want) <= max).then(|| done + want + grant(max - done - want, STEP_CHUNK));
+        let take =
+            |done: u64| (done.saturating_add(want) <= max).then(|| done + want + grant(max - done - want, STEP_CHUNK));
         match self.shared.work.fetch_update(Ordering::Relaxed, Ordering::Relaxed, take) {
             Ok(done) => {
                 // `want` covered what `work_left` lacked of `n`: what is left is the grant.
@@ -1208,16 +1209,14 @@ impl<'r> Deriver<'r> {
     /// Fails once the derivation's deadline has passed.
     fn check_deadline(&self, span: Span) -> Result<(), Diagnostic> {
         match self.deadline {
-            Some(t) if std::time::Instant::now() >= t => Err(Diagnostic::error(
-                Code::BudgetTime,
-                span,
-                "the derivation ran past its time limit",
-            )
-            .with_label("while deriving this")
-            .with_help(format!(
-                "rule chain: {}; a rule that makes millions of pieces (or copies of copies) takes long",
-                self.chain(self.current)
-            ))),
+            Some(t) if std::time::Instant::now() >= t => {
+                Err(Diagnostic::error(Code::BudgetTime, span, "the derivation ran past its time limit")
+                    .with_label("while deriving this")
+                    .with_help(format!(
+                        "rule chain: {}; a rule that makes millions of pieces (or copies of copies) takes long",
+                        self.chain(self.current)
+                    )))
+            }
             _ => Ok(()),
         }
     }

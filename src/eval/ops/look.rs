@@ -61,7 +61,10 @@ fn rgb<'r>(cx: &mut impl Ctx<'r>, op: &'r Op, st: &State, fr: Frame, what: &str)
                 return Err(Diagnostic::error(
                     Code::Color,
                     a[i].span,
-                    format!("a colour component must be a finite number (0 to 1), got {}", crate::eval::value::fmt_num(v)),
+                    format!(
+                        "a colour component must be a finite number (0 to 1), got {}",
+                        crate::eval::value::fmt_num(v)
+                    ),
                 )
                 .with_label("this is not finite")
                 .with_help(format!("write {what}(r, g, b) with components from 0 to 1")));
