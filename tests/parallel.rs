@@ -220,7 +220,9 @@ Piece --> 50%: extrude(1) Up
     assert!(c.derive(&p, &at(1, nodes)).is_ok(), "{nodes} shapes fit a budget of {nodes}");
     let f = c.derive(&p, &at(1, nodes - 1)).expect_err("one too many");
     assert_eq!(f.diagnostics[0].code.name(), "fnt::budget_shapes");
-    // In parallel, shapes another thread reserved but has not made yet count too (at
-    // most one chunk of 1024 per other thread).
-    assert!(c.derive(&p, &at(2, nodes + 1024)).is_ok(), "{nodes} shapes fit on two threads");
+    // On two threads the answer is the same: a run that runs out of the shared budget is
+    // derived again on one thread, so the limit is exact and the error the same bytes.
+    assert!(c.derive(&p, &at(2, nodes)).is_ok(), "{nodes} shapes fit a budget of {nodes} on two threads");
+    let g = c.derive(&p, &at(2, nodes - 1)).expect_err("one too many on two threads");
+    assert_eq!(f.diagnostics, g.diagnostics);
 }
