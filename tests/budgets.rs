@@ -493,7 +493,7 @@ fn a_derivation_past_its_deadline_stops_and_one_in_time_is_unchanged() {
     let c = fnt::driver::compile_str("t.fnt", src, std::path::Path::new(".")).map_err(|f| f.diagnostics).unwrap();
     let params = c.params(&Default::default()).map_err(|f| f.diagnostics).unwrap();
     let past = fnt::eval::DeriveOptions { deadline: Some(std::time::Instant::now()), ..Default::default() };
-    let f = c.derive(&params, &past).err().expect("stops");
+    let f = c.derive(&params, &past).expect_err("stops");
     assert_eq!(f.diagnostics[0].code.name(), "fnt::budget_time", "{:?}", f.diagnostics);
     let small =
         "@StartRule\nA --> rect(4, 2) split(x) { 1: B | ~1: C }\nB --> extrude(1) comp(f) { top: T | side: S }\n";
