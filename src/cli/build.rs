@@ -176,6 +176,8 @@ fn derive_and_mesh(
     let opts = fnt::mesher::MeshOptions {
         max_vertices: args.max_vertices,
         max_memory: args.run.max_memory,
+        // One glTF node per scene node: the JSON of every node counts against the budget.
+        per_node_json: matches!(args.instancing, InstancingArg::Never),
         threads: args.run.threads,
         ..Default::default()
     };
