@@ -75,7 +75,7 @@ impl Server {
     fn events(&self) -> Events {
         let mut events = TcpStream::connect(self.addr()).unwrap();
         events.set_read_timeout(Some(Duration::from_secs(20))).unwrap();
-        write!(events, "GET /api/events HTTP/1.1\r\nHost: x\r\n\r\n").unwrap();
+        write!(events, "GET /api/events HTTP/1.1\r\nHost: {}\r\n\r\n", self.addr()).unwrap();
         Events(BufReader::new(events).lines())
     }
 }
@@ -743,4 +743,254 @@ fn a_build_sends_its_own_warnings_with_the_model() {
     assert_eq!(r.status, 200);
     let v: serde_json::Value = serde_json::from_str(&percent_decode(r.header("x-fnt-warnings"))).unwrap();
     assert_eq!(v[0]["code"], "fnt::empty_model", "{v}");
+}
+
+/// The raw bytes of a request, sent as they are on a connection of their own, and the
+/// answer (`None` when the server closed without one).
+fn send_raw(addr: SocketAddr, raw: &[u8]) -> Option<Reply> {
+    let mut s = TcpStream::connect(addr).unwrap();
+    s.set_read_timeout(Some(Duration::from_secs(60))).unwrap();
+    let _ = s.write_all(raw);
+    let mut got = Vec::new();
+    let _ = s.read_to_end(&mut got);
+    (!got.is_empty()).then(|| parse(&got))
+}
+
+/// DNS rebinding: a page of another site whose name now points at 127.0.0.1 sends its own
+/// name as the Host (and as the Origin, with the page's header, being same-origin then).
+/// Every route refuses it before doing anything, and the file is not written.
+#[test]
+fn a_foreign_host_is_refused_on_every_route() {
+    let s = serve("rebind", "small.fnt", SMALL);
+    let port = s.addr().port();
+    let evil = format!("attacker.example:{port}");
+    let put = |host: &str| {
+        let body = "@StartRule\nLot --> rect(1, 1) Pwned\n";
+        format!(
+            "PUT /api/source HTTP/1.1\r\nHost: {host}\r\nOrigin: http://{host}\r\nX-Fnt: 1\r\nConnection: close\r\n\
+             Content-Length: {}\r\n\r\n{body}",
+            body.len()
+        )
+    };
+    let get = |path: &str, host: &str| format!("GET {path} HTTP/1.1\r\nHost: {host}\r\nConnection: close\r\n\r\n");
+    let mut attempts = vec![put(&evil), put(&format!("localhost:{}", port.wrapping_add(1)))];
+    for path in ["/", "/app.js", "/api/source", "/api/params", "/api/events", "/api/model.glb", "/api/tree", "/nope"] {
+        attempts.push(get(path, &evil));
+    }
+    for host in ["localhost", "127.0.0.1", "127.0.0.1.attacker.example", "evil", ""] {
+        attempts.push(get("/api/source", host));
+    }
+    attempts.push(format!("GET /api/source HTTP/1.1\r\nConnection: close\r\n\r\n"));
+    attempts.push(format!("GET http://attacker.example:{port}/api/source HTTP/1.1\r\nHost: 127.0.0.1:{port}\r\n\r\n"));
+    for raw in &attempts {
+        let r = send_raw(s.addr(), raw.as_bytes()).unwrap_or_else(|| panic!("no answer to {raw:?}"));
+        let body = String::from_utf8_lossy(&r.body).to_string();
+        assert_eq!(r.status, 421, "{raw:?}: {body}");
+        assert!(body.contains("answers only requests for host") && !body.contains("Lot -->"), "{raw:?}: {body}");
+    }
+    assert_eq!(s.text(), SMALL, "the file was written");
+    // The names of this server, with its port, are served.
+    for host in [format!("127.0.0.1:{port}"), format!("localhost:{port}"), format!("LOCALHOST:{port}")] {
+        let r = send_raw(s.addr(), get("/api/source", &host).as_bytes()).unwrap();
+        assert_eq!(r.status, 200, "{host}");
+    }
+}
+
+/// A page of another site may send requests (without reading the answers): one that writes
+/// is refused 403 by its Origin, even with the page's header and a valid Host; the page's
+/// own Origin may write.
+#[test]
+fn a_foreign_origin_cannot_write() {
+    let s = serve("origin", "small.fnt", SMALL);
+    let port = s.addr().port();
+    let body = SMALL.replace("attr width = 4.0", "attr width = 5.0");
+    for origin in ["http://evil.example", &format!("http://evil.example:{port}"), "null", &format!("https://127.0.0.1:{port}")] {
+        let r = request(s.addr(), "PUT", "/api/source", &[("X-Fnt", "1"), ("Origin", origin)], body.as_bytes());
+        assert_eq!(r.status, 403, "{origin}");
+        assert!(String::from_utf8_lossy(&r.body).contains("another site"), "{origin}");
+        let r = request(s.addr(), "POST", "/api/preset?name=evil&width=7", &[("X-Fnt", "1"), ("Origin", origin)], b"");
+        assert_eq!(r.status, 403, "{origin}");
+    }
+    assert_eq!(s.text(), SMALL, "the file was written");
+    let own = format!("http://localhost:{port}");
+    let r = request(s.addr(), "PUT", "/api/source", &[("X-Fnt", "1"), ("Origin", &own)], body.as_bytes());
+    assert_eq!(r.status, 200, "{}", String::from_utf8_lossy(&r.body));
+    assert_eq!(s.text(), body);
+}
+
+/// A cross-origin `fetch` of a model cannot read the answer: it is refused before the
+/// build, so it costs no CPU either.
+#[test]
+fn a_cross_origin_model_request_is_refused_before_building() {
+    let s = serve("xmodel", "small.fnt", SMALL);
+    let r = request(s.addr(), "GET", "/api/model.glb?seed=77", &[("Origin", "http://evil.example")], b"");
+    assert_eq!(r.status, 403);
+    assert!(r.header("x-fnt-build-ms").is_empty() && !r.body.starts_with(b"glTF"));
+    let r = request(s.addr(), "GET", "/api/tree?seed=77", &[("Origin", "http://evil.example")], b"");
+    assert_eq!(r.status, 403);
+    // Without an Origin (a same-origin GET) it builds.
+    assert_eq!(s.get("/api/model.glb?seed=77").status, 200);
+}
+
+/// An import outside the served folder is refused with the server's own advice, not the
+/// command line's flags, which `fnt serve` refuses.
+#[test]
+fn an_import_outside_the_folder_gets_the_servers_advice() {
+    let outer = temp_dir("outside-import");
+    std::fs::write(outer.join("lib.fnt"), "Part --> rect(1, 1) X\n").unwrap();
+    let inner = outer.join("proj");
+    std::fs::create_dir_all(&inner).unwrap();
+    let text = "import \"../lib.fnt\" as lib\n@StartRule\nLot --> rect(1, 1) lib.Part\n";
+    std::fs::write(inner.join("a.fnt"), text).unwrap();
+    let handle = fnt::serve::spawn(&inner.join("a.fnt"), "127.0.0.1:0".parse().unwrap()).expect("server starts");
+    let r = request(handle.addr(), "GET", "/api/diagnostics", &[], b"");
+    let diags = r.json()["diagnostics"].clone();
+    let help: Vec<String> = diags.as_array().unwrap().iter().filter_map(|d| d["help"].as_str().map(String::from)).collect();
+    assert!(help.iter().any(|h| h.contains("`fnt serve` reads only inside")), "{diags}");
+    assert!(help.iter().all(|h| !h.contains("--root")), "{diags}");
+    drop(handle);
+    let _ = std::fs::remove_dir_all(&outer);
+}
+
+/// Reads on `s` until the server closes it; false when it is still open after 30 s.
+fn closed_by_server(s: &mut TcpStream) -> bool {
+    s.set_read_timeout(Some(Duration::from_secs(30))).unwrap();
+    let mut buf = [0u8; 4096];
+    loop {
+        match s.read(&mut buf) {
+            Ok(0) => return true,
+            Ok(_) => continue,
+            Err(e) if e.kind() == std::io::ErrorKind::ConnectionReset => return true,
+            Err(_) => return false,
+        }
+    }
+}
+
+/// A client that sends half a request header, or stays connected after its answer, is
+/// disconnected (the header timeout is 10 s; 30 s detects one that never comes).
+#[test]
+fn half_headers_and_idle_connections_are_closed() {
+    let s = serve("timeouts", "small.fnt", SMALL);
+    let mut half = TcpStream::connect(s.addr()).unwrap();
+    write!(half, "GET /api/params HTTP/1.1\r\nHost: {}\r\nX-Slow: ", s.addr()).unwrap();
+    let mut idle = TcpStream::connect(s.addr()).unwrap();
+    write!(idle, "GET /api/diagnostics HTTP/1.1\r\nHost: {}\r\n\r\n", s.addr()).unwrap();
+    let mut head = [0u8; 12];
+    idle.read_exact(&mut head).unwrap();
+    assert_eq!(&head, b"HTTP/1.1 200");
+    assert!(closed_by_server(&mut half), "a half-sent header is still connected after 30 s");
+    assert!(closed_by_server(&mut idle), "an idle keep-alive connection is still open after 30 s");
+}
+
+/// The first line printed by `fnt serve` names its address.
+fn served_addr(child: &mut std::process::Child) -> SocketAddr {
+    let mut line = String::new();
+    BufReader::new(child.stdout.take().unwrap()).read_line(&mut line).unwrap();
+    let url = line.split("http://").nth(1).unwrap_or_else(|| panic!("no address in {line:?}"));
+    url.trim().trim_end_matches('/').split(' ').next().unwrap().trim_end_matches('/').parse().unwrap()
+}
+
+/// `fnt serve FILE` in a process of its own whose open-file limit is `nofile`.
+fn serve_process(file: &Path, nofile: u32) -> (std::process::Child, SocketAddr) {
+    let mut child = std::process::Command::new("sh")
+        .arg("-c")
+        .arg(format!("ulimit -n {nofile} && exec \"$0\" serve \"$1\" --port 0"))
+        .arg(env!("CARGO_BIN_EXE_fnt"))
+        .arg(file)
+        .stdout(std::process::Stdio::piped())
+        .spawn()
+        .unwrap();
+    let addr = served_addr(&mut child);
+    (child, addr)
+}
+
+/// More half-header connections than the process has file descriptors (1 100 under a
+/// limit of 1 024 in the report; 300 under 128 here) lock nobody out for long: past the
+/// connection cap, connections are closed at once, and the held ones time out.
+#[cfg(unix)]
+#[test]
+fn half_header_sockets_do_not_lock_other_clients_out() {
+    let dir = temp_dir("slowloris");
+    let file = dir.join("small.fnt");
+    std::fs::write(&file, SMALL).unwrap();
+    let (mut child, addr) = serve_process(&file, 128);
+    let mut held = Vec::new();
+    for _ in 0..300 {
+        if let Ok(mut c) = TcpStream::connect_timeout(&addr, Duration::from_secs(2)) {
+            let _ = write!(c, "GET /api/params HTTP/1.1\r\nHost: {addr}\r\nX-Slow: ");
+            held.push(c);
+        }
+    }
+    let start = Instant::now();
+    let mut answered = None;
+    while answered.is_none() && start.elapsed() < Duration::from_secs(40) {
+        let try_once = || -> Option<u16> {
+            let mut c = TcpStream::connect_timeout(&addr, Duration::from_secs(2)).ok()?;
+            c.set_read_timeout(Some(Duration::from_secs(2))).ok()?;
+            write!(c, "GET /api/params HTTP/1.1\r\nHost: {addr}\r\nConnection: close\r\n\r\n").ok()?;
+            let mut raw = Vec::new();
+            let _ = c.read_to_end(&mut raw);
+            raw.windows(4).any(|w| w == b"\r\n\r\n").then(|| parse(&raw).status)
+        };
+        match try_once() {
+            Some(200) => answered = Some(start.elapsed()),
+            Some(503) | None => std::thread::sleep(Duration::from_millis(200)),
+            Some(other) => panic!("status {other}"),
+        }
+    }
+    let _ = child.kill();
+    let _ = child.wait();
+    drop(held);
+    let _ = std::fs::remove_dir_all(&dir);
+    assert!(answered.is_some(), "no answer within 40 s while 300 half-header connections were open");
+}
+
+/// CPU ticks (user + system) each thread of process `pid` has used so far.
+#[cfg(target_os = "linux")]
+fn thread_ticks(pid: u32) -> HashMap<String, u64> {
+    let mut out = HashMap::new();
+    for task in std::fs::read_dir(format!("/proc/{pid}/task")).unwrap().flatten() {
+        let Ok(stat) = std::fs::read_to_string(task.path().join("stat")) else { continue };
+        // The fields after the name (which is in parentheses and may hold spaces).
+        let Some(rest) = stat.rsplit_once(')').map(|r| r.1) else { continue };
+        let f: Vec<u64> = rest.split_whitespace().filter_map(|v| v.parse().ok()).collect();
+        // utime and stime are fields 14 and 15 of the line; 11 and 12 of these (state is
+        // not a number).
+        if f.len() > 12 {
+            out.insert(task.file_name().to_string_lossy().into_owned(), f[10] + f[11]);
+        }
+    }
+    out
+}
+
+/// Clients that ask for a heavy model and leave after half a second, one after another:
+/// each build keeps its core until it ends, so no more builds run than there are cores
+/// (the documented limit), and a fresh request is answered.
+#[cfg(target_os = "linux")]
+#[test]
+fn abandoned_builds_keep_their_core_until_they_end() {
+    let dir = temp_dir("abandon");
+    let file = dir.join("heavy.fnt");
+    // 160 000 boxes: a few seconds per build.
+    let heavy = "@Range(1, 100)\nattr n = 1\n@StartRule\n\
+                 Lot --> s(n, 1, n) split(x) { ~0.25: split(z) { ~0.25: Cell }* }*\nCell --> i(\"box\") Block\n";
+    std::fs::write(&file, heavy).unwrap();
+    let (mut child, addr) = serve_process(&file, 1024);
+    for seed in 0..8 {
+        let mut c = TcpStream::connect(addr).unwrap();
+        write!(c, "GET /api/model.glb?n=100&textures=none&seed={seed} HTTP/1.1\r\nHost: {addr}\r\n\r\n").unwrap();
+        std::thread::sleep(Duration::from_millis(500));
+        drop(c);
+    }
+    let before = thread_ticks(child.id());
+    std::thread::sleep(Duration::from_secs(2));
+    let after = thread_ticks(child.id());
+    let busy = after.iter().filter(|(t, n)| **n >= before.get(*t).copied().unwrap_or(0) + 3).count();
+    let cores = std::thread::available_parallelism().map(|n| n.get()).unwrap_or(2);
+    let fresh = request(addr, "GET", "/api/model.glb?n=2", &[], b"");
+    let _ = child.kill();
+    let _ = child.wait();
+    let _ = std::fs::remove_dir_all(&dir);
+    assert!(busy <= cores, "{busy} threads were busy after every client left; one build per core is {cores}");
+    assert_eq!(fresh.status, 200);
 }

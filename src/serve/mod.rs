@@ -10,10 +10,13 @@
 //! imports, relative to its folder); it writes only the served file, atomically, and only
 //! on `PUT /api/source` or `POST /api/preset`. Mutating requests must carry an `X-Fnt`
 //! header, which a cross-site page cannot send without a CORS preflight the server never
-//! grants.
+//! grants; and every request must name this server in its `Host` (and `Origin`, when it
+//! has one), which a page of another site cannot do even after re-pointing its own name at
+//! this machine (see [`net`], which also owns the connection limits).
 
 use crate::lang::codes::Code;
 pub(crate) mod build;
+mod net;
 mod page;
 pub mod panel;
 pub mod watch;
@@ -44,7 +47,9 @@ struct Shared {
     place: Confined,
     snap: RwLock<Arc<Snapshot>>,
     cache: Mutex<Cache>,
-    builds: Semaphore,
+    /// One permit per core; a build holds one until it ends, whether or not its client
+    /// is still there.
+    builds: Arc<Semaphore>,
     queued: AtomicUsize,
     saves: tokio::sync::Mutex<()>,
     events: broadcast::Sender<u64>,
@@ -65,6 +70,7 @@ impl Shared {
     /// (keeping the last good rule set when it does not compile).
     fn publish(&self, text: String) -> Arc<Snapshot> {
         let (compiled, diagnostics) = build::compile(&self.place, &text);
+        let diagnostics = for_serve(diagnostics);
         let mut guard = self.snap.write().unwrap_or_else(|e| e.into_inner());
         let version = guard.version + 1;
         let good = match compiled {
@@ -122,22 +128,17 @@ impl Drop for Handle {
     }
 }
 
-/// Starts serving `file` on `addr` (port 0: any free port) on a thread of its own, with the
-/// file watcher running. Errors: the file cannot be read, the address cannot be bound.
-pub fn spawn(file: &Path, addr: SocketAddr) -> Result<Handle, Diagnostic> {
+/// The state of a server for `file`, its first version published.
+fn shared_for(file: &Path) -> Result<App, Diagnostic> {
     let place = Confined::new(file)?;
     let text = place.read()?;
-    let listener = std::net::TcpListener::bind(addr)
-        .map_err(|e| Diagnostic::global(Code::Serve, format!("cannot listen on {addr}: {e}")))?;
-    let addr = listener.local_addr().map_err(|e| Diagnostic::global(Code::Serve, e.to_string()))?;
-    listener.set_nonblocking(true).map_err(|e| Diagnostic::global(Code::Serve, e.to_string()))?;
     let cores = std::thread::available_parallelism().map(|n| n.get()).unwrap_or(2);
     let (events, _) = broadcast::channel(16);
     let shared = Arc::new(Shared {
         place,
         snap: RwLock::new(Arc::new(Snapshot { version: 0, text: String::new(), diagnostics: vec![], good: None })),
         cache: Mutex::new(Cache::default()),
-        builds: Semaphore::new(cores),
+        builds: Arc::new(Semaphore::new(cores)),
         queued: AtomicUsize::new(0),
         saves: tokio::sync::Mutex::new(()),
         events,
@@ -145,6 +146,25 @@ pub fn spawn(file: &Path, addr: SocketAddr) -> Result<Handle, Diagnostic> {
         ticket: AtomicU64::new(0),
     });
     shared.publish(text);
+    Ok(shared)
+}
+
+/// The routes of a server for `file` as it would answer on `served`, every check in front
+/// of them, without listening or watching the file: for driving requests in-process (the
+/// HTTP fuzz test). Must be called inside a Tokio runtime, which then runs the builds.
+pub fn app(file: &Path, served: SocketAddr) -> Result<Router, Diagnostic> {
+    Ok(router(shared_for(file)?, net::Hosts::new(served)))
+}
+
+/// Starts serving `file` on `addr` (port 0: any free port) on a thread of its own, with the
+/// file watcher running. Errors: the file cannot be read, the address cannot be bound.
+pub fn spawn(file: &Path, addr: SocketAddr) -> Result<Handle, Diagnostic> {
+    let shared = shared_for(file)?;
+    let listener = std::net::TcpListener::bind(addr)
+        .map_err(|e| Diagnostic::global(Code::Serve, format!("cannot listen on {addr}: {e}")))?;
+    let addr = listener.local_addr().map_err(|e| Diagnostic::global(Code::Serve, e.to_string()))?;
+    listener.set_nonblocking(true).map_err(|e| Diagnostic::global(Code::Serve, e.to_string()))?;
+    let cores = std::thread::available_parallelism().map(|n| n.get()).unwrap_or(2);
     let watcher = watch::watch_folder(&shared.place, {
         let shared = shared.clone();
         move || shared.reload_from_disk()
@@ -155,6 +175,8 @@ pub fn spawn(file: &Path, addr: SocketAddr) -> Result<Handle, Diagnostic> {
     let (stop, stopped) = tokio::sync::oneshot::channel::<()>();
     let runtime = tokio::runtime::Builder::new_multi_thread()
         .worker_threads(2)
+        // The builds (one per core, each holding its permit to the end) and the writes of
+        // saves.
         .max_blocking_threads(cores + 2)
         .enable_all()
         .build()
@@ -165,12 +187,7 @@ pub fn spawn(file: &Path, addr: SocketAddr) -> Result<Handle, Diagnostic> {
             let _watcher = watcher;
             runtime.block_on(async move {
                 let Ok(listener) = tokio::net::TcpListener::from_std(listener) else { return };
-                let app = router(shared);
-                let _ = axum::serve(listener, app)
-                    .with_graceful_shutdown(async move {
-                        let _ = stopped.await;
-                    })
-                    .await;
+                net::accept_loop(listener, router(shared, net::Hosts::new(addr)), stopped).await;
             });
             runtime.shutdown_timeout(Duration::from_secs(1));
         })
@@ -198,7 +215,7 @@ pub fn run(file: &Path, addr: SocketAddr, open: bool) -> Result<(), Diagnostic> 
     Ok(())
 }
 
-fn router(app: App) -> Router {
+fn router(app: App, hosts: net::Hosts) -> Router {
     Router::new()
         .route("/api/params", get(params))
         .route("/api/source", get(source).put(put_source))
@@ -211,6 +228,7 @@ fn router(app: App) -> Router {
         .fallback(get(page::asset))
         .layer(DefaultBodyLimit::max(build::MAX_SOURCE_BYTES))
         .with_state(app)
+        .layer(axum::middleware::from_fn_with_state(Arc::new(hosts), net::guard))
 }
 
 /// A JSON error answer: `{"error": …, "diagnostics": […]}`.
@@ -248,21 +266,35 @@ async fn diagnostics(State(app): State<App>) -> Response {
     .into_response()
 }
 
-/// Waits for a core (refusing when too many wait), then runs `f` on a blocking thread.
+/// A request counted among those waiting for a core while it lives (also when its client
+/// goes away while it waits).
+struct Waiting<'a>(&'a AtomicUsize);
+
+impl Drop for Waiting<'_> {
+    fn drop(&mut self) {
+        self.0.fetch_sub(1, Ordering::SeqCst);
+    }
+}
+
+/// Waits for a core (refusing when too many wait), then runs `f` on a blocking thread. The
+/// core stays taken until `f` returns, even when the request is dropped first (its client
+/// went away): a build cannot be stopped halfway, so the slot is not given to another
+/// while it runs.
 async fn run_build<T: Send + 'static>(
     app: &App,
     client: Option<(String, u64)>,
     f: impl FnOnce() -> T + Send + 'static,
 ) -> Result<T, Response> {
+    let waiting = Waiting(&app.queued);
     if app.queued.fetch_add(1, Ordering::SeqCst) >= MAX_QUEUED {
-        app.queued.fetch_sub(1, Ordering::SeqCst);
+        drop(waiting);
         let mut r = error(StatusCode::SERVICE_UNAVAILABLE, "too many builds are waiting; try again", vec![]);
         r.headers_mut().insert(header::RETRY_AFTER, HeaderValue::from_static("1"));
         return Err(r);
     }
-    let permit = app.builds.acquire().await;
-    app.queued.fetch_sub(1, Ordering::SeqCst);
-    let Ok(_permit) = permit else {
+    let permit = app.builds.clone().acquire_owned().await;
+    drop(waiting);
+    let Ok(permit) = permit else {
         return Err(error(StatusCode::SERVICE_UNAVAILABLE, "the server is stopping", vec![]));
     };
     if let Some((id, ticket)) = client {
@@ -271,9 +303,12 @@ async fn run_build<T: Send + 'static>(
             return Err(error(StatusCode::CONFLICT, "superseded by a newer request of the same client", vec![]));
         }
     }
-    tokio::task::spawn_blocking(f)
-        .await
-        .map_err(|_| error(StatusCode::INTERNAL_SERVER_ERROR, "the build stopped unexpectedly", vec![]))
+    tokio::task::spawn_blocking(move || {
+        let _core = permit;
+        f()
+    })
+    .await
+    .map_err(|_| error(StatusCode::INTERNAL_SERVER_ERROR, "the build stopped unexpectedly", vec![]))
 }
 
 fn client_ticket(app: &App, pairs: &[(String, String)]) -> Option<(String, u64)> {
@@ -293,9 +328,39 @@ fn client_ticket(app: &App, pairs: &[(String, String)]) -> Option<(String, u64)>
 
 fn build_error(e: BuildError) -> Response {
     match e {
-        BuildError::Params(d) => error(StatusCode::BAD_REQUEST, first_message(&d, "bad parameters"), d),
-        BuildError::Build(d) => error(StatusCode::UNPROCESSABLE_ENTITY, first_message(&d, "the build failed"), d),
+        BuildError::Params(d) => error(StatusCode::BAD_REQUEST, first_message(&d, "bad parameters"), for_serve(d)),
+        BuildError::Build(d) => {
+            error(StatusCode::UNPROCESSABLE_ENTITY, first_message(&d, "the build failed"), for_serve(d))
+        }
     }
+}
+
+/// `diagnostics` with the command line's advice on reading files (its `--root`,
+/// `--allow-read` and `--max-read-bytes`, which `fnt serve` refuses) put as the server's.
+fn for_serve(mut diagnostics: Vec<Value>) -> Vec<Value> {
+    use crate::fs::ReadError;
+    let outside = ReadError::Outside { shown: Default::default(), via_link: false, root: Default::default() };
+    let too_large = ReadError::TooLarge { path: Default::default(), max: 0 };
+    let replace = [
+        (
+            outside.help(),
+            "`fnt serve` reads only inside the served file's folder: move the file in (or the served \
+             file out to a folder that holds both), or build it with `fnt build --allow-read DIR`",
+        ),
+        (
+            too_large.help(),
+            "`fnt serve` keeps the command line's default read limit; build it with `fnt build \
+             --max-read-bytes N`",
+        ),
+    ];
+    for d in &mut diagnostics {
+        for (cli, serve) in replace {
+            if cli.is_some() && d["help"].as_str() == cli {
+                d["help"] = json!(serve);
+            }
+        }
+    }
+    diagnostics
 }
 
 fn first_message(d: &[Value], fallback: &str) -> String {
@@ -315,13 +380,18 @@ async fn model(State(app): State<App>, pairs: AxQuery<Vec<(String, String)>>) ->
         Some(b) => b,
         None => {
             let client = client_ticket(&app, &pairs);
-            let built = match run_build(&app, client, move || build::build_glb(&c, &q)).await {
-                Ok(Ok(b)) => Arc::new(b),
+            // Cached by the build itself: a model whose client left is there for its retry.
+            let keeper = app.clone();
+            let build = move || -> Result<Arc<Built>, BuildError> {
+                let built = Arc::new(build::build_glb(&c, &q)?);
+                keeper.cache.lock().unwrap_or_else(|e| e.into_inner()).put(key, built.clone());
+                Ok(built)
+            };
+            match run_build(&app, client, build).await {
+                Ok(Ok(b)) => b,
                 Ok(Err(e)) => return build_error(e),
                 Err(r) => return r,
-            };
-            app.cache.lock().unwrap_or_else(|e| e.into_inner()).put(key, built.clone());
-            built
+            }
         }
     };
     glb_response(&built, good)
@@ -403,6 +473,7 @@ fn check_write(headers: &HeaderMap, snap: &Snapshot) -> Result<(), Response> {
 /// it, and publishes it. The caller holds the save lock.
 async fn save(app: &App, text: String) -> Result<Arc<Snapshot>, Response> {
     let (compiled, diags) = build::compile(&app.place, &text);
+    let diags = for_serve(diags);
     let Some(c) = compiled else {
         return Err(error(StatusCode::UNPROCESSABLE_ENTITY, "the source has errors; the file was not changed", diags));
     };
