@@ -84,6 +84,9 @@ struct Case {
     target: String,
     headers: Vec<(String, Vec<u8>)>,
     body: Vec<u8>,
+    /// The `Content-Length` the in-process request declares (the socket driver writes its
+    /// own): mostly the truth, sometimes a lie, sometimes none.
+    length: Option<usize>,
     expect: Expect,
 }
 
@@ -203,7 +206,12 @@ fn case(rng: &mut Rng, served: &str, port: u16) -> Case {
         headers.push(("x-junk".into(), rng.bytes(8).into_iter().map(|b| b'a' + b % 26).collect()));
     }
     let body = if method == "GET" && !rng.chance(5) { Vec::new() } else { body(rng) };
-    Case { method, target, headers, body, expect }
+    let length = match rng.below(10) {
+        0 => None,
+        1 => Some(rng.below(3 << 20)),
+        _ => Some(body.len()),
+    };
+    Case { method, target, headers, body, length, expect }
 }
 
 /// Whether `status` is what the guards and the server's rules allow for `expect`.
@@ -245,6 +253,9 @@ async fn one(app: axum::Router, c: Case) -> Option<u16> {
     for (k, v) in &c.headers {
         req = req.header(k.as_str(), v.as_slice());
     }
+    if let Some(n) = c.length {
+        req = req.header("content-length", n);
+    }
     let req = match req.body(Body::from(c.body)) {
         Ok(r) => r,
         Err(_) => return None,
@@ -270,6 +281,7 @@ fn in_process(seed: u64, n: usize, parallel: usize) -> Vec<String> {
     let served: SocketAddr = SERVED.parse().unwrap();
     let failures = Arc::new(std::sync::Mutex::new(Vec::new()));
     let done = Arc::new(AtomicUsize::new(0));
+    let statuses = Arc::new(std::sync::Mutex::new(std::collections::BTreeMap::<u16, usize>::new()));
     let (first_rss, mut last_rss) = (std::cell::Cell::new(0), 0);
     runtime.block_on(async {
         let app = fnt::serve::app(&file, served).expect("the router builds");
@@ -280,10 +292,14 @@ fn in_process(seed: u64, n: usize, parallel: usize) -> Vec<String> {
             let c = case(&mut rng, SERVED, served.port());
             let (what, expect) = (format!("{} {} {:?}", c.method, c.target, c.headers), c.expect);
             let permit = gate.clone().acquire_owned().await.unwrap();
-            let (app, found, done) = (app.clone(), failures.clone(), done.clone());
+            let (app, found, done, seen) = (app.clone(), failures.clone(), done.clone(), statuses.clone());
             tasks.spawn(async move {
                 let _permit = permit;
-                match tokio::time::timeout(Duration::from_secs(60), one(app, c)).await {
+                let answer = tokio::time::timeout(Duration::from_secs(60), one(app, c)).await;
+                if let Ok(Some(status)) = answer {
+                    *seen.lock().unwrap().entry(status).or_default() += 1;
+                }
+                match answer {
                     Ok(None) => {}
                     Ok(Some(status)) if allowed(status, expect) => {}
                     Ok(Some(status)) => found.lock().unwrap().push(format!("{status} for {expect:?}: {what}")),
@@ -309,6 +325,7 @@ fn in_process(seed: u64, n: usize, parallel: usize) -> Vec<String> {
     });
     drop(runtime);
     let _ = std::fs::remove_dir_all(file.parent().unwrap());
+    eprintln!("in process: statuses {:?}", statuses.lock().unwrap());
     eprintln!("in process: {} requests, RSS {} MiB at 10%, {last_rss} MiB at the end", done.load(Ordering::Relaxed), first_rss.get());
     let mut failures = Arc::try_unwrap(failures).unwrap().into_inner().unwrap();
     assert_eq!(done.load(Ordering::Relaxed), n);
@@ -366,8 +383,14 @@ fn socket_client(addr: SocketAddr, bytes: &[u8], hold: bool, expect: Expect, bou
             Err(e) if e.kind() == std::io::ErrorKind::ConnectionReset => break,
             Err(_) => return Some(format!("still open after {bound:?}: {:?}", String::from_utf8_lossy(&bytes[..bytes.len().min(200)]))),
         }
+        // The event stream does not end by design: its first event is the answer.
+        if raw.windows(17).any(|w| w.eq_ignore_ascii_case(b"text/event-stream"))
+            && raw.windows(7).any(|w| w == b"\ndata: ")
+        {
+            break;
+        }
         if start.elapsed() > bound {
-            return Some("an answer that does not end".to_string());
+            return Some(format!("an answer that does not end: {:?}", String::from_utf8_lossy(&raw[..raw.len().min(300)])));
         }
     }
     let status = raw.get(9..12).and_then(|s| std::str::from_utf8(s).ok()).and_then(|s| s.parse::<u16>().ok());
