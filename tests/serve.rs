@@ -804,7 +804,9 @@ fn a_foreign_origin_cannot_write() {
     let s = serve("origin", "small.fnt", SMALL);
     let port = s.addr().port();
     let body = SMALL.replace("attr width = 4.0", "attr width = 5.0");
-    for origin in ["http://evil.example", &format!("http://evil.example:{port}"), "null", &format!("https://127.0.0.1:{port}")] {
+    for origin in
+        ["http://evil.example", &format!("http://evil.example:{port}"), "null", &format!("https://127.0.0.1:{port}")]
+    {
         let r = request(s.addr(), "PUT", "/api/source", &[("X-Fnt", "1"), ("Origin", origin)], body.as_bytes());
         assert_eq!(r.status, 403, "{origin}");
         assert!(String::from_utf8_lossy(&r.body).contains("another site"), "{origin}");
@@ -845,7 +847,8 @@ fn an_import_outside_the_folder_gets_the_servers_advice() {
     let handle = fnt::serve::spawn(&inner.join("a.fnt"), "127.0.0.1:0".parse().unwrap()).expect("server starts");
     let r = request(handle.addr(), "GET", "/api/diagnostics", &[], b"");
     let diags = r.json()["diagnostics"].clone();
-    let help: Vec<String> = diags.as_array().unwrap().iter().filter_map(|d| d["help"].as_str().map(String::from)).collect();
+    let help: Vec<String> =
+        diags.as_array().unwrap().iter().filter_map(|d| d["help"].as_str().map(String::from)).collect();
     assert!(help.iter().any(|h| h.contains("`fnt serve` reads only inside")), "{diags}");
     assert!(help.iter().all(|h| !h.contains("--root")), "{diags}");
     drop(handle);

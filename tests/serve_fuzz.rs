@@ -91,10 +91,32 @@ struct Case {
 }
 
 fn query(rng: &mut Rng) -> String {
-    let keys = ["seed", "preset", "textures", "texture_size", "width", "count", "kind", "client", "t", "name", "zz", ""];
+    let keys =
+        ["seed", "preset", "textures", "texture_size", "width", "count", "kind", "client", "t", "name", "zz", ""];
     let values = [
-        "0", "1", "7", "77", "-1", "1e23", "18446744073709551616", "%ZZ", "wide", "none", "embedded", "256", "17",
-        "box", "cylinder", "3", "9.5", "NaN", "x}\nattr evil = 1", "%00", "%E2%80%A8", "\"", "",
+        "0",
+        "1",
+        "7",
+        "77",
+        "-1",
+        "1e23",
+        "18446744073709551616",
+        "%ZZ",
+        "wide",
+        "none",
+        "embedded",
+        "256",
+        "17",
+        "box",
+        "cylinder",
+        "3",
+        "9.5",
+        "NaN",
+        "x}\nattr evil = 1",
+        "%00",
+        "%E2%80%A8",
+        "\"",
+        "",
     ];
     let n = match rng.below(10) {
         0 => 300,
@@ -110,10 +132,28 @@ fn query(rng: &mut Rng) -> String {
 
 fn target(rng: &mut Rng) -> String {
     let paths = [
-        "/", "/index.html", "/app.js", "/style.css", "/api/params", "/api/source", "/api/diagnostics",
-        "/api/model.glb", "/api/model.glb", "/api/tree", "/api/preset", "/api/preset.fnt", "/api/events",
-        "/../../etc/passwd", "/%2e%2e/%2e%2e/etc/passwd", "//etc/passwd", "/vendor/../../x", "/api/", "/api/model.glb/x",
-        "/vendor/three.module.js", "/%ff%fe", "/a%00b",
+        "/",
+        "/index.html",
+        "/app.js",
+        "/style.css",
+        "/api/params",
+        "/api/source",
+        "/api/diagnostics",
+        "/api/model.glb",
+        "/api/model.glb",
+        "/api/tree",
+        "/api/preset",
+        "/api/preset.fnt",
+        "/api/events",
+        "/../../etc/passwd",
+        "/%2e%2e/%2e%2e/etc/passwd",
+        "//etc/passwd",
+        "/vendor/../../x",
+        "/api/",
+        "/api/model.glb/x",
+        "/vendor/three.module.js",
+        "/%ff%fe",
+        "/a%00b",
     ];
     let path = rng.pick(&paths).to_string();
     let q = query(rng);
@@ -191,7 +231,8 @@ fn body(rng: &mut Rng) -> Vec<u8> {
 }
 
 fn case(rng: &mut Rng, served: &str, port: u16) -> Case {
-    let method = rng.pick(&["GET", "GET", "GET", "GET", "PUT", "POST", "HEAD", "OPTIONS", "DELETE", "PATCH"]).to_string();
+    let method =
+        rng.pick(&["GET", "GET", "GET", "GET", "PUT", "POST", "HEAD", "OPTIONS", "DELETE", "PATCH"]).to_string();
     let target = target(rng);
     let mut headers = Vec::new();
     let expect = names(rng, &mut headers, served, port);
@@ -225,12 +266,26 @@ fn allowed(status: u16, expect: Expect) -> bool {
 
 fn temp_file() -> PathBuf {
     static N: AtomicU64 = AtomicU64::new(0);
-    let dir = std::env::temp_dir().join(format!("fnt-fuzz-{}-{}", std::process::id(), N.fetch_add(1, Ordering::Relaxed)));
+    let dir =
+        std::env::temp_dir().join(format!("fnt-fuzz-{}-{}", std::process::id(), N.fetch_add(1, Ordering::Relaxed)));
     let _ = std::fs::remove_dir_all(&dir);
     std::fs::create_dir_all(&dir).unwrap();
     let file = dir.join("fuzz.fnt");
     std::fs::write(&file, RULES).unwrap();
     file
+}
+
+/// Makes the resident set follow the memory in use: glibc's malloc raises its threshold for
+/// serving a block with its own mapping each time such a block is freed, after which the
+/// request bodies of 1-3 MiB come from its arenas and stay resident, freed or not (about
+/// 360 MiB after 10^6 requests, level from the first half on). With the threshold fixed
+/// they are mapped and unmapped, and growth of the resident set means memory kept.
+fn exact_rss() {
+    #[cfg(all(target_os = "linux", target_env = "gnu"))]
+    // SAFETY: mallopt only sets a parameter of the allocator; any value is valid.
+    unsafe {
+        libc::mallopt(libc::M_MMAP_THRESHOLD, 128 << 10);
+    }
 }
 
 fn rss_mib() -> u64 {
@@ -276,6 +331,7 @@ async fn one(app: axum::Router, c: Case) -> Option<u16> {
 
 /// `n` generated requests through the router, `parallel` at a time: the failures found.
 fn in_process(seed: u64, n: usize, parallel: usize) -> Vec<String> {
+    exact_rss();
     let file = temp_file();
     let runtime = tokio::runtime::Builder::new_multi_thread().worker_threads(2).enable_all().build().unwrap();
     let served: SocketAddr = SERVED.parse().unwrap();
@@ -315,6 +371,9 @@ fn in_process(seed: u64, n: usize, parallel: usize) -> Vec<String> {
             if i == n / 10 {
                 first_rss.set(rss_mib());
             }
+            if i % (n / 20).max(1) == 0 {
+                eprint!(" {}", rss_mib());
+            }
         }
         while let Some(r) = tasks.join_next().await {
             if let Err(e) = r {
@@ -326,10 +385,14 @@ fn in_process(seed: u64, n: usize, parallel: usize) -> Vec<String> {
     drop(runtime);
     let _ = std::fs::remove_dir_all(file.parent().unwrap());
     eprintln!("in process: statuses {:?}", statuses.lock().unwrap());
-    eprintln!("in process: {} requests, RSS {} MiB at 10%, {last_rss} MiB at the end", done.load(Ordering::Relaxed), first_rss.get());
+    eprintln!(
+        "in process: {} requests, RSS {} MiB at 10%, {last_rss} MiB at the end",
+        done.load(Ordering::Relaxed),
+        first_rss.get()
+    );
     let mut failures = Arc::try_unwrap(failures).unwrap().into_inner().unwrap();
     assert_eq!(done.load(Ordering::Relaxed), n);
-    if last_rss > first_rss.get() + 256 {
+    if last_rss > first_rss.get() + 64 {
         failures.push(format!("memory grew from {} MiB to {last_rss} MiB", first_rss.get()));
     }
     failures
@@ -381,7 +444,12 @@ fn socket_client(addr: SocketAddr, bytes: &[u8], hold: bool, expect: Expect, bou
             Ok(n) if raw.len() < 1 << 20 => raw.extend_from_slice(&buf[..n]),
             Ok(_) => {}
             Err(e) if e.kind() == std::io::ErrorKind::ConnectionReset => break,
-            Err(_) => return Some(format!("still open after {bound:?}: {:?}", String::from_utf8_lossy(&bytes[..bytes.len().min(200)]))),
+            Err(_) => {
+                return Some(format!(
+                    "still open after {bound:?}: {:?}",
+                    String::from_utf8_lossy(&bytes[..bytes.len().min(200)])
+                ))
+            }
         }
         // The event stream does not end by design: its first event is the answer.
         if raw.windows(17).any(|w| w.eq_ignore_ascii_case(b"text/event-stream"))
@@ -390,14 +458,19 @@ fn socket_client(addr: SocketAddr, bytes: &[u8], hold: bool, expect: Expect, bou
             break;
         }
         if start.elapsed() > bound {
-            return Some(format!("an answer that does not end: {:?}", String::from_utf8_lossy(&raw[..raw.len().min(300)])));
+            return Some(format!(
+                "an answer that does not end: {:?}",
+                String::from_utf8_lossy(&raw[..raw.len().min(300)])
+            ));
         }
     }
     let status = raw.get(9..12).and_then(|s| std::str::from_utf8(s).ok()).and_then(|s| s.parse::<u16>().ok());
     match status {
         // Closed without an answer (a header cut short, garbage): fine.
         None => None,
-        Some(s) if s >= 500 && s != 503 => Some(format!("{s} for {:?}", String::from_utf8_lossy(&bytes[..bytes.len().min(200)]))),
+        Some(s) if s >= 500 && s != 503 => {
+            Some(format!("{s} for {:?}", String::from_utf8_lossy(&bytes[..bytes.len().min(200)])))
+        }
         Some(s) if matches!(expect, Expect::ForeignHost) && s != 421 && s != 400 && s != 413 && s != 431 => {
             Some(format!("{s} for a foreign Host: {:?}", String::from_utf8_lossy(&bytes[..bytes.len().min(200)])))
         }
@@ -450,7 +523,12 @@ fn over_sockets(seed: u64, n: usize, parallel: usize, holds: bool) -> Vec<String
 }
 
 fn report(failures: Vec<String>) {
-    assert!(failures.is_empty(), "{} failures, first ones:\n{}", failures.len(), failures[..failures.len().min(20)].join("\n"));
+    assert!(
+        failures.is_empty(),
+        "{} failures, first ones:\n{}",
+        failures.len(),
+        failures[..failures.len().min(20)].join("\n")
+    );
 }
 
 #[test]

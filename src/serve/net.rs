@@ -224,14 +224,14 @@ fn has_body(headers: &HeaderMap) -> bool {
 
 /// Reads a request's whole body within [`BODY_TIMEOUT`] and [`MAX_BODY_BYTES`].
 async fn read_body(body: Body) -> Result<Vec<u8>, Response> {
-    let too_large = || {
-        refuse(StatusCode::PAYLOAD_TOO_LARGE, format!("a request body may have at most {MAX_BODY_BYTES} bytes"))
-    };
+    let too_large =
+        || refuse(StatusCode::PAYLOAD_TOO_LARGE, format!("a request body may have at most {MAX_BODY_BYTES} bytes"));
     let read = async {
         let mut stream = body.into_data_stream();
         let mut bytes = Vec::new();
         while let Some(chunk) = stream.next().await {
-            let chunk = chunk.map_err(|e| refuse(StatusCode::BAD_REQUEST, format!("the request body is broken: {e}")))?;
+            let chunk =
+                chunk.map_err(|e| refuse(StatusCode::BAD_REQUEST, format!("the request body is broken: {e}")))?;
             if bytes.len() + chunk.len() > MAX_BODY_BYTES {
                 return Err(too_large());
             }
@@ -258,7 +258,10 @@ pub async fn guard(State(hosts): State<Arc<Hosts>>, req: Request, next: Next) ->
     }
     let declared = req.headers().get(header::CONTENT_LENGTH).and_then(|v| v.to_str().ok()?.trim().parse::<u64>().ok());
     if declared.is_some_and(|n| n > MAX_BODY_BYTES as u64) {
-        return refuse(StatusCode::PAYLOAD_TOO_LARGE, format!("a request body may have at most {MAX_BODY_BYTES} bytes"));
+        return refuse(
+            StatusCode::PAYLOAD_TOO_LARGE,
+            format!("a request body may have at most {MAX_BODY_BYTES} bytes"),
+        );
     }
     let (parts, body) = req.into_parts();
     match read_body(body).await {
