@@ -780,7 +780,7 @@ fn a_foreign_host_is_refused_on_every_route() {
     for host in ["localhost", "127.0.0.1", "127.0.0.1.attacker.example", "evil", ""] {
         attempts.push(get("/api/source", host));
     }
-    attempts.push(format!("GET /api/source HTTP/1.1\r\nConnection: close\r\n\r\n"));
+    attempts.push("GET /api/source HTTP/1.1\r\nConnection: close\r\n\r\n".to_string());
     attempts.push(format!("GET http://attacker.example:{port}/api/source HTTP/1.1\r\nHost: 127.0.0.1:{port}\r\n\r\n"));
     for raw in &attempts {
         let r = send_raw(s.addr(), raw.as_bytes()).unwrap_or_else(|| panic!("no answer to {raw:?}"));

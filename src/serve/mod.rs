@@ -151,7 +151,8 @@ fn shared_for(file: &Path) -> Result<App, Diagnostic> {
 
 /// The routes of a server for `file` as it would answer on `served`, every check in front
 /// of them, without listening or watching the file: for driving requests in-process (the
-/// HTTP fuzz test). Must be called inside a Tokio runtime, which then runs the builds.
+/// HTTP fuzz test). Its requests must be driven inside a Tokio runtime, which then runs the
+/// builds on its blocking threads.
 pub fn app(file: &Path, served: SocketAddr) -> Result<Router, Diagnostic> {
     Ok(router(shared_for(file)?, net::Hosts::new(served)))
 }
