@@ -1,7 +1,9 @@
 //! `fnt fmt`: rewrites rule files in the canonical layout of [`crate::syntax::format_source`],
 //! comments kept. Before anything is written the result is parsed again and must give the
 //! same tree and the same comments; a file that does not parse is reported, never touched.
-//! `--check` writes nothing and shows a unified diff of what would change.
+//! `--check` writes nothing and shows a unified diff of what would change. A rewrite keeps
+//! the file's mode and never goes through a symbolic link met below a folder, nor out of
+//! the folders given (see [`files_to_format`]).
 
 use crate::ast::EraseSpans;
 use crate::diag::Diagnostic;
@@ -20,7 +22,7 @@ pub fn format_text(text: &str) -> Result<String, Vec<Diagnostic>> {
         return Err(vec![internal("formatting would change what the file means")]);
     }
     let texts = |s: &str| -> Vec<String> {
-        let mut v: Vec<String> = syntax::comment_texts(s).into_iter().map(|c| c.trim_end().to_string()).collect();
+        let mut v: Vec<String> = syntax::comment_texts(s).into_iter().map(|c| c.trim_end().replace("\r\n", "\n")).collect();
         v.sort();
         v
     };
@@ -70,35 +72,48 @@ pub fn format_file(path: &Path, check: bool) -> Result<Outcome, (SourceMap, Vec<
     let name = path.display().to_string();
     let diff = similar::TextDiff::from_lines(&text, &out).unified_diff().header(&name, &name).to_string();
     if !check {
-        crate::export::write_file_atomically(path, out.as_bytes()).map_err(|d| (sources, vec![d]))?;
+        crate::fs::replace_file(path, out.as_bytes()).map_err(|e| {
+            (sources, vec![Diagnostic::global(Code::Io, format!("cannot write `{}`: {e}", path.display()))])
+        })?;
     }
     Ok(Outcome::Changed(diff))
 }
 
-/// The `.fnt` files at `path`: the file itself, or every `.fnt` below a directory, sorted.
+/// The `.fnt` files at `path`: the file itself, or every `.fnt` below a directory, sorted
+/// (the walk of [`crate::fs::walk_files`]; symbolic links are not among them).
 pub fn fnt_files(path: &Path) -> Vec<PathBuf> {
     files_with_extension(path, "fnt")
 }
 
-/// The files at `path` whose extension is `ext`: the file itself, or every such file below
-/// a directory (unreadable folders are skipped), sorted.
+/// The files at `path` whose extension is `ext`: the file itself, or every such regular
+/// file below a directory (unreadable folders are skipped), sorted.
 pub fn files_with_extension(path: &Path, ext: &str) -> Vec<PathBuf> {
-    if path.is_file() {
-        return vec![path.to_path_buf()];
-    }
+    crate::fs::walk_files(path, ext).files
+}
+
+/// The files `fnt fmt` rewrites for the paths it was given: a file named is taken as it
+/// is (a symbolic link named is followed, and the file it leads to rewritten, the link
+/// kept); below a folder, every regular `.fnt` file, each once. Symbolic links met below a
+/// folder are left alone, and a note on stderr says so: a link to a file is not rewritten
+/// (its target is formatted where it lies when that is inside the folder), and a link to a
+/// folder outside is not entered, so nothing outside the folders given is written.
+pub fn files_to_format(paths: &[PathBuf]) -> Vec<PathBuf> {
     let mut out = Vec::new();
-    let mut stack = vec![path.to_path_buf()];
-    while let Some(dir) = stack.pop() {
-        let Ok(rd) = std::fs::read_dir(&dir) else { continue };
-        for p in rd.filter_map(|e| e.ok().map(|e| e.path())) {
-            if p.is_dir() {
-                stack.push(p);
-            } else if p.extension().is_some_and(|e| e == ext) {
-                out.push(p);
+    let mut seen = std::collections::HashSet::new();
+    for p in paths {
+        let walk = crate::fs::walk_files(p, "fnt");
+        for l in &walk.links {
+            eprintln!("note: `{}` is a symbolic link: left alone", l.display());
+        }
+        for (s, why) in &walk.skipped {
+            eprintln!("note: `{}` is {why}", s.display());
+        }
+        for f in walk.files {
+            if seen.insert(std::fs::canonicalize(&f).unwrap_or_else(|_| f.clone())) {
+                out.push(f);
             }
         }
     }
-    out.sort();
     out
 }
 

@@ -317,6 +317,130 @@ fn canonical_dir(dir: &Path) -> Result<PathBuf, ReadError> {
     Ok(canonical)
 }
 
+/// How many folders deep a walk goes below the folder it was given.
+pub const MAX_WALK_DEPTH: usize = 64;
+
+/// What [`walk_files`] found below a folder.
+#[derive(Debug, Default)]
+pub struct Walk {
+    /// Regular files with the extension, each real file once, sorted.
+    pub files: Vec<PathBuf>,
+    /// Symbolic links with the extension that lead to a regular file not already in
+    /// `files`, sorted: readers may follow them, writers leave them alone.
+    pub links: Vec<PathBuf>,
+    /// What was not entered, and why (for a note to the user), in the order met.
+    pub skipped: Vec<(PathBuf, &'static str)>,
+}
+
+impl Walk {
+    /// The files a command that only reads may take: `files` and `links`, sorted.
+    pub fn readable(mut self) -> Vec<PathBuf> {
+        self.files.append(&mut self.links);
+        self.files.sort();
+        self.files
+    }
+}
+
+/// The files below `path` whose extension is `ext` (or `path` itself when it is a file),
+/// for every command that takes a folder. Each real folder is entered once (a set of
+/// canonical paths), at most [`MAX_WALK_DEPTH`] deep, and symbolic links to folders are
+/// never followed: a folder they lead to inside `path` is walked where it lies, and one
+/// outside is left out, named in `skipped`. So a link to `.` cannot loop and a walk never
+/// leaves the folder it was given. Unreadable folders are skipped.
+pub fn walk_files(path: &Path, ext: &str) -> Walk {
+    let mut walk = Walk::default();
+    if path.is_file() {
+        walk.files.push(path.to_path_buf());
+        return walk;
+    }
+    let Ok(root) = std::fs::canonicalize(path) else { return walk };
+    let mut seen_dirs = std::collections::HashSet::new();
+    let mut seen_files = std::collections::HashSet::new();
+    let mut links = Vec::new();
+    let mut stack = vec![(path.to_path_buf(), 0usize)];
+    while let Some((dir, depth)) = stack.pop() {
+        if !std::fs::canonicalize(&dir).is_ok_and(|c| seen_dirs.insert(c)) {
+            continue;
+        }
+        let Ok(rd) = std::fs::read_dir(&dir) else { continue };
+        let mut entries: Vec<(PathBuf, std::fs::FileType)> =
+            rd.filter_map(|e| e.ok().and_then(|e| Some((e.path(), e.file_type().ok()?)))).collect();
+        entries.sort_by(|a, b| b.0.cmp(&a.0)); // popped in name order
+        for (p, ft) in entries {
+            let wanted = p.extension().is_some_and(|e| e == ext);
+            if ft.is_dir() {
+                if depth + 1 > MAX_WALK_DEPTH {
+                    walk.skipped.push((p, "deeper than the walk goes (64 folders)"));
+                } else {
+                    stack.push((p, depth + 1));
+                }
+            } else if ft.is_file() && wanted {
+                if std::fs::canonicalize(&p).is_ok_and(|c| seen_files.insert(c)) {
+                    walk.files.push(p);
+                }
+            } else if ft.is_symlink() {
+                let target = std::fs::canonicalize(&p);
+                match target {
+                    Ok(t) if t.is_dir() && !t.starts_with(&root) => {
+                        walk.skipped.push((p, "a symbolic link to a folder outside; not followed"))
+                    }
+                    Ok(t) if t.is_file() && wanted => links.push((p, t)),
+                    _ => {}
+                }
+            }
+        }
+    }
+    walk.files.sort();
+    links.retain(|(_, t)| seen_files.insert(t.clone()));
+    walk.links = links.into_iter().map(|(p, _)| p).collect();
+    walk.links.sort();
+    walk
+}
+
+/// Replaces the file at `path` with `bytes` atomically: a temporary sibling is written,
+/// given the file's permissions before any byte goes in (a 0600 file stays 0600, its new
+/// text never world-readable even for a moment), synced, and renamed over the file. A
+/// symbolic link at `path` is not replaced: the file it leads to is.
+pub fn replace_file(path: &Path, bytes: &[u8]) -> std::io::Result<()> {
+    use std::io::Write;
+    use std::sync::atomic::{AtomicU64, Ordering};
+    static COUNTER: AtomicU64 = AtomicU64::new(0);
+    let target = if std::fs::symlink_metadata(path)?.file_type().is_symlink() {
+        std::fs::canonicalize(path)?
+    } else {
+        path.to_path_buf()
+    };
+    let perms = std::fs::metadata(&target)?.permissions();
+    let dir = match target.parent() {
+        Some(p) if !p.as_os_str().is_empty() => p.to_path_buf(),
+        _ => PathBuf::from("."),
+    };
+    // A prefix of the name, so that a 250-byte name still leaves room for the rest.
+    let name: String =
+        target.file_name().map(|n| n.to_string_lossy().chars().take(64).collect()).unwrap_or_default();
+    let n = COUNTER.fetch_add(1, Ordering::Relaxed);
+    let temp = dir.join(format!(".{name}.{}-{n}.tmp", std::process::id()));
+    let mut options = std::fs::OpenOptions::new();
+    options.write(true).create_new(true);
+    #[cfg(unix)]
+    {
+        use std::os::unix::fs::{OpenOptionsExt, PermissionsExt};
+        options.mode(perms.mode() & 0o777);
+    }
+    let result = (|| {
+        let mut f = options.open(&temp)?;
+        // The mode given at creation is narrowed by the umask; set it exactly.
+        f.set_permissions(perms)?;
+        f.write_all(bytes)?;
+        f.sync_all()?;
+        std::fs::rename(&temp, &target)
+    })();
+    if result.is_err() {
+        let _ = std::fs::remove_file(&temp);
+    }
+    result
+}
+
 fn regular(path: &Path, meta: &std::fs::Metadata) -> Result<(), ReadError> {
     let ft = meta.file_type();
     if ft.is_file() {

@@ -856,37 +856,10 @@ fn print_lot_params(
     }
 }
 
-/// The `.fnt` files under `path`, each once: a folder is entered only the first time its
-/// canonical path is seen, so symlinks to `.` or to a parent cannot loop, and a file reached
-/// through two links is tested once.
+/// The `.fnt` files under `path`, each once (the shared walk: each real folder entered
+/// once, links to folders not followed; links to files are tested).
 fn fnt_files(path: &Path) -> Vec<PathBuf> {
-    if path.is_file() {
-        return vec![path.to_path_buf()];
-    }
-    let mut out = Vec::new();
-    let mut seen = std::collections::HashSet::new();
-    let mut stack = vec![path.to_path_buf()];
-    while let Some(dir) = stack.pop() {
-        if !std::fs::canonicalize(&dir).is_ok_and(|c| seen.insert(c)) {
-            continue;
-        }
-        let Ok(rd) = std::fs::read_dir(&dir) else { continue };
-        let mut entries: Vec<PathBuf> = rd.filter_map(|e| e.ok().map(|e| e.path())).collect();
-        entries.sort();
-        for p in entries {
-            if p.is_dir() {
-                stack.push(p);
-            } else if p.extension().is_some_and(|e| e == "fnt") {
-                if let Ok(c) = std::fs::canonicalize(&p) {
-                    if seen.insert(c) {
-                        out.push(p);
-                    }
-                }
-            }
-        }
-    }
-    out.sort();
-    out
+    fnt::fs::walk_files(path, "fnt").readable()
 }
 
 fn run_tests(out: &Out, path: &Path, filter: Option<&str>) -> Result<(), ExitCode> {
@@ -948,7 +921,7 @@ fn run_fmt(out: &Out, paths: &[PathBuf], check: bool) -> Result<(), ExitCode> {
         return Err(ExitCode::from(1));
     }
     let (mut changed, mut failed) = (0usize, 0usize);
-    for f in paths.iter().flat_map(|p| fnt::fmt::fnt_files(p)) {
+    for f in fnt::fmt::files_to_format(paths) {
         match fnt::fmt::format_file(&f, check) {
             Ok(fnt::fmt::Outcome::Unchanged) => {}
             Ok(fnt::fmt::Outcome::Changed(diff)) => {

@@ -17,10 +17,10 @@ fn repo_files() -> Vec<PathBuf> {
     ["rules", "examples", "tests"].iter().flat_map(|d| fnt::fmt::fnt_files(&root.join(d))).collect()
 }
 
-/// The comments of a text, trailing spaces aside, sorted: formatting may move a comment
-/// but never loses, duplicates or edits one.
+/// The comments of a text, trailing spaces aside and line ends as `\n`, sorted: formatting
+/// may move a comment but never loses, duplicates or edits one.
 fn comments(text: &str) -> Vec<String> {
-    let mut v: Vec<String> = comment_texts(text).iter().map(|c| c.trim_end().to_string()).collect();
+    let mut v: Vec<String> = comment_texts(text).iter().map(|c| c.trim_end().replace("\r\n", "\n")).collect();
     v.sort();
     v
 }
@@ -111,6 +111,17 @@ test \"t\" {
     assert!(out.contains("\n        # before the closing brace\n      }"), "{out}");
     assert!(out.contains("{\n  # before a statement\n  expect"), "{out}");
     assert!(out.ends_with("}\n# at the end\n"), "{out}");
+}
+
+#[test]
+fn crlf_text_comes_out_with_one_kind_of_line_end_and_argument_comments_stay() {
+    let src = "attr w = 2 # trailing\r\n/* block\r\n comment */ const k = 3\r\nf(a, b) = a + b\r\n@StartRule\r\nA --> s(w, /* c2 */ 1, k) X(f(1, /* c3 */ 2)) # c4\r\nX(a) --> extrude(/* c5 */ a)\r\n";
+    let out = check_formats("crlf", src);
+    assert!(!out.contains('\r'), "a CR is left: {out:?}");
+    assert!(out.contains("/* block\n comment */"), "{out}");
+    assert!(out.contains("s(w, /* c2 */ 1, k)"), "{out}");
+    assert!(out.contains("X(f(1, /* c3 */ 2)) # c4\n"), "{out}");
+    assert!(out.contains("extrude(/* c5 */ a)"), "{out}");
 }
 
 #[test]
@@ -219,4 +230,91 @@ fn a_file_that_does_not_parse_is_reported_and_left_alone() {
     assert_eq!(out.status.code(), Some(1));
     assert!(String::from_utf8_lossy(&out.stderr).contains("does not exist"));
     let _ = std::fs::remove_dir_all(&dir);
+}
+
+/// Runs `fnt` with `args`, killed after `secs` seconds; `None` if it had to be killed.
+fn run_fnt_within(args: &[&str], secs: u64) -> Option<std::process::Output> {
+    use std::process::{Command, Stdio};
+    let mut child = Command::new(env!("CARGO_BIN_EXE_fnt"))
+        .args(args)
+        .env("NO_COLOR", "1")
+        .stdout(Stdio::piped())
+        .stderr(Stdio::piped())
+        .spawn()
+        .expect("runs fnt");
+    let deadline = std::time::Instant::now() + std::time::Duration::from_secs(secs);
+    while std::time::Instant::now() < deadline {
+        if child.try_wait().expect("waits").is_some() {
+            return Some(child.wait_with_output().expect("output"));
+        }
+        std::thread::sleep(std::time::Duration::from_millis(20));
+    }
+    let _ = child.kill();
+    let _ = child.wait();
+    None
+}
+
+const MESSY: &str = "Lot-->extrude( 3 )   House\n";
+const TIDY: &str = "Lot --> extrude(3) House\n";
+
+#[cfg(unix)]
+#[test]
+fn a_folder_with_links_to_itself_is_formatted_once_and_finishes() {
+    let dir = temp_dir("loop");
+    std::fs::write(dir.join("a.fnt"), MESSY).unwrap();
+    std::os::unix::fs::symlink(".", dir.join("l1")).unwrap();
+    std::os::unix::fs::symlink(".", dir.join("l2")).unwrap();
+    std::os::unix::fs::symlink("..", dir.join("up")).unwrap();
+    let d = dir.to_str().unwrap();
+    // The loop took minutes (and memory without bound) before each folder was entered once.
+    let out = run_fnt_within(&["fmt", d], 60).expect("fnt fmt finishes on a folder that links to itself");
+    let err = String::from_utf8_lossy(&out.stderr);
+    assert_eq!(out.status.code(), Some(0), "{err}");
+    assert_eq!(std::fs::read_to_string(dir.join("a.fnt")).unwrap(), TIDY);
+    assert_eq!(err.matches("formatted ").count(), 1, "formatted once: {err}");
+    // `fnt test` walks the same way.
+    let out = run_fnt_within(&["test", d], 60).expect("fnt test finishes");
+    assert!(out.status.code().is_some(), "{out:?}");
+    let _ = std::fs::remove_dir_all(&dir);
+}
+
+#[cfg(unix)]
+#[test]
+fn fmt_keeps_modes_and_never_writes_through_links_or_outside_the_folder() {
+    use std::os::unix::fs::PermissionsExt;
+    let base = temp_dir("perm");
+    let (proj, outside) = (base.join("proj"), base.join("outside"));
+    std::fs::create_dir_all(&proj).unwrap();
+    std::fs::create_dir_all(&outside).unwrap();
+    let mode = |p: &Path| std::fs::metadata(p).unwrap().permissions().mode() & 0o7777;
+    let private = proj.join("private.fnt");
+    std::fs::write(&private, MESSY).unwrap();
+    std::fs::set_permissions(&private, std::fs::Permissions::from_mode(0o600)).unwrap();
+    let victim = outside.join("victim.fnt");
+    std::fs::write(&victim, MESSY).unwrap();
+    std::fs::set_permissions(&victim, std::fs::Permissions::from_mode(0o755)).unwrap();
+    std::os::unix::fs::symlink("../outside", proj.join("vendor")).unwrap();
+    std::os::unix::fs::symlink("../outside/victim.fnt", proj.join("link.fnt")).unwrap();
+
+    let out = run_fnt(&["fmt", proj.to_str().unwrap()]);
+    let err = String::from_utf8_lossy(&out.stderr);
+    assert_eq!(out.status.code(), Some(0), "{err}");
+    assert_eq!(std::fs::read_to_string(&private).unwrap(), TIDY);
+    assert_eq!(mode(&private), 0o600, "the private file's mode is kept");
+    assert_eq!(std::fs::read_to_string(&victim).unwrap(), MESSY, "a file outside the folder was rewritten");
+    assert_eq!(mode(&victim), 0o755);
+    assert!(std::fs::symlink_metadata(proj.join("link.fnt")).unwrap().file_type().is_symlink());
+    assert!(err.contains("note: `") && err.contains("link.fnt` is a symbolic link: left alone"), "{err}");
+    assert!(err.contains("vendor` is a symbolic link to a folder outside; not followed"), "{err}");
+    let leftovers: Vec<_> = std::fs::read_dir(&proj).unwrap().filter_map(|e| e.ok()).collect();
+    assert_eq!(leftovers.len(), 3, "a temporary file was left behind: {leftovers:?}");
+
+    // A link named on the command line is followed: the file it leads to is rewritten in
+    // place, mode kept, and the link stays a link.
+    let out = run_fnt(&["fmt", proj.join("link.fnt").to_str().unwrap()]);
+    assert_eq!(out.status.code(), Some(0), "{}", String::from_utf8_lossy(&out.stderr));
+    assert_eq!(std::fs::read_to_string(&victim).unwrap(), TIDY);
+    assert_eq!(mode(&victim), 0o755);
+    assert!(std::fs::symlink_metadata(proj.join("link.fnt")).unwrap().file_type().is_symlink());
+    let _ = std::fs::remove_dir_all(&base);
 }

@@ -409,11 +409,6 @@ fn io_error(path: &Path, e: std::io::Error) -> Diagnostic {
     Diagnostic::global(Code::Io, format!("cannot write `{}`: {e}", path.display()))
 }
 
-/// Writes one file atomically (a temporary sibling renamed over it), for `fnt fmt`.
-pub(crate) fn write_file_atomically(path: &Path, bytes: &[u8]) -> Result<(), Diagnostic> {
-    write_atomically(&[(path.to_path_buf(), vec![Piece::Bytes(bytes.to_vec())])])
-}
-
 /// Checks the name of a JSON side output (`--report FILE`) before any work is done: it
 /// must end in `.json`, so a slip such as `--report model.glb` cannot replace a model.
 pub fn check_json_output(path: &Path, flag: &str) -> Result<(), Diagnostic> {
