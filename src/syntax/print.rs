@@ -21,7 +21,9 @@
 //! statements of a sequence, block entries, case and choice branches, test statements and
 //! preset assignments. A comment alone on its line stays alone on its line before the next
 //! anchor; any other comment trails the construct it is in or follows (a comment inside an
-//! expression moves to the end of that statement's line). A construct holding a comment is
+//! expression moves to the end of that statement's line, except a one-line block comment
+//! before an argument of an operation, a successor or a call in them, which stays before
+//! that argument). Block comments come out with `\n` line ends. A construct holding a comment is
 //! never printed flat, so a `#` comment cannot swallow the code after it. One blank line
 //! between items, or between comments at item level, is kept where the source had one.
 
@@ -92,7 +94,7 @@ fn print_with(module: &Module, trivia: Trivia<'_>) -> String {
             if c.blank_before && from > 0 && !out.is_empty() && !out.ends_with("\n\n") {
                 out.push('\n');
             }
-            out.push_str(c.text(p.trivia.src).trim_end());
+            out.push_str(&comment_text(c, p.trivia.src));
             out.push('\n');
             from = c.end;
         }
@@ -108,7 +110,7 @@ fn print_with(module: &Module, trivia: Trivia<'_>) -> String {
         if c.blank_before && !out.is_empty() && !out.ends_with("\n\n") {
             out.push('\n');
         }
-        out.push_str(c.text(p.trivia.src).trim_end());
+        out.push_str(&comment_text(c, p.trivia.src));
         out.push('\n');
     }
     out
@@ -121,6 +123,13 @@ fn test_stmt_span(s: &TestStmt) -> crate::span::Span {
         TestStmt::Start(st) => st.span,
         TestStmt::Expect(e) => e.span,
     }
+}
+
+/// A comment's text as written out: trailing spaces dropped and, inside a block comment,
+/// `\r\n` line ends made `\n` like every other line end of the output, so a CRLF file
+/// does not come out with mixed line ends.
+fn comment_text(c: &Comment, src: &str) -> String {
+    c.text(src).trim_end().replace("\r\n", "\n")
 }
 
 /// The comments of the source not yet written, in order.
@@ -260,7 +269,7 @@ impl Printer<'_> {
     /// Writes a comment: after the code on the current line when it trailed code in the
     /// source (or `trailing` says so), else on a line of its own at `indent`.
     fn comment(&mut self, c: &Comment, indent: usize, trailing: bool) {
-        let text = c.text(self.trivia.src).trim_end();
+        let text = &comment_text(c, self.trivia.src);
         // Never after a line comment: the two would read back as one.
         if (trailing || !c.own_line) && !self.line_blank() && !self.pending_break {
             while self.out.ends_with(' ') {
@@ -562,7 +571,7 @@ impl Printer<'_> {
         match s {
             Stmt::Op(op) => {
                 self.out.push_str(&op.name.name);
-                self.out.push_str(&args(&op.args));
+                self.args(&op.args);
                 if let Some(b) = &op.block {
                     self.out.push(' ');
                     self.block(&b.entries, b.span.end, false);
@@ -580,7 +589,54 @@ impl Printer<'_> {
                     self.out.push_str(if self.out.ends_with(' ') { "]" } else { " ]" });
                 }
             }
+            Stmt::Successor(succ) => {
+                self.out.push_str(&succ.rule.display());
+                if let Some(a) = &succ.args {
+                    self.args(a);
+                }
+            }
             other => self.out.push_str(&flat_stmt(other)),
+        }
+    }
+
+    /// Writes `(a, b, …)` with the block comments that stand before an argument in the
+    /// source kept before it (`f(a, /* c */ b)`), and so too inside a call that is an
+    /// argument. A line comment, or one spanning lines, is left to trail the statement: it
+    /// would end the line inside the parentheses.
+    fn args(&mut self, a: &[Expr]) {
+        self.out.push('(');
+        for (i, e) in a.iter().enumerate() {
+            if i > 0 {
+                self.out.push_str(", ");
+            }
+            self.inline_comments(e.span.start as usize);
+            match &e.kind {
+                ExprKind::Call { module, name, args: inner } if self.trivia.before(e.span.end as usize) => {
+                    if let Some(m) = module {
+                        self.out.push_str(&m.name);
+                        self.out.push('.');
+                    }
+                    self.out.push_str(&name.name);
+                    self.args(inner);
+                }
+                _ => self.out.push_str(&expr(e)),
+            }
+        }
+        self.out.push(')');
+    }
+
+    /// Writes, inline, the block comments on one line that come before byte `pos`, each
+    /// followed by a space; stops at the first other comment (comments keep their order).
+    fn inline_comments(&mut self, pos: usize) {
+        while let Some(c) = self.trivia.list.get(self.trivia.next) {
+            let text = c.text(self.trivia.src);
+            if c.start >= pos || c.line || text.contains('\n') || self.pending_break {
+                break;
+            }
+            let text = text.to_string();
+            self.trivia.take();
+            self.out.push_str(&text);
+            self.out.push(' ');
         }
     }
 
