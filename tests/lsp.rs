@@ -5,6 +5,7 @@
 
 use serde_json::{json, Value};
 use std::io::{BufRead, BufReader, Read, Write};
+use std::path::Path;
 use std::process::{Child, ChildStdin, Command, Stdio};
 use std::sync::mpsc::{channel, Receiver};
 use std::time::{Duration, Instant};
@@ -22,8 +23,14 @@ const TIMEOUT: Duration = Duration::from_secs(120);
 
 impl Client {
     fn start() -> Client {
+        Client::start_in(Path::new(env!("CARGO_MANIFEST_DIR")))
+    }
+
+    /// A server whose working folder is `dir`.
+    fn start_in(dir: &Path) -> Client {
         let mut child = Command::new(env!("CARGO_BIN_EXE_fnt"))
             .arg("lsp")
+            .current_dir(dir)
             .stdin(Stdio::piped())
             .stdout(Stdio::piped())
             .stderr(Stdio::inherit())
@@ -452,6 +459,101 @@ fn references_and_rename_cross_imports() {
     // A name defined nowhere cannot be renamed.
     let r = c.at("textDocument/rename", &main_uri, pos(main, "Stone", 0, 1), json!({"newName": "Rock"}));
     assert!(!r["error"].is_null(), "{r}");
+    c.shutdown();
+    let _ = std::fs::remove_dir_all(&dir);
+}
+
+/// Runs `fnt lsp` on `input` (stdin closed after it); its exit code and stderr, or `None`
+/// if it did not finish within `secs` seconds.
+fn lsp_on(input: &[u8], secs: u64) -> Option<(Option<i32>, String)> {
+    let mut child = Command::new(env!("CARGO_BIN_EXE_fnt"))
+        .arg("lsp")
+        .stdin(Stdio::piped())
+        .stdout(Stdio::null())
+        .stderr(Stdio::piped())
+        .spawn()
+        .expect("starts fnt lsp");
+    let mut stdin = child.stdin.take().expect("stdin");
+    // The server may stop reading early; a broken pipe is its answer, not a failure.
+    let _ = stdin.write_all(input);
+    drop(stdin);
+    let deadline = Instant::now() + Duration::from_secs(secs);
+    while Instant::now() < deadline {
+        if let Some(status) = child.try_wait().expect("waits") {
+            let mut err = String::new();
+            child.stderr.take().expect("stderr").read_to_string(&mut err).expect("reads stderr");
+            return Some((status.code(), err));
+        }
+        std::thread::sleep(Duration::from_millis(20));
+    }
+    let _ = child.kill();
+    let _ = child.wait();
+    None
+}
+
+#[test]
+fn a_huge_content_length_is_refused_before_it_is_allocated() {
+    // Before the cap, 4 000 000 000 grew the server to 3.9 GB before failing, and
+    // 99 999 999 999 aborted it (SIGABRT) or grew it without end.
+    for claimed in ["4000000000", "99999999999", "18446744073709551615"] {
+        let input = format!("Content-Length: {claimed}\r\n\r\n{{}}");
+        let (code, err) = lsp_on(input.as_bytes(), 20).unwrap_or_else(|| panic!("{claimed}: no exit within 20 s"));
+        assert_eq!(code, Some(1), "{claimed}: {err}");
+        assert!(err.contains("error: fnt lsp:") && err.contains("over the limit of 64 MiB"), "{claimed}: {err}");
+    }
+    // A header line with no end, and no header at all.
+    let (code, err) = lsp_on(&vec![b'A'; 1 << 20], 20).expect("exits");
+    assert_eq!(code, Some(1));
+    assert!(err.contains("longer than 8192 bytes"), "{err}");
+}
+
+/// The review's example: `k` is used inside a `split` entry, where `index` is the entry's
+/// position; renaming `k` to `index` would turn 7,7,7,7 into 0,1,2,3.
+#[test]
+fn rename_refuses_a_name_that_a_use_would_be_captured_by() {
+    let text = "const k = 7\nconst w = 2\nf(a) = a * 2\n@StartRule\nA --> s(4,1,1) i(\"box\") split(x) { ~1: B(k) }* C(w)\nB(v) --> report(\"v\", v) X\nC(h) --> extrude(w + h + f(1)) X\nD --> X\n";
+    let uri = "file:///nowhere/r2.fnt";
+    let mut c = Client::start();
+    let d = c.open(uri, text);
+    assert!(!d["diagnostics"].as_array().expect("diagnostics").iter().any(|d| d["severity"] == 1), "{d}");
+    let at_k = pos(text, "B(k)", 0, 2);
+    for captured in ["index", "count"] {
+        let r = c.at("textDocument/rename", uri, at_k, json!({"newName": captured}));
+        let msg = r["error"]["message"].as_str().unwrap_or_else(|| panic!("k -> {captured} accepted: {r}"));
+        assert!(msg.contains("would change what the model means") && msg.contains("block name"), "{msg}");
+    }
+    // `v` is a parameter of B, not of A where `k` is used: the meaning is kept.
+    let r = c.at("textDocument/rename", uri, at_k, json!({"newName": "v"}));
+    assert!(r["error"].is_null() && r["result"]["changes"][uri].as_array().map(Vec::len) == Some(2), "{r}");
+    // A rule parameter where the const is read.
+    let r = c.at("textDocument/rename", uri, pos(text, "w + h", 0, 0), json!({"newName": "h"}));
+    let msg = r["error"]["message"].as_str().unwrap_or_else(|| panic!("w -> h accepted: {r}"));
+    assert!(msg.contains("`h` is a parameter"), "{msg}");
+    // A built-in function's name for a function; a terminal's name for a rule.
+    let r = c.at("textDocument/rename", uri, pos(text, "f(a)", 0, 0), json!({"newName": "sin"}));
+    assert!(r["error"]["message"].as_str().is_some_and(|m| m.contains("built-in function")), "{r}");
+    let r = c.at("textDocument/rename", uri, pos(text, "D -->", 0, 0), json!({"newName": "X"}));
+    assert!(r["error"]["message"].as_str().is_some_and(|m| m.contains("already used")), "{r}");
+    c.shutdown();
+}
+
+/// A document whose URI is not a file path imports nothing: before, its imports were read
+/// from the server's working folder.
+#[test]
+fn a_document_that_is_not_a_file_imports_nothing() {
+    let dir = std::env::temp_dir().join(format!("fnt-lsp-cwd-{}", std::process::id()));
+    std::fs::create_dir_all(&dir).unwrap();
+    std::fs::write(dir.join("x.fnt"), "attr secret_h = 3\n").unwrap();
+    let text = "import \"x.fnt\" as lib\n@StartRule\nA --> extrude(lib.secret_h) X\n";
+    let mut c = Client::start_in(&dir);
+    for uri in ["http://evil/x.fnt", "file:", "file://%ff%fe/x.fnt", "file://relative/x.fnt"] {
+        let d = c.open(uri, text);
+        let diags = d["diagnostics"].as_array().unwrap_or_else(|| panic!("{uri}: {d}"));
+        assert!(
+            diags.iter().any(|d| d["code"] == "fnt::import" && d["message"].as_str().is_some_and(|m| m.contains("no folder"))),
+            "{uri}: the import was resolved: {d}"
+        );
+    }
     c.shutdown();
     let _ = std::fs::remove_dir_all(&dir);
 }

@@ -72,13 +72,20 @@ pub struct Occ {
     pub span: Span,
     /// This is the definition itself.
     pub is_def: bool,
+    /// The index of the module item it is written in (whose parameters are in scope).
+    pub item: usize,
+    /// Written inside the entries of a block (`index count angle` are bound there).
+    pub in_block: bool,
+    /// Written inside the predicate of `all(Rule, …)` / `any(Rule, …)`.
+    pub in_pred: bool,
 }
 
 /// Every name occurrence of `module` that refers to a rule, attr, const, function or
 /// operation, sorted by position. Parameters shadow attrs and consts of the same name.
 pub fn occurrences(module: &Module) -> Vec<Occ> {
-    let mut w = Walker { out: Vec::new(), params: Vec::new() };
-    for item in &module.items {
+    let mut w = Walker { out: Vec::new(), params: Vec::new(), item: 0, in_block: false, in_pred: false };
+    for (i, item) in module.items.iter().enumerate() {
+        w.item = i;
         w.item(item);
     }
     w.out.sort_by_key(|o| o.span.start);
@@ -88,6 +95,9 @@ pub fn occurrences(module: &Module) -> Vec<Occ> {
 struct Walker {
     out: Vec<Occ>,
     params: Vec<String>,
+    item: usize,
+    in_block: bool,
+    in_pred: bool,
 }
 
 impl Walker {
@@ -98,6 +108,9 @@ impl Walker {
             module: module.map(|m| m.name.clone()),
             span: id.span,
             is_def,
+            item: self.item,
+            in_block: self.in_block,
+            in_pred: self.in_pred,
         });
     }
 
@@ -207,7 +220,9 @@ impl Walker {
                     }
                 }
                 if let Some(b) = &op.block {
+                    let outer = std::mem::replace(&mut self.in_block, true);
                     b.entries.iter().for_each(|e| self.entry(e));
+                    self.in_block = outer;
                 }
             }
             Stmt::Successor(s) => {
@@ -247,9 +262,17 @@ impl Walker {
             ExprKind::Call { module, name, args } => {
                 let rule_query = module.is_none() && ops::RULE_QUERIES.contains(&name.name.as_str());
                 self.push(name, Kind::Func, module.as_ref(), false);
+                // The predicate of `all`/`any` binds the predicate and block names.
+                let pred = module.is_none() && matches!(name.name.as_str(), "all" | "any");
                 for (i, a) in args.iter().enumerate() {
                     match &a.kind {
                         ExprKind::Name(r) if i == 0 && rule_query => self.push(r, Kind::Rule, None, false),
+                        _ if i == 1 && pred => {
+                            let outer = (self.in_block, self.in_pred);
+                            (self.in_block, self.in_pred) = (true, true);
+                            self.expr(a);
+                            (self.in_block, self.in_pred) = outer;
+                        }
                         _ => self.expr(a),
                     }
                 }
@@ -601,6 +624,41 @@ pub fn scan_defs(text: &str) -> Vec<(String, Kind)> {
         }
     }
     out
+}
+
+/// Why renaming to `new` the name of kind `kind` written at `occ` (an occurrence in an
+/// item whose parameters are `params`, [`item_params`]) would make that place mean something else, if it would: a parameter, block
+/// name or predicate name of that name is nearer there and would capture the use
+/// (resolved as the compiler does, [`crate::lang::names::local`]); for a function, a
+/// built-in of that name, whose calls would then reach the user's function, or a query.
+pub fn capture(params: &[String], kind: Kind, occ: &Occ, new: &str) -> Option<String> {
+    use crate::lang::names::{local, Local};
+    match kind {
+        Kind::Value if occ.module.is_none() && !occ.is_def => {
+            match local(new, params.iter().map(String::as_str), occ.in_pred, occ.in_block) {
+                Local::Global => None,
+                Local::Param(_) => Some(format!("`{new}` is a parameter where `{}` is used", occ.name)),
+                Local::Block(_) => Some(format!("`{new}` is a block name inside the block where `{}` is used", occ.name)),
+                Local::Predicate(_) => {
+                    Some(format!("`{new}` is a predicate name in the predicate where `{}` is used", occ.name))
+                }
+            }
+        }
+        Kind::Func if ops::FUNCTIONS.iter().any(|(n, ..)| *n == new) => Some(format!("`{new}` is a built-in function")),
+        Kind::Func if ops::RULE_QUERIES.contains(&new) || new == "report" => {
+            Some(format!("`{new}(…)` is a built-in query"))
+        }
+        _ => None,
+    }
+}
+
+/// The parameters of item `item` of `module` (none for what is not a rule or function).
+pub fn item_params(module: &Module, item: usize) -> Vec<String> {
+    match module.items.get(item) {
+        Some(Item::Rule(r)) => r.params.iter().map(|p| p.name.clone()).collect(),
+        Some(Item::Func(f)) => f.params.iter().map(|p| p.name.clone()).collect(),
+        _ => Vec::new(),
+    }
 }
 
 /// Whether `name` can be written as a rule, attr, const or function name.

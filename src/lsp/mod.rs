@@ -1,7 +1,7 @@
-//! `fnt lsp`: a Language Server Protocol server over stdin and stdout (lsp-server for the
-//! transport, lsp-types for the messages). It owns the open documents and answers from
-//! what the compiler already has: diagnostics are those of `fnt check`, hover text comes
-//! from the operation table (src/check/ops.rs), the operations table of docs/language.md
+//! `fnt lsp`: a Language Server Protocol server over stdin and stdout (its own framing, with
+//! limits, in [`transport`]; lsp-server's message types, lsp-types for their contents). It
+//! owns the open documents and answers from what the compiler already has: diagnostics are
+//! those of `fnt check`, hover text comes from the operation table (src/check/ops.rs), the operations table of docs/language.md
 //! and the attrs' annotations, formatting is `fnt fmt`.
 //!
 //! Every change re-reads the whole document (full sync): loading, checking and compiling the
@@ -11,14 +11,16 @@
 //! that panics answers with an error instead of taking the server down.
 
 mod analysis;
+pub mod transport;
 
 use crate::diag::{Diagnostic, Severity};
 use crate::syntax::{self, Program};
 use analysis::{Context, Def, Kind, Occ};
-use lsp_server::{Connection, ErrorCode, Message, Notification, Request, Response};
+use lsp_server::{ErrorCode, Message, Notification, Request, Response};
 use lsp_types as lt;
 use serde_json::Value;
 use std::collections::HashMap;
+use std::io::{BufRead, Write};
 use std::panic::{catch_unwind, AssertUnwindSafe};
 use std::path::{Path, PathBuf};
 
@@ -31,19 +33,29 @@ pub fn run() -> Result<(), String> {
 }
 
 fn serve() -> Result<(), String> {
-    let (conn, io) = Connection::stdio();
-    let caps = serde_json::to_value(capabilities()).map_err(|e| e.to_string())?;
-    conn.initialize(caps).map_err(|e| e.to_string())?;
+    let stdin = std::io::stdin();
+    serve_on(&mut std::io::BufReader::new(stdin.lock()), &mut std::io::stdout().lock())
+}
+
+/// Serves one client: reads its messages from `input` (through [`transport`]'s limits)
+/// and writes the answers to `output`, until `exit` or the end of the input. An error is a
+/// sentence for the user (a message the framing refuses, or the protocol broken).
+pub fn serve_on(input: &mut impl BufRead, output: &mut impl Write) -> Result<(), String> {
+    let mut send = |m: Message| m.write(output).map_err(|e| format!("cannot write a message: {e}"));
+    initialize(input, &mut send)?;
     let mut server = Server::default();
-    for msg in &conn.receiver {
+    while let Some(msg) = transport::read_message(input)? {
         match msg {
-            Message::Request(req) => {
-                if conn.handle_shutdown(&req).map_err(|e| e.to_string())? {
-                    break;
-                }
-                let resp = server.answer(req);
-                conn.sender.send(resp.into()).map_err(|e| e.to_string())?;
+            Message::Request(req) if req.method == "shutdown" => {
+                send(Response::new_ok(req.id, Value::Null).into())?;
+                return match transport::read_message(input)? {
+                    Some(Message::Notification(n)) if n.method == "exit" => Ok(()),
+                    Some(_) => Err("a message after `shutdown` that is not `exit`".into()),
+                    None => Ok(()),
+                };
             }
+            Message::Request(req) => send(server.answer(req).into())?,
+            Message::Notification(n) if n.method == "exit" => return Ok(()),
             Message::Notification(n) => {
                 let method = n.method.clone();
                 let out = catch_unwind(AssertUnwindSafe(|| server.notify(n))).unwrap_or_else(|_| {
@@ -53,14 +65,39 @@ fn serve() -> Result<(), String> {
                     )]
                 });
                 for n in out {
-                    conn.sender.send(n.into()).map_err(|e| e.to_string())?;
+                    send(n.into())?;
                 }
             }
             Message::Response(_) => {}
         }
     }
-    drop(conn);
-    io.join().map_err(|e| e.to_string())
+    Ok(())
+}
+
+/// The handshake: requests before `initialize` are answered "not initialized", then the
+/// capabilities are sent and `initialized` must follow.
+fn initialize(input: &mut impl BufRead, send: &mut impl FnMut(Message) -> Result<(), String>) -> Result<(), String> {
+    let caps = serde_json::to_value(capabilities()).map_err(|e| e.to_string())?;
+    loop {
+        match transport::read_message(input)? {
+            Some(Message::Request(req)) if req.method == "initialize" => {
+                send(Response::new_ok(req.id, serde_json::json!({ "capabilities": caps })).into())?;
+                break;
+            }
+            Some(Message::Request(req)) => {
+                let why = format!("expected the `initialize` request, got `{}`", req.method);
+                send(Response::new_err(req.id, ErrorCode::ServerNotInitialized as i32, why).into())?;
+            }
+            Some(Message::Notification(n)) if n.method != "exit" => {}
+            Some(_) => return Err("expected the `initialize` request".into()),
+            None => return Err("the input ended before the `initialize` request".into()),
+        }
+    }
+    match transport::read_message(input)? {
+        Some(Message::Notification(n)) if n.method == "initialized" => Ok(()),
+        Some(_) => Err("expected the `initialized` notification".into()),
+        None => Err("the input ended before the `initialized` notification".into()),
+    }
 }
 
 fn capabilities() -> lt::ServerCapabilities {
@@ -162,8 +199,13 @@ impl Server {
     fn update(&mut self, uri: lt::Uri, text: String, version: Option<i32>) -> Vec<Notification> {
         let path = uri_to_path(&uri);
         let name = path.as_ref().map_or_else(|| uri.as_str().to_string(), |p| p.display().to_string());
-        let base = path.as_ref().and_then(|p| p.parent()).map_or_else(|| PathBuf::from("."), Path::to_path_buf);
-        let (program, diags) = analyse(&name, &text, &base);
+        // A document with no file behind it imports nothing: with no folder, the loader
+        // refuses every import with a diagnostic (never the server's working folder).
+        let base = path.as_ref().and_then(|p| p.parent()).map_or_else(no_folder, Path::to_path_buf);
+        let (program, mut diags) = analyse(&name, &text, &base);
+        if path.is_none() {
+            not_a_file(&uri, &text, &base, &mut diags);
+        }
         let lines = Lines::new(&text);
         let previous = self.docs.remove(uri.as_str()).and_then(|d| d.good);
         let good = if program.modules.is_empty() {
@@ -290,13 +332,14 @@ impl Server {
                 .occs
                 .iter()
                 .filter(|o| o.name == name && o.kind == kind && o.module.is_none())
-                .map(|o| Place { uri: doc_uri.clone(), range: g.lines.range(&g.text, o.span), is_def: o.is_def })
+                .map(|o| Place { uri: doc_uri.clone(), range: g.lines.range(&g.text, o.span), is_def: o.is_def, at: None })
                 .collect();
-            return Some(Uses { name, kind, places, home: None });
+            return Some(Uses { name, kind, places, home: None, taken: Default::default() });
         };
         let home_key = module_key(doc_uri, g, home);
         let open: Vec<PathBuf> = self.docs.keys().filter_map(|u| u.parse().ok()).filter_map(|u| doc_key(&u)).collect();
         let mut places: Vec<Place> = Vec::new();
+        let mut taken = std::collections::HashSet::new();
         let others = self.docs.iter().filter(|(u, _)| u.as_str() != doc_uri.as_str());
         for (uri, d) in
             std::iter::once((doc_uri.clone(), doc)).chain(others.filter_map(|(u, d)| Some((u.parse().ok()?, d))))
@@ -321,8 +364,8 @@ impl Server {
                 if k != target && aliases.is_empty() {
                     continue;
                 }
-                let occs = if k == 0 { pg.occs.clone() } else { analysis::occurrences(&unit.ast) };
-                let hits = occs.into_iter().filter(|o| {
+                let occs_k = if k == 0 { pg.occs.clone() } else { analysis::occurrences(&unit.ast) };
+                let hits = occs_k.iter().filter(|o| {
                     o.name == name
                         && o.kind == kind
                         && match &o.module {
@@ -333,13 +376,19 @@ impl Server {
                 for o in hits {
                     let Some(loc) = self.location(&uri, pg, k, o.span) else { continue };
                     if !places.iter().any(|p| p.uri.as_str() == loc.uri.as_str() && p.range == loc.range) {
-                        places.push(Place { uri: loc.uri, range: loc.range, is_def: o.is_def });
+                        let captured = Captured { params: analysis::item_params(&unit.ast, o.item), occ: o.clone() };
+                        places.push(Place { uri: loc.uri, range: loc.range, is_def: o.is_def, at: Some(captured) });
                     }
+                }
+                if k == target {
+                    // What the new spelling could merge with: uses of a name of this kind
+                    // (for a rule, a terminal's) in the module that defines it.
+                    taken.extend(occs_k.iter().filter(|o| o.kind == kind && o.module.is_none()).map(|o| o.name.clone()));
                 }
             }
         }
         let defs = if home == 0 { g.defs.clone() } else { analysis::defs(&g.program.modules[home].ast) };
-        Some(Uses { name, kind, places, home: Some(defs) })
+        Some(Uses { name, kind, places, home: Some(defs), taken })
     }
 
     fn references(&self, p: lt::ReferenceParams) -> Option<Vec<lt::Location>> {
@@ -370,6 +419,16 @@ impl Server {
         }
         if home_defs.iter().any(|d| d.name == p.new_name && d.kind == uses.kind) {
             return Err(format!("`{}` is already defined", p.new_name));
+        }
+        // Renaming must not change what any place means: refused when the new name is
+        // already used as a rule (a terminal), or would be captured at a use.
+        if uses.kind == Kind::Rule && uses.taken.contains(&p.new_name) && p.new_name != uses.name {
+            return Err(format!("`{}` is already used in the file; renaming would merge the two", p.new_name));
+        }
+        for at in uses.places.iter().filter_map(|p| p.at.as_ref()) {
+            if let Some(why) = analysis::capture(&at.params, uses.kind, &at.occ, &p.new_name) {
+                return Err(format!("renaming `{}` to `{}` would change what the model means: {why}", uses.name, p.new_name));
+            }
         }
         let mut changes: HashMap<lt::Uri, Vec<lt::TextEdit>> = HashMap::new();
         for place in uses.places {
@@ -629,6 +688,14 @@ struct Place {
     uri: lt::Uri,
     range: lt::Range,
     is_def: bool,
+    /// What is in scope there, for a rename's check.
+    at: Option<Captured>,
+}
+
+/// A use with the parameters of the item it is written in.
+struct Captured {
+    params: Vec<String>,
+    occ: Occ,
 }
 
 /// What [`Server::uses`] found.
@@ -638,6 +705,8 @@ struct Uses {
     places: Vec<Place>,
     /// The definitions of the module that defines the name; `None` when nothing does.
     home: Option<Vec<Def>>,
+    /// The names of that kind used unqualified in the module that defines the name.
+    taken: std::collections::HashSet<String>,
 }
 
 /// The file behind a document, as one spelling of its path (symlinks and `..` resolved
@@ -656,7 +725,31 @@ fn module_key(uri: &lt::Uri, g: &Good, k: usize) -> Option<PathBuf> {
     Some(std::fs::canonicalize(&p).unwrap_or(p))
 }
 
-/// A `file://` URI's path, percent-decoded.
+/// Says of each import of a document that is not a file why it was not read, in place of
+/// the loader's words (which name the folder that cannot exist).
+fn not_a_file(uri: &lt::Uri, text: &str, no_folder: &Path, diags: &mut [Diagnostic]) {
+    let marker = no_folder.display().to_string();
+    for d in diags.iter_mut().filter(|d| d.message.contains(&marker)) {
+        let Some(span) = d.span else { continue };
+        let shown = text.get(span.start as usize..span.end as usize).unwrap_or("").trim_matches('"');
+        *d = Diagnostic::error(
+            crate::lang::codes::Code::Import,
+            span,
+            format!("`{}` is not a file, so there is no folder to import `{shown}` from", uri.as_str()),
+        )
+        .with_help("save the document as a file; its imports are read from that file's folder");
+    }
+}
+
+/// A folder that cannot exist: a child of the running program's own file (or, failing
+/// that, of a device), so that no read policy can be made for it and the loader refuses
+/// every import of a document that is not a file.
+fn no_folder() -> PathBuf {
+    std::env::current_exe().unwrap_or_else(|_| PathBuf::from("/dev/null")).join("no-folder")
+}
+
+/// A `file://` URI's path, percent-decoded; `None` unless it is an absolute path in UTF-8
+/// (`http://…`, `file:`, `file://%ff%fe/x.fnt` and `file://relative/x` are not files).
 fn uri_to_path(uri: &lt::Uri) -> Option<PathBuf> {
     let rest = uri.as_str().strip_prefix("file://")?;
     let rest = rest.strip_prefix("localhost").unwrap_or(rest);
@@ -674,7 +767,7 @@ fn uri_to_path(uri: &lt::Uri) -> Option<PathBuf> {
         out.push(b[i]);
         i += 1;
     }
-    String::from_utf8(out).ok().map(PathBuf::from)
+    String::from_utf8(out).ok().map(PathBuf::from).filter(|p| p.is_absolute())
 }
 
 fn path_to_uri(path: &Path) -> Option<lt::Uri> {
