@@ -22,7 +22,8 @@ pub fn format_text(text: &str) -> Result<String, Vec<Diagnostic>> {
         return Err(vec![internal("formatting would change what the file means")]);
     }
     let texts = |s: &str| -> Vec<String> {
-        let mut v: Vec<String> = syntax::comment_texts(s).into_iter().map(|c| c.trim_end().replace("\r\n", "\n")).collect();
+        let mut v: Vec<String> =
+            syntax::comment_texts(s).into_iter().map(|c| c.trim_end().replace("\r\n", "\n")).collect();
         v.sort();
         v
     };

@@ -416,8 +416,7 @@ pub fn replace_file(path: &Path, bytes: &[u8]) -> std::io::Result<()> {
         _ => PathBuf::from("."),
     };
     // A prefix of the name, so that a 250-byte name still leaves room for the rest.
-    let name: String =
-        target.file_name().map(|n| n.to_string_lossy().chars().take(64).collect()).unwrap_or_default();
+    let name: String = target.file_name().map(|n| n.to_string_lossy().chars().take(64).collect()).unwrap_or_default();
     let n = COUNTER.fetch_add(1, Ordering::Relaxed);
     let temp = dir.join(format!(".{name}.{}-{n}.tmp", std::process::id()));
     let mut options = std::fs::OpenOptions::new();

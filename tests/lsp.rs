@@ -550,7 +550,9 @@ fn a_document_that_is_not_a_file_imports_nothing() {
         let d = c.open(uri, text);
         let diags = d["diagnostics"].as_array().unwrap_or_else(|| panic!("{uri}: {d}"));
         assert!(
-            diags.iter().any(|d| d["code"] == "fnt::import" && d["message"].as_str().is_some_and(|m| m.contains("no folder"))),
+            diags
+                .iter()
+                .any(|d| d["code"] == "fnt::import" && d["message"].as_str().is_some_and(|m| m.contains("no folder"))),
             "{uri}: the import was resolved: {d}"
         );
     }

@@ -151,7 +151,10 @@ fn message(rng: &mut Rng, out: &mut Vec<u8>, id: u64, version: &mut i64) -> bool
             let t = *rng.pick(TEXTS);
             let text = mutate(rng, t);
             let td = serde_json::json!({"uri": uri, "languageId": "fnt", "version": 1, "text": text});
-            frame(out, &serde_json::json!({"jsonrpc": "2.0", "method": "textDocument/didOpen", "params": {"textDocument": td}}));
+            frame(
+                out,
+                &serde_json::json!({"jsonrpc": "2.0", "method": "textDocument/didOpen", "params": {"textDocument": td}}),
+            );
             false
         }
         2 | 3 => {
@@ -163,7 +166,8 @@ fn message(rng: &mut Rng, out: &mut Vec<u8>, id: u64, version: &mut i64) -> bool
             false
         }
         4 => {
-            let method = *rng.pick(&["textDocument/didClose", "$/cancelRequest", "workspace/unknown", "textDocument/didOpen"]);
+            let method =
+                *rng.pick(&["textDocument/didClose", "$/cancelRequest", "workspace/unknown", "textDocument/didOpen"]);
             let params = match rng.below(3) {
                 0 => serde_json::json!({"textDocument": doc}),
                 1 => serde_json::json!([1, 2, {"x": null}]),
@@ -175,7 +179,10 @@ fn message(rng: &mut Rng, out: &mut Vec<u8>, id: u64, version: &mut i64) -> bool
         5 => {
             // A request whose parameters are nonsense.
             let method = *rng.pick(METHODS);
-            frame(out, &serde_json::json!({"jsonrpc": "2.0", "id": id, "method": method, "params": {"nonsense": [id]}}));
+            frame(
+                out,
+                &serde_json::json!({"jsonrpc": "2.0", "id": id, "method": method, "params": {"nonsense": [id]}}),
+            );
             true
         }
         _ => {

@@ -638,7 +638,9 @@ pub fn capture(params: &[String], kind: Kind, occ: &Occ, new: &str) -> Option<St
             match local(new, params.iter().map(String::as_str), occ.in_pred, occ.in_block) {
                 Local::Global => None,
                 Local::Param(_) => Some(format!("`{new}` is a parameter where `{}` is used", occ.name)),
-                Local::Block(_) => Some(format!("`{new}` is a block name inside the block where `{}` is used", occ.name)),
+                Local::Block(_) => {
+                    Some(format!("`{new}` is a block name inside the block where `{}` is used", occ.name))
+                }
                 Local::Predicate(_) => {
                     Some(format!("`{new}` is a predicate name in the predicate where `{}` is used", occ.name))
                 }

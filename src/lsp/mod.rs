@@ -332,7 +332,12 @@ impl Server {
                 .occs
                 .iter()
                 .filter(|o| o.name == name && o.kind == kind && o.module.is_none())
-                .map(|o| Place { uri: doc_uri.clone(), range: g.lines.range(&g.text, o.span), is_def: o.is_def, at: None })
+                .map(|o| Place {
+                    uri: doc_uri.clone(),
+                    range: g.lines.range(&g.text, o.span),
+                    is_def: o.is_def,
+                    at: None,
+                })
                 .collect();
             return Some(Uses { name, kind, places, home: None, taken: Default::default() });
         };
@@ -383,7 +388,8 @@ impl Server {
                 if k == target {
                     // What the new spelling could merge with: uses of a name of this kind
                     // (for a rule, a terminal's) in the module that defines it.
-                    taken.extend(occs_k.iter().filter(|o| o.kind == kind && o.module.is_none()).map(|o| o.name.clone()));
+                    taken
+                        .extend(occs_k.iter().filter(|o| o.kind == kind && o.module.is_none()).map(|o| o.name.clone()));
                 }
             }
         }
@@ -427,7 +433,10 @@ impl Server {
         }
         for at in uses.places.iter().filter_map(|p| p.at.as_ref()) {
             if let Some(why) = analysis::capture(&at.params, uses.kind, &at.occ, &p.new_name) {
-                return Err(format!("renaming `{}` to `{}` would change what the model means: {why}", uses.name, p.new_name));
+                return Err(format!(
+                    "renaming `{}` to `{}` would change what the model means: {why}",
+                    uses.name, p.new_name
+                ));
             }
         }
         let mut changes: HashMap<lt::Uri, Vec<lt::TextEdit>> = HashMap::new();

@@ -54,7 +54,10 @@ fn read_headers(r: &mut impl BufRead) -> Result<Option<u64>, String> {
     let mut line = Vec::new();
     for n in 0..=MAX_HEADERS {
         line.clear();
-        r.by_ref().take(MAX_HEADER_LINE).read_until(b'\n', &mut line).map_err(|e| format!("cannot read a header: {e}"))?;
+        r.by_ref()
+            .take(MAX_HEADER_LINE)
+            .read_until(b'\n', &mut line)
+            .map_err(|e| format!("cannot read a header: {e}"))?;
         if line.is_empty() {
             if n == 0 {
                 return Ok(None);
