@@ -76,7 +76,7 @@ fn eval_snippets_match_their_trees() {
     }
     assert!(
         failed.is_empty(),
-        "{}\n(regenerate with FNT_BLESS=1 cargo test --test eval and review the diff)",
+        "{}\n(regenerate with FNT_BLESS=1 cargo test --test integration eval:: and review the diff)",
         failed.join("\n")
     );
 }

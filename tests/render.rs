@@ -62,7 +62,7 @@ fn golden(name: &str, got: &Path) {
     assert!(
         share <= 0.01,
         "{name}: {:.2} % of the pixels differ from {} (see {}); if the change is intended, \
-         FNT_BLESS=1 cargo test --release --test render and look at the new image",
+         FNT_BLESS=1 cargo test --release --test integration render:: and look at the new image",
         share * 100.0,
         want.display(),
         got.display()

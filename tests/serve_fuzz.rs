@@ -7,7 +7,7 @@
 //! guards must hold for every one (a foreign Host is 421, a foreign Origin 403), no request
 //! may panic, and the process's memory must level off. The full campaign (10^6 requests in
 //! process, 20 000 over sockets) is `#[ignore]`d:
-//! `cargo test --release --test serve_fuzz -- --ignored --nocapture`; a small one runs with
+//! `cargo test --release --test integration serve_fuzz:: -- --ignored --nocapture`; a small one runs with
 //! the suite. `docs/security.md` ("Fuzzing") gives its figures.
 
 use std::io::{Read, Write};

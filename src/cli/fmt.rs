@@ -24,7 +24,7 @@ pub fn run(out: &Out, args: &FmtArgs) -> Result<(), ExitCode> {
         return Err(ExitCode::from(1));
     }
     let (mut changed, mut failed) = (0usize, 0usize);
-    for f in paths.iter().flat_map(|p| fnt::fmt::fnt_files(p)) {
+    for f in fnt::fmt::files_to_format(paths) {
         match fnt::fmt::format_file(&f, check) {
             Ok(fnt::fmt::Outcome::Unchanged) => {}
             Ok(fnt::fmt::Outcome::Changed(diff)) => {
