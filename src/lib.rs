@@ -7,6 +7,7 @@
 // Diagnostics are large (spans, labels, help) but travel only on the cold error path.
 #![allow(clippy::result_large_err)]
 
+pub mod api;
 pub mod ast;
 pub mod check;
 pub mod diag;
