@@ -377,7 +377,8 @@ fn param_of_json(a: &serde_json::Value) -> Param {
 fn typed_value(rs: &eval::Ruleset, defaults: &Params, name: &str, v: &Value) -> Result<(u32, Value), Diagnostic> {
     let Some(i) = rs.attr_index(name) else {
         let near = crate::diag::nearest(name, rs.attrs.iter().map(|a| a.name.as_str()), 3);
-        let help = near.map(|n| format!("did you mean `{n}`?")).unwrap_or_else(|| "`Rules.params` lists the attrs".into());
+        let help =
+            near.map(|n| format!("did you mean `{n}`?")).unwrap_or_else(|| "`Rules.params` lists the attrs".into());
         return Err(Diagnostic::global(Code::UnknownAttr, format!("set: unknown attr `{name}`")).with_help(help));
     };
     let want = defaults.attrs[i].type_name();
@@ -457,7 +458,8 @@ impl Model {
         if let Ok(target) = std::fs::canonicalize(path) {
             let files = self.rules.compiled.program.sources.files();
             if let Some(f) = files.iter().find(|f| f.path.as_deref() == Some(target.as_path())) {
-                let msg = format!("the output `{}` is the rule file `{}`, which it would overwrite", path.display(), f.name);
+                let msg =
+                    format!("the output `{}` is the rule file `{}`, which it would overwrite", path.display(), f.name);
                 return Err(fail(Diagnostic::global(export::OUTPUT_CODE, msg).with_help("choose another output name")));
             }
         }
@@ -564,7 +566,7 @@ mod tests {
         test \"has parts\" { expect count(Part) >= 1 }\n";
 
     fn rules() -> Rules {
-        Rules::from_str("boxes.fnt", BOXES, Path::new(".")).expect("the test rules compile")
+        Rules::from_str("boxes.fnt", BOXES, Path::new(".")).map_err(|f| report(&f)).expect("the test rules compile")
     }
 
     #[test]
@@ -574,7 +576,7 @@ mod tests {
         assert_eq!(p.iter().map(|p| p.name.as_str()).collect::<Vec<_>>(), ["n", "h", "kind"]);
         assert_eq!(p[1].range, Some((0.5, 4.0)));
         assert_eq!(p[0].type_name.as_deref(), Some("number"));
-        assert_eq!(r.presets(), vec![Preset { name: "tall".into(), set: vec![("h".into(), serde_json::json!(4))] }]);
+        assert_eq!(r.presets(), vec![Preset { name: "tall".into(), set: vec![("h".into(), serde_json::json!(4.0))] }]);
         assert!(r.run_tests(None).iter().all(|t| t.failures.is_empty()));
     }
 
