@@ -626,7 +626,7 @@ mod tests {
         let path = dir.join("m.glb");
         one.save(&path).map_err(|f| report(&f)).expect("saved");
         assert_eq!(std::fs::read(&path).expect("written"), a);
-        assert!(report(&one.save(&dir.join("m.obj")).err().expect("refused")).contains(".glb or .gltf"));
+        assert!(report(&one.save(&dir.join("m.obj")).expect_err("refused")).contains(".glb or .gltf"));
         let _ = std::fs::remove_dir_all(&dir);
     }
 

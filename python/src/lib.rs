@@ -190,7 +190,7 @@ impl PyRules {
 
 /// An array of `rows × cols` values of `T`.
 fn array<'py, T: numpy::Element>(py: Python<'py>, v: Vec<T>, cols: usize) -> PyResult<Bound<'py, PyAny>> {
-    let rows = if cols == 0 { 0 } else { v.len() / cols };
+    let rows = v.len().checked_div(cols).unwrap_or(0);
     Ok(v.into_pyarray(py).reshape([rows, cols])?.into_any())
 }
 
