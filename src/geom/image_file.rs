@@ -165,7 +165,8 @@ pub fn decode_rgba(img: &ImageData) -> Result<image::RgbaImage, String> {
     let mut reader = image::ImageReader::with_format(std::io::Cursor::new(&img.bytes[..]), img.format.codec());
     reader.limits(limits);
     let decoded = reader.decode().map_err(|e| format!("cannot be decoded: {e}"))?;
-    Ok(decoded.to_rgba8())
+    // No copy when the image is RGBA8 already.
+    Ok(decoded.into_rgba8())
 }
 
 #[cfg(test)]

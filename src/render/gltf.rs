@@ -23,9 +23,28 @@ const CODE: Code = Code::RenderInput;
 
 /// Most triangles drawn (counting every instance) and vertices kept.
 const MAX_TRIANGLES: usize = 40_000_000;
-/// Largest texture side and deepest node hierarchy.
-const MAX_TEXTURE_SIDE: u32 = 8192;
+/// Deepest node hierarchy.
 const MAX_DEPTH: usize = 256;
+
+/// What reading one model may take. Both are checked from the file's own counts (accessor
+/// counts over the node hierarchy, image headers) before anything is expanded or decoded.
+#[derive(Debug, Clone, Copy, PartialEq, Eq)]
+pub struct Limits {
+    /// Bytes the flattened model (every instance's triangles and vertices, at
+    /// [`super::TRIANGLE_BYTES`] and [`super::VERTEX_BYTES`] each, which include what
+    /// drawing them takes) and its decoded textures may need.
+    pub max_memory: usize,
+    /// Longest texture side kept, in texels: a larger texture is halved (as its own mip
+    /// chain is made) until it fits, which is what a frame with no more samples on a side
+    /// than this can show of it.
+    pub texture_side: u32,
+}
+
+impl Default for Limits {
+    fn default() -> Limits {
+        Limits { max_memory: crate::eval::exec::DEFAULT_MAX_MEMORY, texture_side: crate::geom::image_file::MAX_SIDE }
+    }
+}
 
 fn err(message: impl Into<String>) -> Diagnostic {
     Diagnostic::global(CODE, message)
@@ -49,6 +68,11 @@ pub fn read_file(path: &Path) -> Result<Model, Diagnostic> {
 /// [`read_file`] with a chosen read root, extra folders and size cap (`fnt render`'s
 /// `--root`, `--allow-read` and `--max-read-bytes`); every file goes through [`ReadPolicy`].
 pub fn read_file_with(path: &Path, read: &ReadOptions) -> Result<Model, Diagnostic> {
+    read_file_limited(path, read, &Limits::default())
+}
+
+/// [`read_file_with`] within `limits`.
+pub fn read_file_limited(path: &Path, read: &ReadOptions, limits: &Limits) -> Result<Model, Diagnostic> {
     let dir = match path.parent() {
         Some(p) if !p.as_os_str().is_empty() => p.to_path_buf(),
         _ => PathBuf::from("."),
@@ -58,7 +82,7 @@ pub fn read_file_with(path: &Path, read: &ReadOptions) -> Result<Model, Diagnost
         err(format!("cannot use `{}` as the read root: {e}", shown.display()))
     })?;
     let (_, bytes) = policy.read(path).map_err(|e| refused(path, &e))?;
-    parse(&bytes, Some((&dir, &policy))).map_err(|d| {
+    parse(&bytes, Some((&dir, &policy)), limits).map_err(|d| {
         let msg = format!("`{}`: {}", path.display(), d.message);
         Diagnostic { message: msg, ..d }
     })
@@ -67,19 +91,51 @@ pub fn read_file_with(path: &Path, read: &ReadOptions) -> Result<Model, Diagnost
 /// Reads a model from `.glb` or `.gltf` bytes; `dir` is where relative URIs point, and the
 /// read root for them (none: only embedded data is allowed).
 pub fn from_bytes(bytes: &[u8], dir: Option<&Path>) -> Result<Model, Diagnostic> {
-    let Some(dir) = dir else { return parse(bytes, None) };
+    from_bytes_limited(bytes, dir, &Limits::default())
+}
+
+/// [`from_bytes`] within `limits`.
+pub fn from_bytes_limited(bytes: &[u8], dir: Option<&Path>, limits: &Limits) -> Result<Model, Diagnostic> {
+    let Some(dir) = dir else { return parse(bytes, None, limits) };
     let policy = ReadOptions::default()
         .policy_for(dir)
         .map_err(|e| err(format!("cannot use `{}` as the read root: {e}", dir.display())))?;
-    parse(bytes, Some((dir, &policy)))
+    parse(bytes, Some((dir, &policy)), limits)
 }
 
 /// The model in `bytes`; `files` is the folder relative URIs start from and the policy that
 /// every file they name is read through.
-fn parse(bytes: &[u8], files: Option<(&Path, &ReadPolicy)>) -> Result<Model, Diagnostic> {
+fn parse(bytes: &[u8], files: Option<(&Path, &ReadPolicy)>, limits: &Limits) -> Result<Model, Diagnostic> {
     let gltf = crate::geom::asset::parse_gltf(bytes).map_err(|e| err(format!("not a valid glTF file: {e}")))?;
     let doc = &gltf.document;
-    let buffers: Vec<Vec<u8>> = doc
+    let roots = scene_roots(doc);
+    // From the accessors' counts, before a buffer is read or anything is expanded: nodes
+    // that share children multiply their triangles without making the file any larger.
+    let (tris, verts) = scene_counts(doc, &roots)?;
+    let mut memory = MemoryUse::of_geometry(tris, verts, limits.max_memory)?;
+    let buffers = load_buffers(&gltf, files)?;
+    let reader = Reader { buffers: &buffers };
+    let (materials, textures) = read_materials(doc, &reader, files, limits.texture_side, &mut memory)?;
+    let mut model = Model { materials, textures, ..Model::default() };
+    walk(doc, &reader, roots, &mut model)?;
+    Ok(model)
+}
+
+/// The nodes drawn: the default scene's (or the first scene's), or with no scene every
+/// node that is nobody's child.
+fn scene_roots(doc: &gltf::Document) -> Vec<gltf::Node<'_>> {
+    match doc.default_scene().or_else(|| doc.scenes().next()) {
+        Some(s) => s.nodes().collect(),
+        None => {
+            let mut is_child = vec![false; doc.nodes().count()];
+            doc.nodes().flat_map(|n| n.children()).for_each(|c| is_child[c.index()] = true);
+            doc.nodes().filter(|n| !is_child[n.index()]).collect()
+        }
+    }
+}
+
+fn load_buffers(gltf: &gltf::Gltf, files: Option<(&Path, &ReadPolicy)>) -> Result<Vec<Vec<u8>>, Diagnostic> {
+    gltf.document
         .buffers()
         .map(|b| {
             let data = match b.source() {
@@ -98,9 +154,136 @@ fn parse(bytes: &[u8], files: Option<(&Path, &ReadPolicy)>) -> Result<Model, Dia
             }
             Ok(data)
         })
-        .collect::<Result<_, _>>()?;
-    let reader = Reader { buffers: &buffers };
+        .collect()
+}
 
+/// The memory a read is charged, against `--max-memory`: the geometry first (from the
+/// counts), then each texture as it is kept (from its header, before it is decoded).
+struct MemoryUse {
+    tris: u64,
+    verts: u64,
+    geometry: u64,
+    textures: u64,
+    max: u64,
+}
+
+impl MemoryUse {
+    fn of_geometry(tris: u64, verts: u64, max: usize) -> Result<MemoryUse, Diagnostic> {
+        if tris > MAX_TRIANGLES as u64 || verts > 3 * MAX_TRIANGLES as u64 {
+            return Err(err(format!("the model has more than {MAX_TRIANGLES} triangles, too many to render")));
+        }
+        let geometry = tris * super::TRIANGLE_BYTES + verts * super::VERTEX_BYTES;
+        let m = MemoryUse { tris, verts, geometry, textures: 0, max: max as u64 };
+        m.check()?;
+        Ok(m)
+    }
+
+    fn charge_texture(&mut self, bytes: u64) -> Result<(), Diagnostic> {
+        self.textures = self.textures.saturating_add(bytes);
+        self.check()
+    }
+
+    fn check(&self) -> Result<(), Diagnostic> {
+        let total = self.geometry.saturating_add(self.textures);
+        if total <= self.max {
+            return Ok(());
+        }
+        let fmt = |n: u64| crate::eval::exec::fmt_bytes(usize::try_from(n).unwrap_or(usize::MAX));
+        let textures =
+            if self.textures > 0 { format!(" and {} of textures", fmt(self.textures)) } else { String::new() };
+        Err(Diagnostic::global(
+            Code::BudgetMemory,
+            format!(
+                "drawing the model needs about {} ({} triangles and {} vertices counting every instance{textures}), \
+                 more than --max-memory {}",
+                fmt(total),
+                self.tris,
+                self.verts,
+                fmt(self.max)
+            ),
+        )
+        .with_help("raise --max-memory if the machine has the memory; a smaller --size keeps less of each texture"))
+    }
+}
+
+/// Triangles and vertices the scene draws, counting every instance, from the accessors'
+/// counts alone. Memoised per node, so a node shared by many parents is counted once and
+/// multiplied, never walked once per path to it.
+fn scene_counts(doc: &gltf::Document, roots: &[gltf::Node]) -> Result<(u64, u64), Diagnostic> {
+    let mut memo = vec![None; doc.nodes().count()];
+    let accessors: Vec<u64> = doc.accessors().map(|a| a.count() as u64).collect();
+    let mut total = (0u64, 0u64);
+    for r in roots {
+        let (t, v) = node_counts(&accessors, r, 0, &mut memo)?;
+        total = (total.0.saturating_add(t), total.1.saturating_add(v));
+    }
+    Ok(total)
+}
+
+fn node_counts(
+    accessors: &[u64],
+    node: &gltf::Node,
+    depth: usize,
+    memo: &mut [Option<(u64, u64)>],
+) -> Result<(u64, u64), Diagnostic> {
+    if depth > MAX_DEPTH {
+        return Err(err(format!("the node hierarchy is deeper than {MAX_DEPTH} (a cycle?)")));
+    }
+    if let Some(c) = memo[node.index()] {
+        return Ok(c);
+    }
+    let copies = match node.extension_value(INSTANCING) {
+        Some(ext) => instance_count(accessors, ext),
+        None => 1,
+    };
+    let (mut tris, mut verts) = (0u64, 0u64);
+    for p in node.mesh().iter().flat_map(|m| m.primitives()) {
+        let (t, v) = primitive_counts(&p);
+        tris = tris.saturating_add(t.saturating_mul(copies));
+        verts = verts.saturating_add(v.saturating_mul(copies));
+    }
+    for c in node.children() {
+        let (t, v) = node_counts(accessors, &c, depth + 1, memo)?;
+        (tris, verts) = (tris.saturating_add(t), verts.saturating_add(v));
+    }
+    memo[node.index()] = Some((tris, verts));
+    Ok((tris, verts))
+}
+
+/// The number of instances an `EXT_mesh_gpu_instancing` object draws: the largest count of
+/// its attributes' accessors (`accessors` holds every accessor's count; that they agree is
+/// checked when they are read).
+fn instance_count(accessors: &[u64], ext: &serde_json::Value) -> u64 {
+    let Some(attributes) = ext.get("attributes").and_then(|a| a.as_object()) else { return 0 };
+    attributes
+        .values()
+        .filter_map(|v| v.as_u64().and_then(|i| usize::try_from(i).ok()).and_then(|i| accessors.get(i).copied()))
+        .max()
+        .unwrap_or(0)
+}
+
+/// Triangles and vertices one copy of a primitive adds.
+fn primitive_counts(p: &gltf::Primitive) -> (u64, u64) {
+    use gltf::mesh::Mode;
+    let Some(pos) = p.get(&gltf::Semantic::Positions) else { return (0, 0) };
+    let corners = p.indices().map_or(pos.count(), |a| a.count()) as u64;
+    let tris = match p.mode() {
+        Mode::Triangles => corners / 3,
+        Mode::TriangleStrip | Mode::TriangleFan => corners.saturating_sub(2),
+        _ => return (0, 0),
+    };
+    (tris, pos.count() as u64)
+}
+
+/// The file's materials (and the glTF default material last) and the textures they use,
+/// each decoded once.
+fn read_materials(
+    doc: &gltf::Document,
+    reader: &Reader,
+    files: Option<(&Path, &ReadPolicy)>,
+    texture_side: u32,
+    memory: &mut MemoryUse,
+) -> Result<(Vec<Material>, Vec<Texture>), Diagnostic> {
     let mut textures = Vec::new();
     let mut image_slot = vec![None; doc.images().count()];
     let mut texture_of = |info_texture: gltf::Texture| -> Result<u32, Diagnostic> {
@@ -112,8 +295,7 @@ fn parse(bytes: &[u8], files: Option<(&Path, &ReadPolicy)>) -> Result<Model, Dia
             gltf::image::Source::View { view, .. } => reader.view(&view)?.to_vec(),
             gltf::image::Source::Uri { uri, .. } => load_uri(uri, files)?,
         };
-        let t = decode_image(&bytes).map_err(|e| err(format!("image {}: {e}", image.index())))?;
-        textures.push(t);
+        textures.push(decode_texture(bytes, image.index(), texture_side, memory)?);
         let slot = (textures.len() - 1) as u32;
         image_slot[image.index()] = Some(slot);
         Ok(slot)
@@ -150,21 +332,24 @@ fn parse(bytes: &[u8], files: Option<(&Path, &ReadPolicy)>) -> Result<Model, Dia
         });
     }
     // The glTF default material, for primitives without one.
-    let default_material = materials.len() as u32;
     materials.push(Material::default());
+    Ok((materials, textures))
+}
 
-    let mut model = Model { materials, textures, ..Model::default() };
-    let roots: Vec<gltf::Node> = match doc.default_scene().or_else(|| doc.scenes().next()) {
-        Some(s) => s.nodes().collect(),
-        None => {
-            // No scene: draw every node that is nobody's child.
-            let mut is_child = vec![false; doc.nodes().count()];
-            doc.nodes().flat_map(|n| n.children()).for_each(|c| is_child[c.index()] = true);
-            doc.nodes().filter(|n| !is_child[n.index()]).collect()
-        }
-    };
-    let mut stack: Vec<(gltf::Node, Mat4, usize)> = roots.into_iter().rev().map(|n| (n, Mat4::IDENTITY, 0)).collect();
-    while let Some((node, parent, depth)) = stack.pop() {
+/// Expands the node hierarchy from `roots` into `model`: every instance's triangles in
+/// world space, each with its material and its part (the name of the nearest named node
+/// above it, with that node's `extras.source`).
+fn walk<'a>(
+    doc: &'a gltf::Document,
+    reader: &Reader,
+    roots: Vec<gltf::Node<'a>>,
+    model: &mut Model,
+) -> Result<(), Diagnostic> {
+    let default_material = (model.materials.len() - 1) as u32;
+    let mut part_ids: std::collections::HashMap<super::Part, u32> = std::collections::HashMap::new();
+    let mut stack: Vec<(gltf::Node, Mat4, usize, Option<u32>)> =
+        roots.into_iter().rev().map(|n| (n, Mat4::IDENTITY, 0, None)).collect();
+    while let Some((node, parent, depth, inherited)) = stack.pop() {
         if depth > MAX_DEPTH {
             return Err(err(format!("the node hierarchy is deeper than {MAX_DEPTH} (a cycle?)")));
         }
@@ -173,24 +358,46 @@ fn parse(bytes: &[u8], files: Option<(&Path, &ReadPolicy)>) -> Result<Model, Dia
         if !world.is_finite() {
             return Err(err(format!("node {} has a non-finite transform", node.index())));
         }
+        let part = match node_part(&node) {
+            Some(p) => Some(*part_ids.entry(p.clone()).or_insert_with(|| {
+                model.parts.push(p);
+                (model.parts.len() - 1) as u32
+            })),
+            None => inherited,
+        };
         if let Some(mesh) = node.mesh() {
             let worlds = match node.extension_value(INSTANCING) {
-                Some(ext) => instances(doc, &reader, node.index(), ext)?.into_iter().map(|m| world * m).collect(),
+                Some(ext) => instances(doc, reader, node.index(), ext)?.into_iter().map(|m| world * m).collect(),
                 None => vec![world],
             };
             if worlds.iter().any(|w| !w.is_finite()) {
                 return Err(err(format!("node {} has a non-finite instance transform", node.index())));
             }
+            let part = part.unwrap_or_else(|| {
+                model.parts.push(super::Part { name: format!("node {}", node.index()), source: None });
+                (model.parts.len() - 1) as u32
+            });
             for p in mesh.primitives() {
                 let material = p.material().index().map_or(default_material, |i| i as u32);
-                add_primitive(&mut model, &reader, &p, &worlds, material)?;
+                add_primitive(model, reader, &p, &worlds, (material, part))?;
             }
         }
         for c in node.children().collect::<Vec<_>>().into_iter().rev() {
-            stack.push((c, world, depth + 1));
+            stack.push((c, world, depth + 1, part));
         }
     }
-    Ok(model)
+    Ok(())
+}
+
+/// The part a named node stands for: its name (fnt writes the label, or the rule's name)
+/// and the `source` of its `extras` (fnt writes `file:line` of the rule).
+fn node_part(node: &gltf::Node) -> Option<super::Part> {
+    let name = node.name().filter(|n| !n.is_empty())?;
+    let source = node.extras().as_ref().and_then(|raw| {
+        let v: serde_json::Value = serde_json::from_str(raw.get()).ok()?;
+        v.get("source")?.as_str().map(str::to_string)
+    });
+    Some(super::Part { name: name.to_string(), source })
 }
 
 /// The extension whose instances are drawn.
@@ -365,7 +572,7 @@ fn add_primitive(
     reader: &Reader,
     p: &gltf::Primitive,
     worlds: &[Mat4],
-    material: u32,
+    (material, part): (u32, u32),
 ) -> Result<(), Diagnostic> {
     use gltf::mesh::Mode;
     let Some(pos_acc) = p.get(&gltf::Semantic::Positions) else { return Ok(()) };
@@ -419,6 +626,7 @@ fn add_primitive(
     for &world in worlds {
         place(model, &positions, normals.as_deref(), uvs.as_deref(), colours.as_deref(), &tris, world, material);
     }
+    model.tri_part.resize(model.tris.len(), part);
     Ok(())
 }
 
@@ -468,21 +676,18 @@ fn place(
     }
 }
 
-fn decode_image(bytes: &[u8]) -> Result<Texture, String> {
-    let mut limits = image::Limits::default();
-    limits.max_image_width = Some(MAX_TEXTURE_SIDE);
-    limits.max_image_height = Some(MAX_TEXTURE_SIDE);
-    limits.max_alloc = Some(512 << 20);
-    let mut r = image::ImageReader::new(std::io::Cursor::new(bytes))
-        .with_guessed_format()
-        .map_err(|e| format!("cannot read it: {e}"))?;
-    r.limits(limits);
-    let img = r.decode().map_err(|e| format!("cannot decode it: {e}"))?;
-    let rgba = img.to_rgba8();
-    if rgba.width() == 0 || rgba.height() == 0 {
-        return Err("it is empty".into());
-    }
-    Ok(Texture::new(rgba.width(), rgba.height(), rgba.into_raw()))
+/// Decodes image `index` (`bytes`, a PNG or JPEG) as `fnt build` checks images
+/// ([`crate::geom::image_file`]), after charging `memory` for what is kept of it: at most
+/// `side` texels on a side (see [`Texture::with_max_side`]), and its mip chain.
+fn decode_texture(bytes: Vec<u8>, index: usize, side: u32, memory: &mut MemoryUse) -> Result<Texture, Diagnostic> {
+    use crate::geom::image_file;
+    let bad = |e: String| err(format!("image {index} {e}"));
+    let img = image_file::probe(&format!("image {index}"), bytes.into()).map_err(bad)?;
+    let (w, h) = Texture::kept_size(img.width, img.height, side);
+    // A mip chain is a third more than its top level.
+    memory.charge_texture(w as u64 * h as u64 * 4 * 4 / 3)?;
+    let rgba = image_file::decode_rgba(&img).map_err(bad)?;
+    Ok(Texture::with_max_side(rgba.width(), rgba.height(), rgba.into_raw(), side))
 }
 
 /// The bytes a buffer or image URI names: a `data:` URI, or a path relative to the model's

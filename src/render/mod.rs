@@ -14,8 +14,11 @@
 use crate::lang::codes::Code;
 pub mod cli;
 pub mod gltf;
+mod layers;
 mod raster;
 mod shade;
+
+pub use layers::{encode_layer, layer, legend_json, Layer};
 
 pub use shade::Texture;
 
@@ -35,6 +38,12 @@ pub const MAX_SAMPLES: u64 = 1 << 25;
 const SHADOW_SIZE: usize = 2048;
 /// Ambient-occlusion taps per shaded point.
 const AO_TAPS: usize = 8;
+/// Bytes a triangle may take from the file to the frame, at most: its corners, material and
+/// part in the model (20), and while it is drawn two copies of its set-up form (the
+/// per-task lists and the joined one) and its entry in a band's list.
+pub const TRIANGLE_BYTES: u64 = 20 + 2 * std::mem::size_of::<raster::RasterTri>() as u64 + 4;
+/// Bytes a vertex takes in the model: position, normal, texture coordinate and colour.
+pub const VERTEX_BYTES: u64 = 12 + 12 + 8 + 16;
 
 /// A material as the renderer uses it (linear colours).
 #[derive(Debug, Clone, PartialEq)]
@@ -79,6 +88,18 @@ impl Default for Material {
     }
 }
 
+/// A part of a model, as `--mode parts` tells parts apart: the name of the glTF node that
+/// holds the triangles (or of its nearest named ancestor) and that node's `extras.source`.
+/// fnt names a node after the shape's label, or the rule that made it, and writes the
+/// rule's `file:line` as its source.
+#[derive(Debug, Clone, PartialEq, Eq, Hash)]
+pub struct Part {
+    /// The node's name (`node N` for an unnamed node with no named ancestor).
+    pub name: String,
+    /// `extras.source`, if the node has one.
+    pub source: Option<String>,
+}
+
 /// A model flattened into world space: every instance's triangles with their materials.
 #[derive(Default)]
 pub struct Model {
@@ -94,6 +115,10 @@ pub struct Model {
     pub tris: Vec<[u32; 3]>,
     /// The material of each triangle.
     pub tri_material: Vec<u32>,
+    /// The part of each triangle: an index into [`Model::parts`].
+    pub tri_part: Vec<u32>,
+    /// The parts, in the order the node hierarchy first meets them.
+    pub parts: Vec<Part>,
     /// Materials.
     pub materials: Vec<Material>,
     /// Decoded textures.
@@ -205,6 +230,55 @@ pub fn parse_size(s: &str) -> Result<(u32, u32), String> {
     Ok((w.trim().parse().map_err(|_| bad())?, h.trim().parse().map_err(|_| bad())?))
 }
 
+/// What a frame shows.
+#[derive(Debug, Clone, Copy, PartialEq, Eq)]
+pub enum Mode {
+    /// The shaded picture (sun, shadows, sky, ambient occlusion, materials).
+    Rgb,
+    /// The silhouette: 255 where the model covers at least half of a pixel's samples,
+    /// 0 elsewhere (an 8-bit grey PNG).
+    Mask,
+    /// Planar depth in millimetres in front of the camera, 0 for the background (a
+    /// 16-bit grey PNG).
+    Depth,
+    /// Which part each pixel shows: 1 + its index in [`Model::parts`], 0 for the
+    /// background (an indexed PNG, with a JSON legend).
+    Parts,
+}
+
+impl Mode {
+    /// Parses `rgb`, `mask`, `depth` or `parts`.
+    pub fn parse(s: &str) -> Result<Mode, String> {
+        match s.trim() {
+            "rgb" => Ok(Mode::Rgb),
+            "mask" => Ok(Mode::Mask),
+            "depth" => Ok(Mode::Depth),
+            "parts" => Ok(Mode::Parts),
+            _ => Err(format!("`{s}` is not a mode: use rgb, mask, depth or parts")),
+        }
+    }
+}
+
+/// A camera placed by hand: where the eye is and the point it looks at, in metres
+/// (y up; roll is always level).
+#[derive(Debug, Clone, Copy, PartialEq)]
+pub struct Look {
+    /// The eye.
+    pub eye: Vec3,
+    /// The point at the centre of the frame.
+    pub target: Vec3,
+}
+
+/// Parses `X,Y,Z` (metres).
+pub fn parse_point(s: &str) -> Result<Vec3, String> {
+    let bad = || format!("`{s}` is not a point: use X,Y,Z in metres, e.g. 12,1.6,-8");
+    let parts: Vec<f32> = s.split(',').map(|t| t.trim().parse::<f32>().map_err(|_| bad())).collect::<Result<_, _>>()?;
+    match parts[..] {
+        [x, y, z] if parts.iter().all(|v| v.is_finite()) => Ok(Vec3::new(x, y, z)),
+        _ => Err(bad()),
+    }
+}
+
 /// How to render.
 #[derive(Debug, Clone, PartialEq)]
 pub struct Options {
@@ -226,6 +300,10 @@ pub struct Options {
     pub shadows: bool,
     /// Screen-space ambient occlusion.
     pub ao: bool,
+    /// What the frame shows.
+    pub mode: Mode,
+    /// A camera placed by hand, instead of `view` and `distance`.
+    pub look: Option<Look>,
 }
 
 impl Default for Options {
@@ -240,6 +318,8 @@ impl Default for Options {
             background: Background::Colour([0xe4, 0xe8, 0xed]),
             shadows: true,
             ao: true,
+            mode: Mode::Rgb,
+            look: None,
         }
     }
 }
@@ -276,7 +356,32 @@ impl Options {
                 return e(format!("--distance must be a positive number of metres, got {d}"));
             }
         }
+        if let Some(l) = self.look {
+            if !(l.eye.is_finite() && l.target.is_finite()) {
+                return e("--eye and --target must be finite".into());
+            }
+            if (l.target - l.eye).length() < 1e-3 {
+                return e(format!("--eye and --target are the same point ({}): the camera has no direction", l.eye));
+            }
+        }
         Ok(())
+    }
+
+    /// Bytes one frame's buffers take at most, whatever the model: per sample a depth key,
+    /// a triangle id and the transparent layer's two; the ambient-occlusion keys, the sun's
+    /// shadow map and the finished image.
+    pub fn frame_bytes(&self) -> u64 {
+        let samples = self.width as u64 * self.height as u64 * self.samples as u64;
+        let shadow = (SHADOW_SIZE * SHADOW_SIZE * 4) as u64;
+        samples * 16 + samples / 4 + shadow + self.width as u64 * self.height as u64 * 4
+    }
+
+    /// The longest texture side worth decoding for this frame: the frame's longer side in
+    /// samples, up to the next power of two. A texture one repeat of which spans more
+    /// samples than that is drawn from a smaller level than the file has, and no other.
+    pub fn texture_side(&self) -> u32 {
+        let s = (self.samples as f32).sqrt() as u32;
+        (self.width.max(self.height) * s.max(1)).next_power_of_two()
     }
 }
 
@@ -302,8 +407,32 @@ pub fn render(model: &Model, opts: &Options) -> Result<Image, Diagnostic> {
     let bounds = model.bounds().ok_or_else(no_triangles)?;
     let s = (opts.samples as f32).sqrt() as usize;
     let (w, h) = (opts.width as usize * s, opts.height as usize * s);
-    let cam = frame(model, bounds, opts.view, opts.fov, opts.distance, w, h);
+    if opts.mode != Mode::Rgb {
+        return Err(Diagnostic::global(CODE, "render draws the shaded picture: use `layer` for the other modes"));
+    }
+    let cam = camera_of(model, bounds, opts, w, h);
     Ok(draw(model, bounds, &cam.cam, opts, s))
+}
+
+/// The camera of a frame: the one `opts.look` places, or the one `opts.view` frames.
+fn camera_of(model: &Model, bounds: (Vec3, Vec3), opts: &Options, w: usize, h: usize) -> Framed {
+    match opts.look {
+        Some(l) => look_at(l, opts.fov, w, h),
+        None => frame(model, bounds, opts.view, opts.fov, opts.distance, w, h),
+    }
+}
+
+/// A perspective camera at `l.eye` looking at `l.target` with a vertical field of view of
+/// `fov` degrees, level (its right vector horizontal; looking straight up or down, +X).
+fn look_at(l: Look, fov: f32, w: usize, h: usize) -> Framed {
+    let to = l.target - l.eye;
+    let fwd = to.normalize_or(Vec3::NEG_Z);
+    let (right, up) = basis(fwd);
+    let f = h as f32 * 0.5 / (fov.to_radians() * 0.5).tan();
+    // A centimetre: anything nearer the eye than that is cut away.
+    let near = 0.01;
+    let cam = Camera { origin: l.eye, right, up, fwd, proj: Proj::Persp { f, near }, w, h };
+    Framed { cam, distance: to.length() }
 }
 
 /// The camera and light of the frame [`render`] would draw, as JSON for other viewers
@@ -314,7 +443,7 @@ pub fn camera_json(model: &Model, opts: &Options) -> Result<serde_json::Value, D
     let bounds = model.bounds().ok_or_else(no_triangles)?;
     let s = (opts.samples as f32).sqrt() as usize;
     let (w, h) = (opts.width as usize * s, opts.height as usize * s);
-    let c = frame(model, bounds, opts.view, opts.fov, opts.distance, w, h).cam;
+    let c = camera_of(model, bounds, opts, w, h).cam;
     let l = Lights::default_for(c.fwd);
     let near = match c.proj {
         Proj::Persp { near, .. } => near,
@@ -346,6 +475,9 @@ pub fn turntable_each(
     mut each: impl FnMut(Image) -> Result<(), Diagnostic>,
 ) -> Result<(), Diagnostic> {
     opts.check()?;
+    if opts.look.is_some() {
+        return Err(Diagnostic::global(CODE, "--turntable turns the camera around the model: use --view, not --eye"));
+    }
     if frames == 0 || frames > 720 {
         return Err(Diagnostic::global(CODE, format!("--turntable needs 1 to 720 frames, got {frames}")));
     }

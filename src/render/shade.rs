@@ -16,6 +16,26 @@ struct Level {
     px: Vec<[u8; 4]>,
 }
 
+/// The next mip level of a `w`×`h` level whose texel `i` (row by row) is `at(i)`: each
+/// texel the rounded mean of a 2×2 block (clamped at an odd edge).
+fn halve(w: usize, h: usize, at: impl Fn(usize) -> [u8; 4]) -> Level {
+    let (nw, nh) = ((w / 2).max(1), (h / 2).max(1));
+    let mut px = Vec::with_capacity(nw * nh);
+    for y in 0..nh {
+        for x in 0..nw {
+            let mut sum = [0u32; 4];
+            for (dx, dy) in [(0, 0), (1, 0), (0, 1), (1, 1)] {
+                let p = at((2 * y + dy).min(h - 1) * w + (2 * x + dx).min(w - 1));
+                for (s, v) in sum.iter_mut().zip(p) {
+                    *s += v as u32;
+                }
+            }
+            px.push(sum.map(|s| ((s + 2) / 4) as u8));
+        }
+    }
+    Level { w: nw, h: nh, px }
+}
+
 /// A texture with its mip chain (box-filtered, down to 1×1).
 pub struct Texture {
     levels: Vec<Level>,
@@ -59,25 +79,37 @@ pub fn linear_to_srgb(c: f32) -> f32 {
 impl Texture {
     /// A texture from `w`×`h` RGBA8 pixels (`rgba.len() == 4*w*h`, `w, h > 0`).
     pub fn new(w: u32, h: u32, rgba: Vec<u8>) -> Texture {
+        Texture::with_max_side(w, h, rgba, u32::MAX)
+    }
+
+    /// The size of the top level [`Texture::with_max_side`] keeps of a `w`×`h` image.
+    pub fn kept_size(w: u32, h: u32, max_side: u32) -> (u32, u32) {
+        let (mut w, mut h) = (w.max(1), h.max(1));
+        while w > max_side.max(1) || h > max_side.max(1) {
+            (w, h) = ((w / 2).max(1), (h / 2).max(1));
+        }
+        (w, h)
+    }
+
+    /// A texture from `w`×`h` RGBA8 pixels whose top level has at most `max_side` texels
+    /// on a side: the mip levels above that are dropped (each made, as the chain is, by a
+    /// 2×2 box filter of the one above, and freed once the next is made). Sampling chooses
+    /// its level from [`Texture::size`], so every sample whose footprint spans at least a
+    /// texel of the kept top level reads the same texels as with the whole chain.
+    pub fn with_max_side(w: u32, h: u32, rgba: Vec<u8>, max_side: u32) -> Texture {
+        let max = max_side.max(1) as usize;
         let (w, h) = (w as usize, h as usize);
-        let px: Vec<[u8; 4]> = rgba.chunks_exact(4).map(|c| [c[0], c[1], c[2], c[3]]).collect();
-        let mut levels = vec![Level { w, h, px }];
+        let texel = |i: usize| [rgba[4 * i], rgba[4 * i + 1], rgba[4 * i + 2], rgba[4 * i + 3]];
+        let mut top =
+            if w <= max && h <= max { Level { w, h, px: (0..w * h).map(texel).collect() } } else { halve(w, h, texel) };
+        drop(rgba);
+        while top.w > max || top.h > max {
+            top = halve(top.w, top.h, |i| top.px[i]);
+        }
+        let mut levels = vec![top];
         while let Some(l) = levels.last().filter(|l| l.w > 1 || l.h > 1) {
-            let (nw, nh) = ((l.w / 2).max(1), (l.h / 2).max(1));
-            let mut px = Vec::with_capacity(nw * nh);
-            for y in 0..nh {
-                for x in 0..nw {
-                    let mut sum = [0u32; 4];
-                    for (dx, dy) in [(0, 0), (1, 0), (0, 1), (1, 1)] {
-                        let p = l.px[(2 * y + dy).min(l.h - 1) * l.w + (2 * x + dx).min(l.w - 1)];
-                        for (s, v) in sum.iter_mut().zip(p) {
-                            *s += v as u32;
-                        }
-                    }
-                    px.push(sum.map(|s| ((s + 2) / 4) as u8));
-                }
-            }
-            levels.push(Level { w: nw, h: nh, px });
+            let next = halve(l.w, l.h, |i| l.px[i]);
+            levels.push(next);
         }
         Texture { levels }
     }
