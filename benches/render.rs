@@ -1,10 +1,12 @@
 //! The renderer's benchmark: a şadırvan preset at 1024×768 with shadows, ambient
-//! occlusion and 4 samples a pixel, and the 420-house city at the same settings. The model
-//! is built and read once; only `fnt::render::render` is timed.
+//! occlusion and 4 samples a pixel, and the 420-house city at the same settings; and the
+//! silhouettes a fit to a photograph draws by the thousand (`--mode mask` of the şadırvan at
+//! 160×120, one sample a pixel and four, on the default threads: divan's items/s is masks a
+//! second). The model is built and read once; only the rendering is timed.
 //!
 //!   cargo bench --bench render
 
-use fnt::render::{Model, Options};
+use fnt::render::{Mode, Model, Options};
 use std::path::Path;
 
 /// The command line's allocator (src/main.rs), so the figures are the ones its users get.
@@ -39,12 +41,31 @@ fn bench_model(bencher: divan::Bencher, m: &Model) {
 
 /// The first preset of rules/shadirvan.fnt (the presets are renamed from time to time;
 /// the first one is always there).
-#[divan::bench(sample_count = 10)]
-fn shadirvan_1024x768_4spp(bencher: divan::Bencher) {
+fn shadirvan() -> Model {
     let path = Path::new(env!("CARGO_MANIFEST_DIR")).join("rules/shadirvan.fnt");
     let c = fnt::driver::compile_file(&path).unwrap_or_else(|_| panic!("rules/shadirvan.fnt compiles"));
     let first = c.ruleset.presets.first().map(|p| p.name.clone());
-    bench_model(bencher, &model("rules/shadirvan.fnt", first.as_deref()));
+    model("rules/shadirvan.fnt", first.as_deref())
+}
+
+#[divan::bench(sample_count = 10)]
+fn shadirvan_1024x768_4spp(bencher: divan::Bencher) {
+    bench_model(bencher, &shadirvan());
+}
+
+/// One silhouette of the şadırvan at 160×120 with `samples` samples a pixel.
+#[divan::bench(args = [1, 4], sample_count = 20, sample_size = 20)]
+fn shadirvan_mask_160x120(bencher: divan::Bencher, samples: u32) {
+    let m = shadirvan();
+    let o = Options {
+        width: 160,
+        height: 120,
+        samples,
+        mode: Mode::Mask,
+        view: fnt::render::View::Angles(30.0, 12.0),
+        ..Options::default()
+    };
+    bencher.counter(divan::counter::ItemsCount::new(1usize)).bench(|| fnt::render::layer(&m, &o).expect("renders"));
 }
 
 #[divan::bench(sample_count = 5)]

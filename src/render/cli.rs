@@ -318,11 +318,10 @@ fn load(
     style: Style,
 ) -> Result<super::Model, (SourceMap, Vec<Diagnostic>)> {
     let file = &args.file;
-    // What the frame's buffers leave of the budget is for the model and its textures.
-    let left = args.max_memory.saturating_sub(opts.frame_bytes());
     let limits = super::gltf::Limits {
-        max_memory: usize::try_from(left).unwrap_or(usize::MAX),
+        max_memory: usize::try_from(args.max_memory).unwrap_or(usize::MAX),
         texture_side: opts.texture_side(),
+        frame_bytes: opts.frame_bytes(),
     };
     let ext = file.extension().and_then(|e| e.to_str()).map(str::to_ascii_lowercase);
     if matches!(ext.as_deref(), Some("glb" | "gltf")) {

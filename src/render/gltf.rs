@@ -38,11 +38,17 @@ pub struct Limits {
     /// chain is made) until it fits, which is what a frame with no more samples on a side
     /// than this can show of it.
     pub texture_side: u32,
+    /// Bytes of `max_memory` the frame's own buffers take ([`super::Options::frame_bytes`]).
+    pub frame_bytes: u64,
 }
 
 impl Default for Limits {
     fn default() -> Limits {
-        Limits { max_memory: crate::eval::exec::DEFAULT_MAX_MEMORY, texture_side: crate::geom::image_file::MAX_SIDE }
+        Limits {
+            max_memory: crate::eval::exec::DEFAULT_MAX_MEMORY,
+            texture_side: crate::geom::image_file::MAX_SIDE,
+            frame_bytes: 0,
+        }
     }
 }
 
@@ -112,7 +118,7 @@ fn parse(bytes: &[u8], files: Option<(&Path, &ReadPolicy)>, limits: &Limits) -> 
     // From the accessors' counts, before a buffer is read or anything is expanded: nodes
     // that share children multiply their triangles without making the file any larger.
     let (tris, verts) = scene_counts(doc, &roots)?;
-    let mut memory = MemoryUse::of_geometry(tris, verts, limits.max_memory)?;
+    let mut memory = MemoryUse::of_geometry(tris, verts, limits)?;
     let buffers = load_buffers(&gltf, files)?;
     let reader = Reader { buffers: &buffers };
     let (materials, textures) = read_materials(doc, &reader, files, limits.texture_side, &mut memory)?;
@@ -164,16 +170,18 @@ struct MemoryUse {
     verts: u64,
     geometry: u64,
     textures: u64,
+    frame: u64,
     max: u64,
 }
 
 impl MemoryUse {
-    fn of_geometry(tris: u64, verts: u64, max: usize) -> Result<MemoryUse, Diagnostic> {
+    fn of_geometry(tris: u64, verts: u64, limits: &Limits) -> Result<MemoryUse, Diagnostic> {
         if tris > MAX_TRIANGLES as u64 || verts > 3 * MAX_TRIANGLES as u64 {
             return Err(err(format!("the model has more than {MAX_TRIANGLES} triangles, too many to render")));
         }
         let geometry = tris * super::TRIANGLE_BYTES + verts * super::VERTEX_BYTES;
-        let m = MemoryUse { tris, verts, geometry, textures: 0, max: max as u64 };
+        let (frame, max) = (limits.frame_bytes, limits.max_memory as u64);
+        let m = MemoryUse { tris, verts, geometry, textures: 0, frame, max };
         m.check()?;
         Ok(m)
     }
@@ -184,17 +192,22 @@ impl MemoryUse {
     }
 
     fn check(&self) -> Result<(), Diagnostic> {
-        let total = self.geometry.saturating_add(self.textures);
+        let total = self.geometry.saturating_add(self.textures).saturating_add(self.frame);
         if total <= self.max {
             return Ok(());
         }
         let fmt = |n: u64| crate::eval::exec::fmt_bytes(usize::try_from(n).unwrap_or(usize::MAX));
-        let textures =
-            if self.textures > 0 { format!(" and {} of textures", fmt(self.textures)) } else { String::new() };
+        let mut also = String::new();
+        if self.textures > 0 {
+            also += &format!(", {} of textures", fmt(self.textures));
+        }
+        if self.frame > 0 {
+            also += &format!(", {} for the frame's buffers", fmt(self.frame));
+        }
         Err(Diagnostic::global(
             Code::BudgetMemory,
             format!(
-                "drawing the model needs about {} ({} triangles and {} vertices counting every instance{textures}), \
+                "drawing the model needs about {} ({} triangles and {} vertices counting every instance{also}), \
                  more than --max-memory {}",
                 fmt(total),
                 self.tris,
