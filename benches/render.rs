@@ -53,22 +53,25 @@ fn shadirvan_1024x768_4spp(bencher: divan::Bencher) {
     bench_model(bencher, &shadirvan());
 }
 
-/// One silhouette of the şadırvan at 160×120 with `samples` samples a pixel.
+/// One silhouette of the şadırvan at 160×120 with `samples` samples a pixel, framed by
+/// `--view 30,12`.
 #[divan::bench(args = [1, 4], sample_count = 20, sample_size = 20)]
 fn shadirvan_mask_160x120(bencher: divan::Bencher, samples: u32) {
     let m = shadirvan();
-    let o = Options {
-        width: 160,
-        height: 120,
-        samples,
-        mode: Mode::Mask,
-        view: fnt::render::View::Angles(30.0, 12.0),
-        ..Options::default()
-    };
+    let view = fnt::render::View::Angles(30.0, 12.0);
+    let o = Options { width: 160, height: 120, samples, mode: Mode::Mask, view, ..Options::default() };
     bencher.counter(divan::counter::ItemsCount::new(1usize)).bench(|| fnt::render::layer(&m, &o).expect("renders"));
 }
 
-#[divan::bench(sample_count = 5)]
-fn city_1024x768_4spp(bencher: divan::Bencher) {
-    bench_model(bencher, &model("examples/city.fnt", None));
+/// The same from a camera placed as a fit places it (`--eye`/`--target`: a person 14 m
+/// away, looking at the middle of the fountain), which skips the framing.
+#[divan::bench(args = [1, 4], sample_count = 20, sample_size = 20)]
+fn shadirvan_mask_160x120_eye(bencher: divan::Bencher, samples: u32) {
+    let m = shadirvan();
+    let (lo, hi) = m.bounds().expect("triangles");
+    let target = (lo + hi) * 0.5;
+    let eye = glam::Vec3::new(target.x + 7.0, lo.y + 1.7, target.z + 12.1);
+    let look = Some(fnt::render::Look { eye, target });
+    let o = Options { width: 160, height: 120, samples, mode: Mode::Mask, look, fov: 50.0, ..Options::default() };
+    bencher.counter(divan::counter::ItemsCount::new(1usize)).bench(|| fnt::render::layer(&m, &o).expect("renders"));
 }
