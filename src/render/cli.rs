@@ -30,12 +30,16 @@ pub struct RenderArgs {
     /// Image size in pixels.
     #[arg(long, default_value = "1600x1200", value_parser = super::parse_size)]
     pub size: (u32, u32),
-    /// What to draw: `rgb` (the shaded picture); `mask` (the silhouette, an 8-bit grey PNG:
-    /// 255 where the model covers at least half of a pixel, 0 elsewhere); `depth` (a 16-bit
-    /// grey PNG: planar depth in front of the camera in millimetres, 0 for the background);
-    /// `parts` (an indexed PNG whose index is a part id, 0 for the background, and a JSON
-    /// legend naming the rule, or label, and its `file:line` that made each part). The
-    /// last three skip shading, shadows and AO, and need a .png output and no --turntable.
+    /// What to draw:
+    ///   rgb    the shaded picture
+    ///   mask   the silhouette: an 8-bit grey PNG, 255 where the model covers at least
+    ///          half of a pixel, 0 elsewhere
+    ///   depth  a 16-bit grey PNG: planar depth in front of the camera in millimetres,
+    ///          0 for the background
+    ///   parts  an indexed PNG whose index is a part id (0: the background), and a JSON
+    ///          legend naming each part's rule (or label) and the file:line that made it
+    /// The last three skip shading, shadows and AO, and need a .png output and no
+    /// --turntable (docs/render.md).
     #[arg(long, default_value = "rgb", value_parser = Mode::parse, verbatim_doc_comment)]
     pub mode: Mode,
     /// With --mode parts: where to write the legend (default: the output with .json for
