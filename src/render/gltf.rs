@@ -196,7 +196,12 @@ impl MemoryUse {
         if total <= self.max {
             return Ok(());
         }
-        let fmt = |n: u64| crate::eval::exec::fmt_bytes(usize::try_from(n).unwrap_or(usize::MAX));
+        // Estimates in tenths of their unit; the limit as the user wrote it.
+        let fmt = |n: u64| match n as f64 / (1u64 << 20) as f64 {
+            mib if mib >= 1024.0 => format!("{:.1} GiB", mib / 1024.0),
+            mib => format!("{mib:.1} MiB"),
+        };
+        let max = crate::eval::exec::fmt_bytes(usize::try_from(self.max).unwrap_or(usize::MAX));
         let mut also = String::new();
         if self.textures > 0 {
             also += &format!(", {} of textures", fmt(self.textures));
@@ -208,14 +213,17 @@ impl MemoryUse {
             Code::BudgetMemory,
             format!(
                 "drawing the model needs about {} ({} triangles and {} vertices counting every instance{also}), \
-                 more than --max-memory {}",
+                 more than --max-memory {max}",
                 fmt(total),
                 self.tris,
                 self.verts,
-                fmt(self.max)
             ),
         )
-        .with_help("raise --max-memory if the machine has the memory; a smaller --size keeps less of each texture"))
+        .with_help(if self.textures > 0 {
+            "raise --max-memory if the machine has the memory; a smaller --size keeps less of each texture"
+        } else {
+            "raise --max-memory if the machine has the memory"
+        }))
     }
 }
 
