@@ -510,6 +510,17 @@ pub fn asset_path(policy: Option<&ReadPolicy>, base_dir: &Path, name: &str) -> R
 mod tests {
     use super::*;
 
+    #[test]
+    fn sizes_take_binary_units_and_refuse_nonsense() {
+        assert_eq!(parse_bytes("1500"), Ok(1500));
+        assert_eq!(parse_bytes("1500K"), Ok(1500 << 10));
+        assert_eq!(parse_bytes("512MiB"), Ok(512 << 20));
+        assert_eq!(parse_bytes(" 2g "), Ok(2 << 30));
+        for bad in ["", "0", "1X", "-1G", "G", "99999999999999999999T"] {
+            assert!(parse_bytes(bad).is_err(), "{bad:?} is refused");
+        }
+    }
+
     fn temp(name: &str) -> PathBuf {
         let d = std::env::temp_dir().join(format!("fnt-fs-{name}-{}", std::process::id()));
         let _ = std::fs::remove_dir_all(&d);
@@ -563,4 +574,22 @@ mod tests {
             assert!(matches!(read_capped(Path::new(dev), 1 << 20), Err(ReadError::NotRegular { .. })), "{dev}");
         }
     }
+}
+
+/// A size as the command line takes it: a number of bytes, or one with a binary unit
+/// (`1500K`, `512M`, `2G`, `1T`; K = 1024 bytes, a trailing `B` or `iB` allowed). Zero and
+/// sizes past the address space are refused.
+pub fn parse_bytes(s: &str) -> Result<usize, String> {
+    let t = s.trim();
+    let (num, unit) = t.split_at(t.find(|c: char| !c.is_ascii_digit()).unwrap_or(t.len()));
+    let shift = match unit.trim().to_ascii_uppercase().trim_end_matches("IB").trim_end_matches('B') {
+        "" => 0,
+        "K" => 10,
+        "M" => 20,
+        "G" => 30,
+        "T" => 40,
+        _ => return Err(format!("`{s}` is not a size: write a number of bytes, or one with K, M or G")),
+    };
+    let n: usize = num.parse().map_err(|_| format!("`{s}` is not a size: write a number such as 512M or 1G"))?;
+    n.checked_mul(1usize << shift).filter(|&b| b > 0).ok_or_else(|| format!("`{s}` is not a usable size"))
 }

@@ -62,27 +62,8 @@ pub struct RunArgs {
     max_steps: u64,
     /// Most memory the shape tree and the meshes may take, in bytes or with a unit:
     /// `512M`, `2G`, `1500K`.
-    #[arg(long, default_value = "1G", value_parser = parse_bytes)]
+    #[arg(long, default_value = "1G", value_parser = fnt::fs::parse_bytes)]
     pub max_memory: usize,
-}
-
-/// `1G`, `512M`, `64K`, `1000`: binary units (K = 1024 bytes).
-fn parse_bytes(s: &str) -> Result<usize, String> {
-    let t = s.trim();
-    let (num, unit) = match t.find(|c: char| !c.is_ascii_digit()) {
-        Some(i) => t.split_at(i),
-        None => (t, ""),
-    };
-    let shift = match unit.trim().to_ascii_uppercase().trim_end_matches("IB").trim_end_matches('B') {
-        "" => 0,
-        "K" => 10,
-        "M" => 20,
-        "G" => 30,
-        "T" => 40,
-        _ => return Err(format!("`{s}` is not a size: write a number of bytes, or one with K, M or G")),
-    };
-    let n: usize = num.parse().map_err(|_| format!("`{s}` is not a size: write a number such as 512M or 1G"))?;
-    n.checked_mul(1usize << shift).filter(|&b| b > 0).ok_or_else(|| format!("`{s}` is not a usable size"))
 }
 
 /// The `--preset` and `--set` flags as the library's overrides.

@@ -299,18 +299,7 @@ fn draw_layer(args: &RenderArgs, opts: &Options, model: &super::Model) -> Result
 
 /// `1G`, `512M`, `64K`, `1000`: binary units (K = 1024 bytes).
 fn parse_memory(s: &str) -> Result<u64, String> {
-    let t = s.trim();
-    let (num, unit) = t.split_at(t.find(|c: char| !c.is_ascii_digit()).unwrap_or(t.len()));
-    let shift = match unit.trim().to_ascii_uppercase().trim_end_matches("IB").trim_end_matches('B') {
-        "" => 0,
-        "K" => 10,
-        "M" => 20,
-        "G" => 30,
-        "T" => 40,
-        _ => return Err(format!("`{s}` is not a size: write a number of bytes, or one with K, M or G")),
-    };
-    let n: u64 = num.parse().map_err(|_| format!("`{s}` is not a size: write a number such as 512M or 1G"))?;
-    n.checked_mul(1u64 << shift).filter(|&b| b > 0).ok_or_else(|| format!("`{s}` is not a usable size"))
+    crate::fs::parse_bytes(s).map(|n| n as u64)
 }
 
 /// The model of `args.file`: read as glTF, or a rule file built to `.glb` bytes in memory
