@@ -132,7 +132,11 @@ impl Hosts {
         };
         let port = match port {
             "" => 80,
-            p => match p.strip_prefix(':').and_then(|p| p.parse::<u16>().ok()) {
+            p => match p
+                .strip_prefix(':')
+                .filter(|p| p.bytes().all(|b| b.is_ascii_digit()))
+                .and_then(|p| p.parse::<u16>().ok())
+            {
                 Some(p) => p,
                 None => return false,
             },
