@@ -506,6 +506,24 @@ pub fn asset_path(policy: Option<&ReadPolicy>, base_dir: &Path, name: &str) -> R
     }
 }
 
+/// A size as the command line takes it: a number of bytes, or one with a binary unit
+/// (`1500K`, `512M`, `2G`, `1T`; K = 1024 bytes, a trailing `B` or `iB` allowed). Zero and
+/// sizes past the address space are refused.
+pub fn parse_bytes(s: &str) -> Result<usize, String> {
+    let t = s.trim();
+    let (num, unit) = t.split_at(t.find(|c: char| !c.is_ascii_digit()).unwrap_or(t.len()));
+    let shift = match unit.trim().to_ascii_uppercase().trim_end_matches("IB").trim_end_matches('B') {
+        "" => 0,
+        "K" => 10,
+        "M" => 20,
+        "G" => 30,
+        "T" => 40,
+        _ => return Err(format!("`{s}` is not a size: write a number of bytes, or one with K, M or G")),
+    };
+    let n: usize = num.parse().map_err(|_| format!("`{s}` is not a size: write a number such as 512M or 1G"))?;
+    n.checked_mul(1usize << shift).filter(|&b| b > 0).ok_or_else(|| format!("`{s}` is not a usable size"))
+}
+
 #[cfg(test)]
 mod tests {
     use super::*;
@@ -574,22 +592,4 @@ mod tests {
             assert!(matches!(read_capped(Path::new(dev), 1 << 20), Err(ReadError::NotRegular { .. })), "{dev}");
         }
     }
-}
-
-/// A size as the command line takes it: a number of bytes, or one with a binary unit
-/// (`1500K`, `512M`, `2G`, `1T`; K = 1024 bytes, a trailing `B` or `iB` allowed). Zero and
-/// sizes past the address space are refused.
-pub fn parse_bytes(s: &str) -> Result<usize, String> {
-    let t = s.trim();
-    let (num, unit) = t.split_at(t.find(|c: char| !c.is_ascii_digit()).unwrap_or(t.len()));
-    let shift = match unit.trim().to_ascii_uppercase().trim_end_matches("IB").trim_end_matches('B') {
-        "" => 0,
-        "K" => 10,
-        "M" => 20,
-        "G" => 30,
-        "T" => 40,
-        _ => return Err(format!("`{s}` is not a size: write a number of bytes, or one with K, M or G")),
-    };
-    let n: usize = num.parse().map_err(|_| format!("`{s}` is not a size: write a number such as 512M or 1G"))?;
-    n.checked_mul(1usize << shift).filter(|&b| b > 0).ok_or_else(|| format!("`{s}` is not a usable size"))
 }
