@@ -54,7 +54,7 @@ impl Default for MeshOptions {
             rings: 12,
             max_vertices: 50_000_000,
             crease_deg: 20.0,
-            max_memory: crate::eval::exec::DEFAULT_MAX_MEMORY,
+            max_memory: crate::eval::budget::DEFAULT_MAX_MEMORY,
             per_node_json: false,
             threads: 0,
         }
@@ -282,13 +282,13 @@ enum Overflow {
 /// The memory budget's error: says what overflowed and names the rule chain of the shape
 /// being meshed.
 fn memory_spent(tree: &ShapeTree, id: u32, opts: &MeshOptions, what: Overflow) -> Diagnostic {
-    let limit = crate::eval::exec::fmt_bytes(opts.max_memory);
+    let limit = crate::eval::budget::fmt_bytes(opts.max_memory);
     let (message, why) = match what {
         Overflow::Meshes { at_least } => (
             match at_least {
                 Some(n) => format!(
                     "the model needs at least {} of memory, more than {limit} (unique meshes)",
-                    crate::eval::exec::fmt_bytes(n)
+                    crate::eval::budget::fmt_bytes(n)
                 ),
                 None => format!("the model needs more than {limit} of memory (unique meshes)"),
             },
@@ -297,7 +297,7 @@ fn memory_spent(tree: &ShapeTree, id: u32, opts: &MeshOptions, what: Overflow) -
         Overflow::Nodes { needs, nodes } => (
             format!(
                 "the model needs about {} of memory, more than {limit} (scene nodes)",
-                crate::eval::exec::fmt_bytes(needs)
+                crate::eval::budget::fmt_bytes(needs)
             ),
             format!(
                 "the shape tree and its {nodes} scene nodes (one for each drawn shape and each shape above one) \

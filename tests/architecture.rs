@@ -426,8 +426,6 @@ fn file_graph() -> BTreeMap<String, BTreeSet<String>> {
 const KNOWN_CIRCLES: &[(&str, &str, &str)] = &[
     ("eval/ir.rs", "eval/reporting.rs", "`reporting::Part` moves into `ir`"),
     ("eval/tree.rs", "eval/compile.rs", "the `Symbols` interner (and `Ruleset`) move into `ir`"),
-    ("eval/occlusion.rs", "eval/exec.rs", "`fmt_bytes` and `DEFAULT_MAX_MEMORY` move to a budgets module"),
-    ("export/texcache.rs", "export/gltf.rs", "`png_bound` moves into `texcache.rs`, which `gltf.rs` already uses"),
 ];
 
 /// A circle in `graph` (its files in order), if there is one.

@@ -38,8 +38,8 @@ pub struct Budget {
     pub max_memory: usize,
 }
 
-/// The default memory budget: 1 GiB.
-pub const DEFAULT_MAX_MEMORY: usize = 1 << 30;
+use super::budget::fmt_bytes;
+use super::budget::DEFAULT_MAX_MEMORY;
 
 /// Pieces of work (see [`Budget::max_work`]) allowed per shape of `max_shapes`.
 pub const WORK_PER_SHAPE: u64 = 8;
@@ -1339,22 +1339,6 @@ pub fn subtree_bounds(tree: &ShapeTree, id: u32) -> (Vec3, Vec3) {
     } else {
         tree.nodes[id as usize].scope.world_bounds()
     }
-}
-
-/// `1 GiB`, `512 MiB`, `1000 bytes`: a byte count for messages.
-pub fn fmt_bytes(n: usize) -> String {
-    const UNITS: [(&str, usize); 3] = [("GiB", 1 << 30), ("MiB", 1 << 20), ("KiB", 1 << 10)];
-    for (u, size) in UNITS {
-        if n >= size && n % size == 0 {
-            return format!("{} {u}", n / size);
-        }
-    }
-    for (u, size) in UNITS {
-        if n >= size {
-            return format!("{:.1} {u}", n as f64 / size as f64);
-        }
-    }
-    format!("{n} bytes")
 }
 
 /// True when a scope can be meshed in f32: its position, its size, and the areas of its

@@ -3,6 +3,7 @@
 //! the rules into a [`ShapeTree`]. Semantics follow CityEngine's CGA where the
 //! language brief is silent; `docs/language.md` writes every choice down.
 
+pub mod budget;
 pub(crate) mod charge;
 pub(crate) mod compile;
 pub mod exec;

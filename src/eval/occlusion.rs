@@ -137,7 +137,7 @@ impl Occluders {
         if held.load(Ordering::Relaxed) > max_memory {
             return Err(format!(
                 "the occluders of the occlusion queries need more than {} of memory",
-                super::exec::fmt_bytes(max_memory)
+                super::budget::fmt_bytes(max_memory)
             ));
         }
         let entries = solids

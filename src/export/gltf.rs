@@ -99,12 +99,6 @@ pub(crate) fn build<'s>(scene: &'s Scene, opts: &'s ExportOptions, images: Image
     b.finish(images, &keys, pngs)
 }
 
-/// Generous upper bound of a PNG of `size`² RGBA pixels (deflate can expand data a little).
-pub(super) fn png_bound(size: u32) -> usize {
-    let raw = (size as usize * 4 + 1) * size as usize;
-    raw + raw / 64 + 4096
-}
-
 /// Nodes of `order` one task checks at least.
 const CHECK_CHUNK: usize = 16 * 1024;
 

@@ -281,9 +281,15 @@ fn entry_name(key: Key) -> String {
     format!("{}{}-{}-{:016x}.{EXT}", key.kind.name(), key.variant, key.size, fingerprint())
 }
 
+/// Generous upper bound of a PNG of `size`² RGBA pixels (deflate can expand data a little).
+pub(super) fn png_bound(size: u32) -> usize {
+    let raw = (size as usize * 4 + 1) * size as usize;
+    raw + raw / 64 + 4096
+}
+
 /// The largest PNG of `size`² RGBA pixels an entry may hold.
 fn max_png(size: u32) -> usize {
-    super::gltf::png_bound(size)
+    png_bound(size)
 }
 
 /// Creates (or finds) the entries' folder under `root`: a real folder, not a symlink, owned

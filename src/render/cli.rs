@@ -224,7 +224,7 @@ fn mode_name(mode: Mode) -> &'static str {
 }
 
 fn fmt_bytes(n: u64) -> String {
-    crate::eval::exec::fmt_bytes(usize::try_from(n).unwrap_or(usize::MAX))
+    crate::eval::budget::fmt_bytes(usize::try_from(n).unwrap_or(usize::MAX))
 }
 
 /// The number of frames, and the contact sheet they go on, checked before any work, so

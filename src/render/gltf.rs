@@ -45,7 +45,7 @@ pub struct Limits {
 impl Default for Limits {
     fn default() -> Limits {
         Limits {
-            max_memory: crate::eval::exec::DEFAULT_MAX_MEMORY,
+            max_memory: crate::eval::budget::DEFAULT_MAX_MEMORY,
             texture_side: crate::geom::image_file::MAX_SIDE,
             frame_bytes: 0,
         }
@@ -201,7 +201,7 @@ impl MemoryUse {
             mib if mib >= 1024.0 => format!("{:.1} GiB", mib / 1024.0),
             mib => format!("{mib:.1} MiB"),
         };
-        let max = crate::eval::exec::fmt_bytes(usize::try_from(self.max).unwrap_or(usize::MAX));
+        let max = crate::eval::budget::fmt_bytes(usize::try_from(self.max).unwrap_or(usize::MAX));
         let mut also = String::new();
         if self.textures > 0 {
             also += &format!(", {} of textures", fmt(self.textures));
