@@ -420,14 +420,6 @@ fn file_graph() -> BTreeMap<String, BTreeSet<String>> {
     graph
 }
 
-/// The import edges known to close a circle, each with the move that will remove it. The
-/// check below fails on any other circle, and on an edge here that no longer closes one
-/// (delete it then).
-const KNOWN_CIRCLES: &[(&str, &str, &str)] = &[
-    ("eval/ir.rs", "eval/reporting.rs", "`reporting::Part` moves into `ir`"),
-    ("eval/tree.rs", "eval/compile.rs", "the `Symbols` interner (and `Ruleset`) move into `ir`"),
-];
-
 /// A circle in `graph` (its files in order), if there is one.
 fn a_circle(graph: &BTreeMap<String, BTreeSet<String>>) -> Option<Vec<String>> {
     // Depth-first, colouring files: on the path (1) or done (2); an edge back to a file on
@@ -469,20 +461,6 @@ fn a_circle(graph: &BTreeMap<String, BTreeSet<String>>) -> Option<Vec<String>> {
     None
 }
 
-/// Whether `to` can be reached from `from` in `graph`.
-fn reaches(graph: &BTreeMap<String, BTreeSet<String>>, from: &str, to: &str) -> bool {
-    let (mut seen, mut next) = (BTreeSet::new(), vec![from.to_string()]);
-    while let Some(f) = next.pop() {
-        if f == to {
-            return true;
-        }
-        if seen.insert(f.clone()) {
-            next.extend(graph.get(&f).into_iter().flatten().cloned());
-        }
-    }
-    false
-}
-
 #[test]
 fn no_import_circle_between_files() {
     let graph = file_graph();
@@ -490,14 +468,7 @@ fn no_import_circle_between_files() {
     assert!(graph["geom/asset/gltf.rs"].contains("geom/asset/loaded.rs"), "{:?}", graph["geom/asset/gltf.rs"]);
     // Through `geom`'s re-export of `Mesh`, not to `geom/mod.rs`.
     assert!(graph["scene.rs"].contains("geom/mesh.rs"), "{:?}", graph["scene.rs"]);
-    let mut cut = graph.clone();
-    for &(from, to, why) in KNOWN_CIRCLES {
-        // Still there, and still on a circle (`to` leads back to `from`).
-        let stale = !graph[from].contains(to) || !reaches(&graph, to, from);
-        assert!(!stale, "{from} -> {to} closes no circle any more ({why}): delete it from KNOWN_CIRCLES");
-        cut.get_mut(from).unwrap().remove(to);
-    }
-    if let Some(c) = a_circle(&cut) {
+    if let Some(c) = a_circle(&graph) {
         panic!("an import circle between files: {} -> {}", c.join(" -> "), c[0]);
     }
 }

@@ -12,50 +12,7 @@ use crate::lang::ops::BlockUse;
 use crate::lang::symbols::{ModuleSymbols, Resolved, Value as Named};
 use crate::span::{SourceMap, Span};
 use crate::syntax::Program;
-use std::collections::HashMap;
 use std::sync::Arc;
-
-/// Interned names of rules, terminals and labels; symbol 0 is the empty name.
-#[derive(Debug, Clone)]
-pub struct Symbols {
-    map: HashMap<String, u32>,
-    names: Vec<String>,
-}
-
-impl Default for Symbols {
-    fn default() -> Symbols {
-        Symbols { map: HashMap::from([(String::new(), 0)]), names: vec![String::new()] }
-    }
-}
-
-impl Symbols {
-    /// The symbol of a name, adding it if new.
-    pub fn intern(&mut self, name: &str) -> u32 {
-        if let Some(&id) = self.map.get(name) {
-            return id;
-        }
-        let id = self.names.len() as u32;
-        self.names.push(name.to_string());
-        self.map.insert(name.to_string(), id);
-        id
-    }
-    /// The symbol of a name, if known.
-    pub fn get(&self, name: &str) -> Option<u32> {
-        self.map.get(name).copied()
-    }
-    /// How many symbols there are (the empty name included).
-    pub fn len(&self) -> usize {
-        self.names.len()
-    }
-    /// True when only the empty name is known.
-    pub fn is_empty(&self) -> bool {
-        self.names.len() <= 1
-    }
-    /// The name of a symbol.
-    pub fn name(&self, id: u32) -> &str {
-        &self.names[id as usize]
-    }
-}
 
 /// A compiled ruleset, ready to derive.
 #[derive(Debug, Clone)]

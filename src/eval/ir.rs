@@ -4,6 +4,7 @@
 
 use crate::ast::{BinOp, SizeKind};
 use crate::span::Span;
+use std::collections::HashMap;
 
 pub use crate::lang::names::ScopeField;
 pub use crate::lang::ops::Op as OpKind;
@@ -33,7 +34,7 @@ pub enum Query {
     /// `any(Name, pred)`
     Any(u32, Box<Expr>),
     /// `report("name").count` (or `.sum`, `.mean`, `.min`, `.max`)
-    Report(Box<Expr>, super::reporting::Part),
+    Report(Box<Expr>, Part),
 }
 
 /// A resolved expression.
@@ -271,4 +272,68 @@ pub enum TestExpect {
     Approx(Expr, Expr, Expr, Span),
     /// `expect error "text"`
     Error(String, Span),
+}
+
+/// Which statistic a test reads: `report("windows").count`.
+#[derive(Debug, Clone, Copy, PartialEq, Eq)]
+#[allow(missing_docs)]
+pub enum Part {
+    Count,
+    Sum,
+    Mean,
+    Min,
+    Max,
+}
+
+/// The statistics a test may read, by name.
+pub const PARTS: &[(&str, Part)] =
+    &[("count", Part::Count), ("sum", Part::Sum), ("mean", Part::Mean), ("min", Part::Min), ("max", Part::Max)];
+
+impl Part {
+    /// The statistic called `name`.
+    pub fn from_name(name: &str) -> Option<Part> {
+        PARTS.iter().find(|(n, _)| *n == name).map(|(_, p)| *p)
+    }
+}
+
+/// Interned names of rules, terminals and labels; symbol 0 is the empty name.
+#[derive(Debug, Clone)]
+pub struct Symbols {
+    map: HashMap<String, u32>,
+    names: Vec<String>,
+}
+
+impl Default for Symbols {
+    fn default() -> Symbols {
+        Symbols { map: HashMap::from([(String::new(), 0)]), names: vec![String::new()] }
+    }
+}
+
+impl Symbols {
+    /// The symbol of a name, adding it if new.
+    pub fn intern(&mut self, name: &str) -> u32 {
+        if let Some(&id) = self.map.get(name) {
+            return id;
+        }
+        let id = self.names.len() as u32;
+        self.names.push(name.to_string());
+        self.map.insert(name.to_string(), id);
+        id
+    }
+    /// The symbol of a name, if known.
+    pub fn get(&self, name: &str) -> Option<u32> {
+        self.map.get(name).copied()
+    }
+    /// How many symbols there are (the empty name included).
+    pub fn len(&self) -> usize {
+        self.names.len()
+    }
+    /// True when only the empty name is known.
+    pub fn is_empty(&self) -> bool {
+        self.names.len() <= 1
+    }
+    /// The name of a symbol.
+    pub fn name(&self, id: u32) -> &str {
+        &self.names[id as usize]
+    }
 }

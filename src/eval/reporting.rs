@@ -54,27 +54,7 @@ impl Stat {
     }
 }
 
-/// Which statistic a test reads: `report("windows").count`.
-#[derive(Debug, Clone, Copy, PartialEq, Eq)]
-#[allow(missing_docs)]
-pub enum Part {
-    Count,
-    Sum,
-    Mean,
-    Min,
-    Max,
-}
-
-/// The statistics a test may read, by name.
-pub const PARTS: &[(&str, Part)] =
-    &[("count", Part::Count), ("sum", Part::Sum), ("mean", Part::Mean), ("min", Part::Min), ("max", Part::Max)];
-
-impl Part {
-    /// The statistic called `name`.
-    pub fn from_name(name: &str) -> Option<Part> {
-        PARTS.iter().find(|(n, _)| *n == name).map(|(_, p)| *p)
-    }
-}
+pub use super::ir::{Part, PARTS};
 
 /// Every report name with its statistics, sorted by name.
 #[derive(Debug, Clone, Default, PartialEq)]

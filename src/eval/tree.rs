@@ -500,7 +500,7 @@ pub struct ShapeTree {
     /// Distinct looks.
     pub looks: Vec<Look>,
     /// Names (rules, terminals, labels).
-    pub symbols: super::compile::Symbols,
+    pub symbols: super::ir::Symbols,
     /// What `print(…)` printed, when the derivation had no printer to stream it to: the
     /// first, breadth-first phase of the derivation, then each shared-out subtree in turn
     /// (the same order on any number of threads).
