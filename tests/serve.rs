@@ -520,7 +520,7 @@ fn load_fifty_clients() {
             std::thread::spawn(move || {
                 let mut peak = 0;
                 while !stop.load(Ordering::Relaxed) {
-                    peak = peak.max(rss_mib(pid));
+                    peak = peak.max(crate::common::rss_mib(pid));
                     std::thread::sleep(Duration::from_millis(100));
                 }
                 peak
@@ -563,7 +563,7 @@ fn load_fifty_clients() {
         }
         stop.store(true, Ordering::Relaxed);
         let peak = sampler.join().unwrap();
-        let after = rss_mib(pid);
+        let after = crate::common::rss_mib(pid);
         let stats = |lat: &mut Vec<f64>| {
             lat.sort_by(f64::total_cmp);
             let p = |q: f64| lat[((lat.len() as f64 * q) as usize).min(lat.len() - 1)];
@@ -591,18 +591,6 @@ fn load_fifty_clients() {
     let _ = child.wait();
     let _ = std::fs::remove_dir_all(&dir);
     assert!(second <= first + 64, "memory grew from {first} MiB to {second} MiB after a second round");
-}
-
-/// Resident memory of a process, from /proc (0 where there is none).
-fn rss_mib(pid: u32) -> u64 {
-    let s = std::fs::read_to_string(format!("/proc/{pid}/status")).unwrap_or_default();
-    let kib: u64 = s
-        .lines()
-        .find_map(|l| l.strip_prefix("VmRSS:"))
-        .and_then(|v| v.split_whitespace().next())
-        .and_then(|v| v.parse().ok())
-        .unwrap_or(0);
-    kib / 1024
 }
 
 /// The served file replaced on disk by a link out of its folder, a FIFO or a file past the

@@ -288,17 +288,6 @@ fn exact_rss() {
     }
 }
 
-fn rss_mib() -> u64 {
-    let status = std::fs::read_to_string("/proc/self/status").unwrap_or_default();
-    let kib: u64 = status
-        .lines()
-        .find_map(|l| l.strip_prefix("VmRSS:"))
-        .and_then(|v| v.split_whitespace().next())
-        .and_then(|v| v.parse().ok())
-        .unwrap_or(0);
-    kib / 1024
-}
-
 /// Sends one case to the router and reads at most 4 MiB of the answer (the event stream
 /// only to its first event): the status, or none for a request the HTTP types refuse to
 /// make (a byte no header value may hold), which no server ever receives.
@@ -369,10 +358,10 @@ fn in_process(seed: u64, n: usize, parallel: usize) -> Vec<String> {
                 }
             }
             if i == n / 10 {
-                first_rss.set(rss_mib());
+                first_rss.set(crate::common::rss_mib(std::process::id()));
             }
             if i % (n / 20).max(1) == 0 {
-                eprint!(" {}", rss_mib());
+                eprint!(" {}", crate::common::rss_mib(std::process::id()));
             }
         }
         while let Some(r) = tasks.join_next().await {
@@ -380,7 +369,7 @@ fn in_process(seed: u64, n: usize, parallel: usize) -> Vec<String> {
                 failures.lock().unwrap().push(format!("a request task failed: {e}"));
             }
         }
-        last_rss = rss_mib();
+        last_rss = crate::common::rss_mib(std::process::id());
     });
     drop(runtime);
     let _ = std::fs::remove_dir_all(file.parent().unwrap());

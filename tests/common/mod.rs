@@ -74,3 +74,16 @@ pub fn refused(src: &str, words: &[&str]) {
         assert!(all.contains(w), "expected {w:?} in {all}");
     }
 }
+
+/// Resident memory of a process, from /proc (0 where there is none).
+#[allow(dead_code)] // the memory tests of serve and its fuzz campaign read it
+pub fn rss_mib(pid: u32) -> u64 {
+    let s = std::fs::read_to_string(format!("/proc/{pid}/status")).unwrap_or_default();
+    let kib: u64 = s
+        .lines()
+        .find_map(|l| l.strip_prefix("VmRSS:"))
+        .and_then(|v| v.split_whitespace().next())
+        .and_then(|v| v.parse().ok())
+        .unwrap_or(0);
+    kib / 1024
+}
